@@ -1,0 +1,69 @@
+//! The command line: one file per subcommand, each a thin shell around the library.
+
+mod arm;
+mod fk;
+mod ik;
+mod sim;
+mod sim_device;
+mod sim_render;
+
+use crate::config::{Config, DEFAULT_PATH};
+use crate::exit::{CommandError, ExitCode};
+use clap::{Parser, Subcommand};
+use std::io::Write;
+use std::path::PathBuf;
+
+#[derive(Debug, Parser)]
+#[command(name = "visarm", version, about = "Operator console for the Visarm colour-sorting robot arm")]
+pub struct Cli {
+    /// Rig description to use.
+    #[arg(long, global = true, default_value = DEFAULT_PATH, value_name = "PATH")]
+    pub config: PathBuf,
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Forward kinematics: where the tool point is for given joint angles.
+    Fk(fk::FkArgs),
+    /// Inverse kinematics: every candidate for a target, and the one chosen.
+    Ik(ik::IkArgs),
+    /// One-shot commands to the arm through the servo driver and the safety gate.
+    Arm(arm::ArmArgs),
+    /// The built-in simulator: a simulated firmware device, rendered frames.
+    Sim(sim::SimArgs),
+}
+
+/// Runs a parsed command line, writing its normal output to `out`.
+pub fn run(cli: Cli, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
+    let load = || Config::load(&cli.config).map_err(CommandError::from);
+    match &cli.command {
+        None => {
+            use clap::CommandFactory;
+            write_out(out, &format!("{}\n", Cli::command().render_help()))?;
+            Ok(ExitCode::Ok)
+        }
+        Some(Command::Fk(args)) => fk::run(&load()?, args, out),
+        Some(Command::Ik(args)) => ik::run(&load()?, args, out),
+        Some(Command::Arm(args)) => arm::run(&load()?, args, out),
+        Some(Command::Sim(args)) => sim::run(&load()?, args, out),
+    }
+}
+
+pub(crate) fn write_out(out: &mut dyn Write, text: &str) -> Result<(), CommandError> {
+    out.write_all(text.as_bytes())
+        .map_err(|e| CommandError::new(ExitCode::Fault, format!("cannot write the output: {e}")))
+}
+
+/// Parses `"x,y,z"` millimetres.
+pub(crate) fn parse_point(text: &str) -> Result<[f64; 3], CommandError> {
+    let v = crate::joint::parse_numbers(text).map_err(CommandError::bad_input)?;
+    match v.as_slice() {
+        [x, y, z] => Ok([*x, *y, *z]),
+        _ => Err(CommandError::bad_input(format!(
+            "expected a point as x,y,z in millimetres, got {} numbers",
+            v.len()
+        ))),
+    }
+}

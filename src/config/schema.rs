@@ -1,0 +1,204 @@
+//! The typed shape of `config/visarm.toml`. Unknown keys are refused everywhere so that a typo
+//! never silently falls back to a default.
+
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// The whole rig.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    pub backend: Backend,
+    pub joints: Joints,
+    pub gripper: Gripper,
+    pub dh: Vec<DhRow>,
+    pub ik: IkSettings,
+    pub poses: Poses,
+    #[serde(default)]
+    pub corrections: Vec<Correction>,
+    pub safety: Safety,
+    pub serial: Serial,
+    pub camera: Camera,
+    pub board: Board,
+    pub colors: BTreeMap<String, ColorClass>,
+    pub bins: BTreeMap<String, [f64; 3]>,
+    pub motion: Motion,
+    pub sort: SortPolicy,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Backend {
+    Sim,
+    Serial,
+}
+
+/// The six servo channels by their joint names.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Joints {
+    pub base: JointConfig,
+    pub shoulder: JointConfig,
+    pub elbow: JointConfig,
+    pub wrist_pitch: JointConfig,
+    pub wrist_roll: JointConfig,
+    pub gripper: JointConfig,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointConfig {
+    pub channel: u8,
+    pub offset_deg: f64,
+    #[serde(default = "plus_one")]
+    pub direction: i8,
+    pub min_deg: f64,
+    pub max_deg: f64,
+}
+
+fn plus_one() -> i8 {
+    1
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Gripper {
+    pub open_deg: f64,
+    pub closed_deg: f64,
+    pub hold_deg: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct DhRow {
+    pub a_mm: f64,
+    pub alpha_deg: f64,
+    pub d_mm: f64,
+    pub theta_sign: i8,
+    pub theta_offset_deg: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct IkSettings {
+    pub pitch_min_deg: f64,
+    pub pitch_max_deg: f64,
+    pub pitch_step_deg: f64,
+    pub fk_tolerance_mm: f64,
+    pub wrist_roll_deg: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Poses {
+    pub home_deg: [f64; 5],
+    pub survey_deg: [f64; 5],
+}
+
+/// "Add `add_deg` to `joint` when the target's `axis` coordinate is below/above a threshold."
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Correction {
+    pub joint: String,
+    pub add_deg: f64,
+    pub axis: Axis,
+    pub below_mm: Option<f64>,
+    pub above_mm: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Axis {
+    X,
+    Y,
+    Z,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Safety {
+    pub max_step_deg: f64,
+    pub max_segment_ms: u64,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Serial {
+    pub port: String,
+    pub baud: u32,
+    pub boot_timeout_ms: u64,
+    pub step_ms: u64,
+    pub reply_margin_ms: u64,
+    pub rx_buffer_bytes: usize,
+    pub early_ready_ratio: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Camera {
+    pub width_px: u32,
+    pub height_px: u32,
+    pub fps: u32,
+    pub fx_px: f64,
+    pub fy_px: f64,
+    pub cx_px: f64,
+    pub cy_px: f64,
+    /// OpenCV order: k1, k2, p1, p2, k3.
+    pub distortion: [f64; 5],
+    pub mount: CameraMount,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraMount {
+    /// DH frame the bracket is fixed to (1..=5).
+    pub frame: usize,
+    pub translation_mm: [f64; 3],
+    pub rotation_rpy_deg: [f64; 3],
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Board {
+    pub squares_x: u32,
+    pub squares_y: u32,
+    pub square_mm: f64,
+    pub to_robot: BoardToRobot,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoardToRobot {
+    pub rotation: [[f64; 3]; 3],
+    pub translation_mm: [f64; 3],
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ColorClass {
+    pub hsv: Vec<HsvRange>,
+}
+
+/// One inclusive OpenCV HSV window (H 0..=179, S and V 0..=255).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct HsvRange {
+    pub h: [u8; 2],
+    pub s: [u8; 2],
+    pub v: [u8; 2],
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Motion {
+    pub pick_z_mm: f64,
+    pub approach_z_mm: f64,
+    pub transit_z_mm: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SortPolicy {
+    pub max_attempts: u32,
+    pub verify_grasp: bool,
+}

@@ -1,0 +1,348 @@
+//! Semantic checks that serde cannot express: ranges, orderings, cross-references and the
+//! structure the analytic IK relies on. Each problem names its key path and what is allowed.
+
+use super::schema::*;
+use crate::joint::Joint;
+
+/// Servo range of the original firmware; it clamps anything beyond silently.
+pub const FIRMWARE_LIMIT_DEG: f64 = 90.0;
+
+/// One thing wrong with a config, before it is located in the source.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Problem {
+    pub path: String,
+    pub message: String,
+}
+
+#[derive(Default)]
+struct Checker {
+    problems: Vec<Problem>,
+}
+
+impl Checker {
+    fn fail(&mut self, path: impl Into<String>, message: impl Into<String>) {
+        self.problems.push(Problem {
+            path: path.into(),
+            message: message.into(),
+        });
+    }
+
+    fn finite(&mut self, path: &str, value: f64) -> bool {
+        if value.is_finite() {
+            true
+        } else {
+            self.fail(path, format!("{value} is not a finite number"));
+            false
+        }
+    }
+
+    fn within(&mut self, path: &str, value: f64, lo: f64, hi: f64, unit: &str) {
+        if self.finite(path, value) && !(lo..=hi).contains(&value) {
+            self.fail(
+                path,
+                format!("{value} is outside the allowed range {lo}..{hi} {unit}"),
+            );
+        }
+    }
+
+    fn positive(&mut self, path: &str, value: f64, unit: &str) {
+        if self.finite(path, value) && value <= 0.0 {
+            self.fail(path, format!("{value} must be greater than 0 {unit}"));
+        }
+    }
+
+    fn non_negative(&mut self, path: &str, value: f64, unit: &str) {
+        if self.finite(path, value) && value < 0.0 {
+            self.fail(path, format!("{value} must not be negative (a length, {unit})"));
+        }
+    }
+
+    fn sign(&mut self, path: &str, value: i8) {
+        if value != 1 && value != -1 {
+            self.fail(path, format!("{value} is not allowed: use 1 or -1"));
+        }
+    }
+}
+
+/// All problems of a parsed config; empty when it is usable.
+pub fn validate(config: &Config) -> Vec<Problem> {
+    let mut c = Checker::default();
+    joints(&mut c, config);
+    gripper(&mut c, config);
+    dh(&mut c, &config.dh);
+    ik(&mut c, config);
+    poses(&mut c, config);
+    corrections(&mut c, &config.corrections);
+    safety_and_serial(&mut c, config);
+    camera(&mut c, &config.camera);
+    board(&mut c, &config.board);
+    colors(&mut c, config);
+    motion_and_sort(&mut c, config);
+    c.problems
+}
+
+fn joints(c: &mut Checker, config: &Config) {
+    let mut seen = [None::<Joint>; 6];
+    for joint in Joint::ALL {
+        let j = config.joints.get(joint);
+        let path = |key: &str| format!("joints.{}.{key}", joint.key());
+        match seen.get_mut(j.channel as usize) {
+            Some(slot @ None) => *slot = Some(joint),
+            Some(Some(other)) => c.fail(
+                path("channel"),
+                format!("channel {} is already used by joints.{other}", j.channel),
+            ),
+            None => c.fail(
+                path("channel"),
+                format!("{} is not a servo channel: use 0..5", j.channel),
+            ),
+        }
+        c.sign(&path("direction"), j.direction);
+        c.within(&path("offset_deg"), j.offset_deg, -45.0, 45.0, "deg");
+        c.within(&path("min_deg"), j.min_deg, -FIRMWARE_LIMIT_DEG, FIRMWARE_LIMIT_DEG, "deg (the servo's range)");
+        c.within(&path("max_deg"), j.max_deg, -FIRMWARE_LIMIT_DEG, FIRMWARE_LIMIT_DEG, "deg (the servo's range)");
+        if j.min_deg >= j.max_deg {
+            c.fail(
+                path("min_deg"),
+                format!("min_deg {} must be below max_deg {}", j.min_deg, j.max_deg),
+            );
+        }
+    }
+}
+
+fn joint_range(c: &mut Checker, config: &Config, joint: Joint, path: &str, value: f64) {
+    let j = config.joints.get(joint);
+    c.within(path, value, j.min_deg, j.max_deg, &format!("deg (joints.{joint} limits)"));
+}
+
+fn gripper(c: &mut Checker, config: &Config) {
+    let g = &config.gripper;
+    joint_range(c, config, Joint::Gripper, "gripper.open_deg", g.open_deg);
+    joint_range(c, config, Joint::Gripper, "gripper.closed_deg", g.closed_deg);
+    joint_range(c, config, Joint::Gripper, "gripper.hold_deg", g.hold_deg);
+}
+
+/// The analytic IK assumes a base joint about the vertical, a planar shoulder-elbow-pitch chain
+/// and a wrist roll along the approach: the alphas and zero lengths below pin that structure.
+fn dh(c: &mut Checker, rows: &[DhRow]) {
+    if rows.len() != 5 {
+        c.fail("dh", format!("{} rows given: the arm needs exactly 5 [[dh]] rows", rows.len()));
+        return;
+    }
+    const ALPHA_DEG: [f64; 5] = [90.0, 0.0, 0.0, 90.0, 0.0];
+    for (i, row) in rows.iter().enumerate() {
+        let p = |key: &str| format!("dh[{i}].{key}");
+        c.non_negative(&p("a_mm"), row.a_mm, "mm");
+        c.non_negative(&p("d_mm"), row.d_mm, "mm");
+        c.sign(&p("theta_sign"), row.theta_sign);
+        c.within(&p("theta_offset_deg"), row.theta_offset_deg, -180.0, 180.0, "deg");
+        if c.finite(&p("alpha_deg"), row.alpha_deg) && row.alpha_deg != ALPHA_DEG[i] {
+            c.fail(
+                p("alpha_deg"),
+                format!(
+                    "{} is not supported: this arm's row {} needs alpha_deg = {}",
+                    row.alpha_deg,
+                    i + 1,
+                    ALPHA_DEG[i]
+                ),
+            );
+        }
+    }
+    let must_be_zero = [
+        ("dh[0].a_mm", rows[0].a_mm),
+        ("dh[1].d_mm", rows[1].d_mm),
+        ("dh[2].d_mm", rows[2].d_mm),
+        ("dh[3].d_mm", rows[3].d_mm),
+        ("dh[4].a_mm", rows[4].a_mm),
+    ];
+    for (path, value) in must_be_zero {
+        if value != 0.0 {
+            c.fail(path, format!("{value} is not supported: the analytic IK needs 0 here"));
+        }
+    }
+    for (path, value) in [("dh[1].a_mm", rows[1].a_mm), ("dh[2].a_mm", rows[2].a_mm)] {
+        if value == 0.0 {
+            c.fail(path, "must be greater than 0 mm (upper arm and forearm lengths)");
+        }
+    }
+}
+
+fn ik(c: &mut Checker, config: &Config) {
+    let ik = &config.ik;
+    c.within("ik.pitch_min_deg", ik.pitch_min_deg, -90.0, 180.0, "deg");
+    c.within("ik.pitch_max_deg", ik.pitch_max_deg, -90.0, 180.0, "deg");
+    if ik.pitch_min_deg >= ik.pitch_max_deg {
+        c.fail("ik.pitch_min_deg", "must be below ik.pitch_max_deg");
+    }
+    c.within("ik.pitch_step_deg", ik.pitch_step_deg, 0.1, 30.0, "deg");
+    c.within("ik.fk_tolerance_mm", ik.fk_tolerance_mm, 0.001, 50.0, "mm");
+    joint_range(c, config, Joint::WristRoll, "ik.wrist_roll_deg", ik.wrist_roll_deg);
+}
+
+fn poses(c: &mut Checker, config: &Config) {
+    for (name, pose) in [("home_deg", &config.poses.home_deg), ("survey_deg", &config.poses.survey_deg)] {
+        for (i, joint) in Joint::ARM.into_iter().enumerate() {
+            joint_range(c, config, joint, &format!("poses.{name}[{i}]"), pose[i]);
+        }
+    }
+}
+
+fn corrections(c: &mut Checker, list: &[Correction]) {
+    for (i, corr) in list.iter().enumerate() {
+        let p = |key: &str| format!("corrections[{i}].{key}");
+        match Joint::from_key(&corr.joint) {
+            Some(Joint::Gripper) | None => c.fail(
+                p("joint"),
+                format!(
+                    "'{}' is not an arm joint: use base, shoulder, elbow, wrist_pitch or wrist_roll",
+                    corr.joint
+                ),
+            ),
+            Some(_) => {}
+        }
+        c.within(&p("add_deg"), corr.add_deg, -30.0, 30.0, "deg");
+        match (corr.below_mm, corr.above_mm) {
+            (Some(v), None) => {
+                c.finite(&p("below_mm"), v);
+            }
+            (None, Some(v)) => {
+                c.finite(&p("above_mm"), v);
+            }
+            _ => c.fail(p("below_mm"), "give exactly one of below_mm or above_mm"),
+        }
+    }
+}
+
+fn safety_and_serial(c: &mut Checker, config: &Config) {
+    let s = &config.safety;
+    c.within("safety.max_step_deg", s.max_step_deg, 1.0, 180.0, "deg");
+    let serial = &config.serial;
+    if serial.port.trim().is_empty() {
+        c.fail("serial.port", "must name a device such as /dev/ttyACM0");
+    }
+    if serial.baud == 0 {
+        c.fail("serial.baud", "must be greater than 0 (the original firmware uses 115200)");
+    }
+    if !(1..=1000).contains(&serial.step_ms) {
+        c.fail("serial.step_ms", format!("{} is outside 1..1000 ms", serial.step_ms));
+    }
+    // One SET of a single degree on one channel still takes 6 steps: a segment must fit that.
+    let min_segment = 7 * serial.step_ms;
+    if s.max_segment_ms < min_segment {
+        c.fail(
+            "safety.max_segment_ms",
+            format!(
+                "{} ms is shorter than the shortest SET ({min_segment} ms at {} ms per step)",
+                s.max_segment_ms, serial.step_ms
+            ),
+        );
+    }
+    // "SET -90 -90 -90 -90 -90 -90\n" is 28 bytes: the buffer must hold at least one command.
+    if serial.rx_buffer_bytes < 32 {
+        c.fail(
+            "serial.rx_buffer_bytes",
+            format!("{} bytes cannot hold one SET line: use at least 32", serial.rx_buffer_bytes),
+        );
+    }
+    if !(serial.early_ready_ratio > 0.0 && serial.early_ready_ratio < 1.0) {
+        c.fail(
+            "serial.early_ready_ratio",
+            format!("{} must lie strictly between 0 and 1", serial.early_ready_ratio),
+        );
+    }
+}
+
+fn camera(c: &mut Checker, cam: &Camera) {
+    if cam.width_px == 0 || cam.height_px == 0 {
+        c.fail("camera.width_px", "the image size must be greater than 0 px");
+    }
+    if !(1..=240).contains(&cam.fps) {
+        c.fail("camera.fps", format!("{} is outside 1..240 frames per second", cam.fps));
+    }
+    c.positive("camera.fx_px", cam.fx_px, "px");
+    c.positive("camera.fy_px", cam.fy_px, "px");
+    c.within("camera.cx_px", cam.cx_px, 0.0, f64::from(cam.width_px), "px (inside the image)");
+    c.within("camera.cy_px", cam.cy_px, 0.0, f64::from(cam.height_px), "px (inside the image)");
+    for (i, k) in cam.distortion.iter().enumerate() {
+        c.within(&format!("camera.distortion[{i}]"), *k, -10.0, 10.0, "");
+    }
+    if !(1..=5).contains(&cam.mount.frame) {
+        c.fail("camera.mount.frame", format!("{} is not a DH frame: use 1..5", cam.mount.frame));
+    }
+    for (i, v) in cam.mount.translation_mm.iter().enumerate() {
+        c.within(&format!("camera.mount.translation_mm[{i}]"), *v, -500.0, 500.0, "mm");
+    }
+    for (i, v) in cam.mount.rotation_rpy_deg.iter().enumerate() {
+        c.within(&format!("camera.mount.rotation_rpy_deg[{i}]"), *v, -360.0, 360.0, "deg");
+    }
+}
+
+fn board(c: &mut Checker, b: &Board) {
+    for (key, n) in [("board.squares_x", b.squares_x), ("board.squares_y", b.squares_y)] {
+        if !(3..=40).contains(&n) {
+            c.fail(key, format!("{n} is outside 3..40 squares"));
+        }
+    }
+    c.positive("board.square_mm", b.square_mm, "mm");
+    let r = nalgebra::Matrix3::from_fn(|i, j| b.to_robot.rotation[i][j]);
+    let orthonormal = (r * r.transpose() - nalgebra::Matrix3::identity()).abs().max() < 1e-6;
+    if !r.iter().all(|v| v.is_finite()) || !orthonormal || (r.determinant() - 1.0).abs() > 1e-6 {
+        c.fail(
+            "board.to_robot.rotation",
+            "must be a proper rotation matrix (orthonormal rows, determinant +1)",
+        );
+    }
+    for (i, v) in b.to_robot.translation_mm.iter().enumerate() {
+        c.within(&format!("board.to_robot.translation_mm[{i}]"), *v, -2000.0, 2000.0, "mm");
+    }
+}
+
+fn colors(c: &mut Checker, config: &Config) {
+    if config.colors.is_empty() {
+        c.fail("colors", "define at least one colour class, e.g. [colors.red]");
+    }
+    for (name, class) in &config.colors {
+        if !(1..=4).contains(&class.hsv.len()) {
+            c.fail(format!("colors.{name}.hsv"), "give 1 to 4 HSV ranges");
+        }
+        for (i, r) in class.hsv.iter().enumerate() {
+            let p = format!("colors.{name}.hsv[{i}]");
+            if r.h[1] > 179 {
+                c.fail(format!("{p}.h"), format!("hue {} is above 179 (OpenCV hue runs 0..179)", r.h[1]));
+            }
+            for (ch, [lo, hi]) in [("h", r.h), ("s", r.s), ("v", r.v)] {
+                if lo > hi {
+                    c.fail(format!("{p}.{ch}"), format!("[{lo}, {hi}]: the low end must not exceed the high end"));
+                }
+            }
+        }
+        if !config.bins.contains_key(name) {
+            c.fail(
+                format!("colors.{name}"),
+                format!("colour '{name}' has no bin: add `{name} = [x_mm, y_mm, z_mm]` under [bins]"),
+            );
+        }
+    }
+    for (name, pos) in &config.bins {
+        if !config.colors.contains_key(name) {
+            c.fail(format!("bins.{name}"), format!("bin '{name}' has no colour class [colors.{name}]"));
+        }
+        for (i, v) in pos.iter().enumerate() {
+            c.within(&format!("bins.{name}[{i}]"), *v, -1000.0, 1000.0, "mm");
+        }
+    }
+}
+
+fn motion_and_sort(c: &mut Checker, config: &Config) {
+    let m = &config.motion;
+    c.positive("motion.pick_z_mm", m.pick_z_mm, "mm");
+    if m.approach_z_mm <= m.pick_z_mm {
+        c.fail("motion.approach_z_mm", format!("{} must be above pick_z_mm {}", m.approach_z_mm, m.pick_z_mm));
+    }
+    if m.transit_z_mm < m.approach_z_mm {
+        c.fail("motion.transit_z_mm", format!("{} must not be below approach_z_mm {}", m.transit_z_mm, m.approach_z_mm));
+    }
+    if !(1..=20).contains(&config.sort.max_attempts) {
+        c.fail("sort.max_attempts", format!("{} is outside 1..20", config.sort.max_attempts));
+    }
+}

@@ -1,0 +1,10 @@
+//! Kinematics of the arm: DH forward kinematics, analytic IK candidates checked by FK, and the
+//! position-dependent corrections from the config.
+
+mod corrections;
+mod fk;
+mod ik;
+
+pub use corrections::apply_corrections;
+pub use fk::{DhChain, ToolPose, wrap_deg};
+pub use ik::{Arm, BaseBranch, Branch, ElbowBranch, IkCandidate, IkSolution, Rejection};

@@ -1,0 +1,10 @@
+//! Visarm: operator console for a low-cost, vision-guided, colour-sorting robot arm.
+//!
+//! The library holds every pure core (config, kinematics, protocol, simulator) so that the
+//! console, the one-shot CLI commands and the tests all drive the same code.
+
+pub mod cli;
+pub mod config;
+pub mod exit;
+pub mod joint;
+pub mod kinematics;
