@@ -48,6 +48,51 @@ pub fn locate(source: &str, path: &str) -> Option<Position> {
     best.map(|span| position_of(source, span.start))
 }
 
+/// The key path (`joints.elbow.offset_deg`, `dh[1].a_mm`) of the deepest key or value whose
+/// text contains byte `offset`; empty when it lies outside every key.
+pub fn path_at(source: &str, offset: usize) -> String {
+    let Ok(doc) = Document::parse(source) else {
+        return String::new();
+    };
+    let mut best = Vec::new();
+    let mut path = Vec::new();
+    walk(doc.as_item(), offset, &mut path, &mut best);
+    best.join(".").replace(".[", "[")
+}
+
+fn contains(span: Option<std::ops::Range<usize>>, offset: usize) -> bool {
+    span.is_some_and(|s| s.start <= offset && offset < s.end.max(s.start + 1))
+}
+
+fn walk(item: &Item, offset: usize, path: &mut Vec<String>, best: &mut Vec<String>) {
+    let mut visit = |part: String, child: &Item, hit: bool, path: &mut Vec<String>| {
+        path.push(part);
+        if (hit || contains(child.span(), offset)) && path.len() > best.len() {
+            *best = path.clone();
+        }
+        walk(child, offset, path, best);
+        path.pop();
+    };
+    if let Some(table) = item.as_table_like() {
+        for (key, child) in table.iter() {
+            let hit = table
+                .get_key_value(key)
+                .is_some_and(|(k, _)| contains(k.span(), offset));
+            visit(key.to_string(), child, hit, path);
+        }
+    } else if let Some(array) = item.as_array_of_tables() {
+        for (i, t) in array.iter().enumerate() {
+            let child = Item::Table(t.clone());
+            visit(format!("[{i}]"), &child, false, path);
+        }
+    } else if let Some(array) = item.as_array() {
+        for (i, v) in array.iter().enumerate() {
+            let child = Item::Value(v.clone());
+            visit(format!("[{i}]"), &child, false, path);
+        }
+    }
+}
+
 pub(super) enum Segment<'a> {
     Key(&'a str),
     Index(usize),
@@ -73,13 +118,37 @@ pub(super) fn segments(path: &str) -> Vec<Segment<'_>> {
 mod tests {
     use super::*;
 
-    const SRC: &str = "backend = \"sim\"\n[joints.base]\nmin_deg = -80.0\n\n[[dh]]\na_mm = 1\n[[dh]]\na_mm = 2\n";
+    const SRC: &str =
+        "backend = \"sim\"\n[joints.base]\nmin_deg = -80.0\n\n[[dh]]\na_mm = 1\n[[dh]]\na_mm = 2\n";
 
     #[test]
     fn finds_nested_keys_and_array_items() {
-        assert_eq!(locate(SRC, "backend"), Some(Position { line: 1, column: 11 }));
-        assert_eq!(locate(SRC, "joints.base.min_deg"), Some(Position { line: 3, column: 11 }));
-        assert_eq!(locate(SRC, "dh[1].a_mm"), Some(Position { line: 8, column: 8 }));
+        assert_eq!(
+            locate(SRC, "backend"),
+            Some(Position {
+                line: 1,
+                column: 11
+            })
+        );
+        assert_eq!(
+            locate(SRC, "joints.base.min_deg"),
+            Some(Position {
+                line: 3,
+                column: 11
+            })
+        );
+        assert_eq!(
+            locate(SRC, "dh[1].a_mm"),
+            Some(Position { line: 8, column: 8 })
+        );
+    }
+
+    #[test]
+    fn path_at_names_the_key_under_an_offset() {
+        let offset = SRC.find("-80.0").unwrap();
+        assert_eq!(path_at(SRC, offset), "joints.base.min_deg");
+        let offset = SRC.rfind("a_mm").unwrap();
+        assert_eq!(path_at(SRC, offset), "dh[1].a_mm");
     }
 
     #[test]

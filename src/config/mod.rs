@@ -5,7 +5,7 @@ mod locate;
 mod schema;
 mod validate;
 
-pub use locate::{Position, locate, position_of};
+pub use locate::{Position, locate, path_at, position_of};
 pub use schema::*;
 pub use validate::{FIRMWARE_LIMIT_DEG, Problem, validate};
 
@@ -86,7 +86,10 @@ impl Config {
             issues: vec![ConfigIssue {
                 file: file.to_path_buf(),
                 position: e.span().map(|s| position_of(source, s.start)),
-                key: String::new(),
+                key: e
+                    .span()
+                    .map(|s| path_at(source, s.start))
+                    .unwrap_or_default(),
                 message: e.message().trim().to_string(),
             }],
         })?;

@@ -2,7 +2,9 @@
 
 use crate::config::DhRow;
 use crate::joint::ArmJointsDeg;
-use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{
+    Isometry3, IsometryMatrix3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3,
+};
 
 /// The DH chain of the five arm joints.
 #[derive(Debug, Clone, PartialEq)]
@@ -33,20 +35,19 @@ impl DhChain {
     }
 
     /// `T_i = Rz(theta) Tz(d) Tx(a) Rx(alpha)` for one row.
-    pub fn link(&self, i: usize, q_deg: f64) -> Isometry3<f64> {
+    pub fn link(&self, i: usize, q_deg: f64) -> IsometryMatrix3<f64> {
         let row = &self.rows[i];
         let (st, ct) = self.theta_rad(i, q_deg).sin_cos();
         let (sa, ca) = row.alpha_deg.to_radians().sin_cos();
         let rotation = Matrix3::new(ct, -st * ca, st * sa, st, ct * ca, -ct * sa, 0.0, sa, ca);
         let translation = Translation3::new(row.a_mm * ct, row.a_mm * st, row.d_mm);
-        let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rotation));
-        Isometry3::from_parts(translation, rotation)
+        IsometryMatrix3::from_parts(translation, Rotation3::from_matrix_unchecked(rotation))
     }
 
-    /// Base-to-frame transforms of frames 1..=5 (index 0 is frame 1).
-    pub fn frames(&self, q_deg: &ArmJointsDeg) -> [Isometry3<f64>; 5] {
-        let mut out = [Isometry3::identity(); 5];
-        let mut acc = Isometry3::identity();
+    /// Base-to-frame transforms of frames 1..=5 as rotation matrices (index 0 is frame 1).
+    pub fn frame_matrices(&self, q_deg: &ArmJointsDeg) -> [IsometryMatrix3<f64>; 5] {
+        let mut out = [IsometryMatrix3::identity(); 5];
+        let mut acc = IsometryMatrix3::identity();
         for (i, q) in q_deg.iter().enumerate() {
             acc *= self.link(i, *q);
             out[i] = acc;
@@ -54,9 +55,27 @@ impl DhChain {
         out
     }
 
+    /// Base-to-frame transforms of frames 1..=5 (index 0 is frame 1).
+    pub fn frames(&self, q_deg: &ArmJointsDeg) -> [Isometry3<f64>; 5] {
+        self.frame_matrices(q_deg).map(|t| {
+            Isometry3::from_parts(
+                t.translation,
+                UnitQuaternion::from_rotation_matrix(&t.rotation),
+            )
+        })
+    }
+
     /// The tool point (origin of frame 5) and its approach axis.
+    ///
+    /// ```
+    /// use visarm::{config::Config, kinematics::Arm};
+    /// let config = Config::load("config/visarm.toml".as_ref()).unwrap();
+    /// let tool = Arm::from_config(&config).chain.tool(&[0.0; 5]);
+    /// // Arm straight up: the grasp point is 467 mm above the base, 25 mm behind its axis.
+    /// assert!((tool.position_mm.z - 467.0).abs() < 1e-9 && (tool.position_mm.x + 25.0).abs() < 1e-9);
+    /// ```
     pub fn tool(&self, q_deg: &ArmJointsDeg) -> ToolPose {
-        let t = self.frames(q_deg)[4];
+        let t = self.frame_matrices(q_deg)[4];
         ToolPose {
             position_mm: (t * Point3::origin()).coords,
             approach: t * Vector3::z(),

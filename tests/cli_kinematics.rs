@@ -1,0 +1,134 @@
+//! The `fk` and `ik` commands' output contracts and exit codes.
+
+use serde_json::Value;
+use std::process::{Command, Output};
+
+fn visarm(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_visarm"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn json(out: &Output) -> Value {
+    serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&out.stdout)))
+}
+
+#[test]
+fn fk_json_gives_position_and_approach() {
+    let out = visarm(&["fk", "--joints", "-6,29,77,90,-10", "--json"]);
+    assert_eq!(out.status.code(), Some(0));
+    let v = json(&out);
+    let p: Vec<f64> = serde_json::from_value(v["position_mm"].clone()).unwrap();
+    let a: Vec<f64> = serde_json::from_value(v["approach"].clone()).unwrap();
+    let want = [134.72, -14.16, 166.73];
+    assert!(
+        p.iter().zip(want).all(|(x, w)| (x - w).abs() < 0.01),
+        "{p:?}"
+    );
+    assert!((a.iter().map(|x| x * x).sum::<f64>() - 1.0).abs() < 1e-9);
+}
+
+#[test]
+fn fk_with_four_joints_uses_the_configured_wrist_roll() {
+    let four = json(&visarm(&["fk", "--joints", "10,20,30,40", "--json"]));
+    let five = json(&visarm(&["fk", "--joints", "10,20,30,40,-10", "--json"]));
+    assert_eq!(four, five);
+}
+
+#[test]
+fn ik_json_follows_the_contract() {
+    let out = visarm(&["ik", "--target", "250,0,50", "--json"]);
+    assert_eq!(out.status.code(), Some(0));
+    let v = json(&out);
+    assert_eq!(v["target_mm"], serde_json::json!([250.0, 0.0, 50.0]));
+    let candidates = v["candidates"].as_array().unwrap();
+    let chosen = &candidates[v["chosen"].as_u64().unwrap() as usize];
+    assert_eq!(chosen["rejected"], Value::Null);
+    assert_eq!(chosen["within_limits"], Value::Bool(true));
+    assert!(chosen["fk_error_mm"].as_f64().unwrap() < 0.5);
+    assert_eq!(chosen["joints_deg"].as_array().unwrap().len(), 5);
+    assert!(chosen["branch"].as_str().unwrap().contains("elbow"));
+    for c in candidates {
+        for key in [
+            "joints_deg",
+            "pitch_deg",
+            "branch",
+            "fk_error_mm",
+            "within_limits",
+            "rejected",
+        ] {
+            assert!(c.get(key).is_some(), "{key} missing in {c}");
+        }
+    }
+    // The chosen joints really reach the target.
+    let q: Vec<String> = chosen["joints_deg"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.to_string())
+        .collect();
+    let fk = json(&visarm(&["fk", "--joints", &q.join(","), "--json"]));
+    let p: Vec<f64> = serde_json::from_value(fk["position_mm"].clone()).unwrap();
+    assert!(
+        (p[0] - 250.0).abs() < 0.5 && p[1].abs() < 0.5 && (p[2] - 50.0).abs() < 0.5,
+        "{p:?}"
+    );
+}
+
+#[test]
+fn ik_unreachable_exits_3_with_chosen_null() {
+    let out = visarm(&["ik", "--target", "600,0,50", "--json"]);
+    assert_eq!(out.status.code(), Some(3));
+    assert_eq!(json(&out)["chosen"], Value::Null);
+    let text = visarm(&["ik", "--target", "600,0,50"]);
+    assert_eq!(text.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&text.stdout).contains("unreachable"));
+}
+
+#[test]
+fn ik_with_a_given_pitch_keeps_it() {
+    let v = json(&visarm(&[
+        "ik",
+        "--target",
+        "200,50,60",
+        "--pitch",
+        "80",
+        "--json",
+    ]));
+    let chosen = &v["candidates"][v["chosen"].as_u64().unwrap() as usize];
+    assert_eq!(chosen["pitch_deg"].as_f64(), Some(80.0));
+}
+
+#[test]
+fn bad_input_exits_2_with_a_reason() {
+    for args in [
+        &["fk", "--joints", "1,2,3"][..],
+        &["fk", "--joints", "1,2,x,4"],
+        &["ik", "--target", "1,2"],
+        &["ik", "--target", "250,0,50", "--pitch", "NaN"],
+        &[
+            "--config",
+            "tests/configs/broken/syntax.toml",
+            "fk",
+            "--joints",
+            "0,0,0,0",
+        ],
+    ] {
+        let out = visarm(args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.starts_with("visarm: ") && err.len() > 20,
+            "{args:?}: {err}"
+        );
+    }
+}
+
+#[test]
+fn no_subcommand_prints_help() {
+    let out = visarm(&[]);
+    assert_eq!(out.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("Usage: visarm"));
+}
