@@ -8,3 +8,5 @@ pub mod config;
 pub mod exit;
 pub mod joint;
 pub mod kinematics;
+pub mod servo;
+pub mod sim;

@@ -127,6 +127,12 @@ pub struct Serial {
     pub port: String,
     pub baud: u32,
     pub boot_timeout_ms: u64,
+    /// Time from a reset to the sketch starting (the Uno's bootloader).
+    pub bootloader_ms: u64,
+    /// Time from the sketch starting (all channels to 0) to its `READY` banner.
+    pub boot_banner_ms: u64,
+    /// Pause between closing and reopening the port on a reconnect.
+    pub reopen_pause_ms: u64,
     pub step_ms: u64,
     pub reply_margin_ms: u64,
     pub rx_buffer_bytes: usize,

@@ -226,16 +226,30 @@ fn safety_and_serial(c: &mut Checker, config: &Config) {
     if !(1..=1000).contains(&serial.step_ms) {
         c.fail("serial.step_ms", format!("{} is outside 1..1000 ms", serial.step_ms));
     }
-    // One SET of a single degree on one channel still takes 6 steps: a segment must fit that.
-    let min_segment = 7 * serial.step_ms;
+    // The gate splits long moves down to 1 degree on every channel if it must: that SET takes
+    // (1 + 1) steps on each of the six channels, so a segment must fit 12 steps.
+    let min_segment = 12 * serial.step_ms;
     if s.max_segment_ms < min_segment {
         c.fail(
             "safety.max_segment_ms",
             format!(
-                "{} ms is shorter than the shortest SET ({min_segment} ms at {} ms per step)",
+                "{} ms is shorter than a 1-degree SET on all six channels ({min_segment} ms at {} ms per step)",
                 s.max_segment_ms, serial.step_ms
             ),
         );
+    }
+    if serial.boot_timeout_ms < serial.bootloader_ms + serial.boot_banner_ms {
+        c.fail(
+            "serial.boot_timeout_ms",
+            format!(
+                "{} ms is shorter than the boot itself (bootloader_ms + boot_banner_ms = {} ms)",
+                serial.boot_timeout_ms,
+                serial.bootloader_ms + serial.boot_banner_ms
+            ),
+        );
+    }
+    if serial.reply_margin_ms == 0 {
+        c.fail("serial.reply_margin_ms", "must be greater than 0 ms (replies take time to arrive)");
     }
     // "SET -90 -90 -90 -90 -90 -90\n" is 28 bytes: the buffer must hold at least one command.
     if serial.rx_buffer_bytes < 32 {

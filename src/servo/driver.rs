@@ -1,0 +1,615 @@
+//! The servo bus: one request at a time to the original firmware over a [`Transport`].
+//!
+//! - Connect waits for the boot banner (the Uno resets when the port opens), falls back to `GET`
+//!   if none comes, and syncs the pose with `GET`. Nothing moves on connect.
+//! - [`ServoBus::move_to`] sends a gate [`Plan`] one segment at a time: echo, `COUNT=6`, `READY`
+//!   no sooner than the motion allows, then a `GET` read-back that must show the segment.
+//! - A reset (early or out-of-place `READY`, angles reading 0 that were not commanded), a
+//!   time-out or any device error halts the bus: the pose is unknown and nothing more is sent
+//!   until [`ServoBus::resume`] reads it back.
+//! - [`StopHandle::request_stop`] (from any thread) takes effect between segments.
+
+use super::codec::{CHANNELS, LineFramer, ServoDeg, encode_get, encode_set, parse_line};
+use super::gate::Plan;
+use super::protocol::{Exchange, Failure, Step};
+use super::timing::TimingModel;
+use super::transport::{Transport, TransportError};
+use crate::config::{Config, FIRMWARE_LIMIT_DEG};
+use std::fmt;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// The numbers the driver needs, from the config.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BusSettings {
+    pub timing: TimingModel,
+    /// How long to wait for the boot banner after opening the port, device ms.
+    pub boot_timeout_ms: u64,
+    /// The firmware's receive buffer: no request may be longer, bytes.
+    pub rx_buffer_bytes: usize,
+    pub limit_deg: i32,
+}
+
+impl BusSettings {
+    pub fn from_config(config: &Config) -> Self {
+        BusSettings {
+            timing: TimingModel::from_config(&config.serial),
+            boot_timeout_ms: config.serial.boot_timeout_ms,
+            rx_buffer_bytes: config.serial.rx_buffer_bytes,
+            limit_deg: FIRMWARE_LIMIT_DEG as i32,
+        }
+    }
+
+    /// For a simulated device running at `--time-scale F`.
+    pub fn with_time_scale(mut self, time_scale: f64) -> Self {
+        self.timing = self.timing.with_time_scale(time_scale);
+        self
+    }
+
+    /// How long connect waits for the banner, host ms (never shorter than the reply margin).
+    fn boot_wait_ms(&self) -> u64 {
+        self.timing.host_ms(self.boot_timeout_ms).max(self.timing.margin_ms)
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum BusState {
+    /// Synced: the pose is what the firmware last reported.
+    Ready { pose: ServoDeg },
+    /// Nothing is sent until [`ServoBus::resume`] (or a reconnect).
+    Halted { reason: String },
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum BusError {
+    TimedOut(String),
+    /// The controller reset: the pose is unknown.
+    Reset(String),
+    /// The firmware refused a request or answered something wrong.
+    Device(String),
+    /// A halted bus refuses to send.
+    Halted(String),
+    /// The plan was made for another pose than the current one.
+    StalePlan { plan_from: ServoDeg, pose: ServoDeg },
+    /// A request longer than the firmware's receive buffer.
+    TooLong { bytes: usize, buffer_bytes: usize },
+    Io(String),
+}
+
+impl BusError {
+    fn from_failure(f: Failure) -> BusError {
+        match f {
+            Failure::TimedOut { .. } => BusError::TimedOut(f.to_string()),
+            Failure::ResetSuspected(_) => BusError::Reset(f.to_string()),
+            _ => BusError::Device(f.to_string()),
+        }
+    }
+}
+
+impl fmt::Display for BusError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            BusError::TimedOut(m) => write!(f, "{m}: check that the arm is powered and the port is right"),
+            BusError::Reset(m) => write!(f, "{m}; the pose is unknown and nothing more is sent until the bus is resumed"),
+            BusError::Device(m) => write!(f, "{m}"),
+            BusError::Halted(r) => write!(f, "the servo bus is halted ({r}): resume it first"),
+            BusError::StalePlan { plan_from, pose } => {
+                write!(f, "the plan starts from {plan_from:?} but the arm is at {pose:?}: plan again")
+            }
+            BusError::TooLong { bytes, buffer_bytes } => write!(
+                f,
+                "a {bytes}-byte request does not fit the firmware's {buffer_bytes}-byte receive buffer"
+            ),
+            BusError::Io(m) => write!(f, "{m}"),
+        }
+    }
+}
+
+impl std::error::Error for BusError {}
+
+impl From<TransportError> for BusError {
+    fn from(e: TransportError) -> Self {
+        BusError::Io(e.to_string())
+    }
+}
+
+/// Requests a stop from any thread; it takes effect before the next segment.
+#[derive(Debug, Clone, Default)]
+pub struct StopHandle(Arc<AtomicBool>);
+
+impl StopHandle {
+    pub fn request_stop(&self) {
+        self.0.store(true, Ordering::SeqCst);
+    }
+
+    pub fn is_requested(&self) -> bool {
+        self.0.load(Ordering::SeqCst)
+    }
+
+    fn take(&self) -> bool {
+        self.0.swap(false, Ordering::SeqCst)
+    }
+}
+
+/// What a move did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MoveReport {
+    /// Every `SET` line written, in order.
+    pub sent: Vec<String>,
+    /// The whole plan ran.
+    pub completed: bool,
+    /// A stop request ended it early, between segments.
+    pub stopped: bool,
+    /// The pose read back at the end.
+    pub pose: ServoDeg,
+    /// The plan's worst case from a stop request to standstill, ms (real time).
+    pub worst_stop_latency_ms: u64,
+}
+
+/// The driver of one firmware on one transport. `Send`, no global state.
+pub struct ServoBus<T: Transport> {
+    transport: T,
+    settings: BusSettings,
+    framer: LineFramer,
+    state: BusState,
+    last_angles: Option<[f64; CHANNELS]>,
+    stop: StopHandle,
+    banner_seen: bool,
+}
+
+impl<T: Transport> ServoBus<T> {
+    /// A bus over a just-opened transport, not yet synced.
+    pub fn new(transport: T, settings: BusSettings) -> Self {
+        ServoBus {
+            transport,
+            framer: LineFramer::new(settings.rx_buffer_bytes.max(256)),
+            settings,
+            state: BusState::Halted { reason: "not connected yet".to_string() },
+            last_angles: None,
+            stop: StopHandle::default(),
+            banner_seen: false,
+        }
+    }
+
+    /// [`ServoBus::new`] then [`ServoBus::connect`].
+    pub fn open(transport: T, settings: BusSettings) -> Result<Self, BusError> {
+        let mut bus = ServoBus::new(transport, settings);
+        bus.connect()?;
+        Ok(bus)
+    }
+
+    /// Waits for the boot banner (or falls back to `GET` when none comes), then syncs the pose
+    /// with `GET`. Sends nothing else: nothing moves.
+    pub fn connect(&mut self) -> Result<ServoDeg, BusError> {
+        self.framer.clear();
+        let deadline = self.transport.now_ms() + self.settings.boot_wait_ms();
+        self.banner_seen = false;
+        while !self.banner_seen {
+            let bytes = self.transport.read(deadline).map_err(|e| self.halt_with(e.into()))?;
+            if bytes.is_empty() {
+                break; // no banner: the board did not reset on open, or it is silent
+            }
+            self.banner_seen = self.framer.push(&bytes).iter().any(|l| l == "READY");
+        }
+        self.sync()
+    }
+
+    /// Closes and reopens the port (resetting the Uno), then connects again.
+    pub fn reconnect(&mut self) -> Result<ServoDeg, BusError> {
+        self.state = BusState::Halted { reason: "reconnecting".to_string() };
+        self.transport.reopen().map_err(|e| self.halt_with(e.into()))?;
+        self.connect()
+    }
+
+    /// Leaves the halted state after the operator has looked: drains stale input, reads the
+    /// pose back with `GET`.
+    pub fn resume(&mut self) -> Result<ServoDeg, BusError> {
+        let quiet_ms = self.settings.timing.margin_ms / 4;
+        loop {
+            let deadline = self.transport.now_ms() + quiet_ms;
+            if self.transport.read(deadline).map_err(|e| self.halt_with(e.into()))?.is_empty() {
+                break;
+            }
+        }
+        self.framer.clear();
+        self.sync()
+    }
+
+    /// Whether connect saw the boot banner (false: it fell back to `GET`).
+    pub fn banner_seen(&self) -> bool {
+        self.banner_seen
+    }
+
+    pub fn state(&self) -> &BusState {
+        &self.state
+    }
+
+    /// The pose, when known.
+    pub fn pose(&self) -> Option<ServoDeg> {
+        match self.state {
+            BusState::Ready { pose } => Some(pose),
+            BusState::Halted { .. } => None,
+        }
+    }
+
+    /// The last `ANGLES` as printed (one decimal), when known.
+    pub fn last_angles(&self) -> Option<[f64; CHANNELS]> {
+        self.pose().and(self.last_angles)
+    }
+
+    /// A handle to request a stop from another thread.
+    pub fn stop_handle(&self) -> StopHandle {
+        self.stop.clone()
+    }
+
+    pub fn request_stop(&self) {
+        self.stop.request_stop();
+    }
+
+    pub fn settings(&self) -> &BusSettings {
+        &self.settings
+    }
+
+    pub fn transport(&self) -> &T {
+        &self.transport
+    }
+
+    pub fn transport_mut(&mut self) -> &mut T {
+        &mut self.transport
+    }
+
+    /// Reads the angles with `GET` (refused while halted).
+    pub fn get(&mut self) -> Result<[f64; CHANNELS], BusError> {
+        self.ensure_ready()?;
+        let angles = self.get_angles().map_err(|e| self.halt_with(e))?;
+        self.state = BusState::Ready { pose: round_pose(&angles) };
+        Ok(angles)
+    }
+
+    /// Runs a gate plan from the current pose, one segment at a time, stopping between segments
+    /// if a stop was requested (the request is consumed).
+    pub fn move_to(&mut self, plan: &Plan) -> Result<MoveReport, BusError> {
+        let pose = self.ensure_ready()?;
+        if plan.from() != pose {
+            return Err(BusError::StalePlan { plan_from: plan.from(), pose });
+        }
+        let mut report = MoveReport {
+            sent: Vec::new(),
+            completed: false,
+            stopped: false,
+            pose,
+            worst_stop_latency_ms: plan.worst_stop_latency_ms(),
+        };
+        let mut from = pose;
+        for segment in plan.segments() {
+            if self.stop.take() {
+                report.stopped = true;
+                return Ok(report);
+            }
+            let bytes = encode_set(segment);
+            self.check_fits(&bytes)?;
+            let target = segment.servo_deg();
+            let motion_ms = self.settings.timing.set_motion_ms(&from, &target, self.settings.limit_deg);
+            report.sent.push(segment.line());
+            let sent_at = self.transport.now_ms();
+            self.transport.write(&bytes).map_err(|e| self.halt_with(e.into()))?;
+            let mut exchange = Exchange::set(segment, sent_at, motion_ms, &self.settings.timing);
+            match self.run(&mut exchange) {
+                Ok(Step::SetDone { .. }) => {}
+                Ok(other) => {
+                    return Err(self.halt_with(BusError::Device(format!("unexpected outcome {other:?}"))));
+                }
+                Err(e) => return Err(self.halt_with(e)),
+            }
+            let angles = self.get_angles().map_err(|e| self.halt_with(e))?;
+            let read = round_pose(&angles);
+            if read != target {
+                let zeroed = (0..CHANNELS).any(|i| read[i] == 0 && target[i] != 0);
+                let e = if zeroed && read.iter().all(|&a| a == 0) {
+                    BusError::Reset(format!(
+                        "controller reset: after '{}' the angles read back {} (all 0): the board rebooted mid-move",
+                        segment.line(),
+                        fmt_angles(&angles)
+                    ))
+                } else {
+                    BusError::Device(format!(
+                        "read-back mismatch after '{}': the firmware reports {}",
+                        segment.line(),
+                        fmt_angles(&angles)
+                    ))
+                };
+                return Err(self.halt_with(e));
+            }
+            self.state = BusState::Ready { pose: read };
+            report.pose = read;
+            from = read;
+        }
+        report.completed = true;
+        Ok(report)
+    }
+
+    fn ensure_ready(&self) -> Result<ServoDeg, BusError> {
+        match &self.state {
+            BusState::Ready { pose } => Ok(*pose),
+            BusState::Halted { reason } => Err(BusError::Halted(reason.clone())),
+        }
+    }
+
+    fn check_fits(&self, bytes: &[u8]) -> Result<(), BusError> {
+        if bytes.len() > self.settings.rx_buffer_bytes {
+            return Err(BusError::TooLong { bytes: bytes.len(), buffer_bytes: self.settings.rx_buffer_bytes });
+        }
+        Ok(())
+    }
+
+    /// `GET` to sync the pose; a `READY` before its echo is a late banner (the `GET` may have
+    /// been swallowed by the bootloader), so it is asked once more.
+    fn sync(&mut self) -> Result<ServoDeg, BusError> {
+        let mut retried = false;
+        loop {
+            match self.get_angles() {
+                Ok(angles) => {
+                    let pose = round_pose(&angles);
+                    self.state = BusState::Ready { pose };
+                    return Ok(pose);
+                }
+                Err(BusError::Reset(_)) if !retried => {
+                    retried = true;
+                    self.banner_seen = true;
+                }
+                Err(e) => return Err(self.halt_with(e)),
+            }
+        }
+    }
+
+    fn get_angles(&mut self) -> Result<[f64; CHANNELS], BusError> {
+        let bytes = encode_get();
+        self.check_fits(&bytes)?;
+        let sent_at = self.transport.now_ms();
+        self.transport.write(&bytes)?;
+        let mut exchange = Exchange::get(sent_at, &self.settings.timing);
+        match self.run(&mut exchange)? {
+            Step::Angles(a) => {
+                self.last_angles = Some(a);
+                Ok(a)
+            }
+            other => Err(BusError::Device(format!("unexpected outcome {other:?}"))),
+        }
+    }
+
+    /// Reads until the exchange completes, fails or times out.
+    fn run(&mut self, exchange: &mut Exchange) -> Result<Step, BusError> {
+        loop {
+            let bytes = self.transport.read(exchange.deadline_ms())?;
+            let now = self.transport.now_ms();
+            if bytes.is_empty() {
+                match exchange.check_deadline(now) {
+                    Step::Failed(f) => return Err(BusError::from_failure(f)),
+                    _ => continue,
+                }
+            }
+            for line in self.framer.push(&bytes) {
+                match exchange.feed(now, &parse_line(&line)) {
+                    Step::Waiting => {}
+                    Step::Failed(f) => return Err(BusError::from_failure(f)),
+                    done => return Ok(done),
+                }
+            }
+        }
+    }
+
+    fn halt_with(&mut self, e: BusError) -> BusError {
+        if !matches!(e, BusError::Halted(_) | BusError::StalePlan { .. } | BusError::TooLong { .. }) {
+            self.state = BusState::Halted { reason: e.to_string() };
+        }
+        e
+    }
+}
+
+fn round_pose(angles: &[f64; CHANNELS]) -> ServoDeg {
+    angles.map(|a| a.round() as i32)
+}
+
+fn fmt_angles(a: &[f64; CHANNELS]) -> String {
+    let parts: Vec<String> = a.iter().map(|v| format!("{v:.1}")).collect();
+    parts.join(" ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::servo::gate::{Gate, Target};
+    use crate::sim::firmware::{Fault, Faults, Scenario, SimLink};
+    use std::path::Path;
+
+    fn config() -> Config {
+        Config::parse(include_str!("../../config/visarm.toml"), Path::new("visarm.toml")).unwrap()
+    }
+
+    fn link(faults: Faults) -> SimLink {
+        SimLink::from_config(&config().serial, faults, Scenario::default())
+    }
+
+    fn bus(faults: Faults) -> ServoBus<SimLink> {
+        ServoBus::open(link(faults), BusSettings::from_config(&config())).unwrap()
+    }
+
+    fn plan(bus: &ServoBus<SimLink>, q: [f64; 5], g: f64) -> Plan {
+        Gate::from_config(&config()).plan(&Target { joints_deg: q, gripper_deg: Some(g) }, bus.pose().as_ref()).unwrap()
+    }
+
+    fn assert_send<T: Send>() {}
+
+    #[test]
+    fn driver_is_send() {
+        assert_send::<ServoBus<SimLink>>();
+        assert_send::<ServoBus<crate::servo::SerialTransport>>();
+    }
+
+    #[test]
+    fn connect_waits_for_the_banner_and_moves_nothing() {
+        let bus = bus(Faults::none());
+        assert!(bus.banner_seen());
+        assert_eq!(bus.pose(), Some([0; 6]));
+        assert_eq!(bus.transport().written_lines(), &["GET".to_string()]);
+        // Banner at 1500 + 1300 ms of simulated time; the GET right after.
+        assert!(bus.transport().firmware().now_ms() >= 2800);
+    }
+
+    #[test]
+    fn connect_falls_back_to_get_without_a_banner() {
+        let mut l = link(Faults::none());
+        let _ = l.read(3000).unwrap(); // somebody else ate the banner
+        let bus = ServoBus::open(l, BusSettings::from_config(&config())).unwrap();
+        assert!(!bus.banner_seen());
+        assert_eq!(bus.pose(), Some([0; 6]));
+    }
+
+    #[test]
+    fn move_runs_each_segment_with_read_back_on_the_model_clock() {
+        let mut bus = bus(Faults::none());
+        let p = plan(&bus, [90.0, -80.0, 0.0, 0.0, -10.0], 35.0);
+        let start = bus.transport_mut().now_ms();
+        let report = bus.move_to(&p).unwrap();
+        assert!(report.completed && !report.stopped);
+        assert_eq!(report.pose, [90, -80, 0, 0, -10, 35]);
+        assert_eq!(bus.pose(), Some([90, -80, 0, 0, -10, 35]));
+        let sets: Vec<&String> = bus.transport().written_lines().iter().filter(|l| l.starts_with("SET")).collect();
+        assert_eq!(sets.len(), p.segments().len());
+        assert_eq!(report.sent.len(), p.segments().len());
+        let gets = bus.transport().written_lines().iter().filter(|l| *l == "GET").count();
+        assert_eq!(gets, 1 + p.segments().len());
+        // Simulated time went by exactly the modelled motion.
+        let elapsed = bus.transport_mut().now_ms() - start;
+        assert_eq!(elapsed, p.total_ms());
+    }
+
+    #[test]
+    fn reset_during_set_halts_until_resume() {
+        let mut bus = bus(Faults::none().with(Fault::ResetDuringSet));
+        let p = plan(&bus, [20.0, 0.0, 0.0, 0.0, 0.0], 0.0);
+        let e = bus.move_to(&p).unwrap_err();
+        assert!(matches!(e, BusError::Reset(_)), "{e}");
+        assert!(e.to_string().contains("controller reset"), "{e}");
+        assert_eq!(bus.pose(), None);
+        let writes = bus.transport().written_lines().len();
+        assert!(matches!(bus.get(), Err(BusError::Halted(_))));
+        assert!(matches!(bus.move_to(&p), Err(BusError::Halted(_))));
+        assert_eq!(bus.transport().written_lines().len(), writes, "nothing sent while halted");
+        assert_eq!(bus.resume().unwrap(), [0; 6]);
+        let p = plan(&bus, [20.0, 0.0, 0.0, 0.0, 0.0], 0.0);
+        assert!(bus.move_to(&p).unwrap().completed);
+    }
+
+    #[test]
+    fn an_early_ready_on_a_long_move_is_a_reset() {
+        // The brownout comes with the first step; its banner 1.3 s later would look like the end
+        // of the move, but a 1.5 s segment cannot be over before 0.9 of it.
+        let mut settings = BusSettings::from_config(&config());
+        settings.timing.early_ready_ratio = 0.9;
+        let mut early = ServoBus::open(link(Faults::none().with(Fault::ResetDuringSet)), settings).unwrap();
+        let p = plan(&early, [25.0, 25.0, 0.0, 0.0, 0.0], 0.0);
+        assert!(p.segment_ms()[0] > 1500, "{:?}", p.segment_ms());
+        let e = early.move_to(&p).unwrap_err();
+        assert!(matches!(&e, BusError::Reset(m) if m.contains("boot banner")), "{e}");
+        // With the default ratio the READY passes, and the read-back catches the reset.
+        let mut bus = bus(Faults::none().with(Fault::ResetDuringSet));
+        let p = plan(&bus, [25.0, 25.0, 0.0, 0.0, 0.0], 0.0);
+        let e = bus.move_to(&p).unwrap_err();
+        assert!(matches!(&e, BusError::Reset(m) if m.contains("read back")), "{e}");
+    }
+
+    #[test]
+    fn drop_ready_and_stall_time_out_and_halt() {
+        for fault in [Fault::DropReady, Fault::Stall] {
+            let mut bus = bus(Faults::none().with(fault));
+            let p = plan(&bus, [10.0, 0.0, 0.0, 0.0, 0.0], 0.0);
+            let e = bus.move_to(&p).unwrap_err();
+            assert!(matches!(e, BusError::TimedOut(_)), "{fault}: {e}");
+            assert!(e.to_string().contains("timed out"), "{e}");
+            assert_eq!(bus.pose(), None);
+        }
+    }
+
+    #[test]
+    fn silent_and_garble_fail_connect() {
+        let e = ServoBus::open(link(Faults::none().with(Fault::Silent)), BusSettings::from_config(&config())).err().unwrap();
+        assert!(matches!(e, BusError::TimedOut(_)), "{e}");
+        let e = ServoBus::open(link(Faults::none().with(Fault::Garble)), BusSettings::from_config(&config())).err().unwrap();
+        assert!(matches!(&e, BusError::Device(m) if m.contains("garbled")), "{e}");
+    }
+
+    #[test]
+    fn stop_takes_effect_between_segments() {
+        /// A link that requests a stop when it hands over the first READY after a SET.
+        struct StopAfterFirstReady {
+            inner: SimLink,
+            stop: Option<StopHandle>,
+            sets: usize,
+        }
+        impl Transport for StopAfterFirstReady {
+            fn write(&mut self, b: &[u8]) -> Result<(), TransportError> {
+                if b.starts_with(b"SET") {
+                    self.sets += 1;
+                }
+                self.inner.write(b)
+            }
+            fn read(&mut self, d: u64) -> Result<Vec<u8>, TransportError> {
+                let bytes = self.inner.read(d)?;
+                if self.sets == 1 && bytes.windows(5).any(|w| w == b"READY") {
+                    if let Some(s) = &self.stop {
+                        s.request_stop();
+                    }
+                }
+                Ok(bytes)
+            }
+            fn now_ms(&mut self) -> u64 {
+                self.inner.now_ms()
+            }
+            fn reopen(&mut self) -> Result<(), TransportError> {
+                self.inner.reopen()
+            }
+            fn name(&self) -> String {
+                "test".into()
+            }
+        }
+        let t = StopAfterFirstReady { inner: link(Faults::none()), stop: None, sets: 0 };
+        let mut bus = ServoBus::open(t, BusSettings::from_config(&config())).unwrap();
+        bus.transport_mut().stop = Some(bus.stop_handle());
+        let p = Gate::from_config(&config())
+            .plan(&Target { joints_deg: [90.0, 0.0, 0.0, 0.0, 0.0], gripper_deg: Some(0.0) }, bus.pose().as_ref())
+            .unwrap();
+        assert!(p.segments().len() >= 4);
+        let r = bus.move_to(&p).unwrap();
+        assert!(r.stopped && !r.completed);
+        assert_eq!(r.sent.len(), 1);
+        assert_eq!(r.pose, p.segments()[0].servo_deg());
+        assert_eq!(bus.pose(), Some(p.segments()[0].servo_deg()));
+        // The stop was consumed: the rest of the way can be planned and run.
+        bus.transport_mut().stop = None;
+        let rest = Gate::from_config(&config())
+            .plan(&Target { joints_deg: [90.0, 0.0, 0.0, 0.0, 0.0], gripper_deg: Some(0.0) }, bus.pose().as_ref())
+            .unwrap();
+        assert!(bus.move_to(&rest).unwrap().completed);
+    }
+
+    #[test]
+    fn stale_plans_are_refused_without_sending() {
+        let mut bus = bus(Faults::none());
+        let p = plan(&bus, [10.0, 0.0, 0.0, 0.0, 0.0], 0.0);
+        bus.move_to(&p).unwrap();
+        let n = bus.transport().written_lines().len();
+        assert!(matches!(bus.move_to(&p), Err(BusError::StalePlan { .. })));
+        assert_eq!(bus.transport().written_lines().len(), n);
+    }
+
+    #[test]
+    fn reconnect_resets_the_board_and_resyncs() {
+        let mut bus = bus(Faults::none());
+        let p = plan(&bus, [10.0, 5.0, 0.0, 0.0, 0.0], 0.0);
+        bus.move_to(&p).unwrap();
+        assert_eq!(bus.pose(), Some([10, 5, 0, 0, 0, 0]));
+        assert_eq!(bus.reconnect().unwrap(), [0; 6]);
+        assert!(bus.banner_seen());
+    }
+}

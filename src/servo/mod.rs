@@ -1,0 +1,20 @@
+//! The servo bus to the original, unmodified Arduino firmware: a sans-I/O codec and request
+//! state machine, the firmware's timing model, joint <-> servo mapping, the one safety gate, a
+//! transport trait with a serial implementation, and the driver that ties them together.
+
+pub mod codec;
+pub mod driver;
+pub mod gate;
+pub mod mapping;
+pub mod protocol;
+pub mod serial;
+pub mod timing;
+pub mod transport;
+
+pub use codec::{CHANNELS, LineFramer, Reply, ServoDeg, SetCommand};
+pub use driver::{BusError, BusSettings, BusState, MoveReport, ServoBus, StopHandle};
+pub use gate::{Gate, Plan, Refusal, Target};
+pub use mapping::ServoMap;
+pub use serial::SerialTransport;
+pub use timing::TimingModel;
+pub use transport::{Transport, TransportError};

@@ -1,0 +1,86 @@
+//! The serial link to a real Uno (or the simulated device's pty): 115200 8N1, no flow control,
+//! with the wall clock. Reads wait at most until the request's deadline.
+
+use super::transport::{Transport, TransportError};
+use serialport::{DataBits, FlowControl, Parity, SerialPort, StopBits, TTYPort};
+use std::io::{ErrorKind, Read, Write};
+use std::time::{Duration, Instant};
+
+pub struct SerialTransport {
+    path: String,
+    baud: u32,
+    reopen_pause_ms: u64,
+    port: Option<TTYPort>,
+    epoch: Instant,
+}
+
+impl SerialTransport {
+    /// Opens the port. On an Uno this resets the board: connect waits for its banner.
+    pub fn open(path: &str, baud: u32, reopen_pause_ms: u64) -> Result<Self, TransportError> {
+        let mut t = SerialTransport { path: path.to_string(), baud, reopen_pause_ms, port: None, epoch: Instant::now() };
+        t.port = Some(t.open_port()?);
+        Ok(t)
+    }
+
+    pub fn from_config(path: &str, serial: &crate::config::Serial) -> Result<Self, TransportError> {
+        SerialTransport::open(path, serial.baud, serial.reopen_pause_ms)
+    }
+
+    fn open_port(&self) -> Result<TTYPort, TransportError> {
+        serialport::new(&self.path, self.baud)
+            .data_bits(DataBits::Eight)
+            .parity(Parity::None)
+            .stop_bits(StopBits::One)
+            .flow_control(FlowControl::None)
+            .timeout(Duration::from_millis(10))
+            .open_native()
+            .map_err(|e| TransportError::Io(format!("cannot open {}: {e}", self.path)))
+    }
+
+    fn port(&mut self) -> Result<&mut TTYPort, TransportError> {
+        let path = self.path.clone();
+        self.port.as_mut().ok_or_else(|| TransportError::Io(format!("{path} is closed")))
+    }
+}
+
+impl Transport for SerialTransport {
+    fn write(&mut self, bytes: &[u8]) -> Result<(), TransportError> {
+        let path = self.path.clone();
+        let port = self.port()?;
+        port.write_all(bytes)
+            .and_then(|_| port.flush())
+            .map_err(|e| TransportError::Io(format!("cannot write to {path}: {e}")))
+    }
+
+    fn read(&mut self, deadline_ms: u64) -> Result<Vec<u8>, TransportError> {
+        let path = self.path.clone();
+        let now = self.now_ms();
+        if now >= deadline_ms {
+            return Ok(Vec::new());
+        }
+        let port = self.port()?;
+        port.set_timeout(Duration::from_millis(deadline_ms - now))
+            .map_err(|e| TransportError::Io(format!("{path}: {e}")))?;
+        let mut buf = [0u8; 256];
+        match port.read(&mut buf) {
+            Ok(n) => Ok(buf[..n].to_vec()),
+            Err(e) if e.kind() == ErrorKind::TimedOut || e.kind() == ErrorKind::Interrupted => Ok(Vec::new()),
+            Err(e) => Err(TransportError::Io(format!("cannot read from {path}: {e}"))),
+        }
+    }
+
+    fn now_ms(&mut self) -> u64 {
+        self.epoch.elapsed().as_millis() as u64
+    }
+
+    fn reopen(&mut self) -> Result<(), TransportError> {
+        self.port = None;
+        std::thread::sleep(Duration::from_millis(self.reopen_pause_ms));
+        self.port = Some(self.open_port()?);
+        Ok(())
+    }
+
+    fn name(&self) -> String {
+        self.path.clone()
+    }
+}

@@ -1,0 +1,14 @@
+//! A pure, time-driven model of the original, unmodified Arduino firmware, faithful to its
+//! observed behaviour byte for byte (shared/reference/original-arm.md §1), with injectable
+//! faults; and [`SimLink`], an in-process [`crate::servo::Transport`] over it on a simulated
+//! clock. The pty device (`visarm sim device --pty`) runs the same model on the wall clock.
+
+mod faults;
+mod link;
+mod model;
+mod scan;
+
+pub use faults::{Fault, Faults, Scenario, ScenarioEvent, Trigger};
+pub use link::SimLink;
+pub use model::{DeviceEvent, Firmware, FirmwareParams};
+pub use scan::scan_set;
