@@ -1,13 +1,128 @@
-//! `visarm arm`: one-shot commands to a real (or simulated) arm through the servo driver.
-//! Owned by the servo-bus work; a placeholder until it lands.
+//! `visarm arm`: one-shot commands to a real (or simulated) arm through the servo driver and
+//! the safety gate.
 
+use super::write_out;
 use crate::config::Config;
 use crate::exit::{CommandError, ExitCode};
+use crate::joint::parse_joint_list;
+use crate::servo::{BusError, BusSettings, Gate, SerialTransport, ServoBus, Target};
 use std::io::Write;
 
 #[derive(Debug, clap::Args)]
-pub struct ArmArgs {}
+pub struct ArmArgs {
+    /// Serial port of the arm (default: [serial].port of the config).
+    #[arg(long, value_name = "PATH")]
+    pub port: Option<String>,
+    /// Only for `visarm sim device --time-scale F`: the device's clock runs F times real time.
+    #[arg(long, default_value_t = 1.0, value_name = "F")]
+    pub time_scale: f64,
+    #[command(subcommand)]
+    pub command: ArmCommand,
+}
 
-pub fn run(_config: &Config, _args: &ArmArgs, _out: &mut dyn Write) -> Result<ExitCode, CommandError> {
-    Err(CommandError::bad_input("`visarm arm` is not available in this build yet"))
+#[derive(Debug, clap::Subcommand)]
+pub enum ArmCommand {
+    /// Read the angles: {"servo_deg":[6],"joints_deg":[5],"gripper_deg":g} with --json.
+    Get {
+        #[arg(long)]
+        json: bool,
+    },
+    /// Move through the safety gate and wait until done: {"sent":[..],"completed":true}.
+    Set(SetArgs),
+}
+
+#[derive(Debug, clap::Args)]
+pub struct SetArgs {
+    /// DH joint angles q1,q2,q3,q4[,q5] in degrees (q5 defaults to the IK wrist roll).
+    #[arg(long, allow_hyphen_values = true, value_name = "DEG,..")]
+    pub joints: String,
+    /// `open`, `closed` or an angle in degrees (default: keep the gripper as it is).
+    #[arg(long, allow_hyphen_values = true, value_name = "open|closed|DEG")]
+    pub gripper: Option<String>,
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(config: &Config, args: &ArmArgs, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
+    if !(args.time_scale.is_finite() && args.time_scale >= 0.0) {
+        return Err(CommandError::bad_input(format!("--time-scale {} must be a finite number >= 0", args.time_scale)));
+    }
+    let port = args.port.clone().unwrap_or_else(|| config.serial.port.clone());
+    let settings = BusSettings::from_config(config).with_time_scale(args.time_scale);
+    match &args.command {
+        ArmCommand::Get { json } => get(config, &port, settings, *json, out),
+        ArmCommand::Set(set_args) => set(config, &port, settings, set_args, out),
+    }
+}
+
+fn fault(e: BusError) -> CommandError {
+    CommandError::new(ExitCode::Fault, e.to_string())
+}
+
+fn open(config: &Config, port: &str, settings: BusSettings) -> Result<ServoBus<SerialTransport>, CommandError> {
+    let transport = SerialTransport::from_config(port, &config.serial)
+        .map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()))?;
+    ServoBus::open(transport, settings).map_err(fault)
+}
+
+fn get(config: &Config, port: &str, settings: BusSettings, json: bool, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
+    // Connecting already read the angles with GET; nothing else is sent.
+    let bus = open(config, port, settings)?;
+    let angles = bus
+        .last_angles()
+        .ok_or_else(|| CommandError::new(ExitCode::Fault, "connected, but the angles were not read"))?;
+    let (q, g) = Gate::from_config(config).map().joints_from_servos(&angles);
+    let text = if json {
+        format!("{}\n", serde_json::json!({ "servo_deg": angles, "joints_deg": q, "gripper_deg": g }))
+    } else {
+        let list = |v: &[f64]| v.iter().map(|a| format!("{a:.1}")).collect::<Vec<_>>().join(" ");
+        format!(
+            "servo (deg):          {}\njoints q1..q5 (deg):  {}\ngripper (deg):        {g:.1}\n",
+            list(&angles),
+            list(&q)
+        )
+    };
+    write_out(out, &text)?;
+    Ok(ExitCode::Ok)
+}
+
+fn parse_gripper(config: &Config, text: &str) -> Result<f64, CommandError> {
+    match text.trim() {
+        "open" => Ok(config.gripper.open_deg),
+        "closed" => Ok(config.gripper.closed_deg),
+        other => match other.parse::<f64>() {
+            Ok(v) if v.is_finite() => Ok(v),
+            _ => Err(CommandError::bad_input(format!(
+                "--gripper '{other}': use open, closed or a finite angle in degrees"
+            ))),
+        },
+    }
+}
+
+fn set(config: &Config, port: &str, settings: BusSettings, args: &SetArgs, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
+    let joints_deg = parse_joint_list(&args.joints, config.ik.wrist_roll_deg).map_err(CommandError::bad_input)?;
+    let gripper_deg = args.gripper.as_deref().map(|g| parse_gripper(config, g)).transpose()?;
+    let target = Target { joints_deg, gripper_deg };
+    let gate = Gate::from_config(config);
+    let refused = |r: crate::servo::Refusal| CommandError::new(ExitCode::Refused, r.to_string());
+    // Everything the gate can judge without the pose is judged before the port is even opened.
+    gate.check_target(&target).map_err(refused)?;
+    let mut bus = open(config, port, settings)?;
+    let plan = gate.plan(&target, bus.pose().as_ref()).map_err(refused)?;
+    let report = bus.move_to(&plan).map_err(fault)?;
+    let text = if args.json {
+        format!("{}\n", serde_json::json!({ "sent": report.sent, "completed": report.completed }))
+    } else {
+        let mut s: String = report.sent.iter().map(|l| format!("sent: {l}\n")).collect();
+        s.push_str(&format!(
+            "completed: {} ({} segment(s), {} ms of modelled motion; a stop takes effect within {} ms)\n",
+            report.completed,
+            plan.segments().len(),
+            plan.total_ms(),
+            plan.worst_stop_latency_ms()
+        ));
+        s
+    };
+    write_out(out, &text)?;
+    Ok(if report.completed { ExitCode::Ok } else { ExitCode::Fault })
 }

@@ -6,9 +6,11 @@
 mod faults;
 mod link;
 mod model;
+mod pty;
 mod scan;
 
 pub use faults::{Fault, Faults, Scenario, ScenarioEvent, Trigger};
 pub use link::SimLink;
 pub use model::{DeviceEvent, Firmware, FirmwareParams};
+pub use pty::{describe, serve_pty};
 pub use scan::scan_set;

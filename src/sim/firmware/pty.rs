@@ -1,0 +1,109 @@
+//! `visarm sim device --pty`: the firmware model served on a pseudo-terminal, on the wall
+//! clock scaled by `time_scale` (1 = real time, 0.1 = ten times faster, 0 = instant). The
+//! client opening the slave side is the Uno's DTR reset; while nobody has it open, output is
+//! lost as it would be on a real board.
+
+use super::faults::{Faults, Scenario};
+use super::model::{DeviceEvent, Firmware, FirmwareParams};
+use serialport::{SerialPort, TTYPort};
+use std::io::{ErrorKind, Read, Write};
+use std::time::{Duration, Instant};
+
+/// Longest the loop sleeps before looking at the clock again, wall ms.
+const POLL_MS: u64 = 10;
+
+/// Opens a pty, writes its path as one line to `path_out`, then serves forever. Every line the
+/// firmware reads (and every reset, banner, overflow, armed fault) goes to `log`.
+pub fn serve_pty(
+    params: FirmwareParams,
+    faults: Faults,
+    scenario: Scenario,
+    time_scale: f64,
+    path_out: &mut dyn Write,
+    log: &mut dyn Write,
+) -> Result<(), String> {
+    if !(time_scale.is_finite() && time_scale >= 0.0) {
+        return Err(format!("--time-scale {time_scale} must be a finite number >= 0"));
+    }
+    let (mut master, slave) = TTYPort::pair().map_err(|e| format!("cannot open a pseudo-terminal: {e}"))?;
+    let path = slave.name().ok_or("the pseudo-terminal has no path")?;
+    // Nobody holds the slave now: the master sees a hang-up until a client opens the path.
+    drop(slave);
+    writeln!(path_out, "{path}").and_then(|_| path_out.flush()).map_err(|e| format!("cannot print the path: {e}"))?;
+
+    let start = Instant::now();
+    let mut instant_ms = 0u64; // the device clock when time_scale is 0
+    let clock = |instant_ms: u64| -> u64 {
+        if time_scale > 0.0 { (start.elapsed().as_secs_f64() * 1000.0 / time_scale) as u64 } else { instant_ms }
+    };
+    let mut fw = Firmware::new(params, faults, scenario, clock(instant_ms));
+    let mut connected = false;
+    let mut buf = [0u8; 512];
+    loop {
+        let now = clock(instant_ms);
+        let wait_ms = match (time_scale > 0.0, fw.next_event_ms()) {
+            (true, Some(t)) => ((t.saturating_sub(now)) as f64 * time_scale).ceil().clamp(1.0, POLL_MS as f64) as u64,
+            _ => POLL_MS,
+        };
+        let _ = master.set_timeout(Duration::from_millis(wait_ms));
+        match master.read(&mut buf) {
+            Ok(n) => {
+                let now = clock(instant_ms);
+                if !connected {
+                    connected = true;
+                    fw.port_opened(now);
+                }
+                fw.receive(now, &buf[..n]);
+            }
+            Err(e) if e.kind() == ErrorKind::TimedOut => {
+                if !connected {
+                    connected = true;
+                    fw.port_opened(clock(instant_ms));
+                }
+            }
+            Err(_) => {
+                // Hang-up: the client closed the port (or has not opened it yet).
+                if connected {
+                    let _ = writeln!(log, "event: port closed by the host");
+                }
+                connected = false;
+                std::thread::sleep(Duration::from_millis(POLL_MS / 2));
+            }
+        }
+        if time_scale == 0.0 {
+            while let Some(t) = fw.next_event_ms() {
+                instant_ms = instant_ms.max(t);
+                let out = fw.poll(instant_ms);
+                send(&mut master, connected, &out);
+            }
+        }
+        let out = fw.poll(clock(instant_ms));
+        send(&mut master, connected, &out);
+        for event in fw.take_events() {
+            let _ = writeln!(log, "{}", describe(&event));
+        }
+        let _ = log.flush();
+    }
+}
+
+fn send(master: &mut TTYPort, connected: bool, bytes: &[u8]) {
+    if connected && !bytes.is_empty() {
+        let _ = master.write_all(bytes);
+    }
+}
+
+/// One stderr line per event; `rx: <line>` for every line the firmware read.
+pub fn describe(event: &DeviceEvent) -> String {
+    match event {
+        DeviceEvent::Line { line, .. } => format!("rx: {line}"),
+        DeviceEvent::Reset { at_ms, bootloader, reason } => {
+            let how = if *bootloader { "through the bootloader" } else { "straight into the sketch" };
+            format!("event: t={at_ms} ms reset {how} ({reason})")
+        }
+        DeviceEvent::Booted { at_ms } => format!("event: t={at_ms} ms READY banner"),
+        DeviceEvent::Overflow { at_ms, lost_bytes } => {
+            format!("event: t={at_ms} ms receive buffer full, {lost_bytes} bytes lost")
+        }
+        DeviceEvent::FaultArmed { at_ms, fault } => format!("event: t={at_ms} ms fault {fault} armed"),
+    }
+}
