@@ -1,0 +1,176 @@
+//! `visarm arm` against the simulated device over a pty: JSON contracts, the gate (exit 4,
+//! nothing sent), each fault (exit 5 saying which), scripted scenarios.
+
+mod support;
+
+use support::*;
+
+fn json(o: &std::process::Output) -> serde_json::Value {
+    serde_json::from_str(stdout(o).trim()).unwrap_or_else(|e| panic!("not JSON ({e}): {}", stdout(o)))
+}
+
+#[test]
+fn get_json_contract_and_nothing_moves_on_connect() {
+    let dev = Device::spawn(0.05, &[]);
+    let o = dev.arm(&["get", "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v = json(&o);
+    let servo = v["servo_deg"].as_array().unwrap();
+    assert_eq!(servo.len(), 6);
+    assert!(servo.iter().all(|a| a.as_f64() == Some(0.0)));
+    assert_eq!(v["joints_deg"].as_array().unwrap().len(), 5);
+    assert_eq!(v["gripper_deg"].as_f64(), Some(0.0));
+    // Only a GET reached the firmware.
+    assert_eq!(dev.received(), vec!["GET"]);
+}
+
+#[test]
+fn set_json_contract_sends_through_the_gate_and_waits() {
+    let dev = Device::spawn(0.05, &[]);
+    let o = dev.arm(&["set", "--joints", "40,-20,10,5,-10", "--gripper", "closed", "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v = json(&o);
+    assert_eq!(v["completed"], serde_json::Value::Bool(true));
+    let sent: Vec<String> = v["sent"].as_array().unwrap().iter().map(|s| s.as_str().unwrap().to_string()).collect();
+    // 40 degrees at no more than 25 per SET: at least two segments, ending on the target.
+    assert!(sent.len() >= 2, "{sent:?}");
+    assert_eq!(sent.last().unwrap(), "SET 40 -20 10 5 -10 35");
+    // Every SET reached the device, in order, each followed by its GET read-back.
+    let mut expected = vec!["GET".to_string()];
+    for s in &sent {
+        expected.push(s.clone());
+        expected.push("GET".to_string());
+    }
+    assert_eq!(dev.received(), expected);
+    // Each step within the configured max step.
+    let mut prev = [0i32; 6];
+    for s in &sent {
+        let a: Vec<i32> = s[4..].split(' ').map(|x| x.parse().unwrap()).collect();
+        for i in 0..6 {
+            assert!((a[i] - prev[i]).abs() <= 25, "{s}");
+            prev[i] = a[i];
+        }
+    }
+}
+
+#[test]
+fn set_text_output_shows_the_stop_latency() {
+    let dev = Device::spawn(0.05, &[]);
+    let o = dev.arm(&["set", "--joints", "10,0,0,0"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(out.contains("sent: SET 10 0 0 0 -10 0"), "{out}");
+    assert!(out.contains("a stop takes effect within"), "{out}");
+}
+
+#[test]
+fn gate_refusal_exits_4_and_nothing_reaches_the_device() {
+    let dev = Device::spawn(0.05, &[]);
+    for (joints, gripper, needle) in [
+        ("95,0,0,0,0", None, "base"),
+        ("0,-85,0,0,0", None, "shoulder"),
+        ("0,0,0,0,0", Some("40"), "gripper"),
+    ] {
+        let mut args = vec!["set", "--joints", joints];
+        if let Some(g) = gripper {
+            args.extend(["--gripper", g]);
+        }
+        let o = dev.arm(&args);
+        assert_eq!(o.status.code(), Some(4), "{joints}: {}", stderr(&o));
+        let err = stderr(&o);
+        assert!(err.contains("refused") && err.contains(needle) && err.contains("limits"), "{err}");
+    }
+    // Bad numbers are bad input (exit 2), also without sending.
+    let o = dev.arm(&["set", "--joints", "nan,0,0,0,0"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let o = dev.arm(&["set", "--joints", "0,0,0,0,0", "--gripper", "half"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    // A good command afterwards proves the device was listening all along.
+    let o = dev.arm(&["get", "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(dev.received(), vec!["GET"], "only the last command's GET reached the device");
+    let opens = dev.log().iter().filter(|l| l.contains("port opened")).count();
+    assert_eq!(opens, 1, "refused commands never even opened the port: {:#?}", dev.log());
+}
+
+fn assert_fault(o: &std::process::Output, words: &[&str]) {
+    assert_eq!(o.status.code(), Some(5), "stdout {} stderr {}", stdout(o), stderr(o));
+    let err = stderr(o);
+    assert!(words.iter().any(|w| err.contains(w)), "expected one of {words:?} in {err}");
+    assert!(stdout(o).is_empty(), "no success output on a fault: {}", stdout(o));
+}
+
+#[test]
+fn silent_device_is_a_time_out() {
+    let dev = Device::spawn(0.05, &["--faults", "silent"]);
+    assert_fault(&dev.arm(&["get", "--json"]), &["timed out", "time-out"]);
+}
+
+#[test]
+fn reset_during_set_is_reported_as_a_reset() {
+    let dev = Device::spawn(0.05, &["--faults", "reset-during-set"]);
+    let o = dev.arm(&["set", "--joints", "20,0,0,0,0", "--json"]);
+    assert_fault(&o, &["reset"]);
+    // The driver sent nothing after the read-back that revealed the reset.
+    let rx = dev.received();
+    assert_eq!(rx, vec!["GET", "SET 20 0 0 0 0 0", "GET"], "{rx:?}");
+    assert!(dev.log().iter().any(|l| l.contains("brownout")));
+}
+
+#[test]
+fn drop_ready_is_a_time_out_never_a_success() {
+    let dev = Device::spawn(0.05, &["--faults", "drop-ready"]);
+    let o = dev.arm(&["set", "--joints", "20,0,0,0,0", "--json"]);
+    assert_fault(&o, &["timed out", "time-out"]);
+    assert_eq!(dev.received(), vec!["GET", "SET 20 0 0 0 0 0"]);
+}
+
+#[test]
+fn garbled_replies_are_a_device_error() {
+    let dev = Device::spawn(0.05, &["--faults", "garble"]);
+    let o = dev.arm(&["get"]);
+    assert_fault(&o, &["garbled"]);
+}
+
+#[test]
+fn stalled_motion_times_out() {
+    // 26 steps (1274 ms) modelled; stalled ten times slower it overruns the deadline.
+    let dev = Device::spawn(0.2, &["--faults", "stall"]);
+    let o = dev.arm(&["set", "--joints", "20,0,0,0,0"]);
+    assert_fault(&o, &["timed out", "time-out"]);
+}
+
+#[test]
+fn scripted_reset_on_the_second_set() {
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/scenarios/reset-on-second-set.toml");
+    let dev = Device::spawn(0.05, &["--script", script]);
+    let o = dev.arm(&["set", "--joints", "40,0,0,0,0", "--json"]);
+    assert_fault(&o, &["reset"]);
+    let sets: Vec<String> = dev.received().into_iter().filter(|l| l.starts_with("SET")).collect();
+    assert_eq!(sets.len(), 2, "the first SET completed, the second reset: {sets:?}");
+    assert!(dev.log().iter().any(|l| l.contains("fault reset-during-set armed")));
+}
+
+#[test]
+fn bad_device_arguments_are_bad_input() {
+    for args in [
+        vec!["sim", "device", "--pty", "--faults", "smoke"],
+        vec!["sim", "device", "--pty", "--time-scale", "-1"],
+        vec!["sim", "device", "--pty", "--script", "/nonexistent.toml"],
+        vec!["sim", "device"],
+    ] {
+        let o = std::process::Command::new(BIN).args(["--config", CONFIG]).args(&args).output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stdout(&o).is_empty());
+    }
+}
+
+#[test]
+fn unopenable_port_is_a_device_fault() {
+    let o = std::process::Command::new(BIN)
+        .args(["--config", CONFIG, "arm", "--port", "/dev/nonexistent-visarm", "get"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(5));
+    assert!(stderr(&o).contains("/dev/nonexistent-visarm"));
+}
