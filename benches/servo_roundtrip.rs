@@ -25,13 +25,23 @@ impl Drop for Device {
 
 fn spawn_device() -> Device {
     let mut child = Command::new(env!("CARGO_BIN_EXE_visarm"))
-        .args(["--config", CONFIG, "sim", "device", "--pty", "--time-scale", "0"])
+        .args([
+            "--config",
+            CONFIG,
+            "sim",
+            "device",
+            "--pty",
+            "--time-scale",
+            "0",
+        ])
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
         .expect("spawn the simulated device");
     let mut path = String::new();
-    BufReader::new(child.stdout.take().unwrap()).read_line(&mut path).unwrap();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut path)
+        .unwrap();
     Device(child, path.trim().to_string())
 }
 
@@ -43,7 +53,15 @@ fn config() -> Config {
 fn toggle<T: Transport>(bus: &mut ServoBus<T>, gate: &Gate, flip: &mut bool) {
     *flip = !*flip;
     let q = [if *flip { 1.0 } else { 0.0 }, 0.0, 0.0, 0.0, 0.0];
-    let plan = gate.plan(&Target { joints_deg: q, gripper_deg: Some(0.0) }, bus.pose().as_ref()).unwrap();
+    let plan = gate
+        .plan(
+            &Target {
+                joints_deg: q,
+                gripper_deg: Some(0.0),
+            },
+            bus.pose().as_ref(),
+        )
+        .unwrap();
     assert!(bus.move_to(&plan).unwrap().completed);
 }
 
@@ -60,18 +78,28 @@ fn roundtrip(c: &mut Criterion) {
     let gate = Gate::from_config(&config);
     let device = spawn_device();
     let serial = SerialTransport::from_config(&device.1, &config.serial).unwrap();
-    let mut pty = ServoBus::open(serial, BusSettings::from_config(&config).with_time_scale(0.0)).unwrap();
+    let mut pty = ServoBus::open(
+        serial,
+        BusSettings::from_config(&config).with_time_scale(0.0),
+    )
+    .unwrap();
     let link = SimLink::from_config(&config.serial, Faults::none(), Scenario::default());
     let mut sim = ServoBus::open(link, BusSettings::from_config(&config)).unwrap();
 
     let mut group = c.benchmark_group("servo_roundtrip");
-    group.sample_size(30).measurement_time(Duration::from_secs(3));
+    group
+        .sample_size(30)
+        .measurement_time(Duration::from_secs(3));
     group.bench_function("pty/get", |b| b.iter(|| pty.get().unwrap()));
     group.bench_function("simlink/get", |b| b.iter(|| sim.get().unwrap()));
     let mut flip = false;
-    group.bench_function("pty/set_with_readback", |b| b.iter(|| toggle(&mut pty, &gate, &mut flip)));
+    group.bench_function("pty/set_with_readback", |b| {
+        b.iter(|| toggle(&mut pty, &gate, &mut flip))
+    });
     let mut flip = false;
-    group.bench_function("simlink/set_with_readback", |b| b.iter(|| toggle(&mut sim, &gate, &mut flip)));
+    group.bench_function("simlink/set_with_readback", |b| {
+        b.iter(|| toggle(&mut sim, &gate, &mut flip))
+    });
     group.finish();
 
     // The same, timed plainly, for the ratios.
@@ -88,8 +116,14 @@ fn roundtrip(c: &mut Criterion) {
     let sim_set = mean_of(n, || toggle(&mut sim, &gate, &mut flip));
     let ratio = |a: Duration, b: Duration| a.as_secs_f64() / b.as_secs_f64().max(1e-12);
     println!("round-trip overhead beyond modelled motion (mean of {n}):");
-    println!("  GET:              pty {pty_get:?}  simlink {sim_get:?}  ratio {:.0}x", ratio(pty_get, sim_get));
-    println!("  SET + read-back:  pty {pty_set:?}  simlink {sim_set:?}  ratio {:.0}x", ratio(pty_set, sim_set));
+    println!(
+        "  GET:              pty {pty_get:?}  simlink {sim_get:?}  ratio {:.0}x",
+        ratio(pty_get, sim_get)
+    );
+    println!(
+        "  SET + read-back:  pty {pty_set:?}  simlink {sim_set:?}  ratio {:.0}x",
+        ratio(pty_set, sim_set)
+    );
 }
 
 criterion_group!(benches, roundtrip);

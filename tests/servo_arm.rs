@@ -6,7 +6,8 @@ mod support;
 use support::*;
 
 fn json(o: &std::process::Output) -> serde_json::Value {
-    serde_json::from_str(stdout(o).trim()).unwrap_or_else(|e| panic!("not JSON ({e}): {}", stdout(o)))
+    serde_json::from_str(stdout(o).trim())
+        .unwrap_or_else(|e| panic!("not JSON ({e}): {}", stdout(o)))
 }
 
 #[test]
@@ -27,11 +28,23 @@ fn get_json_contract_and_nothing_moves_on_connect() {
 #[test]
 fn set_json_contract_sends_through_the_gate_and_waits() {
     let dev = Device::spawn(0.05, &[]);
-    let o = dev.arm(&["set", "--joints", "40,-20,10,5,-10", "--gripper", "closed", "--json"]);
+    let o = dev.arm(&[
+        "set",
+        "--joints",
+        "40,-20,10,5,-10",
+        "--gripper",
+        "closed",
+        "--json",
+    ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let v = json(&o);
     assert_eq!(v["completed"], serde_json::Value::Bool(true));
-    let sent: Vec<String> = v["sent"].as_array().unwrap().iter().map(|s| s.as_str().unwrap().to_string()).collect();
+    let sent: Vec<String> = v["sent"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s.as_str().unwrap().to_string())
+        .collect();
     // 40 degrees at no more than 25 per SET: at least two segments, ending on the target.
     assert!(sent.len() >= 2, "{sent:?}");
     assert_eq!(sent.last().unwrap(), "SET 40 -20 10 5 -10 35");
@@ -78,7 +91,10 @@ fn gate_refusal_exits_4_and_nothing_reaches_the_device() {
         let o = dev.arm(&args);
         assert_eq!(o.status.code(), Some(4), "{joints}: {}", stderr(&o));
         let err = stderr(&o);
-        assert!(err.contains("refused") && err.contains(needle) && err.contains("limits"), "{err}");
+        assert!(
+            err.contains("refused") && err.contains(needle) && err.contains("limits"),
+            "{err}"
+        );
     }
     // Bad numbers are bad input (exit 2), also without sending.
     let o = dev.arm(&["set", "--joints", "nan,0,0,0,0"]);
@@ -88,16 +104,42 @@ fn gate_refusal_exits_4_and_nothing_reaches_the_device() {
     // A good command afterwards proves the device was listening all along.
     let o = dev.arm(&["get", "--json"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    assert_eq!(dev.received(), vec!["GET"], "only the last command's GET reached the device");
-    let opens = dev.log().iter().filter(|l| l.contains("port opened")).count();
-    assert_eq!(opens, 1, "refused commands never even opened the port: {:#?}", dev.log());
+    assert_eq!(
+        dev.received(),
+        vec!["GET"],
+        "only the last command's GET reached the device"
+    );
+    let opens = dev
+        .log()
+        .iter()
+        .filter(|l| l.contains("port opened"))
+        .count();
+    assert_eq!(
+        opens,
+        1,
+        "refused commands never even opened the port: {:#?}",
+        dev.log()
+    );
 }
 
 fn assert_fault(o: &std::process::Output, words: &[&str]) {
-    assert_eq!(o.status.code(), Some(5), "stdout {} stderr {}", stdout(o), stderr(o));
+    assert_eq!(
+        o.status.code(),
+        Some(5),
+        "stdout {} stderr {}",
+        stdout(o),
+        stderr(o)
+    );
     let err = stderr(o);
-    assert!(words.iter().any(|w| err.contains(w)), "expected one of {words:?} in {err}");
-    assert!(stdout(o).is_empty(), "no success output on a fault: {}", stdout(o));
+    assert!(
+        words.iter().any(|w| err.contains(w)),
+        "expected one of {words:?} in {err}"
+    );
+    assert!(
+        stdout(o).is_empty(),
+        "no success output on a fault: {}",
+        stdout(o)
+    );
 }
 
 #[test]
@@ -142,13 +184,28 @@ fn stalled_motion_times_out() {
 
 #[test]
 fn scripted_reset_on_the_second_set() {
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/scenarios/reset-on-second-set.toml");
+    let script = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/scenarios/reset-on-second-set.toml"
+    );
     let dev = Device::spawn(0.05, &["--script", script]);
     let o = dev.arm(&["set", "--joints", "40,0,0,0,0", "--json"]);
     assert_fault(&o, &["reset"]);
-    let sets: Vec<String> = dev.received().into_iter().filter(|l| l.starts_with("SET")).collect();
-    assert_eq!(sets.len(), 2, "the first SET completed, the second reset: {sets:?}");
-    assert!(dev.log().iter().any(|l| l.contains("fault reset-during-set armed")));
+    let sets: Vec<String> = dev
+        .received()
+        .into_iter()
+        .filter(|l| l.starts_with("SET"))
+        .collect();
+    assert_eq!(
+        sets.len(),
+        2,
+        "the first SET completed, the second reset: {sets:?}"
+    );
+    assert!(
+        dev.log()
+            .iter()
+            .any(|l| l.contains("fault reset-during-set armed"))
+    );
 }
 
 #[test]
@@ -159,7 +216,11 @@ fn bad_device_arguments_are_bad_input() {
         vec!["sim", "device", "--pty", "--script", "/nonexistent.toml"],
         vec!["sim", "device"],
     ] {
-        let o = std::process::Command::new(BIN).args(["--config", CONFIG]).args(&args).output().unwrap();
+        let o = std::process::Command::new(BIN)
+            .args(["--config", CONFIG])
+            .args(&args)
+            .output()
+            .unwrap();
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
         assert!(stdout(&o).is_empty());
     }
@@ -168,7 +229,14 @@ fn bad_device_arguments_are_bad_input() {
 #[test]
 fn unopenable_port_is_a_device_fault() {
     let o = std::process::Command::new(BIN)
-        .args(["--config", CONFIG, "arm", "--port", "/dev/nonexistent-visarm", "get"])
+        .args([
+            "--config",
+            CONFIG,
+            "arm",
+            "--port",
+            "/dev/nonexistent-visarm",
+            "get",
+        ])
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(5));

@@ -11,7 +11,9 @@ fn first_stdout_line_is_the_pty_path_and_boot_prints_ready() {
     let dev = Device::spawn(0.05, &[]);
     let mut raw = dev.open_raw();
     assert_eq!(raw.read_until(b"\r\n"), b"READY\r\n");
-    dev.wait_log("a reset through the bootloader on open", |l| l.iter().any(|s| s.contains("port opened")));
+    dev.wait_log("a reset through the bootloader on open", |l| {
+        l.iter().any(|s| s.contains("port opened"))
+    });
 }
 
 #[test]
@@ -21,27 +23,55 @@ fn every_reference_transcript_line_byte_for_byte() {
     assert_eq!(raw.read_until(b"\r\n"), b"READY\r\n");
     let transcript: &[(&str, &str)] = &[
         ("GET", "RAW: 'GET'\r\nANGLES 0.0 0.0 0.0 0.0 0.0 0.0\r\n"),
-        ("SET 10 0 0 0 0 0", "RAW: 'SET 10 0 0 0 0 0'\r\nCOUNT=6\r\nREADY\r\n"),
-        ("SET 1.5 2 3 4 5 6", "RAW: 'SET 1.5 2 3 4 5 6'\r\nCOUNT=1\r\nERR BAD_FORMAT\r\n"),
-        ("SET 200 -200 0 0 0 0", "RAW: 'SET 200 -200 0 0 0 0'\r\nCOUNT=6\r\nREADY\r\n"),
+        (
+            "SET 10 0 0 0 0 0",
+            "RAW: 'SET 10 0 0 0 0 0'\r\nCOUNT=6\r\nREADY\r\n",
+        ),
+        (
+            "SET 1.5 2 3 4 5 6",
+            "RAW: 'SET 1.5 2 3 4 5 6'\r\nCOUNT=1\r\nERR BAD_FORMAT\r\n",
+        ),
+        (
+            "SET 200 -200 0 0 0 0",
+            "RAW: 'SET 200 -200 0 0 0 0'\r\nCOUNT=6\r\nREADY\r\n",
+        ),
         ("GET", "RAW: 'GET'\r\nANGLES 90.0 -90.0 0.0 0.0 0.0 0.0\r\n"),
         ("HELLO", "RAW: 'HELLO'\r\nERR UNKNOWN_CMD\r\n"),
-        ("SET 0 0 0 0 0", "RAW: 'SET 0 0 0 0 0'\r\nCOUNT=5\r\nERR BAD_FORMAT\r\n"),
+        (
+            "SET 0 0 0 0 0",
+            "RAW: 'SET 0 0 0 0 0'\r\nCOUNT=5\r\nERR BAD_FORMAT\r\n",
+        ),
         // Prefix and case rules, extra tokens, trimming.
-        ("GETX", "RAW: 'GETX'\r\nANGLES 90.0 -90.0 0.0 0.0 0.0 0.0\r\n"),
+        (
+            "GETX",
+            "RAW: 'GETX'\r\nANGLES 90.0 -90.0 0.0 0.0 0.0 0.0\r\n",
+        ),
         ("get", "RAW: 'get'\r\nERR UNKNOWN_CMD\r\n"),
-        ("  SET 10 0 0 0 0 0 0  ", "RAW: 'SET 10 0 0 0 0 0 0'\r\nCOUNT=6\r\nREADY\r\n"),
+        (
+            "  SET 10 0 0 0 0 0 0  ",
+            "RAW: 'SET 10 0 0 0 0 0 0'\r\nCOUNT=6\r\nREADY\r\n",
+        ),
     ];
     for (command, expected) in transcript {
         raw.send(format!("{command}\n").as_bytes());
         let got = raw.read_exact_len(expected.len());
-        assert_eq!(String::from_utf8_lossy(&got), *expected, "after {command:?}");
+        assert_eq!(
+            String::from_utf8_lossy(&got),
+            *expected,
+            "after {command:?}"
+        );
     }
     // \r ends a line too; the \n of \r\n is an empty line and ignored.
     raw.send(b"GET\r\n");
     let expected = "RAW: 'GET'\r\nANGLES 10.0 0.0 0.0 0.0 0.0 0.0\r\n";
-    assert_eq!(String::from_utf8_lossy(&raw.read_exact_len(expected.len())), expected);
-    assert!(raw.read_for(Duration::from_millis(100)).is_empty(), "nothing more after the last reply");
+    assert_eq!(
+        String::from_utf8_lossy(&raw.read_exact_len(expected.len())),
+        expected
+    );
+    assert!(
+        raw.read_for(Duration::from_millis(100)).is_empty(),
+        "nothing more after the last reply"
+    );
     let received = dev.received();
     assert_eq!(received.len(), transcript.len() + 1);
     assert_eq!(received[9], "SET 10 0 0 0 0 0 0");
@@ -66,7 +96,10 @@ fn a_set_lasts_what_the_timing_model_says() {
     let took = start.elapsed();
     // The device can never be faster than its model (plus clock rounding).
     let floor = Duration::from_millis(model.host_ms(motion_ms) - 2);
-    assert!(took >= floor, "READY after {took:?}, the model needs {floor:?}");
+    assert!(
+        took >= floor,
+        "READY after {took:?}, the model needs {floor:?}"
+    );
 }
 
 #[test]
@@ -79,10 +112,16 @@ fn bytes_sent_during_a_move_wait_in_a_64_byte_buffer_and_overflow_is_lost() {
     burst.extend("GET\n".repeat(25).as_bytes());
     raw.send(&burst);
     raw.read_until(b"READY\r\n");
-    let log = dev.wait_log("16 GETs", |l| l.iter().filter(|s| *s == "rx: GET").count() >= 16);
+    let log = dev.wait_log("16 GETs", |l| {
+        l.iter().filter(|s| *s == "rx: GET").count() >= 16
+    });
     let replies = raw.read_for(Duration::from_millis(300));
     let text = String::from_utf8_lossy(&replies);
-    assert_eq!(text.matches("ANGLES 90.0 0.0 0.0 0.0 0.0 0.0\r\n").count(), 16, "{text}");
+    assert_eq!(
+        text.matches("ANGLES 90.0 0.0 0.0 0.0 0.0 0.0\r\n").count(),
+        16,
+        "{text}"
+    );
     assert_eq!(dev.received().iter().filter(|s| *s == "GET").count(), 16);
     assert!(log.iter().any(|l| l.contains("36 bytes lost")), "{log:#?}");
 }
@@ -94,7 +133,10 @@ fn instant_time_scale_still_orders_the_replies() {
     assert_eq!(raw.read_until(b"\r\n"), b"READY\r\n");
     raw.send(b"SET 90 90 90 90 90 90\nGET\n");
     let expected = "RAW: 'SET 90 90 90 90 90 90'\r\nCOUNT=6\r\nREADY\r\nRAW: 'GET'\r\nANGLES 90.0 90.0 90.0 90.0 90.0 90.0\r\n";
-    assert_eq!(String::from_utf8_lossy(&raw.read_exact_len(expected.len())), expected);
+    assert_eq!(
+        String::from_utf8_lossy(&raw.read_exact_len(expected.len())),
+        expected
+    );
 }
 
 #[test]

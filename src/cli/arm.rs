@@ -45,9 +45,15 @@ pub struct SetArgs {
 
 pub fn run(config: &Config, args: &ArmArgs, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
     if !(args.time_scale.is_finite() && args.time_scale >= 0.0) {
-        return Err(CommandError::bad_input(format!("--time-scale {} must be a finite number >= 0", args.time_scale)));
+        return Err(CommandError::bad_input(format!(
+            "--time-scale {} must be a finite number >= 0",
+            args.time_scale
+        )));
     }
-    let port = args.port.clone().unwrap_or_else(|| config.serial.port.clone());
+    let port = args
+        .port
+        .clone()
+        .unwrap_or_else(|| config.serial.port.clone());
     let settings = BusSettings::from_config(config).with_time_scale(args.time_scale);
     match &args.command {
         ArmCommand::Get { json } => get(config, &port, settings, *json, out),
@@ -59,23 +65,41 @@ fn fault(e: BusError) -> CommandError {
     CommandError::new(ExitCode::Fault, e.to_string())
 }
 
-fn open(config: &Config, port: &str, settings: BusSettings) -> Result<ServoBus<SerialTransport>, CommandError> {
+fn open(
+    config: &Config,
+    port: &str,
+    settings: BusSettings,
+) -> Result<ServoBus<SerialTransport>, CommandError> {
     let transport = SerialTransport::from_config(port, &config.serial)
         .map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()))?;
     ServoBus::open(transport, settings).map_err(fault)
 }
 
-fn get(config: &Config, port: &str, settings: BusSettings, json: bool, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
+fn get(
+    config: &Config,
+    port: &str,
+    settings: BusSettings,
+    json: bool,
+    out: &mut dyn Write,
+) -> Result<ExitCode, CommandError> {
     // Connecting already read the angles with GET; nothing else is sent.
     let bus = open(config, port, settings)?;
-    let angles = bus
-        .last_angles()
-        .ok_or_else(|| CommandError::new(ExitCode::Fault, "connected, but the angles were not read"))?;
+    let angles = bus.last_angles().ok_or_else(|| {
+        CommandError::new(ExitCode::Fault, "connected, but the angles were not read")
+    })?;
     let (q, g) = Gate::from_config(config).map().joints_from_servos(&angles);
     let text = if json {
-        format!("{}\n", serde_json::json!({ "servo_deg": angles, "joints_deg": q, "gripper_deg": g }))
+        format!(
+            "{}\n",
+            serde_json::json!({ "servo_deg": angles, "joints_deg": q, "gripper_deg": g })
+        )
     } else {
-        let list = |v: &[f64]| v.iter().map(|a| format!("{a:.1}")).collect::<Vec<_>>().join(" ");
+        let list = |v: &[f64]| {
+            v.iter()
+                .map(|a| format!("{a:.1}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
         format!(
             "servo (deg):          {}\njoints q1..q5 (deg):  {}\ngripper (deg):        {g:.1}\n",
             list(&angles),
@@ -99,10 +123,24 @@ fn parse_gripper(config: &Config, text: &str) -> Result<f64, CommandError> {
     }
 }
 
-fn set(config: &Config, port: &str, settings: BusSettings, args: &SetArgs, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
-    let joints_deg = parse_joint_list(&args.joints, config.ik.wrist_roll_deg).map_err(CommandError::bad_input)?;
-    let gripper_deg = args.gripper.as_deref().map(|g| parse_gripper(config, g)).transpose()?;
-    let target = Target { joints_deg, gripper_deg };
+fn set(
+    config: &Config,
+    port: &str,
+    settings: BusSettings,
+    args: &SetArgs,
+    out: &mut dyn Write,
+) -> Result<ExitCode, CommandError> {
+    let joints_deg = parse_joint_list(&args.joints, config.ik.wrist_roll_deg)
+        .map_err(CommandError::bad_input)?;
+    let gripper_deg = args
+        .gripper
+        .as_deref()
+        .map(|g| parse_gripper(config, g))
+        .transpose()?;
+    let target = Target {
+        joints_deg,
+        gripper_deg,
+    };
     let gate = Gate::from_config(config);
     let refused = |r: crate::servo::Refusal| CommandError::new(ExitCode::Refused, r.to_string());
     // Everything the gate can judge without the pose is judged before the port is even opened.
@@ -111,7 +149,10 @@ fn set(config: &Config, port: &str, settings: BusSettings, args: &SetArgs, out: 
     let plan = gate.plan(&target, bus.pose().as_ref()).map_err(refused)?;
     let report = bus.move_to(&plan).map_err(fault)?;
     let text = if args.json {
-        format!("{}\n", serde_json::json!({ "sent": report.sent, "completed": report.completed }))
+        format!(
+            "{}\n",
+            serde_json::json!({ "sent": report.sent, "completed": report.completed })
+        )
     } else {
         let mut s: String = report.sent.iter().map(|l| format!("sent: {l}\n")).collect();
         s.push_str(&format!(
@@ -124,5 +165,9 @@ fn set(config: &Config, port: &str, settings: BusSettings, args: &SetArgs, out: 
         s
     };
     write_out(out, &text)?;
-    Ok(if report.completed { ExitCode::Ok } else { ExitCode::Fault })
+    Ok(if report.completed {
+        ExitCode::Ok
+    } else {
+        ExitCode::Fault
+    })
 }

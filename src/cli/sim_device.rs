@@ -2,7 +2,7 @@
 
 use crate::config::Config;
 use crate::exit::{CommandError, ExitCode};
-use crate::sim::firmware::{FirmwareParams, Faults, Scenario, serve_pty};
+use crate::sim::firmware::{Faults, FirmwareParams, Scenario, serve_pty};
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -22,9 +22,15 @@ pub struct DeviceArgs {
     pub script: Option<PathBuf>,
 }
 
-pub fn run(config: &Config, args: &DeviceArgs, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
+pub fn run(
+    config: &Config,
+    args: &DeviceArgs,
+    out: &mut dyn Write,
+) -> Result<ExitCode, CommandError> {
     if !args.pty {
-        return Err(CommandError::bad_input("give --pty: the simulated device serves on a pseudo-terminal"));
+        return Err(CommandError::bad_input(
+            "give --pty: the simulated device serves on a pseudo-terminal",
+        ));
     }
     if !(args.time_scale.is_finite() && args.time_scale >= 0.0) {
         return Err(CommandError::bad_input(format!(
@@ -32,13 +38,16 @@ pub fn run(config: &Config, args: &DeviceArgs, out: &mut dyn Write) -> Result<Ex
             args.time_scale
         )));
     }
-    let faults = Faults::parse_list(&args.faults).map_err(|e| CommandError::bad_input(format!("--faults: {e}")))?;
+    let faults = Faults::parse_list(&args.faults)
+        .map_err(|e| CommandError::bad_input(format!("--faults: {e}")))?;
     let scenario = match &args.script {
         None => Scenario::default(),
         Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| CommandError::bad_input(format!("cannot read {}: {e}", path.display())))?;
-            Scenario::from_toml(&text).map_err(|e| CommandError::bad_input(format!("{}: {e}", path.display())))?
+            let text = std::fs::read_to_string(path).map_err(|e| {
+                CommandError::bad_input(format!("cannot read {}: {e}", path.display()))
+            })?;
+            Scenario::from_toml(&text)
+                .map_err(|e| CommandError::bad_input(format!("{}: {e}", path.display())))?
         }
     };
     let params = FirmwareParams::from_config(&config.serial);

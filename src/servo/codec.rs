@@ -128,7 +128,10 @@ pub struct LineFramer {
 
 impl LineFramer {
     pub fn new(max_line_bytes: usize) -> Self {
-        LineFramer { partial: Vec::new(), max_line_bytes: max_line_bytes.max(1) }
+        LineFramer {
+            partial: Vec::new(),
+            max_line_bytes: max_line_bytes.max(1),
+        }
     }
 
     /// Feeds bytes, returns the lines they complete (lossy UTF-8, terminators removed).
@@ -171,17 +174,29 @@ mod tests {
 
     #[test]
     fn encodes_set_and_get_golden() {
-        assert_eq!(encode_set(&SetCommand::new([10, 0, 0, 0, 0, 0])), b"SET 10 0 0 0 0 0\n");
-        assert_eq!(encode_set(&SetCommand::new([-90, 90, -5, 3, -10, 35])), b"SET -90 90 -5 3 -10 35\n");
+        assert_eq!(
+            encode_set(&SetCommand::new([10, 0, 0, 0, 0, 0])),
+            b"SET 10 0 0 0 0 0\n"
+        );
+        assert_eq!(
+            encode_set(&SetCommand::new([-90, 90, -5, 3, -10, 35])),
+            b"SET -90 90 -5 3 -10 35\n"
+        );
         assert_eq!(encode_get(), b"GET\n");
-        assert_eq!(SetCommand::new([1, 2, 3, 4, 5, 6]).line(), "SET 1 2 3 4 5 6");
+        assert_eq!(
+            SetCommand::new([1, 2, 3, 4, 5, 6]).line(),
+            "SET 1 2 3 4 5 6"
+        );
     }
 
     #[test]
     fn parses_every_reference_line() {
         assert_eq!(parse_line("READY"), Reply::Ready);
         assert_eq!(parse_line("RAW: 'GET'"), Reply::Raw("GET".into()));
-        assert_eq!(parse_line("RAW: 'SET 1.5 2 3 4 5 6'"), Reply::Raw("SET 1.5 2 3 4 5 6".into()));
+        assert_eq!(
+            parse_line("RAW: 'SET 1.5 2 3 4 5 6'"),
+            Reply::Raw("SET 1.5 2 3 4 5 6".into())
+        );
         assert_eq!(parse_line("RAW: ''it''"), Reply::Raw("'it'".into()));
         assert_eq!(parse_line("COUNT=6"), Reply::Count(6));
         assert_eq!(parse_line("COUNT=1"), Reply::Count(1));
@@ -192,7 +207,10 @@ mod tests {
             parse_line("ANGLES 90.0 -90.0 0.0 0.0 0.0 0.0"),
             Reply::Angles([90.0, -90.0, 0.0, 0.0, 0.0, 0.0])
         );
-        assert_eq!(parse_line("ANGLES 0.0 0.0 0.0 0.0 -10.0 35.0"), Reply::Angles([0.0, 0.0, 0.0, 0.0, -10.0, 35.0]));
+        assert_eq!(
+            parse_line("ANGLES 0.0 0.0 0.0 0.0 -10.0 35.0"),
+            Reply::Angles([0.0, 0.0, 0.0, 0.0, -10.0, 35.0])
+        );
     }
 
     #[test]
@@ -242,7 +260,10 @@ mod tests {
     fn framer_cuts_noise_and_survives_invalid_utf8() {
         let mut f = LineFramer::new(8);
         let lines = f.push(b"0123456789\xff\r\n");
-        assert_eq!(lines, vec!["01234567".to_string(), "89\u{fffd}".to_string()]);
+        assert_eq!(
+            lines,
+            vec!["01234567".to_string(), "89\u{fffd}".to_string()]
+        );
         f.push(b"partial");
         f.clear();
         assert_eq!(f.push(b"READY\r\n"), vec!["READY"]);

@@ -48,7 +48,9 @@ impl BusSettings {
 
     /// How long connect waits for the banner, host ms (never shorter than the reply margin).
     fn boot_wait_ms(&self) -> u64 {
-        self.timing.host_ms(self.boot_timeout_ms).max(self.timing.margin_ms)
+        self.timing
+            .host_ms(self.boot_timeout_ms)
+            .max(self.timing.margin_ms)
     }
 }
 
@@ -70,9 +72,15 @@ pub enum BusError {
     /// A halted bus refuses to send.
     Halted(String),
     /// The plan was made for another pose than the current one.
-    StalePlan { plan_from: ServoDeg, pose: ServoDeg },
+    StalePlan {
+        plan_from: ServoDeg,
+        pose: ServoDeg,
+    },
     /// A request longer than the firmware's receive buffer.
-    TooLong { bytes: usize, buffer_bytes: usize },
+    TooLong {
+        bytes: usize,
+        buffer_bytes: usize,
+    },
     Io(String),
 }
 
@@ -89,14 +97,26 @@ impl BusError {
 impl fmt::Display for BusError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            BusError::TimedOut(m) => write!(f, "{m}: check that the arm is powered and the port is right"),
-            BusError::Reset(m) => write!(f, "{m}; the pose is unknown and nothing more is sent until the bus is resumed"),
+            BusError::TimedOut(m) => write!(
+                f,
+                "{m}: check that the arm is powered and the port is right"
+            ),
+            BusError::Reset(m) => write!(
+                f,
+                "{m}; the pose is unknown and nothing more is sent until the bus is resumed"
+            ),
             BusError::Device(m) => write!(f, "{m}"),
             BusError::Halted(r) => write!(f, "the servo bus is halted ({r}): resume it first"),
             BusError::StalePlan { plan_from, pose } => {
-                write!(f, "the plan starts from {plan_from:?} but the arm is at {pose:?}: plan again")
+                write!(
+                    f,
+                    "the plan starts from {plan_from:?} but the arm is at {pose:?}: plan again"
+                )
             }
-            BusError::TooLong { bytes, buffer_bytes } => write!(
+            BusError::TooLong {
+                bytes,
+                buffer_bytes,
+            } => write!(
                 f,
                 "a {bytes}-byte request does not fit the firmware's {buffer_bytes}-byte receive buffer"
             ),
@@ -164,7 +184,9 @@ impl<T: Transport> ServoBus<T> {
             transport,
             framer: LineFramer::new(settings.rx_buffer_bytes.max(256)),
             settings,
-            state: BusState::Halted { reason: "not connected yet".to_string() },
+            state: BusState::Halted {
+                reason: "not connected yet".to_string(),
+            },
             last_angles: None,
             stop: StopHandle::default(),
             banner_seen: false,
@@ -185,7 +207,10 @@ impl<T: Transport> ServoBus<T> {
         let deadline = self.transport.now_ms() + self.settings.boot_wait_ms();
         self.banner_seen = false;
         while !self.banner_seen {
-            let bytes = self.transport.read(deadline).map_err(|e| self.halt_with(e.into()))?;
+            let bytes = self
+                .transport
+                .read(deadline)
+                .map_err(|e| self.halt_with(e.into()))?;
             if bytes.is_empty() {
                 break; // no banner: the board did not reset on open, or it is silent
             }
@@ -196,8 +221,12 @@ impl<T: Transport> ServoBus<T> {
 
     /// Closes and reopens the port (resetting the Uno), then connects again.
     pub fn reconnect(&mut self) -> Result<ServoDeg, BusError> {
-        self.state = BusState::Halted { reason: "reconnecting".to_string() };
-        self.transport.reopen().map_err(|e| self.halt_with(e.into()))?;
+        self.state = BusState::Halted {
+            reason: "reconnecting".to_string(),
+        };
+        self.transport
+            .reopen()
+            .map_err(|e| self.halt_with(e.into()))?;
         self.connect()
     }
 
@@ -207,7 +236,12 @@ impl<T: Transport> ServoBus<T> {
         let quiet_ms = self.settings.timing.margin_ms / 4;
         loop {
             let deadline = self.transport.now_ms() + quiet_ms;
-            if self.transport.read(deadline).map_err(|e| self.halt_with(e.into()))?.is_empty() {
+            if self
+                .transport
+                .read(deadline)
+                .map_err(|e| self.halt_with(e.into()))?
+                .is_empty()
+            {
                 break;
             }
         }
@@ -262,7 +296,9 @@ impl<T: Transport> ServoBus<T> {
     pub fn get(&mut self) -> Result<[f64; CHANNELS], BusError> {
         self.ensure_ready()?;
         let angles = self.get_angles().map_err(|e| self.halt_with(e))?;
-        self.state = BusState::Ready { pose: round_pose(&angles) };
+        self.state = BusState::Ready {
+            pose: round_pose(&angles),
+        };
         Ok(angles)
     }
 
@@ -271,7 +307,10 @@ impl<T: Transport> ServoBus<T> {
     pub fn move_to(&mut self, plan: &Plan) -> Result<MoveReport, BusError> {
         let pose = self.ensure_ready()?;
         if plan.from() != pose {
-            return Err(BusError::StalePlan { plan_from: plan.from(), pose });
+            return Err(BusError::StalePlan {
+                plan_from: plan.from(),
+                pose,
+            });
         }
         let mut report = MoveReport {
             sent: Vec::new(),
@@ -289,15 +328,22 @@ impl<T: Transport> ServoBus<T> {
             let bytes = encode_set(segment);
             self.check_fits(&bytes)?;
             let target = segment.servo_deg();
-            let motion_ms = self.settings.timing.set_motion_ms(&from, &target, self.settings.limit_deg);
+            let motion_ms =
+                self.settings
+                    .timing
+                    .set_motion_ms(&from, &target, self.settings.limit_deg);
             report.sent.push(segment.line());
             let sent_at = self.transport.now_ms();
-            self.transport.write(&bytes).map_err(|e| self.halt_with(e.into()))?;
+            self.transport
+                .write(&bytes)
+                .map_err(|e| self.halt_with(e.into()))?;
             let mut exchange = Exchange::set(segment, sent_at, motion_ms, &self.settings.timing);
             match self.run(&mut exchange) {
                 Ok(Step::SetDone { .. }) => {}
                 Ok(other) => {
-                    return Err(self.halt_with(BusError::Device(format!("unexpected outcome {other:?}"))));
+                    return Err(
+                        self.halt_with(BusError::Device(format!("unexpected outcome {other:?}")))
+                    );
                 }
                 Err(e) => return Err(self.halt_with(e)),
             }
@@ -337,7 +383,10 @@ impl<T: Transport> ServoBus<T> {
 
     fn check_fits(&self, bytes: &[u8]) -> Result<(), BusError> {
         if bytes.len() > self.settings.rx_buffer_bytes {
-            return Err(BusError::TooLong { bytes: bytes.len(), buffer_bytes: self.settings.rx_buffer_bytes });
+            return Err(BusError::TooLong {
+                bytes: bytes.len(),
+                buffer_bytes: self.settings.rx_buffer_bytes,
+            });
         }
         Ok(())
     }
@@ -399,8 +448,13 @@ impl<T: Transport> ServoBus<T> {
     }
 
     fn halt_with(&mut self, e: BusError) -> BusError {
-        if !matches!(e, BusError::Halted(_) | BusError::StalePlan { .. } | BusError::TooLong { .. }) {
-            self.state = BusState::Halted { reason: e.to_string() };
+        if !matches!(
+            e,
+            BusError::Halted(_) | BusError::StalePlan { .. } | BusError::TooLong { .. }
+        ) {
+            self.state = BusState::Halted {
+                reason: e.to_string(),
+            };
         }
         e
     }
@@ -423,7 +477,11 @@ mod tests {
     use std::path::Path;
 
     fn config() -> Config {
-        Config::parse(include_str!("../../config/visarm.toml"), Path::new("visarm.toml")).unwrap()
+        Config::parse(
+            include_str!("../../config/visarm.toml"),
+            Path::new("visarm.toml"),
+        )
+        .unwrap()
     }
 
     fn link(faults: Faults) -> SimLink {
@@ -435,7 +493,15 @@ mod tests {
     }
 
     fn plan(bus: &ServoBus<SimLink>, q: [f64; 5], g: f64) -> Plan {
-        Gate::from_config(&config()).plan(&Target { joints_deg: q, gripper_deg: Some(g) }, bus.pose().as_ref()).unwrap()
+        Gate::from_config(&config())
+            .plan(
+                &Target {
+                    joints_deg: q,
+                    gripper_deg: Some(g),
+                },
+                bus.pose().as_ref(),
+            )
+            .unwrap()
     }
 
     fn assert_send<T: Send>() {}
@@ -474,10 +540,20 @@ mod tests {
         assert!(report.completed && !report.stopped);
         assert_eq!(report.pose, [90, -80, 0, 0, -10, 35]);
         assert_eq!(bus.pose(), Some([90, -80, 0, 0, -10, 35]));
-        let sets: Vec<&String> = bus.transport().written_lines().iter().filter(|l| l.starts_with("SET")).collect();
+        let sets: Vec<&String> = bus
+            .transport()
+            .written_lines()
+            .iter()
+            .filter(|l| l.starts_with("SET"))
+            .collect();
         assert_eq!(sets.len(), p.segments().len());
         assert_eq!(report.sent.len(), p.segments().len());
-        let gets = bus.transport().written_lines().iter().filter(|l| *l == "GET").count();
+        let gets = bus
+            .transport()
+            .written_lines()
+            .iter()
+            .filter(|l| *l == "GET")
+            .count();
         assert_eq!(gets, 1 + p.segments().len());
         // Simulated time went by exactly the modelled motion.
         let elapsed = bus.transport_mut().now_ms() - start;
@@ -495,7 +571,11 @@ mod tests {
         let writes = bus.transport().written_lines().len();
         assert!(matches!(bus.get(), Err(BusError::Halted(_))));
         assert!(matches!(bus.move_to(&p), Err(BusError::Halted(_))));
-        assert_eq!(bus.transport().written_lines().len(), writes, "nothing sent while halted");
+        assert_eq!(
+            bus.transport().written_lines().len(),
+            writes,
+            "nothing sent while halted"
+        );
         assert_eq!(bus.resume().unwrap(), [0; 6]);
         let p = plan(&bus, [20.0, 0.0, 0.0, 0.0, 0.0], 0.0);
         assert!(bus.move_to(&p).unwrap().completed);
@@ -507,16 +587,23 @@ mod tests {
         // of the move, but a 1.5 s segment cannot be over before 0.9 of it.
         let mut settings = BusSettings::from_config(&config());
         settings.timing.early_ready_ratio = 0.9;
-        let mut early = ServoBus::open(link(Faults::none().with(Fault::ResetDuringSet)), settings).unwrap();
+        let mut early =
+            ServoBus::open(link(Faults::none().with(Fault::ResetDuringSet)), settings).unwrap();
         let p = plan(&early, [25.0, 25.0, 0.0, 0.0, 0.0], 0.0);
         assert!(p.segment_ms()[0] > 1500, "{:?}", p.segment_ms());
         let e = early.move_to(&p).unwrap_err();
-        assert!(matches!(&e, BusError::Reset(m) if m.contains("boot banner")), "{e}");
+        assert!(
+            matches!(&e, BusError::Reset(m) if m.contains("boot banner")),
+            "{e}"
+        );
         // With the default ratio the READY passes, and the read-back catches the reset.
         let mut bus = bus(Faults::none().with(Fault::ResetDuringSet));
         let p = plan(&bus, [25.0, 25.0, 0.0, 0.0, 0.0], 0.0);
         let e = bus.move_to(&p).unwrap_err();
-        assert!(matches!(&e, BusError::Reset(m) if m.contains("read back")), "{e}");
+        assert!(
+            matches!(&e, BusError::Reset(m) if m.contains("read back")),
+            "{e}"
+        );
     }
 
     #[test]
@@ -533,10 +620,23 @@ mod tests {
 
     #[test]
     fn silent_and_garble_fail_connect() {
-        let e = ServoBus::open(link(Faults::none().with(Fault::Silent)), BusSettings::from_config(&config())).err().unwrap();
+        let e = ServoBus::open(
+            link(Faults::none().with(Fault::Silent)),
+            BusSettings::from_config(&config()),
+        )
+        .err()
+        .unwrap();
         assert!(matches!(e, BusError::TimedOut(_)), "{e}");
-        let e = ServoBus::open(link(Faults::none().with(Fault::Garble)), BusSettings::from_config(&config())).err().unwrap();
-        assert!(matches!(&e, BusError::Device(m) if m.contains("garbled")), "{e}");
+        let e = ServoBus::open(
+            link(Faults::none().with(Fault::Garble)),
+            BusSettings::from_config(&config()),
+        )
+        .err()
+        .unwrap();
+        assert!(
+            matches!(&e, BusError::Device(m) if m.contains("garbled")),
+            "{e}"
+        );
     }
 
     #[test]
@@ -556,10 +656,11 @@ mod tests {
             }
             fn read(&mut self, d: u64) -> Result<Vec<u8>, TransportError> {
                 let bytes = self.inner.read(d)?;
-                if self.sets == 1 && bytes.windows(5).any(|w| w == b"READY") {
-                    if let Some(s) = &self.stop {
-                        s.request_stop();
-                    }
+                if self.sets == 1
+                    && bytes.windows(5).any(|w| w == b"READY")
+                    && let Some(s) = &self.stop
+                {
+                    s.request_stop();
                 }
                 Ok(bytes)
             }
@@ -573,11 +674,21 @@ mod tests {
                 "test".into()
             }
         }
-        let t = StopAfterFirstReady { inner: link(Faults::none()), stop: None, sets: 0 };
+        let t = StopAfterFirstReady {
+            inner: link(Faults::none()),
+            stop: None,
+            sets: 0,
+        };
         let mut bus = ServoBus::open(t, BusSettings::from_config(&config())).unwrap();
         bus.transport_mut().stop = Some(bus.stop_handle());
         let p = Gate::from_config(&config())
-            .plan(&Target { joints_deg: [90.0, 0.0, 0.0, 0.0, 0.0], gripper_deg: Some(0.0) }, bus.pose().as_ref())
+            .plan(
+                &Target {
+                    joints_deg: [90.0, 0.0, 0.0, 0.0, 0.0],
+                    gripper_deg: Some(0.0),
+                },
+                bus.pose().as_ref(),
+            )
             .unwrap();
         assert!(p.segments().len() >= 4);
         let r = bus.move_to(&p).unwrap();
@@ -588,7 +699,13 @@ mod tests {
         // The stop was consumed: the rest of the way can be planned and run.
         bus.transport_mut().stop = None;
         let rest = Gate::from_config(&config())
-            .plan(&Target { joints_deg: [90.0, 0.0, 0.0, 0.0, 0.0], gripper_deg: Some(0.0) }, bus.pose().as_ref())
+            .plan(
+                &Target {
+                    joints_deg: [90.0, 0.0, 0.0, 0.0, 0.0],
+                    gripper_deg: Some(0.0),
+                },
+                bus.pose().as_ref(),
+            )
             .unwrap();
         assert!(bus.move_to(&rest).unwrap().completed);
     }

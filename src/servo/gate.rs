@@ -23,29 +23,60 @@ pub struct Target {
 /// Why the gate refused; nothing has been sent.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Refusal {
-    NotFinite { joint: Joint, value_deg: f64 },
-    OutsideSoftLimits { joint: Joint, value_deg: f64, min_deg: f64, max_deg: f64 },
-    BeyondFirmwareRange { joint: Joint, servo_deg: f64, limit_deg: f64 },
+    NotFinite {
+        joint: Joint,
+        value_deg: f64,
+    },
+    OutsideSoftLimits {
+        joint: Joint,
+        value_deg: f64,
+        min_deg: f64,
+        max_deg: f64,
+    },
+    BeyondFirmwareRange {
+        joint: Joint,
+        servo_deg: f64,
+        limit_deg: f64,
+    },
     /// Offset and limits leave no integer servo angle for this joint.
-    NoIntegerServoAngle { joint: Joint },
+    NoIntegerServoAngle {
+        joint: Joint,
+    },
     /// The pose is unknown (after a reset or a fault); it must be read back first.
     PoseUnknown,
     /// The arm is further outside a joint's soft limits than one step can bring it back from.
-    StartOutsideLimits { joint: Joint, servo_deg: i32, min_servo_deg: i32, max_servo_deg: i32 },
+    StartOutsideLimits {
+        joint: Joint,
+        servo_deg: i32,
+        min_servo_deg: i32,
+        max_servo_deg: i32,
+    },
 }
 
 impl fmt::Display for Refusal {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Refusal::NotFinite { joint, value_deg } => {
-                write!(f, "refused by the safety gate: {joint} angle {value_deg} is not a finite number")
+                write!(
+                    f,
+                    "refused by the safety gate: {joint} angle {value_deg} is not a finite number"
+                )
             }
-            Refusal::OutsideSoftLimits { joint, value_deg, min_deg, max_deg } => write!(
+            Refusal::OutsideSoftLimits {
+                joint,
+                value_deg,
+                min_deg,
+                max_deg,
+            } => write!(
                 f,
                 "refused by the safety gate: {joint} {value_deg} deg is outside its soft limits \
                  {min_deg}..{max_deg} deg (joints.{joint} in the config)"
             ),
-            Refusal::BeyondFirmwareRange { joint, servo_deg, limit_deg } => write!(
+            Refusal::BeyondFirmwareRange {
+                joint,
+                servo_deg,
+                limit_deg,
+            } => write!(
                 f,
                 "refused by the safety gate: {joint} needs servo angle {servo_deg:.2} deg, beyond the \
                  firmware's range of ±{limit_deg} deg (check joints.{joint}.offset_deg)"
@@ -59,7 +90,12 @@ impl fmt::Display for Refusal {
                 "refused by the safety gate: the arm's pose is unknown (after a reset or a fault); \
                  resume the bus first, which reads the pose back"
             ),
-            Refusal::StartOutsideLimits { joint, servo_deg, min_servo_deg, max_servo_deg } => write!(
+            Refusal::StartOutsideLimits {
+                joint,
+                servo_deg,
+                min_servo_deg,
+                max_servo_deg,
+            } => write!(
                 f,
                 "refused by the safety gate: {joint} is at servo {servo_deg} deg, outside its soft \
                  limits (servo {min_servo_deg}..{max_servo_deg} deg) by more than one step"
@@ -169,7 +205,9 @@ impl Gate {
             let value_deg = match joint {
                 Joint::Gripper => match (target.gripper_deg, pose) {
                     (Some(g), _) => g,
-                    (None, Some(p)) => self.map.joint_from_servo(Joint::Gripper, f64::from(p[gripper_channel])),
+                    (None, Some(p)) => self
+                        .map
+                        .joint_from_servo(Joint::Gripper, f64::from(p[gripper_channel])),
                     (None, None) => return Err(Refusal::PoseUnknown),
                 },
                 _ => target.joints_deg[joint.index()],
@@ -189,7 +227,11 @@ impl Gate {
             let servo_deg = self.map.servo_from_joint(joint, value_deg);
             let limit_deg = f64::from(self.limit_deg);
             if servo_deg.abs() > limit_deg {
-                return Err(Refusal::BeyondFirmwareRange { joint, servo_deg, limit_deg });
+                return Err(Refusal::BeyondFirmwareRange {
+                    joint,
+                    servo_deg,
+                    limit_deg,
+                });
             }
             let (lo, hi) = self.servo_range[channel];
             if lo > hi {
@@ -203,7 +245,14 @@ impl Gate {
 
     /// Checks what can be checked without the pose: refuse before even opening the port.
     pub fn check_target(&self, target: &Target) -> Result<(), Refusal> {
-        let with_gripper = Target { gripper_deg: Some(target.gripper_deg.unwrap_or(self.map.joint(Joint::Gripper).min_deg)), ..*target };
+        let with_gripper = Target {
+            gripper_deg: Some(
+                target
+                    .gripper_deg
+                    .unwrap_or(self.map.joint(Joint::Gripper).min_deg),
+            ),
+            ..*target
+        };
         self.servo_target(&with_gripper, None).map(|_| ())
     }
 
@@ -215,9 +264,16 @@ impl Gate {
             // A firmware pose is always within ±limit; anything else is not a pose it reported.
             return Err(Refusal::PoseUnknown);
         }
-        let max_delta = (0..CHANNELS).map(|i| to[i].abs_diff(from[i])).max().unwrap_or(0);
+        let max_delta = (0..CHANNELS)
+            .map(|i| to[i].abs_diff(from[i]))
+            .max()
+            .unwrap_or(0);
         if max_delta == 0 {
-            return Ok(Plan { from, segments: Vec::new(), segment_ms: Vec::new() });
+            return Ok(Plan {
+                from,
+                segments: Vec::new(),
+                segment_ms: Vec::new(),
+            });
         }
         let max_step = self.max_step_deg as u32;
         let mut n = max_delta.div_ceil(max_step).max(1);
@@ -229,7 +285,11 @@ impl Gate {
             // validation guarantees fits max_segment_ms: the loop ends by n = max_delta.
             if fits || n >= max_delta {
                 self.check_steps(&from, &segments)?;
-                return Ok(Plan { from, segments: segments.into_iter().map(SetCommand::new).collect(), segment_ms });
+                return Ok(Plan {
+                    from,
+                    segments: segments.into_iter().map(SetCommand::new).collect(),
+                    segment_ms,
+                });
             }
             n += 1;
         }
@@ -271,7 +331,10 @@ impl Gate {
         for seg in segments {
             for i in 0..CHANNELS {
                 if seg[i].abs_diff(prev[i]) > self.max_step_deg as u32 {
-                    let joint = Joint::ALL.into_iter().find(|&j| self.map.channel(j) == i).unwrap_or(Joint::Base);
+                    let joint = Joint::ALL
+                        .into_iter()
+                        .find(|&j| self.map.channel(j) == i)
+                        .unwrap_or(Joint::Base);
                     let (lo, hi) = self.servo_range[i];
                     return Err(Refusal::StartOutsideLimits {
                         joint,
@@ -295,17 +358,29 @@ mod tests {
     use std::path::Path;
 
     fn config() -> Config {
-        Config::parse(include_str!("../../config/visarm.toml"), Path::new("visarm.toml")).unwrap()
+        Config::parse(
+            include_str!("../../config/visarm.toml"),
+            Path::new("visarm.toml"),
+        )
+        .unwrap()
     }
 
     fn target(q: [f64; 5], g: Option<f64>) -> Target {
-        Target { joints_deg: q, gripper_deg: g }
+        Target {
+            joints_deg: q,
+            gripper_deg: g,
+        }
     }
 
     #[test]
     fn small_move_is_one_segment() {
         let gate = Gate::from_config(&config());
-        let plan = gate.plan(&target([10.0, 0.0, 0.0, 0.0, -10.0], Some(0.0)), Some(&[0; 6])).unwrap();
+        let plan = gate
+            .plan(
+                &target([10.0, 0.0, 0.0, 0.0, -10.0], Some(0.0)),
+                Some(&[0; 6]),
+            )
+            .unwrap();
         assert_eq!(plan.segments().len(), 1);
         assert_eq!(plan.target(), [10, 0, 0, 0, -10, 0]);
         assert_eq!(plan.segment_ms(), &[(11 + 1 + 1 + 1 + 11 + 1) * 49]);
@@ -317,12 +392,22 @@ mod tests {
         let gate = Gate::from_config(&config());
         // Base 0 -> 90 and shoulder 0 -> -80: 90 degrees at 25 per step needs 4 segments at least,
         // and 23 + 20 + 6 steps of 49 ms = 2401 ms fits 2500 ms.
-        let plan = gate.plan(&target([90.0, -80.0, 0.0, 0.0, 0.0], Some(0.0)), Some(&[0; 6])).unwrap();
+        let plan = gate
+            .plan(
+                &target([90.0, -80.0, 0.0, 0.0, 0.0], Some(0.0)),
+                Some(&[0; 6]),
+            )
+            .unwrap();
         assert_eq!(plan.target(), [90, -80, 0, 0, 0, 0]);
         assert!(plan.segments().len() >= 4);
         assert!(plan.worst_stop_latency_ms() <= 2500);
         // Every channel moving 25 degrees: 6 * 26 steps = 7644 ms: the duration cap decides.
-        let plan = gate.plan(&target([25.0, 25.0, 25.0, 25.0, 25.0], Some(25.0)), Some(&[0; 6])).unwrap();
+        let plan = gate
+            .plan(
+                &target([25.0, 25.0, 25.0, 25.0, 25.0], Some(25.0)),
+                Some(&[0; 6]),
+            )
+            .unwrap();
         assert!(plan.segments().len() >= 4, "{plan:?}");
         assert!(plan.segment_ms().iter().all(|&ms| ms <= 2500));
         assert_eq!(plan.total_ms(), plan.segment_ms().iter().sum::<u64>());
@@ -332,18 +417,64 @@ mod tests {
     fn refusals_name_the_joint_and_limit() {
         let gate = Gate::from_config(&config());
         let pose = [0; 6];
-        let r = gate.plan(&target([95.0, 0.0, 0.0, 0.0, 0.0], None), Some(&pose)).unwrap_err();
-        assert_eq!(r, Refusal::OutsideSoftLimits { joint: Joint::Base, value_deg: 95.0, min_deg: -80.0, max_deg: 90.0 });
-        assert!(r.to_string().contains("base") && r.to_string().contains("-80..90"), "{r}");
-        let r = gate.plan(&target([0.0, f64::NAN, 0.0, 0.0, 0.0], None), Some(&pose)).unwrap_err();
-        assert!(matches!(r, Refusal::NotFinite { joint: Joint::Shoulder, .. }));
-        let r = gate.plan(&target([0.0; 5], Some(f64::INFINITY)), Some(&pose)).unwrap_err();
-        assert!(matches!(r, Refusal::NotFinite { joint: Joint::Gripper, .. }));
-        let r = gate.plan(&target([0.0; 5], Some(40.0)), Some(&pose)).unwrap_err();
-        assert!(matches!(r, Refusal::OutsideSoftLimits { joint: Joint::Gripper, .. }));
-        assert_eq!(gate.plan(&target([0.0; 5], Some(0.0)), None).unwrap_err(), Refusal::PoseUnknown);
-        assert!(gate.check_target(&target([0.0, 81.0, 0.0, 0.0, 0.0], None)).is_err());
-        assert!(gate.check_target(&target([0.0, 80.0, 0.0, 0.0, 0.0], None)).is_ok());
+        let r = gate
+            .plan(&target([95.0, 0.0, 0.0, 0.0, 0.0], None), Some(&pose))
+            .unwrap_err();
+        assert_eq!(
+            r,
+            Refusal::OutsideSoftLimits {
+                joint: Joint::Base,
+                value_deg: 95.0,
+                min_deg: -80.0,
+                max_deg: 90.0
+            }
+        );
+        assert!(
+            r.to_string().contains("base") && r.to_string().contains("-80..90"),
+            "{r}"
+        );
+        let r = gate
+            .plan(&target([0.0, f64::NAN, 0.0, 0.0, 0.0], None), Some(&pose))
+            .unwrap_err();
+        assert!(matches!(
+            r,
+            Refusal::NotFinite {
+                joint: Joint::Shoulder,
+                ..
+            }
+        ));
+        let r = gate
+            .plan(&target([0.0; 5], Some(f64::INFINITY)), Some(&pose))
+            .unwrap_err();
+        assert!(matches!(
+            r,
+            Refusal::NotFinite {
+                joint: Joint::Gripper,
+                ..
+            }
+        ));
+        let r = gate
+            .plan(&target([0.0; 5], Some(40.0)), Some(&pose))
+            .unwrap_err();
+        assert!(matches!(
+            r,
+            Refusal::OutsideSoftLimits {
+                joint: Joint::Gripper,
+                ..
+            }
+        ));
+        assert_eq!(
+            gate.plan(&target([0.0; 5], Some(0.0)), None).unwrap_err(),
+            Refusal::PoseUnknown
+        );
+        assert!(
+            gate.check_target(&target([0.0, 81.0, 0.0, 0.0, 0.0], None))
+                .is_err()
+        );
+        assert!(
+            gate.check_target(&target([0.0, 80.0, 0.0, 0.0, 0.0], None))
+                .is_ok()
+        );
     }
 
     #[test]
@@ -351,9 +482,22 @@ mod tests {
         let mut c = config();
         c.joints.elbow.offset_deg = 5.0;
         let gate = Gate::from_config(&c);
-        let r = gate.plan(&target([0.0, 0.0, 88.0, 0.0, 0.0], None), Some(&[0; 6])).unwrap_err();
-        assert!(matches!(r, Refusal::BeyondFirmwareRange { joint: Joint::Elbow, .. }), "{r}");
-        let plan = gate.plan(&target([0.0, 0.0, -10.0, 0.0, 0.0], None), Some(&[0; 6])).unwrap();
+        let r = gate
+            .plan(&target([0.0, 0.0, 88.0, 0.0, 0.0], None), Some(&[0; 6]))
+            .unwrap_err();
+        assert!(
+            matches!(
+                r,
+                Refusal::BeyondFirmwareRange {
+                    joint: Joint::Elbow,
+                    ..
+                }
+            ),
+            "{r}"
+        );
+        let plan = gate
+            .plan(&target([0.0, 0.0, -10.0, 0.0, 0.0], None), Some(&[0; 6]))
+            .unwrap();
         assert_eq!(plan.target()[2], -5);
     }
 
@@ -363,7 +507,12 @@ mod tests {
         c.joints.shoulder.offset_deg = 0.6;
         let gate = Gate::from_config(&c);
         // 80 + 0.6 = 80.6 would round to 81, i.e. joint 80.4: the gate commands 80 instead.
-        let plan = gate.plan(&target([0.0, 80.0, 0.0, 0.0, 0.0], None), Some(&[0, 70, 0, 0, 0, 0])).unwrap();
+        let plan = gate
+            .plan(
+                &target([0.0, 80.0, 0.0, 0.0, 0.0], None),
+                Some(&[0, 70, 0, 0, 0, 0]),
+            )
+            .unwrap();
         assert_eq!(plan.target()[1], 80);
     }
 
@@ -371,7 +520,9 @@ mod tests {
     fn same_pose_needs_no_segment_and_gripper_is_kept() {
         let gate = Gate::from_config(&config());
         let pose = [0, 0, 0, 0, -10, 35];
-        let plan = gate.plan(&target([0.0, 0.0, 0.0, 0.0, -10.0], None), Some(&pose)).unwrap();
+        let plan = gate
+            .plan(&target([0.0, 0.0, 0.0, 0.0, -10.0], None), Some(&pose))
+            .unwrap();
         assert!(plan.is_empty());
         assert_eq!(plan.target(), pose);
         assert_eq!(plan.worst_stop_latency_ms(), 0);
@@ -385,8 +536,19 @@ mod tests {
         c.gripper.closed_deg = 35.0;
         c.gripper.hold_deg = 35.0;
         let gate = Gate::from_config(&c);
-        let r = gate.plan(&target([0.0; 5], Some(30.0)), Some(&[0; 6])).unwrap_err();
-        assert!(matches!(r, Refusal::StartOutsideLimits { joint: Joint::Gripper, .. }), "{r}");
+        let r = gate
+            .plan(&target([0.0; 5], Some(30.0)), Some(&[0; 6]))
+            .unwrap_err();
+        assert!(
+            matches!(
+                r,
+                Refusal::StartOutsideLimits {
+                    joint: Joint::Gripper,
+                    ..
+                }
+            ),
+            "{r}"
+        );
     }
 
     fn angle() -> impl Strategy<Value = f64> {

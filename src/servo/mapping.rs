@@ -13,7 +13,9 @@ pub struct ServoMap {
 
 impl ServoMap {
     pub fn from_config(config: &Config) -> Self {
-        ServoMap { joints: Joint::ALL.map(|j| config.joints.get(j).clone()) }
+        ServoMap {
+            joints: Joint::ALL.map(|j| config.joints.get(j).clone()),
+        }
     }
 
     pub fn joint(&self, joint: Joint) -> &JointConfig {
@@ -43,7 +45,8 @@ impl ServoMap {
         for (slot, joint) in q.iter_mut().zip(Joint::ARM) {
             *slot = self.joint_from_servo(joint, servo_deg[self.channel(joint)]);
         }
-        let gripper = self.joint_from_servo(Joint::Gripper, servo_deg[self.channel(Joint::Gripper)]);
+        let gripper =
+            self.joint_from_servo(Joint::Gripper, servo_deg[self.channel(Joint::Gripper)]);
         (q, gripper)
     }
 }
@@ -54,7 +57,11 @@ mod tests {
     use std::path::Path;
 
     pub(crate) fn config() -> Config {
-        Config::parse(include_str!("../../config/visarm.toml"), Path::new("visarm.toml")).unwrap()
+        Config::parse(
+            include_str!("../../config/visarm.toml"),
+            Path::new("visarm.toml"),
+        )
+        .unwrap()
     }
 
     #[test]

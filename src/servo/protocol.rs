@@ -33,7 +33,10 @@ impl Stage {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Failure {
     /// No complete reply before the deadline. Never a success.
-    TimedOut { waiting_for: &'static str, after_ms: u64 },
+    TimedOut {
+        waiting_for: &'static str,
+        after_ms: u64,
+    },
     /// A `READY` that cannot be the end of this request: the controller rebooted.
     ResetSuspected(String),
     /// The firmware refused the request (`ERR ...`, or `COUNT` other than 6).
@@ -47,7 +50,10 @@ pub enum Failure {
 impl fmt::Display for Failure {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Failure::TimedOut { waiting_for, after_ms } => {
+            Failure::TimedOut {
+                waiting_for,
+                after_ms,
+            } => {
                 write!(f, "timed out after {after_ms} ms waiting for {waiting_for}")
             }
             Failure::ResetSuspected(m) => write!(f, "controller reset: {m}"),
@@ -63,7 +69,9 @@ impl fmt::Display for Failure {
 pub enum Step {
     Waiting,
     /// The `SET`'s own `READY` arrived, `after_ms` after it was written.
-    SetDone { after_ms: u64 },
+    SetDone {
+        after_ms: u64,
+    },
     /// `GET` answered.
     Angles([f64; CHANNELS]),
     Failed(Failure),
@@ -84,7 +92,12 @@ pub struct Exchange {
 impl Exchange {
     /// A `SET` written at `sent_at_ms` (host clock) whose modelled motion is `motion_ms`
     /// (device clock).
-    pub fn set(command: &SetCommand, sent_at_ms: u64, motion_ms: u64, timing: &TimingModel) -> Self {
+    pub fn set(
+        command: &SetCommand,
+        sent_at_ms: u64,
+        motion_ms: u64,
+        timing: &TimingModel,
+    ) -> Self {
         Exchange {
             echo: command.line(),
             is_set: true,
@@ -132,7 +145,11 @@ impl Exchange {
         match (self.stage, reply) {
             (_, Reply::Garbled(line)) => Step::Failed(Failure::Garbled(line.clone())),
             (Stage::Echo, Reply::Raw(line)) if *line == self.echo => {
-                self.stage = if self.is_set { Stage::Count } else { Stage::Angles };
+                self.stage = if self.is_set {
+                    Stage::Count
+                } else {
+                    Stage::Angles
+                };
                 Step::Waiting
             }
             (Stage::Echo, Reply::Raw(line)) => Step::Failed(Failure::Unexpected(format!(
@@ -159,8 +176,14 @@ impl Exchange {
                 self.echo
             ))),
             (Stage::Angles, Reply::Angles(a)) => Step::Angles(*a),
-            (_, Reply::ErrBadFormat) => Step::Failed(Failure::Device(format!("ERR BAD_FORMAT for '{}'", self.echo))),
-            (_, Reply::ErrUnknownCmd) => Step::Failed(Failure::Device(format!("ERR UNKNOWN_CMD for '{}'", self.echo))),
+            (_, Reply::ErrBadFormat) => Step::Failed(Failure::Device(format!(
+                "ERR BAD_FORMAT for '{}'",
+                self.echo
+            ))),
+            (_, Reply::ErrUnknownCmd) => Step::Failed(Failure::Device(format!(
+                "ERR UNKNOWN_CMD for '{}'",
+                self.echo
+            ))),
             (stage, other) => Step::Failed(Failure::Unexpected(format!(
                 "{other:?} while waiting for {}",
                 stage.describe(self.is_set)
@@ -175,7 +198,12 @@ mod tests {
     use crate::servo::codec::{LineFramer, parse_line};
 
     fn timing() -> TimingModel {
-        TimingModel { step_ms: 49, margin_ms: 1500, early_ready_ratio: 0.5, time_scale: 1.0 }
+        TimingModel {
+            step_ms: 49,
+            margin_ms: 1500,
+            early_ready_ratio: 0.5,
+            time_scale: 1.0,
+        }
     }
 
     fn run(ex: &mut Exchange, stream: &[(u64, &[u8])]) -> Step {
@@ -195,7 +223,16 @@ mod tests {
     fn set_completes_on_its_own_ready_split_across_reads() {
         let cmd = SetCommand::new([10, 0, 0, 0, 0, 0]);
         let mut ex = Exchange::set(&cmd, 1000, 784, &timing());
-        let step = run(&mut ex, &[(1001, b"RAW: 'SET 10 0"), (1002, b" 0 0 0 0'\r\nCOU"), (1003, b"NT=6\r"), (1784, b"\nREA"), (1785, b"DY\r\n")]);
+        let step = run(
+            &mut ex,
+            &[
+                (1001, b"RAW: 'SET 10 0"),
+                (1002, b" 0 0 0 0'\r\nCOU"),
+                (1003, b"NT=6\r"),
+                (1784, b"\nREA"),
+                (1785, b"DY\r\n"),
+            ],
+        );
         assert_eq!(step, Step::SetDone { after_ms: 785 });
         assert_eq!(ex.deadline_ms(), 1000 + 784 + 1500);
     }
@@ -203,7 +240,10 @@ mod tests {
     #[test]
     fn get_gives_angles() {
         let mut ex = Exchange::get(0, &timing());
-        let step = run(&mut ex, &[(3, b"RAW: 'GET'\r\nANGLES 90.0 -90.0 0.0 0.0 0.0 0.0\r\n")]);
+        let step = run(
+            &mut ex,
+            &[(3, b"RAW: 'GET'\r\nANGLES 90.0 -90.0 0.0 0.0 0.0 0.0\r\n")],
+        );
         assert_eq!(step, Step::Angles([90.0, -90.0, 0.0, 0.0, 0.0, 0.0]));
     }
 
@@ -211,30 +251,66 @@ mod tests {
     fn ready_right_after_count_is_a_reset_not_a_success() {
         let cmd = SetCommand::new([90, -90, 0, 0, 0, 0]);
         let mut ex = Exchange::set(&cmd, 0, 8624, &timing());
-        let step = run(&mut ex, &[(2, b"RAW: 'SET 90 -90 0 0 0 0'\r\nCOUNT=6\r\n"), (1302, b"READY\r\n")]);
-        assert!(matches!(&step, Step::Failed(Failure::ResetSuspected(m)) if m.contains("1302 ms")), "{step:?}");
-        assert!(format!("{}", match step { Step::Failed(f) => f, _ => unreachable!() }).contains("controller reset"));
+        let step = run(
+            &mut ex,
+            &[
+                (2, b"RAW: 'SET 90 -90 0 0 0 0'\r\nCOUNT=6\r\n"),
+                (1302, b"READY\r\n"),
+            ],
+        );
+        assert!(
+            matches!(&step, Step::Failed(Failure::ResetSuspected(m)) if m.contains("1302 ms")),
+            "{step:?}"
+        );
+        assert!(
+            format!(
+                "{}",
+                match step {
+                    Step::Failed(f) => f,
+                    _ => unreachable!(),
+                }
+            )
+            .contains("controller reset")
+        );
     }
 
     #[test]
     fn ready_before_the_echo_or_count_is_a_reset() {
         let cmd = SetCommand::new([1, 0, 0, 0, 0, 0]);
         let mut ex = Exchange::set(&cmd, 0, 343, &timing());
-        assert!(matches!(run(&mut ex, &[(5, b"READY\r\n")]), Step::Failed(Failure::ResetSuspected(_))));
+        assert!(matches!(
+            run(&mut ex, &[(5, b"READY\r\n")]),
+            Step::Failed(Failure::ResetSuspected(_))
+        ));
         let mut ex = Exchange::set(&cmd, 0, 343, &timing());
-        assert!(matches!(run(&mut ex, &[(5, b"RAW: 'SET 1 0 0 0 0 0'\r\nREADY\r\n")]), Step::Failed(Failure::ResetSuspected(_))));
+        assert!(matches!(
+            run(&mut ex, &[(5, b"RAW: 'SET 1 0 0 0 0 0'\r\nREADY\r\n")]),
+            Step::Failed(Failure::ResetSuspected(_))
+        ));
         let mut ex = Exchange::get(0, &timing());
-        assert!(matches!(run(&mut ex, &[(5, b"RAW: 'GET'\r\nREADY\r\n")]), Step::Failed(Failure::ResetSuspected(_))));
+        assert!(matches!(
+            run(&mut ex, &[(5, b"RAW: 'GET'\r\nREADY\r\n")]),
+            Step::Failed(Failure::ResetSuspected(_))
+        ));
     }
 
     #[test]
     fn time_out_is_a_failure_at_the_deadline_only() {
         let cmd = SetCommand::new([1, 0, 0, 0, 0, 0]);
         let mut ex = Exchange::set(&cmd, 100, 343, &timing());
-        assert_eq!(run(&mut ex, &[(101, b"RAW: 'SET 1 0 0 0 0 0'\r\nCOUNT=6\r\n")]), Step::Waiting);
+        assert_eq!(
+            run(&mut ex, &[(101, b"RAW: 'SET 1 0 0 0 0 0'\r\nCOUNT=6\r\n")]),
+            Step::Waiting
+        );
         assert_eq!(ex.check_deadline(100 + 343 + 1499), Step::Waiting);
         let step = ex.check_deadline(100 + 343 + 1500);
-        assert_eq!(step, Step::Failed(Failure::TimedOut { waiting_for: "READY at the end of the move", after_ms: 1843 }));
+        assert_eq!(
+            step,
+            Step::Failed(Failure::TimedOut {
+                waiting_for: "READY at the end of the move",
+                after_ms: 1843
+            })
+        );
         if let Step::Failed(f) = step {
             assert!(f.to_string().contains("timed out"));
         }
@@ -244,14 +320,35 @@ mod tests {
     fn device_errors_garble_and_stray_lines_fail() {
         let cmd = SetCommand::new([1, 0, 0, 0, 0, 0]);
         let mut ex = Exchange::set(&cmd, 0, 343, &timing());
-        assert!(matches!(run(&mut ex, &[(1, b"RAW: 'SET 1 0 0 0 0 0'\r\nCOUNT=5\r\nERR BAD_FORMAT\r\n")]), Step::Failed(Failure::Device(_))));
+        assert!(matches!(
+            run(
+                &mut ex,
+                &[(
+                    1,
+                    b"RAW: 'SET 1 0 0 0 0 0'\r\nCOUNT=5\r\nERR BAD_FORMAT\r\n"
+                )]
+            ),
+            Step::Failed(Failure::Device(_))
+        ));
         let mut ex = Exchange::set(&cmd, 0, 343, &timing());
-        assert!(matches!(run(&mut ex, &[(1, b"RAW: 'SET 9 0 0 0 0 0'\r\n")]), Step::Failed(Failure::Unexpected(_))));
+        assert!(matches!(
+            run(&mut ex, &[(1, b"RAW: 'SET 9 0 0 0 0 0'\r\n")]),
+            Step::Failed(Failure::Unexpected(_))
+        ));
         let mut ex = Exchange::get(0, &timing());
-        assert!(matches!(run(&mut ex, &[(1, b"RAW: \xffGET'\r\n")]), Step::Failed(Failure::Garbled(_))));
+        assert!(matches!(
+            run(&mut ex, &[(1, b"RAW: \xffGET'\r\n")]),
+            Step::Failed(Failure::Garbled(_))
+        ));
         let mut ex = Exchange::get(0, &timing());
-        assert!(matches!(run(&mut ex, &[(1, b"RAW: 'GET'\r\nERR UNKNOWN_CMD\r\n")]), Step::Failed(Failure::Device(_))));
+        assert!(matches!(
+            run(&mut ex, &[(1, b"RAW: 'GET'\r\nERR UNKNOWN_CMD\r\n")]),
+            Step::Failed(Failure::Device(_))
+        ));
         let mut ex = Exchange::get(0, &timing());
-        assert!(matches!(run(&mut ex, &[(1, b"RAW: 'GET'\r\nCOUNT=6\r\n")]), Step::Failed(Failure::Unexpected(_))));
+        assert!(matches!(
+            run(&mut ex, &[(1, b"RAW: 'GET'\r\nCOUNT=6\r\n")]),
+            Step::Failed(Failure::Unexpected(_))
+        ));
     }
 }

@@ -17,7 +17,13 @@ pub struct SerialTransport {
 impl SerialTransport {
     /// Opens the port. On an Uno this resets the board: connect waits for its banner.
     pub fn open(path: &str, baud: u32, reopen_pause_ms: u64) -> Result<Self, TransportError> {
-        let mut t = SerialTransport { path: path.to_string(), baud, reopen_pause_ms, port: None, epoch: Instant::now() };
+        let mut t = SerialTransport {
+            path: path.to_string(),
+            baud,
+            reopen_pause_ms,
+            port: None,
+            epoch: Instant::now(),
+        };
         t.port = Some(t.open_port()?);
         Ok(t)
     }
@@ -39,7 +45,9 @@ impl SerialTransport {
 
     fn port(&mut self) -> Result<&mut TTYPort, TransportError> {
         let path = self.path.clone();
-        self.port.as_mut().ok_or_else(|| TransportError::Io(format!("{path} is closed")))
+        self.port
+            .as_mut()
+            .ok_or_else(|| TransportError::Io(format!("{path} is closed")))
     }
 }
 
@@ -64,7 +72,9 @@ impl Transport for SerialTransport {
         let mut buf = [0u8; 256];
         match port.read(&mut buf) {
             Ok(n) => Ok(buf[..n].to_vec()),
-            Err(e) if e.kind() == ErrorKind::TimedOut || e.kind() == ErrorKind::Interrupted => Ok(Vec::new()),
+            Err(e) if e.kind() == ErrorKind::TimedOut || e.kind() == ErrorKind::Interrupted => {
+                Ok(Vec::new())
+            }
             Err(e) => Err(TransportError::Io(format!("cannot read from {path}: {e}"))),
         }
     }

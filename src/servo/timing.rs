@@ -75,7 +75,12 @@ mod tests {
     use super::*;
 
     fn model() -> TimingModel {
-        TimingModel { step_ms: 49, margin_ms: 1500, early_ready_ratio: 0.5, time_scale: 1.0 }
+        TimingModel {
+            step_ms: 49,
+            margin_ms: 1500,
+            early_ready_ratio: 0.5,
+            time_scale: 1.0,
+        }
     }
 
     #[test]
@@ -87,7 +92,10 @@ mod tests {
     #[test]
     fn reference_transcript_durations() {
         // SET 10 0 0 0 0 0 from boot: 11 + 5 steps.
-        assert_eq!(model().set_motion_ms(&[0; 6], &[10, 0, 0, 0, 0, 0], 90), 16 * 49);
+        assert_eq!(
+            model().set_motion_ms(&[0; 6], &[10, 0, 0, 0, 0, 0], 90),
+            16 * 49
+        );
         // SET 200 -200 0 0 0 0 after it: clamped to 90/-90: 81 + 91 + 4 steps = 8624 ms (~8.7 s).
         let ms = model().set_motion_ms(&[10, 0, 0, 0, 0, 0], &[200, -200, 0, 0, 0, 0], 90);
         assert_eq!(ms, 176 * 49);

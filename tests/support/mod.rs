@@ -25,7 +25,15 @@ impl Device {
     pub fn spawn(time_scale: f64, extra: &[&str]) -> Device {
         let scale = time_scale.to_string();
         let mut child = Command::new(BIN)
-            .args(["--config", CONFIG, "sim", "device", "--pty", "--time-scale", &scale])
+            .args([
+                "--config",
+                CONFIG,
+                "sim",
+                "device",
+                "--pty",
+                "--time-scale",
+                &scale,
+            ])
             .args(extra)
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
@@ -33,9 +41,14 @@ impl Device {
             .spawn()
             .expect("spawn visarm sim device");
         let mut first = String::new();
-        BufReader::new(child.stdout.take().unwrap()).read_line(&mut first).expect("read the pty path");
+        BufReader::new(child.stdout.take().unwrap())
+            .read_line(&mut first)
+            .expect("read the pty path");
         let path = first.trim().to_string();
-        assert!(path.starts_with("/dev/"), "first stdout line should be the pty path, got {first:?}");
+        assert!(
+            path.starts_with("/dev/"),
+            "first stdout line should be the pty path, got {first:?}"
+        );
         let stderr = Arc::new(Mutex::new(Vec::new()));
         let sink = stderr.clone();
         let err = child.stderr.take().unwrap();
@@ -44,7 +57,12 @@ impl Device {
                 sink.lock().unwrap().push(line);
             }
         });
-        Device { child, path, stderr, time_scale }
+        Device {
+            child,
+            path,
+            stderr,
+            time_scale,
+        }
     }
 
     /// Everything the device logged so far.
@@ -54,7 +72,10 @@ impl Device {
 
     /// The lines that reached the firmware, in order.
     pub fn received(&self) -> Vec<String> {
-        self.log().iter().filter_map(|l| l.strip_prefix("rx: ").map(str::to_string)).collect()
+        self.log()
+            .iter()
+            .filter_map(|l| l.strip_prefix("rx: ").map(str::to_string))
+            .collect()
     }
 
     /// Waits until the log satisfies `pred` (panics after PATIENCE).
@@ -65,7 +86,10 @@ impl Device {
             if pred(&log) {
                 return log;
             }
-            assert!(start.elapsed() < PATIENCE, "device log never showed {what}: {log:#?}");
+            assert!(
+                start.elapsed() < PATIENCE,
+                "device log never showed {what}: {log:#?}"
+            );
             std::thread::sleep(Duration::from_millis(10));
         }
     }
@@ -75,14 +99,25 @@ impl Device {
             .timeout(Duration::from_millis(50))
             .open_native()
             .expect("open the pty");
-        Raw { port, buf: Vec::new() }
+        Raw {
+            port,
+            buf: Vec::new(),
+        }
     }
 
     /// Runs `visarm arm --port <pty> --time-scale <scale> ARGS`.
     pub fn arm(&self, args: &[&str]) -> Output {
         let scale = self.time_scale.to_string();
         Command::new(BIN)
-            .args(["--config", CONFIG, "arm", "--port", &self.path, "--time-scale", &scale])
+            .args([
+                "--config",
+                CONFIG,
+                "arm",
+                "--port",
+                &self.path,
+                "--time-scale",
+                &scale,
+            ])
             .args(args)
             .output()
             .expect("run visarm arm")
@@ -125,7 +160,12 @@ impl Raw {
             if let Some(i) = self.buf.windows(needle.len()).position(|w| w == needle) {
                 return self.buf.drain(..i + needle.len()).collect();
             }
-            assert!(start.elapsed() < PATIENCE, "never got {:?}; have {:?}", String::from_utf8_lossy(needle), String::from_utf8_lossy(&self.buf));
+            assert!(
+                start.elapsed() < PATIENCE,
+                "never got {:?}; have {:?}",
+                String::from_utf8_lossy(needle),
+                String::from_utf8_lossy(&self.buf)
+            );
             self.fill();
         }
     }

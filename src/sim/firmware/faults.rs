@@ -31,7 +31,13 @@ pub enum Fault {
 }
 
 impl Fault {
-    pub const ALL: [Fault; 5] = [Fault::Silent, Fault::ResetDuringSet, Fault::DropReady, Fault::Garble, Fault::Stall];
+    pub const ALL: [Fault; 5] = [
+        Fault::Silent,
+        Fault::ResetDuringSet,
+        Fault::DropReady,
+        Fault::Garble,
+        Fault::Stall,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -53,10 +59,17 @@ impl fmt::Display for Fault {
 impl FromStr for Fault {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        Fault::ALL.into_iter().find(|f| f.name() == s.trim()).ok_or_else(|| {
-            let names: Vec<&str> = Fault::ALL.iter().map(|f| f.name()).collect();
-            format!("unknown fault '{}': use one of {}", s.trim(), names.join(", "))
-        })
+        Fault::ALL
+            .into_iter()
+            .find(|f| f.name() == s.trim())
+            .ok_or_else(|| {
+                let names: Vec<&str> = Fault::ALL.iter().map(|f| f.name()).collect();
+                format!(
+                    "unknown fault '{}': use one of {}",
+                    s.trim(),
+                    names.join(", ")
+                )
+            })
     }
 }
 
@@ -139,15 +152,25 @@ struct ScriptEvent {
 
 impl Scenario {
     pub fn from_toml(text: &str) -> Result<Scenario, String> {
-        let file: ScriptFile = toml::from_str(text).map_err(|e| format!("fault script: {}", e.message().trim()))?;
+        let file: ScriptFile =
+            toml::from_str(text).map_err(|e| format!("fault script: {}", e.message().trim()))?;
         let mut events = Vec::new();
         for (i, e) in file.event.into_iter().enumerate() {
-            let fault: Fault = e.fault.parse().map_err(|m| format!("fault script: event[{i}].fault: {m}"))?;
+            let fault: Fault = e
+                .fault
+                .parse()
+                .map_err(|m| format!("fault script: event[{i}].fault: {m}"))?;
             let trigger = match (e.at_ms, e.on_set) {
                 (Some(ms), None) => Trigger::AtMs(ms),
                 (None, Some(n)) if n >= 1 => Trigger::OnSet(n),
-                (None, Some(_)) => return Err(format!("fault script: event[{i}].on_set counts from 1")),
-                _ => return Err(format!("fault script: event[{i}]: give exactly one of at_ms or on_set")),
+                (None, Some(_)) => {
+                    return Err(format!("fault script: event[{i}].on_set counts from 1"));
+                }
+                _ => {
+                    return Err(format!(
+                        "fault script: event[{i}]: give exactly one of at_ms or on_set"
+                    ));
+                }
             };
             events.push(ScenarioEvent { trigger, fault });
         }
@@ -174,19 +197,36 @@ mod tests {
         assert_eq!(
             s.events,
             vec![
-                ScenarioEvent { trigger: Trigger::AtMs(1500), fault: Fault::Silent },
-                ScenarioEvent { trigger: Trigger::OnSet(3), fault: Fault::DropReady },
+                ScenarioEvent {
+                    trigger: Trigger::AtMs(1500),
+                    fault: Fault::Silent
+                },
+                ScenarioEvent {
+                    trigger: Trigger::OnSet(3),
+                    fault: Fault::DropReady
+                },
             ]
         );
         assert!(Scenario::from_toml("[[event]]\nfault = \"silent\"\n").is_err());
-        assert!(Scenario::from_toml("[[event]]\nat_ms = 1\non_set = 1\nfault = \"silent\"\n").is_err());
+        assert!(
+            Scenario::from_toml("[[event]]\nat_ms = 1\non_set = 1\nfault = \"silent\"\n").is_err()
+        );
         assert!(Scenario::from_toml("[[event]]\nat_ms = 1\nfault = \"smoke\"\n").is_err());
-        assert!(Scenario::from_toml("[[event]]\nat_ms = 1\nfault = \"stall\"\ncolour = 1\n").is_err());
+        assert!(
+            Scenario::from_toml("[[event]]\nat_ms = 1\nfault = \"stall\"\ncolour = 1\n").is_err()
+        );
     }
 
     #[test]
     fn the_shipped_example_script_parses() {
-        let s = Scenario::from_toml(include_str!("../../../tests/scenarios/reset-on-second-set.toml")).unwrap();
-        assert!(s.events.iter().any(|e| e.trigger == Trigger::OnSet(2) && e.fault == Fault::ResetDuringSet));
+        let s = Scenario::from_toml(include_str!(
+            "../../../tests/scenarios/reset-on-second-set.toml"
+        ))
+        .unwrap();
+        assert!(
+            s.events
+                .iter()
+                .any(|e| e.trigger == Trigger::OnSet(2) && e.fault == Fault::ResetDuringSet)
+        );
     }
 }

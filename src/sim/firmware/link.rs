@@ -18,7 +18,12 @@ pub struct SimLink {
 impl SimLink {
     /// A board powered on and its port opened at simulated time 0: the bootloader runs, then the
     /// sketch prints its banner, as on a real Uno.
-    pub fn new(params: FirmwareParams, faults: Faults, scenario: Scenario, reopen_pause_ms: u64) -> Self {
+    pub fn new(
+        params: FirmwareParams,
+        faults: Faults,
+        scenario: Scenario,
+        reopen_pause_ms: u64,
+    ) -> Self {
         SimLink {
             firmware: Firmware::new(params, faults, scenario, 0),
             now_ms: 0,
@@ -29,7 +34,12 @@ impl SimLink {
     }
 
     pub fn from_config(serial: &crate::config::Serial, faults: Faults, scenario: Scenario) -> Self {
-        SimLink::new(FirmwareParams::from_config(serial), faults, scenario, serial.reopen_pause_ms)
+        SimLink::new(
+            FirmwareParams::from_config(serial),
+            faults,
+            scenario,
+            serial.reopen_pause_ms,
+        )
     }
 
     pub fn firmware(&self) -> &Firmware {
@@ -73,7 +83,8 @@ impl Transport for SimLink {
         for &b in bytes {
             if b == b'\n' || b == b'\r' {
                 if !line.is_empty() {
-                    self.written.push(String::from_utf8_lossy(&line).into_owned());
+                    self.written
+                        .push(String::from_utf8_lossy(&line).into_owned());
                 }
                 line.clear();
             } else {

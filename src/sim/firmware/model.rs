@@ -45,7 +45,11 @@ pub enum DeviceEvent {
     /// A trimmed, non-empty line the sketch read (lossy UTF-8).
     Line { at_ms: u64, line: String },
     /// The board reset: `true` through the bootloader (port opened), `false` a brownout.
-    Reset { at_ms: u64, bootloader: bool, reason: String },
+    Reset {
+        at_ms: u64,
+        bootloader: bool,
+        reason: String,
+    },
     /// The sketch printed its boot banner.
     Booted { at_ms: u64 },
     /// Bytes that arrived while the receive buffer was full, lost.
@@ -82,14 +86,13 @@ impl Motion {
         let elapsed_steps = now_ms.saturating_sub(self.start_ms) / self.step_ms.max(1);
         let mut before = 0u64;
         let mut out = self.from;
-        for i in 0..CHANNELS {
+        for (i, angle) in out.iter_mut().enumerate() {
             let delta = self.to[i].abs_diff(self.from[i]);
-            let steps = u64::from(delta) + 1;
             if elapsed_steps >= before {
                 let j = (elapsed_steps - before).min(u64::from(delta)) as i32;
-                out[i] = self.from[i] + (self.to[i] - self.from[i]).signum() * j;
+                *angle = self.from[i] + (self.to[i] - self.from[i]).signum() * j;
             }
-            before += steps;
+            before += u64::from(delta) + 1;
         }
         out
     }
@@ -161,7 +164,10 @@ impl Firmware {
             }
         }
         if lost > 0 {
-            self.events.push(DeviceEvent::Overflow { at_ms: t, lost_bytes: lost });
+            self.events.push(DeviceEvent::Overflow {
+                at_ms: t,
+                lost_bytes: lost,
+            });
         }
     }
 
@@ -259,7 +265,10 @@ impl Firmware {
                     self.now_ms = self.now_ms.max(ms);
                     let e = self.pending.remove(i);
                     self.faults.arm(e.fault);
-                    self.events.push(DeviceEvent::FaultArmed { at_ms: ms, fault: e.fault });
+                    self.events.push(DeviceEvent::FaultArmed {
+                        at_ms: ms,
+                        fault: e.fault,
+                    });
                 }
                 (Some(t), _) => {
                     self.now_ms = self.now_ms.max(t);
@@ -300,9 +309,15 @@ impl Firmware {
     fn reset(&mut self, t: u64, bootloader: bool, reason: &str) {
         self.rx.clear();
         self.line.clear();
-        self.events.push(DeviceEvent::Reset { at_ms: t, bootloader, reason: reason.to_string() });
+        self.events.push(DeviceEvent::Reset {
+            at_ms: t,
+            bootloader,
+            reason: reason.to_string(),
+        });
         if bootloader {
-            self.phase = Phase::Bootloader { sketch_at_ms: t + self.params.bootloader_ms };
+            self.phase = Phase::Bootloader {
+                sketch_at_ms: t + self.params.bootloader_ms,
+            };
         } else {
             self.start_sketch(t);
         }
@@ -312,7 +327,9 @@ impl Firmware {
     fn start_sketch(&mut self, t: u64) {
         self.physical = [0; CHANNELS];
         self.commanded = [0; CHANNELS];
-        self.phase = Phase::Setup { ready_at_ms: t + self.params.boot_banner_ms };
+        self.phase = Phase::Setup {
+            ready_at_ms: t + self.params.boot_banner_ms,
+        };
     }
 
     fn drain_rx(&mut self, t: u64) {
@@ -339,7 +356,10 @@ impl Firmware {
     }
 
     fn command(&mut self, t: u64, line: &[u8]) {
-        self.events.push(DeviceEvent::Line { at_ms: t, line: String::from_utf8_lossy(line).into_owned() });
+        self.events.push(DeviceEvent::Line {
+            at_ms: t,
+            line: String::from_utf8_lossy(line).into_owned(),
+        });
         let mut echo = b"RAW: '".to_vec();
         echo.extend_from_slice(line);
         echo.push(b'\'');
@@ -377,7 +397,10 @@ impl Firmware {
             if self.pending[i].trigger == Trigger::OnSet(n) {
                 let e = self.pending.remove(i);
                 self.faults.arm(e.fault);
-                self.events.push(DeviceEvent::FaultArmed { at_ms: t, fault: e.fault });
+                self.events.push(DeviceEvent::FaultArmed {
+                    at_ms: t,
+                    fault: e.fault,
+                });
             } else {
                 i += 1;
             }
@@ -386,8 +409,14 @@ impl Firmware {
         let to = values.map(|v| v.clamp(-limit, limit));
         self.commanded = to;
         let from = self.physical;
-        let step_ms = if self.faults.stall { self.params.step_ms * STALL_FACTOR } else { self.params.step_ms };
-        let steps: u64 = (0..CHANNELS).map(|i| u64::from(to[i].abs_diff(from[i])) + 1).sum();
+        let step_ms = if self.faults.stall {
+            self.params.step_ms * STALL_FACTOR
+        } else {
+            self.params.step_ms
+        };
+        let steps: u64 = (0..CHANNELS)
+            .map(|i| u64::from(to[i].abs_diff(from[i])) + 1)
+            .sum();
         let end_ms = t + steps * step_ms;
         let reset_at_ms = if self.faults.reset_next_set {
             self.faults.reset_next_set = false;
@@ -397,7 +426,15 @@ impl Firmware {
         };
         let report_ready = !self.faults.drop_next_ready;
         self.faults.drop_next_ready = false;
-        self.phase = Phase::Moving(Motion { from, to, start_ms: t, step_ms, end_ms, report_ready, reset_at_ms });
+        self.phase = Phase::Moving(Motion {
+            from,
+            to,
+            start_ms: t,
+            step_ms,
+            end_ms,
+            report_ready,
+            reset_at_ms,
+        });
     }
 
     /// Prints one line with `\r\n`. Under `silent` only boot banners get out; under `garble` a
@@ -420,7 +457,13 @@ mod tests {
     use super::*;
 
     pub(crate) fn params() -> FirmwareParams {
-        FirmwareParams { step_ms: 49, rx_buffer_bytes: 64, bootloader_ms: 1500, boot_banner_ms: 1300, limit_deg: 90 }
+        FirmwareParams {
+            step_ms: 49,
+            rx_buffer_bytes: 64,
+            bootloader_ms: 1500,
+            boot_banner_ms: 1300,
+            limit_deg: 90,
+        }
     }
 
     fn booted(faults: Faults) -> (Firmware, u64) {
@@ -451,7 +494,10 @@ mod tests {
         assert_eq!(out, "RAW: 'SET 10 0 0 0 0 0'\r\nCOUNT=6\r\nREADY\r\n");
         assert_eq!(t2 - t, 16 * 49);
         let (out, t) = exchange(&mut fw, t2, "SET 1.5 2 3 4 5 6");
-        assert_eq!(out, "RAW: 'SET 1.5 2 3 4 5 6'\r\nCOUNT=1\r\nERR BAD_FORMAT\r\n");
+        assert_eq!(
+            out,
+            "RAW: 'SET 1.5 2 3 4 5 6'\r\nCOUNT=1\r\nERR BAD_FORMAT\r\n"
+        );
         let (out, t2) = exchange(&mut fw, t, "SET 200 -200 0 0 0 0");
         assert_eq!(out, "RAW: 'SET 200 -200 0 0 0 0'\r\nCOUNT=6\r\nREADY\r\n");
         assert_eq!(t2 - t, 8624);
@@ -474,7 +520,10 @@ mod tests {
         assert_eq!(out, "RAW: 'SET 10 0 0 0 0 0 0'\r\nCOUNT=6\r\nREADY\r\n");
         // \r ends a line as well, and the empty line of \r\n is ignored.
         fw.receive(t, b"GET\r\n\r\n");
-        assert_eq!(fw.poll(t), b"RAW: 'GET'\r\nANGLES 10.0 0.0 0.0 0.0 0.0 0.0\r\n");
+        assert_eq!(
+            fw.poll(t),
+            b"RAW: 'GET'\r\nANGLES 10.0 0.0 0.0 0.0 0.0 0.0\r\n"
+        );
         let (out, _) = exchange(&mut fw, t, "SET");
         assert_eq!(out, "RAW: 'SET'\r\nCOUNT=-1\r\nERR BAD_FORMAT\r\n");
     }
@@ -492,7 +541,10 @@ mod tests {
         assert_eq!(fw.channel_angles_at(t + 6 * 49), [3, -2, 0, 0, 0, 0]);
         assert!(fw.is_busy());
         assert_eq!(fw.next_event_ms(), Some(t + 11 * 49));
-        assert_eq!(fw.poll(t + 11 * 49 - 1), b"RAW: 'SET 3 -2 0 0 0 0'\r\nCOUNT=6\r\n");
+        assert_eq!(
+            fw.poll(t + 11 * 49 - 1),
+            b"RAW: 'SET 3 -2 0 0 0 0'\r\nCOUNT=6\r\n"
+        );
         assert_eq!(fw.poll(t + 11 * 49), b"READY\r\n");
         assert!(!fw.is_busy());
     }
@@ -504,7 +556,13 @@ mod tests {
         // 25 GETs = 100 bytes arrive during the move: 64 bytes (16 GETs) fit the buffer.
         fw.receive(t + 10, "GET\n".repeat(25).as_bytes());
         let events = fw.take_events();
-        assert!(events.contains(&DeviceEvent::Overflow { at_ms: t + 10, lost_bytes: 36 }), "{events:?}");
+        assert!(
+            events.contains(&DeviceEvent::Overflow {
+                at_ms: t + 10,
+                lost_bytes: 36
+            }),
+            "{events:?}"
+        );
         let out = String::from_utf8(fw.poll(t + 96 * 49)).unwrap();
         assert_eq!(out.matches("ANGLES 90.0").count(), 16, "{out}");
         assert!(out.find("READY").unwrap() < out.find("ANGLES").unwrap());
@@ -516,7 +574,10 @@ mod tests {
         fw.receive(100, b"GET\n");
         fw.receive(1600, b"GET\n");
         let out = String::from_utf8(fw.poll(3000)).unwrap();
-        assert_eq!(out, "READY\r\nRAW: 'GET'\r\nANGLES 0.0 0.0 0.0 0.0 0.0 0.0\r\n");
+        assert_eq!(
+            out,
+            "READY\r\nRAW: 'GET'\r\nANGLES 0.0 0.0 0.0 0.0 0.0 0.0\r\n"
+        );
         // Opening the port again resets: angles back to 0 once the sketch starts.
         let (_, t) = exchange(&mut fw, 3000, "SET 5 5 5 5 5 5");
         fw.port_opened(t);
@@ -574,7 +635,11 @@ mod tests {
         let (mut fw, t) = booted(Faults::none().with(Fault::Silent));
         let (out, _) = exchange(&mut fw, t, "GET");
         assert_eq!(out, "");
-        assert!(fw.take_events().iter().all(|e| !matches!(e, DeviceEvent::Line { .. })));
+        assert!(
+            fw.take_events()
+                .iter()
+                .all(|e| !matches!(e, DeviceEvent::Line { .. }))
+        );
     }
 
     #[test]
@@ -586,10 +651,17 @@ mod tests {
         let mut fw = Firmware::new(params(), Faults::none(), scenario, 0);
         fw.poll(2800);
         fw.receive(2800, b"SET 1 0 0 0 0 0\n");
-        assert!(String::from_utf8(fw.poll(2800 + 343)).unwrap().ends_with("COUNT=6\r\nREADY\r\n"));
+        assert!(
+            String::from_utf8(fw.poll(2800 + 343))
+                .unwrap()
+                .ends_with("COUNT=6\r\nREADY\r\n")
+        );
         fw.receive(4000, b"SET 2 0 0 0 0 0\n");
         let out = String::from_utf8(fw.poll(9999)).unwrap();
-        assert!(out.ends_with("COUNT=6\r\n"), "the 2nd SET drops its READY: {out}");
+        assert!(
+            out.ends_with("COUNT=6\r\n"),
+            "the 2nd SET drops its READY: {out}"
+        );
         assert!(!fw.faults().silent);
         assert_eq!(fw.next_event_ms(), Some(10000));
         fw.poll(10000);

@@ -23,18 +23,27 @@ pub fn serve_pty(
     log: &mut dyn Write,
 ) -> Result<(), String> {
     if !(time_scale.is_finite() && time_scale >= 0.0) {
-        return Err(format!("--time-scale {time_scale} must be a finite number >= 0"));
+        return Err(format!(
+            "--time-scale {time_scale} must be a finite number >= 0"
+        ));
     }
-    let (mut master, slave) = TTYPort::pair().map_err(|e| format!("cannot open a pseudo-terminal: {e}"))?;
+    let (mut master, slave) =
+        TTYPort::pair().map_err(|e| format!("cannot open a pseudo-terminal: {e}"))?;
     let path = slave.name().ok_or("the pseudo-terminal has no path")?;
     // Nobody holds the slave now: the master sees a hang-up until a client opens the path.
     drop(slave);
-    writeln!(path_out, "{path}").and_then(|_| path_out.flush()).map_err(|e| format!("cannot print the path: {e}"))?;
+    writeln!(path_out, "{path}")
+        .and_then(|_| path_out.flush())
+        .map_err(|e| format!("cannot print the path: {e}"))?;
 
     let start = Instant::now();
     let mut instant_ms = 0u64; // the device clock when time_scale is 0
     let clock = |instant_ms: u64| -> u64 {
-        if time_scale > 0.0 { (start.elapsed().as_secs_f64() * 1000.0 / time_scale) as u64 } else { instant_ms }
+        if time_scale > 0.0 {
+            (start.elapsed().as_secs_f64() * 1000.0 / time_scale) as u64
+        } else {
+            instant_ms
+        }
     };
     let mut fw = Firmware::new(params, faults, scenario, clock(instant_ms));
     let mut connected = false;
@@ -42,7 +51,9 @@ pub fn serve_pty(
     loop {
         let now = clock(instant_ms);
         let wait_ms = match (time_scale > 0.0, fw.next_event_ms()) {
-            (true, Some(t)) => ((t.saturating_sub(now)) as f64 * time_scale).ceil().clamp(1.0, POLL_MS as f64) as u64,
+            (true, Some(t)) => ((t.saturating_sub(now)) as f64 * time_scale)
+                .ceil()
+                .clamp(1.0, POLL_MS as f64) as u64,
             _ => POLL_MS,
         };
         let _ = master.set_timeout(Duration::from_millis(wait_ms));
@@ -96,14 +107,24 @@ fn send(master: &mut TTYPort, connected: bool, bytes: &[u8]) {
 pub fn describe(event: &DeviceEvent) -> String {
     match event {
         DeviceEvent::Line { line, .. } => format!("rx: {line}"),
-        DeviceEvent::Reset { at_ms, bootloader, reason } => {
-            let how = if *bootloader { "through the bootloader" } else { "straight into the sketch" };
+        DeviceEvent::Reset {
+            at_ms,
+            bootloader,
+            reason,
+        } => {
+            let how = if *bootloader {
+                "through the bootloader"
+            } else {
+                "straight into the sketch"
+            };
             format!("event: t={at_ms} ms reset {how} ({reason})")
         }
         DeviceEvent::Booted { at_ms } => format!("event: t={at_ms} ms READY banner"),
         DeviceEvent::Overflow { at_ms, lost_bytes } => {
             format!("event: t={at_ms} ms receive buffer full, {lost_bytes} bytes lost")
         }
-        DeviceEvent::FaultArmed { at_ms, fault } => format!("event: t={at_ms} ms fault {fault} armed"),
+        DeviceEvent::FaultArmed { at_ms, fault } => {
+            format!("event: t={at_ms} ms fault {fault} armed")
+        }
     }
 }

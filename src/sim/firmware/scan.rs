@@ -29,7 +29,9 @@ pub fn scan_set(line: &[u8]) -> (i32, [i32; 6]) {
         let start = pos;
         let mut acc: u32 = 0;
         while pos < line.len() && line[pos].is_ascii_digit() {
-            acc = acc.wrapping_mul(10).wrapping_add(u32::from(line[pos] - b'0'));
+            acc = acc
+                .wrapping_mul(10)
+                .wrapping_add(u32::from(line[pos] - b'0'));
             pos += 1;
         }
         if pos == start {
@@ -57,7 +59,10 @@ mod tests {
         assert_eq!(scan_set(b"SET 1.5 2 3 4 5 6").0, 1);
         assert_eq!(scan_set(b"SET 0 0 0 0 0").0, 5);
         assert_eq!(scan_set(b"SET 10 0 0 0 0 0 0"), (6, [10, 0, 0, 0, 0, 0]));
-        assert_eq!(scan_set(b"SET 200 -200 0 0 0 0"), (6, [200, -200, 0, 0, 0, 0]));
+        assert_eq!(
+            scan_set(b"SET 200 -200 0 0 0 0"),
+            (6, [200, -200, 0, 0, 0, 0])
+        );
         assert_eq!(scan_set(b"SET10\t+3 -0 0 0 7x"), (6, [10, 3, 0, 0, 0, 7]));
         assert_eq!(scan_set(b"SETX 1 2 3 4 5 6").0, 0);
         assert_eq!(scan_set(b"SET - 1 2 3 4 5").0, 0);
@@ -67,6 +72,9 @@ mod tests {
 
     #[test]
     fn sixteen_bit_int_wraps() {
-        assert_eq!(scan_set(b"SET 70000 -32769 32767 0 0 0").1, [4464, 32767, 32767, 0, 0, 0]);
+        assert_eq!(
+            scan_set(b"SET 70000 -32769 32767 0 0 0").1,
+            [4464, 32767, 32767, 0, 0, 0]
+        );
     }
 }
