@@ -444,6 +444,10 @@ impl<T: Transport> ServoBus<T> {
                     done => return Ok(done),
                 }
             }
+            // A stream of bytes that never completes the request must not outlast the deadline.
+            if let Step::Failed(f) = exchange.check_deadline(now) {
+                return Err(BusError::from_failure(f));
+            }
         }
     }
 
