@@ -22,7 +22,7 @@ fn get_json_contract_and_nothing_moves_on_connect() {
     assert_eq!(v["joints_deg"].as_array().unwrap().len(), 5);
     assert_eq!(v["gripper_deg"].as_f64(), Some(0.0));
     // Only a GET reached the firmware.
-    assert_eq!(dev.received(), vec!["GET"]);
+    dev.assert_received(&["GET"]);
 }
 
 #[test]
@@ -54,7 +54,8 @@ fn set_json_contract_sends_through_the_gate_and_waits() {
         expected.push(s.clone());
         expected.push("GET".to_string());
     }
-    assert_eq!(dev.received(), expected);
+    let expected: Vec<&str> = expected.iter().map(String::as_str).collect();
+    dev.assert_received(&expected);
     // Each step within the configured max step.
     let mut prev = [0i32; 6];
     for s in &sent {
@@ -104,11 +105,8 @@ fn gate_refusal_exits_4_and_nothing_reaches_the_device() {
     // A good command afterwards proves the device was listening all along.
     let o = dev.arm(&["get", "--json"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    assert_eq!(
-        dev.received(),
-        vec!["GET"],
-        "only the last command's GET reached the device"
-    );
+    // Only the last command's GET reached the device.
+    dev.assert_received(&["GET"]);
     let opens = dev
         .log()
         .iter()
@@ -154,8 +152,7 @@ fn reset_during_set_is_reported_as_a_reset() {
     let o = dev.arm(&["set", "--joints", "20,0,0,0,0", "--json"]);
     assert_fault(&o, &["reset"]);
     // The driver sent nothing after the read-back that revealed the reset.
-    let rx = dev.received();
-    assert_eq!(rx, vec!["GET", "SET 20 0 0 0 0 0", "GET"], "{rx:?}");
+    dev.assert_received(&["GET", "SET 20 0 0 0 0 0", "GET"]);
     assert!(dev.log().iter().any(|l| l.contains("brownout")));
 }
 
@@ -164,7 +161,7 @@ fn drop_ready_is_a_time_out_never_a_success() {
     let dev = Device::spawn(0.05, &["--faults", "drop-ready"]);
     let o = dev.arm(&["set", "--joints", "20,0,0,0,0", "--json"]);
     assert_fault(&o, &["timed out", "time-out"]);
-    assert_eq!(dev.received(), vec!["GET", "SET 20 0 0 0 0 0"]);
+    dev.assert_received(&["GET", "SET 20 0 0 0 0 0"]);
 }
 
 #[test]
@@ -191,16 +188,8 @@ fn scripted_reset_on_the_second_set() {
     let dev = Device::spawn(0.05, &["--script", script]);
     let o = dev.arm(&["set", "--joints", "40,0,0,0,0", "--json"]);
     assert_fault(&o, &["reset"]);
-    let sets: Vec<String> = dev
-        .received()
-        .into_iter()
-        .filter(|l| l.starts_with("SET"))
-        .collect();
-    assert_eq!(
-        sets.len(),
-        2,
-        "the first SET completed, the second reset: {sets:?}"
-    );
+    // The first SET completed, the second reset (and its read-back showed it).
+    dev.assert_received(&["GET", "SET 20 0 0 0 0 0", "GET", "SET 40 0 0 0 0 0", "GET"]);
     assert!(
         dev.log()
             .iter()
@@ -241,4 +230,21 @@ fn unopenable_port_is_a_device_fault() {
         .unwrap();
     assert_eq!(o.status.code(), Some(5));
     assert!(stderr(&o).contains("/dev/nonexistent-visarm"));
+}
+
+#[test]
+fn a_reset_on_a_long_segment_is_reported_as_a_reset() {
+    // A 1.5 s first segment: the reset's banner comes before 0.9 of the motion could be over
+    // (or, if the host is slow to read it, the read-back shows the zeroed angles).
+    let dev = Device::spawn(0.05, &["--faults", "reset-during-set"]);
+    let o = dev.arm(&["set", "--joints", "25,25,0,0,0", "--gripper", "0"]);
+    assert_fault(&o, &["reset"]);
+    dev.wait_log("the SET", |l| l.iter().any(|s| s.starts_with("rx: SET")));
+    std::thread::sleep(std::time::Duration::from_millis(100));
+    let sets = dev
+        .received()
+        .into_iter()
+        .filter(|l| l.starts_with("SET"))
+        .count();
+    assert_eq!(sets, 1, "nothing after the reset: {:?}", dev.received());
 }

@@ -72,6 +72,9 @@ fn every_reference_transcript_line_byte_for_byte() {
         raw.read_for(Duration::from_millis(100)).is_empty(),
         "nothing more after the last reply"
     );
+    dev.wait_log("every line", |l| {
+        l.iter().filter(|s| s.starts_with("rx: ")).count() > transcript.len()
+    });
     let received = dev.received();
     assert_eq!(received.len(), transcript.len() + 1);
     assert_eq!(received[9], "SET 10 0 0 0 0 0 0");

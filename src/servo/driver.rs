@@ -589,10 +589,8 @@ mod tests {
     fn an_early_ready_on_a_long_move_is_a_reset() {
         // The brownout comes with the first step; its banner 1.3 s later would look like the end
         // of the move, but a 1.5 s segment cannot be over before 0.9 of it.
-        let mut settings = BusSettings::from_config(&config());
-        settings.timing.early_ready_ratio = 0.9;
-        let mut early =
-            ServoBus::open(link(Faults::none().with(Fault::ResetDuringSet)), settings).unwrap();
+        let mut early = bus(Faults::none().with(Fault::ResetDuringSet));
+        assert_eq!(early.settings().timing.early_ready_ratio, 0.9);
         let p = plan(&early, [25.0, 25.0, 0.0, 0.0, 0.0], 0.0);
         assert!(p.segment_ms()[0] > 1500, "{:?}", p.segment_ms());
         let e = early.move_to(&p).unwrap_err();
@@ -600,10 +598,21 @@ mod tests {
             matches!(&e, BusError::Reset(m) if m.contains("boot banner")),
             "{e}"
         );
-        // With the default ratio the READY passes, and the read-back catches the reset.
-        let mut bus = bus(Faults::none().with(Fault::ResetDuringSet));
-        let p = plan(&bus, [25.0, 25.0, 0.0, 0.0, 0.0], 0.0);
-        let e = bus.move_to(&p).unwrap_err();
+        let gets = early
+            .transport()
+            .written_lines()
+            .iter()
+            .filter(|l| *l == "GET")
+            .count();
+        assert_eq!(
+            gets, 1,
+            "no read-back after an early READY: nothing more is sent"
+        );
+        // A short segment's READY cannot be told from the banner by time: the read-back catches it.
+        let mut late = bus(Faults::none().with(Fault::ResetDuringSet));
+        let p = plan(&late, [20.0, 0.0, 0.0, 0.0, 0.0], 0.0);
+        assert!(p.segment_ms()[0] < 1300);
+        let e = late.move_to(&p).unwrap_err();
         assert!(
             matches!(&e, BusError::Reset(m) if m.contains("read back")),
             "{e}"

@@ -78,6 +78,20 @@ impl Device {
             .collect()
     }
 
+    /// Waits until exactly `expected` has reached the firmware (the log is read by a thread and
+    /// may lag), then checks that nothing more follows.
+    pub fn assert_received(&self, expected: &[&str]) {
+        let start = Instant::now();
+        while self.received() != expected && start.elapsed() < PATIENCE {
+            if self.received().len() > expected.len() {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        std::thread::sleep(Duration::from_millis(100));
+        assert_eq!(self.received(), expected, "lines that reached the firmware");
+    }
+
     /// Waits until the log satisfies `pred` (panics after PATIENCE).
     pub fn wait_log(&self, what: &str, pred: impl Fn(&[String]) -> bool) -> Vec<String> {
         let start = Instant::now();

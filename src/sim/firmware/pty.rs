@@ -81,19 +81,20 @@ pub fn serve_pty(
                 std::thread::sleep(Duration::from_millis(POLL_MS / 2));
             }
         }
+        let mut out = Vec::new();
         if time_scale == 0.0 {
             while let Some(t) = fw.next_event_ms() {
                 instant_ms = instant_ms.max(t);
-                let out = fw.poll(instant_ms);
-                send(&mut master, connected, &out);
+                out.extend(fw.poll(instant_ms));
             }
         }
-        let out = fw.poll(clock(instant_ms));
-        send(&mut master, connected, &out);
+        out.extend(fw.poll(clock(instant_ms)));
+        // Log first: whatever a reply answers is on stderr before the reply is on the pty.
         for event in fw.take_events() {
             let _ = writeln!(log, "{}", describe(&event));
         }
         let _ = log.flush();
+        send(&mut master, connected, &out);
     }
 }
 
