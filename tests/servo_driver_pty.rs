@@ -3,7 +3,7 @@
 
 mod support;
 
-use std::time::{Duration, Instant};
+use std::time::Instant;
 use support::*;
 use visarm::servo::{BusError, BusSettings, Gate, SerialTransport, ServoBus, Target};
 
