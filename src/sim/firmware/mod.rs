@@ -10,7 +10,7 @@ mod pty;
 mod scan;
 
 pub use faults::{Fault, Faults, Scenario, ScenarioEvent, Trigger};
-pub use link::SimLink;
+pub use link::{FirmwareProbe, SimLink};
 pub use model::{DeviceEvent, Firmware, FirmwareParams};
 pub use pty::{describe, serve_pty};
 pub use scan::scan_set;
