@@ -171,3 +171,24 @@ fn a_silent_device_is_found_within_the_deadline() {
         .unwrap();
     assert!(matches!(e, BusError::TimedOut(_)), "{e}");
 }
+
+#[test]
+fn a_long_segment_at_real_time_gets_a_deadline_from_the_model() {
+    // One 2499 ms SET at real time: longer than the 1500 ms reply margin, so a fixed time-out
+    // would fire; the deadline from the timing model (motion + margin) does not.
+    let dev = Device::spawn(1.0, &[]);
+    let mut bus = open_bus(&dev);
+    let gate = Gate::from_config(&config());
+    let plan = gate
+        .plan(
+            &target([25.0, 0.0, 20.0, 0.0, 0.0], 0.0),
+            bus.pose().as_ref(),
+        )
+        .unwrap();
+    assert_eq!(plan.segment_ms(), &[2499]);
+    assert!(plan.segment_ms()[0] > config().serial.reply_margin_ms);
+    let start = Instant::now();
+    let report = bus.move_to(&plan).unwrap();
+    assert!(report.completed);
+    assert!(start.elapsed().as_millis() >= 2499, "{:?}", start.elapsed());
+}
