@@ -44,6 +44,11 @@ pub enum Refusal {
     },
     /// The pose is unknown (after a reset or a fault); it must be read back first.
     PoseUnknown,
+    /// Even 1-degree segments last longer than `max_segment_ms` (a config the validation refuses).
+    SegmentTooLong {
+        needed_ms: u64,
+        max_segment_ms: u64,
+    },
     /// The arm is further outside a joint's soft limits than one step can bring it back from.
     StartOutsideLimits {
         joint: Joint,
@@ -89,6 +94,14 @@ impl fmt::Display for Refusal {
                 f,
                 "refused by the safety gate: the arm's pose is unknown (after a reset or a fault); \
                  resume the bus first, which reads the pose back"
+            ),
+            Refusal::SegmentTooLong {
+                needed_ms,
+                max_segment_ms,
+            } => write!(
+                f,
+                "refused by the safety gate: even the shortest segment needs {needed_ms} ms, more \
+                 than safety.max_segment_ms = {max_segment_ms} ms"
             ),
             Refusal::StartOutsideLimits {
                 joint,
@@ -283,7 +296,14 @@ impl Gate {
             let fits = segment_ms.iter().all(|&ms| ms <= self.max_segment_ms);
             // With one degree per segment a SET lasts at most 12 steps, which the config
             // validation guarantees fits max_segment_ms: the loop ends by n = max_delta.
-            if fits || n >= max_delta {
+            if !fits && n >= max_delta {
+                let needed_ms = segment_ms.iter().copied().max().unwrap_or(0);
+                return Err(Refusal::SegmentTooLong {
+                    needed_ms,
+                    max_segment_ms: self.max_segment_ms,
+                });
+            }
+            if fits {
                 self.check_steps(&from, &segments)?;
                 return Ok(Plan {
                     from,
@@ -529,6 +549,26 @@ mod tests {
     }
 
     #[test]
+    fn a_segment_limit_below_the_shortest_set_is_refused_not_exceeded() {
+        let mut c = config();
+        c.safety.max_segment_ms = 300; // validation refuses this; the gate must not rely on it
+        let gate = Gate::from_config(&c);
+        let r = gate
+            .plan(&target([5.0, 5.0, 5.0, 5.0, 5.0], Some(5.0)), Some(&[0; 6]))
+            .unwrap_err();
+        assert!(
+            matches!(
+                r,
+                Refusal::SegmentTooLong {
+                    max_segment_ms: 300,
+                    ..
+                }
+            ),
+            "{r}"
+        );
+    }
+
+    #[test]
     fn start_far_outside_limits_is_refused() {
         let mut c = config();
         c.joints.gripper.min_deg = 30.0;
@@ -566,7 +606,7 @@ mod tests {
             proptest::array::uniform6(-10.0f64..10.0),
             proptest::array::uniform6(prop_oneof![Just(1i8), Just(-1i8)]),
             1.0f64..60.0,
-            600u64..4000,
+            100u64..4000,
         )
             .prop_map(|(offsets, dirs, step, seg)| {
                 let mut c = config();
