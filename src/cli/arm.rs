@@ -13,7 +13,7 @@ pub struct ArmArgs {
     /// Serial port of the arm (default: [serial].port of the config).
     #[arg(long, value_name = "PATH")]
     pub port: Option<String>,
-    /// Only for `visarm sim device --time-scale F`: the device's clock runs F times real time.
+    /// Only for a `visarm sim device --time-scale F`: F wall seconds per modelled second (1 = a real arm).
     #[arg(long, default_value_t = 1.0, value_name = "F")]
     pub time_scale: f64,
     #[command(subcommand)]
@@ -24,6 +24,7 @@ pub struct ArmArgs {
 pub enum ArmCommand {
     /// Read the angles: {"servo_deg":[6],"joints_deg":[5],"gripper_deg":g} with --json.
     Get {
+        /// Print JSON instead of text.
         #[arg(long)]
         json: bool,
     },
@@ -39,6 +40,7 @@ pub struct SetArgs {
     /// `open`, `closed` or an angle in degrees (default: keep the gripper as it is).
     #[arg(long, allow_hyphen_values = true, value_name = "open|closed|DEG")]
     pub gripper: Option<String>,
+    /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
 }
