@@ -234,8 +234,16 @@ impl<T: Transport> ServoBus<T> {
     /// pose back with `GET`.
     pub fn resume(&mut self) -> Result<ServoDeg, BusError> {
         let quiet_ms = self.settings.timing.margin_ms / 4;
+        let give_up = self.transport.now_ms() + self.settings.boot_wait_ms();
         loop {
-            let deadline = self.transport.now_ms() + quiet_ms;
+            let now = self.transport.now_ms();
+            if now >= give_up {
+                return Err(self.halt_with(BusError::Device(
+                    "the device keeps sending: cannot resume (reconnect, or check the cable)"
+                        .to_string(),
+                )));
+            }
+            let deadline = (now + quiet_ms).min(give_up);
             if self
                 .transport
                 .read(deadline)
