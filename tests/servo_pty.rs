@@ -110,23 +110,32 @@ fn bytes_sent_during_a_move_wait_in_a_64_byte_buffer_and_overflow_is_lost() {
     let dev = Device::spawn(0.05, &[]);
     let mut raw = dev.open_raw();
     raw.read_until(b"READY\r\n");
-    // A 4.7 s (model) move, then 25 GETs (100 bytes) while it runs: only 64 bytes survive.
-    let mut burst = b"SET 90 0 0 0 0 0\n".to_vec();
+    // A 26.8 s (model; 1.3 s here) move, then 25 GETs (100 bytes) while it runs: only the first
+    // 64 bytes (16 GETs) fit the receive buffer, the rest is lost.
+    let mut burst = b"SET 90 -90 90 -90 90 -90\n".to_vec();
     burst.extend("GET\n".repeat(25).as_bytes());
     raw.send(&burst);
     raw.read_until(b"READY\r\n");
-    let log = dev.wait_log("16 GETs", |l| {
-        l.iter().filter(|s| *s == "rx: GET").count() >= 16
-    });
-    let replies = raw.read_for(Duration::from_millis(300));
-    let text = String::from_utf8_lossy(&replies);
-    assert_eq!(
-        text.matches("ANGLES 90.0 0.0 0.0 0.0 0.0 0.0\r\n").count(),
-        16,
-        "{text}"
+    let reply = b"RAW: 'GET'\r\nANGLES 90.0 -90.0 90.0 -90.0 90.0 -90.0\r\n";
+    for _ in 0..16 {
+        assert_eq!(
+            raw.read_until(reply).len(),
+            reply.len(),
+            "nothing between the replies"
+        );
+    }
+    assert!(
+        raw.read_for(Duration::from_millis(200)).is_empty(),
+        "a 17th reply"
     );
-    assert_eq!(dev.received().iter().filter(|s| *s == "GET").count(), 16);
-    assert!(log.iter().any(|l| l.contains("36 bytes lost")), "{log:#?}");
+    dev.assert_received(&[&["SET 90 -90 90 -90 90 -90"], &["GET"; 16][..]].concat());
+    let lost: usize = dev
+        .log()
+        .iter()
+        .filter_map(|l| l.split("receive buffer full, ").nth(1))
+        .map(|rest| rest.split(' ').next().unwrap().parse::<usize>().unwrap())
+        .sum();
+    assert_eq!(lost, 36);
 }
 
 #[test]
