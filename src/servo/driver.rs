@@ -399,33 +399,47 @@ impl<T: Transport> ServoBus<T> {
         Ok(())
     }
 
-    /// `GET` to sync the pose; a `READY` before its echo is a late banner (the `GET` may have
-    /// been swallowed by the bootloader), so it is asked once more.
+    /// `GET` to sync the pose. Without a banner so far the board may still be booting: one
+    /// `READY` before the echo is then its banner; if the `GET` was swallowed by the bootloader
+    /// (no reply after the banner), it is asked once more. Nothing stale is left behind: the
+    /// second `GET` is only sent once the first can no longer be answered.
     fn sync(&mut self) -> Result<ServoDeg, BusError> {
-        let mut retried = false;
-        loop {
-            match self.get_angles() {
-                Ok(angles) => {
-                    let pose = round_pose(&angles);
-                    self.state = BusState::Ready { pose };
-                    return Ok(pose);
-                }
-                Err(BusError::Reset(_)) if !retried => {
-                    retried = true;
-                    self.banner_seen = true;
-                }
-                Err(e) => return Err(self.halt_with(e)),
+        let at_boot = !self.banner_seen;
+        let result = match self.get_angles_with(at_boot) {
+            Err(BusError::TimedOut(_)) if self.banner_seen && at_boot => {
+                self.get_angles_with(false)
             }
+            other => other,
+        };
+        match result {
+            Ok(angles) => {
+                let pose = round_pose(&angles);
+                self.state = BusState::Ready { pose };
+                Ok(pose)
+            }
+            Err(e) => Err(self.halt_with(e)),
         }
     }
 
     fn get_angles(&mut self) -> Result<[f64; CHANNELS], BusError> {
+        self.get_angles_with(false)
+    }
+
+    fn get_angles_with(&mut self, at_boot: bool) -> Result<[f64; CHANNELS], BusError> {
         let bytes = encode_get();
         self.check_fits(&bytes)?;
         let sent_at = self.transport.now_ms();
         self.transport.write(&bytes)?;
-        let mut exchange = Exchange::get(sent_at, &self.settings.timing);
-        match self.run(&mut exchange)? {
+        let mut exchange = if at_boot {
+            Exchange::get_at_boot(sent_at, &self.settings.timing)
+        } else {
+            Exchange::get(sent_at, &self.settings.timing)
+        };
+        let result = self.run(&mut exchange);
+        if exchange.banners() > 0 {
+            self.banner_seen = true;
+        }
+        match result? {
             Step::Angles(a) => {
                 self.last_angles = Some(a);
                 Ok(a)
@@ -541,6 +555,33 @@ mod tests {
         let bus = ServoBus::open(l, BusSettings::from_config(&config())).unwrap();
         assert!(!bus.banner_seen());
         assert_eq!(bus.pose(), Some([0; 6]));
+    }
+
+    /// Connect gave up waiting for the banner too early: its GET lands in the bootloader (lost)
+    /// or in setup (buffered); either way one sync, and no stale reply left behind.
+    #[test]
+    fn a_late_banner_during_the_fallback_get_is_handled_without_stale_replies() {
+        // Banner at 2800 ms; the wait for it is max(boot timeout, margin); GET deadline = margin.
+        for (boot_timeout_ms, margin_ms) in [(0, 1450), (1600, 1600)] {
+            let mut settings = BusSettings::from_config(&config());
+            settings.boot_timeout_ms = boot_timeout_ms;
+            settings.timing.margin_ms = margin_ms;
+            let mut bus = ServoBus::open(link(Faults::none()), settings).unwrap();
+            assert!(bus.banner_seen(), "{boot_timeout_ms}");
+            assert_eq!(bus.pose(), Some([0; 6]));
+            let gets = bus.transport().written_lines().len();
+            // GET lost in the bootloader: asked twice; buffered in setup: asked once.
+            assert_eq!(
+                gets,
+                if boot_timeout_ms == 0 { 2 } else { 1 },
+                "{boot_timeout_ms}"
+            );
+            let p = plan(&bus, [5.0, 0.0, 0.0, 0.0, 0.0], 0.0);
+            assert!(
+                bus.move_to(&p).unwrap().completed,
+                "nothing stale confuses the next request"
+            );
+        }
     }
 
     #[test]

@@ -87,6 +87,10 @@ pub struct Exchange {
     deadline_ms: u64,
     earliest_ready_ms: u64,
     motion_ms: u64,
+    /// While syncing after the port opened, a boot banner before the echo is expected.
+    banner_expected: bool,
+    banners: u32,
+    margin_ms: u64,
 }
 
 impl Exchange {
@@ -106,6 +110,9 @@ impl Exchange {
             deadline_ms: sent_at_ms + timing.set_deadline_ms(motion_ms),
             earliest_ready_ms: timing.earliest_ready_ms(motion_ms),
             motion_ms: timing.host_ms(motion_ms),
+            banner_expected: false,
+            banners: 0,
+            margin_ms: timing.margin_ms,
         }
     }
 
@@ -119,7 +126,25 @@ impl Exchange {
             deadline_ms: sent_at_ms + timing.reply_deadline_ms(),
             earliest_ready_ms: 0,
             motion_ms: 0,
+            banner_expected: false,
+            banners: 0,
+            margin_ms: timing.margin_ms,
         }
+    }
+
+    /// A `GET` sent right after opening the port when no banner has come yet: the board may
+    /// still be booting, so one `READY` before the echo is its banner, and the deadline runs
+    /// from it (the `GET` may wait in the receive buffer, or be lost in the bootloader).
+    pub fn get_at_boot(sent_at_ms: u64, timing: &TimingModel) -> Self {
+        Exchange {
+            banner_expected: true,
+            ..Exchange::get(sent_at_ms, timing)
+        }
+    }
+
+    /// How many boot banners this exchange accepted.
+    pub fn banners(&self) -> u32 {
+        self.banners
     }
 
     /// Host time after which the request has timed out, ms.
@@ -163,6 +188,11 @@ impl Exchange {
                 )))
             }
             (Stage::Ready, Reply::Ready) => Step::SetDone { after_ms: waited },
+            (Stage::Echo, Reply::Ready) if self.banner_expected && self.banners == 0 => {
+                self.banners = 1;
+                self.deadline_ms = now_ms + self.margin_ms;
+                Step::Waiting
+            }
             (stage, Reply::Ready) => Step::Failed(Failure::ResetSuspected(format!(
                 "READY while waiting for {}: the controller rebooted and printed its banner",
                 stage.describe(self.is_set)
@@ -292,6 +322,26 @@ mod tests {
             run(&mut ex, &[(5, b"RAW: 'GET'\r\nREADY\r\n")]),
             Step::Failed(Failure::ResetSuspected(_))
         ));
+    }
+
+    #[test]
+    fn a_get_at_boot_accepts_one_banner_before_its_echo() {
+        let mut ex = Exchange::get_at_boot(0, &timing());
+        assert_eq!(run(&mut ex, &[(1400, b"READY\r\n")]), Step::Waiting);
+        assert_eq!(ex.banners(), 1);
+        assert_eq!(ex.deadline_ms(), 1400 + 1500);
+        let step = run(
+            &mut ex,
+            &[(1401, b"RAW: 'GET'\r\nANGLES 0.0 0.0 0.0 0.0 0.0 0.0\r\n")],
+        );
+        assert_eq!(step, Step::Angles([0.0; 6]));
+        // A second banner is a reset again.
+        let mut ex = Exchange::get_at_boot(0, &timing());
+        let step = run(&mut ex, &[(10, b"READY\r\nREADY\r\n")]);
+        assert!(
+            matches!(step, Step::Failed(Failure::ResetSuspected(_))),
+            "{step:?}"
+        );
     }
 
     #[test]
