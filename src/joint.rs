@@ -95,7 +95,9 @@ pub fn parse_joint_list(text: &str, default_q5: f64) -> Result<ArmJointsDeg, Str
     match values.len() {
         4 => Ok([values[0], values[1], values[2], values[3], default_q5]),
         5 => Ok([values[0], values[1], values[2], values[3], values[4]]),
-        n => Err(format!("expected 4 or 5 joint angles in degrees (q1,q2,q3,q4[,q5]), got {n}")),
+        n => Err(format!(
+            "expected 4 or 5 joint angles in degrees (q1,q2,q3,q4[,q5]), got {n}"
+        )),
     }
 }
 

@@ -8,6 +8,12 @@ use std::io::Write;
 #[derive(Debug, clap::Args)]
 pub struct ArmArgs {}
 
-pub fn run(_config: &Config, _args: &ArmArgs, _out: &mut dyn Write) -> Result<ExitCode, CommandError> {
-    Err(CommandError::bad_input("`visarm arm` is not available in this build yet"))
+pub fn run(
+    _config: &Config,
+    _args: &ArmArgs,
+    _out: &mut dyn Write,
+) -> Result<ExitCode, CommandError> {
+    Err(CommandError::bad_input(
+        "`visarm arm` is not available in this build yet",
+    ))
 }

@@ -18,7 +18,8 @@ pub struct FkArgs {
 }
 
 pub fn run(config: &Config, args: &FkArgs, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
-    let q = parse_joint_list(&args.joints, config.ik.wrist_roll_deg).map_err(CommandError::bad_input)?;
+    let q = parse_joint_list(&args.joints, config.ik.wrist_roll_deg)
+        .map_err(CommandError::bad_input)?;
     let arm = Arm::from_config(config);
     let tool = arm.chain.tool(&q);
     let (p, a) = (tool.position_mm, tool.approach);

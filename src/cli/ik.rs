@@ -30,16 +30,28 @@ pub struct IkArgs {
 pub fn run(config: &Config, args: &IkArgs, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
     let target = parse_point(&args.target)?;
     if let Some(p) = args.pitch.filter(|p| !p.is_finite()) {
-        return Err(CommandError::bad_input(format!("--pitch {p} is not a finite angle")));
+        return Err(CommandError::bad_input(format!(
+            "--pitch {p} is not a finite angle"
+        )));
     }
     let from = match &args.from {
-        Some(text) => Some(parse_joint_list(text, config.ik.wrist_roll_deg).map_err(CommandError::bad_input)?),
+        Some(text) => Some(
+            parse_joint_list(text, config.ik.wrist_roll_deg).map_err(CommandError::bad_input)?,
+        ),
         None => None,
     };
     let solution = Arm::from_config(config).solve(target, args.pitch, from.as_ref());
-    let text = if args.json { format!("{}\n", to_json(&solution)) } else { table(&solution, args.rows) };
+    let text = if args.json {
+        format!("{}\n", to_json(&solution))
+    } else {
+        table(&solution, args.rows)
+    };
     write_out(out, &text)?;
-    Ok(if solution.chosen.is_some() { ExitCode::Ok } else { ExitCode::Unreachable })
+    Ok(if solution.chosen.is_some() {
+        ExitCode::Ok
+    } else {
+        ExitCode::Unreachable
+    })
 }
 
 fn candidate_json(c: &IkCandidate) -> serde_json::Value {
@@ -62,25 +74,47 @@ pub fn to_json(s: &IkSolution) -> serde_json::Value {
 }
 
 fn row(index: usize, c: &IkCandidate, mark: &str) -> String {
-    let q = c.joints_deg.map_or_else(|| "-".repeat(39), |q| q.map(|v| format!("{v:7.2}")).join(" "));
-    let err = c.fk_error_mm.map_or_else(|| "-".into(), |e| format!("{e:.4}"));
-    format!("{mark}{index:>5}  {:<17} {:>7.2}  {q}  {err:>8}\n", c.branch.to_string(), c.pitch_deg)
+    let q = c.joints_deg.map_or_else(
+        || "-".repeat(39),
+        |q| q.map(|v| format!("{v:7.2}")).join(" "),
+    );
+    let err = c
+        .fk_error_mm
+        .map_or_else(|| "-".into(), |e| format!("{e:.4}"));
+    format!(
+        "{mark}{index:>5}  {:<17} {:>7.2}  {q}  {err:>8}\n",
+        c.branch.to_string(),
+        c.pitch_deg
+    )
 }
 
 /// A readable summary: the chosen candidate, the best usable ones and what rejected the rest.
 fn table(s: &IkSolution, rows: usize) -> String {
     let [x, y, z] = s.target_mm;
     let mut text = format!("target (mm): x {x:.2}  y {y:.2}  z {z:.2}\n");
-    let usable: Vec<usize> = (0..s.candidates.len()).filter(|&i| s.candidates[i].is_usable()).collect();
-    text.push_str(&format!("{} candidates, {} usable\n", s.candidates.len(), usable.len()));
-    text.push_str("      #  branch              pitch       q1      q2      q3      q4      q5    fk err\n");
+    let usable: Vec<usize> = (0..s.candidates.len())
+        .filter(|&i| s.candidates[i].is_usable())
+        .collect();
+    text.push_str(&format!(
+        "{} candidates, {} usable\n",
+        s.candidates.len(),
+        usable.len()
+    ));
+    text.push_str(
+        "      #  branch              pitch       q1      q2      q3      q4      q5    fk err\n",
+    );
     let mut shown: Vec<usize> = s.chosen.into_iter().collect();
     let mut by_steepness = usable.clone();
     by_steepness.sort_by(|&a, &b| {
         let steep = |i: usize| (s.candidates[i].pitch_deg - 90.0).abs();
         steep(a).total_cmp(&steep(b))
     });
-    shown.extend(by_steepness.into_iter().filter(|i| Some(*i) != s.chosen).take(rows.saturating_sub(1)));
+    shown.extend(
+        by_steepness
+            .into_iter()
+            .filter(|i| Some(*i) != s.chosen)
+            .take(rows.saturating_sub(1)),
+    );
     for i in shown {
         let mark = if Some(i) == s.chosen { "*" } else { " " };
         text.push_str(&row(i, &s.candidates[i], mark));
@@ -93,8 +127,13 @@ fn table(s: &IkSolution, rows: usize) -> String {
         text.push_str(&format!("rejected {n:>4}: {reason}\n"));
     }
     match s.chosen_candidate() {
-        Some(c) => text.push_str(&format!("chosen (*): {} at pitch {:.2} deg\n", c.branch, c.pitch_deg)),
-        None => text.push_str("unreachable: no candidate is inside the joint limits and passes the FK check\n"),
+        Some(c) => text.push_str(&format!(
+            "chosen (*): {} at pitch {:.2} deg\n",
+            c.branch, c.pitch_deg
+        )),
+        None => text.push_str(
+            "unreachable: no candidate is inside the joint limits and passes the FK check\n",
+        ),
     }
     text
 }

@@ -14,7 +14,11 @@ use std::io::Write;
 use std::path::PathBuf;
 
 #[derive(Debug, Parser)]
-#[command(name = "visarm", version, about = "Operator console for the Visarm colour-sorting robot arm")]
+#[command(
+    name = "visarm",
+    version,
+    about = "Operator console for the Visarm colour-sorting robot arm"
+)]
 pub struct Cli {
     /// Rig description to use.
     #[arg(long, global = true, default_value = DEFAULT_PATH, value_name = "PATH")]

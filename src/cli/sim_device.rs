@@ -7,6 +7,12 @@ use std::io::Write;
 #[derive(Debug, clap::Args)]
 pub struct DeviceArgs {}
 
-pub fn run(_config: &Config, _args: &DeviceArgs, _out: &mut dyn Write) -> Result<ExitCode, CommandError> {
-    Err(CommandError::bad_input("this command is not available in this build yet"))
+pub fn run(
+    _config: &Config,
+    _args: &DeviceArgs,
+    _out: &mut dyn Write,
+) -> Result<ExitCode, CommandError> {
+    Err(CommandError::bad_input(
+        "this command is not available in this build yet",
+    ))
 }

@@ -21,16 +21,33 @@ pub struct Edit {
 
 impl Edit {
     pub fn new(path: impl Into<String>, value: f64, decimals: usize) -> Self {
-        Edit { path: path.into(), value, decimals }
+        Edit {
+            path: path.into(),
+            value,
+            decimals,
+        }
     }
 }
 
 #[derive(Debug)]
 pub enum EditError {
-    Io { file: PathBuf, action: &'static str, source: std::io::Error },
-    Syntax { file: PathBuf, message: String },
-    MissingKey { file: PathBuf, path: String },
-    NotANumber { path: String, value: f64 },
+    Io {
+        file: PathBuf,
+        action: &'static str,
+        source: std::io::Error,
+    },
+    Syntax {
+        file: PathBuf,
+        message: String,
+    },
+    MissingKey {
+        file: PathBuf,
+        path: String,
+    },
+    NotANumber {
+        path: String,
+        value: f64,
+    },
     /// The edited file would no longer be a valid config: nothing was written.
     Invalid(ConfigError),
 }
@@ -40,32 +57,55 @@ impl std::error::Error for EditError {}
 impl fmt::Display for EditError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            EditError::Io { file, action, source } => {
+            EditError::Io {
+                file,
+                action,
+                source,
+            } => {
                 write!(f, "{}: cannot {action}: {source}", file.display())
             }
             EditError::Syntax { file, message } => write!(f, "{}: {message}", file.display()),
             EditError::MissingKey { file, path } => {
-                write!(f, "{}: {path}: no such key to change (add it by hand first)", file.display())
+                write!(
+                    f,
+                    "{}: {path}: no such key to change (add it by hand first)",
+                    file.display()
+                )
             }
             EditError::NotANumber { path, value } => {
-                write!(f, "{path}: {value} is not a finite number; nothing was written")
+                write!(
+                    f,
+                    "{path}: {value} is not a finite number; nothing was written"
+                )
             }
-            EditError::Invalid(e) => write!(f, "the change would make the config invalid, nothing was written:\n{e}"),
+            EditError::Invalid(e) => write!(
+                f,
+                "the change would make the config invalid, nothing was written:\n{e}"
+            ),
         }
     }
 }
 
 /// Applies `edits` to config text. Only the edited values change; their comments stay.
 pub fn apply(source: &str, file: &Path, edits: &[Edit]) -> Result<String, EditError> {
-    let mut doc: DocumentMut = source.parse().map_err(|e: toml_edit::TomlError| EditError::Syntax {
-        file: file.to_path_buf(),
-        message: e.to_string(),
-    })?;
+    let mut doc: DocumentMut =
+        source
+            .parse()
+            .map_err(|e: toml_edit::TomlError| EditError::Syntax {
+                file: file.to_path_buf(),
+                message: e.to_string(),
+            })?;
     for edit in edits {
         if !edit.value.is_finite() {
-            return Err(EditError::NotANumber { path: edit.path.clone(), value: edit.value });
+            return Err(EditError::NotANumber {
+                path: edit.path.clone(),
+                value: edit.value,
+            });
         }
-        let missing = || EditError::MissingKey { file: file.to_path_buf(), path: edit.path.clone() };
+        let missing = || EditError::MissingKey {
+            file: file.to_path_buf(),
+            path: edit.path.clone(),
+        };
         let slot = value_at(doc.as_item_mut(), &edit.path).ok_or_else(missing)?;
         let text = format!("{:.*}", edit.decimals, edit.value);
         let mut new: Value = text.parse().map_err(|_| missing())?;
@@ -94,7 +134,9 @@ fn item_value<'a>(item: &'a mut Item, path: &[Segment<'_>]) -> Option<&'a mut Va
 fn value_value<'a>(value: &'a mut Value, path: &[Segment<'_>]) -> Option<&'a mut Value> {
     match path.split_first() {
         None => Some(value),
-        Some((Segment::Key(k), rest)) => value_value(value.as_inline_table_mut()?.get_mut(k)?, rest),
+        Some((Segment::Key(k), rest)) => {
+            value_value(value.as_inline_table_mut()?.get_mut(k)?, rest)
+        }
         Some((Segment::Index(i), rest)) => value_value(value.as_array_mut()?.get_mut(*i)?, rest),
     }
 }
@@ -102,15 +144,28 @@ fn value_value<'a>(value: &'a mut Value, path: &[Segment<'_>]) -> Option<&'a mut
 /// Edits the file, validates the result, backs the old file up as `<file>.bak` and renames the
 /// new text into place. Returns the path of the backup.
 pub fn save(file: &Path, edits: &[Edit]) -> Result<PathBuf, EditError> {
-    let io = |action: &'static str| move |source| EditError::Io { file: file.to_path_buf(), action, source };
+    let io = |action: &'static str| {
+        move |source| EditError::Io {
+            file: file.to_path_buf(),
+            action,
+            source,
+        }
+    };
     let source = std::fs::read_to_string(file).map_err(io("read the config file"))?;
     let updated = apply(&source, file, edits)?;
     Config::parse(&updated, file).map_err(EditError::Invalid)?;
 
-    let dir = file.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(io("create a temporary file beside it"))?;
-    tmp.write_all(updated.as_bytes()).map_err(io("write the temporary file"))?;
-    tmp.as_file().sync_all().map_err(io("flush the temporary file"))?;
+    let dir = file
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let mut tmp =
+        tempfile::NamedTempFile::new_in(dir).map_err(io("create a temporary file beside it"))?;
+    tmp.write_all(updated.as_bytes())
+        .map_err(io("write the temporary file"))?;
+    tmp.as_file()
+        .sync_all()
+        .map_err(io("flush the temporary file"))?;
     if let Ok(meta) = std::fs::metadata(file) {
         // Keep the file's permissions; a failure here only loses the mode, not data.
         let _ = std::fs::set_permissions(tmp.path(), meta.permissions());

@@ -73,13 +73,29 @@ pub(super) fn segments(path: &str) -> Vec<Segment<'_>> {
 mod tests {
     use super::*;
 
-    const SRC: &str = "backend = \"sim\"\n[joints.base]\nmin_deg = -80.0\n\n[[dh]]\na_mm = 1\n[[dh]]\na_mm = 2\n";
+    const SRC: &str =
+        "backend = \"sim\"\n[joints.base]\nmin_deg = -80.0\n\n[[dh]]\na_mm = 1\n[[dh]]\na_mm = 2\n";
 
     #[test]
     fn finds_nested_keys_and_array_items() {
-        assert_eq!(locate(SRC, "backend"), Some(Position { line: 1, column: 11 }));
-        assert_eq!(locate(SRC, "joints.base.min_deg"), Some(Position { line: 3, column: 11 }));
-        assert_eq!(locate(SRC, "dh[1].a_mm"), Some(Position { line: 8, column: 8 }));
+        assert_eq!(
+            locate(SRC, "backend"),
+            Some(Position {
+                line: 1,
+                column: 11
+            })
+        );
+        assert_eq!(
+            locate(SRC, "joints.base.min_deg"),
+            Some(Position {
+                line: 3,
+                column: 11
+            })
+        );
+        assert_eq!(
+            locate(SRC, "dh[1].a_mm"),
+            Some(Position { line: 8, column: 8 })
+        );
     }
 
     #[test]

@@ -53,7 +53,10 @@ impl Checker {
 
     fn non_negative(&mut self, path: &str, value: f64, unit: &str) {
         if self.finite(path, value) && value < 0.0 {
-            self.fail(path, format!("{value} must not be negative (a length, {unit})"));
+            self.fail(
+                path,
+                format!("{value} must not be negative (a length, {unit})"),
+            );
         }
     }
 
@@ -99,8 +102,20 @@ fn joints(c: &mut Checker, config: &Config) {
         }
         c.sign(&path("direction"), j.direction);
         c.within(&path("offset_deg"), j.offset_deg, -45.0, 45.0, "deg");
-        c.within(&path("min_deg"), j.min_deg, -FIRMWARE_LIMIT_DEG, FIRMWARE_LIMIT_DEG, "deg (the servo's range)");
-        c.within(&path("max_deg"), j.max_deg, -FIRMWARE_LIMIT_DEG, FIRMWARE_LIMIT_DEG, "deg (the servo's range)");
+        c.within(
+            &path("min_deg"),
+            j.min_deg,
+            -FIRMWARE_LIMIT_DEG,
+            FIRMWARE_LIMIT_DEG,
+            "deg (the servo's range)",
+        );
+        c.within(
+            &path("max_deg"),
+            j.max_deg,
+            -FIRMWARE_LIMIT_DEG,
+            FIRMWARE_LIMIT_DEG,
+            "deg (the servo's range)",
+        );
         if j.min_deg >= j.max_deg {
             c.fail(
                 path("min_deg"),
@@ -112,13 +127,25 @@ fn joints(c: &mut Checker, config: &Config) {
 
 fn joint_range(c: &mut Checker, config: &Config, joint: Joint, path: &str, value: f64) {
     let j = config.joints.get(joint);
-    c.within(path, value, j.min_deg, j.max_deg, &format!("deg (joints.{joint} limits)"));
+    c.within(
+        path,
+        value,
+        j.min_deg,
+        j.max_deg,
+        &format!("deg (joints.{joint} limits)"),
+    );
 }
 
 fn gripper(c: &mut Checker, config: &Config) {
     let g = &config.gripper;
     joint_range(c, config, Joint::Gripper, "gripper.open_deg", g.open_deg);
-    joint_range(c, config, Joint::Gripper, "gripper.closed_deg", g.closed_deg);
+    joint_range(
+        c,
+        config,
+        Joint::Gripper,
+        "gripper.closed_deg",
+        g.closed_deg,
+    );
     joint_range(c, config, Joint::Gripper, "gripper.hold_deg", g.hold_deg);
 }
 
@@ -126,7 +153,13 @@ fn gripper(c: &mut Checker, config: &Config) {
 /// and a wrist roll along the approach: the alphas and zero lengths below pin that structure.
 fn dh(c: &mut Checker, rows: &[DhRow]) {
     if rows.len() != 5 {
-        c.fail("dh", format!("{} rows given: the arm needs exactly 5 [[dh]] rows", rows.len()));
+        c.fail(
+            "dh",
+            format!(
+                "{} rows given: the arm needs exactly 5 [[dh]] rows",
+                rows.len()
+            ),
+        );
         return;
     }
     const ALPHA_DEG: [f64; 5] = [90.0, 0.0, 0.0, 90.0, 0.0];
@@ -135,7 +168,13 @@ fn dh(c: &mut Checker, rows: &[DhRow]) {
         c.non_negative(&p("a_mm"), row.a_mm, "mm");
         c.non_negative(&p("d_mm"), row.d_mm, "mm");
         c.sign(&p("theta_sign"), row.theta_sign);
-        c.within(&p("theta_offset_deg"), row.theta_offset_deg, -180.0, 180.0, "deg");
+        c.within(
+            &p("theta_offset_deg"),
+            row.theta_offset_deg,
+            -180.0,
+            180.0,
+            "deg",
+        );
         if c.finite(&p("alpha_deg"), row.alpha_deg) && row.alpha_deg != ALPHA_DEG[i] {
             c.fail(
                 p("alpha_deg"),
@@ -157,12 +196,18 @@ fn dh(c: &mut Checker, rows: &[DhRow]) {
     ];
     for (path, value) in must_be_zero {
         if value != 0.0 {
-            c.fail(path, format!("{value} is not supported: the analytic IK needs 0 here"));
+            c.fail(
+                path,
+                format!("{value} is not supported: the analytic IK needs 0 here"),
+            );
         }
     }
     for (path, value) in [("dh[1].a_mm", rows[1].a_mm), ("dh[2].a_mm", rows[2].a_mm)] {
         if value == 0.0 {
-            c.fail(path, "must be greater than 0 mm (upper arm and forearm lengths)");
+            c.fail(
+                path,
+                "must be greater than 0 mm (upper arm and forearm lengths)",
+            );
         }
     }
 }
@@ -176,11 +221,20 @@ fn ik(c: &mut Checker, config: &Config) {
     }
     c.within("ik.pitch_step_deg", ik.pitch_step_deg, 0.1, 30.0, "deg");
     c.within("ik.fk_tolerance_mm", ik.fk_tolerance_mm, 0.001, 50.0, "mm");
-    joint_range(c, config, Joint::WristRoll, "ik.wrist_roll_deg", ik.wrist_roll_deg);
+    joint_range(
+        c,
+        config,
+        Joint::WristRoll,
+        "ik.wrist_roll_deg",
+        ik.wrist_roll_deg,
+    );
 }
 
 fn poses(c: &mut Checker, config: &Config) {
-    for (name, pose) in [("home_deg", &config.poses.home_deg), ("survey_deg", &config.poses.survey_deg)] {
+    for (name, pose) in [
+        ("home_deg", &config.poses.home_deg),
+        ("survey_deg", &config.poses.survey_deg),
+    ] {
         for (i, joint) in Joint::ARM.into_iter().enumerate() {
             joint_range(c, config, joint, &format!("poses.{name}[{i}]"), pose[i]);
         }
@@ -221,10 +275,16 @@ fn safety_and_serial(c: &mut Checker, config: &Config) {
         c.fail("serial.port", "must name a device such as /dev/ttyACM0");
     }
     if serial.baud == 0 {
-        c.fail("serial.baud", "must be greater than 0 (the original firmware uses 115200)");
+        c.fail(
+            "serial.baud",
+            "must be greater than 0 (the original firmware uses 115200)",
+        );
     }
     if !(1..=1000).contains(&serial.step_ms) {
-        c.fail("serial.step_ms", format!("{} is outside 1..1000 ms", serial.step_ms));
+        c.fail(
+            "serial.step_ms",
+            format!("{} is outside 1..1000 ms", serial.step_ms),
+        );
     }
     // One SET of a single degree on one channel still takes 6 steps: a segment must fit that.
     let min_segment = 7 * serial.step_ms;
@@ -241,51 +301,96 @@ fn safety_and_serial(c: &mut Checker, config: &Config) {
     if serial.rx_buffer_bytes < 32 {
         c.fail(
             "serial.rx_buffer_bytes",
-            format!("{} bytes cannot hold one SET line: use at least 32", serial.rx_buffer_bytes),
+            format!(
+                "{} bytes cannot hold one SET line: use at least 32",
+                serial.rx_buffer_bytes
+            ),
         );
     }
     if !(serial.early_ready_ratio > 0.0 && serial.early_ready_ratio < 1.0) {
         c.fail(
             "serial.early_ready_ratio",
-            format!("{} must lie strictly between 0 and 1", serial.early_ready_ratio),
+            format!(
+                "{} must lie strictly between 0 and 1",
+                serial.early_ready_ratio
+            ),
         );
     }
 }
 
 fn camera(c: &mut Checker, cam: &Camera) {
     if cam.width_px == 0 || cam.height_px == 0 {
-        c.fail("camera.width_px", "the image size must be greater than 0 px");
+        c.fail(
+            "camera.width_px",
+            "the image size must be greater than 0 px",
+        );
     }
     if !(1..=240).contains(&cam.fps) {
-        c.fail("camera.fps", format!("{} is outside 1..240 frames per second", cam.fps));
+        c.fail(
+            "camera.fps",
+            format!("{} is outside 1..240 frames per second", cam.fps),
+        );
     }
     c.positive("camera.fx_px", cam.fx_px, "px");
     c.positive("camera.fy_px", cam.fy_px, "px");
-    c.within("camera.cx_px", cam.cx_px, 0.0, f64::from(cam.width_px), "px (inside the image)");
-    c.within("camera.cy_px", cam.cy_px, 0.0, f64::from(cam.height_px), "px (inside the image)");
+    c.within(
+        "camera.cx_px",
+        cam.cx_px,
+        0.0,
+        f64::from(cam.width_px),
+        "px (inside the image)",
+    );
+    c.within(
+        "camera.cy_px",
+        cam.cy_px,
+        0.0,
+        f64::from(cam.height_px),
+        "px (inside the image)",
+    );
     for (i, k) in cam.distortion.iter().enumerate() {
         c.within(&format!("camera.distortion[{i}]"), *k, -10.0, 10.0, "");
     }
     if !(1..=5).contains(&cam.mount.frame) {
-        c.fail("camera.mount.frame", format!("{} is not a DH frame: use 1..5", cam.mount.frame));
+        c.fail(
+            "camera.mount.frame",
+            format!("{} is not a DH frame: use 1..5", cam.mount.frame),
+        );
     }
     for (i, v) in cam.mount.translation_mm.iter().enumerate() {
-        c.within(&format!("camera.mount.translation_mm[{i}]"), *v, -500.0, 500.0, "mm");
+        c.within(
+            &format!("camera.mount.translation_mm[{i}]"),
+            *v,
+            -500.0,
+            500.0,
+            "mm",
+        );
     }
     for (i, v) in cam.mount.rotation_rpy_deg.iter().enumerate() {
-        c.within(&format!("camera.mount.rotation_rpy_deg[{i}]"), *v, -360.0, 360.0, "deg");
+        c.within(
+            &format!("camera.mount.rotation_rpy_deg[{i}]"),
+            *v,
+            -360.0,
+            360.0,
+            "deg",
+        );
     }
 }
 
 fn board(c: &mut Checker, b: &Board) {
-    for (key, n) in [("board.squares_x", b.squares_x), ("board.squares_y", b.squares_y)] {
+    for (key, n) in [
+        ("board.squares_x", b.squares_x),
+        ("board.squares_y", b.squares_y),
+    ] {
         if !(3..=40).contains(&n) {
             c.fail(key, format!("{n} is outside 3..40 squares"));
         }
     }
     c.positive("board.square_mm", b.square_mm, "mm");
     let r = nalgebra::Matrix3::from_fn(|i, j| b.to_robot.rotation[i][j]);
-    let orthonormal = (r * r.transpose() - nalgebra::Matrix3::identity()).abs().max() < 1e-6;
+    let orthonormal = (r * r.transpose() - nalgebra::Matrix3::identity())
+        .abs()
+        .max()
+        < 1e-6;
     if !r.iter().all(|v| v.is_finite()) || !orthonormal || (r.determinant() - 1.0).abs() > 1e-6 {
         c.fail(
             "board.to_robot.rotation",
@@ -293,13 +398,22 @@ fn board(c: &mut Checker, b: &Board) {
         );
     }
     for (i, v) in b.to_robot.translation_mm.iter().enumerate() {
-        c.within(&format!("board.to_robot.translation_mm[{i}]"), *v, -2000.0, 2000.0, "mm");
+        c.within(
+            &format!("board.to_robot.translation_mm[{i}]"),
+            *v,
+            -2000.0,
+            2000.0,
+            "mm",
+        );
     }
 }
 
 fn colors(c: &mut Checker, config: &Config) {
     if config.colors.is_empty() {
-        c.fail("colors", "define at least one colour class, e.g. [colors.red]");
+        c.fail(
+            "colors",
+            "define at least one colour class, e.g. [colors.red]",
+        );
     }
     for (name, class) in &config.colors {
         if !(1..=4).contains(&class.hsv.len()) {
@@ -308,24 +422,35 @@ fn colors(c: &mut Checker, config: &Config) {
         for (i, r) in class.hsv.iter().enumerate() {
             let p = format!("colors.{name}.hsv[{i}]");
             if r.h[1] > 179 {
-                c.fail(format!("{p}.h"), format!("hue {} is above 179 (OpenCV hue runs 0..179)", r.h[1]));
+                c.fail(
+                    format!("{p}.h"),
+                    format!("hue {} is above 179 (OpenCV hue runs 0..179)", r.h[1]),
+                );
             }
             for (ch, [lo, hi]) in [("h", r.h), ("s", r.s), ("v", r.v)] {
                 if lo > hi {
-                    c.fail(format!("{p}.{ch}"), format!("[{lo}, {hi}]: the low end must not exceed the high end"));
+                    c.fail(
+                        format!("{p}.{ch}"),
+                        format!("[{lo}, {hi}]: the low end must not exceed the high end"),
+                    );
                 }
             }
         }
         if !config.bins.contains_key(name) {
             c.fail(
                 format!("colors.{name}"),
-                format!("colour '{name}' has no bin: add `{name} = [x_mm, y_mm, z_mm]` under [bins]"),
+                format!(
+                    "colour '{name}' has no bin: add `{name} = [x_mm, y_mm, z_mm]` under [bins]"
+                ),
             );
         }
     }
     for (name, pos) in &config.bins {
         if !config.colors.contains_key(name) {
-            c.fail(format!("bins.{name}"), format!("bin '{name}' has no colour class [colors.{name}]"));
+            c.fail(
+                format!("bins.{name}"),
+                format!("bin '{name}' has no colour class [colors.{name}]"),
+            );
         }
         for (i, v) in pos.iter().enumerate() {
             c.within(&format!("bins.{name}[{i}]"), *v, -1000.0, 1000.0, "mm");
@@ -337,12 +462,27 @@ fn motion_and_sort(c: &mut Checker, config: &Config) {
     let m = &config.motion;
     c.positive("motion.pick_z_mm", m.pick_z_mm, "mm");
     if m.approach_z_mm <= m.pick_z_mm {
-        c.fail("motion.approach_z_mm", format!("{} must be above pick_z_mm {}", m.approach_z_mm, m.pick_z_mm));
+        c.fail(
+            "motion.approach_z_mm",
+            format!(
+                "{} must be above pick_z_mm {}",
+                m.approach_z_mm, m.pick_z_mm
+            ),
+        );
     }
     if m.transit_z_mm < m.approach_z_mm {
-        c.fail("motion.transit_z_mm", format!("{} must not be below approach_z_mm {}", m.transit_z_mm, m.approach_z_mm));
+        c.fail(
+            "motion.transit_z_mm",
+            format!(
+                "{} must not be below approach_z_mm {}",
+                m.transit_z_mm, m.approach_z_mm
+            ),
+        );
     }
     if !(1..=20).contains(&config.sort.max_attempts) {
-        c.fail("sort.max_attempts", format!("{} is outside 1..20", config.sort.max_attempts));
+        c.fail(
+            "sort.max_attempts",
+            format!("{} is outside 1..20", config.sort.max_attempts),
+        );
     }
 }

@@ -5,7 +5,11 @@ use crate::joint::{ArmJointsDeg, Joint};
 
 /// Adds every correction whose condition holds for `target_mm` to the joint angles.
 /// Corrections naming an unknown joint cannot occur: validation refuses them.
-pub fn apply_corrections(list: &[Correction], target_mm: [f64; 3], joints: ArmJointsDeg) -> ArmJointsDeg {
+pub fn apply_corrections(
+    list: &[Correction],
+    target_mm: [f64; 3],
+    joints: ArmJointsDeg,
+) -> ArmJointsDeg {
     let mut out = joints;
     for c in list {
         let coordinate = match c.axis {
@@ -13,7 +17,8 @@ pub fn apply_corrections(list: &[Correction], target_mm: [f64; 3], joints: ArmJo
             Axis::Y => target_mm[1],
             Axis::Z => target_mm[2],
         };
-        let applies = c.below_mm.is_some_and(|t| coordinate < t) || c.above_mm.is_some_and(|t| coordinate > t);
+        let applies = c.below_mm.is_some_and(|t| coordinate < t)
+            || c.above_mm.is_some_and(|t| coordinate > t);
         if let Some(joint) = Joint::from_key(&c.joint).filter(|j| *j != Joint::Gripper)
             && applies
         {
@@ -28,7 +33,13 @@ mod tests {
     use super::*;
 
     fn base_minus_six_below_y67() -> Correction {
-        Correction { joint: "base".into(), add_deg: -6.0, axis: Axis::Y, below_mm: Some(67.0), above_mm: None }
+        Correction {
+            joint: "base".into(),
+            add_deg: -6.0,
+            axis: Axis::Y,
+            below_mm: Some(67.0),
+            above_mm: None,
+        }
     }
 
     #[test]

@@ -39,7 +39,8 @@ impl DhChain {
         let (sa, ca) = row.alpha_deg.to_radians().sin_cos();
         let rotation = Matrix3::new(ct, -st * ca, st * sa, st, ct * ca, -ct * sa, 0.0, sa, ca);
         let translation = Translation3::new(row.a_mm * ct, row.a_mm * st, row.d_mm);
-        let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rotation));
+        let rotation =
+            UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rotation));
         Isometry3::from_parts(translation, rotation)
     }
 

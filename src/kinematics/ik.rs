@@ -64,23 +64,53 @@ impl fmt::Display for Branch {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Rejection {
     /// The wrist centre is farther from (or nearer to) the shoulder than the two links span.
-    OutOfReach { wrist_distance_mm: f64, min_mm: f64, max_mm: f64 },
-    JointLimit { joint: Joint, angle_deg: f64, min_deg: f64, max_deg: f64 },
-    FkMismatch { error_mm: f64, tolerance_mm: f64 },
+    OutOfReach {
+        wrist_distance_mm: f64,
+        min_mm: f64,
+        max_mm: f64,
+    },
+    JointLimit {
+        joint: Joint,
+        angle_deg: f64,
+        min_deg: f64,
+        max_deg: f64,
+    },
+    FkMismatch {
+        error_mm: f64,
+        tolerance_mm: f64,
+    },
 }
 
 impl fmt::Display for Rejection {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Rejection::OutOfReach { wrist_distance_mm, min_mm, max_mm } => write!(
+            Rejection::OutOfReach {
+                wrist_distance_mm,
+                min_mm,
+                max_mm,
+            } => write!(
                 f,
                 "out of reach: wrist centre {wrist_distance_mm:.1} mm from the shoulder, links span {min_mm:.1}..{max_mm:.1} mm"
             ),
-            Rejection::JointLimit { joint, angle_deg, min_deg, max_deg } => {
-                write!(f, "{joint} {angle_deg:.1} deg outside its limits {min_deg}..{max_deg} deg")
+            Rejection::JointLimit {
+                joint,
+                angle_deg,
+                min_deg,
+                max_deg,
+            } => {
+                write!(
+                    f,
+                    "{joint} {angle_deg:.1} deg outside its limits {min_deg}..{max_deg} deg"
+                )
             }
-            Rejection::FkMismatch { error_mm, tolerance_mm } => {
-                write!(f, "FK check misses the target by {error_mm:.3} mm (tolerance {tolerance_mm} mm)")
+            Rejection::FkMismatch {
+                error_mm,
+                tolerance_mm,
+            } => {
+                write!(
+                    f,
+                    "FK check misses the target by {error_mm:.3} mm (tolerance {tolerance_mm} mm)"
+                )
             }
         }
     }
@@ -141,7 +171,13 @@ struct Planar {
 
 impl Arm {
     pub fn from_config(config: &Config) -> Arm {
-        let rows = [config.dh[0], config.dh[1], config.dh[2], config.dh[3], config.dh[4]];
+        let rows = [
+            config.dh[0],
+            config.dh[1],
+            config.dh[2],
+            config.dh[3],
+            config.dh[4],
+        ];
         let limits_deg = Joint::ARM.map(|j| {
             let jc = config.joints.get(j);
             (jc.min_deg, jc.max_deg)
@@ -167,25 +203,34 @@ impl Arm {
 
     /// The first joint outside its soft limits, if any.
     pub fn limit_violation(&self, q: &ArmJointsDeg) -> Option<Rejection> {
-        Joint::ARM.into_iter().zip(q).zip(self.limits_deg).find_map(|((joint, &angle_deg), (min_deg, max_deg))| {
-            (!(min_deg..=max_deg).contains(&angle_deg)).then_some(Rejection::JointLimit {
-                joint,
-                angle_deg,
-                min_deg,
-                max_deg,
-            })
-        })
+        Joint::ARM.into_iter().zip(q).zip(self.limits_deg).find_map(
+            |((joint, &angle_deg), (min_deg, max_deg))| {
+                (!(min_deg..=max_deg).contains(&angle_deg)).then_some(Rejection::JointLimit {
+                    joint,
+                    angle_deg,
+                    min_deg,
+                    max_deg,
+                })
+            },
+        )
     }
 
     /// Every candidate for the tool point `target_mm`: at the given approach `pitch_deg`, or over
     /// the configured sweep. `from` is the current pose for the smallest-motion tie-break.
-    pub fn solve(&self, target_mm: [f64; 3], pitch_deg: Option<f64>, from: Option<&ArmJointsDeg>) -> IkSolution {
+    pub fn solve(
+        &self,
+        target_mm: [f64; 3],
+        pitch_deg: Option<f64>,
+        from: Option<&ArmJointsDeg>,
+    ) -> IkSolution {
         let from = from.copied().unwrap_or(self.home_deg);
         let mut candidates = Vec::new();
         match pitch_deg {
             Some(p) => self.candidates_at(target_mm, p, &mut candidates),
             None => {
-                let steps = ((self.ik.pitch_max_deg - self.ik.pitch_min_deg) / self.ik.pitch_step_deg).floor() as usize;
+                let steps = ((self.ik.pitch_max_deg - self.ik.pitch_min_deg)
+                    / self.ik.pitch_step_deg)
+                    .floor() as usize;
                 for k in 0..=steps {
                     let p = self.ik.pitch_min_deg + k as f64 * self.ik.pitch_step_deg;
                     self.candidates_at(target_mm, p, &mut candidates);
@@ -200,7 +245,11 @@ impl Arm {
             candidates.push(refined);
             chosen = Some(candidates.len() - 1);
         }
-        IkSolution { target_mm, candidates, chosen }
+        IkSolution {
+            target_mm,
+            candidates,
+            chosen,
+        }
     }
 
     /// The four branch candidates at one pitch, appended to `out`.
@@ -283,7 +332,10 @@ impl Arm {
         candidate.fk_error_mm = Some(error);
         candidate.within_limits = limit.is_none();
         candidate.rejected = if error >= self.ik.fk_tolerance_mm {
-            Some(Rejection::FkMismatch { error_mm: error, tolerance_mm: self.ik.fk_tolerance_mm })
+            Some(Rejection::FkMismatch {
+                error_mm: error,
+                tolerance_mm: self.ik.fk_tolerance_mm,
+            })
         } else {
             limit
         };
@@ -292,10 +344,15 @@ impl Arm {
 
     /// Bisects between the best swept pitch and its infeasible neighbour nearer to vertical, on
     /// the same branch, to find the steepest feasible approach within 0.01 deg.
-    fn refine_towards_vertical(&self, target_mm: [f64; 3], best: &IkCandidate) -> Option<IkCandidate> {
+    fn refine_towards_vertical(
+        &self,
+        target_mm: [f64; 3],
+        best: &IkCandidate,
+    ) -> Option<IkCandidate> {
         let toward = if best.pitch_deg < 90.0 { 1.0 } else { -1.0 };
         let step = self.ik.pitch_step_deg.min((90.0 - best.pitch_deg).abs());
-        let bad = (best.pitch_deg + toward * step).clamp(self.ik.pitch_min_deg, self.ik.pitch_max_deg);
+        let bad =
+            (best.pitch_deg + toward * step).clamp(self.ik.pitch_min_deg, self.ik.pitch_max_deg);
         if bad == best.pitch_deg {
             return None;
         }
@@ -325,7 +382,12 @@ impl Arm {
 fn choose(candidates: &[IkCandidate], from: &ArmJointsDeg) -> Option<usize> {
     let motion = |c: &IkCandidate| {
         c.joints_deg
-            .map(|q| q.iter().zip(from).map(|(a, b)| wrap_deg(a - b).abs()).sum::<f64>())
+            .map(|q| {
+                q.iter()
+                    .zip(from)
+                    .map(|(a, b)| wrap_deg(a - b).abs())
+                    .sum::<f64>()
+            })
             .unwrap_or(f64::INFINITY)
     };
     candidates
@@ -334,7 +396,9 @@ fn choose(candidates: &[IkCandidate], from: &ArmJointsDeg) -> Option<usize> {
         .filter(|(_, c)| c.is_usable())
         .min_by(|(_, a), (_, b)| {
             let steep = |c: &IkCandidate| (c.pitch_deg - 90.0).abs();
-            steep(a).total_cmp(&steep(b)).then(motion(a).total_cmp(&motion(b)))
+            steep(a)
+                .total_cmp(&steep(b))
+                .then(motion(a).total_cmp(&motion(b)))
         })
         .map(|(i, _)| i)
 }
