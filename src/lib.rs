@@ -3,8 +3,10 @@
 //! The library holds every pure core (config, kinematics, protocol, simulator) so that the
 //! console, the one-shot CLI commands and the tests all drive the same code.
 
+pub mod camera;
 pub mod cli;
 pub mod config;
 pub mod exit;
 pub mod joint;
 pub mod kinematics;
+pub mod sim;

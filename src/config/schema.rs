@@ -24,6 +24,9 @@ pub struct Config {
     pub bins: BTreeMap<String, [f64; 3]>,
     pub motion: Motion,
     pub sort: SortPolicy,
+    /// The built-in simulator; absent in configs written for a real rig only.
+    #[serde(default)]
+    pub sim: Option<Sim>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
@@ -201,4 +204,74 @@ pub struct Motion {
 pub struct SortPolicy {
     pub max_attempts: u32,
     pub verify_grasp: bool,
+}
+
+/// `[sim]`: the simulated world, the arm's true error model, gripper physics and the renderer.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sim {
+    pub seed: u64,
+    pub cube_count: u32,
+    pub cube_size_mm: f64,
+    pub cube_mass_g: f64,
+    pub cube_gap_mm: f64,
+    pub bin_radius_mm: f64,
+    pub arm: SimArm,
+    pub gripper: SimGripper,
+    pub render: SimRender,
+}
+
+/// Assembly bias of q1..q5: the true joint angle is the servo angle minus the bias.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointBiasDeg {
+    pub base: f64,
+    pub shoulder: f64,
+    pub elbow: f64,
+    pub wrist_pitch: f64,
+    pub wrist_roll: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimArm {
+    pub bias_deg: JointBiasDeg,
+    pub shoulder_compliance_deg_per_kg_m: f64,
+    pub camera_mass_g: f64,
+    pub backlash_deg: f64,
+    pub deadband_deg: f64,
+    pub joint_noise_deg: f64,
+    pub servo_speed_deg_per_s: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimGripper {
+    pub open_gap_mm: f64,
+    pub pad_depth_mm: f64,
+    pub finger_length_mm: f64,
+    pub finger_width_mm: f64,
+    pub finger_thickness_mm: f64,
+    pub across_tol_mm: f64,
+    pub along_tol_mm: f64,
+    pub height_tol_mm: f64,
+    pub yaw_tol_deg: f64,
+    pub miss_push_mm: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimRender {
+    pub light_level: f64,
+    pub color_temperature_k: f64,
+    pub light_azimuth_deg: f64,
+    pub light_elevation_deg: f64,
+    pub pixel_noise_sigma: f64,
+    pub blur_passes: u32,
+    pub distractors: bool,
+    pub color_jitter: f64,
+    pub table_bgr: [u8; 3],
+    pub board_dark_bgr: [u8; 3],
+    pub board_light_bgr: [u8; 3],
+    pub jaw_bgr: [u8; 3],
 }

@@ -81,6 +81,12 @@ pub fn validate(config: &Config) -> Vec<Problem> {
     board(&mut c, &config.board);
     colors(&mut c, config);
     motion_and_sort(&mut c, config);
+    if let Some(sim) = &config.sim {
+        sim_world(&mut c, sim);
+        sim_arm(&mut c, &sim.arm);
+        sim_gripper(&mut c, sim);
+        sim_render(&mut c, &sim.render);
+    }
     c.problems
 }
 
@@ -485,4 +491,86 @@ fn motion_and_sort(c: &mut Checker, config: &Config) {
             format!("{} is outside 1..20", config.sort.max_attempts),
         );
     }
+}
+
+fn sim_world(c: &mut Checker, sim: &Sim) {
+    if sim.cube_count > 20 {
+        c.fail(
+            "sim.cube_count",
+            format!("{} is outside the allowed range 0..20 cubes", sim.cube_count),
+        );
+    }
+    c.within("sim.cube_size_mm", sim.cube_size_mm, 5.0, 60.0, "mm");
+    c.within("sim.cube_mass_g", sim.cube_mass_g, 0.0, 500.0, "g");
+    c.within("sim.cube_gap_mm", sim.cube_gap_mm, 0.0, 50.0, "mm");
+    c.within("sim.bin_radius_mm", sim.bin_radius_mm, 1.0, 300.0, "mm");
+}
+
+fn sim_arm(c: &mut Checker, arm: &SimArm) {
+    let b = &arm.bias_deg;
+    for (key, v) in [
+        ("base", b.base),
+        ("shoulder", b.shoulder),
+        ("elbow", b.elbow),
+        ("wrist_pitch", b.wrist_pitch),
+        ("wrist_roll", b.wrist_roll),
+    ] {
+        c.within(&format!("sim.arm.bias_deg.{key}"), v, -15.0, 15.0, "deg");
+    }
+    c.within(
+        "sim.arm.shoulder_compliance_deg_per_kg_m",
+        arm.shoulder_compliance_deg_per_kg_m,
+        0.0,
+        500.0,
+        "deg per kg m",
+    );
+    c.within("sim.arm.camera_mass_g", arm.camera_mass_g, 0.0, 1000.0, "g");
+    c.within("sim.arm.backlash_deg", arm.backlash_deg, 0.0, 5.0, "deg");
+    c.within("sim.arm.deadband_deg", arm.deadband_deg, 0.0, 5.0, "deg");
+    c.within("sim.arm.joint_noise_deg", arm.joint_noise_deg, 0.0, 2.0, "deg");
+    c.within(
+        "sim.arm.servo_speed_deg_per_s",
+        arm.servo_speed_deg_per_s,
+        10.0,
+        2000.0,
+        "deg/s",
+    );
+}
+
+fn sim_gripper(c: &mut Checker, sim: &Sim) {
+    let g = &sim.gripper;
+    c.within("sim.gripper.open_gap_mm", g.open_gap_mm, 1.0, 150.0, "mm");
+    if g.open_gap_mm.is_finite() && sim.cube_size_mm.is_finite() && g.open_gap_mm <= sim.cube_size_mm {
+        c.fail(
+            "sim.gripper.open_gap_mm",
+            format!(
+                "{} mm must be wider than sim.cube_size_mm ({} mm), or no cube fits between the open jaws",
+                g.open_gap_mm, sim.cube_size_mm
+            ),
+        );
+    }
+    c.within("sim.gripper.pad_depth_mm", g.pad_depth_mm, -100.0, 200.0, "mm");
+    c.within("sim.gripper.finger_length_mm", g.finger_length_mm, 1.0, 200.0, "mm");
+    c.within("sim.gripper.finger_width_mm", g.finger_width_mm, 1.0, 100.0, "mm");
+    c.within("sim.gripper.finger_thickness_mm", g.finger_thickness_mm, 1.0, 50.0, "mm");
+    c.within("sim.gripper.across_tol_mm", g.across_tol_mm, 0.0, 50.0, "mm");
+    c.within("sim.gripper.along_tol_mm", g.along_tol_mm, 0.0, 50.0, "mm");
+    c.within("sim.gripper.height_tol_mm", g.height_tol_mm, 0.0, 50.0, "mm");
+    c.within("sim.gripper.yaw_tol_deg", g.yaw_tol_deg, 0.0, 45.0, "deg");
+    c.within("sim.gripper.miss_push_mm", g.miss_push_mm, 0.0, 50.0, "mm");
+}
+
+fn sim_render(c: &mut Checker, r: &SimRender) {
+    c.within("sim.render.light_level", r.light_level, 0.05, 4.0, "(1.0 nominal)");
+    c.within("sim.render.color_temperature_k", r.color_temperature_k, 2000.0, 12000.0, "K");
+    c.within("sim.render.light_azimuth_deg", r.light_azimuth_deg, -360.0, 360.0, "deg");
+    c.within("sim.render.light_elevation_deg", r.light_elevation_deg, 5.0, 90.0, "deg");
+    c.within("sim.render.pixel_noise_sigma", r.pixel_noise_sigma, 0.0, 50.0, "grey levels");
+    if r.blur_passes > 5 {
+        c.fail(
+            "sim.render.blur_passes",
+            format!("{} is outside the allowed range 0..5 passes", r.blur_passes),
+        );
+    }
+    c.within("sim.render.color_jitter", r.color_jitter, 0.0, 0.2, "(fraction)");
 }

@@ -1,0 +1,67 @@
+//! Camera frames and where they come from: the [`FrameSource`] trait (the simulator now; an
+//! OpenCV device and a recording replay later, behind the same trait).
+
+pub mod sim_source;
+
+pub use sim_source::{SimScene, SimSource};
+
+use std::fmt;
+use std::time::Duration;
+
+/// One colour image, 8-bit BGR, row-major, no padding.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Frame {
+    pub width_px: u32,
+    pub height_px: u32,
+    pub bgr: Vec<u8>,
+    /// Frame number from the source, from 0.
+    pub seq: u64,
+    /// When it was taken, ms on the source's clock (modelled time for the simulator).
+    pub timestamp_ms: u64,
+}
+
+impl Frame {
+    /// B, G, R of pixel (u, v).
+    pub fn pixel(&self, u: u32, v: u32) -> [u8; 3] {
+        let i = 3 * (v as usize * self.width_px as usize + u as usize);
+        [self.bgr[i], self.bgr[i + 1], self.bgr[i + 2]]
+    }
+
+    /// A copy as an OpenCV `CV_8UC3` matrix.
+    pub fn to_mat(&self) -> opencv::Result<opencv::core::Mat> {
+        use opencv::prelude::*;
+        let m = opencv::core::Mat::new_rows_cols_with_bytes::<opencv::core::Vec3b>(
+            self.height_px as i32,
+            self.width_px as i32,
+            &self.bgr,
+        )?;
+        m.try_clone()
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum CameraError {
+    /// No frame arrived in time.
+    Timeout,
+    /// The source has stopped.
+    Closed,
+    Device(String),
+}
+
+impl fmt::Display for CameraError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            CameraError::Timeout => write!(f, "no camera frame arrived in time"),
+            CameraError::Closed => write!(f, "the camera source has stopped"),
+            CameraError::Device(m) => write!(f, "camera: {m}"),
+        }
+    }
+}
+
+impl std::error::Error for CameraError {}
+
+/// Anything that yields frames.
+pub trait FrameSource {
+    /// The newest frame, waiting at most `timeout` for one.
+    fn next_frame(&mut self, timeout: Duration) -> Result<Frame, CameraError>;
+}

@@ -1,0 +1,212 @@
+//! The arm's truth: servo angles in, true joint angles out. Per-joint assembly bias (true =
+//! servo - bias), a shoulder that sags under the gravity torque of the camera and a held cube
+//! (so the sag grows with load and reach), servo deadband, gear backlash, a slew-rate limit and
+//! joint noise; the gripper servo stalls when commanded closed on a cube.
+
+use super::rng::SimRng;
+use crate::config::{Config, JointBiasDeg, Sim};
+use crate::joint::{ArmJointsDeg, Joint};
+use crate::kinematics::DhChain;
+use nalgebra::{Isometry3, Point3, Vector3};
+
+/// Random-stream tag of joint noise.
+const NOISE_STREAM: u64 = 2;
+/// Finite-difference step of the sag's lever arm, deg.
+const LEVER_STEP_DEG: f64 = 0.01;
+
+/// Everything the error model needs, from the config.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmModel {
+    pub chain: DhChain,
+    /// Channel of each joint in [`Joint::ALL`] order.
+    pub channel: [usize; 6],
+    /// Servo turns with (+1) or against (-1) each joint, [`Joint::ALL`] order.
+    pub direction: [f64; 6],
+    pub bias_deg: [f64; 5],
+    pub shoulder_compliance_deg_per_kg_m: f64,
+    pub camera_mass_kg: f64,
+    /// The camera's mass centre, in its mount frame's coordinates.
+    pub camera_frame: usize,
+    pub camera_in_frame_mm: Vector3<f64>,
+    pub cube_mass_kg: f64,
+    /// A held cube's centre in frame 5 (the pads' centre).
+    pub cube_in_tool_mm: Vector3<f64>,
+    pub backlash_deg: f64,
+    pub deadband_deg: f64,
+    pub joint_noise_deg: f64,
+    pub servo_speed_deg_per_s: f64,
+    pub gripper: super::grasp::GripperGeometry,
+}
+
+impl ArmModel {
+    pub fn from_config(config: &Config, sim: &Sim) -> ArmModel {
+        let arm = crate::kinematics::Arm::from_config(config);
+        let a = &sim.arm;
+        let b = a.bias_deg;
+        ArmModel {
+            chain: arm.chain,
+            channel: Joint::ALL.map(|j| usize::from(config.joints.get(j).channel)),
+            direction: Joint::ALL.map(|j| f64::from(config.joints.get(j).direction)),
+            bias_deg: [b.base, b.shoulder, b.elbow, b.wrist_pitch, b.wrist_roll],
+            shoulder_compliance_deg_per_kg_m: a.shoulder_compliance_deg_per_kg_m,
+            camera_mass_kg: a.camera_mass_g / 1000.0,
+            camera_frame: config.camera.mount.frame,
+            camera_in_frame_mm: Vector3::from(config.camera.mount.translation_mm),
+            cube_mass_kg: sim.cube_mass_g / 1000.0,
+            cube_in_tool_mm: Vector3::new(0.0, 0.0, sim.gripper.pad_depth_mm),
+            backlash_deg: a.backlash_deg,
+            deadband_deg: a.deadband_deg,
+            joint_noise_deg: a.joint_noise_deg,
+            servo_speed_deg_per_s: a.servo_speed_deg_per_s,
+            gripper: super::grasp::GripperGeometry::from_config(config, sim),
+        }
+    }
+
+    /// Replaces the assembly bias (e.g. from `--sim-bias`).
+    pub fn with_bias(mut self, bias: JointBiasDeg) -> ArmModel {
+        self.bias_deg = [bias.base, bias.shoulder, bias.elbow, bias.wrist_pitch, bias.wrist_roll];
+        self
+    }
+
+    /// Shoulder sag (deg, added to q2) for unsagged joint angles `q`: the compliance times the
+    /// gravity torque of the payload about the shoulder, each mass times its lever arm
+    /// -dz/dq2 (how far it drops per radian of shoulder turn).
+    pub fn shoulder_sag_deg(&self, q: &ArmJointsDeg, holding: bool) -> f64 {
+        if self.shoulder_compliance_deg_per_kg_m == 0.0 {
+            return 0.0;
+        }
+        let heights = |q: &ArmJointsDeg| {
+            let f = self.chain.frames(q);
+            let cam = (f[self.camera_frame - 1] * Point3::from(self.camera_in_frame_mm)).z;
+            let cube = (f[4] * Point3::from(self.cube_in_tool_mm)).z;
+            (cam, cube)
+        };
+        let mut up = *q;
+        up[1] += LEVER_STEP_DEG;
+        let mut down = *q;
+        down[1] -= LEVER_STEP_DEG;
+        let (cam_hi, cube_hi) = heights(&up);
+        let (cam_lo, cube_lo) = heights(&down);
+        let per_rad = 1.0 / (2.0 * LEVER_STEP_DEG.to_radians());
+        // Lever arms in metres: -dz/dq2 (mm per rad) / 1000.
+        let cam_lever_m = -(cam_hi - cam_lo) * per_rad / 1000.0;
+        let cube_lever_m = -(cube_hi - cube_lo) * per_rad / 1000.0;
+        let mut torque_kg_m = self.camera_mass_kg * cam_lever_m;
+        if holding {
+            torque_kg_m += self.cube_mass_kg * cube_lever_m;
+        }
+        self.shoulder_compliance_deg_per_kg_m * torque_kg_m
+    }
+}
+
+/// The arm as it truly is after a step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrueArmState {
+    /// True DH joint angles q1..q5 (bias, sag, backlash, deadband and noise applied), deg.
+    pub joints_deg: ArmJointsDeg,
+    /// True gripper angle, deg.
+    pub gripper_deg: f64,
+    /// Gap between the jaws, mm (a held cube keeps them apart).
+    pub jaw_gap_mm: f64,
+    /// The gripper servo is commanded closed on a cube and cannot reach its target.
+    pub gripper_stalled: bool,
+    /// Shoulder sag included in `joints_deg[1]`, deg.
+    pub shoulder_sag_deg: f64,
+}
+
+impl TrueArmState {
+    /// The true tool pose (frame 5).
+    pub fn tool_pose(&self, chain: &DhChain) -> Isometry3<f64> {
+        chain.frames(&self.joints_deg)[4]
+    }
+}
+
+/// The arm's servos and joints over time. Pure: the same inputs and seed give the same states.
+#[derive(Debug, Clone)]
+pub struct ArmPhysics {
+    pub model: ArmModel,
+    /// Where each servo is heading after its deadband (channel order), deg.
+    latched_deg: [f64; 6],
+    /// Each servo's own position (channel order), deg.
+    servo_deg: [f64; 6],
+    /// Each output shaft after the gear play (channel order), deg.
+    output_deg: [f64; 6],
+    rng: SimRng,
+}
+
+impl ArmPhysics {
+    /// Servos resting at `servo_deg` (channel order), e.g. the firmware's boot angles.
+    pub fn new(model: ArmModel, servo_deg: [f64; 6], seed: u64) -> ArmPhysics {
+        ArmPhysics {
+            model,
+            latched_deg: servo_deg,
+            servo_deg,
+            output_deg: servo_deg,
+            rng: SimRng::stream(seed, NOISE_STREAM),
+        }
+    }
+
+    /// Advances `dt_ms` with the servos commanded to `servo_deg` (channel order, what the
+    /// firmware drives); `holding` says a cube is between the jaws (it loads the shoulder and
+    /// blocks the jaws).
+    pub fn step(&mut self, servo_deg: [f64; 6], dt_ms: f64, holding: bool) -> TrueArmState {
+        let max_move = self.model.servo_speed_deg_per_s * dt_ms.max(0.0) / 1000.0;
+        let half_play = self.model.backlash_deg / 2.0;
+        for ch in 0..6 {
+            if (servo_deg[ch] - self.latched_deg[ch]).abs() > self.model.deadband_deg {
+                self.latched_deg[ch] = servo_deg[ch];
+            }
+            let to_go = self.latched_deg[ch] - self.servo_deg[ch];
+            self.servo_deg[ch] += to_go.clamp(-max_move, max_move);
+            let lag = self.servo_deg[ch] - self.output_deg[ch];
+            if lag > half_play {
+                self.output_deg[ch] = self.servo_deg[ch] - half_play;
+            } else if lag < -half_play {
+                self.output_deg[ch] = self.servo_deg[ch] + half_play;
+            }
+        }
+        self.state(servo_deg, holding)
+    }
+
+    /// Steps until every servo has reached its command (a long settle).
+    pub fn settle(&mut self, servo_deg: [f64; 6], holding: bool) -> TrueArmState {
+        let span = (0..6)
+            .map(|ch| (servo_deg[ch] - self.servo_deg[ch]).abs())
+            .fold(0.0, f64::max);
+        let ms = 1000.0 * span / self.model.servo_speed_deg_per_s + 1.0;
+        self.step(servo_deg, ms, holding)
+    }
+
+    fn state(&mut self, commanded: [f64; 6], holding: bool) -> TrueArmState {
+        let m = &self.model;
+        let mut q = [0.0; 5];
+        for (i, joint) in Joint::ARM.into_iter().enumerate() {
+            let out = self.output_deg[m.channel[joint.index()]];
+            q[i] = m.direction[i] * (out - m.bias_deg[i]);
+        }
+        let sag = m.shoulder_sag_deg(&q, holding);
+        q[1] += sag;
+        if m.joint_noise_deg > 0.0 {
+            for qi in &mut q {
+                *qi += m.joint_noise_deg * self.rng.normal();
+            }
+        }
+        let g = Joint::Gripper.index();
+        let gripper_deg = m.direction[g] * self.output_deg[m.channel[g]];
+        let commanded_deg = m.direction[g] * commanded[m.channel[g]];
+        let free_gap = m.gripper.free_gap_mm(gripper_deg);
+        let cube = m.gripper.cube_size_mm;
+        let (jaw_gap_mm, gripper_stalled) = if holding {
+            (free_gap.max(cube), m.gripper.free_gap_mm(commanded_deg) < cube)
+        } else {
+            (free_gap, false)
+        };
+        TrueArmState {
+            joints_deg: q,
+            gripper_deg,
+            jaw_gap_mm,
+            gripper_stalled,
+            shoulder_sag_deg: sag,
+        }
+    }
+}

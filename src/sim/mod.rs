@@ -1,0 +1,15 @@
+//! The built-in simulator: the world (board, cubes, bins), the arm's true error model, grasp
+//! physics and the camera renderer. Ground truth here is for tests, reports and the "sim truth"
+//! overlay only: the decision path sees the simulated world through the camera and the serial
+//! protocol, as it sees the real one.
+
+pub mod arm_model;
+pub mod bias;
+pub mod board;
+pub mod grasp;
+pub mod paint;
+pub mod render;
+pub mod rng;
+pub mod truth;
+pub mod world;
+// pub mod firmware; (servo-bus branch)

@@ -1,0 +1,182 @@
+//! The camera renderer: from the world and the arm's true pose to a distorted 1280x720 BGR
+//! frame, as the wrist camera would see it.
+//!
+//! Per frame: the table/board pass (one ray-plane intersection per pixel from a ray table
+//! precomputed with the lens distortion inverted), solid boxes for the cubes and the jaw
+//! fingers (only inside their projected rectangles, against a depth buffer), optional
+//! distractors, a binomial blur and sensor noise.
+
+mod boxes;
+mod camera_model;
+mod distractors;
+mod post;
+mod shading;
+mod table;
+
+pub use boxes::SolidBox;
+pub use camera_model::{CameraModel, CameraMount, RayTable};
+pub use shading::{Shading, temperature_tint_bgr};
+
+use super::arm_model::TrueArmState;
+use super::paint::hsv_to_bgr;
+use super::rng::SimRng;
+use super::world::{CubePlace, World};
+use crate::camera::Frame;
+use crate::config::{Config, SimRender};
+use crate::joint::ArmJointsDeg;
+use crate::kinematics::DhChain;
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+
+/// Random-stream tags of the per-frame effects.
+const PIXEL_NOISE_STREAM: u64 = 3;
+const DISTRACTOR_STREAM: u64 = 4;
+
+/// How a frame looks: light, sensor and distractors, and the surface colours.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RenderOptions {
+    pub light_level: f64,
+    pub color_temperature_k: f64,
+    pub light_azimuth_deg: f64,
+    pub light_elevation_deg: f64,
+    pub pixel_noise_sigma: f64,
+    pub blur_passes: u32,
+    pub distractors: bool,
+    pub table_bgr: [u8; 3],
+    pub board_dark_bgr: [u8; 3],
+    pub board_light_bgr: [u8; 3],
+    pub jaw_bgr: [u8; 3],
+}
+
+impl RenderOptions {
+    pub fn from_config(r: &SimRender) -> Self {
+        RenderOptions {
+            light_level: r.light_level,
+            color_temperature_k: r.color_temperature_k,
+            light_azimuth_deg: r.light_azimuth_deg,
+            light_elevation_deg: r.light_elevation_deg,
+            pixel_noise_sigma: r.pixel_noise_sigma,
+            blur_passes: r.blur_passes,
+            distractors: r.distractors,
+            table_bgr: r.table_bgr,
+            board_dark_bgr: r.board_dark_bgr,
+            board_light_bgr: r.board_light_bgr,
+            jaw_bgr: r.jaw_bgr,
+        }
+    }
+
+    fn shading(&self) -> Shading {
+        Shading::new(
+            self.light_level,
+            self.color_temperature_k,
+            self.light_azimuth_deg,
+            self.light_elevation_deg,
+        )
+    }
+}
+
+/// Everything fixed between frames: intrinsics, the ray table, the mount and the chain.
+#[derive(Debug, Clone)]
+pub struct Renderer {
+    pub camera: CameraModel,
+    pub mount: CameraMount,
+    pub chain: DhChain,
+    rays: RayTable,
+}
+
+impl Renderer {
+    pub fn new(config: &Config) -> Renderer {
+        let camera = CameraModel::from_config(&config.camera);
+        let rays = RayTable::new(&camera);
+        Renderer {
+            mount: CameraMount::from_config(&config.camera),
+            chain: crate::kinematics::Arm::from_config(config).chain,
+            camera,
+            rays,
+        }
+    }
+
+    /// Camera-to-robot transform at joint angles `q` (deg).
+    pub fn camera_pose(&self, q: &ArmJointsDeg) -> Isometry3<f64> {
+        self.mount.camera_to_robot(&self.chain, q)
+    }
+
+    /// Pixel (with distortion) of a robot-frame point seen from `camera_to_robot`.
+    pub fn project(&self, camera_to_robot: &Isometry3<f64>, p_robot: &Point3<f64>) -> Option<[f64; 2]> {
+        self.camera.project(&(camera_to_robot.inverse() * p_robot))
+    }
+
+    /// One frame of `world` from where the arm truly is. `seed` drives the noise and the
+    /// distractors: the same inputs and seed give the same bytes.
+    pub fn render(&self, world: &World, arm: &TrueArmState, options: &RenderOptions, seed: u64) -> Frame {
+        let (w, h) = (self.rays.width_px, self.rays.height_px);
+        let mut bgr = vec![0u8; w * h * 3];
+        let mut depth = vec![0f32; w * h];
+        let cam = self.camera_pose(&arm.joints_deg);
+        let shading = options.shading();
+        table::draw_table(&self.rays, &cam, &world.board, &shading, options, &mut bgr, &mut depth);
+        for solid in scene_boxes(world, arm, &self.chain, options) {
+            boxes::draw_box(&solid, &self.camera, &self.rays, &cam, &shading, &mut bgr, &mut depth);
+        }
+        if options.distractors {
+            let mut rng = SimRng::stream(seed, DISTRACTOR_STREAM);
+            let gain = (options.light_level as f32).min(1.5);
+            distractors::draw_distractors(&mut bgr, w, h, gain, &mut rng);
+        }
+        let mut scratch = Vec::new();
+        for _ in 0..options.blur_passes {
+            post::blur_pass(&mut bgr, w, h, &mut scratch);
+        }
+        post::add_noise(&mut bgr, options.pixel_noise_sigma, &mut SimRng::stream(seed, PIXEL_NOISE_STREAM));
+        Frame {
+            width_px: w as u32,
+            height_px: h as u32,
+            bgr,
+            seq: 0,
+            timestamp_ms: 0,
+        }
+    }
+
+    /// The table and board only, without boxes or post-processing (a benchmark baseline).
+    pub fn render_table_only(&self, world: &World, arm: &TrueArmState, options: &RenderOptions) -> Frame {
+        let (w, h) = (self.rays.width_px, self.rays.height_px);
+        let mut bgr = vec![0u8; w * h * 3];
+        let mut depth = vec![0f32; w * h];
+        let cam = self.camera_pose(&arm.joints_deg);
+        table::draw_table(&self.rays, &cam, &world.board, &options.shading(), options, &mut bgr, &mut depth);
+        Frame {
+            width_px: w as u32,
+            height_px: h as u32,
+            bgr,
+            seq: 0,
+            timestamp_ms: 0,
+        }
+    }
+}
+
+/// The boxes in view: cubes on the table or in the jaws, and the two jaw fingers.
+pub fn scene_boxes(world: &World, arm: &TrueArmState, chain: &DhChain, options: &RenderOptions) -> Vec<SolidBox> {
+    let half = world.cube_size_mm / 2.0;
+    let mut out: Vec<SolidBox> = world
+        .cubes
+        .iter()
+        .filter(|c| matches!(c.place, CubePlace::Table | CubePlace::Held))
+        .map(|c| SolidBox {
+            pose: c.pose,
+            half_mm: Vector3::repeat(half),
+            base_bgr: hsv_to_bgr(c.paint),
+        })
+        .collect();
+    let g = &world.gripper;
+    let tool = arm.tool_pose(chain);
+    let jaw_colour = options.jaw_bgr.map(f64::from);
+    let centre_z = g.finger_length_mm / 2.0;
+    for side in [-1.0, 1.0] {
+        let across = side * (arm.jaw_gap_mm / 2.0 + g.finger_thickness_mm / 2.0);
+        out.push(SolidBox {
+            pose: tool * Isometry3::from_parts(Translation3::new(0.0, across, centre_z), UnitQuaternion::identity()),
+            half_mm: Vector3::new(g.finger_width_mm / 2.0, g.finger_thickness_mm / 2.0, g.finger_length_mm / 2.0),
+            base_bgr: jaw_colour,
+        });
+    }
+    out
+}
