@@ -1,18 +1,118 @@
-//! Owned by the simulator work; a placeholder until it lands.
+//! `visarm sim render`: one camera frame of a random scene and its ground truth.
 
+use super::write_out;
 use crate::config::Config;
 use crate::exit::{CommandError, ExitCode};
+use crate::joint::parse_joint_list;
+use crate::sim::arm_model::{ArmModel, ArmPhysics, servo_command_deg};
+use crate::sim::bias::parse_bias;
+use crate::sim::render::{RenderOptions, Renderer};
+use crate::sim::truth::frame_truth;
+use crate::sim::world::World;
 use std::io::Write;
+use std::path::PathBuf;
+
+/// Same range as `sim.render.light_level` in the config.
+const LIGHT_RANGE: (f64, f64) = (0.05, 4.0);
+const MAX_CUBES: u32 = 20;
 
 #[derive(Debug, clap::Args)]
-pub struct RenderArgs {}
+pub struct RenderArgs {
+    /// Scene and noise seed (default: sim.seed).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Number of cubes on the board (default: sim.cube_count).
+    #[arg(long)]
+    pub cubes: Option<u32>,
+    /// Directory to write frame.png and truth.json into (created if missing).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Light level, 1.0 nominal (default: sim.render.light_level).
+    #[arg(long, value_name = "F")]
+    pub light: Option<f64>,
+    /// Commanded DH joint angles q1,..,q5 in degrees (default: the survey pose).
+    #[arg(long, allow_hyphen_values = true, value_name = "DEG,..")]
+    pub joints: Option<String>,
+    /// Assembly bias overrides, joint=deg (e.g. base=6,shoulder=-2).
+    #[arg(long = "sim-bias", allow_hyphen_values = true, value_name = "JOINT=DEG,..")]
+    pub sim_bias: Option<String>,
+}
 
-pub fn run(
-    _config: &Config,
-    _args: &RenderArgs,
-    _out: &mut dyn Write,
-) -> Result<ExitCode, CommandError> {
-    Err(CommandError::bad_input(
-        "this command is not available in this build yet",
-    ))
+pub fn run(config: &Config, args: &RenderArgs, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
+    let _ = opencv::core::set_log_level(opencv::core::LogLevel::LOG_LEVEL_ERROR);
+    let sim = config.sim.as_ref().ok_or_else(|| {
+        CommandError::bad_input("the config has no [sim] section: copy it from the shipped config/visarm.toml")
+    })?;
+    let seed = args.seed.unwrap_or(sim.seed);
+    let cubes = args.cubes.unwrap_or(sim.cube_count);
+    if cubes > MAX_CUBES {
+        return Err(CommandError::bad_input(format!(
+            "--cubes {cubes} is outside the allowed range 0..{MAX_CUBES}"
+        )));
+    }
+    let mut options = RenderOptions::from_config(&sim.render);
+    if let Some(light) = args.light {
+        if !(LIGHT_RANGE.0..=LIGHT_RANGE.1).contains(&light) {
+            return Err(CommandError::bad_input(format!(
+                "--light {light} is outside the allowed range {}..{} (1.0 nominal)",
+                LIGHT_RANGE.0, LIGHT_RANGE.1
+            )));
+        }
+        options.light_level = light;
+    }
+    let q = match &args.joints {
+        Some(text) => parse_joint_list(text, config.poses.survey_deg[4]).map_err(CommandError::bad_input)?,
+        None => config.poses.survey_deg,
+    };
+    let bias = match &args.sim_bias {
+        Some(text) => parse_bias(text, sim.arm.bias_deg).map_err(|e| CommandError::bad_input(format!("--sim-bias: {e}")))?,
+        None => sim.arm.bias_deg,
+    };
+    for (key, v) in [
+        ("base", bias.base),
+        ("shoulder", bias.shoulder),
+        ("elbow", bias.elbow),
+        ("wrist_pitch", bias.wrist_pitch),
+        ("wrist_roll", bias.wrist_roll),
+    ] {
+        if !(-15.0..=15.0).contains(&v) {
+            return Err(CommandError::bad_input(format!(
+                "--sim-bias {key}={v} is outside the allowed range -15..15 deg"
+            )));
+        }
+    }
+
+    let world = World::generate(config, sim, cubes as usize, seed).map_err(|e| CommandError::bad_input(e.to_string()))?;
+    let servo = servo_command_deg(config, &q, config.gripper.open_deg);
+    let mut arm = ArmPhysics::new(ArmModel::from_config(config, sim).with_bias(bias), servo, seed);
+    let state = arm.settle(servo, false);
+    let renderer = Renderer::new(config);
+    let frame = renderer.render(&world, &state, &options, seed);
+    let truth = frame_truth(&world, &renderer, &q, &state);
+
+    let fault = |what: &str, e: &dyn std::fmt::Display| CommandError::new(ExitCode::Fault, format!("{what}: {e}"));
+    std::fs::create_dir_all(&args.out).map_err(|e| fault(&format!("cannot create {}", args.out.display()), &e))?;
+    let png = args.out.join("frame.png");
+    let mat = frame.to_mat().map_err(|e| fault("cannot convert the frame", &e))?;
+    let written = opencv::imgcodecs::imwrite(&png, &mat, &opencv::core::Vector::new())
+        .map_err(|e| fault(&format!("cannot write {}", png.display()), &e))?;
+    if !written {
+        return Err(CommandError::new(ExitCode::Fault, format!("cannot write {}", png.display())));
+    }
+    let json_path = args.out.join("truth.json");
+    let json = serde_json::to_string_pretty(&truth).map_err(|e| fault("cannot encode the truth", &e))?;
+    std::fs::write(&json_path, json + "\n").map_err(|e| fault(&format!("cannot write {}", json_path.display()), &e))?;
+    write_out(
+        out,
+        &format!(
+            "wrote {} ({}x{}) and {}: {} cubes, seed {seed}, light {}\n",
+            png.display(),
+            frame.width_px,
+            frame.height_px,
+            json_path.display(),
+            truth.cubes.len(),
+            options.light_level
+        ),
+    )?;
+    Ok(ExitCode::Ok)
 }

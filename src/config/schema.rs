@@ -273,5 +273,6 @@ pub struct SimRender {
     pub table_bgr: [u8; 3],
     pub board_dark_bgr: [u8; 3],
     pub board_light_bgr: [u8; 3],
+    pub paper_margin_mm: f64,
     pub jaw_bgr: [u8; 3],
 }

@@ -573,4 +573,5 @@ fn sim_render(c: &mut Checker, r: &SimRender) {
         );
     }
     c.within("sim.render.color_jitter", r.color_jitter, 0.0, 0.2, "(fraction)");
+    c.within("sim.render.paper_margin_mm", r.paper_margin_mm, 0.0, 100.0, "mm");
 }

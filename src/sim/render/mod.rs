@@ -44,6 +44,7 @@ pub struct RenderOptions {
     pub table_bgr: [u8; 3],
     pub board_dark_bgr: [u8; 3],
     pub board_light_bgr: [u8; 3],
+    pub paper_margin_mm: f64,
     pub jaw_bgr: [u8; 3],
 }
 
@@ -60,6 +61,7 @@ impl RenderOptions {
             table_bgr: r.table_bgr,
             board_dark_bgr: r.board_dark_bgr,
             board_light_bgr: r.board_light_bgr,
+            paper_margin_mm: r.paper_margin_mm,
             jaw_bgr: r.jaw_bgr,
         }
     }

@@ -42,6 +42,11 @@ pub fn draw_table(
     let inv_sq = 1.0 / sq;
     let (x0, x1, y0, y1) = board.outer_extent_mm();
     let (x0, x1, y0, y1) = (x0 as f32, x1 as f32, y0 as f32, y1 as f32);
+    let margin = options.paper_margin_mm as f32;
+    // Indices of the first and last square along x and y: their outer edges are not checker
+    // edges (the paper continues light).
+    let ix = (-1, board.squares_x as i64 - 2);
+    let iy = (-1, board.squares_y as i64 - 2);
 
     let flat = shading.factor(&Vector3::z());
     let gain = shading.gain_bgr;
@@ -85,11 +90,14 @@ pub fn draw_table(
 
             let wood = table_texture(bx, by);
             let base = table.map(|c| c * (1.0 + TEXTURE_STRENGTH * wood));
-            let cover = coverage(bx - x0, x1 - bx, fx) * coverage(by - y0, y1 - by, fy);
-            let colour = if cover > 0.0 {
-                let dark_share = 0.5 * (1.0 + square_wave(bx * inv_sq, fx * inv_sq) * square_wave(by * inv_sq, fy * inv_sq));
-                let board_colour = [0, 1, 2].map(|k| dark[k] * dark_share + light[k] * (1.0 - dark_share));
-                [0, 1, 2].map(|k| board_colour[k] * cover + base[k] * (1.0 - cover))
+            // The printed sheet: the squares inside a white margin.
+            let paper = coverage(bx - x0 + margin, x1 + margin - bx, fx) * coverage(by - y0 + margin, y1 + margin - by, fy);
+            let colour = if paper > 0.0 {
+                let squares = coverage(bx - x0, x1 - bx, fx) * coverage(by - y0, y1 - by, fy);
+                let dark_share =
+                    squares * 0.5 * (1.0 + square_wave(bx * inv_sq, fx * inv_sq, ix) * square_wave(by * inv_sq, fy * inv_sq, iy));
+                let sheet = [0, 1, 2].map(|k| dark[k] * dark_share + light[k] * (1.0 - dark_share));
+                [0, 1, 2].map(|k| sheet[k] * paper + base[k] * (1.0 - paper))
             } else {
                 base
             };
@@ -117,13 +125,20 @@ fn footprint(here: f32, left: f32, up: f32) -> f32 {
 }
 
 /// Box-filtered +-1 square wave of period two squares (s in squares, footprint f in squares):
-/// +1 on even squares, ramping linearly across each edge over the footprint.
-fn square_wave(s: f32, f: f32) -> f32 {
-    let i = s.floor();
-    let frac = s - i;
-    let to_edge = frac.min(1.0 - frac);
-    let sign = if (i as i64).rem_euclid(2) == 0 { 1.0 } else { -1.0 };
-    sign * (2.0 * to_edge / f).min(1.0)
+/// +1 on even squares, ramping linearly across each edge between squares `first..=last`.
+fn square_wave(s: f32, f: f32, (first, last): (i64, i64)) -> f32 {
+    let floor = s.floor();
+    let raw = floor as i64;
+    let i = raw.clamp(first, last);
+    let sign = if i.rem_euclid(2) == 0 { 1.0 } else { -1.0 };
+    if raw != i {
+        // Beyond the outer squares: the outer square's colour continues, without an edge.
+        return sign;
+    }
+    let frac = s - floor;
+    let low = if i > first { frac } else { f32::INFINITY };
+    let high = if i < last { 1.0 - frac } else { f32::INFINITY };
+    sign * (2.0 * low.min(high) / f).min(1.0)
 }
 
 /// Fraction of a pixel of footprint `f` inside an interval, from the distances to its ends.
