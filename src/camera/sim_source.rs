@@ -7,7 +7,7 @@ use crate::sim::render::{RenderOptions, Renderer};
 use crate::sim::rng::mix64;
 use crate::sim::world::World;
 use crossbeam_channel::{Receiver, RecvTimeoutError, TrySendError, bounded};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -27,6 +27,7 @@ pub struct SimScene {
 pub struct SimSource {
     frames: Receiver<Frame>,
     stop: Arc<AtomicBool>,
+    rendered: Arc<AtomicU64>,
     worker: Option<JoinHandle<()>>,
 }
 
@@ -44,6 +45,8 @@ impl SimSource {
         let drain = rx.clone();
         let stop = Arc::new(AtomicBool::new(false));
         let stop_flag = Arc::clone(&stop);
+        let rendered = Arc::new(AtomicU64::new(0));
+        let rendered_count = Arc::clone(&rendered);
         let period = Duration::from_secs_f64(1.0 / f64::from(fps.max(1)));
         let worker = std::thread::Builder::new()
             .name("sim-camera".into())
@@ -68,6 +71,7 @@ impl SimSource {
                         Err(TrySendError::Disconnected(_)) => break,
                     }
                     seq += 1;
+                    rendered_count.store(seq, Ordering::Relaxed);
                     let due = start + period.mul_f64(seq as f64);
                     loop {
                         let now = Instant::now();
@@ -82,6 +86,7 @@ impl SimSource {
         SimSource {
             frames: rx,
             stop,
+            rendered,
             worker: Some(worker),
         }
     }
@@ -89,6 +94,11 @@ impl SimSource {
     /// The channel frames arrive on (for `crossbeam_channel::select!`).
     pub fn frames(&self) -> &Receiver<Frame> {
         &self.frames
+    }
+
+    /// Frames rendered so far (taken or dropped).
+    pub fn rendered(&self) -> u64 {
+        self.rendered.load(Ordering::Relaxed)
     }
 
     /// Stops the thread and waits for it.

@@ -14,7 +14,8 @@ use std::path::PathBuf;
 
 /// Same range as `sim.render.light_level` in the config.
 const LIGHT_RANGE: (f64, f64) = (0.05, 4.0);
-const MAX_CUBES: u32 = 20;
+/// Same range as `sim.cube_count`: more do not fit the board reliably.
+const MAX_CUBES: u32 = 12;
 
 #[derive(Debug, clap::Args)]
 pub struct RenderArgs {

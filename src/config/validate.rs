@@ -494,10 +494,10 @@ fn motion_and_sort(c: &mut Checker, config: &Config) {
 }
 
 fn sim_world(c: &mut Checker, sim: &Sim) {
-    if sim.cube_count > 20 {
+    if sim.cube_count > 12 {
         c.fail(
             "sim.cube_count",
-            format!("{} is outside the allowed range 0..20 cubes", sim.cube_count),
+            format!("{} is outside the allowed range 0..12 cubes (more do not fit the board reliably)", sim.cube_count),
         );
     }
     c.within("sim.cube_size_mm", sim.cube_size_mm, 5.0, 60.0, "mm");

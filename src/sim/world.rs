@@ -11,8 +11,9 @@ use std::fmt;
 
 /// Random-stream tag of scene generation.
 const SCENE_STREAM: u64 = 1;
-/// Placement tries per cube before the scene is declared impossible.
-const TRIES_PER_CUBE: usize = 5000;
+/// Placement tries per cube before the scene is started over, and how often it is.
+const TRIES_PER_CUBE: usize = 2000;
+const RESTARTS: usize = 200;
 
 /// Where a cube is.
 #[derive(Debug, Clone, PartialEq)]
@@ -136,27 +137,42 @@ impl World {
         let classes: Vec<(&String, _)> = config.colors.iter().collect();
         let half = sim.cube_size_mm / 2.0;
         let (x0, x1, y0, y1) = world.board.outer_extent_mm();
+        // Sequential placement can paint itself into a corner: start over when a cube finds
+        // no room (the random stream continues, so this stays deterministic).
+        let mut best = 0;
         let mut footprints: Vec<(f64, f64, f64)> = Vec::new();
-        for k in 0..cube_count {
-            let placed = (0..TRIES_PER_CUBE).find_map(|_| {
-                let x = rng.range(x0, x1);
-                let y = rng.range(y0, y1);
-                let yaw = rng.range(-45.0, 45.0);
-                let inside = square_corners(x, y, yaw, half)
-                    .iter()
-                    .all(|&(cx, cy)| world.board.contains_board_xy(cx, cy));
-                let clear = footprints
-                    .iter()
-                    .all(|&(ox, oy, oyaw)| squares_apart((x, y, yaw), (ox, oy, oyaw), half + sim.cube_gap_mm / 2.0));
-                (inside && clear).then_some((x, y, yaw))
-            });
-            let Some((x, y, yaw)) = placed else {
-                return Err(SceneError {
-                    placed: k,
-                    requested: cube_count,
+        for _ in 0..RESTARTS {
+            footprints.clear();
+            for _ in 0..cube_count {
+                let placed = (0..TRIES_PER_CUBE).find_map(|_| {
+                    let x = rng.range(x0, x1);
+                    let y = rng.range(y0, y1);
+                    let yaw = rng.range(-45.0, 45.0);
+                    let inside = square_corners(x, y, yaw, half)
+                        .iter()
+                        .all(|&(cx, cy)| world.board.contains_board_xy(cx, cy));
+                    let clear = footprints
+                        .iter()
+                        .all(|&other| squares_apart((x, y, yaw), other, half + sim.cube_gap_mm / 2.0));
+                    (inside && clear).then_some((x, y, yaw))
                 });
-            };
-            footprints.push((x, y, yaw));
+                match placed {
+                    Some(p) => footprints.push(p),
+                    None => break,
+                }
+            }
+            best = best.max(footprints.len());
+            if footprints.len() == cube_count {
+                break;
+            }
+        }
+        if footprints.len() < cube_count {
+            return Err(SceneError {
+                placed: best,
+                requested: cube_count,
+            });
+        }
+        for (k, &(x, y, yaw)) in footprints.iter().enumerate() {
             let (name, class) = classes[k % classes.len()];
             let paint = paint_for(class, sim.render.color_jitter, &mut rng);
             let centre = world.board.to_robot * Point3::new(x, y, 0.0);
