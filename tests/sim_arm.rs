@@ -62,7 +62,10 @@ fn with_the_full_error_model_offset_equal_to_bias_is_the_same_as_no_bias() {
     let a = run(&config0, &sim0, &q, 9);
     let b = run(&config, &sim, &q, 9);
     for i in 0..5 {
-        assert!((a.joints_deg[i] - b.joints_deg[i]).abs() < 1e-9, "joint {i}: {a:?} vs {b:?}");
+        assert!(
+            (a.joints_deg[i] - b.joints_deg[i]).abs() < 1e-9,
+            "joint {i}: {a:?} vs {b:?}"
+        );
     }
     // But the truth is not the model: sag and noise remain.
     assert!((0..5).any(|i| (a.joints_deg[i] - q[i]).abs() > 1e-3));
@@ -77,11 +80,21 @@ fn the_shoulder_sags_more_with_load_and_with_reach_and_lowers_the_tool() {
     let survey = config.poses.survey_deg;
     let empty = model.shoulder_sag_deg(&survey, false);
     let loaded = model.shoulder_sag_deg(&survey, true);
-    assert!(empty.abs() > 0.1 && loaded.abs() > empty.abs(), "{empty} {loaded}");
+    assert!(
+        empty.abs() > 0.1 && loaded.abs() > empty.abs(),
+        "{empty} {loaded}"
+    );
     // A held cube's share grows with reach: near the base against the board's far edge.
     let arm = Arm::from_config(&config);
-    let pick = |x: f64| arm.solve([x, 0.0, 80.0], None, None).chosen_candidate().unwrap().joints_deg.unwrap();
-    let cube_share = |q: &[f64; 5]| (model.shoulder_sag_deg(q, true) - model.shoulder_sag_deg(q, false)).abs();
+    let pick = |x: f64| {
+        arm.solve([x, 0.0, 80.0], None, None)
+            .chosen_candidate()
+            .unwrap()
+            .joints_deg
+            .unwrap()
+    };
+    let cube_share =
+        |q: &[f64; 5]| (model.shoulder_sag_deg(q, true) - model.shoulder_sag_deg(q, false)).abs();
     assert!(cube_share(&pick(320.0)) > 1.5 * cube_share(&pick(190.0)));
     // Sag turns the shoulder whichever way drops the payload (at the survey pose a smaller q2).
     let chain = arm.chain.clone();
@@ -104,8 +117,16 @@ fn backlash_makes_the_result_depend_on_the_approach_direction() {
     let above = servo_command_deg(&config, &[0.0, 30.0, 0.0, 0.0, 0.0], 0.0);
     let from_below = ArmPhysics::new(model.clone(), below, 1).settle(target, false);
     let from_above = ArmPhysics::new(model, above, 1).settle(target, false);
-    assert!((from_below.joints_deg[1] - 19.5).abs() < 1e-9, "{:?}", from_below.joints_deg);
-    assert!((from_above.joints_deg[1] - 20.5).abs() < 1e-9, "{:?}", from_above.joints_deg);
+    assert!(
+        (from_below.joints_deg[1] - 19.5).abs() < 1e-9,
+        "{:?}",
+        from_below.joints_deg
+    );
+    assert!(
+        (from_above.joints_deg[1] - 20.5).abs() < 1e-9,
+        "{:?}",
+        from_above.joints_deg
+    );
 }
 
 #[test]
@@ -131,7 +152,11 @@ fn servos_slew_at_their_speed() {
     servo[usize::from(config.joints.base.channel)] = 60.0;
     let s = arm.step(servo, 100.0, false);
     let expected = sim.arm.servo_speed_deg_per_s * 0.1;
-    assert!((s.joints_deg[0] - expected).abs() < 1e-9, "{}", s.joints_deg[0]);
+    assert!(
+        (s.joints_deg[0] - expected).abs() < 1e-9,
+        "{}",
+        s.joints_deg[0]
+    );
     assert!((arm.step(servo, 1000.0, false).joints_deg[0] - 60.0).abs() < 1e-9);
 }
 
@@ -143,12 +168,17 @@ fn joint_noise_has_the_configured_spread_and_is_seeded() {
     let servo = servo_command_deg(&config, &config.poses.survey_deg, 0.0);
     let samples = |seed| {
         let mut arm = ArmPhysics::new(ArmModel::from_config(&config, &sim), servo, seed);
-        (0..2000).map(|_| arm.step(servo, 10.0, false).joints_deg[0]).collect::<Vec<_>>()
+        (0..2000)
+            .map(|_| arm.step(servo, 10.0, false).joints_deg[0])
+            .collect::<Vec<_>>()
     };
     let a = samples(4);
     assert_eq!(a, samples(4));
     assert_ne!(a, samples(5));
     let mean = a.iter().sum::<f64>() / a.len() as f64;
     let sd = (a.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / a.len() as f64).sqrt();
-    assert!((mean - config.poses.survey_deg[0]).abs() < 0.02 && (sd - 0.2).abs() < 0.02, "{mean} {sd}");
+    assert!(
+        (mean - config.poses.survey_deg[0]).abs() < 0.02 && (sd - 0.2).abs() < 0.02,
+        "{mean} {sd}"
+    );
 }

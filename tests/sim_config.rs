@@ -10,7 +10,10 @@ const SHIPPED: &str = "config/visarm.toml";
 
 fn check(case: &str) {
     let case_path = format!("tests/configs/invalid/{case}.toml");
-    let case_doc: DocumentMut = std::fs::read_to_string(&case_path).unwrap().parse().unwrap();
+    let case_doc: DocumentMut = std::fs::read_to_string(&case_path)
+        .unwrap()
+        .parse()
+        .unwrap();
     let key = case_doc["key"].as_str().unwrap().to_string();
     let expect = case_doc["expect"].as_str().unwrap().to_string();
     let mut doc: DocumentMut = std::fs::read_to_string(SHIPPED).unwrap().parse().unwrap();
@@ -18,12 +21,16 @@ fn check(case: &str) {
     for segment in key.split('.') {
         item = &mut item[segment];
     }
-    assert!(!item.is_none(), "{case}: {key} is not in the shipped config");
+    assert!(
+        !item.is_none(),
+        "{case}: {key} is not in the shipped config"
+    );
     let decor = item.as_value().unwrap().decor().clone();
     *item = case_doc["value"].clone();
     *item.as_value_mut().unwrap().decor_mut() = decor;
     let source = doc.to_string();
-    let err = Config::parse(&source, Path::new("bad.toml")).expect_err(&format!("{case} must be refused"));
+    let err = Config::parse(&source, Path::new("bad.toml"))
+        .expect_err(&format!("{case} must be refused"));
     let issue = err
         .issues
         .iter()
@@ -32,7 +39,10 @@ fn check(case: &str) {
     let line = issue.position.expect("located").line;
     let text = source.lines().nth(line - 1).unwrap();
     let leaf = key.rsplit('.').next().unwrap();
-    assert!(text.contains(leaf), "{case}: line {line} `{text}` does not show {leaf}");
+    assert!(
+        text.contains(leaf),
+        "{case}: line {line} `{text}` does not show {leaf}"
+    );
 }
 
 macro_rules! refusal {
@@ -82,8 +92,14 @@ fn every_sim_case_file_has_a_test() {
     let listed = include_str!("sim_config.rs");
     for entry in std::fs::read_dir("tests/configs/invalid").unwrap() {
         let name = entry.unwrap().file_name().into_string().unwrap();
-        if let Some(stem) = name.strip_prefix("sim_").and_then(|n| n.strip_suffix(".toml")) {
-            assert!(listed.contains(&format!("refusal!(sim_{stem});")), "{name} has no refusal! line");
+        if let Some(stem) = name
+            .strip_prefix("sim_")
+            .and_then(|n| n.strip_suffix(".toml"))
+        {
+            assert!(
+                listed.contains(&format!("refusal!(sim_{stem});")),
+                "{name} has no refusal! line"
+            );
         }
     }
 }
@@ -91,8 +107,18 @@ fn every_sim_case_file_has_a_test() {
 #[test]
 fn the_shipped_sim_section_is_accepted_and_a_config_without_it_too() {
     let source = std::fs::read_to_string(SHIPPED).unwrap();
-    assert!(Config::parse(&source, Path::new(SHIPPED)).unwrap().sim.is_some());
+    assert!(
+        Config::parse(&source, Path::new(SHIPPED))
+            .unwrap()
+            .sim
+            .is_some()
+    );
     let mut doc: DocumentMut = source.parse().unwrap();
     doc.remove("sim");
-    assert!(Config::parse(&doc.to_string(), Path::new("rig.toml")).unwrap().sim.is_none());
+    assert!(
+        Config::parse(&doc.to_string(), Path::new("rig.toml"))
+            .unwrap()
+            .sim
+            .is_none()
+    );
 }

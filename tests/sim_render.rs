@@ -21,7 +21,8 @@ fn dist_mat(d: [f64; 5]) -> Mat {
 fn opencv_finds_the_rendered_board_where_the_model_projects_it() {
     let config = config();
     let (world, state, renderer, frame) = survey_frame(&config, 0, 11);
-    let found = find_board(&frame, world.board.inner_corners_per_row()).expect("OpenCV finds the board at the survey pose");
+    let found = find_board(&frame, world.board.inner_corners_per_row())
+        .expect("OpenCV finds the board at the survey pose");
     let cam = renderer.camera_pose(&state.joints_deg);
     let model: Vec<[f64; 2]> = world
         .board
@@ -54,12 +55,20 @@ fn model_projection_matches_opencv_project_points() {
     let robot_to_camera = cam.inverse();
     let mut points = Vector::<Point3d>::new();
     let mut ours = Vec::new();
-    for p in world.board.inner_corners_robot().iter().chain(world.board.outer_corners_robot().iter()) {
+    for p in world
+        .board
+        .inner_corners_robot()
+        .iter()
+        .chain(world.board.outer_corners_robot().iter())
+    {
         let c = robot_to_camera * p;
         points.push(Point3d::new(c.x, c.y, c.z));
         ours.push(renderer.camera.project(&c).unwrap());
     }
-    let zero = Mat::from_slice(&[0.0f64, 0.0, 0.0]).unwrap().try_clone().unwrap();
+    let zero = Mat::from_slice(&[0.0f64, 0.0, 0.0])
+        .unwrap()
+        .try_clone()
+        .unwrap();
     let mut theirs = Vector::<Point2d>::new();
     opencv::calib3d::project_points_def(
         &points,
@@ -71,7 +80,10 @@ fn model_projection_matches_opencv_project_points() {
     )
     .unwrap();
     for (o, t) in ours.iter().zip(theirs.iter()) {
-        assert!((o[0] - t.x).abs() < 1e-6 && (o[1] - t.y).abs() < 1e-6, "{o:?} vs {t:?}");
+        assert!(
+            (o[0] - t.x).abs() < 1e-6 && (o[1] - t.y).abs() < 1e-6,
+            "{o:?} vs {t:?}"
+        );
     }
 }
 
@@ -93,7 +105,12 @@ fn distortion_round_trips_through_opencv_undistort_points() {
     let mut theirs = Vector::<Point2d>::new();
     // OpenCV's plain undistortPoints stops after 5 iterations (about a pixel off in the corners
     // with this lens): iterate to convergence.
-    let criteria = opencv::core::TermCriteria::new(opencv::core::TermCriteria_COUNT + opencv::core::TermCriteria_EPS, 200, 1e-12).unwrap();
+    let criteria = opencv::core::TermCriteria::new(
+        opencv::core::TermCriteria_COUNT + opencv::core::TermCriteria_EPS,
+        200,
+        1e-12,
+    )
+    .unwrap();
     opencv::calib3d::undistort_points_iter(
         &pixels,
         &mut theirs,
@@ -106,12 +123,18 @@ fn distortion_round_trips_through_opencv_undistort_points() {
     .unwrap();
     for ((x, y), t) in ours.iter().zip(theirs.iter()) {
         // Agree to well under a hundredth of a pixel.
-        assert!((x - t.x).abs() * cam.fx_px < 0.01 && (y - t.y).abs() * cam.fy_px < 0.01, "({x},{y}) vs {t:?}");
+        assert!(
+            (x - t.x).abs() * cam.fx_px < 0.01 && (y - t.y).abs() * cam.fy_px < 0.01,
+            "({x},{y}) vs {t:?}"
+        );
     }
     // And forward: distorting OpenCV's undistorted points gives the pixels back.
     for (p, t) in pixels.iter().zip(theirs.iter()) {
         let [u, v] = cam.project(&Point3::new(t.x, t.y, 1.0)).unwrap();
-        assert!((u - p.x).abs() < 0.01 && (v - p.y).abs() < 0.01, "({u},{v}) vs {p:?}");
+        assert!(
+            (u - p.x).abs() < 0.01 && (v - p.y).abs() < 0.01,
+            "({u},{v}) vs {p:?}"
+        );
     }
     // The lens really distorts: at a corner the undistorted ray differs by many pixels.
     let (x, _) = cam.undistort_pixel(0.0, 0.0);
@@ -141,14 +164,26 @@ fn noise_changes_with_the_frame_seed_only() {
     let a = renderer.render(&world, &state, &options, 1);
     let b = renderer.render(&world, &state, &options, 2);
     let differing = a.bgr.iter().zip(&b.bgr).filter(|(x, y)| x != y).count();
-    assert!(differing > a.bgr.len() / 2, "noise should differ almost everywhere: {differing}");
-    let mean_diff = a.bgr.iter().zip(&b.bgr).map(|(x, y)| (f64::from(*x) - f64::from(*y)).abs()).sum::<f64>() / a.bgr.len() as f64;
+    assert!(
+        differing > a.bgr.len() / 2,
+        "noise should differ almost everywhere: {differing}"
+    );
+    let mean_diff = a
+        .bgr
+        .iter()
+        .zip(&b.bgr)
+        .map(|(x, y)| (f64::from(*x) - f64::from(*y)).abs())
+        .sum::<f64>()
+        / a.bgr.len() as f64;
     assert!(mean_diff < 6.0, "but only by noise: {mean_diff}");
     let quiet = RenderOptions {
         pixel_noise_sigma: 0.0,
         ..options.clone()
     };
-    assert_eq!(renderer.render(&world, &state, &quiet, 1).bgr, renderer.render(&world, &state, &quiet, 2).bgr);
+    assert_eq!(
+        renderer.render(&world, &state, &quiet, 1).bgr,
+        renderer.render(&world, &state, &quiet, 2).bgr
+    );
 }
 
 #[test]
@@ -164,13 +199,28 @@ fn light_level_scales_brightness_and_colour_temperature_tints() {
     };
     let mean = |o: &RenderOptions, c: usize| {
         let f = renderer.render(&world, &state, o, 1);
-        f.bgr.iter().skip(c).step_by(3).map(|&v| f64::from(v)).sum::<f64>() / (f.bgr.len() / 3) as f64
+        f.bgr
+            .iter()
+            .skip(c)
+            .step_by(3)
+            .map(|&v| f64::from(v))
+            .sum::<f64>()
+            / (f.bgr.len() / 3) as f64
     };
-    let dim = RenderOptions { light_level: 0.5, ..base.clone() };
+    let dim = RenderOptions {
+        light_level: 0.5,
+        ..base.clone()
+    };
     let nominal = mean(&base, 1);
     assert!((mean(&dim, 1) / nominal - 0.5).abs() < 0.05);
-    let warm = RenderOptions { color_temperature_k: 3000.0, ..base.clone() };
-    let cool = RenderOptions { color_temperature_k: 9000.0, ..base };
+    let warm = RenderOptions {
+        color_temperature_k: 3000.0,
+        ..base.clone()
+    };
+    let cool = RenderOptions {
+        color_temperature_k: 9000.0,
+        ..base
+    };
     assert!(mean(&warm, 2) / mean(&warm, 0) > mean(&cool, 2) / mean(&cool, 0) + 0.3);
 }
 
@@ -185,7 +235,10 @@ fn distractors_add_a_skin_tone_blob() {
         distractors: false,
         ..RenderOptions::from_config(&sim.render)
     };
-    let busy = RenderOptions { distractors: true, ..plain.clone() };
+    let busy = RenderOptions {
+        distractors: true,
+        ..plain.clone()
+    };
     let skin = |frame: &visarm::camera::Frame| {
         let hsv = hsv(frame);
         let mut n = 0;
@@ -215,18 +268,35 @@ fn cubes_show_lit_tops_and_darker_sides_of_their_colour() {
         let top = cube.top_centre_mm(world.cube_size_mm);
         let [u, v] = renderer.project(&cam, &top).unwrap();
         let px = hsv_at(&hsv, u.round() as i32, v.round() as i32);
-        assert!(in_class(&config, &cube.color, px), "{} top at ({u:.0},{v:.0}) is {px:?}", cube.color);
+        assert!(
+            in_class(&config, &cube.color, px),
+            "{} top at ({u:.0},{v:.0}) is {px:?}",
+            cube.color
+        );
         // The side face turned most towards the camera, near its bottom, is darker than the top.
         let c = cube.pose.translation.vector;
         let to_camera = cam.translation.vector - c;
         let normal = [0usize, 1]
             .iter()
-            .flat_map(|&a| [1.0, -1.0].map(|s| cube.pose.rotation * (nalgebra::Vector3::ith(a, 1.0) * s)))
+            .flat_map(|&a| {
+                [1.0, -1.0].map(|s| cube.pose.rotation * (nalgebra::Vector3::ith(a, 1.0) * s))
+            })
             .max_by(|a, b| a.dot(&to_camera).total_cmp(&b.dot(&to_camera)))
             .unwrap();
-        let side = Point3::from(c + normal * (world.cube_size_mm / 2.0 + 0.01) - nalgebra::Vector3::z() * (world.cube_size_mm / 2.0 - 5.0));
+        let side = Point3::from(
+            c + normal * (world.cube_size_mm / 2.0 + 0.01)
+                - nalgebra::Vector3::z() * (world.cube_size_mm / 2.0 - 5.0),
+        );
         let visible_side = renderer.project(&cam, &side).unwrap();
-        let side_px = hsv_at(&hsv, visible_side[0].round() as i32, visible_side[1].round() as i32);
-        assert!(side_px[2] + 10 < px[2], "{}: side {side_px:?} vs top {px:?}", cube.color);
+        let side_px = hsv_at(
+            &hsv,
+            visible_side[0].round() as i32,
+            visible_side[1].round() as i32,
+        );
+        assert!(
+            side_px[2] + 10 < px[2],
+            "{}: side {side_px:?} vs top {px:?}",
+            cube.color
+        );
     }
 }

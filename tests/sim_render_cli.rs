@@ -23,7 +23,8 @@ fn render_writes_the_frame_and_its_truth() {
         .success();
     let img = opencv::imgcodecs::imread_def(out.join("frame.png").to_str().unwrap()).unwrap();
     assert_eq!((img.cols(), img.rows(), img.channels()), (1280, 720, 3));
-    let truth: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("truth.json")).unwrap()).unwrap();
+    let truth: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("truth.json")).unwrap()).unwrap();
     let q: Vec<f64> = serde_json::from_value(truth["joints_deg"].clone()).unwrap();
     assert_eq!(q, config.poses.survey_deg.to_vec());
     let k: Vec<Vec<f64>> = serde_json::from_value(truth["camera_matrix"].clone()).unwrap();
@@ -38,11 +39,17 @@ fn render_writes_the_frame_and_its_truth() {
     for c in cubes {
         let color = c["color"].as_str().unwrap();
         let p: Vec<f64> = serde_json::from_value(c["robot_mm"].clone()).unwrap();
-        assert!((p[2] - config.sim.as_ref().unwrap().cube_size_mm).abs() < 1e-9, "top face height");
+        assert!(
+            (p[2] - config.sim.as_ref().unwrap().cube_size_mm).abs() < 1e-9,
+            "top face height"
+        );
         assert!(c["yaw_deg"].as_f64().unwrap().abs() <= 45.0);
         let px: Vec<f64> = serde_json::from_value(c["pixel"].clone()).unwrap();
         let at = hsv_at(&hsv, px[0].round() as i32, px[1].round() as i32);
-        assert!(in_class(&config, color, at), "{color} cube's pixel {px:?} shows HSV {at:?}");
+        assert!(
+            in_class(&config, color, at),
+            "{color} cube's pixel {px:?} shows HSV {at:?}"
+        );
     }
 }
 
@@ -59,7 +66,10 @@ fn light_joints_and_bias_flags_change_the_frame() {
             .success();
         (
             std::fs::read(out.join("frame.png")).unwrap(),
-            serde_json::from_str::<serde_json::Value>(&std::fs::read_to_string(out.join("truth.json")).unwrap()).unwrap(),
+            serde_json::from_str::<serde_json::Value>(
+                &std::fs::read_to_string(out.join("truth.json")).unwrap(),
+            )
+            .unwrap(),
         )
     };
     let (base_png, base) = render("base", &[]);
@@ -68,8 +78,12 @@ fn light_joints_and_bias_flags_change_the_frame() {
     let (dim_png, _) = render("dim", &["--light", "0.4"]);
     assert_ne!(base_png, dim_png);
     let (_, biased) = render("biased", &["--sim-bias", "base=6,shoulder=-2"]);
-    let t0 = base["true_joints_deg"].as_array().unwrap()[0].as_f64().unwrap();
-    let t1 = biased["true_joints_deg"].as_array().unwrap()[0].as_f64().unwrap();
+    let t0 = base["true_joints_deg"].as_array().unwrap()[0]
+        .as_f64()
+        .unwrap();
+    let t1 = biased["true_joints_deg"].as_array().unwrap()[0]
+        .as_f64()
+        .unwrap();
     assert!((t0 - t1 - 6.0).abs() < 0.5, "{t0} {t1}");
     let (_, moved) = render("moved", &["--joints", "-10,25,70,85,-10"]);
     assert_eq!(moved["joints_deg"][0].as_f64(), Some(-10.0));
@@ -85,7 +99,12 @@ fn bad_flags_are_refused_with_exit_code_2() {
         (vec!["--cubes", "60"], "0..12"),
         (vec!["--joints", "1,2"], "joint angles"),
     ] {
-        let out = visarm().args(["sim", "render", "--out"]).arg(dir.path()).args(&args).output().unwrap();
+        let out = visarm()
+            .args(["sim", "render", "--out"])
+            .arg(dir.path())
+            .args(&args)
+            .output()
+            .unwrap();
         assert_eq!(out.status.code(), Some(2), "{args:?}");
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert!(stderr.contains(needle), "{args:?}: {stderr}");

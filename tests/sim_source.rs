@@ -16,9 +16,19 @@ fn streams_numbered_frames_of_the_current_scene_and_stops() {
     let sim = sim(&config);
     let world = World::generate(&config, &sim, 2, 1).unwrap();
     let arm = settled(&config, &sim, &config.poses.survey_deg, 1);
-    let scene = Arc::new(Mutex::new(SimScene { world, arm, time_ms: 1234 }));
+    let scene = Arc::new(Mutex::new(SimScene {
+        world,
+        arm,
+        time_ms: 1234,
+    }));
     let renderer = Arc::new(Renderer::new(&config));
-    let mut source = SimSource::spawn(renderer, scene.clone(), RenderOptions::from_config(&sim.render), 200, 5);
+    let mut source = SimSource::spawn(
+        renderer,
+        scene.clone(),
+        RenderOptions::from_config(&sim.render),
+        200,
+        5,
+    );
     let first = source.next_frame(Duration::from_secs(30)).unwrap();
     assert_eq!((first.width_px, first.height_px), (1280, 720));
     assert_eq!(first.timestamp_ms, 1234);
@@ -28,7 +38,12 @@ fn streams_numbered_frames_of_the_current_scene_and_stops() {
     }
     scene.lock().unwrap().time_ms = 5678;
     let later = source.next_frame(Duration::from_secs(30)).unwrap();
-    assert!(later.seq >= first.seq + 3, "frames {} then {}", first.seq, later.seq);
+    assert!(
+        later.seq >= first.seq + 3,
+        "frames {} then {}",
+        first.seq,
+        later.seq
+    );
     // Frames rendered after the change carry the new scene.
     let mut seq = later.seq;
     let mut updated = false;
@@ -46,5 +61,8 @@ fn streams_numbered_frames_of_the_current_scene_and_stops() {
     source.stop();
     // Drain what was left; then the source reports it has stopped.
     while source.next_frame(Duration::from_millis(10)).is_ok() {}
-    assert_eq!(source.next_frame(Duration::from_millis(10)).unwrap_err(), CameraError::Closed);
+    assert_eq!(
+        source.next_frame(Duration::from_millis(10)).unwrap_err(),
+        CameraError::Closed
+    );
 }

@@ -21,13 +21,19 @@ fn cubes_lie_fully_on_the_board_apart_and_flat() {
             for (a, b) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
                 let corner = c.pose * Point3::new(a * half, b * half, -half);
                 let on_board = from_robot * corner;
-                assert!(world.board.contains_board_xy(on_board.x, on_board.y), "seed {seed}: corner {corner} off the board");
+                assert!(
+                    world.board.contains_board_xy(on_board.x, on_board.y),
+                    "seed {seed}: corner {corner} off the board"
+                );
             }
         }
         for (i, a) in world.cubes.iter().enumerate() {
             for b in &world.cubes[i + 1..] {
                 let d = (a.pose.translation.vector - b.pose.translation.vector).norm();
-                assert!(d >= sim.cube_size_mm + sim.cube_gap_mm - 1e-9, "seed {seed}: cubes {d:.1} mm apart");
+                assert!(
+                    d >= sim.cube_size_mm + sim.cube_gap_mm - 1e-9,
+                    "seed {seed}: cubes {d:.1} mm apart"
+                );
             }
         }
     }
@@ -39,7 +45,11 @@ fn colours_come_from_the_config_and_yaws_vary() {
     let sim = sim(&config);
     let world = World::generate(&config, &sim, 8, 3).unwrap();
     for name in config.colors.keys() {
-        assert_eq!(world.cubes.iter().filter(|c| &c.color == name).count(), 2, "{name}");
+        assert_eq!(
+            world.cubes.iter().filter(|c| &c.color == name).count(),
+            2,
+            "{name}"
+        );
     }
     let yaws: Vec<f64> = world.cubes.iter().map(|c| c.yaw_deg()).collect();
     assert!(yaws.iter().any(|y| (y - yaws[0]).abs() > 5.0), "{yaws:?}");
@@ -56,8 +66,14 @@ fn colours_come_from_the_config_and_yaws_vary() {
 fn the_seed_decides_the_scene() {
     let config = config();
     let sim = sim(&config);
-    assert_eq!(World::generate(&config, &sim, 6, 77).unwrap(), World::generate(&config, &sim, 6, 77).unwrap());
-    assert_ne!(World::generate(&config, &sim, 6, 77).unwrap(), World::generate(&config, &sim, 6, 78).unwrap());
+    assert_eq!(
+        World::generate(&config, &sim, 6, 77).unwrap(),
+        World::generate(&config, &sim, 6, 77).unwrap()
+    );
+    assert_ne!(
+        World::generate(&config, &sim, 6, 77).unwrap(),
+        World::generate(&config, &sim, 6, 78).unwrap()
+    );
 }
 
 #[test]

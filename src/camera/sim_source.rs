@@ -58,7 +58,12 @@ impl SimSource {
                         Ok(s) => s.clone(),
                         Err(_) => break,
                     };
-                    let mut frame = renderer.render(&snapshot.world, &snapshot.arm, &options, mix64(seed ^ seq));
+                    let mut frame = renderer.render(
+                        &snapshot.world,
+                        &snapshot.arm,
+                        &options,
+                        mix64(seed ^ seq),
+                    );
                     frame.seq = seq;
                     frame.timestamp_ms = snapshot.time_ms;
                     match tx.try_send(frame) {

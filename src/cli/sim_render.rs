@@ -35,14 +35,24 @@ pub struct RenderArgs {
     #[arg(long, allow_hyphen_values = true, value_name = "DEG,..")]
     pub joints: Option<String>,
     /// Assembly bias overrides, joint=deg (e.g. base=6,shoulder=-2).
-    #[arg(long = "sim-bias", allow_hyphen_values = true, value_name = "JOINT=DEG,..")]
+    #[arg(
+        long = "sim-bias",
+        allow_hyphen_values = true,
+        value_name = "JOINT=DEG,.."
+    )]
     pub sim_bias: Option<String>,
 }
 
-pub fn run(config: &Config, args: &RenderArgs, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
+pub fn run(
+    config: &Config,
+    args: &RenderArgs,
+    out: &mut dyn Write,
+) -> Result<ExitCode, CommandError> {
     let _ = opencv::core::set_log_level(opencv::core::LogLevel::LOG_LEVEL_ERROR);
     let sim = config.sim.as_ref().ok_or_else(|| {
-        CommandError::bad_input("the config has no [sim] section: copy it from the shipped config/visarm.toml")
+        CommandError::bad_input(
+            "the config has no [sim] section: copy it from the shipped config/visarm.toml",
+        )
     })?;
     let seed = args.seed.unwrap_or(sim.seed);
     let cubes = args.cubes.unwrap_or(sim.cube_count);
@@ -62,11 +72,14 @@ pub fn run(config: &Config, args: &RenderArgs, out: &mut dyn Write) -> Result<Ex
         options.light_level = light;
     }
     let q = match &args.joints {
-        Some(text) => parse_joint_list(text, config.poses.survey_deg[4]).map_err(CommandError::bad_input)?,
+        Some(text) => {
+            parse_joint_list(text, config.poses.survey_deg[4]).map_err(CommandError::bad_input)?
+        }
         None => config.poses.survey_deg,
     };
     let bias = match &args.sim_bias {
-        Some(text) => parse_bias(text, sim.arm.bias_deg).map_err(|e| CommandError::bad_input(format!("--sim-bias: {e}")))?,
+        Some(text) => parse_bias(text, sim.arm.bias_deg)
+            .map_err(|e| CommandError::bad_input(format!("--sim-bias: {e}")))?,
         None => sim.arm.bias_deg,
     };
     for (key, v) in [
@@ -83,26 +96,41 @@ pub fn run(config: &Config, args: &RenderArgs, out: &mut dyn Write) -> Result<Ex
         }
     }
 
-    let world = World::generate(config, sim, cubes as usize, seed).map_err(|e| CommandError::bad_input(e.to_string()))?;
+    let world = World::generate(config, sim, cubes as usize, seed)
+        .map_err(|e| CommandError::bad_input(e.to_string()))?;
     let servo = servo_command_deg(config, &q, config.gripper.open_deg);
-    let mut arm = ArmPhysics::new(ArmModel::from_config(config, sim).with_bias(bias), servo, seed);
+    let mut arm = ArmPhysics::new(
+        ArmModel::from_config(config, sim).with_bias(bias),
+        servo,
+        seed,
+    );
     let state = arm.settle(servo, false);
     let renderer = Renderer::new(config);
     let frame = renderer.render(&world, &state, &options, seed);
     let truth = frame_truth(&world, &renderer, &q, &state);
 
-    let fault = |what: &str, e: &dyn std::fmt::Display| CommandError::new(ExitCode::Fault, format!("{what}: {e}"));
-    std::fs::create_dir_all(&args.out).map_err(|e| fault(&format!("cannot create {}", args.out.display()), &e))?;
+    let fault = |what: &str, e: &dyn std::fmt::Display| {
+        CommandError::new(ExitCode::Fault, format!("{what}: {e}"))
+    };
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| fault(&format!("cannot create {}", args.out.display()), &e))?;
     let png = args.out.join("frame.png");
-    let mat = frame.to_mat().map_err(|e| fault("cannot convert the frame", &e))?;
+    let mat = frame
+        .to_mat()
+        .map_err(|e| fault("cannot convert the frame", &e))?;
     let written = opencv::imgcodecs::imwrite(&png, &mat, &opencv::core::Vector::new())
         .map_err(|e| fault(&format!("cannot write {}", png.display()), &e))?;
     if !written {
-        return Err(CommandError::new(ExitCode::Fault, format!("cannot write {}", png.display())));
+        return Err(CommandError::new(
+            ExitCode::Fault,
+            format!("cannot write {}", png.display()),
+        ));
     }
     let json_path = args.out.join("truth.json");
-    let json = serde_json::to_string_pretty(&truth).map_err(|e| fault("cannot encode the truth", &e))?;
-    std::fs::write(&json_path, json + "\n").map_err(|e| fault(&format!("cannot write {}", json_path.display()), &e))?;
+    let json =
+        serde_json::to_string_pretty(&truth).map_err(|e| fault("cannot encode the truth", &e))?;
+    std::fs::write(&json_path, json + "\n")
+        .map_err(|e| fault(&format!("cannot write {}", json_path.display()), &e))?;
     write_out(
         out,
         &format!(

@@ -497,7 +497,10 @@ fn sim_world(c: &mut Checker, sim: &Sim) {
     if sim.cube_count > 12 {
         c.fail(
             "sim.cube_count",
-            format!("{} is outside the allowed range 0..12 cubes (more do not fit the board reliably)", sim.cube_count),
+            format!(
+                "{} is outside the allowed range 0..12 cubes (more do not fit the board reliably)",
+                sim.cube_count
+            ),
         );
     }
     c.within("sim.cube_size_mm", sim.cube_size_mm, 5.0, 60.0, "mm");
@@ -527,7 +530,13 @@ fn sim_arm(c: &mut Checker, arm: &SimArm) {
     c.within("sim.arm.camera_mass_g", arm.camera_mass_g, 0.0, 1000.0, "g");
     c.within("sim.arm.backlash_deg", arm.backlash_deg, 0.0, 5.0, "deg");
     c.within("sim.arm.deadband_deg", arm.deadband_deg, 0.0, 5.0, "deg");
-    c.within("sim.arm.joint_noise_deg", arm.joint_noise_deg, 0.0, 2.0, "deg");
+    c.within(
+        "sim.arm.joint_noise_deg",
+        arm.joint_noise_deg,
+        0.0,
+        2.0,
+        "deg",
+    );
     c.within(
         "sim.arm.servo_speed_deg_per_s",
         arm.servo_speed_deg_per_s,
@@ -540,7 +549,10 @@ fn sim_arm(c: &mut Checker, arm: &SimArm) {
 fn sim_gripper(c: &mut Checker, sim: &Sim) {
     let g = &sim.gripper;
     c.within("sim.gripper.open_gap_mm", g.open_gap_mm, 1.0, 150.0, "mm");
-    if g.open_gap_mm.is_finite() && sim.cube_size_mm.is_finite() && g.open_gap_mm <= sim.cube_size_mm {
+    if g.open_gap_mm.is_finite()
+        && sim.cube_size_mm.is_finite()
+        && g.open_gap_mm <= sim.cube_size_mm
+    {
         c.fail(
             "sim.gripper.open_gap_mm",
             format!(
@@ -549,29 +561,107 @@ fn sim_gripper(c: &mut Checker, sim: &Sim) {
             ),
         );
     }
-    c.within("sim.gripper.pad_depth_mm", g.pad_depth_mm, -100.0, 200.0, "mm");
-    c.within("sim.gripper.finger_length_mm", g.finger_length_mm, 1.0, 200.0, "mm");
-    c.within("sim.gripper.finger_width_mm", g.finger_width_mm, 1.0, 100.0, "mm");
-    c.within("sim.gripper.finger_thickness_mm", g.finger_thickness_mm, 1.0, 50.0, "mm");
-    c.within("sim.gripper.across_tol_mm", g.across_tol_mm, 0.0, 50.0, "mm");
+    c.within(
+        "sim.gripper.pad_depth_mm",
+        g.pad_depth_mm,
+        -100.0,
+        200.0,
+        "mm",
+    );
+    c.within(
+        "sim.gripper.finger_length_mm",
+        g.finger_length_mm,
+        1.0,
+        200.0,
+        "mm",
+    );
+    c.within(
+        "sim.gripper.finger_width_mm",
+        g.finger_width_mm,
+        1.0,
+        100.0,
+        "mm",
+    );
+    c.within(
+        "sim.gripper.finger_thickness_mm",
+        g.finger_thickness_mm,
+        1.0,
+        50.0,
+        "mm",
+    );
+    c.within(
+        "sim.gripper.across_tol_mm",
+        g.across_tol_mm,
+        0.0,
+        50.0,
+        "mm",
+    );
     c.within("sim.gripper.along_tol_mm", g.along_tol_mm, 0.0, 50.0, "mm");
-    c.within("sim.gripper.height_tol_mm", g.height_tol_mm, 0.0, 50.0, "mm");
+    c.within(
+        "sim.gripper.height_tol_mm",
+        g.height_tol_mm,
+        0.0,
+        50.0,
+        "mm",
+    );
     c.within("sim.gripper.yaw_tol_deg", g.yaw_tol_deg, 0.0, 45.0, "deg");
     c.within("sim.gripper.miss_push_mm", g.miss_push_mm, 0.0, 50.0, "mm");
 }
 
 fn sim_render(c: &mut Checker, r: &SimRender) {
-    c.within("sim.render.light_level", r.light_level, 0.05, 4.0, "(1.0 nominal)");
-    c.within("sim.render.color_temperature_k", r.color_temperature_k, 2000.0, 12000.0, "K");
-    c.within("sim.render.light_azimuth_deg", r.light_azimuth_deg, -360.0, 360.0, "deg");
-    c.within("sim.render.light_elevation_deg", r.light_elevation_deg, 5.0, 90.0, "deg");
-    c.within("sim.render.pixel_noise_sigma", r.pixel_noise_sigma, 0.0, 50.0, "grey levels");
+    c.within(
+        "sim.render.light_level",
+        r.light_level,
+        0.05,
+        4.0,
+        "(1.0 nominal)",
+    );
+    c.within(
+        "sim.render.color_temperature_k",
+        r.color_temperature_k,
+        2000.0,
+        12000.0,
+        "K",
+    );
+    c.within(
+        "sim.render.light_azimuth_deg",
+        r.light_azimuth_deg,
+        -360.0,
+        360.0,
+        "deg",
+    );
+    c.within(
+        "sim.render.light_elevation_deg",
+        r.light_elevation_deg,
+        5.0,
+        90.0,
+        "deg",
+    );
+    c.within(
+        "sim.render.pixel_noise_sigma",
+        r.pixel_noise_sigma,
+        0.0,
+        50.0,
+        "grey levels",
+    );
     if r.blur_passes > 5 {
         c.fail(
             "sim.render.blur_passes",
             format!("{} is outside the allowed range 0..5 passes", r.blur_passes),
         );
     }
-    c.within("sim.render.color_jitter", r.color_jitter, 0.0, 0.2, "(fraction)");
-    c.within("sim.render.paper_margin_mm", r.paper_margin_mm, 0.0, 100.0, "mm");
+    c.within(
+        "sim.render.color_jitter",
+        r.color_jitter,
+        0.0,
+        0.2,
+        "(fraction)",
+    );
+    c.within(
+        "sim.render.paper_margin_mm",
+        r.paper_margin_mm,
+        0.0,
+        100.0,
+        "mm",
+    );
 }

@@ -64,7 +64,13 @@ impl ArmModel {
 
     /// Replaces the assembly bias (e.g. from `--sim-bias`).
     pub fn with_bias(mut self, bias: JointBiasDeg) -> ArmModel {
-        self.bias_deg = [bias.base, bias.shoulder, bias.elbow, bias.wrist_pitch, bias.wrist_roll];
+        self.bias_deg = [
+            bias.base,
+            bias.shoulder,
+            bias.elbow,
+            bias.wrist_pitch,
+            bias.wrist_roll,
+        ];
         self
     }
 
@@ -152,9 +158,9 @@ impl ArmPhysics {
     pub fn step(&mut self, servo_deg: [f64; 6], dt_ms: f64, holding: bool) -> TrueArmState {
         let max_move = self.model.servo_speed_deg_per_s * dt_ms.max(0.0) / 1000.0;
         let half_play = self.model.backlash_deg / 2.0;
-        for ch in 0..6 {
-            if (servo_deg[ch] - self.latched_deg[ch]).abs() > self.model.deadband_deg {
-                self.latched_deg[ch] = servo_deg[ch];
+        for (ch, &command) in servo_deg.iter().enumerate() {
+            if (command - self.latched_deg[ch]).abs() > self.model.deadband_deg {
+                self.latched_deg[ch] = command;
             }
             let to_go = self.latched_deg[ch] - self.servo_deg[ch];
             self.servo_deg[ch] += to_go.clamp(-max_move, max_move);
@@ -197,7 +203,10 @@ impl ArmPhysics {
         let free_gap = m.gripper.free_gap_mm(gripper_deg);
         let cube = m.gripper.cube_size_mm;
         let (jaw_gap_mm, gripper_stalled) = if holding {
-            (free_gap.max(cube), m.gripper.free_gap_mm(commanded_deg) < cube)
+            (
+                free_gap.max(cube),
+                m.gripper.free_gap_mm(commanded_deg) < cube,
+            )
         } else {
             (free_gap, false)
         };
@@ -224,7 +233,9 @@ pub fn servo_command_deg(config: &Config, q: &ArmJointsDeg, gripper_deg: f64) ->
             q[joint.index()]
         };
         let limit = crate::config::FIRMWARE_LIMIT_DEG;
-        servo[usize::from(j.channel)] = (f64::from(j.direction) * angle + j.offset_deg).round().clamp(-limit, limit);
+        servo[usize::from(j.channel)] = (f64::from(j.direction) * angle + j.offset_deg)
+            .round()
+            .clamp(-limit, limit);
     }
     servo
 }

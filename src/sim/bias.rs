@@ -45,14 +45,29 @@ mod tests {
             ..JointBiasDeg::default()
         };
         let b = parse_bias("base=6, shoulder=-2", base).unwrap();
-        assert_eq!((b.base, b.shoulder, b.elbow, b.wrist_roll), (6.0, -2.0, 1.5, 0.0));
+        assert_eq!(
+            (b.base, b.shoulder, b.elbow, b.wrist_roll),
+            (6.0, -2.0, 1.5, 0.0)
+        );
     }
 
     #[test]
     fn refuses_unknown_joints_and_bad_numbers() {
-        assert!(parse_bias("gripper=3", JointBiasDeg::default()).unwrap_err().contains("not an arm joint"));
+        assert!(
+            parse_bias("gripper=3", JointBiasDeg::default())
+                .unwrap_err()
+                .contains("not an arm joint")
+        );
         assert!(parse_bias("knee=3", JointBiasDeg::default()).is_err());
-        assert!(parse_bias("base=x", JointBiasDeg::default()).unwrap_err().contains("finite"));
-        assert!(parse_bias("base", JointBiasDeg::default()).unwrap_err().contains("joint=degrees"));
+        assert!(
+            parse_bias("base=x", JointBiasDeg::default())
+                .unwrap_err()
+                .contains("finite")
+        );
+        assert!(
+            parse_bias("base", JointBiasDeg::default())
+                .unwrap_err()
+                .contains("joint=degrees")
+        );
     }
 }

@@ -57,7 +57,8 @@ impl BoardGeometry {
     /// The four outer corners of the board in the robot frame.
     pub fn outer_corners_robot(&self) -> [Point3<f64>; 4] {
         let (x0, x1, y0, y1) = self.outer_extent_mm();
-        [(x0, y0), (x1, y0), (x1, y1), (x0, y1)].map(|(x, y)| self.to_robot * Point3::new(x, y, 0.0))
+        [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
+            .map(|(x, y)| self.to_robot * Point3::new(x, y, 0.0))
     }
 
     /// Robot-frame centre of the board (of its outer extent).

@@ -34,7 +34,12 @@ pub struct CubeTruth {
 }
 
 /// Truth for a frame rendered of `world` with the arm at `arm` (commanded to `commanded`).
-pub fn frame_truth(world: &World, renderer: &Renderer, commanded: &ArmJointsDeg, arm: &TrueArmState) -> FrameTruth {
+pub fn frame_truth(
+    world: &World,
+    renderer: &Renderer,
+    commanded: &ArmJointsDeg,
+    arm: &TrueArmState,
+) -> FrameTruth {
     let cam = renderer.camera_pose(&arm.joints_deg);
     let cubes = world
         .cubes

@@ -55,16 +55,32 @@ pub struct Bin {
 /// What closing the jaws did.
 #[derive(Debug, Clone, PartialEq)]
 pub enum GraspOutcome {
-    Grasped { cube: usize, offset: JawOffset },
-    Missed { cube: Option<usize>, reason: MissReason, pushed_mm: Option<Vector3<f64>> },
-    AlreadyHolding { cube: usize },
+    Grasped {
+        cube: usize,
+        offset: JawOffset,
+    },
+    Missed {
+        cube: Option<usize>,
+        reason: MissReason,
+        pushed_mm: Option<Vector3<f64>>,
+    },
+    AlreadyHolding {
+        cube: usize,
+    },
 }
 
 /// Where a released cube went.
 #[derive(Debug, Clone, PartialEq)]
 pub enum DropOutcome {
-    InBin { cube: usize, bin: String, correct: bool },
-    OnTable { cube: usize, position_mm: Vector3<f64> },
+    InBin {
+        cube: usize,
+        bin: String,
+        correct: bool,
+    },
+    OnTable {
+        cube: usize,
+        position_mm: Vector3<f64>,
+    },
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -131,7 +147,12 @@ impl World {
 
     /// `cube_count` cubes fully on the board, not overlapping (with `sim.cube_gap_mm`
     /// clearance), random yaw, colours taken in turn from the config's classes.
-    pub fn generate(config: &Config, sim: &Sim, cube_count: usize, seed: u64) -> Result<World, SceneError> {
+    pub fn generate(
+        config: &Config,
+        sim: &Sim,
+        cube_count: usize,
+        seed: u64,
+    ) -> Result<World, SceneError> {
         let mut world = World::empty(config, sim);
         let mut rng = SimRng::stream(seed, SCENE_STREAM);
         let classes: Vec<(&String, _)> = config.colors.iter().collect();
@@ -151,9 +172,9 @@ impl World {
                     let inside = square_corners(x, y, yaw, half)
                         .iter()
                         .all(|&(cx, cy)| world.board.contains_board_xy(cx, cy));
-                    let clear = footprints
-                        .iter()
-                        .all(|&other| squares_apart((x, y, yaw), other, half + sim.cube_gap_mm / 2.0));
+                    let clear = footprints.iter().all(|&other| {
+                        squares_apart((x, y, yaw), other, half + sim.cube_gap_mm / 2.0)
+                    });
                     (inside && clear).then_some((x, y, yaw))
                 });
                 match placed {
@@ -179,7 +200,12 @@ impl World {
             world.cubes.push(Cube {
                 color: name.clone(),
                 paint,
-                pose: table_pose(centre.x, centre.y, half, board_yaw_to_robot_deg(&world.board, yaw)),
+                pose: table_pose(
+                    centre.x,
+                    centre.y,
+                    half,
+                    board_yaw_to_robot_deg(&world.board, yaw),
+                ),
                 place: CubePlace::Table,
             });
         }
@@ -187,7 +213,14 @@ impl World {
     }
 
     /// Adds a cube resting on the table at robot (x, y) with yaw (deg); returns its index.
-    pub fn place_cube(&mut self, color: &str, paint: HsvPaint, x_mm: f64, y_mm: f64, yaw_deg: f64) -> usize {
+    pub fn place_cube(
+        &mut self,
+        color: &str,
+        paint: HsvPaint,
+        x_mm: f64,
+        y_mm: f64,
+        yaw_deg: f64,
+    ) -> usize {
         self.cubes.push(Cube {
             color: color.to_string(),
             paint,
@@ -214,7 +247,12 @@ impl World {
             .iter()
             .enumerate()
             .filter(|(_, c)| c.place == CubePlace::Table)
-            .map(|(i, c)| (i, (c.pose.translation.vector - jaws.translation.vector).norm()))
+            .map(|(i, c)| {
+                (
+                    i,
+                    (c.pose.translation.vector - jaws.translation.vector).norm(),
+                )
+            })
             .min_by(|a, b| a.1.total_cmp(&b.1));
         let Some((index, _)) = nearest else {
             return GraspOutcome::Missed {
@@ -244,7 +282,10 @@ impl World {
                     cube: index,
                     jaw_to_cube,
                 });
-                GraspOutcome::Grasped { cube: index, offset }
+                GraspOutcome::Grasped {
+                    cube: index,
+                    offset,
+                }
             }
             Err(reason) => {
                 let push = self.gripper.push_mm(&jaws, &offset);
@@ -285,7 +326,12 @@ impl World {
                     bin: bin.color.clone(),
                     correct,
                 };
-                cube.pose = table_pose(bin.drop_point_mm.x, bin.drop_point_mm.y, self.cube_size_mm / 2.0, 0.0);
+                cube.pose = table_pose(
+                    bin.drop_point_mm.x,
+                    bin.drop_point_mm.y,
+                    self.cube_size_mm / 2.0,
+                    0.0,
+                );
                 DropOutcome::InBin {
                     cube: held.cube,
                     bin: bin.color.clone(),
@@ -349,10 +395,11 @@ fn squares_apart(a: (f64, f64, f64), b: (f64, f64, f64), half: f64) -> bool {
         let (s, c) = yaw.to_radians().sin_cos();
         [(c, s), (-s, c)].iter().any(|&(ax, ay)| {
             let proj = |p: &[(f64, f64); 4]| {
-                p.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &(x, y)| {
-                    let d = x * ax + y * ay;
-                    (lo.min(d), hi.max(d))
-                })
+                p.iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &(x, y)| {
+                        let d = x * ax + y * ay;
+                        (lo.min(d), hi.max(d))
+                    })
             };
             let (a0, a1) = proj(&ca);
             let (b0, b1) = proj(&cb);

@@ -26,18 +26,32 @@ pub fn settled(config: &Config, sim: &Sim, q: &[f64; 5], seed: u64) -> TrueArmSt
 }
 
 /// One frame of a seeded scene at the survey pose.
-pub fn survey_frame(config: &Config, cubes: usize, seed: u64) -> (World, TrueArmState, Renderer, Frame) {
+pub fn survey_frame(
+    config: &Config,
+    cubes: usize,
+    seed: u64,
+) -> (World, TrueArmState, Renderer, Frame) {
     let sim = sim(config);
     let world = World::generate(config, &sim, cubes, seed).unwrap();
     let state = settled(config, &sim, &config.poses.survey_deg, seed);
     let renderer = Renderer::new(config);
-    let frame = renderer.render(&world, &state, &RenderOptions::from_config(&sim.render), seed);
+    let frame = renderer.render(
+        &world,
+        &state,
+        &RenderOptions::from_config(&sim.render),
+        seed,
+    );
     (world, state, renderer, frame)
 }
 
 pub fn gray(frame: &Frame) -> Mat {
     let mut g = Mat::default();
-    opencv::imgproc::cvt_color_def(&frame.to_mat().unwrap(), &mut g, opencv::imgproc::COLOR_BGR2GRAY).unwrap();
+    opencv::imgproc::cvt_color_def(
+        &frame.to_mat().unwrap(),
+        &mut g,
+        opencv::imgproc::COLOR_BGR2GRAY,
+    )
+    .unwrap();
     g
 }
 
@@ -47,26 +61,51 @@ pub fn find_board(frame: &Frame, pattern: (u32, u32)) -> Option<Vec<[f64; 2]>> {
     let g = gray(frame);
     let mut corners = Vector::<Point2f>::new();
     let size = Size::new(pattern.0 as i32, pattern.1 as i32);
-    let flags = opencv::calib3d::CALIB_CB_ADAPTIVE_THRESH | opencv::calib3d::CALIB_CB_NORMALIZE_IMAGE;
+    let flags =
+        opencv::calib3d::CALIB_CB_ADAPTIVE_THRESH | opencv::calib3d::CALIB_CB_NORMALIZE_IMAGE;
     if !opencv::calib3d::find_chessboard_corners(&g, size, &mut corners, flags).unwrap() {
         return None;
     }
-    let criteria = TermCriteria::new(opencv::core::TermCriteria_COUNT + opencv::core::TermCriteria_EPS, 100, 1e-4).unwrap();
-    opencv::imgproc::corner_sub_pix(&g, &mut corners, Size::new(5, 5), Size::new(-1, -1), criteria).unwrap();
-    Some(corners.iter().map(|p| [f64::from(p.x), f64::from(p.y)]).collect())
+    let criteria = TermCriteria::new(
+        opencv::core::TermCriteria_COUNT + opencv::core::TermCriteria_EPS,
+        100,
+        1e-4,
+    )
+    .unwrap();
+    opencv::imgproc::corner_sub_pix(
+        &g,
+        &mut corners,
+        Size::new(5, 5),
+        Size::new(-1, -1),
+        criteria,
+    )
+    .unwrap();
+    Some(
+        corners
+            .iter()
+            .map(|p| [f64::from(p.x), f64::from(p.y)])
+            .collect(),
+    )
 }
 
 /// HSV (OpenCV scale) of every pixel of a frame.
 pub fn hsv(frame: &Frame) -> Mat {
     let mut out = Mat::default();
-    opencv::imgproc::cvt_color_def(&frame.to_mat().unwrap(), &mut out, opencv::imgproc::COLOR_BGR2HSV).unwrap();
+    opencv::imgproc::cvt_color_def(
+        &frame.to_mat().unwrap(),
+        &mut out,
+        opencv::imgproc::COLOR_BGR2HSV,
+    )
+    .unwrap();
     out
 }
 
 /// Whether an HSV pixel lies in any window of colour class `name`.
 pub fn in_class(config: &Config, name: &str, hsv: [u8; 3]) -> bool {
     config.colors[name].hsv.iter().any(|w| {
-        (w.h[0]..=w.h[1]).contains(&hsv[0]) && (w.s[0]..=w.s[1]).contains(&hsv[1]) && (w.v[0]..=w.v[1]).contains(&hsv[2])
+        (w.h[0]..=w.h[1]).contains(&hsv[0])
+            && (w.s[0]..=w.s[1]).contains(&hsv[1])
+            && (w.v[0]..=w.v[1]).contains(&hsv[2])
     })
 }
 

@@ -97,7 +97,11 @@ fn bounds(
     let mut whole = false;
     for corner in 0..8 {
         let s = |bit: usize| if corner >> bit & 1 == 1 { 1.0 } else { -1.0 };
-        let local = Point3::new(s(0) * solid.half_mm.x, s(1) * solid.half_mm.y, s(2) * solid.half_mm.z);
+        let local = Point3::new(
+            s(0) * solid.half_mm.x,
+            s(1) * solid.half_mm.y,
+            s(2) * solid.half_mm.z,
+        );
         let p = robot_to_camera * (solid.pose * local);
         if p.z <= 1.0 {
             whole = true;

@@ -2,8 +2,8 @@
 //! wrist, and the per-pixel undistorted ray table computed once per intrinsics.
 
 use crate::config::Camera;
-use crate::kinematics::DhChain;
 use crate::joint::ArmJointsDeg;
+use crate::kinematics::DhChain;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
 
 /// Undistortion iterations when building the ray table (converges to ~1e-12 in the image).

@@ -103,21 +103,47 @@ impl Renderer {
     }
 
     /// Pixel (with distortion) of a robot-frame point seen from `camera_to_robot`.
-    pub fn project(&self, camera_to_robot: &Isometry3<f64>, p_robot: &Point3<f64>) -> Option<[f64; 2]> {
+    pub fn project(
+        &self,
+        camera_to_robot: &Isometry3<f64>,
+        p_robot: &Point3<f64>,
+    ) -> Option<[f64; 2]> {
         self.camera.project(&(camera_to_robot.inverse() * p_robot))
     }
 
     /// One frame of `world` from where the arm truly is. `seed` drives the noise and the
     /// distractors: the same inputs and seed give the same bytes.
-    pub fn render(&self, world: &World, arm: &TrueArmState, options: &RenderOptions, seed: u64) -> Frame {
+    pub fn render(
+        &self,
+        world: &World,
+        arm: &TrueArmState,
+        options: &RenderOptions,
+        seed: u64,
+    ) -> Frame {
         let (w, h) = (self.rays.width_px, self.rays.height_px);
         let mut bgr = vec![0u8; w * h * 3];
         let mut depth = vec![0f32; w * h];
         let cam = self.camera_pose(&arm.joints_deg);
         let shading = options.shading();
-        table::draw_table(&self.rays, &cam, &world.board, &shading, options, &mut bgr, &mut depth);
+        table::draw_table(
+            &self.rays,
+            &cam,
+            &world.board,
+            &shading,
+            options,
+            &mut bgr,
+            &mut depth,
+        );
         for solid in scene_boxes(world, arm, &self.chain, options) {
-            boxes::draw_box(&solid, &self.camera, &self.rays, &cam, &shading, &mut bgr, &mut depth);
+            boxes::draw_box(
+                &solid,
+                &self.camera,
+                &self.rays,
+                &cam,
+                &shading,
+                &mut bgr,
+                &mut depth,
+            );
         }
         if options.distractors {
             let mut rng = SimRng::stream(seed, DISTRACTOR_STREAM);
@@ -128,7 +154,11 @@ impl Renderer {
         for _ in 0..options.blur_passes {
             post::blur_pass(&mut bgr, w, h, &mut scratch);
         }
-        post::add_noise(&mut bgr, options.pixel_noise_sigma, &mut SimRng::stream(seed, PIXEL_NOISE_STREAM));
+        post::add_noise(
+            &mut bgr,
+            options.pixel_noise_sigma,
+            &mut SimRng::stream(seed, PIXEL_NOISE_STREAM),
+        );
         Frame {
             width_px: w as u32,
             height_px: h as u32,
@@ -139,12 +169,25 @@ impl Renderer {
     }
 
     /// The table and board only, without boxes or post-processing (a benchmark baseline).
-    pub fn render_table_only(&self, world: &World, arm: &TrueArmState, options: &RenderOptions) -> Frame {
+    pub fn render_table_only(
+        &self,
+        world: &World,
+        arm: &TrueArmState,
+        options: &RenderOptions,
+    ) -> Frame {
         let (w, h) = (self.rays.width_px, self.rays.height_px);
         let mut bgr = vec![0u8; w * h * 3];
         let mut depth = vec![0f32; w * h];
         let cam = self.camera_pose(&arm.joints_deg);
-        table::draw_table(&self.rays, &cam, &world.board, &options.shading(), options, &mut bgr, &mut depth);
+        table::draw_table(
+            &self.rays,
+            &cam,
+            &world.board,
+            &options.shading(),
+            options,
+            &mut bgr,
+            &mut depth,
+        );
         Frame {
             width_px: w as u32,
             height_px: h as u32,
@@ -156,7 +199,12 @@ impl Renderer {
 }
 
 /// The boxes in view: cubes on the table or in the jaws, and the two jaw fingers.
-pub fn scene_boxes(world: &World, arm: &TrueArmState, chain: &DhChain, options: &RenderOptions) -> Vec<SolidBox> {
+pub fn scene_boxes(
+    world: &World,
+    arm: &TrueArmState,
+    chain: &DhChain,
+    options: &RenderOptions,
+) -> Vec<SolidBox> {
     let half = world.cube_size_mm / 2.0;
     let mut out: Vec<SolidBox> = world
         .cubes
@@ -175,8 +223,16 @@ pub fn scene_boxes(world: &World, arm: &TrueArmState, chain: &DhChain, options: 
     for side in [-1.0, 1.0] {
         let across = side * (arm.jaw_gap_mm / 2.0 + g.finger_thickness_mm / 2.0);
         out.push(SolidBox {
-            pose: tool * Isometry3::from_parts(Translation3::new(0.0, across, centre_z), UnitQuaternion::identity()),
-            half_mm: Vector3::new(g.finger_width_mm / 2.0, g.finger_thickness_mm / 2.0, g.finger_length_mm / 2.0),
+            pose: tool
+                * Isometry3::from_parts(
+                    Translation3::new(0.0, across, centre_z),
+                    UnitQuaternion::identity(),
+                ),
+            half_mm: Vector3::new(
+                g.finger_width_mm / 2.0,
+                g.finger_thickness_mm / 2.0,
+                g.finger_length_mm / 2.0,
+            ),
             base_bgr: jaw_colour,
         });
     }

@@ -23,7 +23,9 @@ pub fn blur_pass(bgr: &mut [u8], width_px: usize, height_px: usize, scratch: &mu
         let down = (y + 1).min(height_px - 1) * row;
         let out = &mut bgr[here..here + row];
         for i in 0..row {
-            let s = u16::from(scratch[up + i]) + 2 * u16::from(scratch[here + i]) + u16::from(scratch[down + i]);
+            let s = u16::from(scratch[up + i])
+                + 2 * u16::from(scratch[here + i])
+                + u16::from(scratch[down + i]);
             out[i] = ((s + 2) >> 2) as u8;
         }
     }
@@ -75,7 +77,11 @@ mod tests {
         add_noise(&mut img, 4.0, &mut SimRng::new(3));
         let n = img.len() as f64;
         let mean = img.iter().map(|&v| f64::from(v)).sum::<f64>() / n;
-        let var = img.iter().map(|&v| (f64::from(v) - mean).powi(2)).sum::<f64>() / n;
+        let var = img
+            .iter()
+            .map(|&v| (f64::from(v) - mean).powi(2))
+            .sum::<f64>()
+            / n;
         assert!((mean - 128.0).abs() < 0.1, "{mean}");
         assert!((var.sqrt() - 4.0).abs() < 0.3, "{}", var.sqrt());
     }

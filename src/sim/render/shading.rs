@@ -16,7 +16,12 @@ pub struct Shading {
 }
 
 impl Shading {
-    pub fn new(light_level: f64, color_temperature_k: f64, azimuth_deg: f64, elevation_deg: f64) -> Self {
+    pub fn new(
+        light_level: f64,
+        color_temperature_k: f64,
+        azimuth_deg: f64,
+        elevation_deg: f64,
+    ) -> Self {
         let (sa, ca) = azimuth_deg.to_radians().sin_cos();
         let (se, ce) = elevation_deg.to_radians().sin_cos();
         let tint = temperature_tint_bgr(color_temperature_k);
@@ -33,7 +38,11 @@ impl Shading {
 
     /// A lit colour: base BGR times the surface factor and the channel gains, saturated.
     pub fn lit(&self, base_bgr: [f64; 3], factor: f64) -> [u8; 3] {
-        [0, 1, 2].map(|c| (base_bgr[c] * factor * self.gain_bgr[c]).round().clamp(0.0, 255.0) as u8)
+        [0, 1, 2].map(|c| {
+            (base_bgr[c] * factor * self.gain_bgr[c])
+                .round()
+                .clamp(0.0, 255.0) as u8
+        })
     }
 }
 
@@ -41,7 +50,11 @@ impl Shading {
 pub fn temperature_tint_bgr(kelvin: f64) -> [f64; 3] {
     fn rgb(kelvin: f64) -> [f64; 3] {
         let t = kelvin / 100.0;
-        let r = if t <= 66.0 { 255.0 } else { 329.698_727_446 * (t - 60.0).powf(-0.133_204_759_2) };
+        let r = if t <= 66.0 {
+            255.0
+        } else {
+            329.698_727_446 * (t - 60.0).powf(-0.133_204_759_2)
+        };
         let g = if t <= 66.0 {
             99.470_802_586_1 * t.ln() - 161.119_568_166_1
         } else {

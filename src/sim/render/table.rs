@@ -36,7 +36,8 @@ pub fn draw_table(
     let c = board_from_robot * nalgebra::Point3::from(o);
     let (rz0, rz1, rz2) = (r[(2, 0)] as f32, r[(2, 1)] as f32, r[(2, 2)] as f32);
     let mm = |i: usize, j: usize| m[(i, j)] as f32;
-    let (m00, m01, m02, m10, m11, m12) = (mm(0, 0), mm(0, 1), mm(0, 2), mm(1, 0), mm(1, 1), mm(1, 2));
+    let (m00, m01, m02, m10, m11, m12) =
+        (mm(0, 0), mm(0, 1), mm(0, 2), mm(1, 0), mm(1, 1), mm(1, 2));
     let (c0, c1, oz) = (c.x as f32, c.y as f32, o.z as f32);
     let sq = board.square_mm as f32;
     let inv_sq = 1.0 / sq;
@@ -91,11 +92,15 @@ pub fn draw_table(
             let wood = table_texture(bx, by);
             let base = table.map(|c| c * (1.0 + TEXTURE_STRENGTH * wood));
             // The printed sheet: the squares inside a white margin.
-            let paper = coverage(bx - x0 + margin, x1 + margin - bx, fx) * coverage(by - y0 + margin, y1 + margin - by, fy);
+            let paper = coverage(bx - x0 + margin, x1 + margin - bx, fx)
+                * coverage(by - y0 + margin, y1 + margin - by, fy);
             let colour = if paper > 0.0 {
                 let squares = coverage(bx - x0, x1 - bx, fx) * coverage(by - y0, y1 - by, fy);
-                let dark_share =
-                    squares * 0.5 * (1.0 + square_wave(bx * inv_sq, fx * inv_sq, ix) * square_wave(by * inv_sq, fy * inv_sq, iy));
+                let dark_share = squares
+                    * 0.5
+                    * (1.0
+                        + square_wave(bx * inv_sq, fx * inv_sq, ix)
+                            * square_wave(by * inv_sq, fy * inv_sq, iy));
                 let sheet = [0, 1, 2].map(|k| dark[k] * dark_share + light[k] * (1.0 - dark_share));
                 [0, 1, 2].map(|k| sheet[k] * paper + base[k] * (1.0 - paper))
             } else {
@@ -149,8 +154,13 @@ fn coverage(to_low: f32, to_high: f32, f: f32) -> f32 {
 /// A fixed wood-like texture in [-1, 1]: streaks along board x plus a fine speckle.
 fn table_texture(bx: f32, by: f32) -> f32 {
     let cell = |a: f32, b: f32, salt: u64| {
-        let h = mix64((a.floor() as i64 as u64).wrapping_mul(0x9E37_79B9) ^ (b.floor() as i64 as u64).wrapping_mul(0x85EB_CA6B) ^ salt);
+        let h = mix64(
+            (a.floor() as i64 as u64).wrapping_mul(0x9E37_79B9)
+                ^ (b.floor() as i64 as u64).wrapping_mul(0x85EB_CA6B)
+                ^ salt,
+        );
         (h >> 40) as f32 * (2.0 / (1u64 << 24) as f32) - 1.0
     };
-    0.7 * cell(bx / GRAIN_ALONG_MM, by / GRAIN_ACROSS_MM, 11) + 0.3 * cell(bx / SPECKLE_MM, by / SPECKLE_MM, 23)
+    0.7 * cell(bx / GRAIN_ALONG_MM, by / GRAIN_ACROSS_MM, 11)
+        + 0.3 * cell(bx / SPECKLE_MM, by / SPECKLE_MM, 23)
 }
