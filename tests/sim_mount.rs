@@ -111,3 +111,92 @@ fn g_point(tool: &Isometry3<f64>, x: f64, y: f64, z: f64) -> Point3<f64> {
     (tool * Isometry3::from_parts(Translation3::new(x, y, z), UnitQuaternion::identity()))
         * Point3::origin()
 }
+
+/// What the grasp check relies on: at the survey pose a held cube is a large saturated blob in
+/// the ROI, centred, reaching the ROI's lower part; with empty jaws there is none.
+#[test]
+fn a_held_cube_fills_the_grasp_check_roi_and_empty_jaws_do_not() {
+    use nalgebra::Vector3;
+    use visarm::sim::arm_model::{ArmModel, ArmPhysics, servo_command_deg};
+    use visarm::sim::render::RenderOptions;
+    use visarm::sim::world::GraspOutcome;
+
+    let config = config();
+    let sim = sim(&config);
+    let renderer = Renderer::new(&config);
+    let options = RenderOptions::from_config(&sim.render);
+    let q = config.poses.survey_deg;
+    let saturated_blob = |holding: bool| {
+        let mut world = World::empty(&config, &sim);
+        let cube = world.place_cube("red", [4.0, 214.0, 206.0], 250.0, 20.0, 0.0);
+        let mut physics = ArmPhysics::new(
+            ArmModel::from_config(&config, &sim),
+            servo_command_deg(&config, &q, config.gripper.open_deg),
+            2,
+        );
+        if holding {
+            // Grasp it with a straight-down approach, then carry it to the survey pose.
+            let c = world.cubes[cube].pose.translation.vector;
+            let r = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[
+                Vector3::new(0.0, 1.0, 0.0),
+                Vector3::new(1.0, 0.0, 0.0),
+                Vector3::new(0.0, 0.0, -1.0),
+            ]));
+            let tool = Isometry3::from_parts(
+                Translation3::from(c + Vector3::z() * sim.gripper.pad_depth_mm),
+                UnitQuaternion::from_rotation_matrix(&r),
+            );
+            assert!(matches!(
+                world.close_gripper(&tool),
+                GraspOutcome::Grasped { .. }
+            ));
+        }
+        let grip = if holding {
+            config.gripper.hold_deg
+        } else {
+            config.gripper.open_deg
+        };
+        let state = physics.settle(servo_command_deg(&config, &q, grip), holding);
+        world.carry(&state.tool_pose(&renderer.chain));
+        let frame = renderer.render(&world, &state, &options, 3);
+        // As the grasp check does: saturation, median-blurred over 7 x 7.
+        let mut channels = opencv::core::Vector::<opencv::core::Mat>::new();
+        opencv::core::split(&hsv(&frame), &mut channels).unwrap();
+        let mut sat = opencv::core::Mat::default();
+        opencv::imgproc::median_blur(&channels.get(1).unwrap(), &mut sat, 7).unwrap();
+        let (w, h) = (frame.width_px as i32, frame.height_px as i32);
+        let (u0, u1, v0) = (
+            (0.30 * w as f64) as i32,
+            (0.70 * w as f64) as i32,
+            (0.65 * h as f64) as i32,
+        );
+        let (mut n, mut lo_u, mut hi_u, mut hi_v) = (0, i32::MAX, 0, 0);
+        for v in v0..h {
+            for u in u0..u1 {
+                if *opencv::prelude::MatTraitConst::at_2d::<u8>(&sat, v, u).unwrap() >= 70 {
+                    n += 1;
+                    lo_u = lo_u.min(u);
+                    hi_u = hi_u.max(u);
+                    hi_v = hi_v.max(v);
+                }
+            }
+        }
+        (n, lo_u, hi_u, hi_v, w, h, v0)
+    };
+    let (n, lo_u, hi_u, hi_v, w, h, v0) = saturated_blob(true);
+    assert!(n >= 1500, "held cube covers {n} px of the ROI");
+    assert!(
+        hi_v > v0 + (h - v0) / 2,
+        "reaches the lower half of the ROI: {hi_v}"
+    );
+    let centre = f64::from(lo_u + hi_u) / 2.0;
+    assert!(
+        (centre - f64::from(w) / 2.0).abs() < 0.08 * f64::from(w),
+        "centred: {centre}"
+    );
+    let (empty, ..) = saturated_blob(false);
+    assert!(
+        empty < 100,
+        "empty jaws and table are not saturated: {empty} px"
+    );
+}
