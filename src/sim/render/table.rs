@@ -57,83 +57,101 @@ pub fn draw_table(
     let light = lit(options.board_light_bgr);
     let backdrop = [0, 1, 2].map(|k| f32::from(options.table_bgr[k]) * BACKDROP * gain[k] as f32);
 
+    let tile = noise_tile();
     let mut prev_bx = vec![f32::NAN; w];
     let mut prev_by = vec![f32::NAN; w];
+    let mut row_bx = vec![f32::NAN; w];
+    let mut row_by = vec![f32::NAN; w];
     for (row_xy, (row_bgr, row_depth)) in rays
         .xy
         .chunks_exact(2 * w)
         .zip(bgr.chunks_exact_mut(3 * w).zip(depth.chunks_exact_mut(w)))
     {
-        let (mut left_bx, mut left_by) = (f32::NAN, f32::NAN);
-        for u in 0..w {
-            let x = row_xy[2 * u];
-            let y = row_xy[2 * u + 1];
+        // Pass 1, branch-free (vectorises): where each ray meets the table, in board mm.
+        for (((xy, d), bx), by) in row_xy
+            .chunks_exact(2)
+            .zip(row_depth.iter_mut())
+            .zip(row_bx.iter_mut())
+            .zip(row_by.iter_mut())
+        {
+            let (x, y) = (xy[0], xy[1]);
             let dz = rz0 * x + rz1 * y + rz2;
+            let t = -oz / dz;
+            let hit = dz < -1e-6 && oz > 0.0;
+            *d = if hit { t } else { f32::INFINITY };
+            *bx = if hit { c0 + t * (m00 * x + m01 * y + m02) } else { f32::NAN };
+            *by = if hit { c1 + t * (m10 * x + m11 * y + m12) } else { f32::NAN };
+        }
+        // Pass 2: colour, filtering the board against each pixel's footprint.
+        for u in 0..w {
             let px = &mut row_bgr[3 * u..3 * u + 3];
-            if dz > -1e-6 || oz <= 0.0 {
+            if row_depth[u] == f32::INFINITY {
                 px.copy_from_slice(&backdrop.map(to_u8));
-                row_depth[u] = f32::INFINITY;
-                left_bx = f32::NAN;
-                prev_bx[u] = f32::NAN;
                 continue;
             }
-            let t = -oz / dz;
-            let bx = c0 + t * (m00 * x + m01 * y + m02);
-            let by = c1 + t * (m10 * x + m11 * y + m12);
-            row_depth[u] = t;
-            // Pixel footprint on the board along board x and y, mm.
-            let fx = footprint(bx, left_bx, prev_bx[u]);
-            let fy = footprint(by, left_by, prev_by[u]);
-            left_bx = bx;
-            left_by = by;
-            prev_bx[u] = bx;
-            prev_by[u] = by;
-
-            let wood = table_texture(bx, by);
-            let base = table.map(|c| c * (1.0 + TEXTURE_STRENGTH * wood));
-            // The printed sheet: the squares inside a white margin.
-            let paper = coverage(bx - x0 + margin, x1 + margin - bx, fx)
-                * coverage(by - y0 + margin, y1 + margin - by, fy);
+            let (bx, by) = (row_bx[u], row_by[u]);
+            let (l, r) = (u.saturating_sub(1), (u + 1).min(w - 1));
+            // Pixel footprint on the board along board x and y, mm (sharp where unknown).
+            let fx = (0.5 * (row_bx[r] - row_bx[l]).abs() + (bx - prev_bx[u]).abs()).max(1e-3);
+            let fy = (0.5 * (row_by[r] - row_by[l]).abs() + (by - prev_by[u]).abs()).max(1e-3);
+            // The printed sheet: the squares inside a white margin. Far from it (the common
+            // case) only the table's texture is needed.
+            let near_sheet = bx > x0 - margin - fx && bx < x1 + margin + fx && by > y0 - margin - fy && by < y1 + margin + fy;
+            let (ifx, ify) = (1.0 / fx, 1.0 / fy);
+            let paper = if near_sheet {
+                coverage(bx - x0 + margin, x1 + margin - bx, ifx) * coverage(by - y0 + margin, y1 + margin - by, ify)
+            } else {
+                0.0
+            };
+            let table_colour = || {
+                let shade = 1.0 + TEXTURE_STRENGTH * table_texture(tile, bx, by);
+                [table[0] * shade, table[1] * shade, table[2] * shade]
+            };
             let colour = if paper > 0.0 {
-                let squares = coverage(bx - x0, x1 - bx, fx) * coverage(by - y0, y1 - by, fy);
+                let squares = coverage(bx - x0, x1 - bx, ifx) * coverage(by - y0, y1 - by, ify);
                 let dark_share = squares
                     * 0.5
                     * (1.0
-                        + square_wave(bx * inv_sq, fx * inv_sq, ix)
-                            * square_wave(by * inv_sq, fy * inv_sq, iy));
+                        + square_wave(bx * inv_sq, ifx * sq, ix)
+                            * square_wave(by * inv_sq, ify * sq, iy));
                 let sheet = [0, 1, 2].map(|k| dark[k] * dark_share + light[k] * (1.0 - dark_share));
-                [0, 1, 2].map(|k| sheet[k] * paper + base[k] * (1.0 - paper))
+                if paper < 1.0 {
+                    let base = table_colour();
+                    [0, 1, 2].map(|k| sheet[k] * paper + base[k] * (1.0 - paper))
+                } else {
+                    sheet
+                }
             } else {
-                base
+                table_colour()
             };
             px.copy_from_slice(&colour.map(to_u8));
         }
+        std::mem::swap(&mut prev_bx, &mut row_bx);
+        std::mem::swap(&mut prev_by, &mut row_by);
     }
 }
 
+/// Rounds to the nearest grey level, saturating (`as` saturates; no libm call per pixel).
 fn to_u8(v: f32) -> u8 {
-    v.round().clamp(0.0, 255.0) as u8
+    (v + 0.5) as u8
 }
 
-/// Change of a board coordinate to the left and the upper neighbour pixel, mm (at least a
-/// thousandth of a millimetre so that filters stay finite).
-fn footprint(here: f32, left: f32, up: f32) -> f32 {
-    let dl = (here - left).abs();
-    let du = (here - up).abs();
-    let f = match (dl.is_nan(), du.is_nan()) {
-        (false, false) => dl + du,
-        (false, true) => 2.0 * dl,
-        (true, false) => 2.0 * du,
-        (true, true) => 1.0,
-    };
-    f.max(1e-3)
+/// `floor` as an integer, branch-free and without a libm call (baseline x86-64 has no rounding
+/// instruction, and a saturating cast costs several): adding 1.5 * 2^23 rounds to the nearest
+/// integer in the mantissa, then one step down where that rounded up. Exact for |x| < 2^22,
+/// which covers any table distance (mm) the camera can see.
+fn floor_i32(x: f32) -> i32 {
+    const MAGIC: f32 = 12_582_912.0;
+    let nearest = ((x + MAGIC).to_bits() as i32) - (MAGIC.to_bits() as i32);
+    nearest - i32::from(nearest as f32 > x)
 }
 
-/// Box-filtered +-1 square wave of period two squares (s in squares, footprint f in squares):
-/// +1 on even squares, ramping linearly across each edge between squares `first..=last`.
-fn square_wave(s: f32, f: f32, (first, last): (i64, i64)) -> f32 {
-    let floor = s.floor();
-    let raw = floor as i64;
+/// Box-filtered +-1 square wave of period two squares (s in squares, `inv_f` the inverse of the
+/// pixel footprint in squares): +1 on even squares, ramping linearly across each edge between
+/// squares `first..=last`.
+fn square_wave(s: f32, inv_f: f32, (first, last): (i64, i64)) -> f32 {
+    let raw = i64::from(floor_i32(s));
+    let floor = raw as f32;
     let i = raw.clamp(first, last);
     let sign = if i.rem_euclid(2) == 0 { 1.0 } else { -1.0 };
     if raw != i {
@@ -143,24 +161,48 @@ fn square_wave(s: f32, f: f32, (first, last): (i64, i64)) -> f32 {
     let frac = s - floor;
     let low = if i > first { frac } else { f32::INFINITY };
     let high = if i < last { 1.0 - frac } else { f32::INFINITY };
-    sign * (2.0 * low.min(high) / f).min(1.0)
+    sign * (2.0 * low.min(high) * inv_f).min(1.0)
 }
 
-/// Fraction of a pixel of footprint `f` inside an interval, from the distances to its ends.
-fn coverage(to_low: f32, to_high: f32, f: f32) -> f32 {
-    ((to_low.min(to_high)) / f + 0.5).clamp(0.0, 1.0)
+/// Fraction of a pixel (`inv_f` the inverse of its footprint) inside an interval, from the
+/// distances to its ends.
+fn coverage(to_low: f32, to_high: f32, inv_f: f32) -> f32 {
+    (to_low.min(to_high) * inv_f + 0.5).clamp(0.0, 1.0)
+}
+
+/// Side of the square noise tile the table texture samples (a power of two; 16 KB of bytes
+/// stays in the first-level cache, which a per-pixel hash or a bigger tile does not).
+const TILE: usize = 128;
+
+/// A fixed tile of uniform noise in -127..=127, made once.
+fn noise_tile() -> &'static [i8] {
+    static TILE_CELLS: std::sync::OnceLock<Vec<i8>> = std::sync::OnceLock::new();
+    TILE_CELLS.get_or_init(|| {
+        (0..TILE * TILE)
+            .map(|i| ((mix64(i as u64 ^ 0x5EED) >> 56) as u8 as i16 - 128).max(-127) as i8)
+            .collect()
+    })
 }
 
 /// A fixed wood-like texture in [-1, 1]: streaks along board x plus a fine speckle.
-fn table_texture(bx: f32, by: f32) -> f32 {
-    let cell = |a: f32, b: f32, salt: u64| {
-        let h = mix64(
-            (a.floor() as i64 as u64).wrapping_mul(0x9E37_79B9)
-                ^ (b.floor() as i64 as u64).wrapping_mul(0x85EB_CA6B)
-                ^ salt,
-        );
-        (h >> 40) as f32 * (2.0 / (1u64 << 24) as f32) - 1.0
+fn table_texture(tile: &[i8], bx: f32, by: f32) -> f32 {
+    let cell = |a: f32, b: f32, offset: i32| {
+        let i = (floor_i32(a).wrapping_add(offset) as usize) & (TILE - 1);
+        let j = (floor_i32(b) as usize) & (TILE - 1);
+        f32::from(tile[j * TILE + i])
     };
-    0.7 * cell(bx / GRAIN_ALONG_MM, by / GRAIN_ACROSS_MM, 11)
-        + 0.3 * cell(bx / SPECKLE_MM, by / SPECKLE_MM, 23)
+    (0.7 / 127.0) * cell(bx * (1.0 / GRAIN_ALONG_MM), by * (1.0 / GRAIN_ACROSS_MM), 0)
+        + (0.3 / 127.0) * cell(bx * (1.0 / SPECKLE_MM), by * (1.0 / SPECKLE_MM), 61)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fast_floor_matches_floor() {
+        for x in [-3.5f32, -3.0, -2.999, -0.5, -0.0001, 0.0, 0.3, 0.5, 0.9999, 1.0, 7.5, 1234.56, -4321.9] {
+            assert_eq!(floor_i32(x), x.floor() as i32, "{x}");
+        }
+    }
 }
