@@ -2,51 +2,57 @@
 
 use crate::sim::rng::SimRng;
 
-/// Gaussian noise samples drawn once per frame and indexed at random per byte.
-const NOISE_TABLE_BITS: u32 = 12;
-
 /// One 3x3 binomial blur pass ([1 2 1] / 4 horizontally, then vertically) over interleaved BGR;
 /// edges repeat the border pixel. `scratch` is resized as needed.
 pub fn blur_pass(bgr: &mut [u8], width_px: usize, height_px: usize, scratch: &mut Vec<u8>) {
     let row = 3 * width_px;
     scratch.resize(bgr.len(), 0);
+    let tap =
+        |l: u8, c: u8, r: u8| ((u16::from(l) + 2 * u16::from(c) + u16::from(r) + 2) >> 2) as u8;
     for (src, dst) in bgr.chunks_exact(row).zip(scratch.chunks_exact_mut(row)) {
-        for i in 0..row {
+        // Interior, branch-free so that it vectorises; then the first and last pixel.
+        for (((d, &l), &c), &r) in dst[3..row - 3]
+            .iter_mut()
+            .zip(&src[..row - 6])
+            .zip(&src[3..row - 3])
+            .zip(&src[6..])
+        {
+            *d = tap(l, c, r);
+        }
+        for i in (0..3).chain(row - 3..row) {
             let l = if i >= 3 { src[i - 3] } else { src[i] };
             let r = if i + 3 < row { src[i + 3] } else { src[i] };
-            dst[i] = ((u16::from(l) + 2 * u16::from(src[i]) + u16::from(r) + 2) >> 2) as u8;
+            dst[i] = tap(l, src[i], r);
         }
     }
     for y in 0..height_px {
-        let up = y.saturating_sub(1) * row;
-        let here = y * row;
-        let down = (y + 1).min(height_px - 1) * row;
-        let out = &mut bgr[here..here + row];
-        for i in 0..row {
-            let s = u16::from(scratch[up + i])
-                + 2 * u16::from(scratch[here + i])
-                + u16::from(scratch[down + i]);
-            out[i] = ((s + 2) >> 2) as u8;
+        let up = &scratch[y.saturating_sub(1) * row..][..row];
+        let here = &scratch[y * row..][..row];
+        let down = &scratch[(y + 1).min(height_px - 1) * row..][..row];
+        let out = &mut bgr[y * row..][..row];
+        for (((o, &a), &b), &c) in out.iter_mut().zip(up).zip(here).zip(down) {
+            *o = tap(a, b, c);
         }
     }
 }
 
-/// Adds zero-mean Gaussian noise of `sigma` grey levels to every byte.
+/// Adds zero-mean Gaussian noise of `sigma` grey levels to every byte: 256 samples drawn per
+/// frame (normalised to mean 0 and exactly `sigma`), picked by one random byte per image byte.
 pub fn add_noise(bgr: &mut [u8], sigma: f64, rng: &mut SimRng) {
     if sigma <= 0.0 {
         return;
     }
-    let table: Vec<i16> = (0..1usize << NOISE_TABLE_BITS)
-        .map(|_| (sigma * rng.normal()).round().clamp(-255.0, 255.0) as i16)
+    let draws: Vec<f64> = (0..256).map(|_| rng.normal()).collect();
+    let mean = draws.iter().sum::<f64>() / 256.0;
+    let sd = (draws.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / 256.0).sqrt();
+    let table: Vec<i16> = draws
+        .iter()
+        .map(|d| (sigma * (d - mean) / sd).round().clamp(-255.0, 255.0) as i16)
         .collect();
-    let mask = (1u64 << NOISE_TABLE_BITS) - 1;
-    let per_draw = (64 / NOISE_TABLE_BITS) as usize;
-    for chunk in bgr.chunks_mut(per_draw) {
-        let mut bits = rng.next_u64();
-        for b in chunk {
-            let n = table[(bits & mask) as usize];
-            bits >>= NOISE_TABLE_BITS;
-            *b = (i16::from(*b) + n).clamp(0, 255) as u8;
+    for chunk in bgr.chunks_mut(8) {
+        let bits = rng.next_u64().to_le_bytes();
+        for (b, &k) in chunk.iter_mut().zip(&bits) {
+            *b = (i16::from(*b) + table[usize::from(k)]).clamp(0, 255) as u8;
         }
     }
 }

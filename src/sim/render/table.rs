@@ -11,8 +11,7 @@ use nalgebra::{Isometry3, Vector3};
 
 /// Grain of the table texture along and across, mm, and its strength (fraction of the colour).
 const GRAIN_ALONG_MM: f32 = 40.0;
-const GRAIN_ACROSS_MM: f32 = 2.5;
-const SPECKLE_MM: f32 = 1.5;
+const SPECKLE_MM: f32 = 2.0;
 const TEXTURE_STRENGTH: f32 = 0.07;
 /// Brightness of whatever lies beyond the table (no hit), fraction of the table colour.
 const BACKDROP: f32 = 0.5;
@@ -57,7 +56,7 @@ pub fn draw_table(
     let light = lit(options.board_light_bgr);
     let backdrop = [0, 1, 2].map(|k| f32::from(options.table_bgr[k]) * BACKDROP * gain[k] as f32);
 
-    let tile = noise_tile();
+    let tile = wood_tile();
     let mut prev_bx = vec![f32::NAN; w];
     let mut prev_by = vec![f32::NAN; w];
     let mut row_bx = vec![f32::NAN; w];
@@ -79,8 +78,16 @@ pub fn draw_table(
             let t = -oz / dz;
             let hit = dz < -1e-6 && oz > 0.0;
             *d = if hit { t } else { f32::INFINITY };
-            *bx = if hit { c0 + t * (m00 * x + m01 * y + m02) } else { f32::NAN };
-            *by = if hit { c1 + t * (m10 * x + m11 * y + m12) } else { f32::NAN };
+            *bx = if hit {
+                c0 + t * (m00 * x + m01 * y + m02)
+            } else {
+                f32::NAN
+            };
+            *by = if hit {
+                c1 + t * (m10 * x + m11 * y + m12)
+            } else {
+                f32::NAN
+            };
         }
         // Pass 2: colour, filtering the board against each pixel's footprint.
         for u in 0..w {
@@ -96,30 +103,28 @@ pub fn draw_table(
             let fy = (0.5 * (row_by[r] - row_by[l]).abs() + (by - prev_by[u]).abs()).max(1e-3);
             // The printed sheet: the squares inside a white margin. Far from it (the common
             // case) only the table's texture is needed.
-            let near_sheet = bx > x0 - margin - fx && bx < x1 + margin + fx && by > y0 - margin - fy && by < y1 + margin + fy;
-            let (ifx, ify) = (1.0 / fx, 1.0 / fy);
-            let paper = if near_sheet {
-                coverage(bx - x0 + margin, x1 + margin - bx, ifx) * coverage(by - y0 + margin, y1 + margin - by, ify)
-            } else {
-                0.0
-            };
+            let near_sheet = bx > x0 - margin - fx
+                && bx < x1 + margin + fx
+                && by > y0 - margin - fy
+                && by < y1 + margin + fy;
             let table_colour = || {
                 let shade = 1.0 + TEXTURE_STRENGTH * table_texture(tile, bx, by);
                 [table[0] * shade, table[1] * shade, table[2] * shade]
             };
-            let colour = if paper > 0.0 {
+            let colour = if near_sheet {
+                let (ifx, ify) = (1.0 / fx, 1.0 / fy);
+                let paper = coverage(bx - x0 + margin, x1 + margin - bx, ifx)
+                    * coverage(by - y0 + margin, y1 + margin - by, ify);
                 let squares = coverage(bx - x0, x1 - bx, ifx) * coverage(by - y0, y1 - by, ify);
-                let dark_share = squares
-                    * 0.5
-                    * (1.0
-                        + square_wave(bx * inv_sq, ifx * sq, ix)
-                            * square_wave(by * inv_sq, ify * sq, iy));
+                let checker =
+                    square_wave(bx * inv_sq, ifx * sq, ix) * square_wave(by * inv_sq, ify * sq, iy);
+                let dark_share = squares * 0.5 * (1.0 + checker);
                 let sheet = [0, 1, 2].map(|k| dark[k] * dark_share + light[k] * (1.0 - dark_share));
-                if paper < 1.0 {
+                if paper >= 1.0 {
+                    sheet
+                } else {
                     let base = table_colour();
                     [0, 1, 2].map(|k| sheet[k] * paper + base[k] * (1.0 - paper))
-                } else {
-                    sheet
                 }
             } else {
                 table_colour()
@@ -170,29 +175,34 @@ fn coverage(to_low: f32, to_high: f32, inv_f: f32) -> f32 {
     (to_low.min(to_high) * inv_f + 0.5).clamp(0.0, 1.0)
 }
 
-/// Side of the square noise tile the table texture samples (a power of two; 16 KB of bytes
-/// stays in the first-level cache, which a per-pixel hash or a bigger tile does not).
+/// Side of the square texture tile, cells (a power of two; 16 KB of bytes stays in the
+/// first-level cache, which a per-pixel hash or a bigger tile does not).
 const TILE: usize = 128;
 
-/// A fixed tile of uniform noise in -127..=127, made once.
-fn noise_tile() -> &'static [i8] {
-    static TILE_CELLS: std::sync::OnceLock<Vec<i8>> = std::sync::OnceLock::new();
-    TILE_CELLS.get_or_init(|| {
+/// The table's wood texture in -127..=127, one cell per `SPECKLE_MM` square, made once: streaks
+/// `GRAIN_ALONG_MM` long and one cell wide along board x, plus a fine speckle.
+fn wood_tile() -> &'static [i8] {
+    static CELLS: std::sync::OnceLock<Vec<i8>> = std::sync::OnceLock::new();
+    CELLS.get_or_init(|| {
+        let noise = |i: usize, j: usize, salt: u64| {
+            (mix64((j * TILE + i) as u64 ^ salt) >> 40) as f32 * (2.0 / (1u64 << 24) as f32) - 1.0
+        };
+        let streak = (GRAIN_ALONG_MM / SPECKLE_MM).round().max(1.0) as usize;
         (0..TILE * TILE)
-            .map(|i| ((mix64(i as u64 ^ 0x5EED) >> 56) as u8 as i16 - 128).max(-127) as i8)
+            .map(|k| {
+                let (i, j) = (k % TILE, k / TILE);
+                let v = 0.7 * noise(i / streak, j, 11) + 0.3 * noise(i, j, 23);
+                (v * 127.0).round() as i8
+            })
             .collect()
     })
 }
 
-/// A fixed wood-like texture in [-1, 1]: streaks along board x plus a fine speckle.
+/// The texture at board point (x, y) mm, in [-1, 1].
 fn table_texture(tile: &[i8], bx: f32, by: f32) -> f32 {
-    let cell = |a: f32, b: f32, offset: i32| {
-        let i = (floor_i32(a).wrapping_add(offset) as usize) & (TILE - 1);
-        let j = (floor_i32(b) as usize) & (TILE - 1);
-        f32::from(tile[j * TILE + i])
-    };
-    (0.7 / 127.0) * cell(bx * (1.0 / GRAIN_ALONG_MM), by * (1.0 / GRAIN_ACROSS_MM), 0)
-        + (0.3 / 127.0) * cell(bx * (1.0 / SPECKLE_MM), by * (1.0 / SPECKLE_MM), 61)
+    let i = (floor_i32(bx * (1.0 / SPECKLE_MM)) as usize) & (TILE - 1);
+    let j = (floor_i32(by * (1.0 / SPECKLE_MM)) as usize) & (TILE - 1);
+    f32::from(tile[j * TILE + i]) * (1.0 / 127.0)
 }
 
 #[cfg(test)]
@@ -201,7 +211,9 @@ mod tests {
 
     #[test]
     fn fast_floor_matches_floor() {
-        for x in [-3.5f32, -3.0, -2.999, -0.5, -0.0001, 0.0, 0.3, 0.5, 0.9999, 1.0, 7.5, 1234.56, -4321.9] {
+        for x in [
+            -3.5f32, -3.0, -2.999, -0.5, -0.0001, 0.0, 0.3, 0.5, 0.9999, 1.0, 7.5, 1234.56, -4321.9,
+        ] {
             assert_eq!(floor_i32(x), x.floor() as i32, "{x}");
         }
     }
