@@ -44,6 +44,10 @@ fn opencv_finds_the_rendered_board_where_the_model_projects_it() {
         used[i] = true;
         worst = worst.max(d);
     }
+    println!(
+        "worst corner off by {worst:.3} px over {} corners",
+        found.len()
+    );
     assert!(worst < 0.5, "worst corner off by {worst:.3} px");
 }
 

@@ -13,6 +13,9 @@ use nalgebra::{Isometry3, Vector3};
 const GRAIN_ALONG_MM: f32 = 40.0;
 const SPECKLE_MM: f32 = 2.0;
 const TEXTURE_STRENGTH: f32 = 0.07;
+/// Beyond this distance outside the sheet no pixel's footprint reaches it, mm (footprints near
+/// the board are a millimetre or two).
+const SHEET_GUARD_MM: f32 = 10.0;
 /// Brightness of whatever lies beyond the table (no hit), fraction of the table colour.
 const BACKDROP: f32 = 0.5;
 
@@ -98,20 +101,19 @@ pub fn draw_table(
             }
             let (bx, by) = (row_bx[u], row_by[u]);
             let (l, r) = (u.saturating_sub(1), (u + 1).min(w - 1));
-            // Pixel footprint on the board along board x and y, mm (sharp where unknown).
-            let fx = (0.5 * (row_bx[r] - row_bx[l]).abs() + (bx - prev_bx[u]).abs()).max(1e-3);
-            let fy = (0.5 * (row_by[r] - row_by[l]).abs() + (by - prev_by[u]).abs()).max(1e-3);
             // The printed sheet: the squares inside a white margin. Far from it (the common
             // case) only the table's texture is needed.
-            let near_sheet = bx > x0 - margin - fx
-                && bx < x1 + margin + fx
-                && by > y0 - margin - fy
-                && by < y1 + margin + fy;
+            let reach = margin + SHEET_GUARD_MM;
+            let near_sheet =
+                bx > x0 - reach && bx < x1 + reach && by > y0 - reach && by < y1 + reach;
             let table_colour = || {
                 let shade = 1.0 + TEXTURE_STRENGTH * table_texture(tile, bx, by);
                 [table[0] * shade, table[1] * shade, table[2] * shade]
             };
             let colour = if near_sheet {
+                // Pixel footprint on the board along board x and y, mm (sharp where unknown).
+                let fx = (0.5 * (row_bx[r] - row_bx[l]).abs() + (bx - prev_bx[u]).abs()).max(1e-3);
+                let fy = (0.5 * (row_by[r] - row_by[l]).abs() + (by - prev_by[u]).abs()).max(1e-3);
                 let (ifx, ify) = (1.0 / fx, 1.0 / fy);
                 let paper = coverage(bx - x0 + margin, x1 + margin - bx, ifx)
                     * coverage(by - y0 + margin, y1 + margin - by, ify);
