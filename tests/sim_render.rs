@@ -304,3 +304,24 @@ fn cubes_show_lit_tops_and_darker_sides_of_their_colour() {
         );
     }
 }
+
+#[test]
+fn opencv_still_finds_the_board_in_dim_and_bright_light_and_with_distractors() {
+    let config = config();
+    let sim = sim(&config);
+    let world = World::generate(&config, &sim, 0, 4).unwrap();
+    let state = settled(&config, &sim, &config.poses.survey_deg, 4);
+    let renderer = Renderer::new(&config);
+    for (light, distractors) in [(0.5, false), (1.6, false), (1.0, true)] {
+        let options = RenderOptions {
+            light_level: light,
+            distractors,
+            ..RenderOptions::from_config(&sim.render)
+        };
+        let frame = renderer.render(&world, &state, &options, 4);
+        assert!(
+            find_board(&frame, world.board.inner_corners_per_row()).is_some(),
+            "board not found at light {light}, distractors {distractors}"
+        );
+    }
+}
