@@ -60,6 +60,11 @@ pub fn draw_table(
     let backdrop = [0, 1, 2].map(|k| f32::from(options.table_bgr[k]) * BACKDROP * gain[k] as f32);
 
     let tile = wood_tile();
+    // The lit table colour for every texture level (indexed by the level's byte).
+    let wood_bgr: [[u8; 3]; 256] = std::array::from_fn(|b| {
+        let shade = 1.0 + TEXTURE_STRENGTH * f32::from(b as u8 as i8) * (1.0 / 127.0);
+        table.map(|c| to_u8(c * shade))
+    });
     let mut prev_bx = vec![f32::NAN; w];
     let mut prev_by = vec![f32::NAN; w];
     let mut row_bx = vec![f32::NAN; w];
@@ -107,10 +112,16 @@ pub fn draw_table(
             let near_sheet =
                 bx > x0 - reach && bx < x1 + reach && by > y0 - reach && by < y1 + reach;
             let table_colour = || {
-                let shade = 1.0 + TEXTURE_STRENGTH * table_texture(tile, bx, by);
+                let shade =
+                    1.0 + TEXTURE_STRENGTH * f32::from(table_texture(tile, bx, by)) * (1.0 / 127.0);
                 [table[0] * shade, table[1] * shade, table[2] * shade]
             };
-            let colour = if near_sheet {
+            if !near_sheet {
+                // Plain table: its lit colour per texture level was made once per frame.
+                px.copy_from_slice(&wood_bgr[table_texture(tile, bx, by) as u8 as usize]);
+                continue;
+            }
+            let colour = {
                 // Pixel footprint on the board along board x and y, mm (sharp where unknown).
                 let fx = (0.5 * (row_bx[r] - row_bx[l]).abs() + (bx - prev_bx[u]).abs()).max(1e-3);
                 let fy = (0.5 * (row_by[r] - row_by[l]).abs() + (by - prev_by[u]).abs()).max(1e-3);
@@ -128,8 +139,6 @@ pub fn draw_table(
                     let base = table_colour();
                     [0, 1, 2].map(|k| sheet[k] * paper + base[k] * (1.0 - paper))
                 }
-            } else {
-                table_colour()
             };
             px.copy_from_slice(&colour.map(to_u8));
         }
@@ -200,11 +209,11 @@ fn wood_tile() -> &'static [i8] {
     })
 }
 
-/// The texture at board point (x, y) mm, in [-1, 1].
-fn table_texture(tile: &[i8], bx: f32, by: f32) -> f32 {
+/// The texture level at board point (x, y) mm, -127..=127.
+fn table_texture(tile: &[i8], bx: f32, by: f32) -> i8 {
     let i = (floor_i32(bx * (1.0 / SPECKLE_MM)) as usize) & (TILE - 1);
     let j = (floor_i32(by * (1.0 / SPECKLE_MM)) as usize) & (TILE - 1);
-    f32::from(tile[j * TILE + i]) * (1.0 / 127.0)
+    tile[j * TILE + i]
 }
 
 #[cfg(test)]
