@@ -59,6 +59,7 @@ pub fn draw_table(
     let light = lit(options.board_light_bgr);
     let backdrop = [0, 1, 2].map(|k| f32::from(options.table_bgr[k]) * BACKDROP * gain[k] as f32);
 
+    let (dark_u8, light_u8) = (dark.map(to_u8), light.map(to_u8));
     let tile = wood_tile();
     // The lit table colour for every texture level (indexed by the level's byte).
     let wood_bgr: [[u8; 3]; 256] = std::array::from_fn(|b| {
@@ -132,6 +133,15 @@ pub fn draw_table(
                 let checker =
                     square_wave(bx * inv_sq, ifx * sq, ix) * square_wave(by * inv_sq, ify * sq, iy);
                 let dark_share = squares * 0.5 * (1.0 + checker);
+                if paper >= 1.0 && (dark_share == 0.0 || dark_share == 1.0) {
+                    // Inside one square or on the bare paper: a colour made once per frame.
+                    px.copy_from_slice(if dark_share == 1.0 {
+                        &dark_u8
+                    } else {
+                        &light_u8
+                    });
+                    continue;
+                }
                 let sheet = [0, 1, 2].map(|k| dark[k] * dark_share + light[k] * (1.0 - dark_share));
                 if paper >= 1.0 {
                     sheet
