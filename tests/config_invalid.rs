@@ -182,7 +182,7 @@ fn the_shipped_config_is_valid() {
 fn every_invalid_case_is_refused_with_file_line_key_and_reason() {
     let dir = tempfile::tempdir().unwrap();
     let all = cases();
-    assert!(all.len() >= 15, "the case files are missing: {}", all.len());
+    assert!(all.len() >= 45, "the case files are missing: {}", all.len());
     let failures: Vec<String> = all
         .iter()
         .filter_map(|case| {
