@@ -9,7 +9,8 @@ use crate::sim::board::BoardGeometry;
 use crate::sim::rng::mix64;
 use nalgebra::{Isometry3, Vector3};
 
-/// Grain of the table texture along and across, mm, and its strength (fraction of the colour).
+/// Length of the table grain's streaks along board x and side of a texture cell, mm, and the
+/// texture's strength (fraction of the colour).
 const GRAIN_ALONG_MM: f32 = 40.0;
 const SPECKLE_MM: f32 = 2.0;
 const TEXTURE_STRENGTH: f32 = 0.07;
