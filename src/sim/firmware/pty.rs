@@ -62,14 +62,14 @@ pub fn serve_pty(
                 let now = clock(instant_ms);
                 if !connected {
                     connected = true;
-                    fw.port_opened(now);
+                    client_opened(&mut fw, now);
                 }
                 fw.receive(now, &buf[..n]);
             }
             Err(e) if e.kind() == ErrorKind::TimedOut => {
                 if !connected {
                     connected = true;
-                    fw.port_opened(clock(instant_ms));
+                    client_opened(&mut fw, clock(instant_ms));
                 }
             }
             Err(_) => {
@@ -96,6 +96,14 @@ pub fn serve_pty(
         let _ = log.flush();
         send(&mut master, connected, &out);
     }
+}
+
+/// A client opened the port: what the board printed while nobody listened is gone (a loaded
+/// machine can notice the open late, and a stale banner must not reach the new client), then
+/// DTR resets the board.
+fn client_opened(fw: &mut Firmware, now_ms: u64) {
+    let _ = fw.poll(now_ms);
+    fw.port_opened(now_ms);
 }
 
 fn send(master: &mut TTYPort, connected: bool, bytes: &[u8]) {
@@ -127,5 +135,28 @@ pub fn describe(event: &DeviceEvent) -> String {
         DeviceEvent::FaultArmed { at_ms, fault } => {
             format!("event: t={at_ms} ms fault {fault} armed")
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Config;
+
+    #[test]
+    fn a_late_noticed_open_sends_only_the_new_boot_banner() {
+        let config = Config::parse(
+            include_str!("../../../config/visarm.toml"),
+            std::path::Path::new("visarm.toml"),
+        )
+        .unwrap();
+        let params = FirmwareParams::from_config(&config.serial);
+        let mut fw = Firmware::new(params, Faults::none(), Scenario::default(), 0);
+        // The device loop was delayed past its power-on banner before it saw the client.
+        let late = 3 * (params.bootloader_ms + params.boot_banner_ms);
+        client_opened(&mut fw, late);
+        assert_eq!(fw.poll(late), b"", "the power-on banner went to nobody");
+        let booted = late + params.bootloader_ms + params.boot_banner_ms;
+        assert_eq!(fw.poll(booted), b"READY\r\n");
     }
 }
