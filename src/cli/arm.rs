@@ -2,15 +2,17 @@
 //! the safety gate.
 
 use super::write_out;
-use crate::config::Config;
+use crate::config::{Backend, Config};
 use crate::exit::{CommandError, ExitCode};
 use crate::joint::parse_joint_list;
-use crate::servo::{BusError, BusSettings, Gate, SerialTransport, ServoBus, Target};
+use crate::servo::{BusError, BusSettings, Gate, SerialTransport, ServoBus, Target, Transport};
+use crate::sim::backend::{SimOptions, SimRig};
 use std::io::Write;
 
 #[derive(Debug, clap::Args)]
 pub struct ArmArgs {
-    /// Serial port of the arm (default: [serial].port of the config).
+    /// Serial port of the arm (default: the built-in simulator when the config says
+    /// backend = "sim", else [serial].port).
     #[arg(long, value_name = "PATH")]
     pub port: Option<String>,
     /// Only for a `visarm sim device --time-scale F`: F wall seconds per modelled second (1 = a real arm).
@@ -52,14 +54,54 @@ pub fn run(config: &Config, args: &ArmArgs, out: &mut dyn Write) -> Result<ExitC
             args.time_scale
         )));
     }
-    let port = args
-        .port
-        .clone()
-        .unwrap_or_else(|| config.serial.port.clone());
     let settings = BusSettings::from_config(config).with_time_scale(args.time_scale);
+    // An explicit port is always the serial line; without one the config's backend decides.
+    let link = match (&args.port, config.backend) {
+        (Some(port), _) => Link::Serial(port.clone()),
+        (None, Backend::Serial) => Link::Serial(config.serial.port.clone()),
+        (None, Backend::Sim) => Link::Sim,
+    };
+    match link {
+        Link::Serial(port) => {
+            let open = || {
+                let t = SerialTransport::from_config(&port, &config.serial)
+                    .map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()))?;
+                ServoBus::open(t, settings).map_err(fault)
+            };
+            command(config, args, open, out)
+        }
+        Link::Sim => {
+            let open = || {
+                let sim = config.sim.as_ref().ok_or_else(|| {
+                    CommandError::bad_input(
+                        "backend = \"sim\" needs a [sim] section in the config, or give --port",
+                    )
+                })?;
+                let rig = SimRig::new(config, &SimOptions::from_sim(sim))
+                    .map_err(|e| CommandError::bad_input(e.to_string()))?;
+                ServoBus::open(rig, BusSettings::from_config(config)).map_err(fault)
+            };
+            command(config, args, open, out)
+        }
+    }
+}
+
+/// Where the one-shot command goes.
+enum Link {
+    Serial(String),
+    /// The built-in simulator, in-process: a fresh rig each call, on a simulated clock.
+    Sim,
+}
+
+fn command<T: Transport>(
+    config: &Config,
+    args: &ArmArgs,
+    open: impl FnOnce() -> Result<ServoBus<T>, CommandError>,
+    out: &mut dyn Write,
+) -> Result<ExitCode, CommandError> {
     match &args.command {
-        ArmCommand::Get { json } => get(config, &port, settings, *json, out),
-        ArmCommand::Set(set_args) => set(config, &port, settings, set_args, out),
+        ArmCommand::Get { json } => get(config, open()?, *json, out),
+        ArmCommand::Set(set_args) => set(config, open, set_args, out),
     }
 }
 
@@ -67,25 +109,13 @@ fn fault(e: BusError) -> CommandError {
     CommandError::new(ExitCode::Fault, e.to_string())
 }
 
-fn open(
+fn get<T: Transport>(
     config: &Config,
-    port: &str,
-    settings: BusSettings,
-) -> Result<ServoBus<SerialTransport>, CommandError> {
-    let transport = SerialTransport::from_config(port, &config.serial)
-        .map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()))?;
-    ServoBus::open(transport, settings).map_err(fault)
-}
-
-fn get(
-    config: &Config,
-    port: &str,
-    settings: BusSettings,
+    bus: ServoBus<T>,
     json: bool,
     out: &mut dyn Write,
 ) -> Result<ExitCode, CommandError> {
     // Connecting already read the angles with GET; nothing else is sent.
-    let bus = open(config, port, settings)?;
     let angles = bus.last_angles().ok_or_else(|| {
         CommandError::new(ExitCode::Fault, "connected, but the angles were not read")
     })?;
@@ -125,10 +155,9 @@ fn parse_gripper(config: &Config, text: &str) -> Result<f64, CommandError> {
     }
 }
 
-fn set(
+fn set<T: Transport>(
     config: &Config,
-    port: &str,
-    settings: BusSettings,
+    open: impl FnOnce() -> Result<ServoBus<T>, CommandError>,
     args: &SetArgs,
     out: &mut dyn Write,
 ) -> Result<ExitCode, CommandError> {
@@ -147,7 +176,7 @@ fn set(
     let refused = |r: crate::servo::Refusal| CommandError::new(ExitCode::Refused, r.to_string());
     // Everything the gate can judge without the pose is judged before the port is even opened.
     gate.check_target(&target).map_err(refused)?;
-    let mut bus = open(config, port, settings)?;
+    let mut bus = open()?;
     let plan = gate.plan(&target, bus.pose().as_ref()).map_err(refused)?;
     let report = bus.move_to(&plan).map_err(fault)?;
     let text = if args.json {

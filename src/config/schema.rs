@@ -222,6 +222,8 @@ pub struct Sim {
     pub cube_mass_g: f64,
     pub cube_gap_mm: f64,
     pub bin_radius_mm: f64,
+    /// Simulated time between two physics steps of the backend, ms.
+    pub physics_tick_ms: u64,
     pub arm: SimArm,
     pub gripper: SimGripper,
     pub render: SimRender,

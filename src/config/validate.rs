@@ -524,6 +524,15 @@ fn sim_world(c: &mut Checker, sim: &Sim) {
     c.within("sim.cube_mass_g", sim.cube_mass_g, 0.0, 500.0, "g");
     c.within("sim.cube_gap_mm", sim.cube_gap_mm, 0.0, 50.0, "mm");
     c.within("sim.bin_radius_mm", sim.bin_radius_mm, 1.0, 300.0, "mm");
+    if !(1..=49).contains(&sim.physics_tick_ms) {
+        c.fail(
+            "sim.physics_tick_ms",
+            format!(
+                "{} is outside 1..49 ms (a tick must be shorter than one firmware step)",
+                sim.physics_tick_ms
+            ),
+        );
+    }
 }
 
 fn sim_arm(c: &mut Checker, arm: &SimArm) {

@@ -221,19 +221,20 @@ impl ArmPhysics {
 }
 
 /// The servo angles (channel order) the console sends for DH joints `q` and a gripper angle:
-/// servo = direction * joint + offset_deg, rounded to the firmware's integers and clamped to its
-/// -90..90 range.
+/// the servo bus's mapping (direction * joint + offset_deg), rounded to the firmware's integers
+/// and clamped to its -90..90 range.
 pub fn servo_command_deg(config: &Config, q: &ArmJointsDeg, gripper_deg: f64) -> [f64; 6] {
+    let map = crate::servo::ServoMap::from_config(config);
+    let limit = crate::config::FIRMWARE_LIMIT_DEG;
     let mut servo = [0.0; 6];
     for joint in Joint::ALL {
-        let j = config.joints.get(joint);
         let angle = if joint == Joint::Gripper {
             gripper_deg
         } else {
             q[joint.index()]
         };
-        let limit = crate::config::FIRMWARE_LIMIT_DEG;
-        servo[usize::from(j.channel)] = (f64::from(j.direction) * angle + j.offset_deg)
+        servo[map.channel(joint)] = map
+            .servo_from_joint(joint, angle)
             .round()
             .clamp(-limit, limit);
     }
