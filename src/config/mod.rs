@@ -71,6 +71,16 @@ impl ConfigError {
     }
 }
 
+/// The shipped `config/visarm.toml`, for unit tests.
+#[cfg(test)]
+pub(crate) fn shipped() -> Config {
+    Config::parse(
+        include_str!("../../config/visarm.toml"),
+        Path::new("config/visarm.toml"),
+    )
+    .expect("the shipped config is valid")
+}
+
 impl Config {
     /// Reads, parses and validates a config file.
     pub fn load(path: &Path) -> Result<Config, ConfigError> {

@@ -500,14 +500,9 @@ mod tests {
     use super::*;
     use crate::servo::gate::{Gate, Target};
     use crate::sim::firmware::{Fault, Faults, Scenario, SimLink};
-    use std::path::Path;
 
     fn config() -> Config {
-        Config::parse(
-            include_str!("../../config/visarm.toml"),
-            Path::new("visarm.toml"),
-        )
-        .unwrap()
+        crate::config::shipped()
     }
 
     fn link(faults: Faults) -> SimLink {

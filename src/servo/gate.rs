@@ -375,14 +375,9 @@ mod tests {
     use super::*;
     use crate::servo::codec::encode_set;
     use proptest::prelude::*;
-    use std::path::Path;
 
     fn config() -> Config {
-        Config::parse(
-            include_str!("../../config/visarm.toml"),
-            Path::new("visarm.toml"),
-        )
-        .unwrap()
+        crate::config::shipped()
     }
 
     fn target(q: [f64; 5], g: Option<f64>) -> Target {

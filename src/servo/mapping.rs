@@ -54,14 +54,9 @@ impl ServoMap {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::path::Path;
 
     pub(crate) fn config() -> Config {
-        Config::parse(
-            include_str!("../../config/visarm.toml"),
-            Path::new("visarm.toml"),
-        )
-        .unwrap()
+        crate::config::shipped()
     }
 
     #[test]

@@ -219,15 +219,10 @@ impl Transport for SimLink {
 mod tests {
     use super::*;
     use crate::servo::{BusSettings, Gate, ServoBus, Target};
-    use std::path::Path;
     use std::time::Instant;
 
     fn config() -> crate::config::Config {
-        crate::config::Config::parse(
-            include_str!("../../../config/visarm.toml"),
-            Path::new("visarm.toml"),
-        )
-        .unwrap()
+        crate::config::shipped()
     }
 
     #[test]

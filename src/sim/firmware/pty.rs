@@ -141,15 +141,10 @@ pub fn describe(event: &DeviceEvent) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::Config;
 
     #[test]
     fn a_late_noticed_open_sends_only_the_new_boot_banner() {
-        let config = Config::parse(
-            include_str!("../../../config/visarm.toml"),
-            std::path::Path::new("visarm.toml"),
-        )
-        .unwrap();
+        let config = crate::config::shipped();
         let params = FirmwareParams::from_config(&config.serial);
         let mut fw = Firmware::new(params, Faults::none(), Scenario::default(), 0);
         // The device loop was delayed past its power-on banner before it saw the client.
