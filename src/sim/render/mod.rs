@@ -31,39 +31,14 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 const PIXEL_NOISE_STREAM: u64 = 3;
 const DISTRACTOR_STREAM: u64 = 4;
 
-/// How a frame looks: light, sensor and distractors, and the surface colours.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RenderOptions {
-    pub light_level: f64,
-    pub color_temperature_k: f64,
-    pub light_azimuth_deg: f64,
-    pub light_elevation_deg: f64,
-    pub pixel_noise_sigma: f64,
-    pub blur_passes: u32,
-    pub distractors: bool,
-    pub table_bgr: [u8; 3],
-    pub board_dark_bgr: [u8; 3],
-    pub board_light_bgr: [u8; 3],
-    pub paper_margin_mm: f64,
-    pub jaw_bgr: [u8; 3],
-}
+/// How a frame looks: light, sensor, distractors and surface colours, as `[sim.render]` gives
+/// them (the CLI overrides the light and the distractors).
+pub type RenderOptions = SimRender;
 
-impl RenderOptions {
+impl SimRender {
+    /// The options of a `[sim.render]` section.
     pub fn from_config(r: &SimRender) -> Self {
-        RenderOptions {
-            light_level: r.light_level,
-            color_temperature_k: r.color_temperature_k,
-            light_azimuth_deg: r.light_azimuth_deg,
-            light_elevation_deg: r.light_elevation_deg,
-            pixel_noise_sigma: r.pixel_noise_sigma,
-            blur_passes: r.blur_passes,
-            distractors: r.distractors,
-            table_bgr: r.table_bgr,
-            board_dark_bgr: r.board_dark_bgr,
-            board_light_bgr: r.board_light_bgr,
-            paper_margin_mm: r.paper_margin_mm,
-            jaw_bgr: r.jaw_bgr,
-        }
+        r.clone()
     }
 
     fn shading(&self) -> Shading {
