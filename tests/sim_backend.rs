@@ -285,3 +285,35 @@ fn the_arm_command_drives_the_built_in_simulator_without_a_port() {
     let refused = visarm(&["arm", "set", "--joints", "0,85,0,0,0"]);
     assert_eq!(refused.status.code(), Some(4));
 }
+
+#[test]
+fn a_paced_rig_moves_in_wall_time_while_its_camera_streams() {
+    let config = config();
+    let (bus, truth) = rig(&config, |o| o.time_scale = Some(0.2));
+    let renderer = std::sync::Arc::new(Renderer::new(&config));
+    let options = RenderOptions::from_config(&config.sim.as_ref().unwrap().render);
+    let mut camera = bus.transport().camera(renderer, options, 5);
+    let mover = std::thread::spawn(move || {
+        let mut bus = bus;
+        move_to(&mut bus, &config(), [30.0, 0.0, 0.0, 0.0, -10.0], 0.0);
+    });
+    // Watch the true base angle from this thread while the bus thread moves the arm.
+    let mut seen = Vec::new();
+    while !mover.is_finished() {
+        let base = truth.scene().arm.joints_deg[0];
+        if seen.last().is_none_or(|&b: &f64| (b - base).abs() > 0.5) {
+            seen.push(base);
+        }
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    mover.join().unwrap();
+    assert!(
+        seen.iter().any(|&b| b > 3.0 && b < 27.0),
+        "no intermediate angle seen: {seen:?}"
+    );
+    let frame =
+        visarm::camera::FrameSource::next_frame(&mut camera, std::time::Duration::from_secs(60))
+            .unwrap();
+    assert_eq!((frame.width_px, frame.height_px), (1280, 720));
+    assert!(frame.timestamp_ms > 0 && frame.timestamp_ms <= truth.scene().time_ms);
+}
