@@ -293,9 +293,10 @@ fn a_paced_rig_moves_in_wall_time_while_its_camera_streams() {
     let renderer = std::sync::Arc::new(Renderer::new(&config));
     let options = RenderOptions::from_config(&config.sim.as_ref().unwrap().render);
     let mut camera = bus.transport().camera(renderer, options, 5);
+    let thread_config = config.clone();
     let mover = std::thread::spawn(move || {
         let mut bus = bus;
-        move_to(&mut bus, &config(), [30.0, 0.0, 0.0, 0.0, -10.0], 0.0);
+        move_to(&mut bus, &thread_config, [30.0, 0.0, 0.0, 0.0, -10.0], 0.0);
     });
     // Watch the true base angle from this thread while the bus thread moves the arm.
     let mut seen = Vec::new();
