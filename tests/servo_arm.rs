@@ -14,13 +14,7 @@ fn json(o: &std::process::Output) -> serde_json::Value {
 fn get_json_contract_and_nothing_moves_on_connect() {
     let dev = Device::spawn(0.05, &[]);
     let o = dev.arm(&["get", "--json"]);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}\ndevice log:\n{}",
-        stderr(&o),
-        dev.log().join("\n")
-    );
+    dev.assert_success(&o);
     let v = json(&o);
     let servo = v["servo_deg"].as_array().unwrap();
     assert_eq!(servo.len(), 6);
@@ -42,13 +36,7 @@ fn set_json_contract_sends_through_the_gate_and_waits() {
         "closed",
         "--json",
     ]);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}\ndevice log:\n{}",
-        stderr(&o),
-        dev.log().join("\n")
-    );
+    dev.assert_success(&o);
     let v = json(&o);
     assert_eq!(v["completed"], serde_json::Value::Bool(true));
     let sent: Vec<String> = v["sent"]
@@ -83,13 +71,7 @@ fn set_json_contract_sends_through_the_gate_and_waits() {
 fn set_text_output_shows_the_stop_latency() {
     let dev = Device::spawn(0.05, &[]);
     let o = dev.arm(&["set", "--joints", "10,0,0,0"]);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}\ndevice log:\n{}",
-        stderr(&o),
-        dev.log().join("\n")
-    );
+    dev.assert_success(&o);
     let out = stdout(&o);
     assert!(out.contains("sent: SET 10 0 0 0 -10 0"), "{out}");
     assert!(out.contains("a stop takes effect within"), "{out}");
@@ -122,13 +104,7 @@ fn gate_refusal_exits_4_and_nothing_reaches_the_device() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     // A good command afterwards proves the device was listening all along.
     let o = dev.arm(&["get", "--json"]);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}\ndevice log:\n{}",
-        stderr(&o),
-        dev.log().join("\n")
-    );
+    dev.assert_success(&o);
     // Only the last command's GET reached the device.
     dev.assert_received(&["GET"]);
     let opens = dev

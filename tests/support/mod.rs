@@ -65,6 +65,18 @@ impl Device {
         }
     }
 
+    /// The command exited 0; otherwise fail with its stderr and the device's log.
+    #[allow(dead_code)]
+    pub fn assert_success(&self, o: &Output) {
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}\ndevice log:\n{}",
+            stderr(o),
+            self.log().join("\n")
+        );
+    }
+
     /// Everything the device logged so far.
     pub fn log(&self) -> Vec<String> {
         self.stderr.lock().unwrap().clone()
