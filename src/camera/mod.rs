@@ -1,9 +1,6 @@
-//! Camera frames and where they come from: the [`FrameSource`] trait (the simulator now; an
-//! OpenCV device and a recording replay later, behind the same trait).
-
-pub mod sim_source;
-
-pub use sim_source::{SimScene, SimSource};
+//! Camera frames and where they come from: the [`FrameSource`] trait (the simulator's
+//! lives in `sim::camera`; an OpenCV device and a recording replay behind the same trait).
+//! This module never imports the simulator.
 
 use std::fmt;
 use std::time::Duration;

@@ -11,11 +11,12 @@
 //! clock (the live console).
 
 use super::arm_model::{ArmModel, ArmPhysics, TrueArmState};
+use super::camera::{SimScene, SimSource};
 use super::firmware::{Faults, Scenario, SimLink};
 use super::grasp::MissReason;
 use super::render::{RenderOptions, Renderer};
 use super::world::{DropOutcome, GraspOutcome, World};
-use crate::camera::{Frame, SimScene, SimSource};
+use crate::camera::Frame;
 use crate::config::{Config, JointBiasDeg, Sim};
 use crate::kinematics::DhChain;
 use crate::servo::{Transport, TransportError};

@@ -7,6 +7,7 @@ pub mod arm_model;
 pub mod backend;
 pub mod bias;
 pub mod board;
+pub mod camera;
 pub mod firmware;
 pub mod grasp;
 pub mod paint;

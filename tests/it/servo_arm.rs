@@ -1,9 +1,7 @@
 //! `visarm arm` against the simulated device over a pty: JSON contracts, the gate (exit 4,
 //! nothing sent), each fault (exit 5 saying which), scripted scenarios.
 
-mod support;
-
-use support::*;
+use crate::support::*;
 
 fn json(o: &std::process::Output) -> serde_json::Value {
     serde_json::from_str(stdout(o).trim())

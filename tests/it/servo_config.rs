@@ -3,7 +3,7 @@
 use std::path::Path;
 use visarm::config::Config;
 
-const SHIPPED: &str = include_str!("../config/visarm.toml");
+const SHIPPED: &str = include_str!("../../config/visarm.toml");
 
 fn refused(from: &str, to: &str) -> String {
     assert!(SHIPPED.contains(from), "the shipped config has no {from:?}");

@@ -1,8 +1,6 @@
 //! The camera renderer against OpenCV: corners, projection, distortion, determinism, light.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use nalgebra::Point3;
 use opencv::core::{Mat, Point2d, Point3d, Vector};
 use opencv::prelude::*;

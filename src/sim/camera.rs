@@ -1,11 +1,11 @@
 //! A camera source that renders the simulated scene at the configured rate on its own thread
 //! and hands frames over a bounded(1) channel, newest wins.
 
-use super::{CameraError, Frame, FrameSource};
-use crate::sim::arm_model::TrueArmState;
-use crate::sim::render::{RenderOptions, Renderer};
-use crate::sim::rng::mix64;
-use crate::sim::world::World;
+use super::arm_model::TrueArmState;
+use super::render::{RenderOptions, Renderer};
+use super::rng::mix64;
+use super::world::World;
+use crate::camera::{CameraError, Frame, FrameSource};
 use crossbeam_channel::{Receiver, RecvTimeoutError, TrySendError, bounded};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};

@@ -1,10 +1,8 @@
 //! The simulated device over a real pseudo-terminal: the reference transcript byte for byte,
 //! the timing model, the receive buffer, and boot on open.
 
-mod support;
-
+use crate::support::*;
 use std::time::{Duration, Instant};
-use support::*;
 
 #[test]
 fn first_stdout_line_is_the_pty_path_and_boot_prints_ready() {

@@ -1,8 +1,6 @@
 //! Scene generation: cubes fully on the board, apart, coloured from the config, seeded.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use nalgebra::Point3;
 use visarm::sim::world::{CubePlace, World};
 

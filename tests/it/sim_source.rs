@@ -1,12 +1,11 @@
 //! The simulated camera source: frames at the configured rate, newest wins, stoppable.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use opencv::prelude::*;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
-use visarm::camera::{CameraError, FrameSource, SimScene, SimSource};
+use visarm::camera::{CameraError, FrameSource};
+use visarm::sim::camera::{SimScene, SimSource};
 use visarm::sim::render::{RenderOptions, Renderer};
 use visarm::sim::world::World;
 

@@ -1,10 +1,8 @@
 //! The driver (`ServoBus` over `SerialTransport`) against the simulated device on a pty:
 //! connect without moving, stop between segments of a long move, reset then resume, reconnect.
 
-mod support;
-
+use crate::support::*;
 use std::time::Instant;
-use support::*;
 use visarm::servo::{BusError, BusSettings, Gate, SerialTransport, ServoBus, Target};
 
 fn open_bus(dev: &Device) -> ServoBus<SerialTransport> {

@@ -1,10 +1,8 @@
 //! `visarm sim render`: writes frame.png (1280x720) and truth.json with the contract's keys; every
 //! cube's pixel lies on that cube's colour in the image.
 
-mod common;
-
+use crate::common::*;
 use assert_cmd::Command;
-use common::*;
 use opencv::prelude::*;
 
 fn visarm() -> Command {

@@ -1,8 +1,6 @@
 //! The arm's error model: bias against offset, shoulder sag, backlash, deadband, slew, noise.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use visarm::config::{Config, Sim};
 use visarm::joint::Joint;
 use visarm::kinematics::Arm;

@@ -1,9 +1,7 @@
 //! Grasp physics: tolerances across, along and in height, yaw mod 90, pushes, carrying,
 //! dropping into bins, the stalled gripper servo, and an end-to-end pick through the IK.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use visarm::config::{Config, Sim};
 use visarm::sim::arm_model::{ArmModel, ArmPhysics, servo_command_deg};
