@@ -6,22 +6,29 @@
 //! original firmware's protocol, and [`SimRig::camera`] is a frame source. The ground truth is
 //! behind [`SimRig::truth`], for tests, reports and the "sim truth" overlay only.
 //!
-//! Time: reads move the simulated clock. Without a time scale the clock jumps to the next thing
-//! that happens (a headless run goes as fast as the CPU allows); with one it follows the wall
-//! clock (the live console).
+//! Time: one [`SimClock`]. Without a time scale it jumps to the next thing that happens when the
+//! driver waits (a headless run goes as fast as the CPU allows); with one it follows the wall
+//! clock by itself and a thread keeps the physics, the world and the camera's scene up with it
+//! while the bus is idle (the live console).
 
 use super::arm_model::{ArmModel, ArmPhysics, TrueArmState};
 use super::camera::{SimScene, SimSource};
+use super::clock::SimClock;
+use super::firmware::link::LIVE_WAIT_WALL;
 use super::firmware::{Faults, Scenario, SimLink};
 use super::grasp::MissReason;
 use super::render::{RenderOptions, Renderer};
 use super::world::{DropOutcome, GraspOutcome, World};
-use crate::camera::Frame;
+use crate::camera::{CameraError, Frame};
 use crate::config::{Config, JointBiasDeg, Sim};
 use crate::kinematics::DhChain;
 use crate::servo::{Transport, TransportError};
+use std::collections::VecDeque;
 use std::fmt;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
+use std::thread::JoinHandle;
+use std::time::Duration;
 
 /// What to simulate beyond the config: the scene, the arm's bias, faults and pacing.
 #[derive(Debug, Clone, PartialEq)]
@@ -55,6 +62,8 @@ pub enum SimError {
     /// The config has no `[sim]` section.
     NoSimSection,
     Scene(String),
+    /// The live clock's thread could not be started.
+    Thread(std::io::ErrorKind),
 }
 
 impl fmt::Display for SimError {
@@ -65,6 +74,9 @@ impl fmt::Display for SimError {
                 "the simulator needs a [sim] section in the config (see config/visarm.toml)"
             ),
             SimError::Scene(m) => write!(f, "cannot build the simulated scene: {m}"),
+            SimError::Thread(kind) => {
+                write!(f, "cannot start the simulator's clock thread: {kind}")
+            }
         }
     }
 }
@@ -93,12 +105,35 @@ pub enum RigEvent {
     },
 }
 
+/// How many world events the truth keeps; older ones are dropped, readers keep a cursor.
+const EVENTS_KEPT: usize = 4096;
+
+/// The world's events, numbered from 0, the last [`EVENTS_KEPT`] of them.
+#[derive(Debug, Default)]
+struct EventLog {
+    /// The number of the oldest event kept.
+    first: u64,
+    kept: VecDeque<RigEvent>,
+}
+
+impl EventLog {
+    fn extend(&mut self, events: impl IntoIterator<Item = RigEvent>) {
+        for e in events {
+            if self.kept.len() >= EVENTS_KEPT {
+                self.kept.pop_front();
+                self.first += 1;
+            }
+            self.kept.push_back(e);
+        }
+    }
+}
+
 /// Ground truth of the simulated world: the scene the camera renders and what happened in it.
 /// Never for the decision path (vision, planning, the sort engine).
 #[derive(Debug, Clone)]
 pub struct Truth {
     scene: Arc<Mutex<SimScene>>,
-    events: Arc<Mutex<Vec<RigEvent>>>,
+    events: Arc<Mutex<EventLog>>,
 }
 
 impl Truth {
@@ -107,9 +142,18 @@ impl Truth {
         lock(&self.scene).clone()
     }
 
-    /// Everything that happened so far.
-    pub fn events(&self) -> Vec<RigEvent> {
-        lock(&self.events).clone()
+    /// The events numbered `cursor` and later that are still kept, and the cursor to pass next
+    /// time. Start with 0.
+    pub fn events_since(&self, cursor: u64) -> (Vec<RigEvent>, u64) {
+        let log = lock(&self.events);
+        let skip = cursor.saturating_sub(log.first);
+        let new: Vec<RigEvent> = log
+            .kept
+            .iter()
+            .skip(usize::try_from(skip).unwrap_or(usize::MAX))
+            .cloned()
+            .collect();
+        (new, log.first + log.kept.len() as u64)
     }
 
     /// Changes the world (tests place cubes where they want them).
@@ -129,12 +173,25 @@ enum Jaws {
     Closed,
 }
 
-/// The simulated rig behind the serial protocol.
+/// How often a live rig's clock thread brings the physics up to the wall clock, wall time.
+const LIVE_TICK_WALL: Duration = Duration::from_millis(10);
+
+/// The simulated rig behind the serial protocol. On a live clock a thread of its own keeps the
+/// physics and the world up with the wall clock while nobody talks to the firmware.
 pub struct SimRig {
+    core: Arc<Mutex<RigCore>>,
+    clock: SimClock,
+    truth: Truth,
+    ticker: Option<Ticker>,
+}
+
+/// The firmware, the physics and the world, advanced together to the clock's now.
+struct RigCore {
     link: SimLink,
     physics: ArmPhysics,
     chain: DhChain,
-    truth: Truth,
+    scene: Arc<Mutex<SimScene>>,
+    events: Arc<Mutex<EventLog>>,
     physics_ms: u64,
     tick_ms: u64,
     jaws: Jaws,
@@ -157,27 +214,39 @@ impl SimRig {
         if let Some(scale) = options.time_scale {
             link = link.paced(scale);
         }
+        let clock = link.clock().clone();
         let boot = link.channel_angles().map(f64::from);
         let mut physics = ArmPhysics::new(model, boot, options.seed);
         let arm = physics.settle(boot, false);
+        let jaws = jaws_for(&world, &arm);
         let truth = Truth {
             scene: Arc::new(Mutex::new(SimScene {
                 world,
                 arm,
                 time_ms: 0,
             })),
-            events: Arc::new(Mutex::new(Vec::new())),
+            events: Arc::new(Mutex::new(EventLog::default())),
         };
-        let jaws = jaws_for(&truth.scene().world, &arm);
-        Ok(SimRig {
+        let core = Arc::new(Mutex::new(RigCore {
             link,
             physics,
             chain,
-            truth,
+            scene: truth.scene.clone(),
+            events: truth.events.clone(),
             physics_ms: 0,
             tick_ms: sim.physics_tick_ms,
             jaws,
             stalled: false,
+        }));
+        let ticker = match clock.time_scale() {
+            Some(_) => Some(Ticker::spawn(core.clone())?),
+            None => None,
+        };
+        Ok(SimRig {
+            core,
+            clock,
+            truth,
+            ticker,
         })
     }
 
@@ -186,14 +255,34 @@ impl SimRig {
         self.truth.clone()
     }
 
-    /// Simulated time so far, ms.
+    /// The simulator's clock: the console changes its time scale through it.
+    pub fn clock(&self) -> SimClock {
+        self.clock.clone()
+    }
+
+    /// Whether a thread keeps the world up with the wall clock.
+    pub fn is_live(&self) -> bool {
+        self.ticker.is_some()
+    }
+
+    /// Simulated time the physics has reached, ms.
     pub fn modelled_ms(&self) -> u64 {
-        self.physics_ms
+        lock(&self.core).physics_ms
+    }
+
+    /// The host's lines as the firmware received them, the last few thousand.
+    pub fn written_lines(&self) -> Vec<String> {
+        lock(&self.core).link.written_lines().to_vec()
     }
 
     /// A live camera: renders the scene as the arm truly is at `fps` frames per wall second.
-    pub fn camera(&self, renderer: Arc<Renderer>, options: RenderOptions, fps: u32) -> SimSource {
-        let seed = self.physics_ms ^ 0x5eed;
+    pub fn camera(
+        &self,
+        renderer: Arc<Renderer>,
+        options: RenderOptions,
+        fps: u32,
+    ) -> Result<SimSource, CameraError> {
+        let seed = self.modelled_ms() ^ 0x5eed;
         SimSource::spawn(renderer, self.truth.scene.clone(), options, fps, seed)
     }
 
@@ -205,19 +294,69 @@ impl SimRig {
         frame
     }
 
-    /// Lets simulated time pass with nobody reading (the arm settles, the world moves on).
+    /// Lets simulated time pass with nobody reading (the arm settles, the world moves on); on a
+    /// live clock this takes the scaled wall time.
     pub fn idle_until(&mut self, ms: u64) {
-        while self.link.now_ms() < ms {
-            let to = (self.link.now_ms() + self.tick_ms).min(ms);
-            self.link.advance_to(to);
-            self.step_physics();
+        self.catch_up();
+        while self.clock.now_ms() < ms {
+            self.clock.wait_until(ms, LIVE_WAIT_WALL);
+            self.catch_up();
         }
+    }
+
+    /// Brings the firmware and the physics to the clock's now; when the firmware next acts.
+    fn catch_up(&self) -> Option<u64> {
+        lock(&self.core).catch_up()
+    }
+}
+
+impl Drop for SimRig {
+    fn drop(&mut self) {
+        if let Some(t) = self.ticker.take() {
+            t.stop();
+        }
+    }
+}
+
+/// The live rig's clock thread.
+struct Ticker {
+    stop: Arc<AtomicBool>,
+    thread: JoinHandle<()>,
+}
+
+impl Ticker {
+    fn spawn(core: Arc<Mutex<RigCore>>) -> Result<Ticker, SimError> {
+        let stop = Arc::new(AtomicBool::new(false));
+        let flag = stop.clone();
+        let thread = std::thread::Builder::new()
+            .name("sim-clock".into())
+            .spawn(move || {
+                while !flag.load(Ordering::Relaxed) {
+                    lock(&core).catch_up();
+                    std::thread::sleep(LIVE_TICK_WALL);
+                }
+            })
+            .map_err(|e| SimError::Thread(e.kind()))?;
+        Ok(Ticker { stop, thread })
+    }
+
+    fn stop(self) {
+        self.stop.store(true, Ordering::Relaxed);
+        let _ = self.thread.join();
+    }
+}
+
+impl RigCore {
+    fn catch_up(&mut self) -> Option<u64> {
+        let next = self.link.poll();
+        self.step_physics();
+        next
     }
 
     /// Runs the physics up to the link's clock, a tick at a time, following the firmware's
     /// PWM angles.
     fn step_physics(&mut self) {
-        let now = self.link.now_ms();
+        let now = self.link.clock().now_ms();
         while self.physics_ms < now {
             let t = (self.physics_ms + self.tick_ms).min(now);
             let servo = self.link.firmware().channel_angles_at(t).map(f64::from);
@@ -228,7 +367,7 @@ impl SimRig {
     }
 
     fn advance_arm(&mut self, servo: [f64; 6], dt_ms: f64, t: u64) {
-        let mut scene = lock(&self.truth.scene);
+        let mut scene = lock(&self.scene);
         let holding = scene.world.held().is_some();
         let arm = self.physics.step(servo, dt_ms, holding);
         let tool = arm.tool_pose(&self.chain);
@@ -236,22 +375,23 @@ impl SimRig {
         match (self.jaws, jaws_for(&scene.world, &arm)) {
             (Jaws::Open, Jaws::Closed) => {
                 self.jaws = Jaws::Closed;
+                let grasped = |world: &World, cube: usize| RigEvent::Grasped {
+                    at_ms: t,
+                    cube,
+                    color: world
+                        .cubes
+                        .get(cube)
+                        .map(|c| c.color.clone())
+                        .unwrap_or_default(),
+                };
                 events.push(match scene.world.close_gripper(&tool) {
-                    GraspOutcome::Grasped { cube, .. } => RigEvent::Grasped {
-                        at_ms: t,
-                        cube,
-                        color: scene.world.cubes[cube].color.clone(),
-                    },
+                    GraspOutcome::Grasped { cube, .. } => grasped(&scene.world, cube),
                     GraspOutcome::Missed { cube, reason, .. } => RigEvent::Missed {
                         at_ms: t,
                         cube,
                         reason,
                     },
-                    GraspOutcome::AlreadyHolding { cube } => RigEvent::Grasped {
-                        at_ms: t,
-                        cube,
-                        color: scene.world.cubes[cube].color.clone(),
-                    },
+                    GraspOutcome::AlreadyHolding { cube } => grasped(&scene.world, cube),
                 });
             }
             (Jaws::Closed, Jaws::Open) => {
@@ -270,7 +410,7 @@ impl SimRig {
         scene.arm = arm;
         scene.time_ms = t;
         drop(scene);
-        lock(&self.truth.events).extend(events);
+        lock(&self.events).extend(events);
     }
 }
 
@@ -286,27 +426,41 @@ fn jaws_for(world: &World, arm: &TrueArmState) -> Jaws {
 
 impl Transport for SimRig {
     fn write(&mut self, bytes: &[u8]) -> Result<(), TransportError> {
-        self.link.write(bytes)
+        let mut core = lock(&self.core);
+        core.catch_up();
+        core.link.write(bytes)
     }
 
+    /// Waits on the simulator's clock without holding the world, so a live rig's clock thread
+    /// and camera go on meanwhile.
     fn read(&mut self, deadline_ms: u64) -> Result<Vec<u8>, TransportError> {
         loop {
-            let step_to = (self.link.now_ms() + self.tick_ms).min(deadline_ms);
-            let bytes = self.link.read(step_to)?;
-            self.step_physics();
-            if !bytes.is_empty() || self.link.now_ms() >= deadline_ms {
+            let (bytes, next) = {
+                let mut core = lock(&self.core);
+                let next = core.catch_up();
+                (core.link.take_unread(), next)
+            };
+            let now = self.clock.now_ms();
+            if !bytes.is_empty() || now >= deadline_ms {
                 return Ok(bytes);
             }
+            let to = next
+                .filter(|&t| t > now && t <= deadline_ms)
+                .unwrap_or(deadline_ms);
+            self.clock.wait_until(to, LIVE_WAIT_WALL);
         }
     }
 
     fn now_ms(&mut self) -> u64 {
-        self.link.now_ms()
+        self.clock.now_ms()
     }
 
     fn reopen(&mut self) -> Result<(), TransportError> {
-        self.link.reopen()?;
-        self.step_physics();
+        let pause_ms = lock(&self.core).link.reopen_pause_ms();
+        self.idle_until(self.clock.now_ms() + pause_ms);
+        let mut core = lock(&self.core);
+        core.link.port_opened_now();
+        core.step_physics();
         Ok(())
     }
 

@@ -40,7 +40,7 @@ impl SimSource {
         options: RenderOptions,
         fps: u32,
         seed: u64,
-    ) -> SimSource {
+    ) -> Result<SimSource, CameraError> {
         let (tx, rx) = bounded::<Frame>(1);
         let drain = rx.clone();
         let stop = Arc::new(AtomicBool::new(false));
@@ -87,13 +87,13 @@ impl SimSource {
                     }
                 }
             })
-            .expect("spawning the simulated camera thread");
-        SimSource {
+            .map_err(|e| CameraError::Device(format!("cannot start the camera thread: {e}")))?;
+        Ok(SimSource {
             frames: rx,
             stop,
             rendered,
             worker: Some(worker),
-        }
+        })
     }
 
     /// The channel frames arrive on (for `crossbeam_channel::select!`).

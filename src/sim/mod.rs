@@ -8,6 +8,7 @@ pub mod backend;
 pub mod bias;
 pub mod board;
 pub mod camera;
+pub mod clock;
 pub mod firmware;
 pub mod grasp;
 pub mod paint;

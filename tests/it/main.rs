@@ -15,6 +15,7 @@ mod servo_driver_pty;
 mod servo_pty;
 mod sim_arm;
 mod sim_backend;
+mod sim_clock;
 mod sim_config;
 mod sim_grasp;
 mod sim_mount;

@@ -164,7 +164,7 @@ fn pick_carry_and_drop_into_the_right_bin() {
     move_to(&mut bus, &config, above_q, config.gripper.open_deg);
     move_to(&mut bus, &config, pick_q, config.gripper.open_deg);
     move_to(&mut bus, &config, pick_q, config.gripper.hold_deg);
-    let events = truth.events();
+    let events = truth.events_since(0).0;
     assert!(
         matches!(events.last(), Some(RigEvent::GripperStalled { .. })),
         "closing on a cube stalls the gripper: {events:?}"
@@ -197,7 +197,7 @@ fn pick_carry_and_drop_into_the_right_bin() {
     move_to(&mut bus, &config, bin_q, config.gripper.open_deg);
     let done = truth.scene();
     assert!(
-        truth.events().iter().any(|e| matches!(
+        truth.events_since(0).0.iter().any(|e| matches!(
             e,
             RigEvent::Released {
                 outcome: DropOutcome::InBin { correct: true, .. },
@@ -205,7 +205,7 @@ fn pick_carry_and_drop_into_the_right_bin() {
             }
         )),
         "{:?}",
-        truth.events()
+        truth.events_since(0).0
     );
     assert_eq!(done.world.score().correct, 1);
     assert_eq!(done.world.held(), None);
@@ -228,11 +228,12 @@ fn closing_beside_a_cube_misses_and_nothing_is_carried() {
     move_to(&mut bus, &config, pick_q, config.gripper.closed_deg);
     assert!(
         truth
-            .events()
+            .events_since(0)
+            .0
             .iter()
             .any(|e| matches!(e, RigEvent::Missed { .. })),
         "{:?}",
-        truth.events()
+        truth.events_since(0).0
     );
     assert_eq!(truth.scene().world.held(), None);
 }
@@ -292,7 +293,7 @@ fn a_paced_rig_moves_in_wall_time_while_its_camera_streams() {
     let (bus, truth) = rig(&config, |o| o.time_scale = Some(0.2));
     let renderer = std::sync::Arc::new(Renderer::new(&config));
     let options = RenderOptions::from_config(&config.sim.as_ref().unwrap().render);
-    let mut camera = bus.transport().camera(renderer, options, 5);
+    let mut camera = bus.transport().camera(renderer, options, 5).unwrap();
     let thread_config = config.clone();
     let mover = std::thread::spawn(move || {
         let mut bus = bus;

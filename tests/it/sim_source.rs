@@ -27,7 +27,8 @@ fn streams_numbered_frames_of_the_current_scene_and_stops() {
         RenderOptions::from_config(&sim.render),
         200,
         5,
-    );
+    )
+    .unwrap();
     let first = source.next_frame(Duration::from_secs(30)).unwrap();
     assert_eq!((first.width_px, first.height_px), (1280, 720));
     assert_eq!(first.timestamp_ms, 1234);

@@ -1,26 +1,28 @@
-//! [`SimLink`]: a [`Transport`] over the firmware model on a simulated clock. By default
-//! reading jumps the clock straight to the firmware's next event, so a long move costs no real
-//! time (unit tests). [`SimLink::paced`] instead lets the simulated clock follow the wall clock
-//! scaled by a time scale, in small ticks, so that a [`FirmwareProbe`] held by another thread
-//! (the physics simulator) sees the channels move as they would on the rig.
+//! [`SimLink`]: a [`Transport`] over the firmware model on the simulator's [`SimClock`]. On a
+//! jumping clock (the default) reading moves time straight to the firmware's next event, so a
+//! long move costs no real time (unit tests, headless runs). On a live clock
+//! ([`SimLink::paced`]) time follows the wall clock by itself and a read waits in wall time, so
+//! a [`FirmwareProbe`] held by another thread (the physics) sees the channels move as on the rig.
 
 use super::faults::{Faults, Scenario};
 use super::model::{DeviceEvent, Firmware, FirmwareParams};
 use crate::servo::codec::ServoDeg;
 use crate::servo::transport::{Transport, TransportError};
-use std::sync::atomic::{AtomicU64, Ordering};
+use crate::sim::clock::SimClock;
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::time::Duration;
 
-/// Longest simulated-clock tick of a paced link, in wall ms.
-const PACED_TICK_WALL_MS: f64 = 5.0;
+/// Longest wall-clock sleep of a live read before it looks again.
+pub(crate) const LIVE_WAIT_WALL: Duration = Duration::from_millis(5);
+
+/// How many written lines the link remembers for tests and transcripts; older ones are dropped
+/// in halves so that a long session does not grow without bound.
+const WRITTEN_LINES_KEPT: usize = 4096;
 
 #[derive(Debug)]
 pub struct SimLink {
     firmware: Arc<Mutex<Firmware>>,
-    now_ms: Arc<AtomicU64>,
-    /// Wall seconds per simulated second; None: jump.
-    pace: Option<f64>,
+    clock: SimClock,
     reopen_pause_ms: u64,
     written: Vec<String>,
     unread: Vec<u8>,
@@ -30,13 +32,13 @@ pub struct SimLink {
 #[derive(Debug, Clone)]
 pub struct FirmwareProbe {
     firmware: Arc<Mutex<Firmware>>,
-    now_ms: Arc<AtomicU64>,
+    clock: SimClock,
 }
 
 impl FirmwareProbe {
     /// The link's simulated clock, ms.
     pub fn now_ms(&self) -> u64 {
-        self.now_ms.load(Ordering::SeqCst)
+        self.clock.now_ms()
     }
 
     /// The channels' PWM angles at the link's current time, deg.
@@ -66,8 +68,7 @@ impl SimLink {
     ) -> Self {
         SimLink {
             firmware: Arc::new(Mutex::new(Firmware::new(params, faults, scenario, 0))),
-            now_ms: Arc::new(AtomicU64::new(0)),
-            pace: None,
+            clock: SimClock::jumping(),
             reopen_pause_ms,
             written: Vec::new(),
             unread: Vec::new(),
@@ -83,11 +84,16 @@ impl SimLink {
         )
     }
 
-    /// Lets reads take real time: `time_scale` wall seconds per simulated second (1 = real time,
-    /// 0.1 = ten times faster; 0 or less jumps, as by default).
-    pub fn paced(mut self, time_scale: f64) -> Self {
-        self.pace = (time_scale.is_finite() && time_scale > 0.0).then_some(time_scale);
+    /// Lets time follow the wall clock: `time_scale` wall seconds per simulated second (1 = real
+    /// time, 0.1 = ten times faster; 0 or less jumps, as by default).
+    pub fn paced(self, time_scale: f64) -> Self {
+        self.clock.set_time_scale(Some(time_scale));
         self
+    }
+
+    /// The clock this link and its firmware run on (shared with the rest of the simulator).
+    pub fn clock(&self) -> &SimClock {
+        &self.clock
     }
 
     /// The firmware model, locked.
@@ -99,16 +105,46 @@ impl SimLink {
     pub fn probe(&self) -> FirmwareProbe {
         FirmwareProbe {
             firmware: self.firmware.clone(),
-            now_ms: self.now_ms.clone(),
+            clock: self.clock.clone(),
         }
     }
 
-    /// Lets simulated time pass (a simulator tick); output waits for the next read.
+    /// Lets simulated time pass to `now_ms` (at once, or in wall time when live); output waits
+    /// for the next read.
     pub fn advance_to(&mut self, now_ms: u64) {
-        let now = self.clock().max(now_ms);
-        self.set_clock(now);
-        let out = lock(&self.firmware).poll(now);
-        self.unread.extend(out);
+        while self.clock.now_ms() < now_ms {
+            self.clock.wait_until(now_ms, LIVE_WAIT_WALL);
+        }
+        self.poll();
+    }
+
+    /// Runs the firmware up to the clock's now, keeping what it printed for the next read;
+    /// returns when it next does something by itself.
+    pub(crate) fn poll(&mut self) -> Option<u64> {
+        let now = self.clock.now_ms();
+        let mut fw = lock(&self.firmware);
+        self.unread.extend(fw.poll(now));
+        fw.next_event_ms()
+    }
+
+    /// What the firmware printed and nobody read yet.
+    pub(crate) fn take_unread(&mut self) -> Vec<u8> {
+        std::mem::take(&mut self.unread)
+    }
+
+    /// How long the port stays closed on a reopen, ms.
+    pub(crate) fn reopen_pause_ms(&self) -> u64 {
+        self.reopen_pause_ms
+    }
+
+    /// The port opens again now (after [`SimLink::reopen_pause_ms`] closed): what the board
+    /// printed meanwhile is lost, and opening resets it.
+    pub(crate) fn port_opened_now(&mut self) {
+        self.unread.clear();
+        let now = self.clock.now_ms();
+        let mut fw = lock(&self.firmware);
+        let _ = fw.poll(now); // printed while the port was closed: nobody listened
+        fw.port_opened(now);
     }
 
     /// The channels' PWM angles now, deg.
@@ -116,7 +152,7 @@ impl SimLink {
         self.probe().channel_angles()
     }
 
-    /// Every line the host wrote, in order (for tests).
+    /// The lines the host wrote, in order, the last few thousand (for tests and transcripts).
     pub fn written_lines(&self) -> &[String] {
         &self.written
     }
@@ -126,87 +162,55 @@ impl SimLink {
         lock(&self.firmware).take_events()
     }
 
-    fn clock(&self) -> u64 {
-        self.now_ms.load(Ordering::SeqCst)
-    }
-
-    fn set_clock(&self, now_ms: u64) {
-        self.now_ms.fetch_max(now_ms, Ordering::SeqCst);
-    }
-
-    /// Moves the clock to `to_ms`: at once, or in wall-clock ticks when paced.
-    fn run_clock_to(&mut self, to_ms: u64) {
-        match self.pace {
-            None => self.set_clock(to_ms),
-            Some(scale) => {
-                let tick_ms = ((PACED_TICK_WALL_MS / scale) as u64).max(1);
-                while self.clock() < to_ms {
-                    let next = (self.clock() + tick_ms).min(to_ms);
-                    let wall = (next - self.clock()) as f64 * scale;
-                    std::thread::sleep(Duration::from_secs_f64(wall / 1000.0));
-                    self.set_clock(next);
-                }
-            }
+    fn remember_written(&mut self, line: &[u8]) {
+        if self.written.len() >= WRITTEN_LINES_KEPT {
+            self.written.drain(..WRITTEN_LINES_KEPT / 2);
         }
+        self.written
+            .push(String::from_utf8_lossy(line).into_owned());
     }
 }
 
 impl Transport for SimLink {
     fn write(&mut self, bytes: &[u8]) -> Result<(), TransportError> {
-        let mut line = Vec::new();
-        for &b in bytes {
-            if b == b'\n' || b == b'\r' {
-                if !line.is_empty() {
-                    self.written
-                        .push(String::from_utf8_lossy(&line).into_owned());
-                }
-                line.clear();
-            } else {
-                line.push(b);
+        for line in bytes.split(|&b| b == b'\n' || b == b'\r') {
+            if !line.is_empty() {
+                self.remember_written(line);
             }
         }
-        let now = self.clock();
+        let now = self.clock.now_ms();
         lock(&self.firmware).receive(now, bytes);
         Ok(())
     }
 
     fn read(&mut self, deadline_ms: u64) -> Result<Vec<u8>, TransportError> {
         loop {
-            let now = self.clock();
-            let (out, next) = {
-                let mut fw = lock(&self.firmware);
-                (fw.poll(now), fw.next_event_ms())
-            };
-            self.unread.extend(out);
+            let next = self.poll();
             if !self.unread.is_empty() {
-                return Ok(std::mem::take(&mut self.unread));
+                return Ok(self.take_unread());
             }
+            let now = self.clock.now_ms();
             if now >= deadline_ms {
                 return Ok(Vec::new());
             }
+            // Wait for the firmware's next event or the deadline, whichever comes first.
             let to = next
-                .filter(|&t| t <= deadline_ms)
-                .unwrap_or(deadline_ms)
-                .max(now);
-            self.run_clock_to(to);
-            if next.is_none_or(|t| t > deadline_ms) && self.clock() >= deadline_ms {
-                let out = lock(&self.firmware).poll(self.clock());
-                return Ok(out);
-            }
+                .filter(|&t| t > now && t <= deadline_ms)
+                .unwrap_or(deadline_ms);
+            self.clock.wait_until(to, LIVE_WAIT_WALL);
         }
     }
 
     fn now_ms(&mut self) -> u64 {
-        self.clock()
+        self.clock.now_ms()
     }
 
     fn reopen(&mut self) -> Result<(), TransportError> {
-        self.unread.clear();
-        let to = self.clock() + self.reopen_pause_ms;
-        self.run_clock_to(to);
-        let mut fw = lock(&self.firmware);
-        let _ = fw.poll(to); // printed while the port was closed: nobody listened
-        fw.port_opened(to);
+        let to = self.clock.now_ms() + self.reopen_pause_ms;
+        while self.clock.now_ms() < to {
+            self.clock.wait_until(to, LIVE_WAIT_WALL);
+        }
+        self.port_opened_now();
         Ok(())
     }
 

@@ -4,7 +4,7 @@
 //! clock. The pty device (`visarm sim device --pty`) runs the same model on the wall clock.
 
 mod faults;
-mod link;
+pub(crate) mod link;
 mod model;
 mod pty;
 mod scan;
