@@ -5,7 +5,9 @@ use super::write_out;
 use crate::config::{Backend, Config};
 use crate::exit::{CommandError, ExitCode};
 use crate::joint::parse_joint_list;
-use crate::servo::{BusError, BusSettings, Gate, SerialTransport, ServoBus, Target, Transport};
+use crate::servo::{
+    BusError, BusSettings, Gate, Progress, SerialTransport, ServoBus, Target, Transport,
+};
 use crate::sim::backend::{SimOptions, SimRig};
 use std::io::Write;
 
@@ -106,7 +108,12 @@ fn command<T: Transport>(
 }
 
 fn fault(e: BusError) -> CommandError {
-    CommandError::new(ExitCode::Fault, e.to_string())
+    let pose = if e.pose_known() {
+        ""
+    } else {
+        " (the arm's pose is now unknown)"
+    };
+    CommandError::new(ExitCode::Fault, format!("{e}{pose}"))
 }
 
 fn get<T: Transport>(
@@ -178,27 +185,47 @@ fn set<T: Transport>(
     gate.check_target(&target).map_err(refused)?;
     let mut bus = open()?;
     let plan = gate.plan(&target, bus.pose().as_ref()).map_err(refused)?;
-    let report = bus.move_to(&plan).map_err(fault)?;
-    let text = if args.json {
-        format!(
+    let mut run = bus.start_move(&plan).map_err(fault)?;
+    let failure = loop {
+        match bus.step(&mut run) {
+            Ok(Progress::Segment { .. }) => {}
+            Ok(Progress::Done | Progress::Stopped) => break None,
+            Err(e) => break Some(e),
+        }
+    };
+    let report = run.report();
+    let text = match (&failure, args.json) {
+        (None, true) => format!(
             "{}\n",
             serde_json::json!({ "sent": report.sent, "completed": report.completed })
-        )
-    } else {
-        let mut s: String = report.sent.iter().map(|l| format!("sent: {l}\n")).collect();
-        s.push_str(&format!(
-            "completed: {} ({} segment(s), {} ms of modelled motion; a stop takes effect within {} ms)\n",
-            report.completed,
-            plan.segments().len(),
-            plan.total_ms(),
-            plan.worst_stop_latency_ms()
-        ));
-        s
+        ),
+        // A script must learn what was already sent, and whether the pose is still known.
+        (Some(e), true) => format!(
+            "{}\n",
+            serde_json::json!({
+                "completed": false,
+                "sent": report.sent,
+                "error": { "kind": e.kind(), "message": e.to_string() },
+                "pose_known": e.pose_known(),
+            })
+        ),
+        (_, false) => {
+            let mut s: String = report.sent.iter().map(|l| format!("sent: {l}\n")).collect();
+            s.push_str(&format!(
+                "completed: {} ({} segment(s), {} ms of modelled motion; a stop takes effect within {} ms)\n",
+                report.completed,
+                plan.segments().len(),
+                plan.total_ms(),
+                plan.worst_stop_latency_ms()
+            ));
+            s
+        }
     };
     write_out(out, &text)?;
-    Ok(if report.completed {
-        ExitCode::Ok
-    } else {
-        ExitCode::Fault
-    })
+    match failure {
+        Some(e) if !args.json => Err(fault(e)),
+        Some(_) => Ok(ExitCode::Fault),
+        None if report.completed => Ok(ExitCode::Ok),
+        None => Ok(ExitCode::Fault),
+    }
 }

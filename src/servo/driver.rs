@@ -9,13 +9,13 @@
 //!   until [`ServoBus::resume`] reads it back.
 //! - [`StopHandle::request_stop`] (from any thread) takes effect between segments.
 
+pub use super::bus_error::{BusError, DeviceFault, HaltReason, ResetEvidence};
 use super::codec::{CHANNELS, LineFramer, ServoDeg, encode_get, encode_set, parse_line};
 use super::gate::Plan;
-use super::protocol::{Exchange, Failure, Step};
+use super::protocol::{Exchange, Step};
 use super::timing::TimingModel;
-use super::transport::{Transport, TransportError};
+use super::transport::Transport;
 use crate::config::{Config, FIRMWARE_LIMIT_DEG};
-use std::fmt;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -54,83 +54,12 @@ impl BusSettings {
     }
 }
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub enum BusState {
     /// Synced: the pose is what the firmware last reported.
     Ready { pose: ServoDeg },
-    /// Nothing is sent until [`ServoBus::resume`] (or a reconnect).
-    Halted { reason: String },
-}
-
-#[derive(Debug, Clone, PartialEq)]
-pub enum BusError {
-    TimedOut(String),
-    /// The controller reset: the pose is unknown.
-    Reset(String),
-    /// The firmware refused a request or answered something wrong.
-    Device(String),
-    /// A halted bus refuses to send.
-    Halted(String),
-    /// The plan was made for another pose than the current one.
-    StalePlan {
-        plan_from: ServoDeg,
-        pose: ServoDeg,
-    },
-    /// A request longer than the firmware's receive buffer.
-    TooLong {
-        bytes: usize,
-        buffer_bytes: usize,
-    },
-    Io(String),
-}
-
-impl BusError {
-    fn from_failure(f: Failure) -> BusError {
-        match f {
-            Failure::TimedOut { .. } => BusError::TimedOut(f.to_string()),
-            Failure::ResetSuspected(_) => BusError::Reset(f.to_string()),
-            _ => BusError::Device(f.to_string()),
-        }
-    }
-}
-
-impl fmt::Display for BusError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            BusError::TimedOut(m) => write!(
-                f,
-                "{m}: check that the arm is powered and the port is right"
-            ),
-            BusError::Reset(m) => write!(
-                f,
-                "{m}; the pose is unknown and nothing more is sent until the bus is resumed"
-            ),
-            BusError::Device(m) => write!(f, "{m}"),
-            BusError::Halted(r) => write!(f, "the servo bus is halted ({r}): resume it first"),
-            BusError::StalePlan { plan_from, pose } => {
-                write!(
-                    f,
-                    "the plan starts from {plan_from:?} but the arm is at {pose:?}: plan again"
-                )
-            }
-            BusError::TooLong {
-                bytes,
-                buffer_bytes,
-            } => write!(
-                f,
-                "a {bytes}-byte request does not fit the firmware's {buffer_bytes}-byte receive buffer"
-            ),
-            BusError::Io(m) => write!(f, "{m}"),
-        }
-    }
-}
-
-impl std::error::Error for BusError {}
-
-impl From<TransportError> for BusError {
-    fn from(e: TransportError) -> Self {
-        BusError::Io(e.to_string())
-    }
+    /// Nothing is sent until [`ServoBus::resume`] (or a reconnect); the pose is unknown.
+    Halted { reason: HaltReason },
 }
 
 /// Requests a stop from any thread; it takes effect before the next segment.
@@ -146,7 +75,8 @@ impl StopHandle {
         self.0.load(Ordering::SeqCst)
     }
 
-    fn take(&self) -> bool {
+    /// Consumes a pending request.
+    pub(crate) fn take(&self) -> bool {
         self.0.swap(false, Ordering::SeqCst)
     }
 }
@@ -185,7 +115,7 @@ impl<T: Transport> ServoBus<T> {
             framer: LineFramer::new(settings.rx_buffer_bytes.max(256)),
             settings,
             state: BusState::Halted {
-                reason: "not connected yet".to_string(),
+                reason: HaltReason::NotConnected,
             },
             last_angles: None,
             stop: StopHandle::default(),
@@ -203,6 +133,10 @@ impl<T: Transport> ServoBus<T> {
     /// Waits for the boot banner (or falls back to `GET` when none comes), then syncs the pose
     /// with `GET`. Sends nothing else: nothing moves.
     pub fn connect(&mut self) -> Result<ServoDeg, BusError> {
+        // Bytes from before this open (a READY left in the port's buffer) are not the banner.
+        self.transport
+            .discard_input()
+            .map_err(|e| self.halt_with(e.into()))?;
         self.framer.clear();
         let deadline = self.transport.now_ms() + self.settings.boot_wait_ms();
         self.banner_seen = false;
@@ -222,7 +156,7 @@ impl<T: Transport> ServoBus<T> {
     /// Closes and reopens the port (resetting the Uno), then connects again.
     pub fn reconnect(&mut self) -> Result<ServoDeg, BusError> {
         self.state = BusState::Halted {
-            reason: "reconnecting".to_string(),
+            reason: HaltReason::Reconnecting,
         };
         self.transport
             .reopen()
@@ -238,10 +172,7 @@ impl<T: Transport> ServoBus<T> {
         loop {
             let now = self.transport.now_ms();
             if now >= give_up {
-                return Err(self.halt_with(BusError::Device(
-                    "the device keeps sending: cannot resume (reconnect, or check the cable)"
-                        .to_string(),
-                )));
+                return Err(self.halt_with(BusError::Device(DeviceFault::KeepsSending)));
             }
             let deadline = (now + quiet_ms).min(give_up);
             if self
@@ -310,9 +241,17 @@ impl<T: Transport> ServoBus<T> {
         Ok(angles)
     }
 
-    /// Runs a gate plan from the current pose, one segment at a time, stopping between segments
-    /// if a stop was requested (the request is consumed).
+    /// Runs a gate plan from the current pose to the end, one segment at a time, stopping
+    /// between segments if a stop was requested (the request is consumed).
     pub fn move_to(&mut self, plan: &Plan) -> Result<MoveReport, BusError> {
+        let mut run = self.start_move(plan)?;
+        while let Progress::Segment { .. } = self.step(&mut run)? {}
+        Ok(run.report)
+    }
+
+    /// Checks that `plan` starts from the current pose and returns a run to [`ServoBus::step`]
+    /// through. Sends nothing.
+    pub fn start_move(&mut self, plan: &Plan) -> Result<MoveRun, BusError> {
         let pose = self.ensure_ready()?;
         if plan.from() != pose {
             return Err(BusError::StalePlan {
@@ -320,72 +259,124 @@ impl<T: Transport> ServoBus<T> {
                 pose,
             });
         }
-        let mut report = MoveReport {
-            sent: Vec::new(),
-            completed: false,
-            stopped: false,
-            pose,
-            worst_stop_latency_ms: plan.worst_stop_latency_ms(),
+        Ok(MoveRun {
+            plan: plan.clone(),
+            next: 0,
+            report: MoveReport {
+                sent: Vec::new(),
+                completed: plan.is_empty(),
+                stopped: false,
+                pose,
+                worst_stop_latency_ms: plan.worst_stop_latency_ms(),
+            },
+        })
+    }
+
+    /// Sends the run's next segment and waits for it (echo, `COUNT=6`, `READY`, read-back), or
+    /// stops there if a stop was requested. Blocks for that one segment at most.
+    pub fn step(&mut self, run: &mut MoveRun) -> Result<Progress, BusError> {
+        let Some(segment) = run.plan.segments().get(run.next).cloned() else {
+            run.report.completed = true;
+            return Ok(Progress::Done);
         };
-        let mut from = pose;
-        for segment in plan.segments() {
-            if self.stop.take() {
-                report.stopped = true;
-                return Ok(report);
-            }
-            let bytes = encode_set(segment);
-            self.check_fits(&bytes)?;
-            let target = segment.servo_deg();
-            let motion_ms =
-                self.settings
-                    .timing
-                    .set_motion_ms(&from, &target, self.settings.limit_deg);
-            report.sent.push(segment.line());
-            let sent_at = self.transport.now_ms();
-            self.transport
-                .write(&bytes)
-                .map_err(|e| self.halt_with(e.into()))?;
-            let mut exchange = Exchange::set(segment, sent_at, motion_ms, &self.settings.timing);
-            match self.run(&mut exchange) {
-                Ok(Step::SetDone { .. }) => {}
-                Ok(other) => {
-                    return Err(
-                        self.halt_with(BusError::Device(format!("unexpected outcome {other:?}")))
-                    );
-                }
-                Err(e) => return Err(self.halt_with(e)),
-            }
-            let angles = self.get_angles().map_err(|e| self.halt_with(e))?;
-            let read = round_pose(&angles);
-            if read != target {
-                let zeroed = (0..CHANNELS).any(|i| read[i] == 0 && target[i] != 0);
-                let e = if zeroed && read.iter().all(|&a| a == 0) {
-                    BusError::Reset(format!(
-                        "controller reset: after '{}' the angles read back {} (all 0): the board rebooted mid-move",
-                        segment.line(),
-                        fmt_angles(&angles)
-                    ))
-                } else {
-                    BusError::Device(format!(
-                        "read-back mismatch after '{}': the firmware reports {}",
-                        segment.line(),
-                        fmt_angles(&angles)
-                    ))
-                };
-                return Err(self.halt_with(e));
-            }
-            self.state = BusState::Ready { pose: read };
-            report.pose = read;
-            from = read;
+        if self.stop.take() {
+            run.report.stopped = true;
+            return Ok(Progress::Stopped);
         }
-        report.completed = true;
-        Ok(report)
+        let from = self.ensure_ready()?;
+        let bytes = encode_set(&segment);
+        self.check_fits(&bytes)?;
+        let target = segment.servo_deg();
+        let motion_ms = self
+            .settings
+            .timing
+            .set_motion_ms(&from, &target, self.settings.limit_deg);
+        run.report.sent.push(segment.line());
+        let sent_at = self.transport.now_ms();
+        self.transport
+            .write(&bytes)
+            .map_err(|e| self.halt_with(e.into()))?;
+        let mut exchange = Exchange::set(&segment, sent_at, motion_ms, &self.settings.timing);
+        match self.run(&mut exchange) {
+            Ok(Step::SetDone { .. }) => {}
+            Ok(other) => {
+                return Err(
+                    self.halt_with(BusError::Device(DeviceFault::Unexpected(format!(
+                        "{other:?} after '{}'",
+                        segment.line()
+                    )))),
+                );
+            }
+            Err(e) => return Err(self.halt_with(e)),
+        }
+        let angles = self.get_angles().map_err(|e| self.halt_with(e))?;
+        let read = round_pose(&angles);
+        if read != target {
+            let zeroed = read.iter().all(|&a| a == 0) && target.iter().any(|&a| a != 0);
+            let e = if zeroed {
+                BusError::Reset(ResetEvidence::AnglesZeroed {
+                    line: segment.line(),
+                    angles,
+                })
+            } else {
+                BusError::Device(DeviceFault::ReadBackMismatch {
+                    line: segment.line(),
+                    angles,
+                })
+            };
+            return Err(self.halt_with(e));
+        }
+        self.state = BusState::Ready { pose: read };
+        run.report.pose = read;
+        run.next += 1;
+        let index = run.next;
+        if index == run.plan.segments().len() {
+            run.report.completed = true;
+        }
+        Ok(Progress::Segment {
+            index,
+            of: run.plan.segments().len(),
+            pose: read,
+            angles,
+        })
     }
 
     fn ensure_ready(&self) -> Result<ServoDeg, BusError> {
         match &self.state {
             BusState::Ready { pose } => Ok(*pose),
             BusState::Halted { reason } => Err(BusError::Halted(reason.clone())),
+        }
+    }
+
+    /// Reads what arrived while nothing was asked, waiting at most a millisecond. An idle
+    /// firmware says nothing, so any line halts the bus: a `READY` is most likely the banner of
+    /// a board that reset.
+    pub fn check_idle(&mut self) -> Result<(), BusError> {
+        self.ensure_ready()?;
+        let deadline = self.transport.now_ms() + 1;
+        let bytes = self
+            .transport
+            .read(deadline)
+            .map_err(|e| self.halt_with(e.into()))?;
+        let lines = self.framer.push(&bytes);
+        if lines.iter().any(|l| l == "READY") {
+            return Err(self.halt_with(BusError::Reset(ResetEvidence::ReadyWhileIdle)));
+        }
+        match lines.first() {
+            Some(line) => Err(
+                self.halt_with(BusError::Device(DeviceFault::Unexpected(format!(
+                    "'{line}' from an idle bus"
+                )))),
+            ),
+            None => Ok(()),
+        }
+    }
+
+    /// Why the bus is halted, if it is.
+    pub fn halt_reason(&self) -> Option<&HaltReason> {
+        match &self.state {
+            BusState::Ready { .. } => None,
+            BusState::Halted { reason } => Some(reason),
         }
     }
 
@@ -406,7 +397,7 @@ impl<T: Transport> ServoBus<T> {
     fn sync(&mut self) -> Result<ServoDeg, BusError> {
         let at_boot = !self.banner_seen;
         let result = match self.get_angles_with(at_boot) {
-            Err(BusError::TimedOut(_)) if self.banner_seen && at_boot => {
+            Err(BusError::TimedOut { .. }) if self.banner_seen && at_boot => {
                 self.get_angles_with(false)
             }
             other => other,
@@ -444,7 +435,9 @@ impl<T: Transport> ServoBus<T> {
                 self.last_angles = Some(a);
                 Ok(a)
             }
-            other => Err(BusError::Device(format!("unexpected outcome {other:?}"))),
+            other => Err(BusError::Device(DeviceFault::Unexpected(format!(
+                "{other:?} after GET"
+            )))),
         }
     }
 
@@ -474,31 +467,60 @@ impl<T: Transport> ServoBus<T> {
     }
 
     fn halt_with(&mut self, e: BusError) -> BusError {
-        if !matches!(
-            e,
-            BusError::Halted(_) | BusError::StalePlan { .. } | BusError::TooLong { .. }
-        ) {
+        if e.halts() {
             self.state = BusState::Halted {
-                reason: e.to_string(),
+                reason: HaltReason::Fault(Box::new(e.clone())),
             };
         }
         e
     }
 }
 
-fn round_pose(angles: &[f64; CHANNELS]) -> ServoDeg {
-    angles.map(|a| a.round() as i32)
+/// A plan being run, segment by segment.
+#[derive(Debug, Clone)]
+pub struct MoveRun {
+    plan: Plan,
+    next: usize,
+    report: MoveReport,
 }
 
-fn fmt_angles(a: &[f64; CHANNELS]) -> String {
-    let parts: Vec<String> = a.iter().map(|v| format!("{v:.1}")).collect();
-    parts.join(" ")
+impl MoveRun {
+    /// What has been sent so far and where the arm is.
+    pub fn report(&self) -> &MoveReport {
+        &self.report
+    }
+
+    pub fn plan(&self) -> &Plan {
+        &self.plan
+    }
+}
+
+/// What one [`ServoBus::step`] did.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Progress {
+    /// Segment `index` of `of` (from 1) is done; the firmware reads back `angles`.
+    Segment {
+        index: usize,
+        of: usize,
+        pose: ServoDeg,
+        angles: [f64; CHANNELS],
+    },
+    /// A stop request ended the run between segments.
+    Stopped,
+    /// Nothing left to send.
+    Done,
+}
+
+/// The firmware prints whole tenths within ±90, so rounding to i32 cannot overflow.
+fn round_pose(angles: &[f64; CHANNELS]) -> ServoDeg {
+    angles.map(|a| a.round() as i32)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::servo::gate::{Gate, Target};
+    use crate::servo::transport::TransportError;
     use crate::sim::firmware::{Fault, Faults, Scenario, SimLink};
 
     fn config() -> Config {
@@ -639,7 +661,7 @@ mod tests {
         assert!(p.segment_ms()[0] > 1500, "{:?}", p.segment_ms());
         let e = early.move_to(&p).unwrap_err();
         assert!(
-            matches!(&e, BusError::Reset(m) if m.contains("boot banner")),
+            matches!(&e, BusError::Reset(ResetEvidence::EarlyReady { .. })),
             "{e}"
         );
         let gets = early
@@ -658,7 +680,7 @@ mod tests {
         assert!(p.segment_ms()[0] < 1300);
         let e = late.move_to(&p).unwrap_err();
         assert!(
-            matches!(&e, BusError::Reset(m) if m.contains("read back")),
+            matches!(&e, BusError::Reset(ResetEvidence::AnglesZeroed { .. })),
             "{e}"
         );
     }
@@ -669,7 +691,7 @@ mod tests {
             let mut bus = bus(Faults::none().with(fault));
             let p = plan(&bus, [10.0, 0.0, 0.0, 0.0, 0.0], 0.0);
             let e = bus.move_to(&p).unwrap_err();
-            assert!(matches!(e, BusError::TimedOut(_)), "{fault}: {e}");
+            assert!(matches!(e, BusError::TimedOut { .. }), "{fault}: {e}");
             assert!(e.to_string().contains("timed out"), "{e}");
             assert_eq!(bus.pose(), None);
         }
@@ -683,7 +705,7 @@ mod tests {
         )
         .err()
         .unwrap();
-        assert!(matches!(e, BusError::TimedOut(_)), "{e}");
+        assert!(matches!(e, BusError::TimedOut { .. }), "{e}");
         let e = ServoBus::open(
             link(Faults::none().with(Fault::Garble)),
             BusSettings::from_config(&config()),
@@ -691,7 +713,7 @@ mod tests {
         .err()
         .unwrap();
         assert!(
-            matches!(&e, BusError::Device(m) if m.contains("garbled")),
+            matches!(&e, BusError::Device(DeviceFault::Garbled(_))),
             "{e}"
         );
     }

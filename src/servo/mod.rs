@@ -2,6 +2,7 @@
 //! state machine, the firmware's timing model, joint <-> servo mapping, the one safety gate, a
 //! transport trait with a serial implementation, and the driver that ties them together.
 
+pub mod bus_error;
 pub mod codec;
 pub mod driver;
 pub mod gate;
@@ -10,11 +11,14 @@ pub mod protocol;
 pub mod serial;
 pub mod timing;
 pub mod transport;
+pub mod worker;
 
+pub use bus_error::{BusError, DeviceFault, HaltReason, ResetEvidence};
 pub use codec::{CHANNELS, LineFramer, Reply, ServoDeg, SetCommand};
-pub use driver::{BusError, BusSettings, BusState, MoveReport, ServoBus, StopHandle};
+pub use driver::{BusSettings, BusState, MoveReport, MoveRun, Progress, ServoBus, StopHandle};
 pub use gate::{Gate, Plan, Refusal, Target};
 pub use mapping::ServoMap;
 pub use serial::SerialTransport;
 pub use timing::TimingModel;
 pub use transport::{Transport, TransportError};
+pub use worker::{BusCommand, BusEvent, BusWorker, MoveId};

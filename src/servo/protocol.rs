@@ -4,6 +4,7 @@
 //! own echo and `COUNT=6`; a `READY` anywhere else, or sooner than the motion allows, is the
 //! boot banner of a controller that reset.
 
+use super::bus_error::ResetEvidence;
 use super::codec::{CHANNELS, GET_LINE, Reply, SetCommand};
 use super::timing::TimingModel;
 use std::fmt;
@@ -37,8 +38,8 @@ pub enum Failure {
         waiting_for: &'static str,
         after_ms: u64,
     },
-    /// A `READY` that cannot be the end of this request: the controller rebooted.
-    ResetSuspected(String),
+    /// A `READY` that cannot be the end of this request: most likely the controller rebooted.
+    ResetSuspected(ResetEvidence),
     /// The firmware refused the request (`ERR ...`, or `COUNT` other than 6).
     Device(String),
     /// A line that is not in the firmware's vocabulary.
@@ -56,7 +57,7 @@ impl fmt::Display for Failure {
             } => {
                 write!(f, "timed out after {after_ms} ms waiting for {waiting_for}")
             }
-            Failure::ResetSuspected(m) => write!(f, "controller reset: {m}"),
+            Failure::ResetSuspected(e) => write!(f, "controller reset: {e}"),
             Failure::Device(m) => write!(f, "device error: {m}"),
             Failure::Garbled(l) => write!(f, "garbled reply from the device: {l:?}"),
             Failure::Unexpected(m) => write!(f, "unexpected reply from the device: {m}"),
@@ -182,10 +183,11 @@ impl Exchange {
                 self.echo
             ))),
             (Stage::Ready, Reply::Ready) if waited < self.earliest_ready_ms => {
-                Step::Failed(Failure::ResetSuspected(format!(
-                    "READY came {waited} ms after '{}', but the move takes {} ms: that was the boot banner",
-                    self.echo, self.motion_ms
-                )))
+                Step::Failed(Failure::ResetSuspected(ResetEvidence::EarlyReady {
+                    line: self.echo.clone(),
+                    after_ms: waited,
+                    motion_ms: self.motion_ms,
+                }))
             }
             (Stage::Ready, Reply::Ready) => Step::SetDone { after_ms: waited },
             (Stage::Echo, Reply::Ready) if self.banner_expected && self.banners == 0 => {
@@ -193,10 +195,11 @@ impl Exchange {
                 self.deadline_ms = now_ms + self.margin_ms;
                 Step::Waiting
             }
-            (stage, Reply::Ready) => Step::Failed(Failure::ResetSuspected(format!(
-                "READY while waiting for {}: the controller rebooted and printed its banner",
-                stage.describe(self.is_set)
-            ))),
+            (stage, Reply::Ready) => {
+                Step::Failed(Failure::ResetSuspected(ResetEvidence::ReadyOutOfPlace {
+                    waiting_for: stage.describe(self.is_set),
+                }))
+            }
             (Stage::Count, Reply::Count(6)) => {
                 self.stage = Stage::Ready;
                 Step::Waiting
@@ -289,7 +292,13 @@ mod tests {
             ],
         );
         assert!(
-            matches!(&step, Step::Failed(Failure::ResetSuspected(m)) if m.contains("1302 ms")),
+            matches!(
+                &step,
+                Step::Failed(Failure::ResetSuspected(ResetEvidence::EarlyReady {
+                    after_ms: 1302,
+                    ..
+                }))
+            ),
             "{step:?}"
         );
         assert!(

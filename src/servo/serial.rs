@@ -1,7 +1,7 @@
 //! The serial link to a real Uno (or the simulated device's pty): 115200 8N1, no flow control,
 //! with the wall clock. Reads wait at most until the request's deadline.
 
-use super::transport::{Transport, TransportError};
+use super::transport::{LinkOp, Transport, TransportError};
 use serialport::{DataBits, FlowControl, Parity, SerialPort, StopBits, TTYPort};
 use std::io::{ErrorKind, Read, Write};
 use std::time::{Duration, Instant};
@@ -40,14 +40,12 @@ impl SerialTransport {
             .flow_control(FlowControl::None)
             .timeout(Duration::from_millis(10))
             .open_native()
-            .map_err(|e| TransportError::Io(format!("cannot open {}: {e}", self.path)))
+            .map_err(|e| TransportError::io(LinkOp::Open, &self.path, e.into()))
     }
 
     fn port(&mut self) -> Result<&mut TTYPort, TransportError> {
-        let path = self.path.clone();
-        self.port
-            .as_mut()
-            .ok_or_else(|| TransportError::Io(format!("{path} is closed")))
+        let port = self.path.clone();
+        self.port.as_mut().ok_or(TransportError::Closed { port })
     }
 }
 
@@ -57,7 +55,7 @@ impl Transport for SerialTransport {
         let port = self.port()?;
         port.write_all(bytes)
             .and_then(|_| port.flush())
-            .map_err(|e| TransportError::Io(format!("cannot write to {path}: {e}")))
+            .map_err(|e| TransportError::io(LinkOp::Write, &path, e))
     }
 
     fn read(&mut self, deadline_ms: u64) -> Result<Vec<u8>, TransportError> {
@@ -68,19 +66,28 @@ impl Transport for SerialTransport {
         }
         let port = self.port()?;
         port.set_timeout(Duration::from_millis(deadline_ms - now))
-            .map_err(|e| TransportError::Io(format!("{path}: {e}")))?;
+            .map_err(|e| TransportError::io(LinkOp::Configure, &path, e.into()))?;
         let mut buf = [0u8; 256];
         match port.read(&mut buf) {
-            Ok(n) => Ok(buf[..n].to_vec()),
+            Ok(n) => Ok(buf.get(..n).unwrap_or_default().to_vec()),
             Err(e) if e.kind() == ErrorKind::TimedOut || e.kind() == ErrorKind::Interrupted => {
                 Ok(Vec::new())
             }
-            Err(e) => Err(TransportError::Io(format!("cannot read from {path}: {e}"))),
+            Err(e) => Err(TransportError::io(LinkOp::Read, &path, e)),
         }
     }
 
     fn now_ms(&mut self) -> u64 {
-        self.epoch.elapsed().as_millis() as u64
+        u64::try_from(self.epoch.elapsed().as_millis()).unwrap_or(u64::MAX)
+    }
+
+    /// Flushes the operating system's input queue: a `READY` left there from before this open
+    /// must not pass for the boot banner.
+    fn discard_input(&mut self) -> Result<(), TransportError> {
+        let path = self.path.clone();
+        self.port()?
+            .clear(serialport::ClearBuffer::Input)
+            .map_err(|e| TransportError::io(LinkOp::Configure, &path, e.into()))
     }
 
     fn reopen(&mut self) -> Result<(), TransportError> {

@@ -167,7 +167,7 @@ fn a_silent_device_is_found_within_the_deadline() {
     let e = ServoBus::open(t, BusSettings::from_config(&c).with_time_scale(0.05))
         .err()
         .unwrap();
-    assert!(matches!(e, BusError::TimedOut(_)), "{e}");
+    assert!(matches!(e, BusError::TimedOut { .. }), "{e}");
 }
 
 #[test]

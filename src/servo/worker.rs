@@ -1,0 +1,348 @@
+//! The servo bus on its own thread, behind channels: commands in ([`BusCommand`]), events out
+//! ([`BusEvent`]). The console's UI thread and the sort engine never wait on the firmware (a
+//! 2.5 s segment blocks only this thread); a soft stop takes effect at the next segment
+//! boundary.
+//!
+//! The worker plans every move itself, through the one gate, from the pose it knows at that
+//! moment, so a plan is never stale. While a move runs, at most one next move waits (the newest
+//! wins: a burst of jog presses becomes one move to the last target); other commands wait in
+//! order until the move ends.
+
+use super::bus_error::BusError;
+use super::codec::{CHANNELS, ServoDeg};
+use super::driver::{BusSettings, Progress, ServoBus, StopHandle};
+use super::gate::{Gate, Plan, Refusal, Target};
+use super::transport::Transport;
+use crossbeam_channel::{Receiver, RecvTimeoutError, Sender, TryRecvError, unbounded};
+use std::collections::VecDeque;
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+/// How often an idle bus looks for bytes nobody asked for (a reset banner while idle).
+const IDLE_WATCH: Duration = Duration::from_millis(100);
+
+/// Identifies a move in the events it causes.
+pub type MoveId = u64;
+
+#[derive(Debug, Clone)]
+pub enum BusCommand {
+    /// Move through the gate to `target`, planned from the pose the bus knows when it starts.
+    Move { id: MoveId, target: Target },
+    /// Soft stop: the current move ends at its next segment boundary. Use [`BusWorker::stop`],
+    /// which also raises the flag the running move checks.
+    Stop,
+    /// Leave the halted state after the operator has looked: drain, read the pose back.
+    Resume,
+    /// Read the angles (`GET`).
+    Get,
+    /// Close and open the port (the Uno resets; every servo jumps to 0°), then connect.
+    Reconnect,
+    /// End the thread (after the current segment).
+    Shutdown,
+}
+
+#[derive(Debug, Clone)]
+pub enum BusEvent {
+    /// Connect (or reconnect, or resume) synced the pose with `GET`.
+    Connected {
+        pose: ServoDeg,
+        angles: [f64; CHANNELS],
+        banner_seen: bool,
+    },
+    /// The gate refused the move: nothing was sent.
+    Refused { id: MoveId, refusal: Refusal },
+    /// A move that waited was dropped before it started: a newer one replaced it, or a stop or
+    /// a fault ended the move before it.
+    Superseded { id: MoveId },
+    /// A move started; `plan` says what will be sent.
+    MoveStarted { id: MoveId, plan: Plan },
+    /// One segment is done and read back.
+    Segment {
+        id: MoveId,
+        index: usize,
+        of: usize,
+        line: String,
+        pose: ServoDeg,
+        angles: [f64; CHANNELS],
+    },
+    /// The whole move is done.
+    MoveDone { id: MoveId, pose: ServoDeg },
+    /// A stop ended the move between segments; the arm stands at `pose`.
+    Stopped { id: MoveId, pose: ServoDeg },
+    /// `GET` answered.
+    Angles {
+        pose: ServoDeg,
+        angles: [f64; CHANNELS],
+    },
+    /// Something failed. When `pose_known` is false the bus is halted: nothing more is sent
+    /// until [`BusCommand::Resume`] or [`BusCommand::Reconnect`].
+    Fault {
+        id: Option<MoveId>,
+        error: BusError,
+        pose_known: bool,
+    },
+    /// The thread ended.
+    Closed,
+}
+
+/// The handle the UI thread holds.
+pub struct BusWorker {
+    commands: Sender<BusCommand>,
+    events: Receiver<BusEvent>,
+    stop: StopHandle,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl BusWorker {
+    /// Starts the thread: it connects over `transport` (waiting for the banner, then `GET`;
+    /// nothing moves) and then serves commands.
+    pub fn spawn<T: Transport + 'static>(
+        transport: T,
+        settings: BusSettings,
+        gate: Gate,
+    ) -> std::io::Result<BusWorker> {
+        let (commands, command_rx) = unbounded();
+        let (event_tx, events) = unbounded();
+        let bus = ServoBus::new(transport, settings);
+        let stop = bus.stop_handle();
+        let thread = std::thread::Builder::new()
+            .name("servo-bus".into())
+            .spawn(move || {
+                let mut worker = Worker {
+                    bus,
+                    gate,
+                    commands: command_rx,
+                    events: event_tx,
+                    next_move: None,
+                    deferred: VecDeque::new(),
+                    shutting_down: false,
+                };
+                worker.serve();
+                let _ = worker.events.send(BusEvent::Closed);
+            })?;
+        Ok(BusWorker {
+            commands,
+            events,
+            stop,
+            thread: Some(thread),
+        })
+    }
+
+    /// Sends a command; false when the thread has ended.
+    pub fn send(&self, command: BusCommand) -> bool {
+        self.commands.send(command).is_ok()
+    }
+
+    /// Soft stop, at once: the running move ends at its next segment boundary.
+    pub fn stop(&self) {
+        self.stop.request_stop();
+        let _ = self.commands.send(BusCommand::Stop);
+    }
+
+    /// The events, for `crossbeam_channel::select!`.
+    pub fn events(&self) -> &Receiver<BusEvent> {
+        &self.events
+    }
+}
+
+impl Drop for BusWorker {
+    /// Stops motion at the next segment boundary and waits for the thread.
+    fn drop(&mut self) {
+        self.stop.request_stop();
+        let _ = self.commands.send(BusCommand::Shutdown);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+struct Worker<T: Transport> {
+    bus: ServoBus<T>,
+    gate: Gate,
+    commands: Receiver<BusCommand>,
+    events: Sender<BusEvent>,
+    /// The newest move asked for while another ran.
+    next_move: Option<(MoveId, Target)>,
+    /// Other commands that came while a move ran, in order.
+    deferred: VecDeque<BusCommand>,
+    shutting_down: bool,
+}
+
+impl<T: Transport> Worker<T> {
+    fn serve(&mut self) {
+        let connected = self.bus.connect();
+        self.report_sync(connected, None);
+        while !self.shutting_down {
+            let command = if let Some(c) = self.deferred.pop_front() {
+                c
+            } else if let Some((id, target)) = self.next_move.take() {
+                BusCommand::Move { id, target }
+            } else {
+                match self.commands.recv_timeout(IDLE_WATCH) {
+                    Ok(c) => c,
+                    Err(RecvTimeoutError::Timeout) => {
+                        self.watch_idle();
+                        continue;
+                    }
+                    Err(RecvTimeoutError::Disconnected) => return,
+                }
+            };
+            self.handle(command);
+        }
+    }
+
+    fn handle(&mut self, command: BusCommand) {
+        match command {
+            BusCommand::Move { id, target } => self.run_move(id, &target),
+            // Idle: nothing to stop; clear the flag so that the next move is not stopped.
+            BusCommand::Stop => {
+                self.bus.stop_handle().take();
+            }
+            BusCommand::Resume => {
+                let r = self.bus.resume();
+                self.report_sync(r, None);
+            }
+            BusCommand::Reconnect => {
+                let r = self.bus.reconnect();
+                self.report_sync(r, None);
+            }
+            BusCommand::Get => match self.bus.get() {
+                Ok(angles) => {
+                    if let Some(pose) = self.bus.pose() {
+                        self.emit(BusEvent::Angles { pose, angles });
+                    }
+                }
+                Err(e) => self.fault(None, e),
+            },
+            BusCommand::Shutdown => self.shutting_down = true,
+        }
+    }
+
+    fn run_move(&mut self, id: MoveId, target: &Target) {
+        let plan = match self.gate.plan(target, self.bus.pose().as_ref()) {
+            Ok(p) => p,
+            Err(refusal) => {
+                self.emit(BusEvent::Refused { id, refusal });
+                return;
+            }
+        };
+        let mut run = match self.bus.start_move(&plan) {
+            Ok(r) => r,
+            Err(e) => return self.fault(Some(id), e),
+        };
+        self.emit(BusEvent::MoveStarted {
+            id,
+            plan: plan.clone(),
+        });
+        loop {
+            self.take_commands_during_move();
+            match self.bus.step(&mut run) {
+                Ok(Progress::Segment {
+                    index,
+                    of,
+                    pose,
+                    angles,
+                }) => {
+                    let line = run.report().sent.last().cloned().unwrap_or_default();
+                    self.emit(BusEvent::Segment {
+                        id,
+                        index,
+                        of,
+                        line,
+                        pose,
+                        angles,
+                    });
+                }
+                Ok(Progress::Stopped) => {
+                    // A stop also drops the move that was waiting: the operator said stop.
+                    self.drop_next_move();
+                    let pose = run.report().pose;
+                    return self.emit(BusEvent::Stopped { id, pose });
+                }
+                Ok(Progress::Done) => {
+                    let pose = run.report().pose;
+                    return self.emit(BusEvent::MoveDone { id, pose });
+                }
+                Err(e) => {
+                    self.drop_next_move();
+                    return self.fault(Some(id), e);
+                }
+            }
+        }
+    }
+
+    fn drop_next_move(&mut self) {
+        if let Some((id, _)) = self.next_move.take() {
+            self.emit(BusEvent::Superseded { id });
+        }
+    }
+
+    /// Between segments: note what arrived without waiting for anything.
+    fn take_commands_during_move(&mut self) {
+        loop {
+            match self.commands.try_recv() {
+                Ok(BusCommand::Move { id, target }) => {
+                    if let Some((old, _)) = self.next_move.replace((id, target)) {
+                        self.emit(BusEvent::Superseded { id: old });
+                    }
+                }
+                // The flag the move checks is already raised by `BusWorker::stop`.
+                Ok(BusCommand::Stop) => {}
+                Ok(BusCommand::Shutdown) => {
+                    self.bus.request_stop();
+                    self.shutting_down = true;
+                }
+                Ok(other) => self.deferred.push_back(other),
+                Err(TryRecvError::Empty) => return,
+                Err(TryRecvError::Disconnected) => {
+                    self.bus.request_stop();
+                    self.shutting_down = true;
+                    return;
+                }
+            }
+        }
+    }
+
+    /// An idle firmware says nothing; anything it prints is news (a `READY` is most likely the
+    /// banner of a board that reset).
+    fn watch_idle(&mut self) {
+        if self.bus.pose().is_none() {
+            return;
+        }
+        if let Err(e) = self.bus.check_idle() {
+            self.fault(None, e);
+        }
+    }
+
+    fn report_sync(&mut self, result: Result<ServoDeg, BusError>, id: Option<MoveId>) {
+        match result {
+            Ok(pose) => {
+                let angles = self
+                    .bus
+                    .last_angles()
+                    .unwrap_or_else(|| pose.map(f64::from));
+                let banner_seen = self.bus.banner_seen();
+                self.emit(BusEvent::Connected {
+                    pose,
+                    angles,
+                    banner_seen,
+                });
+            }
+            Err(e) => self.fault(id, e),
+        }
+    }
+
+    fn fault(&mut self, id: Option<MoveId>, error: BusError) {
+        let pose_known = error.pose_known() && self.bus.pose().is_some();
+        self.emit(BusEvent::Fault {
+            id,
+            error,
+            pose_known,
+        });
+    }
+
+    fn emit(&self, event: BusEvent) {
+        // Nobody listening any more is not an error for the bus: it ends on Shutdown.
+        let _ = self.events.send(event);
+    }
+}
