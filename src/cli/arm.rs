@@ -209,7 +209,9 @@ fn set<T: Transport>(
                 "pose_known": e.pose_known(),
             })
         ),
-        (_, false) => {
+        // A fault prints no success output; the error on stderr says what was sent.
+        (Some(_), false) => String::new(),
+        (None, false) => {
             let mut s: String = report.sent.iter().map(|l| format!("sent: {l}\n")).collect();
             s.push_str(&format!(
                 "completed: {} ({} segment(s), {} ms of modelled motion; a stop takes effect within {} ms)\n",
@@ -223,8 +225,12 @@ fn set<T: Transport>(
     };
     write_out(out, &text)?;
     match failure {
-        Some(e) if !args.json => Err(fault(e)),
-        Some(_) => Ok(ExitCode::Fault),
+        Some(e) => {
+            let mut err = fault(e);
+            err.message
+                .push_str(&format!("; sent before it: {}", report.sent.join(", ")));
+            Err(err)
+        }
         None if report.completed => Ok(ExitCode::Ok),
         None => Ok(ExitCode::Fault),
     }

@@ -131,17 +131,32 @@ fn assert_fault(o: &std::process::Output, words: &[&str]) {
         words.iter().any(|w| err.contains(w)),
         "expected one of {words:?} in {err}"
     );
+    let out = stdout(o);
+    if out.is_empty() {
+        return;
+    }
+    // With --json a fault prints its own object: what was sent, and that the pose is unknown.
+    let v: serde_json::Value = serde_json::from_str(&out)
+        .unwrap_or_else(|e| panic!("a fault prints no success output, only JSON ({e}): {out}"));
+    assert_eq!(v["completed"], false, "{out}");
+    assert_eq!(v["pose_known"], false, "{out}");
+    assert!(v["sent"].is_array(), "{out}");
+    let kind = v["error"]["kind"].as_str().unwrap_or_default();
     assert!(
-        stdout(o).is_empty(),
-        "no success output on a fault: {}",
-        stdout(o)
+        ["timed_out", "controller_reset", "device_error", "io"].contains(&kind),
+        "{out}"
     );
+    let message = v["error"]["message"].as_str().unwrap_or_default();
+    assert!(words.iter().any(|w| message.contains(w)), "{out}");
 }
 
 #[test]
 fn silent_device_is_a_time_out() {
     let dev = Device::spawn(0.05, &["--faults", "silent"]);
-    assert_fault(&dev.arm(&["get", "--json"]), &["timed out", "time-out"]);
+    let o = dev.arm(&["get", "--json"]);
+    assert_fault(&o, &["timed out", "time-out"]);
+    // Nothing came back at all: power and port are what to check.
+    assert!(stderr(&o).contains("port is right"), "{}", stderr(&o));
 }
 
 #[test]
@@ -175,6 +190,9 @@ fn stalled_motion_times_out() {
     let dev = Device::spawn(0.2, &["--faults", "stall"]);
     let o = dev.arm(&["set", "--joints", "20,0,0,0,0"]);
     assert_fault(&o, &["timed out", "time-out"]);
+    // The device echoed: the hint is about a board that went quiet, not about power or port.
+    assert!(stderr(&o).contains("went quiet"), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("port is right"), "{}", stderr(&o));
 }
 
 #[test]
