@@ -13,6 +13,7 @@ mod servo_arm;
 mod servo_config;
 mod servo_driver_pty;
 mod servo_pty;
+mod servo_stale_input;
 mod servo_worker;
 mod sim_arm;
 mod sim_backend;

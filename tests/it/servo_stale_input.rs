@@ -1,0 +1,51 @@
+//! Opening the port drops what was already waiting in it: a `READY` left over from before is
+//! not the boot banner of this connection.
+
+use serialport::{SerialPort, TTYPort};
+use std::io::{Read, Write};
+use std::time::{Duration, Instant};
+use visarm::servo::{BusSettings, SerialTransport, ServoBus};
+
+/// Answers one `GET` on the master side, like a board that did not reset on open.
+fn answer_get(mut master: TTYPort) -> std::thread::JoinHandle<Vec<u8>> {
+    std::thread::spawn(move || {
+        let give_up = Instant::now() + Duration::from_secs(30);
+        let mut got = Vec::new();
+        let mut buf = [0u8; 64];
+        master.set_timeout(Duration::from_millis(50)).unwrap();
+        while Instant::now() < give_up && !got.ends_with(b"GET\n") {
+            if let Ok(n) = master.read(&mut buf) {
+                got.extend_from_slice(&buf[..n]);
+            }
+        }
+        master
+            .write_all(b"RAW: 'GET'\r\nANGLES 0.0 0.0 0.0 0.0 0.0 0.0\r\n")
+            .unwrap();
+        // Keep the master open until the host has read the reply.
+        std::thread::sleep(Duration::from_millis(500));
+        got
+    })
+}
+
+#[test]
+fn a_ready_left_in_the_port_is_not_taken_for_the_banner() {
+    let (mut master, slave) = TTYPort::pair().unwrap();
+    let path = slave.name().unwrap();
+    // Printed before this connection opened: stale.
+    master.write_all(b"READY\r\n").unwrap();
+    master.flush().unwrap();
+    std::thread::sleep(Duration::from_millis(50));
+    let config = crate::support::config();
+    let mut settings = BusSettings::from_config(&config);
+    settings.boot_timeout_ms = 300; // no banner will come: this board does not reset
+    let device = answer_get(master);
+    let transport = SerialTransport::from_config(&path, &config.serial).unwrap();
+    let bus = ServoBus::open(transport, settings).unwrap();
+    assert!(
+        !bus.banner_seen(),
+        "the stale READY was taken for the boot banner"
+    );
+    assert_eq!(bus.pose(), Some([0; 6]));
+    assert_eq!(device.join().unwrap(), b"GET\n");
+    drop(slave);
+}
