@@ -2,10 +2,12 @@
 
 pub mod edit;
 mod locate;
+mod pick;
 mod schema;
 mod validate;
 
 pub use locate::{Position, locate, path_at, position_of};
+pub use pick::Pick;
 pub use schema::*;
 pub use validate::{FIRMWARE_LIMIT_DEG, Problem, validate};
 

@@ -15,12 +15,12 @@ pub struct Problem {
 }
 
 #[derive(Default)]
-struct Checker {
+pub(super) struct Checker {
     problems: Vec<Problem>,
 }
 
 impl Checker {
-    fn fail(&mut self, path: impl Into<String>, message: impl Into<String>) {
+    pub(super) fn fail(&mut self, path: impl Into<String>, message: impl Into<String>) {
         self.problems.push(Problem {
             path: path.into(),
             message: message.into(),
@@ -36,7 +36,7 @@ impl Checker {
         }
     }
 
-    fn within(&mut self, path: &str, value: f64, lo: f64, hi: f64, unit: &str) {
+    pub(super) fn within(&mut self, path: &str, value: f64, lo: f64, hi: f64, unit: &str) {
         if self.finite(path, value) && !(lo..=hi).contains(&value) {
             self.fail(
                 path,
@@ -81,6 +81,7 @@ pub fn validate(config: &Config) -> Vec<Problem> {
     board(&mut c, &config.board);
     colors(&mut c, config);
     motion_and_sort(&mut c, config);
+    super::pick::validate(&mut c, &config.pick);
     if let Some(sim) = &config.sim {
         sim_world(&mut c, sim);
         sim_arm(&mut c, &sim.arm);

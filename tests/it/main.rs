@@ -25,3 +25,4 @@ mod sim_render;
 mod sim_render_cli;
 mod sim_source;
 mod sim_world;
+mod sort_engine_sim;

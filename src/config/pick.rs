@@ -1,0 +1,36 @@
+//! `[pick]`: what the sort engine needs to know about the cubes and the gripper to plan a pick,
+//! and how long it lets the arm settle before it looks.
+
+use super::validate::Checker;
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Pick {
+    /// Cube edge, mm.
+    pub cube_size_mm: f64,
+    /// Centre of the jaw pads beyond the tool point along the approach, mm.
+    pub pad_depth_mm: f64,
+    /// How far back along the approach the tool waits before the straight descent, mm.
+    pub approach_mm: f64,
+    /// A sighting this close to a known cube of the same colour is that cube, mm.
+    pub match_radius_mm: f64,
+    /// Pause at the survey pose before a frame is taken, ms (the arm stops swinging).
+    pub settle_ms: u64,
+    /// Step of the wrist-roll search that turns the jaws to the cube's faces, deg.
+    pub roll_step_deg: f64,
+}
+
+pub(super) fn validate(c: &mut Checker, p: &Pick) {
+    c.within("pick.cube_size_mm", p.cube_size_mm, 5.0, 100.0, "mm");
+    c.within("pick.pad_depth_mm", p.pad_depth_mm, 0.0, 150.0, "mm");
+    c.within("pick.approach_mm", p.approach_mm, 10.0, 200.0, "mm");
+    c.within("pick.match_radius_mm", p.match_radius_mm, 1.0, 100.0, "mm");
+    c.within("pick.roll_step_deg", p.roll_step_deg, 0.05, 10.0, "deg");
+    if p.settle_ms > 10_000 {
+        c.fail(
+            "pick.settle_ms",
+            format!("{} is outside the allowed range 0..10000 ms", p.settle_ms),
+        );
+    }
+}

@@ -1,0 +1,585 @@
+//! The sort run as a pure state machine. [`Engine::next`] is the planned action; whoever drives
+//! the run (the console one key at a time, a headless run continuously) carries it out with the
+//! bus and the camera and hands the result to [`Engine::feed`], which plans what follows. The
+//! engine never blocks, never does I/O and never sees the simulator's truth.
+//!
+//! A cycle: survey (move, settle, look) → choose a cube → above it, descend, close, lift → back
+//! to the survey pose and check the grasp → held: relax the jaws, carry it to its bin, drop it;
+//! not held: open, look again and retry, up to `sort.max_attempts` → look again → … → finish
+//! when no cube is left. A bus fault stops everything until [`Engine::resume`].
+
+use super::action::{Action, CubeTag, Outcome, Purpose};
+use super::cubes::{CubeStatus, Cubes};
+use super::observe::Survey;
+use super::plan::{PickPlan, Planner, Waypoint};
+use crate::config::Config;
+use crate::joint::ArmJointsDeg;
+use std::collections::VecDeque;
+
+/// How the arm moves between the places a pick needs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum MotionStyle {
+    /// Straight to each waypoint, no detours, a grasp check and retries.
+    Planned,
+    /// The paper's sequence: vertical home before every move, one joint at a time, fixed
+    /// pauses, every cube of one frame, no check, no retry (for comparing cycle times).
+    Original,
+}
+
+/// The paper's pauses, ms (`--motion original` only; from the authors' host program).
+const ORIGINAL_AFTER_SURVEY_MS: u64 = 2000;
+const ORIGINAL_AFTER_HOME_MS: u64 = 2000;
+const ORIGINAL_AFTER_REACH_MS: u64 = 1000;
+const ORIGINAL_AFTER_JAWS_MS: u64 = 500;
+const ORIGINAL_NOTHING_FOUND_MS: u64 = 1000;
+/// The original's joint order for a joint-by-joint move: shoulder, elbow, wrist, base, roll.
+const ORIGINAL_JOINT_ORDER: [(usize, &str); 5] = [
+    (1, "shoulder"),
+    (2, "elbow"),
+    (3, "wrist pitch"),
+    (0, "base"),
+    (4, "wrist roll"),
+];
+/// Surveys in a row that may fail before the run faults.
+const LOOKS_BEFORE_FAULT: u32 = 3;
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum EngineState {
+    Running,
+    /// Stopped by a fault: nothing more is planned until [`Engine::resume`].
+    Faulted(String),
+    Finished,
+    Aborted,
+}
+
+/// One line of the run's log: grasp checks with their numbers, retries with reasons, faults.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LogLine {
+    pub kind: LogKind,
+    pub text: String,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LogKind {
+    Info,
+    Grasp,
+    Retry,
+    Skip,
+    Fault,
+}
+
+pub struct Engine {
+    planner: Planner,
+    style: MotionStyle,
+    survey_deg: ArmJointsDeg,
+    home_deg: ArmJointsDeg,
+    open_deg: f64,
+    closed_deg: f64,
+    hold_deg: f64,
+    settle_ms: u64,
+    match_radius_mm: f64,
+    pick_z_mm: f64,
+    max_attempts: u32,
+    verify_grasp: bool,
+    cubes: Cubes,
+    queue: VecDeque<Action>,
+    /// The cube being picked, if any.
+    current: Option<usize>,
+    /// The pose and gripper the last finished move commanded.
+    pose_deg: ArmJointsDeg,
+    gripper_deg: f64,
+    state: EngineState,
+    failed_looks: u32,
+    original_rounds: u32,
+    log: Vec<LogLine>,
+    /// Grasps tried, and cubes held on their first try.
+    pub grasp_attempts: u32,
+    pub first_try_successes: u32,
+    pub faults: Vec<String>,
+}
+
+impl Engine {
+    /// A run that starts with the arm at `pose_deg` (as the bus reports it).
+    pub fn new(config: &Config, style: MotionStyle, max_attempts: Option<u32>) -> Engine {
+        let mut e = Engine {
+            planner: Planner::from_config(config),
+            style,
+            survey_deg: config.poses.survey_deg,
+            home_deg: config.poses.home_deg,
+            open_deg: config.gripper.open_deg,
+            closed_deg: config.gripper.closed_deg,
+            hold_deg: config.gripper.hold_deg,
+            settle_ms: config.pick.settle_ms,
+            match_radius_mm: config.pick.match_radius_mm,
+            pick_z_mm: config.motion.pick_z_mm,
+            max_attempts: max_attempts.unwrap_or(config.sort.max_attempts).max(1),
+            verify_grasp: config.sort.verify_grasp,
+            cubes: Cubes::default(),
+            queue: VecDeque::new(),
+            current: None,
+            pose_deg: config.poses.home_deg,
+            gripper_deg: config.gripper.open_deg,
+            state: EngineState::Running,
+            failed_looks: 0,
+            original_rounds: 0,
+            log: Vec::new(),
+            grasp_attempts: 0,
+            first_try_successes: 0,
+            faults: Vec::new(),
+        };
+        e.queue_survey();
+        e
+    }
+
+    /// The arm's pose when the run starts (or after a resume), from the bus.
+    pub fn set_pose(&mut self, pose_deg: ArmJointsDeg, gripper_deg: f64) {
+        self.pose_deg = pose_deg;
+        self.gripper_deg = gripper_deg;
+    }
+
+    /// The planned action, if the run is going.
+    pub fn next(&self) -> Option<&Action> {
+        match self.state {
+            EngineState::Running => self.queue.front(),
+            _ => None,
+        }
+    }
+
+    /// The actions after the next one, for the console's preview.
+    pub fn planned(&self) -> impl Iterator<Item = &Action> {
+        self.queue.iter().skip(1)
+    }
+
+    pub fn state(&self) -> &EngineState {
+        &self.state
+    }
+
+    pub fn cubes(&self) -> &Cubes {
+        &self.cubes
+    }
+
+    /// The log lines since the last call.
+    pub fn take_log(&mut self) -> Vec<LogLine> {
+        std::mem::take(&mut self.log)
+    }
+
+    /// What carrying out [`Engine::next`] gave.
+    pub fn feed(&mut self, outcome: Outcome) {
+        if self.state != EngineState::Running {
+            return;
+        }
+        let Some(action) = self.queue.pop_front() else {
+            return;
+        };
+        if let Outcome::Failed { error, pose_known } = &outcome {
+            let pose = if *pose_known {
+                ""
+            } else {
+                "; the pose is unknown"
+            };
+            self.fault(format!("{action} failed: {error}{pose}"));
+            return;
+        }
+        match (action, outcome) {
+            (
+                Action::Move {
+                    joints_deg,
+                    gripper_deg,
+                    purpose,
+                    ..
+                },
+                Outcome::Moved,
+            ) => {
+                self.pose_deg = joints_deg;
+                self.gripper_deg = gripper_deg;
+                if let Purpose::OpenJaws { cube } = purpose
+                    && let Some(r) = self.cubes.get_mut(cube.id)
+                {
+                    r.status = CubeStatus::Placed;
+                    self.say(LogKind::Info, format!("{cube} dropped in its bin"));
+                    self.current = None;
+                }
+            }
+            (Action::Wait { .. }, Outcome::Waited) => {}
+            (Action::Look, Outcome::Looked(survey)) => self.looked(&survey),
+            (Action::Look, Outcome::LookFailed(why)) => {
+                self.failed_looks += 1;
+                if self.failed_looks >= LOOKS_BEFORE_FAULT {
+                    self.fault(format!(
+                        "no usable survey {} times in a row: {why}",
+                        self.failed_looks
+                    ));
+                } else {
+                    self.say(
+                        LogKind::Retry,
+                        format!("survey failed ({why}); looking again"),
+                    );
+                    self.queue.push_front(Action::Look);
+                    self.queue.push_front(Action::Wait { ms: self.settle_ms });
+                }
+            }
+            (Action::CheckGrasp { cube }, Outcome::Checked(verdict)) => {
+                self.checked(&cube, verdict.held, &verdict.detail)
+            }
+            (Action::Finish, _) => self.state = EngineState::Finished,
+            (action, outcome) => {
+                self.fault(format!("internal: {outcome:?} does not answer '{action}'"))
+            }
+        }
+    }
+
+    /// Leaves the fault state: the pose comes from the bus again; the run looks again.
+    pub fn resume(&mut self, pose_deg: ArmJointsDeg, gripper_deg: f64) {
+        if let EngineState::Faulted(_) = self.state {
+            self.state = EngineState::Running;
+            self.set_pose(pose_deg, gripper_deg);
+            if let Some(r) = self.current.and_then(|id| self.cubes.get_mut(id))
+                && r.status == CubeStatus::Picking
+            {
+                r.status = CubeStatus::Queued;
+            }
+            self.current = None;
+            self.queue.clear();
+            self.failed_looks = 0;
+            self.say(LogKind::Info, "resumed: surveying again".to_string());
+            self.queue_survey();
+        }
+    }
+
+    /// Stops planning: the run ends where it is.
+    pub fn abort(&mut self) {
+        self.queue.clear();
+        self.state = EngineState::Aborted;
+        self.say(LogKind::Info, "run aborted by the operator".to_string());
+    }
+
+    /// Gives up on a cube; if it is the one being picked, the jaws open and the run looks again.
+    pub fn skip(&mut self, id: usize) {
+        let Some(r) = self.cubes.get_mut(id) else {
+            return;
+        };
+        let tag = r.tag();
+        r.status = CubeStatus::Skipped("skipped by the operator".to_string());
+        self.say(LogKind::Skip, format!("{tag} skipped by the operator"));
+        if self.current == Some(id) {
+            self.current = None;
+            self.queue.clear();
+            self.queue_release_and_look();
+        }
+    }
+
+    fn looked(&mut self, survey: &Survey) {
+        self.failed_looks = 0;
+        self.cubes.update(&survey.sightings, self.match_radius_mm);
+        self.say(
+            LogKind::Info,
+            format!(
+                "survey: {} cube(s) seen; board {}",
+                survey.sightings.len(),
+                survey.registration
+            ),
+        );
+        match self.style {
+            MotionStyle::Planned => self.plan_next_pick(),
+            MotionStyle::Original => self.plan_original_round(),
+        }
+    }
+
+    /// Chooses the next cube that can be picked and queues its pick, skipping the ones that
+    /// cannot be reached (with the reason); finishes when none is left.
+    fn plan_next_pick(&mut self) {
+        loop {
+            let Some(id) = self.cubes.next_queued(self.current) else {
+                self.current = None;
+                self.queue.push_back(Action::Finish);
+                return;
+            };
+            let Some(record) = self.cubes.get(id) else {
+                return;
+            };
+            let tag = record.tag();
+            let sighting = record.last_seen.clone();
+            let plan = self
+                .planner
+                .pick(&sighting, &self.survey_deg)
+                .and_then(|p| {
+                    self.planner
+                        .place(&sighting.color, &p.lift.joints_deg)
+                        .map(|place| (p, place))
+                });
+            match plan {
+                Ok((pick, place)) => {
+                    if let Some(r) = self.cubes.get_mut(id) {
+                        r.status = CubeStatus::Picking;
+                    }
+                    self.current = Some(id);
+                    self.queue_pick(&tag, &pick);
+                    if !self.verify_grasp {
+                        self.queue_place(&tag, &place.above, &place.into, self.closed_deg);
+                    }
+                    return;
+                }
+                Err(e) => {
+                    if let Some(r) = self.cubes.get_mut(id) {
+                        r.status = CubeStatus::Skipped(e.to_string());
+                    }
+                    self.say(LogKind::Skip, format!("{tag} skipped: {e}"));
+                }
+            }
+        }
+    }
+
+    fn queue_pick(&mut self, cube: &CubeTag, p: &PickPlan) {
+        self.grasp_attempts += 1;
+        if let Some(r) = self.cubes.get_mut(cube.id) {
+            r.attempts += 1;
+        }
+        let (open, closed) = (self.open_deg, self.closed_deg);
+        let c = || cube.clone();
+        self.push_move(&p.above, open, Purpose::AbovePick { cube: c() });
+        self.push_move(&p.grasp, open, Purpose::Descend { cube: c() });
+        self.push_move(&p.grasp, closed, Purpose::CloseJaws { cube: c() });
+        self.push_move(&p.lift, closed, Purpose::Lift { cube: c() });
+        if self.verify_grasp {
+            self.push_survey(closed);
+            self.queue.push_back(Action::Wait { ms: self.settle_ms });
+            self.queue.push_back(Action::CheckGrasp { cube: c() });
+        }
+    }
+
+    fn checked(&mut self, cube: &CubeTag, held: bool, detail: &str) {
+        let attempts = self.cubes.get(cube.id).map_or(0, |r| r.attempts);
+        if held {
+            self.say(
+                LogKind::Grasp,
+                format!("{cube}: held on attempt {attempts} ({detail})"),
+            );
+            if attempts == 1 {
+                self.first_try_successes += 1;
+            }
+            if let Some(r) = self.cubes.get_mut(cube.id) {
+                r.status = CubeStatus::Verified;
+            }
+            let place = self
+                .planner
+                .place(&cube.color, &self.survey_deg)
+                .map_err(|e| e.to_string());
+            match place {
+                Ok(place) => {
+                    // Relax the jaws to the hold angle so the servo does not stall on the cube.
+                    let survey = self.waypoint_at_survey();
+                    self.push_move(
+                        &survey,
+                        self.hold_deg,
+                        Purpose::Relax { cube: cube.clone() },
+                    );
+                    self.queue_place(cube, &place.above, &place.into, self.hold_deg);
+                }
+                Err(e) => self.fault(format!("{cube} is held but cannot be placed: {e}")),
+            }
+            return;
+        }
+        if attempts < self.max_attempts {
+            self.say(
+                LogKind::Retry,
+                format!(
+                    "{cube}: not held on attempt {attempts} of {} ({detail}); looking again",
+                    self.max_attempts
+                ),
+            );
+            if let Some(r) = self.cubes.get_mut(cube.id) {
+                r.status = CubeStatus::Queued;
+            }
+        } else {
+            self.say(
+                LogKind::Skip,
+                format!("{cube}: not held after {attempts} attempts ({detail}); giving up"),
+            );
+            if let Some(r) = self.cubes.get_mut(cube.id) {
+                r.status = CubeStatus::Failed;
+            }
+            self.current = None;
+        }
+        self.queue_release_and_look();
+    }
+
+    fn queue_place(&mut self, cube: &CubeTag, above: &Waypoint, into: &Waypoint, grip: f64) {
+        let c = || cube.clone();
+        self.push_move(above, grip, Purpose::AboveBin { cube: c() });
+        self.push_move(into, grip, Purpose::IntoBin { cube: c() });
+        self.push_move(into, self.open_deg, Purpose::OpenJaws { cube: c() });
+        self.push_move(above, self.open_deg, Purpose::LeaveBin { cube: c() });
+        self.queue_survey();
+    }
+
+    fn queue_release_and_look(&mut self) {
+        let survey = self.waypoint_at_survey();
+        self.push_move(&survey, self.open_deg, Purpose::Release);
+        self.queue.push_back(Action::Wait { ms: self.settle_ms });
+        self.queue.push_back(Action::Look);
+    }
+
+    /// Survey pose, settle, look (the original goes there joint by joint and waits 2 s).
+    fn queue_survey(&mut self) {
+        match self.style {
+            MotionStyle::Planned => {
+                self.push_survey(self.open_deg);
+                self.queue.push_back(Action::Wait { ms: self.settle_ms });
+            }
+            MotionStyle::Original => {
+                let to = self.survey_deg;
+                self.push_joint_by_joint(to, self.open_deg);
+                self.queue.push_back(Action::Wait {
+                    ms: ORIGINAL_AFTER_SURVEY_MS.max(self.settle_ms),
+                });
+            }
+        }
+        self.queue.push_back(Action::Look);
+    }
+
+    fn push_survey(&mut self, gripper_deg: f64) {
+        let survey = self.waypoint_at_survey();
+        self.push_move(&survey, gripper_deg, Purpose::Survey);
+    }
+
+    fn waypoint_at_survey(&self) -> Waypoint {
+        let tool = self.planner.arm().chain.tool(&self.survey_deg).position_mm;
+        Waypoint {
+            joints_deg: self.survey_deg,
+            tool_mm: tool.into(),
+            candidate: None,
+            pitch_deg: 0.0,
+        }
+    }
+
+    fn push_move(&mut self, w: &Waypoint, gripper_deg: f64, purpose: Purpose) {
+        self.queue.push_back(Action::Move {
+            joints_deg: w.joints_deg,
+            gripper_deg,
+            purpose,
+            tool_mm: w.tool_mm,
+            candidate: w.candidate,
+        });
+    }
+
+    /// The original's joint-by-joint move from where the queue leaves the arm.
+    fn push_joint_by_joint(&mut self, to: ArmJointsDeg, gripper_deg: f64) {
+        let mut q = self.queued_pose();
+        for (j, name) in ORIGINAL_JOINT_ORDER {
+            let (Some(now), Some(target)) = (q.get(j).copied(), to.get(j).copied()) else {
+                continue;
+            };
+            if (now - target).abs() < 0.5 {
+                continue;
+            }
+            if let Some(slot) = q.get_mut(j) {
+                *slot = target;
+            }
+            let tool = self.planner.arm().chain.tool(&q).position_mm;
+            self.queue.push_back(Action::Move {
+                joints_deg: q,
+                gripper_deg,
+                purpose: Purpose::Joint { joint: name },
+                tool_mm: tool.into(),
+                candidate: None,
+            });
+        }
+    }
+
+    /// Where the arm will be once the queued moves are done.
+    fn queued_pose(&self) -> ArmJointsDeg {
+        self.queue
+            .iter()
+            .rev()
+            .find_map(|a| match a {
+                Action::Move { joints_deg, .. } => Some(*joints_deg),
+                _ => None,
+            })
+            .unwrap_or(self.pose_deg)
+    }
+
+    /// `--motion original`: every cube of this one frame, each from the vertical home pose,
+    /// joint by joint, with the original's pauses; no grasp check, no retry.
+    fn plan_original_round(&mut self) {
+        let ids: Vec<usize> = self
+            .cubes
+            .all()
+            .iter()
+            .filter(|r| r.status == CubeStatus::Queued)
+            .map(|r| r.id)
+            .collect();
+        if ids.is_empty() || self.original_rounds >= self.max_attempts {
+            if ids.is_empty() && self.original_rounds == 0 {
+                self.queue.push_back(Action::Wait {
+                    ms: ORIGINAL_NOTHING_FOUND_MS,
+                });
+            }
+            self.queue.push_back(Action::Finish);
+            return;
+        }
+        self.original_rounds += 1;
+        for id in ids {
+            let Some(record) = self.cubes.get(id) else {
+                continue;
+            };
+            let tag = record.tag();
+            let [x, y, _] = record.last_seen.top_mm;
+            let pick = self
+                .planner
+                .reach_point([x, y, self.pick_z_mm], &self.home_deg);
+            let place = self.planner.bin_point(&tag.color, &self.home_deg);
+            let (Some(pick), Some(place)) = (pick, place) else {
+                if let Some(r) = self.cubes.get_mut(id) {
+                    r.status = CubeStatus::Skipped("out of reach or no bin".into());
+                }
+                self.say(
+                    LogKind::Skip,
+                    format!("{tag} skipped: out of reach or no bin"),
+                );
+                continue;
+            };
+            self.grasp_attempts += 1;
+            if let Some(r) = self.cubes.get_mut(id) {
+                r.attempts += 1;
+                r.status = CubeStatus::Picking;
+            }
+            let (open, closed) = (self.open_deg, self.closed_deg);
+            let c = || tag.clone();
+            self.push_joint_by_joint(self.home_deg, open);
+            self.queue.push_back(Action::Wait {
+                ms: ORIGINAL_AFTER_HOME_MS,
+            });
+            self.push_move(&pick, open, Purpose::Descend { cube: c() });
+            self.queue.push_back(Action::Wait {
+                ms: ORIGINAL_AFTER_REACH_MS,
+            });
+            self.push_move(&pick, closed, Purpose::CloseJaws { cube: c() });
+            self.queue.push_back(Action::Wait {
+                ms: ORIGINAL_AFTER_JAWS_MS,
+            });
+            self.push_joint_by_joint(self.home_deg, closed);
+            self.queue.push_back(Action::Wait {
+                ms: ORIGINAL_AFTER_HOME_MS,
+            });
+            self.push_move(&place, closed, Purpose::IntoBin { cube: c() });
+            self.queue.push_back(Action::Wait {
+                ms: ORIGINAL_AFTER_REACH_MS,
+            });
+            self.push_move(&place, open, Purpose::OpenJaws { cube: c() });
+            self.queue.push_back(Action::Wait {
+                ms: ORIGINAL_AFTER_JAWS_MS,
+            });
+        }
+        self.queue_survey();
+    }
+
+    fn fault(&mut self, message: String) {
+        self.say(LogKind::Fault, message.clone());
+        self.faults.push(message.clone());
+        self.state = EngineState::Faulted(message);
+    }
+
+    fn say(&mut self, kind: LogKind, text: String) {
+        self.log.push(LogLine { kind, text });
+    }
+}

@@ -1,0 +1,44 @@
+//! What the engine learns from the camera, in its own terms: the vision pipeline's output is
+//! mapped onto these at the edge, so the engine never depends on how a frame was processed (and
+//! never sees the simulator's truth).
+
+/// One cube seen in a survey frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sighting {
+    pub color: String,
+    /// Centre of the cube's top face, robot frame, mm.
+    pub top_mm: [f64; 3],
+    /// Yaw of the cube's faces about the robot z axis, deg (only mod 90 matters).
+    pub yaw_deg: f64,
+    /// Where it is in the frame, px (for the log).
+    pub pixel: [f64; 2],
+    pub area_px: f64,
+}
+
+/// One survey: the board registration and what was found on it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Survey {
+    pub sightings: Vec<Sighting>,
+    /// How the board pose was found ("45 corners, 0.31 px" or "last good pose: 3 corners").
+    pub registration: String,
+}
+
+/// The grasp check from the survey pose, with the numbers it measured.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GraspVerdict {
+    pub held: bool,
+    /// What was measured, for the log ("area 4210 px, aspect 0.9, centred").
+    pub detail: String,
+}
+
+/// Turns frames into what the engine needs: the vision pipeline on a rig, anything else in
+/// tests. `survey` gets the joint angles the arm was commanded to, so that the board can be
+/// predicted from FK and the camera mount before it is found.
+pub trait Perception {
+    fn survey(
+        &mut self,
+        frame: &crate::camera::Frame,
+        joints_deg: &crate::joint::ArmJointsDeg,
+    ) -> Result<Survey, String>;
+    fn grasp(&mut self, frame: &crate::camera::Frame) -> Result<GraspVerdict, String>;
+}

@@ -1,0 +1,256 @@
+//! Where the arm goes to pick a cube and to drop it in its bin: the tool targets, their IK
+//! candidates (steepest approach first) and the wrist roll that squares the jaws to the cube.
+//!
+//! Every pick on this board is tilted (its near edge is beyond a vertical approach), so the tool
+//! target is the cube's centre moved back along the approach by the pad depth, not a fixed pick
+//! height. The approach depends on the target and the target on the approach: a few rounds of
+//! "solve, then move the target back along the new approach" settle it.
+
+use super::observe::Sighting;
+use crate::config::{Config, Correction, Motion, Pick};
+use crate::joint::ArmJointsDeg;
+use crate::kinematics::{Arm, apply_corrections, wrap_deg};
+use nalgebra::Vector3;
+use std::collections::BTreeMap;
+
+/// Rounds of target refinement; each moves the target by far less than a millimetre after the
+/// second on this arm.
+const REFINE_ROUNDS: usize = 8;
+/// The target has settled when a round moves it less than this, mm.
+const SETTLED_MM: f64 = 0.05;
+
+/// One place the tool goes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Waypoint {
+    pub joints_deg: ArmJointsDeg,
+    pub tool_mm: [f64; 3],
+    /// Index of the IK candidate used (as `visarm ik` lists them).
+    pub candidate: Option<usize>,
+    /// Approach below horizontal, deg.
+    pub pitch_deg: f64,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct PickPlan {
+    /// Back along the approach, before the straight descent.
+    pub above: Waypoint,
+    /// The jaw pads around the cube's centre.
+    pub grasp: Waypoint,
+    /// Straight up to the transit height, the base unchanged.
+    pub lift: Waypoint,
+    /// The jaw faces vs the cube's faces after the roll search, deg (mod 90).
+    pub yaw_error_deg: f64,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlacePlan {
+    pub above: Waypoint,
+    pub into: Waypoint,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlanError {
+    #[error("{what} at ({:.0}, {:.0}, {:.0}) mm is out of reach", target_mm[0], target_mm[1], target_mm[2])]
+    Unreachable {
+        what: &'static str,
+        target_mm: [f64; 3],
+    },
+    #[error("no bin for colour {color}")]
+    NoBin { color: String },
+}
+
+/// The pick and place geometry, from the config.
+#[derive(Debug, Clone)]
+pub struct Planner {
+    arm: Arm,
+    corrections: Vec<Correction>,
+    pick: Pick,
+    motion: Motion,
+    bins: BTreeMap<String, [f64; 3]>,
+}
+
+impl Planner {
+    pub fn from_config(config: &Config) -> Planner {
+        Planner {
+            arm: Arm::from_config(config),
+            corrections: config.corrections.clone(),
+            pick: config.pick.clone(),
+            motion: config.motion.clone(),
+            bins: config.bins.clone(),
+        }
+    }
+
+    pub fn arm(&self) -> &Arm {
+        &self.arm
+    }
+
+    /// The way to grasp the cube seen as `sighting`, from the pose `from`.
+    pub fn pick(&self, sighting: &Sighting, from: &ArmJointsDeg) -> Result<PickPlan, PlanError> {
+        let [x, y, z] = sighting.top_mm;
+        let centre = Vector3::new(x, y, z - self.pick.cube_size_mm / 2.0);
+        let unreachable = |what| PlanError::Unreachable {
+            what,
+            target_mm: centre.into(),
+        };
+        // Start from a vertical approach; refine along the approach each solve gives.
+        let mut target = centre + Vector3::z() * self.pick.pad_depth_mm;
+        let mut pitch = None;
+        let mut solved = None;
+        for _ in 0..REFINE_ROUNDS {
+            let Some(reach) = self
+                .reach(target.into(), pitch, from)
+                .or_else(|| self.reach(target.into(), None, from))
+            else {
+                break;
+            };
+            let next = centre - reach.approach * self.pick.pad_depth_mm;
+            let moved = (next - target).norm();
+            pitch = Some(reach.pitch_deg);
+            solved = Some(reach);
+            if moved < SETTLED_MM {
+                break;
+            }
+            target = next;
+        }
+        let grasp = solved.ok_or_else(|| unreachable("the cube"))?;
+        // The jaw centre must sit on the cube's centre, within a small fraction of the cube.
+        let pads = Vector3::from(grasp.tool_mm) + grasp.approach * self.pick.pad_depth_mm;
+        if (pads - centre).norm() > self.pick.cube_size_mm / 10.0 {
+            return Err(unreachable("the cube"));
+        }
+        let (roll_deg, yaw_error_deg) = self.square_roll(&grasp.joints_deg, sighting.yaw_deg, from);
+        let above_target = Vector3::from(grasp.tool_mm) - grasp.approach * self.pick.approach_mm;
+        let above = self
+            .reach(above_target.into(), Some(grasp.pitch_deg), from)
+            .or_else(|| self.reach(above_target.into(), None, from))
+            .ok_or_else(|| unreachable("the approach point"))?;
+        let [gx, gy, _] = grasp.tool_mm;
+        let lift = self
+            .reach([gx, gy, self.motion.transit_z_mm], None, &grasp.joints_deg)
+            .ok_or_else(|| unreachable("the lift point"))?;
+        Ok(PickPlan {
+            above: self.finish(above, roll_deg),
+            grasp: self.finish(grasp, roll_deg),
+            lift: self.finish(lift, roll_deg),
+            yaw_error_deg,
+        })
+    }
+
+    /// The way into the bin for `color`, from `from` (the lift), wrist roll kept.
+    pub fn place(&self, color: &str, from: &ArmJointsDeg) -> Result<PlacePlan, PlanError> {
+        let bin = *self.bins.get(color).ok_or_else(|| PlanError::NoBin {
+            color: color.to_string(),
+        })?;
+        let [bx, by, bz] = bin;
+        let above_target = [bx, by, bz.max(self.motion.transit_z_mm)];
+        let above = self
+            .reach(above_target, None, from)
+            .ok_or(PlanError::Unreachable {
+                what: "the point above the bin",
+                target_mm: above_target,
+            })?;
+        let into = self
+            .reach(bin, None, &above.joints_deg)
+            .ok_or(PlanError::Unreachable {
+                what: "the bin",
+                target_mm: bin,
+            })?;
+        let roll = from[4];
+        Ok(PlacePlan {
+            above: self.finish(above, roll),
+            into: self.finish(into, roll),
+        })
+    }
+
+    /// The original's way to a point: the tool point itself goes there (no pad-depth
+    /// correction), with the wrist roll the IK holds.
+    pub fn reach_point(&self, target_mm: [f64; 3], from: &ArmJointsDeg) -> Option<Waypoint> {
+        let reach = self.reach(target_mm, None, from)?;
+        let roll = reach.joints_deg[4];
+        Some(self.finish(reach, roll))
+    }
+
+    /// [`Planner::reach_point`] for the bin of `color`.
+    pub fn bin_point(&self, color: &str, from: &ArmJointsDeg) -> Option<Waypoint> {
+        let bin = *self.bins.get(color)?;
+        self.reach_point(bin, from)
+    }
+
+    /// Steepest usable IK candidate for a tool point (at `pitch` if given).
+    fn reach(&self, target_mm: [f64; 3], pitch: Option<f64>, from: &ArmJointsDeg) -> Option<Reach> {
+        let solution = self.arm.solve(target_mm, pitch, Some(from));
+        let index = solution.chosen?;
+        let candidate = solution.candidates.get(index)?;
+        let joints_deg = candidate.joints_deg?;
+        let tool = self.arm.chain.tool(&joints_deg);
+        Some(Reach {
+            joints_deg,
+            tool_mm: target_mm,
+            approach: tool.approach,
+            pitch_deg: candidate.pitch_deg,
+            candidate: index,
+        })
+    }
+
+    /// The wrist roll (within its limits) that turns the jaws' closing axis, seen from above,
+    /// onto one of the cube's face normals; the smallest turn from `from` among the best.
+    /// Returns the roll and the remaining misalignment, deg (mod 90).
+    fn square_roll(&self, q: &ArmJointsDeg, yaw_deg: f64, from: &ArmJointsDeg) -> (f64, f64) {
+        let (lo, hi) = self.arm.limits_deg[4];
+        let step = self.pick.roll_step_deg;
+        let steps = ((hi - lo) / step).floor() as usize;
+        let misalignment = |roll: f64| {
+            let mut qr = *q;
+            qr[4] = roll;
+            let frame = self.arm.chain.frames(&qr)[4];
+            let closing = frame.rotation * Vector3::y();
+            let seen_from_above = closing.y.atan2(closing.x).to_degrees();
+            wrap_quarter_deg(seen_from_above - yaw_deg)
+        };
+        let samples: Vec<(f64, f64)> = (0..=steps)
+            .map(|k| {
+                let roll = lo + k as f64 * step;
+                (roll, misalignment(roll))
+            })
+            .collect();
+        let best = samples
+            .iter()
+            .map(|(_, e)| e.abs())
+            .fold(f64::INFINITY, f64::min);
+        samples
+            .into_iter()
+            .filter(|(_, e)| e.abs() <= best + step)
+            .min_by(|a, b| {
+                wrap_deg(a.0 - from[4])
+                    .abs()
+                    .total_cmp(&wrap_deg(b.0 - from[4]).abs())
+            })
+            .unwrap_or((q[4], misalignment(q[4])))
+    }
+
+    /// Sets the roll and applies the config's position-dependent corrections.
+    fn finish(&self, reach: Reach, roll_deg: f64) -> Waypoint {
+        let mut q = reach.joints_deg;
+        q[4] = roll_deg;
+        Waypoint {
+            joints_deg: apply_corrections(&self.corrections, reach.tool_mm, q),
+            tool_mm: reach.tool_mm,
+            candidate: Some(reach.candidate),
+            pitch_deg: reach.pitch_deg,
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+struct Reach {
+    joints_deg: ArmJointsDeg,
+    tool_mm: [f64; 3],
+    approach: Vector3<f64>,
+    pitch_deg: f64,
+    candidate: usize,
+}
+
+/// Wraps an angle to [-45, 45): a cube looks the same every quarter turn.
+pub fn wrap_quarter_deg(deg: f64) -> f64 {
+    (deg + 45.0).rem_euclid(90.0) - 45.0
+}

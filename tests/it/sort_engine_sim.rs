@@ -1,0 +1,162 @@
+//! The sort engine's planning against the simulator's physics, with a perfect-eyes perception
+//! double (the test reads the truth so that only the engine and its geometry are under test;
+//! the engine itself never sees it): every cube reaches its bin, mostly on the first try, with
+//! the jaws squared to each cube's yaw and the pads on its centre.
+
+use crate::support::config;
+use visarm::camera::Frame;
+use visarm::config::Config;
+use visarm::joint::ArmJointsDeg;
+use visarm::servo::{BusSettings, Gate, ServoBus};
+use visarm::sim::backend::{SimOptions, SimRig, Truth};
+use visarm::sim::world::CubePlace;
+use visarm::sort::run::{RunRig, run_to_end};
+use visarm::sort::{
+    Action, Engine, EngineState, GraspVerdict, MotionStyle, Outcome, Perception, Sighting, Survey,
+};
+
+struct Rig {
+    bus: ServoBus<SimRig>,
+}
+
+impl RunRig for Rig {
+    type Link = SimRig;
+    fn bus(&mut self) -> &mut ServoBus<SimRig> {
+        &mut self.bus
+    }
+    fn wait_ms(&mut self, ms: u64) {
+        let t = self.bus.transport_mut();
+        let now = visarm::servo::Transport::now_ms(t);
+        t.idle_until(now + ms);
+    }
+    fn frame(&mut self) -> Result<Frame, String> {
+        Ok(Frame {
+            width_px: 1,
+            height_px: 1,
+            bgr: vec![0; 3],
+            seq: 0,
+            timestamp_ms: 0,
+        })
+    }
+}
+
+/// Sees exactly what is on the board.
+struct PerfectEyes {
+    truth: Truth,
+    size_mm: f64,
+}
+
+impl Perception for PerfectEyes {
+    fn survey(&mut self, _: &Frame, _: &ArmJointsDeg) -> Result<Survey, String> {
+        let scene = self.truth.scene();
+        let sightings = scene
+            .world
+            .cubes
+            .iter()
+            .filter(|c| c.place == CubePlace::Table)
+            .map(|c| {
+                let top = c.top_centre_mm(self.size_mm);
+                Sighting {
+                    color: c.color.clone(),
+                    top_mm: [top.x, top.y, top.z],
+                    yaw_deg: c.yaw_deg(),
+                    pixel: [0.0, 0.0],
+                    area_px: 0.0,
+                }
+            })
+            .collect();
+        Ok(Survey {
+            sightings,
+            registration: "perfect".into(),
+        })
+    }
+    fn grasp(&mut self, _: &Frame) -> Result<GraspVerdict, String> {
+        Ok(GraspVerdict {
+            held: self.truth.scene().world.held().is_some(),
+            detail: "truth".into(),
+        })
+    }
+}
+
+struct RunResult {
+    engine: Engine,
+    truth: Truth,
+    cubes: usize,
+    sim_ms: u64,
+}
+
+fn run(config: &Config, seed: u64, cubes: usize, style: MotionStyle) -> RunResult {
+    let mut options = SimOptions::from_sim(config.sim.as_ref().unwrap());
+    options.seed = seed;
+    options.cube_count = cubes;
+    let sim = SimRig::new(config, &options).unwrap();
+    let truth = sim.truth();
+    let bus = ServoBus::open(sim, BusSettings::from_config(config)).unwrap();
+    let start = bus.transport().modelled_ms();
+    let mut rig = Rig { bus };
+    let gate = Gate::from_config(config);
+    let mut eyes = PerfectEyes {
+        truth: truth.clone(),
+        size_mm: config.pick.cube_size_mm,
+    };
+    let mut engine = Engine::new(config, style, None);
+    run_to_end(
+        &mut engine,
+        &mut rig,
+        &gate,
+        &mut eyes,
+        2_000,
+        &mut |_: &Action, _: &Outcome| {},
+    );
+    let sim_ms = rig.bus.transport().modelled_ms() - start;
+    RunResult {
+        engine,
+        truth,
+        cubes,
+        sim_ms,
+    }
+}
+
+#[test]
+fn every_cube_reaches_its_bin_mostly_on_the_first_try() {
+    let config = config();
+    let mut first_try = 0;
+    let mut total = 0;
+    for seed in 1..=4 {
+        let r = run(&config, seed, 6, MotionStyle::Planned);
+        assert_eq!(
+            *r.engine.state(),
+            EngineState::Finished,
+            "seed {seed}: {:?}",
+            r.engine.faults
+        );
+        let score = r.truth.scene().world.score();
+        assert_eq!(
+            (score.correct, score.wrong),
+            (r.cubes, 0),
+            "seed {seed}: every cube in its own bin; engine cubes {:#?}",
+            r.engine.cubes().all()
+        );
+        first_try += r.engine.first_try_successes;
+        total += r.cubes as u32;
+    }
+    assert!(
+        f64::from(first_try) >= 0.9 * f64::from(total),
+        "{first_try} of {total} on the first try"
+    );
+}
+
+#[test]
+fn the_original_motion_is_much_slower_per_cube() {
+    let config = config();
+    let planned = run(&config, 3, 3, MotionStyle::Planned);
+    let original = run(&config, 3, 3, MotionStyle::Original);
+    assert_eq!(*planned.engine.state(), EngineState::Finished);
+    assert_eq!(*original.engine.state(), EngineState::Finished);
+    assert!(
+        original.sim_ms > 2 * planned.sim_ms,
+        "original {} ms vs planned {} ms",
+        original.sim_ms,
+        planned.sim_ms
+    );
+}
