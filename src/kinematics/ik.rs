@@ -14,6 +14,13 @@ use nalgebra::Vector3;
 use serde::Serialize;
 use std::fmt;
 
+/// How far beyond +-1 the elbow's cosine may round at full stretch or fully folded.
+const COS_EPSILON: f64 = 1e-12;
+/// Joint angles this close outside a soft limit are taken as on it, deg.
+const LIMIT_EPSILON_DEG: f64 = 1e-9;
+/// A sweep range this close to a whole number of steps counts as whole, in steps.
+const PITCH_EPSILON_STEPS: f64 = 1e-9;
+
 /// Everything the IK needs from the config.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Arm {
@@ -156,7 +163,7 @@ pub struct IkSolution {
 
 impl IkSolution {
     pub fn chosen_candidate(&self) -> Option<&IkCandidate> {
-        self.chosen.map(|i| &self.candidates[i])
+        self.chosen.and_then(|i| self.candidates.get(i))
     }
 }
 
@@ -228,11 +235,7 @@ impl Arm {
         match pitch_deg {
             Some(p) => self.candidates_at(target_mm, p, &mut candidates),
             None => {
-                let steps = ((self.ik.pitch_max_deg - self.ik.pitch_min_deg)
-                    / self.ik.pitch_step_deg)
-                    .floor() as usize;
-                for k in 0..=steps {
-                    let p = self.ik.pitch_min_deg + k as f64 * self.ik.pitch_step_deg;
+                for p in self.swept_pitches() {
                     self.candidates_at(target_mm, p, &mut candidates);
                 }
             }
@@ -249,6 +252,33 @@ impl Arm {
             target_mm,
             candidates,
             chosen,
+        }
+    }
+
+    /// The swept pitches: from `pitch_min_deg` in steps of `pitch_step_deg`, always ending on
+    /// `pitch_max_deg` itself (a step that does not divide the range would skip the steep end).
+    pub fn swept_pitches(&self) -> impl Iterator<Item = f64> + use<> {
+        let (min, max, step) = (
+            self.ik.pitch_min_deg,
+            self.ik.pitch_max_deg,
+            self.ik.pitch_step_deg,
+        );
+        // Validation bounds the step to 0.1..30 deg and the range to 270 deg: at most 2701.
+        let inner = ((max - min) / step - PITCH_EPSILON_STEPS).ceil().max(0.0) as u32;
+        (0..inner)
+            .map(move |k| min + f64::from(k) * step)
+            .chain(std::iter::once(max))
+    }
+
+    /// Angles within [`LIMIT_EPSILON_DEG`] outside a soft limit are rounding, not a violation:
+    /// they are moved onto the limit so that the gate sees the same value the IK accepted.
+    fn snap_to_limits(&self, q: &mut ArmJointsDeg) {
+        for (angle, (min, max)) in q.iter_mut().zip(self.limits_deg) {
+            if *angle < min && min - *angle <= LIMIT_EPSILON_DEG {
+                *angle = min;
+            } else if *angle > max && *angle - max <= LIMIT_EPSILON_DEG {
+                *angle = max;
+            }
         }
     }
 
@@ -282,7 +312,13 @@ impl Arm {
 
         let (l2, l3) = (g.upper_arm_mm, g.forearm_mm);
         let distance = wr.hypot(wh);
-        let cos_elbow = (distance * distance - l2 * l2 - l3 * l3) / (2.0 * l2 * l3);
+        let raw_cos = (distance * distance - l2 * l2 - l3 * l3) / (2.0 * l2 * l3);
+        // At full stretch or fully folded rounding may land a hair beyond +-1.
+        let cos_elbow = if (raw_cos.abs() - 1.0) <= COS_EPSILON {
+            raw_cos.clamp(-1.0, 1.0)
+        } else {
+            raw_cos
+        };
         let mut candidate = IkCandidate {
             joints_deg: None,
             pitch_deg,
@@ -299,32 +335,33 @@ impl Arm {
             });
             return candidate;
         }
-        // Pick the sign of the elbow angle that puts the elbow above (or below) the
-        // shoulder-wrist line as the branch asks.
-        let mut best = None;
-        for sign in [1.0, -1.0] {
+        // The two signs of the elbow angle put the elbow on either side of the shoulder-wrist
+        // line; the branch takes the one farther on its side. At full stretch or fully folded
+        // both lie on the line (up to rounding) and coincide, so either is the answer.
+        let solve = |sign: f64| {
             let rel = sign * cos_elbow.acos();
             let a = wh.atan2(wr) - (l3 * rel.sin()).atan2(l2 + l3 * rel.cos());
             let (er, eh) = (l2 * a.cos(), l2 * a.sin());
             let side = (wr * eh - wh * er) * if wr < 0.0 { -1.0 } else { 1.0 };
-            let is_up = side > 0.0 || (side == 0.0 && sign > 0.0);
-            if is_up == (branch.elbow == ElbowBranch::Up) {
-                best = Some((a, rel));
-                break;
-            }
-        }
-        let Some((theta2, theta3)) = best else {
-            unreachable!("one of the two elbow signs is up and the other down")
+            (a, rel, side)
+        };
+        let (plus, minus) = (solve(1.0), solve(-1.0));
+        let up = if plus.2 >= minus.2 { plus } else { minus };
+        let down = if plus.2 >= minus.2 { minus } else { plus };
+        let (theta2, theta3, _) = match branch.elbow {
+            ElbowBranch::Up => up,
+            ElbowBranch::Down => down,
         };
         let theta4 = last_link - theta2 - theta3;
         let c = &self.chain;
-        let q = [
+        let mut q = [
             c.joint_deg(0, theta1),
             c.joint_deg(1, theta2),
             c.joint_deg(2, theta3),
             c.joint_deg(3, theta4),
             self.ik.wrist_roll_deg,
         ];
+        self.snap_to_limits(&mut q);
         let reached = c.tool(&q).position_mm;
         let error = (reached - Vector3::from(target_mm)).norm();
         let limit = self.limit_violation(&q);

@@ -132,3 +132,14 @@ fn no_subcommand_prints_help() {
     assert_eq!(out.status.code(), Some(0));
     assert!(String::from_utf8_lossy(&out.stdout).contains("Usage: visarm"));
 }
+
+#[test]
+fn ik_at_full_stretch_answers_instead_of_panicking() {
+    // Issue 10: both used to exit 101 on `unreachable!` in the elbow branch choice.
+    let swept = visarm(&["ik", "--target", "197.8,0,70.6", "--json"]);
+    assert_eq!(swept.status.code(), Some(0), "{swept:?}");
+    assert!(json(&swept)["chosen"].is_u64());
+    let down = visarm(&["ik", "--target", "197.8,0,70.6", "--pitch", "90", "--json"]);
+    assert_eq!(down.status.code(), Some(3), "{down:?}");
+    assert_eq!(json(&down)["candidates"].as_array().map(Vec::len), Some(4));
+}

@@ -8,6 +8,7 @@ mod support;
 mod cli_kinematics;
 mod config_invalid;
 mod config_writeback;
+mod ik_boundaries;
 mod kinematics;
 mod servo_arm;
 mod servo_config;
