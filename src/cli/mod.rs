@@ -7,7 +7,7 @@ mod sim;
 mod sim_device;
 mod sim_render;
 
-use crate::config::{Config, DEFAULT_PATH};
+use crate::config::{self, Config};
 use crate::exit::{CommandError, ExitCode};
 use clap::{Parser, Subcommand};
 use std::io::Write;
@@ -20,9 +20,10 @@ use std::path::PathBuf;
     about = "Operator console for the Visarm colour-sorting robot arm"
 )]
 pub struct Cli {
-    /// Rig description to use.
-    #[arg(long, global = true, default_value = DEFAULT_PATH, value_name = "PATH")]
-    pub config: PathBuf,
+    /// Rig description to use [default: $VISARM_CONFIG, else ./config/visarm.toml, else
+    /// $XDG_CONFIG_HOME/visarm/visarm.toml (~/.config when unset)].
+    #[arg(long, global = true, value_name = "PATH")]
+    pub config: Option<PathBuf>,
     #[command(subcommand)]
     pub command: Option<Command>,
 }
@@ -41,7 +42,10 @@ pub enum Command {
 
 /// Runs a parsed command line, writing its normal output to `out`.
 pub fn run(cli: Cli, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
-    let load = || Config::load(&cli.config).map_err(CommandError::from);
+    let load = || {
+        let path = config::find(cli.config.as_deref())?;
+        Config::load(&path).map_err(CommandError::from)
+    };
     match &cli.command {
         None => {
             use clap::CommandFactory;

@@ -3,9 +3,8 @@
 //! atomically, so a failed save loses nothing.
 
 use super::locate::{Segment, segments};
-use super::{Config, ConfigError};
+use super::{Config, ConfigError, read_source};
 use crate::joint::Joint;
-use std::fmt;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use toml_edit::{DocumentMut, Item, Value};
@@ -29,61 +28,31 @@ impl Edit {
     }
 }
 
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum EditError {
+    /// Reading the file failed before anything was changed.
+    #[error("{0}")]
+    Unreadable(#[source] ConfigError),
+    #[error("{}: cannot {action}: {source}", .file.display())]
     Io {
         file: PathBuf,
         action: &'static str,
+        #[source]
         source: std::io::Error,
     },
+    #[error("{}: {source}", .file.display())]
     Syntax {
         file: PathBuf,
-        message: String,
+        #[source]
+        source: Box<toml_edit::TomlError>,
     },
-    MissingKey {
-        file: PathBuf,
-        path: String,
-    },
-    NotANumber {
-        path: String,
-        value: f64,
-    },
+    #[error("{}: {path}: no such key to change (add it by hand first)", .file.display())]
+    MissingKey { file: PathBuf, path: String },
+    #[error("{path}: {value} is not a finite number; nothing was written")]
+    NotANumber { path: String, value: f64 },
     /// The edited file would no longer be a valid config: nothing was written.
-    Invalid(ConfigError),
-}
-
-impl std::error::Error for EditError {}
-
-impl fmt::Display for EditError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            EditError::Io {
-                file,
-                action,
-                source,
-            } => {
-                write!(f, "{}: cannot {action}: {source}", file.display())
-            }
-            EditError::Syntax { file, message } => write!(f, "{}: {message}", file.display()),
-            EditError::MissingKey { file, path } => {
-                write!(
-                    f,
-                    "{}: {path}: no such key to change (add it by hand first)",
-                    file.display()
-                )
-            }
-            EditError::NotANumber { path, value } => {
-                write!(
-                    f,
-                    "{path}: {value} is not a finite number; nothing was written"
-                )
-            }
-            EditError::Invalid(e) => write!(
-                f,
-                "the change would make the config invalid, nothing was written:\n{e}"
-            ),
-        }
-    }
+    #[error("the change would make the config invalid, nothing was written:\n{0}")]
+    Invalid(#[source] ConfigError),
 }
 
 /// Applies `edits` to config text. Only the edited values change; their comments stay.
@@ -93,7 +62,7 @@ pub fn apply(source: &str, file: &Path, edits: &[Edit]) -> Result<String, EditEr
             .parse()
             .map_err(|e: toml_edit::TomlError| EditError::Syntax {
                 file: file.to_path_buf(),
-                message: e.to_string(),
+                source: Box::new(e),
             })?;
     for edit in edits {
         if !edit.value.is_finite() {
@@ -151,7 +120,7 @@ pub fn save(file: &Path, edits: &[Edit]) -> Result<PathBuf, EditError> {
             source,
         }
     };
-    let source = std::fs::read_to_string(file).map_err(io("read the config file"))?;
+    let source = read_source(file).map_err(EditError::Unreadable)?;
     let updated = apply(&source, file, edits)?;
     Config::parse(&updated, file).map_err(EditError::Invalid)?;
 

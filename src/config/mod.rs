@@ -5,71 +5,18 @@ mod locate;
 mod schema;
 mod validate;
 
+mod error;
+mod find;
+mod read;
+
+pub use error::{ConfigError, ConfigIssue, FileKind};
+pub use find::{LOCAL_PATH, SearchEnv, candidates, find, find_with};
 pub use locate::{Position, locate, path_at, position_of};
+pub use read::{MAX_FILE_BYTES, read_source};
 pub use schema::*;
 pub use validate::{FIRMWARE_LIMIT_DEG, Problem, validate};
 
-use std::fmt;
-use std::path::{Path, PathBuf};
-
-/// Default location, relative to the working directory.
-pub const DEFAULT_PATH: &str = "config/visarm.toml";
-
-/// One located problem: `file:line:column: key: message`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ConfigIssue {
-    pub file: PathBuf,
-    pub position: Option<Position>,
-    pub key: String,
-    pub message: String,
-}
-
-impl fmt::Display for ConfigIssue {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}", self.file.display())?;
-        if let Some(p) = self.position {
-            write!(f, ":{}:{}", p.line, p.column)?;
-        }
-        if self.key.is_empty() {
-            write!(f, ": {}", self.message)
-        } else {
-            write!(f, ": {}: {}", self.key, self.message)
-        }
-    }
-}
-
-/// Everything wrong with a config file (at least one issue).
-#[derive(Debug, Clone, PartialEq)]
-pub struct ConfigError {
-    pub issues: Vec<ConfigIssue>,
-}
-
-impl std::error::Error for ConfigError {}
-
-impl fmt::Display for ConfigError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        for (i, issue) in self.issues.iter().enumerate() {
-            if i > 0 {
-                writeln!(f)?;
-            }
-            write!(f, "{issue}")?;
-        }
-        Ok(())
-    }
-}
-
-impl ConfigError {
-    fn single(file: &Path, key: &str, message: String) -> Self {
-        ConfigError {
-            issues: vec![ConfigIssue {
-                file: file.to_path_buf(),
-                position: None,
-                key: key.to_string(),
-                message,
-            }],
-        }
-    }
-}
+use std::path::Path;
 
 /// The shipped `config/visarm.toml`, for unit tests.
 #[cfg(test)]
@@ -84,31 +31,40 @@ pub(crate) fn shipped() -> Config {
 impl Config {
     /// Reads, parses and validates a config file.
     pub fn load(path: &Path) -> Result<Config, ConfigError> {
-        let source = std::fs::read_to_string(path).map_err(|e| {
-            ConfigError::single(path, "", format!("cannot read the config file: {e}"))
-        })?;
-        Config::parse(&source, path)
+        Config::parse(&read_source(path)?, path)
     }
 
     /// Parses and validates config text; `file` only names it in errors.
     pub fn parse(source: &str, file: &Path) -> Result<Config, ConfigError> {
-        let config: Config = toml::from_str(source).map_err(|e| ConfigError {
-            issues: vec![ConfigIssue {
+        let invalid = |issues| ConfigError::Invalid { issues };
+        let config: Config = toml::from_str(source).map_err(|e| {
+            let start = e.span().map(|s| s.start);
+            let message = e.message().trim().to_string();
+            let (key, message) = match e.span() {
+                Some(span) if message == "duplicate key" => {
+                    let key = duplicate_key_path(source, span);
+                    let name = key.rsplit('.').next().unwrap_or_default().to_string();
+                    (
+                        key,
+                        format!("duplicate key `{name}`: it is already set above"),
+                    )
+                }
+                Some(span) => (path_at(source, span.start), message),
+                None => (String::new(), message),
+            };
+            invalid(vec![ConfigIssue {
                 file: file.to_path_buf(),
-                position: e.span().map(|s| position_of(source, s.start)),
-                key: e
-                    .span()
-                    .map(|s| path_at(source, s.start))
-                    .unwrap_or_default(),
-                message: e.message().trim().to_string(),
-            }],
+                position: start.map(|s| position_of(source, s)),
+                key,
+                message,
+            }])
         })?;
         let problems = validate(&config);
         if problems.is_empty() {
             return Ok(config);
         }
-        Err(ConfigError {
-            issues: problems
+        Err(invalid(
+            problems
                 .into_iter()
                 .map(|p| ConfigIssue {
                     file: file.to_path_buf(),
@@ -117,6 +73,29 @@ impl Config {
                     message: p.message,
                 })
                 .collect(),
-        })
+        ))
+    }
+}
+
+/// The dotted path of a duplicated key whose second occurrence spans `span`: the nearest table
+/// header above it and the key itself (the document does not parse, so it is read as text).
+fn duplicate_key_path(source: &str, span: std::ops::Range<usize>) -> String {
+    let key = source.get(span.clone()).unwrap_or_default().trim();
+    let before = source.get(..span.start).unwrap_or_default();
+    let header = before
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| l.starts_with('['))
+        .map(|l| {
+            let l = l.split('#').next().unwrap_or_default().trim();
+            l.trim_start_matches('[')
+                .trim_end_matches(']')
+                .trim()
+                .to_string()
+        });
+    match header {
+        Some(h) if !h.is_empty() => format!("{h}.{key}"),
+        _ => key.to_string(),
     }
 }

@@ -14,6 +14,8 @@ pub struct Config {
     pub dh: Vec<DhRow>,
     pub ik: IkSettings,
     pub poses: Poses,
+    /// TOML spells an empty array of tables by leaving out every `[[corrections]]`: absent is
+    /// the one way to say "none", not a default standing in for a forgotten value.
     #[serde(default)]
     pub corrections: Vec<Correction>,
     pub safety: Safety,
@@ -24,7 +26,8 @@ pub struct Config {
     pub bins: BTreeMap<String, [f64; 3]>,
     pub motion: Motion,
     pub sort: SortPolicy,
-    /// The built-in simulator; absent in configs written for a real rig only.
+    /// The built-in simulator; absent in configs written for a real rig only (validation
+    /// refuses `backend = "sim"` without it).
     #[serde(default)]
     pub sim: Option<Sim>,
 }
@@ -53,14 +56,9 @@ pub struct Joints {
 pub struct JointConfig {
     pub channel: u8,
     pub offset_deg: f64,
-    #[serde(default = "plus_one")]
     pub direction: i8,
     pub min_deg: f64,
     pub max_deg: f64,
-}
-
-fn plus_one() -> i8 {
-    1
 }
 
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]

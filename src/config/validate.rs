@@ -60,6 +60,16 @@ impl Checker {
         }
     }
 
+    /// An integer setting that sizes memory or time: bounded above as well as below.
+    fn count(&mut self, path: &str, value: u64, lo: u64, hi: u64, unit: &str) {
+        if !(lo..=hi).contains(&value) {
+            self.fail(
+                path,
+                format!("{value} is outside the allowed range {lo}..{hi} {unit}"),
+            );
+        }
+    }
+
     fn sign(&mut self, path: &str, value: i8) {
         if value != 1 && value != -1 {
             self.fail(path, format!("{value} is not allowed: use 1 or -1"));
@@ -70,6 +80,12 @@ impl Checker {
 /// All problems of a parsed config; empty when it is usable.
 pub fn validate(config: &Config) -> Vec<Problem> {
     let mut c = Checker::default();
+    if config.backend == Backend::Sim && config.sim.is_none() {
+        c.fail(
+            "backend",
+            "\"sim\" needs a [sim] section: copy it from the shipped config/visarm.toml",
+        );
+    }
     joints(&mut c, config);
     gripper(&mut c, config);
     dh(&mut c, &config.dh);
@@ -273,6 +289,16 @@ fn corrections(c: &mut Checker, list: &[Correction]) {
     }
 }
 
+/// Upper bounds of the serial timings, ms: far above any real board, low enough that a wrong
+/// value is refused rather than turning a time-out into a hang.
+const MAX_BOOT_MS: u64 = 60_000;
+const MAX_PAUSE_MS: u64 = 10_000;
+/// The longest modelled SET, ms: a stop waits for the segment in flight, so this bounds how late
+/// a stop can land.
+const MAX_SEGMENT_MS: u64 = 10_000;
+/// The Uno has 2 KB of RAM in all: no receive buffer is larger.
+const MAX_RX_BUFFER_BYTES: u64 = 2048;
+
 fn safety_and_serial(c: &mut Checker, config: &Config) {
     let s = &config.safety;
     c.within("safety.max_step_deg", s.max_step_deg, 1.0, 180.0, "deg");
@@ -280,21 +306,67 @@ fn safety_and_serial(c: &mut Checker, config: &Config) {
     if serial.port.trim().is_empty() {
         c.fail("serial.port", "must name a device such as /dev/ttyACM0");
     }
-    if serial.baud == 0 {
-        c.fail(
-            "serial.baud",
-            "must be greater than 0 (the original firmware uses 115200)",
-        );
-    }
-    if !(1..=1000).contains(&serial.step_ms) {
-        c.fail(
-            "serial.step_ms",
-            format!("{} is outside 1..1000 ms", serial.step_ms),
-        );
-    }
+    c.count(
+        "serial.baud",
+        u64::from(serial.baud),
+        300,
+        2_000_000,
+        "baud (the original firmware uses 115200)",
+    );
+    c.count("serial.step_ms", serial.step_ms, 1, 1000, "ms");
+    c.count(
+        "serial.boot_timeout_ms",
+        serial.boot_timeout_ms,
+        1,
+        MAX_BOOT_MS,
+        "ms",
+    );
+    c.count(
+        "serial.bootloader_ms",
+        serial.bootloader_ms,
+        0,
+        MAX_PAUSE_MS,
+        "ms",
+    );
+    c.count(
+        "serial.boot_banner_ms",
+        serial.boot_banner_ms,
+        0,
+        MAX_PAUSE_MS,
+        "ms",
+    );
+    c.count(
+        "serial.reopen_pause_ms",
+        serial.reopen_pause_ms,
+        0,
+        MAX_PAUSE_MS,
+        "ms",
+    );
+    c.count(
+        "serial.reply_margin_ms",
+        serial.reply_margin_ms,
+        1,
+        MAX_BOOT_MS,
+        "ms (replies take time to arrive)",
+    );
+    // "SET -90 -90 -90 -90 -90 -90\n" is 28 bytes: the buffer must hold at least one command.
+    c.count(
+        "serial.rx_buffer_bytes",
+        serial.rx_buffer_bytes as u64,
+        32,
+        MAX_RX_BUFFER_BYTES,
+        "bytes (at least one SET line, at most the Uno's 2 KB of RAM)",
+    );
+    c.count(
+        "safety.max_segment_ms",
+        s.max_segment_ms,
+        1,
+        MAX_SEGMENT_MS,
+        "ms (it bounds how late a stop lands)",
+    );
     // The gate splits long moves down to 1 degree on every channel if it must: that SET takes
     // (1 + 1) steps on each of the six channels, so a segment must fit 12 steps.
-    let min_segment = 12 * serial.step_ms;
+    let min_segment = 12 * serial.step_ms.min(1000);
     if s.max_segment_ms < min_segment {
         c.fail(
             "safety.max_segment_ms",
@@ -304,29 +376,13 @@ fn safety_and_serial(c: &mut Checker, config: &Config) {
             ),
         );
     }
-    if serial.boot_timeout_ms < serial.bootloader_ms + serial.boot_banner_ms {
+    let boot = serial.bootloader_ms.saturating_add(serial.boot_banner_ms);
+    if serial.boot_timeout_ms < boot {
         c.fail(
             "serial.boot_timeout_ms",
             format!(
-                "{} ms is shorter than the boot itself (bootloader_ms + boot_banner_ms = {} ms)",
+                "{} ms is shorter than the boot itself (bootloader_ms + boot_banner_ms = {boot} ms)",
                 serial.boot_timeout_ms,
-                serial.bootloader_ms + serial.boot_banner_ms
-            ),
-        );
-    }
-    if serial.reply_margin_ms == 0 {
-        c.fail(
-            "serial.reply_margin_ms",
-            "must be greater than 0 ms (replies take time to arrive)",
-        );
-    }
-    // "SET -90 -90 -90 -90 -90 -90\n" is 28 bytes: the buffer must hold at least one command.
-    if serial.rx_buffer_bytes < 32 {
-        c.fail(
-            "serial.rx_buffer_bytes",
-            format!(
-                "{} bytes cannot hold one SET line: use at least 32",
-                serial.rx_buffer_bytes
             ),
         );
     }
@@ -341,13 +397,25 @@ fn safety_and_serial(c: &mut Checker, config: &Config) {
     }
 }
 
+/// The largest image, px: 4K UHD. A frame is width x height x 3 bytes, and the renderer and
+/// the vision keep several, so the size is bounded like any other memory.
+const MAX_IMAGE_PX: (u32, u32) = (3840, 2160);
+
 fn camera(c: &mut Checker, cam: &Camera) {
-    if cam.width_px == 0 || cam.height_px == 0 {
-        c.fail(
-            "camera.width_px",
-            "the image size must be greater than 0 px",
-        );
-    }
+    c.count(
+        "camera.width_px",
+        u64::from(cam.width_px),
+        1,
+        u64::from(MAX_IMAGE_PX.0),
+        "px",
+    );
+    c.count(
+        "camera.height_px",
+        u64::from(cam.height_px),
+        1,
+        u64::from(MAX_IMAGE_PX.1),
+        "px",
+    );
     if !(1..=240).contains(&cam.fps) {
         c.fail(
             "camera.fps",
@@ -484,7 +552,9 @@ fn colors(c: &mut Checker, config: &Config) {
 fn motion_and_sort(c: &mut Checker, config: &Config) {
     let m = &config.motion;
     c.positive("motion.pick_z_mm", m.pick_z_mm, "mm");
-    if m.approach_z_mm <= m.pick_z_mm {
+    let approach_finite = c.finite("motion.approach_z_mm", m.approach_z_mm);
+    let transit_finite = c.finite("motion.transit_z_mm", m.transit_z_mm);
+    if approach_finite && m.approach_z_mm <= m.pick_z_mm {
         c.fail(
             "motion.approach_z_mm",
             format!(
@@ -493,7 +563,7 @@ fn motion_and_sort(c: &mut Checker, config: &Config) {
             ),
         );
     }
-    if m.transit_z_mm < m.approach_z_mm {
+    if transit_finite && approach_finite && m.transit_z_mm < m.approach_z_mm {
         c.fail(
             "motion.transit_z_mm",
             format!(

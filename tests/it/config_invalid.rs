@@ -1,7 +1,9 @@
 //! Every refusal of a bad config, one small case file each under `tests/configs/invalid/`.
 //!
 //! A case file patches the shipped `config/visarm.toml` (`[set]` replaces or adds values,
-//! `remove` deletes keys) and says which key the error must name and what it must say. The test
+//! `remove` deletes keys, `[insert]` adds a raw `text` line after the first line that starts
+//! with `after`, for what a TOML editor cannot write, such as a duplicate key) and says which
+//! key the error must name and what it must say. The test
 //! writes the patched file, loads it, and checks the error names that file, the line where the
 //! key stands (found independently in the patched text), the key and the message.
 
@@ -36,6 +38,24 @@ fn slot<'a>(mut item: &'a mut Item, segs: &[Seg]) -> &'a mut Item {
         };
     }
     item
+}
+
+/// The text with `insert.text` added after the first line starting with `insert.after`, and the
+/// 1-based line it landed on.
+fn inserted(text: &str, case: &DocumentMut) -> (String, Option<usize>) {
+    let Some(insert) = case.get("insert") else {
+        return (text.to_string(), None);
+    };
+    let after = insert["after"].as_str().unwrap();
+    let line = insert["text"].as_str().unwrap();
+    let mut lines: Vec<&str> = text.lines().collect();
+    let at = lines
+        .iter()
+        .position(|l| l.starts_with(after))
+        .unwrap_or_else(|| panic!("no line starts with {after:?}"))
+        + 1;
+    lines.insert(at, line);
+    (lines.join("\n") + "\n", Some(at + 1))
 }
 
 fn patched(case: &DocumentMut) -> String {
@@ -138,7 +158,7 @@ fn check(case_file: &Path, dir: &Path) -> Result<(), String> {
     let case: DocumentMut = std::fs::read_to_string(case_file).unwrap().parse().unwrap();
     let key = case["expect"]["key"].as_str().unwrap().to_string();
     let contains = case["expect"]["contains"].as_str().unwrap().to_string();
-    let text = patched(&case);
+    let (text, inserted_line) = inserted(&patched(&case), &case);
     let file = dir.join(case_file.file_name().unwrap());
     std::fs::write(&file, &text).unwrap();
     let err: ConfigError = match Config::load(&file) {
@@ -146,14 +166,14 @@ fn check(case_file: &Path, dir: &Path) -> Result<(), String> {
         Err(e) => e,
     };
     let issue = err
-        .issues
+        .issues()
         .iter()
         .find(|i| i.key == key)
         .ok_or_else(|| format!("no issue names `{key}`: {err}"))?;
     if !issue.message.contains(&contains) {
         return Err(format!("message `{}` lacks `{contains}`", issue.message));
     }
-    let expected_line = line_of(&text, &key);
+    let expected_line = inserted_line.unwrap_or_else(|| line_of(&text, &key));
     let line = issue.position.map(|p| p.line);
     if line != Some(expected_line) {
         return Err(format!(
@@ -197,7 +217,7 @@ fn every_invalid_case_is_refused_with_file_line_key_and_reason() {
 #[test]
 fn a_syntax_error_names_its_line() {
     let err = Config::load(Path::new("tests/configs/broken/syntax.toml")).unwrap_err();
-    let issue = &err.issues[0];
+    let issue = &err.issues()[0];
     assert_eq!(issue.position.map(|p| p.line), Some(5), "{err}");
     assert!(
         err.to_string()
@@ -207,10 +227,87 @@ fn a_syntax_error_names_its_line() {
 }
 
 #[test]
-fn a_missing_file_is_a_clear_error() {
+fn a_missing_file_keeps_its_io_error() {
     let err = Config::load(Path::new("tests/configs/no-such.toml")).unwrap_err();
-    assert!(
-        err.to_string().contains("cannot read the config file"),
-        "{err}"
-    );
+    match err {
+        ConfigError::Read { file, source } => {
+            assert_eq!(file, Path::new("tests/configs/no-such.toml"));
+            assert_eq!(source.kind(), std::io::ErrorKind::NotFound);
+        }
+        other => panic!("expected a read error, got {other:?}"),
+    }
+}
+
+/// Every float in the shipped config with its key path and a way to replace it.
+fn float_paths(item: &Item, path: &str, out: &mut Vec<String>) {
+    let join = |key: &str| {
+        if path.is_empty() {
+            key.to_string()
+        } else {
+            format!("{path}.{key}")
+        }
+    };
+    match item {
+        Item::Value(v) => value_paths(v, path, out),
+        Item::Table(t) => t.iter().for_each(|(k, i)| float_paths(i, &join(k), out)),
+        Item::ArrayOfTables(a) => a.iter().enumerate().for_each(|(n, t)| {
+            t.iter()
+                .for_each(|(k, i)| float_paths(i, &format!("{path}[{n}].{k}"), out))
+        }),
+        Item::None => {}
+    }
+}
+
+fn value_paths(value: &toml_edit::Value, path: &str, out: &mut Vec<String>) {
+    match value {
+        toml_edit::Value::Float(_) => out.push(path.to_string()),
+        toml_edit::Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .for_each(|(n, v)| value_paths(v, &format!("{path}[{n}]"), out)),
+        toml_edit::Value::InlineTable(t) => t
+            .iter()
+            .for_each(|(k, v)| value_paths(v, &format!("{path}.{k}"), out)),
+        _ => {}
+    }
+}
+
+fn set_value(doc: &mut DocumentMut, path: &str, new: f64) {
+    let mut item = doc.as_item_mut();
+    for seg in segments(path) {
+        item = match seg {
+            Seg::Key(k) => &mut item[k.as_str()],
+            Seg::Index(i) => &mut item[i],
+        };
+    }
+    *item = toml_edit::value(new);
+}
+
+#[test]
+fn every_float_in_the_config_is_checked_finite() {
+    let source = std::fs::read_to_string(SHIPPED).unwrap();
+    let doc: DocumentMut = source.parse().unwrap();
+    let mut paths = Vec::new();
+    float_paths(doc.as_item(), "", &mut paths);
+    assert!(paths.len() > 80, "{} floats found", paths.len());
+    let unchecked: Vec<String> = paths
+        .iter()
+        .flat_map(|path| [f64::NAN, f64::INFINITY, f64::NEG_INFINITY].map(|v| (path, v)))
+        .filter_map(|(path, v)| {
+            let mut patched = doc.clone();
+            set_value(&mut patched, path, v);
+            let named = |key: &str| {
+                path == key
+                    || path
+                        .strip_prefix(key)
+                        .is_some_and(|rest| rest.starts_with(['[', '.']))
+            };
+            match Config::parse(&patched.to_string(), Path::new("x.toml")) {
+                Ok(_) => Some(format!("{path} = {v} accepted")),
+                Err(e) if e.issues().iter().any(|i| named(&i.key)) => None,
+                Err(e) => Some(format!("{path} = {v}: refused without naming it: {e}")),
+            }
+        })
+        .collect();
+    assert!(unchecked.is_empty(), "\n{}", unchecked.join("\n"));
 }

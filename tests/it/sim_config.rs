@@ -1,4 +1,5 @@
-//! The `[sim]` section is optional: a real rig's config may leave it out. Its refusals are case
+//! The `[sim]` section is optional: a real rig's config (`backend = "serial"`) may leave it
+//! out; `backend = "sim"` without it is refused (tests/configs/invalid/sim_backend_without_sim.toml). Its refusals are case
 //! files under tests/configs/invalid/sim_*.toml, checked by tests/config_invalid.rs.
 
 use std::path::Path;
@@ -18,6 +19,7 @@ fn the_shipped_sim_section_is_accepted_and_a_config_without_it_too() {
     );
     let mut doc: DocumentMut = source.parse().unwrap();
     doc.remove("sim");
+    doc["backend"] = toml_edit::value("serial");
     assert!(
         Config::parse(&doc.to_string(), Path::new("rig.toml"))
             .unwrap()
