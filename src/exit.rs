@@ -16,11 +16,13 @@ pub enum ExitCode {
     Fault = 5,
 }
 
-/// An error on its way out of a command: a message for stderr and the exit code.
+/// An error on its way out of a command: a message for stderr, the exit code, and the typed
+/// error it came from when there is one (for `source()`).
 #[derive(Debug)]
 pub struct CommandError {
     pub code: ExitCode,
     pub message: String,
+    pub source: Option<Box<dyn std::error::Error + Send + Sync + 'static>>,
 }
 
 impl CommandError {
@@ -28,7 +30,14 @@ impl CommandError {
         CommandError {
             code,
             message: message.into(),
+            source: None,
         }
+    }
+
+    /// Keeps the error this one came from.
+    pub fn with_source(mut self, source: impl std::error::Error + Send + Sync + 'static) -> Self {
+        self.source = Some(Box::new(source));
+        self
     }
 
     pub fn bad_input(message: impl Into<String>) -> Self {
@@ -42,10 +51,16 @@ impl fmt::Display for CommandError {
     }
 }
 
-impl std::error::Error for CommandError {}
+impl std::error::Error for CommandError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.source
+            .as_deref()
+            .map(|e| e as &(dyn std::error::Error + 'static))
+    }
+}
 
 impl From<crate::config::ConfigError> for CommandError {
     fn from(e: crate::config::ConfigError) -> Self {
-        CommandError::bad_input(e.to_string())
+        CommandError::bad_input(e.to_string()).with_source(e)
     }
 }

@@ -1,6 +1,5 @@
 //! The arm's six servo channels by name, and the DH joint vector of the five arm joints.
 
-use crate::config::{JointConfig, Joints};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 
@@ -65,51 +64,70 @@ impl fmt::Display for Joint {
     }
 }
 
-impl Joints {
-    pub fn get(&self, joint: Joint) -> &JointConfig {
-        match joint {
-            Joint::Base => &self.base,
-            Joint::Shoulder => &self.shoulder,
-            Joint::Elbow => &self.elbow,
-            Joint::WristPitch => &self.wrist_pitch,
-            Joint::WristRoll => &self.wrist_roll,
-            Joint::Gripper => &self.gripper,
-        }
-    }
-
-    pub fn get_mut(&mut self, joint: Joint) -> &mut JointConfig {
-        match joint {
-            Joint::Base => &mut self.base,
-            Joint::Shoulder => &mut self.shoulder,
-            Joint::Elbow => &mut self.elbow,
-            Joint::WristPitch => &mut self.wrist_pitch,
-            Joint::WristRoll => &mut self.wrist_roll,
-            Joint::Gripper => &mut self.gripper,
-        }
-    }
-}
-
-/// Parses `"q1,q2,q3,q4[,q5]"` degrees; a missing q5 takes `default_q5`.
-pub fn parse_joint_list(text: &str, default_q5: f64) -> Result<ArmJointsDeg, String> {
-    let values = parse_numbers(text)?;
-    match values.len() {
-        4 => Ok([values[0], values[1], values[2], values[3], default_q5]),
-        5 => Ok([values[0], values[1], values[2], values[3], values[4]]),
-        n => Err(format!(
-            "expected 4 or 5 joint angles in degrees (q1,q2,q3,q4[,q5]), got {n}"
-        )),
-    }
+/// A comma-separated list of numbers that is not what it should be.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ListError {
+    #[error("'{text}' is not a finite number")]
+    NotANumber { text: String },
+    #[error("expected {expected}, got {got} numbers")]
+    Count { expected: &'static str, got: usize },
 }
 
 /// Parses a comma-separated list of finite numbers.
-pub fn parse_numbers(text: &str) -> Result<Vec<f64>, String> {
+pub fn parse_numbers(text: &str) -> Result<Vec<f64>, ListError> {
     text.split(',')
         .map(|part| {
             let part = part.trim();
-            match part.parse::<f64>() {
-                Ok(v) if v.is_finite() => Ok(v),
-                _ => Err(format!("'{part}' is not a finite number")),
-            }
+            part.parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| ListError::NotANumber {
+                    text: part.to_string(),
+                })
         })
         .collect()
+}
+
+/// `q1,q2,q3,q4[,q5]` in degrees as typed: q5 may be left out and then comes from the config.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointList {
+    pub q1_to_q4: [f64; 4],
+    pub q5: Option<f64>,
+}
+
+impl JointList {
+    /// The five angles, with `default_q5` where q5 was not given.
+    pub fn resolve(&self, default_q5: f64) -> ArmJointsDeg {
+        let [a, b, c, d] = self.q1_to_q4;
+        [a, b, c, d, self.q5.unwrap_or(default_q5)]
+    }
+}
+
+impl std::str::FromStr for JointList {
+    type Err = ListError;
+
+    fn from_str(text: &str) -> Result<JointList, ListError> {
+        match parse_numbers(text)?.as_slice() {
+            &[a, b, c, d] => Ok(JointList {
+                q1_to_q4: [a, b, c, d],
+                q5: None,
+            }),
+            &[a, b, c, d, e] => Ok(JointList {
+                q1_to_q4: [a, b, c, d],
+                q5: Some(e),
+            }),
+            other => Err(ListError::Count {
+                expected: "4 or 5 joint angles in degrees (q1,q2,q3,q4[,q5])",
+                got: other.len(),
+            }),
+        }
+    }
+}
+
+/// Parses `"q1,q2,q3,q4[,q5]"` degrees; a missing q5 takes `default_q5`. For callers that still
+/// take the list as text (`cli/arm.rs`); the others take a [`JointList`] from clap.
+pub fn parse_joint_list(text: &str, default_q5: f64) -> Result<ArmJointsDeg, String> {
+    text.parse::<JointList>()
+        .map(|list| list.resolve(default_q5))
+        .map_err(|e| e.to_string())
 }

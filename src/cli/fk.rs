@@ -1,9 +1,9 @@
 //! `visarm fk`: joint angles in, tool point and approach axis out.
 
+use super::values::JointList;
 use super::write_out;
 use crate::config::Config;
 use crate::exit::{CommandError, ExitCode};
-use crate::joint::parse_joint_list;
 use crate::kinematics::Arm;
 use std::io::Write;
 
@@ -11,15 +11,14 @@ use std::io::Write;
 pub struct FkArgs {
     /// DH joint angles q1,q2,q3,q4[,q5] in degrees (q5 defaults to the IK wrist roll).
     #[arg(long, allow_hyphen_values = true, value_name = "DEG,..")]
-    pub joints: String,
+    pub joints: JointList,
     /// Print JSON: {"position_mm":[x,y,z],"approach":[ax,ay,az]}.
     #[arg(long)]
     pub json: bool,
 }
 
 pub fn run(config: &Config, args: &FkArgs, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
-    let q = parse_joint_list(&args.joints, config.ik.wrist_roll_deg)
-        .map_err(CommandError::bad_input)?;
+    let q = args.joints.resolve(config.ik.wrist_roll_deg);
     let arm = Arm::from_config(config);
     let tool = arm.chain.tool(&q);
     let (p, a) = (tool.position_mm, tool.approach);

@@ -1,9 +1,9 @@
 //! `visarm ik`: every IK candidate for a target, and the one the console would use.
 
-use super::{parse_point, write_out};
+use super::values::{JointList, PointMm, finite};
+use super::write_out;
 use crate::config::Config;
 use crate::exit::{CommandError, ExitCode};
-use crate::joint::parse_joint_list;
 use crate::kinematics::{Arm, IkCandidate, IkSolution};
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -12,13 +12,13 @@ use std::io::Write;
 pub struct IkArgs {
     /// Tool point x,y,z in millimetres, robot frame.
     #[arg(long, allow_hyphen_values = true, value_name = "X,Y,Z")]
-    pub target: String,
+    pub target: PointMm,
     /// Approach pitch below horizontal in degrees (90 = straight down); default: sweep.
-    #[arg(long, allow_hyphen_values = true, value_name = "DEG")]
+    #[arg(long, allow_hyphen_values = true, value_name = "DEG", value_parser = finite)]
     pub pitch: Option<f64>,
     /// Current pose q1,..,q5 for the smallest-motion tie-break (default: home pose).
     #[arg(long, allow_hyphen_values = true, value_name = "DEG,..")]
-    pub from: Option<String>,
+    pub from: Option<JointList>,
     /// Print JSON with every candidate.
     #[arg(long)]
     pub json: bool,
@@ -28,18 +28,8 @@ pub struct IkArgs {
 }
 
 pub fn run(config: &Config, args: &IkArgs, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
-    let target = parse_point(&args.target)?;
-    if let Some(p) = args.pitch.filter(|p| !p.is_finite()) {
-        return Err(CommandError::bad_input(format!(
-            "--pitch {p} is not a finite angle"
-        )));
-    }
-    let from = match &args.from {
-        Some(text) => Some(
-            parse_joint_list(text, config.ik.wrist_roll_deg).map_err(CommandError::bad_input)?,
-        ),
-        None => None,
-    };
+    let PointMm(target) = args.target;
+    let from = args.from.map(|list| list.resolve(config.ik.wrist_roll_deg));
     let solution = Arm::from_config(config).solve(target, args.pitch, from.as_ref());
     let text = if args.json {
         format!("{}\n", to_json(&solution))

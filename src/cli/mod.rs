@@ -6,6 +6,7 @@ mod ik;
 mod sim;
 mod sim_device;
 mod sim_render;
+pub mod values;
 
 use crate::config::{self, Config};
 use crate::exit::{CommandError, ExitCode};
@@ -62,16 +63,4 @@ pub fn run(cli: Cli, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
 pub(crate) fn write_out(out: &mut dyn Write, text: &str) -> Result<(), CommandError> {
     out.write_all(text.as_bytes())
         .map_err(|e| CommandError::new(ExitCode::Fault, format!("cannot write the output: {e}")))
-}
-
-/// Parses `"x,y,z"` millimetres.
-pub(crate) fn parse_point(text: &str) -> Result<[f64; 3], CommandError> {
-    let v = crate::joint::parse_numbers(text).map_err(CommandError::bad_input)?;
-    match v.as_slice() {
-        [x, y, z] => Ok([*x, *y, *z]),
-        _ => Err(CommandError::bad_input(format!(
-            "expected a point as x,y,z in millimetres, got {} numbers",
-            v.len()
-        ))),
-    }
 }

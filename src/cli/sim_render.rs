@@ -1,21 +1,15 @@
 //! `visarm sim render`: one camera frame of a random scene and its ground truth.
 
+use super::values::{BiasOverrides, JointList, cube_count, light_level};
 use super::write_out;
 use crate::config::Config;
 use crate::exit::{CommandError, ExitCode};
-use crate::joint::parse_joint_list;
 use crate::sim::arm_model::{ArmModel, ArmPhysics, servo_command_deg};
-use crate::sim::bias::parse_bias;
 use crate::sim::render::{RenderOptions, Renderer};
 use crate::sim::truth::frame_truth;
 use crate::sim::world::World;
 use std::io::Write;
 use std::path::PathBuf;
-
-/// Same range as `sim.render.light_level` in the config.
-const LIGHT_RANGE: (f64, f64) = (0.05, 4.0);
-/// Same range as `sim.cube_count`: more do not fit the board reliably.
-const MAX_CUBES: u32 = 12;
 
 #[derive(Debug, clap::Args)]
 pub struct RenderArgs {
@@ -23,24 +17,24 @@ pub struct RenderArgs {
     #[arg(long)]
     pub seed: Option<u64>,
     /// Number of cubes on the board (default: sim.cube_count).
-    #[arg(long)]
+    #[arg(long, value_parser = cube_count)]
     pub cubes: Option<u32>,
     /// Directory to write frame.png and truth.json into (created if missing).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
     /// Light level, 1.0 nominal (default: sim.render.light_level).
-    #[arg(long, value_name = "F")]
+    #[arg(long, value_name = "F", value_parser = light_level)]
     pub light: Option<f64>,
     /// Commanded DH joint angles q1,..,q5 in degrees (default: the survey pose).
     #[arg(long, allow_hyphen_values = true, value_name = "DEG,..")]
-    pub joints: Option<String>,
+    pub joints: Option<JointList>,
     /// Assembly bias overrides, joint=deg (e.g. base=6,shoulder=-2).
     #[arg(
         long = "sim-bias",
         allow_hyphen_values = true,
         value_name = "JOINT=DEG,.."
     )]
-    pub sim_bias: Option<String>,
+    pub sim_bias: Option<BiasOverrides>,
 }
 
 pub fn run(
@@ -56,45 +50,18 @@ pub fn run(
     })?;
     let seed = args.seed.unwrap_or(sim.seed);
     let cubes = args.cubes.unwrap_or(sim.cube_count);
-    if cubes > MAX_CUBES {
-        return Err(CommandError::bad_input(format!(
-            "--cubes {cubes} is outside the allowed range 0..{MAX_CUBES}"
-        )));
-    }
     let mut options = RenderOptions::from_config(&sim.render);
     if let Some(light) = args.light {
-        if !(LIGHT_RANGE.0..=LIGHT_RANGE.1).contains(&light) {
-            return Err(CommandError::bad_input(format!(
-                "--light {light} is outside the allowed range {}..{} (1.0 nominal)",
-                LIGHT_RANGE.0, LIGHT_RANGE.1
-            )));
-        }
         options.light_level = light;
     }
-    let q = match &args.joints {
-        Some(text) => {
-            parse_joint_list(text, config.poses.survey_deg[4]).map_err(CommandError::bad_input)?
-        }
-        None => config.poses.survey_deg,
-    };
-    let bias = match &args.sim_bias {
-        Some(text) => parse_bias(text, sim.arm.bias_deg)
-            .map_err(|e| CommandError::bad_input(format!("--sim-bias: {e}")))?,
-        None => sim.arm.bias_deg,
-    };
-    for (key, v) in [
-        ("base", bias.base),
-        ("shoulder", bias.shoulder),
-        ("elbow", bias.elbow),
-        ("wrist_pitch", bias.wrist_pitch),
-        ("wrist_roll", bias.wrist_roll),
-    ] {
-        if !(-15.0..=15.0).contains(&v) {
-            return Err(CommandError::bad_input(format!(
-                "--sim-bias {key}={v} is outside the allowed range -15..15 deg"
-            )));
-        }
-    }
+    let [.., survey_q5] = config.poses.survey_deg;
+    let q = args
+        .joints
+        .map_or(config.poses.survey_deg, |list| list.resolve(survey_q5));
+    let bias = args
+        .sim_bias
+        .as_ref()
+        .map_or(sim.arm.bias_deg, |o| o.apply(sim.arm.bias_deg));
 
     let world = World::generate(config, sim, cubes as usize, seed)
         .map_err(|e| CommandError::bad_input(e.to_string()))?;

@@ -44,7 +44,7 @@ pub enum EditError {
     Syntax {
         file: PathBuf,
         #[source]
-        source: Box<toml_edit::TomlError>,
+        source: toml_edit::TomlError,
     },
     #[error("{}: {path}: no such key to change (add it by hand first)", .file.display())]
     MissingKey { file: PathBuf, path: String },
@@ -62,7 +62,7 @@ pub fn apply(source: &str, file: &Path, edits: &[Edit]) -> Result<String, EditEr
             .parse()
             .map_err(|e: toml_edit::TomlError| EditError::Syntax {
                 file: file.to_path_buf(),
-                source: Box::new(e),
+                source: e,
             })?;
     for edit in edits {
         if !edit.value.is_finite() {

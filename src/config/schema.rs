@@ -1,6 +1,7 @@
 //! The typed shape of `config/visarm.toml`. Unknown keys are refused everywhere so that a typo
 //! never silently falls back to a default.
 
+use crate::joint::Joint;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -49,6 +50,30 @@ pub struct Joints {
     pub wrist_pitch: JointConfig,
     pub wrist_roll: JointConfig,
     pub gripper: JointConfig,
+}
+
+impl Joints {
+    pub fn get(&self, joint: Joint) -> &JointConfig {
+        match joint {
+            Joint::Base => &self.base,
+            Joint::Shoulder => &self.shoulder,
+            Joint::Elbow => &self.elbow,
+            Joint::WristPitch => &self.wrist_pitch,
+            Joint::WristRoll => &self.wrist_roll,
+            Joint::Gripper => &self.gripper,
+        }
+    }
+
+    pub fn get_mut(&mut self, joint: Joint) -> &mut JointConfig {
+        match joint {
+            Joint::Base => &mut self.base,
+            Joint::Shoulder => &mut self.shoulder,
+            Joint::Elbow => &mut self.elbow,
+            Joint::WristPitch => &mut self.wrist_pitch,
+            Joint::WristRoll => &mut self.wrist_roll,
+            Joint::Gripper => &mut self.gripper,
+        }
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
@@ -100,7 +125,8 @@ pub struct Poses {
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Correction {
-    pub joint: String,
+    /// An arm joint (validation refuses the gripper).
+    pub joint: Joint,
     pub add_deg: f64,
     pub axis: Axis,
     pub below_mm: Option<f64>,

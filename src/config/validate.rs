@@ -7,6 +7,13 @@ use crate::joint::Joint;
 /// Servo range of the original firmware; it clamps anything beyond silently.
 pub const FIRMWARE_LIMIT_DEG: f64 = 90.0;
 
+/// `sim.render.light_level` (and `visarm sim render --light`), 1.0 nominal.
+pub const SIM_LIGHT_LEVEL_RANGE: (f64, f64) = (0.05, 4.0);
+/// `sim.cube_count` (and `--cubes`): more do not fit the board reliably.
+pub const SIM_MAX_CUBES: u32 = 12;
+/// `sim.arm.bias_deg.*` (and `--sim-bias`): largest assembly bias modelled, deg either way.
+pub const SIM_BIAS_LIMIT_DEG: f64 = 15.0;
+
 /// One thing wrong with a config, before it is located in the source.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Problem {
@@ -266,15 +273,11 @@ fn poses(c: &mut Checker, config: &Config) {
 fn corrections(c: &mut Checker, list: &[Correction]) {
     for (i, corr) in list.iter().enumerate() {
         let p = |key: &str| format!("corrections[{i}].{key}");
-        match Joint::from_key(&corr.joint) {
-            Some(Joint::Gripper) | None => c.fail(
+        if corr.joint == Joint::Gripper {
+            c.fail(
                 p("joint"),
-                format!(
-                    "'{}' is not an arm joint: use base, shoulder, elbow, wrist_pitch or wrist_roll",
-                    corr.joint
-                ),
-            ),
-            Some(_) => {}
+                "'gripper' is not an arm joint: use base, shoulder, elbow, wrist_pitch or wrist_roll",
+            );
         }
         c.within(&p("add_deg"), corr.add_deg, -30.0, 30.0, "deg");
         match (corr.below_mm, corr.above_mm) {
@@ -581,11 +584,11 @@ fn motion_and_sort(c: &mut Checker, config: &Config) {
 }
 
 fn sim_world(c: &mut Checker, sim: &Sim) {
-    if sim.cube_count > 12 {
+    if sim.cube_count > SIM_MAX_CUBES {
         c.fail(
             "sim.cube_count",
             format!(
-                "{} is outside the allowed range 0..12 cubes (more do not fit the board reliably)",
+                "{} is outside the allowed range 0..{SIM_MAX_CUBES} cubes (more do not fit the board reliably)",
                 sim.cube_count
             ),
         );
@@ -614,7 +617,13 @@ fn sim_arm(c: &mut Checker, arm: &SimArm) {
         ("wrist_pitch", b.wrist_pitch),
         ("wrist_roll", b.wrist_roll),
     ] {
-        c.within(&format!("sim.arm.bias_deg.{key}"), v, -15.0, 15.0, "deg");
+        c.within(
+            &format!("sim.arm.bias_deg.{key}"),
+            v,
+            -SIM_BIAS_LIMIT_DEG,
+            SIM_BIAS_LIMIT_DEG,
+            "deg",
+        );
     }
     c.within(
         "sim.arm.shoulder_compliance_deg_per_kg_m",
@@ -708,8 +717,8 @@ fn sim_render(c: &mut Checker, r: &SimRender) {
     c.within(
         "sim.render.light_level",
         r.light_level,
-        0.05,
-        4.0,
+        SIM_LIGHT_LEVEL_RANGE.0,
+        SIM_LIGHT_LEVEL_RANGE.1,
         "(1.0 nominal)",
     );
     c.within(

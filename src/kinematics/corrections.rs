@@ -1,10 +1,11 @@
 //! The paper's hand-tuned, position-dependent joint corrections, as data from the config.
 
 use crate::config::{Axis, Correction};
-use crate::joint::{ArmJointsDeg, Joint};
+use crate::joint::ArmJointsDeg;
 
 /// Adds every correction whose condition holds for `target_mm` to the joint angles.
-/// Corrections naming an unknown joint cannot occur: validation refuses them.
+/// A correction naming the gripper cannot occur (validation refuses it); it would find no
+/// slot among q1..q5 and change nothing.
 pub fn apply_corrections(
     list: &[Correction],
     target_mm: [f64; 3],
@@ -19,10 +20,8 @@ pub fn apply_corrections(
         };
         let applies = c.below_mm.is_some_and(|t| coordinate < t)
             || c.above_mm.is_some_and(|t| coordinate > t);
-        if let Some(joint) = Joint::from_key(&c.joint).filter(|j| *j != Joint::Gripper)
-            && applies
-        {
-            out[joint.index()] += c.add_deg;
+        if applies && let Some(angle) = out.get_mut(c.joint.index()) {
+            *angle += c.add_deg;
         }
     }
     out
@@ -31,10 +30,11 @@ pub fn apply_corrections(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::joint::Joint;
 
     fn base_minus_six_below_y67() -> Correction {
         Correction {
-            joint: "base".into(),
+            joint: Joint::Base,
             add_deg: -6.0,
             axis: Axis::Y,
             below_mm: Some(67.0),

@@ -7,7 +7,6 @@ use super::paint::{HsvPaint, paint_for};
 use super::rng::SimRng;
 use crate::config::{Config, Sim};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use std::fmt;
 
 /// Random-stream tag of scene generation.
 const SCENE_STREAM: u64 = 1;
@@ -95,23 +94,14 @@ pub struct Score {
     pub wrong: usize,
 }
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "only {placed} of {requested} cubes fit on the board without overlapping: ask for fewer cubes"
+)]
 pub struct SceneError {
     pub placed: usize,
     pub requested: usize,
 }
-
-impl fmt::Display for SceneError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "only {} of {} cubes fit on the board without overlapping: ask for fewer cubes",
-            self.placed, self.requested
-        )
-    }
-}
-
-impl std::error::Error for SceneError {}
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct World {

@@ -103,26 +103,43 @@ fn ik_with_a_given_pitch_keeps_it() {
 
 #[test]
 fn bad_input_exits_2_with_a_reason() {
-    for args in [
-        &["fk", "--joints", "1,2,3"][..],
-        &["fk", "--joints", "1,2,x,4"],
-        &["ik", "--target", "1,2"],
-        &["ik", "--target", "250,0,50", "--pitch", "NaN"],
-        &[
-            "--config",
-            "tests/configs/broken/syntax.toml",
-            "fk",
-            "--joints",
-            "0,0,0,0",
-        ],
+    // Values are parsed by clap: the flag and the reason are named before anything runs.
+    for (args, reason) in [
+        (
+            &["fk", "--joints", "1,2,3"][..],
+            "'--joints <DEG,..>': expected 4 or 5 joint angles",
+        ),
+        (
+            &["fk", "--joints", "1,2,x,4"],
+            "'--joints <DEG,..>': 'x' is not a finite number",
+        ),
+        (
+            &["ik", "--target", "1,2"],
+            "'--target <X,Y,Z>': expected a point as x,y,z",
+        ),
+        (
+            &["ik", "--target", "250,0,50", "--pitch", "NaN"],
+            "'--pitch <DEG>': 'NaN' is not a finite number",
+        ),
+        (
+            &["ik", "--target", "250,0,50", "--from", "1,2,3,4,5,6"],
+            "'--from <DEG,..>': expected 4 or 5",
+        ),
+        (
+            &[
+                "--config",
+                "tests/configs/broken/syntax.toml",
+                "fk",
+                "--joints",
+                "0,0,0,0",
+            ],
+            "visarm: tests/configs/broken/syntax.toml:5:",
+        ),
     ] {
         let out = visarm(args);
         assert_eq!(out.status.code(), Some(2), "{args:?}");
         let err = String::from_utf8_lossy(&out.stderr);
-        assert!(
-            err.starts_with("visarm: ") && err.len() > 20,
-            "{args:?}: {err}"
-        );
+        assert!(err.contains(reason), "{args:?}: {err}");
     }
 }
 

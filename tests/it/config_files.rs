@@ -146,7 +146,7 @@ fn find_takes_the_first_that_exists_and_lists_the_tried_ones_otherwise() {
     let missing = dir.path().join("nowhere.toml");
     let err = find_with(Some(&missing), &xdg_env).unwrap_err();
     assert!(
-        matches!(&err, ConfigError::NotFound { tried } if tried == &[missing.clone()]),
+        matches!(&err, ConfigError::NotFound { tried } if tried == std::slice::from_ref(&missing)),
         "{err:?}"
     );
 }

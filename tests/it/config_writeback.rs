@@ -2,8 +2,8 @@
 //! writes, and keeps a backup.
 
 use std::path::PathBuf;
-use visarm::config::Config;
 use visarm::config::edit::{Edit, EditError, apply, backup_path, save, save_offsets};
+use visarm::config::{Config, ConfigError};
 use visarm::joint::Joint;
 
 fn shipped() -> String {
@@ -66,8 +66,22 @@ fn saving_offsets_changes_only_those_values_and_keeps_their_comments() {
 fn a_change_that_makes_the_config_invalid_writes_nothing() {
     let (_dir, file) = copy_of_shipped();
     let err = save_offsets(&file, &[(Joint::Elbow, 80.0)]).unwrap_err();
-    assert!(matches!(err, EditError::Invalid(_)), "{err}");
-    assert!(err.to_string().contains("joints.elbow.offset_deg"), "{err}");
+    let EditError::Invalid(cause) = &err else {
+        panic!("expected Invalid, got {err:?}");
+    };
+    assert!(
+        cause
+            .issues()
+            .iter()
+            .any(|i| i.key == "joints.elbow.offset_deg"),
+        "{err}"
+    );
+    // source() is the validation error itself.
+    let source = std::error::Error::source(&err).and_then(|s| s.downcast_ref::<ConfigError>());
+    assert!(
+        matches!(source, Some(ConfigError::Invalid { .. })),
+        "{err:?}"
+    );
     assert_eq!(std::fs::read_to_string(&file).unwrap(), shipped());
     assert!(!backup_path(&file).exists());
 }
@@ -79,9 +93,8 @@ fn nan_and_unknown_keys_are_refused() {
     assert!(matches!(err, EditError::NotANumber { .. }), "{err}");
     let err = save(&file, &[Edit::new("joints.knee.offset_deg", 1.0, 2)]).unwrap_err();
     assert!(
-        err.to_string()
-            .contains("joints.knee.offset_deg: no such key"),
-        "{err}"
+        matches!(&err, EditError::MissingKey { path, .. } if path == "joints.knee.offset_deg"),
+        "{err:?}"
     );
     assert_eq!(std::fs::read_to_string(&file).unwrap(), shipped());
 }
@@ -109,4 +122,29 @@ fn a_second_save_keeps_the_previous_file_as_backup() {
     let first = std::fs::read_to_string(&file).unwrap();
     save_offsets(&file, &[(Joint::Base, 2.0)]).unwrap();
     assert_eq!(std::fs::read_to_string(backup_path(&file)).unwrap(), first);
+}
+
+#[test]
+fn an_unreadable_file_keeps_its_io_error_as_the_source() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("visarm.toml");
+    let err = save_offsets(&missing, &[(Joint::Base, 1.0)]).unwrap_err();
+    let cause = std::error::Error::source(&err)
+        .and_then(|s| s.downcast_ref::<ConfigError>())
+        .expect("the cause is kept");
+    let ConfigError::Read { source, .. } = cause else {
+        panic!("expected a read error, got {cause:?}");
+    };
+    assert_eq!(source.kind(), std::io::ErrorKind::NotFound);
+    assert!(!backup_path(&missing).exists());
+}
+
+#[test]
+fn a_syntax_error_keeps_the_toml_error() {
+    let err = apply("a = ", "x.toml".as_ref(), &[]).unwrap_err();
+    assert!(matches!(err, EditError::Syntax { .. }), "{err:?}");
+    assert!(
+        std::error::Error::source(&err).is_some_and(|s| s.is::<toml_edit::TomlError>()),
+        "{err:?}"
+    );
 }

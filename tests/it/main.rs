@@ -6,6 +6,7 @@ mod common;
 mod support;
 
 mod cli_kinematics;
+mod cli_values;
 mod config_files;
 mod config_invalid;
 mod config_writeback;

@@ -15,7 +15,8 @@ use serde::Deserialize;
 use std::fmt;
 use std::str::FromStr;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+/// Named on the command line as `silent`, `reset-during-set`, `drop-ready`, `garble`, `stall`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, clap::ValueEnum)]
 pub enum Fault {
     /// Stops answering after boot: input is ignored, nothing but boot banners is printed.
     Silent,
@@ -56,21 +57,39 @@ impl fmt::Display for Fault {
     }
 }
 
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown fault '{name}': use one of {}", Fault::ALL.map(Fault::name).join(", "))]
+pub struct UnknownFault {
+    pub name: String,
+}
+
 impl FromStr for Fault {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = UnknownFault;
+    fn from_str(s: &str) -> Result<Self, UnknownFault> {
         Fault::ALL
             .into_iter()
             .find(|f| f.name() == s.trim())
-            .ok_or_else(|| {
-                let names: Vec<&str> = Fault::ALL.iter().map(|f| f.name()).collect();
-                format!(
-                    "unknown fault '{}': use one of {}",
-                    s.trim(),
-                    names.join(", ")
-                )
+            .ok_or_else(|| UnknownFault {
+                name: s.trim().to_string(),
             })
     }
+}
+
+/// Why a fault script is refused.
+#[derive(Debug, thiserror::Error)]
+pub enum ScriptError {
+    #[error("fault script: {}", .0.message().trim())]
+    Toml(#[from] toml::de::Error),
+    #[error("fault script: event[{index}].fault: {source}")]
+    Fault {
+        index: usize,
+        #[source]
+        source: UnknownFault,
+    },
+    #[error("fault script: event[{index}].on_set counts from 1")]
+    OnSetZero { index: usize },
+    #[error("fault script: event[{index}]: give exactly one of at_ms or on_set")]
+    Trigger { index: usize },
 }
 
 /// The faults in effect. `reset-during-set` and `drop-ready` are one-shot: armed, they apply to
@@ -90,7 +109,7 @@ impl Faults {
     }
 
     /// Parses a comma-separated list of fault names; an empty string is no fault.
-    pub fn parse_list(list: &str) -> Result<Faults, String> {
+    pub fn parse_list(list: &str) -> Result<Faults, UnknownFault> {
         let mut faults = Faults::none();
         for name in list.split(',').filter(|s| !s.trim().is_empty()) {
             faults.arm(name.parse()?);
@@ -151,26 +170,19 @@ struct ScriptEvent {
 }
 
 impl Scenario {
-    pub fn from_toml(text: &str) -> Result<Scenario, String> {
-        let file: ScriptFile =
-            toml::from_str(text).map_err(|e| format!("fault script: {}", e.message().trim()))?;
+    pub fn from_toml(text: &str) -> Result<Scenario, ScriptError> {
+        let file: ScriptFile = toml::from_str(text)?;
         let mut events = Vec::new();
-        for (i, e) in file.event.into_iter().enumerate() {
+        for (index, e) in file.event.into_iter().enumerate() {
             let fault: Fault = e
                 .fault
                 .parse()
-                .map_err(|m| format!("fault script: event[{i}].fault: {m}"))?;
+                .map_err(|source| ScriptError::Fault { index, source })?;
             let trigger = match (e.at_ms, e.on_set) {
                 (Some(ms), None) => Trigger::AtMs(ms),
                 (None, Some(n)) if n >= 1 => Trigger::OnSet(n),
-                (None, Some(_)) => {
-                    return Err(format!("fault script: event[{i}].on_set counts from 1"));
-                }
-                _ => {
-                    return Err(format!(
-                        "fault script: event[{i}]: give exactly one of at_ms or on_set"
-                    ));
-                }
+                (None, Some(_)) => return Err(ScriptError::OnSetZero { index }),
+                _ => return Err(ScriptError::Trigger { index }),
             };
             events.push(ScenarioEvent { trigger, fault });
         }
@@ -188,7 +200,8 @@ mod tests {
         assert!(f.silent && f.garble && !f.stall && !f.reset_next_set && !f.drop_next_ready);
         assert_eq!(Faults::parse_list("").unwrap(), Faults::none());
         let e = Faults::parse_list("silent,bogus").unwrap_err();
-        assert!(e.contains("bogus") && e.contains("reset-during-set"), "{e}");
+        assert_eq!(e.name, "bogus");
+        assert!(e.to_string().contains("reset-during-set"), "{e}");
     }
 
     #[test]
@@ -207,14 +220,26 @@ mod tests {
                 },
             ]
         );
-        assert!(Scenario::from_toml("[[event]]\nfault = \"silent\"\n").is_err());
-        assert!(
-            Scenario::from_toml("[[event]]\nat_ms = 1\non_set = 1\nfault = \"silent\"\n").is_err()
-        );
-        assert!(Scenario::from_toml("[[event]]\nat_ms = 1\nfault = \"smoke\"\n").is_err());
-        assert!(
-            Scenario::from_toml("[[event]]\nat_ms = 1\nfault = \"stall\"\ncolour = 1\n").is_err()
-        );
+        assert!(matches!(
+            Scenario::from_toml("[[event]]\nfault = \"silent\"\n"),
+            Err(ScriptError::Trigger { index: 0 })
+        ));
+        assert!(matches!(
+            Scenario::from_toml("[[event]]\nat_ms = 1\non_set = 1\nfault = \"silent\"\n"),
+            Err(ScriptError::Trigger { index: 0 })
+        ));
+        assert!(matches!(
+            Scenario::from_toml("[[event]]\non_set = 0\nfault = \"silent\"\n"),
+            Err(ScriptError::OnSetZero { index: 0 })
+        ));
+        assert!(matches!(
+            Scenario::from_toml("[[event]]\nat_ms = 1\nfault = \"smoke\"\n"),
+            Err(ScriptError::Fault { index: 0, .. })
+        ));
+        assert!(matches!(
+            Scenario::from_toml("[[event]]\nat_ms = 1\nfault = \"stall\"\ncolour = 1\n"),
+            Err(ScriptError::Toml(_))
+        ));
     }
 
     #[test]

@@ -9,8 +9,8 @@ mod model;
 mod pty;
 mod scan;
 
-pub use faults::{Fault, Faults, Scenario, ScenarioEvent, Trigger};
+pub use faults::{Fault, Faults, Scenario, ScenarioEvent, ScriptError, Trigger, UnknownFault};
 pub use link::{FirmwareProbe, SimLink};
 pub use model::{DeviceEvent, Firmware, FirmwareParams};
-pub use pty::{describe, serve_pty};
+pub use pty::{PtyError, describe, serve_pty};
 pub use scan::scan_set;

@@ -5,6 +5,7 @@
 
 use super::faults::{Faults, Scenario};
 use super::model::{DeviceEvent, Firmware, FirmwareParams};
+use crate::time_scale::TimeScale;
 use serialport::{SerialPort, TTYPort};
 use std::io::{ErrorKind, Read, Write};
 use std::time::{Duration, Instant};
@@ -12,29 +13,35 @@ use std::time::{Duration, Instant};
 /// Longest the loop sleeps before looking at the clock again, wall ms.
 const POLL_MS: u64 = 10;
 
+/// Why the pty device could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum PtyError {
+    #[error("cannot open a pseudo-terminal: {0}")]
+    Open(#[source] serialport::Error),
+    #[error("the pseudo-terminal has no path")]
+    NoPath,
+    #[error("cannot print the path: {0}")]
+    PrintPath(#[source] std::io::Error),
+}
+
 /// Opens a pty, writes its path as one line to `path_out`, then serves forever. Every line the
 /// firmware reads (and every reset, banner, overflow, armed fault) goes to `log`.
 pub fn serve_pty(
     params: FirmwareParams,
     faults: Faults,
     scenario: Scenario,
-    time_scale: f64,
+    time_scale: TimeScale,
     path_out: &mut dyn Write,
     log: &mut dyn Write,
-) -> Result<(), String> {
-    if !(time_scale.is_finite() && time_scale >= 0.0) {
-        return Err(format!(
-            "--time-scale {time_scale} must be a finite number >= 0"
-        ));
-    }
-    let (mut master, slave) =
-        TTYPort::pair().map_err(|e| format!("cannot open a pseudo-terminal: {e}"))?;
-    let path = slave.name().ok_or("the pseudo-terminal has no path")?;
+) -> Result<(), PtyError> {
+    let time_scale = time_scale.factor();
+    let (mut master, slave) = TTYPort::pair().map_err(PtyError::Open)?;
+    let path = slave.name().ok_or(PtyError::NoPath)?;
     // Nobody holds the slave now: the master sees a hang-up until a client opens the path.
     drop(slave);
     writeln!(path_out, "{path}")
         .and_then(|_| path_out.flush())
-        .map_err(|e| format!("cannot print the path: {e}"))?;
+        .map_err(PtyError::PrintPath)?;
 
     let start = Instant::now();
     let mut instant_ms = 0u64; // the device clock when time_scale is 0

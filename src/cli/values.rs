@@ -1,0 +1,84 @@
+//! Command-line values as types, parsed by clap (`value_parser`): a malformed value is refused
+//! with its flag named and exit code 2 before any command runs.
+
+use crate::joint::{ListError, parse_numbers};
+use std::str::FromStr;
+
+pub use crate::joint::JointList;
+pub use crate::sim::bias::BiasOverrides;
+pub use crate::time_scale::TimeScale;
+
+/// A point `x,y,z` in millimetres, robot frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PointMm(pub [f64; 3]);
+
+impl FromStr for PointMm {
+    type Err = ListError;
+
+    fn from_str(text: &str) -> Result<PointMm, ListError> {
+        match parse_numbers(text)?.as_slice() {
+            &[x, y, z] => Ok(PointMm([x, y, z])),
+            other => Err(ListError::Count {
+                expected: "a point as x,y,z in millimetres",
+                got: other.len(),
+            }),
+        }
+    }
+}
+
+/// A finite number (clap's own f64 parser takes `nan` and `inf`).
+pub fn finite(text: &str) -> Result<f64, String> {
+    text.trim()
+        .parse::<f64>()
+        .ok()
+        .filter(|v| v.is_finite())
+        .ok_or_else(|| format!("'{text}' is not a finite number"))
+}
+
+/// A light level within the range `sim.render.light_level` allows.
+pub fn light_level(text: &str) -> Result<f64, String> {
+    let (lo, hi) = crate::config::SIM_LIGHT_LEVEL_RANGE;
+    let v = finite(text)?;
+    if (lo..=hi).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!(
+            "{v} is outside the allowed range {lo}..{hi} (1.0 nominal)"
+        ))
+    }
+}
+
+/// A number of cubes within the range `sim.cube_count` allows.
+pub fn cube_count(text: &str) -> Result<u32, String> {
+    let max = crate::config::SIM_MAX_CUBES;
+    text.trim()
+        .parse::<u32>()
+        .ok()
+        .filter(|n| *n <= max)
+        .ok_or_else(|| format!("'{text}' is outside the allowed range 0..{max} cubes"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn points_need_three_finite_numbers() {
+        assert_eq!("1, 2,-3".parse(), Ok(PointMm([1.0, 2.0, -3.0])));
+        assert!(matches!(
+            "1,2".parse::<PointMm>(),
+            Err(ListError::Count { got: 2, .. })
+        ));
+        assert!(matches!(
+            "1,nan,3".parse::<PointMm>(),
+            Err(ListError::NotANumber { .. })
+        ));
+    }
+
+    #[test]
+    fn the_light_level_keeps_to_the_config_range() {
+        assert_eq!(light_level("1.5"), Ok(1.5));
+        assert!(light_level("0").is_err());
+        assert!(light_level("inf").is_err());
+    }
+}
