@@ -3,9 +3,7 @@
 
 use super::schema::*;
 use crate::joint::Joint;
-
-/// Servo range of the original firmware; it clamps anything beyond silently.
-pub const FIRMWARE_LIMIT_DEG: f64 = 90.0;
+use crate::servo::codec::FIRMWARE_LIMIT_DEG;
 
 /// `sim.render.light_level` (and `visarm sim render --light`), 1.0 nominal.
 pub const SIM_LIGHT_LEVEL_RANGE: (f64, f64) = (0.05, 4.0);
@@ -134,15 +132,15 @@ fn joints(c: &mut Checker, config: &Config) {
         c.within(
             &path("min_deg"),
             j.min_deg,
-            -FIRMWARE_LIMIT_DEG,
-            FIRMWARE_LIMIT_DEG,
+            -f64::from(FIRMWARE_LIMIT_DEG),
+            f64::from(FIRMWARE_LIMIT_DEG),
             "deg (the servo's range)",
         );
         c.within(
             &path("max_deg"),
             j.max_deg,
-            -FIRMWARE_LIMIT_DEG,
-            FIRMWARE_LIMIT_DEG,
+            -f64::from(FIRMWARE_LIMIT_DEG),
+            f64::from(FIRMWARE_LIMIT_DEG),
             "deg (the servo's range)",
         );
         if j.min_deg >= j.max_deg {

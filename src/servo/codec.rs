@@ -5,18 +5,22 @@
 /// Servo channels of the PCA9685 that the firmware drives.
 pub const CHANNELS: usize = 6;
 
+/// The firmware's servo range, ±deg: it clamps every channel to it silently (docs/firmware.md),
+/// so nothing beyond it may be sent and config limits must lie within it.
+pub const FIRMWARE_LIMIT_DEG: i32 = 90;
+
 /// Integer servo degrees, one per channel, as the firmware accepts them.
 pub type ServoDeg = [i32; CHANNELS];
 
 /// One `SET` the firmware may be sent. Only the safety gate builds these (the constructor is
-/// crate-private), so nothing it has not checked can be encoded.
+/// private to `servo`), so nothing it has not checked can be encoded.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct SetCommand {
     servo_deg: ServoDeg,
 }
 
 impl SetCommand {
-    pub(crate) fn new(servo_deg: ServoDeg) -> Self {
+    pub(in crate::servo) fn new(servo_deg: ServoDeg) -> Self {
         SetCommand { servo_deg }
     }
 

@@ -14,7 +14,7 @@ use super::gate::Plan;
 use super::protocol::{Exchange, Failure, Step};
 use super::timing::TimingModel;
 use super::transport::{Transport, TransportError};
-use crate::config::{Config, FIRMWARE_LIMIT_DEG};
+use crate::{config::Config, servo::codec::FIRMWARE_LIMIT_DEG};
 use std::fmt;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};

@@ -9,7 +9,8 @@
 use super::codec::{CHANNELS, ServoDeg, SetCommand};
 use super::mapping::ServoMap;
 use super::timing::set_steps;
-use crate::config::{Config, FIRMWARE_LIMIT_DEG};
+use super::codec::FIRMWARE_LIMIT_DEG;
+use crate::config::Config;
 use crate::joint::{ArmJointsDeg, Joint};
 use std::fmt;
 
@@ -178,7 +179,7 @@ pub struct Gate {
 impl Gate {
     pub fn from_config(config: &Config) -> Self {
         let map = ServoMap::from_config(config);
-        let limit_deg = FIRMWARE_LIMIT_DEG as i32;
+        let limit_deg = FIRMWARE_LIMIT_DEG;
         let mut servo_range = [(0, -1); CHANNELS];
         for joint in Joint::ALL {
             let j = map.joint(joint);

@@ -225,7 +225,7 @@ impl ArmPhysics {
 /// and clamped to its -90..90 range.
 pub fn servo_command_deg(config: &Config, q: &ArmJointsDeg, gripper_deg: f64) -> [f64; 6] {
     let map = crate::servo::ServoMap::from_config(config);
-    let limit = crate::config::FIRMWARE_LIMIT_DEG;
+    let limit = f64::from(crate::servo::codec::FIRMWARE_LIMIT_DEG);
     let mut servo = [0.0; 6];
     for joint in Joint::ALL {
         let angle = if joint == Joint::Gripper {

@@ -5,7 +5,8 @@
 
 use super::faults::{Fault, Faults, Scenario, ScenarioEvent, Trigger};
 use super::scan::{is_c_space, scan_set};
-use crate::config::{FIRMWARE_LIMIT_DEG, Serial};
+use crate::config::Serial;
+use crate::servo::codec::FIRMWARE_LIMIT_DEG;
 use crate::servo::codec::{CHANNELS, ServoDeg};
 use std::collections::VecDeque;
 
@@ -34,7 +35,7 @@ impl FirmwareParams {
             rx_buffer_bytes: serial.rx_buffer_bytes,
             bootloader_ms: serial.bootloader_ms,
             boot_banner_ms: serial.boot_banner_ms,
-            limit_deg: FIRMWARE_LIMIT_DEG as i32,
+            limit_deg: FIRMWARE_LIMIT_DEG,
         }
     }
 }
