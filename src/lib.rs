@@ -12,3 +12,4 @@ pub mod kinematics;
 pub mod servo;
 pub mod sim;
 pub mod sort;
+pub mod time_scale;

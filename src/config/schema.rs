@@ -1,6 +1,7 @@
 //! The typed shape of `config/visarm.toml`. Unknown keys are refused everywhere so that a typo
 //! never silently falls back to a default.
 
+use crate::joint::Joint;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -14,6 +15,8 @@ pub struct Config {
     pub dh: Vec<DhRow>,
     pub ik: IkSettings,
     pub poses: Poses,
+    /// TOML spells an empty array of tables by leaving out every `[[corrections]]`: absent is
+    /// the one way to say "none", not a default standing in for a forgotten value.
     #[serde(default)]
     pub corrections: Vec<Correction>,
     pub safety: Safety,
@@ -25,7 +28,8 @@ pub struct Config {
     pub motion: Motion,
     pub sort: SortPolicy,
     pub pick: super::Pick,
-    /// The built-in simulator; absent in configs written for a real rig only.
+    /// The built-in simulator; absent in configs written for a real rig only (validation
+    /// refuses `backend = "sim"` without it).
     #[serde(default)]
     pub sim: Option<Sim>,
 }
@@ -49,19 +53,38 @@ pub struct Joints {
     pub gripper: JointConfig,
 }
 
+impl Joints {
+    pub fn get(&self, joint: Joint) -> &JointConfig {
+        match joint {
+            Joint::Base => &self.base,
+            Joint::Shoulder => &self.shoulder,
+            Joint::Elbow => &self.elbow,
+            Joint::WristPitch => &self.wrist_pitch,
+            Joint::WristRoll => &self.wrist_roll,
+            Joint::Gripper => &self.gripper,
+        }
+    }
+
+    pub fn get_mut(&mut self, joint: Joint) -> &mut JointConfig {
+        match joint {
+            Joint::Base => &mut self.base,
+            Joint::Shoulder => &mut self.shoulder,
+            Joint::Elbow => &mut self.elbow,
+            Joint::WristPitch => &mut self.wrist_pitch,
+            Joint::WristRoll => &mut self.wrist_roll,
+            Joint::Gripper => &mut self.gripper,
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct JointConfig {
     pub channel: u8,
     pub offset_deg: f64,
-    #[serde(default = "plus_one")]
     pub direction: i8,
     pub min_deg: f64,
     pub max_deg: f64,
-}
-
-fn plus_one() -> i8 {
-    1
 }
 
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
@@ -103,7 +126,8 @@ pub struct Poses {
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Correction {
-    pub joint: String,
+    /// An arm joint (validation refuses the gripper).
+    pub joint: Joint,
     pub add_deg: f64,
     pub axis: Axis,
     pub below_mm: Option<f64>,

@@ -15,7 +15,7 @@ use super::gate::Plan;
 use super::protocol::{Exchange, Step};
 use super::timing::TimingModel;
 use super::transport::Transport;
-use crate::config::{Config, FIRMWARE_LIMIT_DEG};
+use crate::{config::Config, servo::codec::FIRMWARE_LIMIT_DEG};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -36,7 +36,7 @@ impl BusSettings {
             timing: TimingModel::from_config(&config.serial),
             boot_timeout_ms: config.serial.boot_timeout_ms,
             rx_buffer_bytes: config.serial.rx_buffer_bytes,
-            limit_deg: FIRMWARE_LIMIT_DEG as i32,
+            limit_deg: FIRMWARE_LIMIT_DEG,
         }
     }
 

@@ -6,8 +6,11 @@ mod common;
 mod support;
 
 mod cli_kinematics;
+mod cli_values;
+mod config_files;
 mod config_invalid;
 mod config_writeback;
+mod ik_boundaries;
 mod kinematics;
 mod servo_arm;
 mod servo_config;
