@@ -123,11 +123,3 @@ impl std::str::FromStr for JointList {
         }
     }
 }
-
-/// Parses `"q1,q2,q3,q4[,q5]"` degrees; a missing q5 takes `default_q5`. For callers that still
-/// take the list as text (`cli/arm.rs`); the others take a [`JointList`] from clap.
-pub fn parse_joint_list(text: &str, default_q5: f64) -> Result<ArmJointsDeg, String> {
-    text.parse::<JointList>()
-        .map(|list| list.resolve(default_q5))
-        .map_err(|e| e.to_string())
-}

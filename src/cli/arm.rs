@@ -4,11 +4,12 @@
 use super::write_out;
 use crate::config::{Backend, Config};
 use crate::exit::{CommandError, ExitCode};
-use crate::joint::parse_joint_list;
+use crate::joint::JointList;
 use crate::servo::{
     BusError, BusSettings, Gate, Progress, SerialTransport, ServoBus, Target, Transport,
 };
 use crate::sim::backend::{SimOptions, SimRig};
+use crate::time_scale::TimeScale;
 use std::io::Write;
 
 #[derive(Debug, clap::Args)]
@@ -18,8 +19,8 @@ pub struct ArmArgs {
     #[arg(long, value_name = "PATH")]
     pub port: Option<String>,
     /// Only for a `visarm sim device --time-scale F`: F wall seconds per modelled second (1 = a real arm).
-    #[arg(long, default_value_t = 1.0, value_name = "F")]
-    pub time_scale: f64,
+    #[arg(long, default_value_t = TimeScale::REAL_TIME, value_name = "F")]
+    pub time_scale: TimeScale,
     #[command(subcommand)]
     pub command: ArmCommand,
 }
@@ -40,7 +41,7 @@ pub enum ArmCommand {
 pub struct SetArgs {
     /// DH joint angles q1,q2,q3,q4[,q5] in degrees (q5 defaults to the IK wrist roll).
     #[arg(long, allow_hyphen_values = true, value_name = "DEG,..")]
-    pub joints: String,
+    pub joints: JointList,
     /// `open`, `closed` or an angle in degrees (default: keep the gripper as it is).
     #[arg(long, allow_hyphen_values = true, value_name = "open|closed|DEG")]
     pub gripper: Option<String>,
@@ -50,13 +51,7 @@ pub struct SetArgs {
 }
 
 pub fn run(config: &Config, args: &ArmArgs, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
-    if !(args.time_scale.is_finite() && args.time_scale >= 0.0) {
-        return Err(CommandError::bad_input(format!(
-            "--time-scale {} must be a finite number >= 0",
-            args.time_scale
-        )));
-    }
-    let settings = BusSettings::from_config(config).with_time_scale(args.time_scale);
+    let settings = BusSettings::from_config(config).with_time_scale(args.time_scale.factor());
     // An explicit port is always the serial line; without one the config's backend decides.
     let link = match (&args.port, config.backend) {
         (Some(port), _) => Link::Serial(port.clone()),
@@ -168,8 +163,7 @@ fn set<T: Transport>(
     args: &SetArgs,
     out: &mut dyn Write,
 ) -> Result<ExitCode, CommandError> {
-    let joints_deg = parse_joint_list(&args.joints, config.ik.wrist_roll_deg)
-        .map_err(CommandError::bad_input)?;
+    let joints_deg = args.joints.resolve(config.ik.wrist_roll_deg);
     let gripper_deg = args
         .gripper
         .as_deref()
