@@ -9,6 +9,7 @@ pub mod config;
 pub mod exit;
 pub mod joint;
 pub mod kinematics;
+pub mod record;
 pub mod servo;
 pub mod sim;
 pub mod sort;

@@ -4,6 +4,7 @@
 //! protocol, as it sees the real one.
 
 pub mod arm_model;
+pub mod audit;
 pub mod backend;
 pub mod bias;
 pub mod board;

@@ -12,6 +12,7 @@ mod config_invalid;
 mod config_writeback;
 mod ik_boundaries;
 mod kinematics;
+mod record_replay;
 mod servo_arm;
 mod servo_config;
 mod servo_driver_pty;
