@@ -118,9 +118,10 @@ fn a_wrong_config_is_refused_with_its_location() {
     session(dir.path());
     let path = dir.path().join("config.toml");
     let text = std::fs::read_to_string(&path).unwrap();
+    assert!(text.contains("max_attempts = 3 "));
     std::fs::write(
         &path,
-        text.replace("cube_size_mm = 30.0     #", "cube_size_mm = -3.0     #"),
+        text.replace("max_attempts = 3 ", "max_attempts = 0 "),
     )
     .unwrap();
     let Err(ReplayError::Config(e)) = Recording::open(dir.path()) else {
