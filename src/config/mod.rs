@@ -14,9 +14,7 @@ pub use find::{LOCAL_PATH, SearchEnv, candidates, find, find_with};
 pub use locate::{Position, locate, path_at, position_of};
 pub use read::{MAX_FILE_BYTES, read_source};
 pub use schema::*;
-pub use validate::{
-    Problem, SIM_BIAS_LIMIT_DEG, SIM_LIGHT_LEVEL_RANGE, SIM_MAX_CUBES, validate,
-};
+pub use validate::{Problem, SIM_BIAS_LIMIT_DEG, SIM_LIGHT_LEVEL_RANGE, SIM_MAX_CUBES, validate};
 
 use std::path::Path;
 

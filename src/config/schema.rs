@@ -163,6 +163,10 @@ pub struct Serial {
     pub step_ms: u64,
     pub reply_margin_ms: u64,
     pub rx_buffer_bytes: usize,
+    /// The Uno's transmit ring; a print that does not fit blocks the sketch (simulated device).
+    pub tx_buffer_bytes: usize,
+    /// The longest line the firmware's `String` can hold in the Uno's RAM (simulated device).
+    pub line_capacity_bytes: usize,
     pub early_ready_ratio: f64,
 }
 

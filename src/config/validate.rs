@@ -359,6 +359,21 @@ fn safety_and_serial(c: &mut Checker, config: &Config) {
         "bytes (at least one SET line, at most the Uno's 2 KB of RAM)",
     );
     c.count(
+        "serial.tx_buffer_bytes",
+        serial.tx_buffer_bytes as u64,
+        2,
+        MAX_RX_BUFFER_BYTES,
+        "bytes (at most the Uno's 2 KB of RAM)",
+    );
+    // The line must hold one SET line and cannot be larger than the RAM.
+    c.count(
+        "serial.line_capacity_bytes",
+        serial.line_capacity_bytes as u64,
+        32,
+        MAX_RX_BUFFER_BYTES,
+        "bytes (at least one SET line, at most the Uno's 2 KB of RAM)",
+    );
+    c.count(
         "safety.max_segment_ms",
         s.max_segment_ms,
         1,

@@ -6,10 +6,10 @@
 //! Because the firmware cannot be interrupted mid-`SET`, the longest segment bounds how late an
 //! operator's stop takes effect; the plan reports it.
 
+use super::codec::FIRMWARE_LIMIT_DEG;
 use super::codec::{CHANNELS, ServoDeg, SetCommand};
 use super::mapping::ServoMap;
 use super::timing::set_steps;
-use super::codec::FIRMWARE_LIMIT_DEG;
 use crate::config::Config;
 use crate::joint::{ArmJointsDeg, Joint};
 use std::fmt;

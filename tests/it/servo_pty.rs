@@ -104,18 +104,19 @@ fn a_set_lasts_what_the_timing_model_says() {
 }
 
 #[test]
-fn bytes_sent_during_a_move_wait_in_a_64_byte_buffer_and_overflow_is_lost() {
+fn bytes_sent_during_a_move_wait_in_a_ring_of_63_bytes_and_overflow_is_lost() {
     let dev = Device::spawn(0.05, &[]);
     let mut raw = dev.open_raw();
     raw.read_until(b"READY\r\n");
-    // A 26.8 s (model; 1.3 s here) move, then 25 GETs (100 bytes) while it runs: only the first
-    // 64 bytes (16 GETs) fit the receive buffer, the rest is lost.
+    // A 26.8 s (model; 1.3 s here) move, then 25 GETs (100 bytes) while it runs: the 64-byte
+    // ring keeps a slot free, so only 63 bytes (15 GETs and a `GET` without its newline) fit and
+    // the rest is lost, as on the real Uno.
     let mut burst = b"SET 90 -90 90 -90 90 -90\n".to_vec();
     burst.extend("GET\n".repeat(25).as_bytes());
     raw.send(&burst);
     raw.read_until(b"READY\r\n");
     let reply = b"RAW: 'GET'\r\nANGLES 90.0 -90.0 90.0 -90.0 90.0 -90.0\r\n";
-    for _ in 0..16 {
+    for _ in 0..15 {
         assert_eq!(
             raw.read_until(reply).len(),
             reply.len(),
@@ -124,16 +125,16 @@ fn bytes_sent_during_a_move_wait_in_a_64_byte_buffer_and_overflow_is_lost() {
     }
     assert!(
         raw.read_for(Duration::from_millis(200)).is_empty(),
-        "a 17th reply"
+        "a 16th reply"
     );
-    dev.assert_received(&[&["SET 90 -90 90 -90 90 -90"], &["GET"; 16][..]].concat());
+    dev.assert_received(&[&["SET 90 -90 90 -90 90 -90"], &["GET"; 15][..]].concat());
     let lost: usize = dev
         .log()
         .iter()
         .filter_map(|l| l.split("receive buffer full, ").nth(1))
         .map(|rest| rest.split(' ').next().unwrap().parse::<usize>().unwrap())
         .sum();
-    assert_eq!(lost, 36);
+    assert_eq!(lost, 37);
 }
 
 #[test]
@@ -164,4 +165,36 @@ fn reopening_the_port_resets_the_board() {
     raw.send(b"GET\n");
     assert!(raw.read_until(b"ANGLES").ends_with(b"ANGLES"));
     assert_eq!(raw.read_until(b"\r\n"), b" 0.0 0.0 0.0 0.0 0.0 0.0\r\n");
+}
+
+#[test]
+fn a_line_of_only_blanks_is_echoed_empty_and_answered_unknown() {
+    let dev = Device::spawn(0.05, &[]);
+    let mut raw = dev.open_raw();
+    raw.read_until(b"READY\r\n");
+    raw.send(b" \t \n\r\nGET\n");
+    let expected = "RAW: ''\r\nERR UNKNOWN_CMD\r\nRAW: 'GET'\r\nANGLES 0.0 0.0 0.0 0.0 0.0 0.0\r\n";
+    assert_eq!(
+        String::from_utf8_lossy(&raw.read_exact_len(expected.len())),
+        expected,
+        "the empty line of \\r\\n is ignored, the blank one is not"
+    );
+}
+
+#[test]
+fn a_huge_line_is_cut_at_the_line_capacity_not_echoed_in_full() {
+    let dev = Device::spawn(0.05, &[]);
+    let capacity = config().serial.line_capacity_bytes;
+    let mut raw = dev.open_raw();
+    raw.read_until(b"READY\r\n");
+    // 100 KB: 8.7 s on the wire at 115200 baud (0.4 s here).
+    let line = format!("GET{}\n", "x".repeat(100_000));
+    raw.send(line.as_bytes());
+    let echo = raw.read_until(b"'\r\n");
+    assert_eq!(echo.len(), "RAW: '".len() + capacity + "'\r\n".len());
+    assert!(echo.starts_with(b"RAW: 'GETxxx"));
+    assert_eq!(
+        raw.read_until(b"\r\n"),
+        b"ANGLES 0.0 0.0 0.0 0.0 0.0 0.0\r\n"
+    );
 }

@@ -158,7 +158,8 @@ mod tests {
         let late = 3 * (params.bootloader_ms + params.boot_banner_ms);
         client_opened(&mut fw, late);
         assert_eq!(fw.poll(late), b"", "the power-on banner went to nobody");
+        // The banner is printed then and has left the wire within a ms.
         let booted = late + params.bootloader_ms + params.boot_banner_ms;
-        assert_eq!(fw.poll(booted), b"READY\r\n");
+        assert_eq!(fw.poll(booted + 1), b"READY\r\n");
     }
 }
