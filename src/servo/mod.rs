@@ -1,6 +1,7 @@
 //! The servo bus to the original, unmodified Arduino firmware: a sans-I/O codec and request
 //! state machine, the firmware's timing model, joint <-> servo mapping, the one safety gate, a
-//! transport trait with a serial implementation, and the driver that ties them together.
+//! transport trait with a serial implementation, and the driver that ties them together. The
+//! firmware facts they rely on are in docs/firmware.md.
 
 pub mod codec;
 pub mod driver;

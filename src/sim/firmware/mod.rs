@@ -1,6 +1,6 @@
-//! A pure, time-driven model of the original, unmodified Arduino firmware, faithful to its
-//! observed behaviour byte for byte (shared/reference/original-arm.md §1), with injectable
-//! faults; and [`SimLink`], an in-process [`crate::servo::Transport`] over it on a simulated
+//! A pure, time-driven model of the original, unmodified Arduino firmware on its Uno, faithful
+//! to its observed behaviour byte for byte and to the board's serial timing (docs/firmware.md),
+//! with injectable faults; and [`SimLink`], an in-process [`crate::servo::Transport`] over it on a simulated
 //! clock. The pty device (`visarm sim device --pty`) runs the same model on the wall clock.
 
 mod faults;
