@@ -625,9 +625,16 @@ mod tests {
             .filter(|l| *l == "GET")
             .count();
         assert_eq!(gets, 1 + p.segments().len());
-        // Simulated time went by exactly the modelled motion.
+        // Simulated time went by the modelled motion plus the bytes on the 115200-baud line
+        // (a SET, its echo, COUNT, READY, a GET and its reply: about 130 bytes, 11 ms).
         let elapsed = bus.transport_mut().now_ms() - start;
-        assert_eq!(elapsed, p.total_ms());
+        assert!(elapsed >= p.total_ms(), "{elapsed} < {}", p.total_ms());
+        let serial_ms = elapsed - p.total_ms();
+        assert!(
+            serial_ms <= 15 * p.segments().len() as u64,
+            "{serial_ms} ms of serial time over {} segments",
+            p.segments().len()
+        );
     }
 
     #[test]

@@ -234,8 +234,9 @@ mod tests {
         let mut link = SimLink::from_config(&config().serial, Faults::none(), Scenario::default());
         assert_eq!(link.read(100).unwrap(), b"");
         assert_eq!(link.now_ms(), 100);
+        // Printed at 2800 ms; its 7 bytes take 0.6 ms on the wire at 115200 baud.
         assert_eq!(link.read(10_000).unwrap(), b"READY\r\n");
-        assert_eq!(link.now_ms(), 2800);
+        assert_eq!(link.now_ms(), 2801);
     }
 
     #[test]
