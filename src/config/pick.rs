@@ -19,6 +19,13 @@ pub struct Pick {
     pub settle_ms: u64,
     /// Step of the wrist-roll search that turns the jaws to the cube's faces, deg.
     pub roll_step_deg: f64,
+    /// The rig's shoulder sag per gravity torque of its payload, as calibrated, deg/(kg*m);
+    /// 0 aims without sag compensation.
+    pub shoulder_compliance_deg_per_kg_m: f64,
+    /// The wrist camera and its mount, g.
+    pub camera_mass_g: f64,
+    /// One cube, g.
+    pub cube_mass_g: f64,
 }
 
 pub(super) fn validate(c: &mut Checker, p: &Pick) {
@@ -27,6 +34,15 @@ pub(super) fn validate(c: &mut Checker, p: &Pick) {
     c.within("pick.approach_mm", p.approach_mm, 10.0, 200.0, "mm");
     c.within("pick.match_radius_mm", p.match_radius_mm, 1.0, 100.0, "mm");
     c.within("pick.roll_step_deg", p.roll_step_deg, 0.05, 10.0, "deg");
+    c.within(
+        "pick.shoulder_compliance_deg_per_kg_m",
+        p.shoulder_compliance_deg_per_kg_m,
+        0.0,
+        1000.0,
+        "deg/(kg*m)",
+    );
+    c.within("pick.camera_mass_g", p.camera_mass_g, 0.0, 2000.0, "g");
+    c.within("pick.cube_mass_g", p.cube_mass_g, 0.0, 1000.0, "g");
     if p.settle_ms > 10_000 {
         c.fail(
             "pick.settle_ms",

@@ -6,13 +6,11 @@
 use super::rng::SimRng;
 use crate::config::{Config, JointBiasDeg, Sim};
 use crate::joint::{ArmJointsDeg, Joint};
-use crate::kinematics::DhChain;
-use nalgebra::{Isometry3, Point3, Vector3};
+use crate::kinematics::{DhChain, Payload, shoulder_sag_deg};
+use nalgebra::{Isometry3, Vector3};
 
 /// Random-stream tag of joint noise.
 const NOISE_STREAM: u64 = 2;
-/// Finite-difference step of the sag's lever arm, deg.
-const LEVER_STEP_DEG: f64 = 0.01;
 
 /// Everything the error model needs, from the config.
 #[derive(Debug, Clone, PartialEq)]
@@ -74,34 +72,26 @@ impl ArmModel {
         self
     }
 
-    /// Shoulder sag (deg, added to q2) for unsagged joint angles `q`: the compliance times the
-    /// gravity torque of the payload about the shoulder, each mass times its lever arm
-    /// -dz/dq2 (how far it drops per radian of shoulder turn).
+    /// Shoulder sag (deg, added to q2) for unsagged joint angles `q`, from the true camera and,
+    /// when holding, cube masses.
     pub fn shoulder_sag_deg(&self, q: &ArmJointsDeg, holding: bool) -> f64 {
-        if self.shoulder_compliance_deg_per_kg_m == 0.0 {
-            return 0.0;
-        }
-        let heights = |q: &ArmJointsDeg| {
-            let f = self.chain.frames(q);
-            let cam = (f[self.camera_frame - 1] * Point3::from(self.camera_in_frame_mm)).z;
-            let cube = (f[4] * Point3::from(self.cube_in_tool_mm)).z;
-            (cam, cube)
+        let camera = Payload {
+            mass_kg: self.camera_mass_kg,
+            frame: self.camera_frame,
+            point_mm: self.camera_in_frame_mm,
         };
-        let mut up = *q;
-        up[1] += LEVER_STEP_DEG;
-        let mut down = *q;
-        down[1] -= LEVER_STEP_DEG;
-        let (cam_hi, cube_hi) = heights(&up);
-        let (cam_lo, cube_lo) = heights(&down);
-        let per_rad = 1.0 / (2.0 * LEVER_STEP_DEG.to_radians());
-        // Lever arms in metres: -dz/dq2 (mm per rad) / 1000.
-        let cam_lever_m = -(cam_hi - cam_lo) * per_rad / 1000.0;
-        let cube_lever_m = -(cube_hi - cube_lo) * per_rad / 1000.0;
-        let mut torque_kg_m = self.camera_mass_kg * cam_lever_m;
-        if holding {
-            torque_kg_m += self.cube_mass_kg * cube_lever_m;
-        }
-        self.shoulder_compliance_deg_per_kg_m * torque_kg_m
+        let cube = Payload {
+            mass_kg: self.cube_mass_kg,
+            frame: 5,
+            point_mm: self.cube_in_tool_mm,
+        };
+        let payloads: &[Payload] = if holding { &[camera, cube] } else { &[camera] };
+        shoulder_sag_deg(
+            &self.chain,
+            q,
+            payloads,
+            self.shoulder_compliance_deg_per_kg_m,
+        )
     }
 }
 

@@ -89,7 +89,12 @@ pub enum Outcome {
     Looked(Survey),
     /// No usable frame or no board: the survey failed.
     LookFailed(String),
-    Checked(GraspVerdict),
+    /// The grasp check, and what the same frame shows of the board (so that the next pick
+    /// can be planned from fresh positions without another trip to the survey pose).
+    Checked {
+        verdict: GraspVerdict,
+        board: Option<Survey>,
+    },
     /// The bus failed: the engine faults and sends nothing more until resumed.
     Failed {
         error: String,

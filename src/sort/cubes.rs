@@ -82,7 +82,23 @@ impl Cubes {
     /// `radius_mm` (each known cube at most once), or becomes a new cube. Known cubes on the
     /// board that were not seen become [`CubeStatus::Unseen`]; seen again, they are queued.
     pub fn update(&mut self, sightings: &[Sighting], radius_mm: f64) {
-        let mut matched = vec![false; self.records.len()];
+        let matched = self.fold(sightings, radius_mm, None);
+        for (r, seen) in self.records.iter_mut().zip(&matched) {
+            if !seen && matches!(r.status, CubeStatus::Queued | CubeStatus::Picking) {
+                r.status = CubeStatus::Unseen;
+            }
+        }
+    }
+
+    /// Folds in what a grasp-check frame shows: the cube in the jaws (`held`) is not on the
+    /// board, and the cubes it hides are not taken as gone.
+    pub fn update_except(&mut self, sightings: &[Sighting], radius_mm: f64, held: usize) {
+        self.fold(sightings, radius_mm, Some(held));
+    }
+
+    /// Matches each sighting to a known cube or adds it; which records were seen.
+    fn fold(&mut self, sightings: &[Sighting], radius_mm: f64, except: Option<usize>) -> Vec<bool> {
+        let mut matched: Vec<bool> = self.records.iter().map(|r| Some(r.id) == except).collect();
         for s in sightings {
             let nearest = self
                 .records
@@ -118,11 +134,12 @@ impl Cubes {
                 }
             }
         }
-        for (r, seen) in self.records.iter_mut().zip(&matched) {
-            if !seen && matches!(r.status, CubeStatus::Queued | CubeStatus::Picking) {
-                r.status = CubeStatus::Unseen;
-            }
+        if let Some(i) = except.and_then(|id| self.records.iter().position(|r| r.id == id))
+            && let Some(flag) = matched.get_mut(i)
+        {
+            *flag = false; // not seen, only kept out of the matching
         }
+        matched
     }
 
     /// The next cube to pick: `prefer` (the one just tried) while it is queued, else the first

@@ -91,6 +91,8 @@ pub struct Engine {
     state: EngineState,
     failed_looks: u32,
     original_rounds: u32,
+    /// The last grasp check's frame showed the board: the cube list is fresh.
+    fresh_board: bool,
     log: Vec<LogLine>,
     /// Grasps tried, and cubes held on their first try.
     pub grasp_attempts: u32,
@@ -122,6 +124,7 @@ impl Engine {
             state: EngineState::Running,
             failed_looks: 0,
             original_rounds: 0,
+            fresh_board: false,
             log: Vec::new(),
             grasp_attempts: 0,
             first_try_successes: 0,
@@ -192,12 +195,16 @@ impl Engine {
             ) => {
                 self.pose_deg = joints_deg;
                 self.gripper_deg = gripper_deg;
-                if let Purpose::OpenJaws { cube } = purpose
-                    && let Some(r) = self.cubes.get_mut(cube.id)
-                {
-                    r.status = CubeStatus::Placed;
-                    self.say(LogKind::Info, format!("{cube} dropped in its bin"));
-                    self.current = None;
+                match purpose {
+                    Purpose::OpenJaws { cube } => {
+                        if let Some(r) = self.cubes.get_mut(cube.id) {
+                            r.status = CubeStatus::Placed;
+                        }
+                        self.say(LogKind::Info, format!("{cube} dropped in its bin"));
+                        self.current = None;
+                    }
+                    Purpose::LeaveBin { .. } => self.after_place(),
+                    _ => {}
                 }
             }
             (Action::Wait { .. }, Outcome::Waited) => {}
@@ -218,7 +225,12 @@ impl Engine {
                     self.queue.push_front(Action::Wait { ms: self.settle_ms });
                 }
             }
-            (Action::CheckGrasp { cube }, Outcome::Checked(verdict)) => {
+            (Action::CheckGrasp { cube }, Outcome::Checked { verdict, board }) => {
+                self.fresh_board = board.is_some();
+                if let Some(survey) = &board {
+                    self.cubes
+                        .update_except(&survey.sightings, self.match_radius_mm, cube.id);
+                }
                 self.checked(&cube, verdict.held, &verdict.detail)
             }
             (Action::Finish, _) => self.state = EngineState::Finished,
@@ -270,6 +282,7 @@ impl Engine {
 
     fn looked(&mut self, survey: &Survey) {
         self.failed_looks = 0;
+        self.fresh_board = false;
         self.cubes.update(&survey.sightings, self.match_radius_mm);
         self.say(
             LogKind::Info,
@@ -301,7 +314,7 @@ impl Engine {
             let sighting = record.last_seen.clone();
             let plan = self
                 .planner
-                .pick(&sighting, &self.survey_deg)
+                .pick(&sighting, &self.queued_pose())
                 .and_then(|p| {
                     self.planner
                         .place(&sighting.color, &p.lift.joints_deg)
@@ -409,7 +422,21 @@ impl Engine {
         self.push_move(into, grip, Purpose::IntoBin { cube: c() });
         self.push_move(into, self.open_deg, Purpose::OpenJaws { cube: c() });
         self.push_move(above, self.open_deg, Purpose::LeaveBin { cube: c() });
-        self.queue_survey();
+    }
+
+    /// Out of the bin: straight on to the next cube when the grasp check's frame showed the
+    /// board (fresh positions), else back to the survey pose to look.
+    fn after_place(&mut self) {
+        if self.style == MotionStyle::Planned
+            && self.verify_grasp
+            && self.fresh_board
+            && self.cubes.next_queued(None).is_some()
+        {
+            self.fresh_board = false;
+            self.plan_next_pick();
+        } else {
+            self.queue_survey();
+        }
     }
 
     fn queue_release_and_look(&mut self) {

@@ -9,7 +9,7 @@
 use super::observe::Sighting;
 use crate::config::{Config, Correction, Motion, Pick};
 use crate::joint::ArmJointsDeg;
-use crate::kinematics::{Arm, apply_corrections, wrap_deg};
+use crate::kinematics::{Arm, Payload, apply_corrections, compensate_sag, wrap_deg};
 use nalgebra::Vector3;
 use std::collections::BTreeMap;
 
@@ -36,7 +36,7 @@ pub struct PickPlan {
     pub above: Waypoint,
     /// The jaw pads around the cube's centre.
     pub grasp: Waypoint,
-    /// Straight up to the transit height, the base unchanged.
+    /// Out again along the approach, the cube in the jaws.
     pub lift: Waypoint,
     /// The jaw faces vs the cube's faces after the roll search, deg (mod 90).
     pub yaw_error_deg: f64,
@@ -63,6 +63,9 @@ pub enum PlanError {
 #[derive(Debug, Clone)]
 pub struct Planner {
     arm: Arm,
+    /// The camera, and the cube once it is held, loading the shoulder.
+    camera: Payload,
+    cube: Payload,
     corrections: Vec<Correction>,
     pick: Pick,
     motion: Motion,
@@ -71,7 +74,18 @@ pub struct Planner {
 
 impl Planner {
     pub fn from_config(config: &Config) -> Planner {
+        let p = &config.pick;
         Planner {
+            camera: Payload {
+                mass_kg: p.camera_mass_g / 1000.0,
+                frame: config.camera.mount.frame,
+                point_mm: Vector3::from(config.camera.mount.translation_mm),
+            },
+            cube: Payload {
+                mass_kg: p.cube_mass_g / 1000.0,
+                frame: 5,
+                point_mm: Vector3::new(0.0, 0.0, p.pad_depth_mm),
+            },
             arm: Arm::from_config(config),
             corrections: config.corrections.clone(),
             pick: config.pick.clone(),
@@ -124,14 +138,12 @@ impl Planner {
             .reach(above_target.into(), Some(grasp.pitch_deg), from)
             .or_else(|| self.reach(above_target.into(), None, from))
             .ok_or_else(|| unreachable("the approach point"))?;
-        let [gx, gy, _] = grasp.tool_mm;
-        let lift = self
-            .reach([gx, gy, self.motion.transit_z_mm], None, &grasp.joints_deg)
-            .ok_or_else(|| unreachable("the lift point"))?;
+        // Lift back out along the approach: the way in is clear, and it is the shortest way
+        // back towards the survey pose.
         Ok(PickPlan {
-            above: self.finish(above, roll_deg),
-            grasp: self.finish(grasp, roll_deg),
-            lift: self.finish(lift, roll_deg),
+            lift: self.finish(above.clone(), roll_deg, Load::CameraAndCube),
+            above: self.finish(above, roll_deg, Load::Camera),
+            grasp: self.finish(grasp, roll_deg, Load::Camera),
             yaw_error_deg,
         })
     }
@@ -143,37 +155,66 @@ impl Planner {
         })?;
         let [bx, by, bz] = bin;
         let above_target = [bx, by, bz.max(self.motion.transit_z_mm)];
+        // Any approach will do over a bin: the one that moves the joints least.
         let above = self
-            .reach(above_target, None, from)
+            .reach_nearest(above_target, from)
             .ok_or(PlanError::Unreachable {
                 what: "the point above the bin",
                 target_mm: above_target,
             })?;
         let into = self
-            .reach(bin, None, &above.joints_deg)
+            .reach_nearest(bin, &above.joints_deg)
             .ok_or(PlanError::Unreachable {
                 what: "the bin",
                 target_mm: bin,
             })?;
         let roll = from[4];
         Ok(PlacePlan {
-            above: self.finish(above, roll),
-            into: self.finish(into, roll),
+            above: self.finish(above, roll, Load::CameraAndCube),
+            into: self.finish(into, roll, Load::CameraAndCube),
         })
     }
 
     /// The original's way to a point: the tool point itself goes there (no pad-depth
-    /// correction), with the wrist roll the IK holds.
+    /// correction, no sag compensation), with the wrist roll the IK holds.
     pub fn reach_point(&self, target_mm: [f64; 3], from: &ArmJointsDeg) -> Option<Waypoint> {
         let reach = self.reach(target_mm, None, from)?;
         let roll = reach.joints_deg[4];
-        Some(self.finish(reach, roll))
+        Some(self.finish(reach, roll, Load::Uncompensated))
     }
 
     /// [`Planner::reach_point`] for the bin of `color`.
     pub fn bin_point(&self, color: &str, from: &ArmJointsDeg) -> Option<Waypoint> {
         let bin = *self.bins.get(color)?;
         self.reach_point(bin, from)
+    }
+
+    /// The usable IK candidate over the whole pitch sweep that moves the joints least from
+    /// `from`.
+    fn reach_nearest(&self, target_mm: [f64; 3], from: &ArmJointsDeg) -> Option<Reach> {
+        let solution = self.arm.solve(target_mm, None, Some(from));
+        let motion = |q: &ArmJointsDeg| -> f64 {
+            q.iter()
+                .zip(from)
+                .take(4)
+                .map(|(a, b)| wrap_deg(a - b).abs())
+                .sum()
+        };
+        let (index, candidate, joints_deg) = solution
+            .candidates
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| c.is_usable())
+            .filter_map(|(i, c)| c.joints_deg.map(|q| (i, c, q)))
+            .min_by(|a, b| motion(&a.2).total_cmp(&motion(&b.2)))?;
+        let tool = self.arm.chain.tool(&joints_deg);
+        Some(Reach {
+            joints_deg,
+            tool_mm: target_mm,
+            approach: tool.approach,
+            pitch_deg: candidate.pitch_deg,
+            candidate: index,
+        })
     }
 
     /// Steepest usable IK candidate for a tool point (at `pitch` if given).
@@ -228,10 +269,22 @@ impl Planner {
             .unwrap_or((q[4], misalignment(q[4])))
     }
 
-    /// Sets the roll and applies the config's position-dependent corrections.
-    fn finish(&self, reach: Reach, roll_deg: f64) -> Waypoint {
+    /// Sets the roll, aims the shoulder above by the sag its load will cause, and applies the
+    /// config's position-dependent corrections.
+    fn finish(&self, reach: Reach, roll_deg: f64, load: Load) -> Waypoint {
         let mut q = reach.joints_deg;
         q[4] = roll_deg;
+        let load: &[Payload] = match load {
+            Load::Uncompensated => &[],
+            Load::Camera => &[self.camera],
+            Load::CameraAndCube => &[self.camera, self.cube],
+        };
+        let q = compensate_sag(
+            &self.arm.chain,
+            &q,
+            load,
+            self.pick.shoulder_compliance_deg_per_kg_m,
+        );
         Waypoint {
             joints_deg: apply_corrections(&self.corrections, reach.tool_mm, q),
             tool_mm: reach.tool_mm,
@@ -239,6 +292,14 @@ impl Planner {
             pitch_deg: reach.pitch_deg,
         }
     }
+}
+
+/// What loads the shoulder at a waypoint, for the sag compensation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Load {
+    Uncompensated,
+    Camera,
+    CameraAndCube,
 }
 
 #[derive(Debug, Clone)]

@@ -70,9 +70,15 @@ pub fn execute<R: RunRig>(
             Err(e) => Outcome::LookFailed(e),
         },
         Action::CheckGrasp { .. } => {
-            let verdict = rig.frame().and_then(|frame| perception.grasp(&frame));
-            match verdict {
-                Ok(v) => Outcome::Checked(v),
+            let checked = rig.frame().and_then(|frame| {
+                let verdict = perception.grasp(&frame)?;
+                // The board in the same frame; a frame the board cannot be read in still
+                // gives a verdict.
+                let board = perception.survey(&frame, commanded).ok();
+                Ok((verdict, board))
+            });
+            match checked {
+                Ok((verdict, board)) => Outcome::Checked { verdict, board },
                 Err(e) => Outcome::Failed {
                     error: format!("grasp check: {e}"),
                     pose_known: true,
