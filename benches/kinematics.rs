@@ -2,6 +2,10 @@
 //! A fixed-pitch solve is four analytic branches, each checked by one FK; the sweep solves every
 //! configured pitch (136 x 4 candidates) and refines the steepest by bisection.
 
+// Benchmarks are test code: a failed setup aborts the run like a failed test, and clippy.toml
+// allows unwrap and expect only in #[test] and #[cfg(test)] code, which criterion benches are not.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::path::Path;

@@ -1,6 +1,10 @@
 //! Rendering one 1280x720 frame at the survey pose against baselines measured in the same run:
 //! a plain copy of a frame-sized buffer (the memory floor) and the table/board pass alone.
 
+// Benchmarks are test code: a failed setup aborts the run like a failed test, and clippy.toml
+// allows unwrap and expect only in #[test] and #[cfg(test)] code, which criterion benches are not.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::path::Path;

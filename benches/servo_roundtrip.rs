@@ -3,6 +3,10 @@
 //! framing, the protocol, the read-back), against the in-process SimLink on its simulated
 //! clock (the driver's own CPU cost) in the same run. Prints the ratios at the end.
 
+// Benchmarks are test code: a failed setup aborts the run like a failed test, and clippy.toml
+// allows unwrap and expect only in #[test] and #[cfg(test)] code, which criterion benches are not.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use criterion::{Criterion, criterion_group};
 use std::io::{BufRead, BufReader};
 use std::path::Path;

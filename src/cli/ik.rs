@@ -82,8 +82,11 @@ fn row(index: usize, c: &IkCandidate, mark: &str) -> String {
 fn table(s: &IkSolution, rows: usize) -> String {
     let [x, y, z] = s.target_mm;
     let mut text = format!("target (mm): x {x:.2}  y {y:.2}  z {z:.2}\n");
-    let usable: Vec<usize> = (0..s.candidates.len())
-        .filter(|&i| s.candidates[i].is_usable())
+    let usable: Vec<(usize, &IkCandidate)> = s
+        .candidates
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| c.is_usable())
         .collect();
     text.push_str(&format!(
         "{} candidates, {} usable\n",
@@ -93,21 +96,19 @@ fn table(s: &IkSolution, rows: usize) -> String {
     text.push_str(
         "      #  branch              pitch       q1      q2      q3      q4      q5    fk err\n",
     );
-    let mut shown: Vec<usize> = s.chosen.into_iter().collect();
-    let mut by_steepness = usable.clone();
-    by_steepness.sort_by(|&a, &b| {
-        let steep = |i: usize| (s.candidates[i].pitch_deg - 90.0).abs();
-        steep(a).total_cmp(&steep(b))
-    });
-    shown.extend(
+    let chosen = s.chosen.and_then(|i| s.candidates.get(i).map(|c| (i, c)));
+    let mut by_steepness = usable;
+    let steep = |c: &IkCandidate| (c.pitch_deg - 90.0).abs();
+    by_steepness.sort_by(|a, b| steep(a.1).total_cmp(&steep(b.1)));
+    let shown = chosen.into_iter().chain(
         by_steepness
             .into_iter()
-            .filter(|i| Some(*i) != s.chosen)
+            .filter(|(i, _)| Some(*i) != s.chosen)
             .take(rows.saturating_sub(1)),
     );
-    for i in shown {
+    for (i, c) in shown {
         let mark = if Some(i) == s.chosen { "*" } else { " " };
-        text.push_str(&row(i, &s.candidates[i], mark));
+        text.push_str(&row(i, c, mark));
     }
     let mut reasons: BTreeMap<String, usize> = BTreeMap::new();
     for r in s.candidates.iter().filter_map(|c| c.rejected.as_ref()) {

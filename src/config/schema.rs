@@ -12,7 +12,8 @@ pub struct Config {
     pub backend: Backend,
     pub joints: Joints,
     pub gripper: Gripper,
-    pub dh: Vec<DhRow>,
+    /// Exactly five rows: q1..q5 (the analytic IK is written for this chain).
+    pub dh: [DhRow; 5],
     pub ik: IkSettings,
     pub poses: Poses,
     /// TOML spells an empty array of tables by leaving out every `[[corrections]]`: absent is

@@ -178,19 +178,9 @@ fn gripper(c: &mut Checker, config: &Config) {
 
 /// The analytic IK assumes a base joint about the vertical, a planar shoulder-elbow-pitch chain
 /// and a wrist roll along the approach: the alphas and zero lengths below pin that structure.
-fn dh(c: &mut Checker, rows: &[DhRow]) {
-    if rows.len() != 5 {
-        c.fail(
-            "dh",
-            format!(
-                "{} rows given: the arm needs exactly 5 [[dh]] rows",
-                rows.len()
-            ),
-        );
-        return;
-    }
+fn dh(c: &mut Checker, rows: &[DhRow; 5]) {
     const ALPHA_DEG: [f64; 5] = [90.0, 0.0, 0.0, 90.0, 0.0];
-    for (i, row) in rows.iter().enumerate() {
+    for (i, (row, alpha_deg)) in rows.iter().zip(ALPHA_DEG).enumerate() {
         let p = |key: &str| format!("dh[{i}].{key}");
         c.non_negative(&p("a_mm"), row.a_mm, "mm");
         c.non_negative(&p("d_mm"), row.d_mm, "mm");
@@ -202,14 +192,14 @@ fn dh(c: &mut Checker, rows: &[DhRow]) {
             180.0,
             "deg",
         );
-        if c.finite(&p("alpha_deg"), row.alpha_deg) && row.alpha_deg != ALPHA_DEG[i] {
+        if c.finite(&p("alpha_deg"), row.alpha_deg) && row.alpha_deg != alpha_deg {
             c.fail(
                 p("alpha_deg"),
                 format!(
                     "{} is not supported: this arm's row {} needs alpha_deg = {}",
                     row.alpha_deg,
                     i + 1,
-                    ALPHA_DEG[i]
+                    alpha_deg
                 ),
             );
         }
@@ -262,8 +252,8 @@ fn poses(c: &mut Checker, config: &Config) {
         ("home_deg", &config.poses.home_deg),
         ("survey_deg", &config.poses.survey_deg),
     ] {
-        for (i, joint) in Joint::ARM.into_iter().enumerate() {
-            joint_range(c, config, joint, &format!("poses.{name}[{i}]"), pose[i]);
+        for (i, (joint, angle)) in Joint::ARM.into_iter().zip(pose).enumerate() {
+            joint_range(c, config, joint, &format!("poses.{name}[{i}]"), *angle);
         }
     }
 }
@@ -493,7 +483,7 @@ fn board(c: &mut Checker, b: &Board) {
         }
     }
     c.positive("board.square_mm", b.square_mm, "mm");
-    let r = nalgebra::Matrix3::from_fn(|i, j| b.to_robot.rotation[i][j]);
+    let r = nalgebra::Matrix3::from_rows(&b.to_robot.rotation.map(nalgebra::RowVector3::from));
     let orthonormal = (r * r.transpose() - nalgebra::Matrix3::identity())
         .abs()
         .max()

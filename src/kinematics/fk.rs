@@ -20,37 +20,36 @@ pub struct ToolPose {
     pub approach: Vector3<f64>,
 }
 
-impl DhChain {
-    /// The DH angle of joint `i` (0-based) in radians for joint angle `q_deg`.
-    pub fn theta_rad(&self, i: usize, q_deg: f64) -> f64 {
-        let row = &self.rows[i];
-        (f64::from(row.theta_sign) * q_deg + row.theta_offset_deg).to_radians()
+impl DhRow {
+    /// The DH angle of this joint in radians for joint angle `q_deg`.
+    pub fn theta_rad(&self, q_deg: f64) -> f64 {
+        (f64::from(self.theta_sign) * q_deg + self.theta_offset_deg).to_radians()
     }
 
-    /// Inverse of [`DhChain::theta_rad`]: the joint angle (deg) that gives DH angle `theta_rad`,
+    /// Inverse of [`DhRow::theta_rad`]: the joint angle (deg) that gives DH angle `theta_rad`,
     /// wrapped to (-180, 180].
-    pub fn joint_deg(&self, i: usize, theta_rad: f64) -> f64 {
-        let row = &self.rows[i];
-        wrap_deg((theta_rad.to_degrees() - row.theta_offset_deg) * f64::from(row.theta_sign))
+    pub fn joint_deg(&self, theta_rad: f64) -> f64 {
+        wrap_deg((theta_rad.to_degrees() - self.theta_offset_deg) * f64::from(self.theta_sign))
     }
 
-    /// `T_i = Rz(theta) Tz(d) Tx(a) Rx(alpha)` for one row.
-    pub fn link(&self, i: usize, q_deg: f64) -> IsometryMatrix3<f64> {
-        let row = &self.rows[i];
-        let (st, ct) = self.theta_rad(i, q_deg).sin_cos();
-        let (sa, ca) = row.alpha_deg.to_radians().sin_cos();
+    /// `T_i = Rz(theta) Tz(d) Tx(a) Rx(alpha)` for this row.
+    pub fn link(&self, q_deg: f64) -> IsometryMatrix3<f64> {
+        let (st, ct) = self.theta_rad(q_deg).sin_cos();
+        let (sa, ca) = self.alpha_deg.to_radians().sin_cos();
         let rotation = Matrix3::new(ct, -st * ca, st * sa, st, ct * ca, -ct * sa, 0.0, sa, ca);
-        let translation = Translation3::new(row.a_mm * ct, row.a_mm * st, row.d_mm);
+        let translation = Translation3::new(self.a_mm * ct, self.a_mm * st, self.d_mm);
         IsometryMatrix3::from_parts(translation, Rotation3::from_matrix_unchecked(rotation))
     }
+}
 
+impl DhChain {
     /// Base-to-frame transforms of frames 1..=5 as rotation matrices (index 0 is frame 1).
     pub fn frame_matrices(&self, q_deg: &ArmJointsDeg) -> [IsometryMatrix3<f64>; 5] {
         let mut out = [IsometryMatrix3::identity(); 5];
         let mut acc = IsometryMatrix3::identity();
-        for (i, q) in q_deg.iter().enumerate() {
-            acc *= self.link(i, *q);
-            out[i] = acc;
+        for ((frame, row), q) in out.iter_mut().zip(&self.rows).zip(q_deg) {
+            acc *= row.link(*q);
+            *frame = acc;
         }
         out
     }

@@ -178,19 +178,12 @@ struct Planar {
 
 impl Arm {
     pub fn from_config(config: &Config) -> Arm {
-        let rows = [
-            config.dh[0],
-            config.dh[1],
-            config.dh[2],
-            config.dh[3],
-            config.dh[4],
-        ];
         let limits_deg = Joint::ARM.map(|j| {
             let jc = config.joints.get(j);
             (jc.min_deg, jc.max_deg)
         });
         Arm {
-            chain: DhChain { rows },
+            chain: DhChain { rows: config.dh },
             limits_deg,
             ik: config.ik.clone(),
             home_deg: config.poses.home_deg,
@@ -243,7 +236,9 @@ impl Arm {
         let mut chosen = choose(&candidates, &from);
         if pitch_deg.is_none()
             && let Some(best) = chosen
-            && let Some(refined) = self.refine_towards_vertical(target_mm, &candidates[best])
+            && let Some(refined) = candidates
+                .get(best)
+                .and_then(|c| self.refine_towards_vertical(target_mm, c))
         {
             candidates.push(refined);
             chosen = Some(candidates.len() - 1);
@@ -354,11 +349,12 @@ impl Arm {
         };
         let theta4 = last_link - theta2 - theta3;
         let c = &self.chain;
+        let [base, shoulder, elbow, wrist_pitch, _] = &c.rows;
         let mut q = [
-            c.joint_deg(0, theta1),
-            c.joint_deg(1, theta2),
-            c.joint_deg(2, theta3),
-            c.joint_deg(3, theta4),
+            base.joint_deg(theta1),
+            shoulder.joint_deg(theta2),
+            elbow.joint_deg(theta3),
+            wrist_pitch.joint_deg(theta4),
             self.ik.wrist_roll_deg,
         ];
         self.snap_to_limits(&mut q);

@@ -12,6 +12,57 @@ pub const FIRMWARE_LIMIT_DEG: i32 = 90;
 /// Integer servo degrees, one per channel, as the firmware accepts them.
 pub type ServoDeg = [i32; CHANNELS];
 
+/// A servo channel, 0..[`CHANNELS`], checked when it is made: picking a channel's value out of a
+/// per-channel array with it cannot fail.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct Channel(u8);
+
+impl Channel {
+    pub const ALL: [Channel; CHANNELS] = [
+        Channel(0),
+        Channel(1),
+        Channel(2),
+        Channel(3),
+        Channel(4),
+        Channel(5),
+    ];
+
+    /// `None` beyond the last channel.
+    pub fn new(number: u8) -> Option<Channel> {
+        (usize::from(number) < CHANNELS).then_some(Channel(number))
+    }
+
+    pub fn index(self) -> usize {
+        usize::from(self.0)
+    }
+
+    /// This channel's entry of a per-channel array.
+    pub fn of<T: Copy>(self, values: &[T; CHANNELS]) -> T {
+        let [a, b, c, d, e, f] = *values;
+        match self.0 {
+            0 => a,
+            1 => b,
+            2 => c,
+            3 => d,
+            4 => e,
+            _ => f,
+        }
+    }
+
+    /// This channel's slot of a per-channel array.
+    pub fn slot<T>(self, values: &mut [T; CHANNELS]) -> &mut T {
+        let [a, b, c, d, e, f] = values;
+        match self.0 {
+            0 => a,
+            1 => b,
+            2 => c,
+            3 => d,
+            4 => e,
+            _ => f,
+        }
+    }
+}
+
 /// One `SET` the firmware may be sent. Only the safety gate builds these (the constructor is
 /// private to `servo`), so nothing it has not checked can be encoded.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -30,8 +81,8 @@ impl SetCommand {
 
     /// The line without its terminator, as the firmware echoes it (`SET 10 0 0 0 0 0`).
     pub fn line(&self) -> String {
-        let a = self.servo_deg;
-        format!("SET {} {} {} {} {} {}", a[0], a[1], a[2], a[3], a[4], a[5])
+        let [a, b, c, d, e, f] = self.servo_deg;
+        format!("SET {a} {b} {c} {d} {e} {f}")
     }
 }
 

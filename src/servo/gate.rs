@@ -7,7 +7,7 @@
 //! operator's stop takes effect; the plan reports it.
 
 use super::codec::FIRMWARE_LIMIT_DEG;
-use super::codec::{CHANNELS, ServoDeg, SetCommand};
+use super::codec::{CHANNELS, Channel, ServoDeg, SetCommand};
 use super::mapping::ServoMap;
 use super::timing::set_steps;
 use crate::config::Config;
@@ -188,7 +188,7 @@ impl Gate {
             const TOLERANCE_DEG: f64 = 1e-9;
             let lo = ((a.min(b) - TOLERANCE_DEG).ceil() as i32).max(-limit_deg);
             let hi = ((a.max(b) + TOLERANCE_DEG).floor() as i32).min(limit_deg);
-            servo_range[map.channel(joint)] = (lo, hi);
+            *map.channel(joint).slot(&mut servo_range) = (lo, hi);
         }
         Gate {
             map,
@@ -205,8 +205,8 @@ impl Gate {
     }
 
     /// Allowed integer servo angles of a channel, inclusive.
-    pub fn servo_range(&self, channel: usize) -> (i32, i32) {
-        self.servo_range[channel]
+    pub fn servo_range(&self, channel: Channel) -> (i32, i32) {
+        channel.of(&self.servo_range)
     }
 
     /// Checks a target that needs no pose (finite, soft limits, firmware range) and gives its
@@ -214,18 +214,21 @@ impl Gate {
     fn servo_target(&self, target: &Target, pose: Option<&ServoDeg>) -> Result<ServoDeg, Refusal> {
         let mut out = [0; CHANNELS];
         let gripper_channel = self.map.channel(Joint::Gripper);
-        for joint in Joint::ALL {
+        // The gripper last, as in `Joint::ALL`: the arm joints are checked first.
+        let gripper_deg = || match (target.gripper_deg, pose) {
+            (Some(g), _) => Ok(g),
+            (None, Some(p)) => Ok(self
+                .map
+                .joint_from_servo(Joint::Gripper, f64::from(gripper_channel.of(p)))),
+            (None, None) => Err(Refusal::PoseUnknown),
+        };
+        let values = Joint::ARM
+            .into_iter()
+            .zip(target.joints_deg.map(Ok))
+            .chain(std::iter::once_with(|| (Joint::Gripper, gripper_deg())));
+        for (joint, value_deg) in values {
+            let value_deg = value_deg?;
             let channel = self.map.channel(joint);
-            let value_deg = match joint {
-                Joint::Gripper => match (target.gripper_deg, pose) {
-                    (Some(g), _) => g,
-                    (None, Some(p)) => self
-                        .map
-                        .joint_from_servo(Joint::Gripper, f64::from(p[gripper_channel])),
-                    (None, None) => return Err(Refusal::PoseUnknown),
-                },
-                _ => target.joints_deg[joint.index()],
-            };
             if !value_deg.is_finite() {
                 return Err(Refusal::NotFinite { joint, value_deg });
             }
@@ -247,12 +250,12 @@ impl Gate {
                     limit_deg,
                 });
             }
-            let (lo, hi) = self.servo_range[channel];
+            let (lo, hi) = self.servo_range(channel);
             if lo > hi {
                 return Err(Refusal::NoIntegerServoAngle { joint });
             }
             // Rounding may step just past a limit; the nearest whole degree inside wins.
-            out[channel] = (servo_deg.round() as i32).clamp(lo, hi);
+            *channel.slot(&mut out) = (servo_deg.round() as i32).clamp(lo, hi);
         }
         Ok(out)
     }
@@ -278,8 +281,10 @@ impl Gate {
             // A firmware pose is always within ±limit; anything else is not a pose it reported.
             return Err(Refusal::PoseUnknown);
         }
-        let max_delta = (0..CHANNELS)
-            .map(|i| to[i].abs_diff(from[i]))
+        let max_delta = to
+            .iter()
+            .zip(&from)
+            .map(|(t, f)| t.abs_diff(*f))
             .max()
             .unwrap_or(0);
         if max_delta == 0 {
@@ -322,11 +327,11 @@ impl Gate {
         (1..=n)
             .map(|k| {
                 let mut seg = [0; CHANNELS];
-                for i in 0..CHANNELS {
-                    let delta = f64::from(to[i] - from[i]);
-                    let v = from[i] + (delta * f64::from(k) / f64::from(n)).round() as i32;
-                    let (lo, hi) = self.servo_range[i];
-                    seg[i] = v.clamp(lo, hi);
+                let lanes = seg.iter_mut().zip(to).zip(from).zip(&self.servo_range);
+                for (((out, to), from), (lo, hi)) in lanes {
+                    let delta = f64::from(to - from);
+                    let v = from + (delta * f64::from(k) / f64::from(n)).round() as i32;
+                    *out = v.clamp(*lo, *hi);
                 }
                 seg
             })
@@ -350,16 +355,13 @@ impl Gate {
     fn check_steps(&self, from: &ServoDeg, segments: &[ServoDeg]) -> Result<(), Refusal> {
         let mut prev = *from;
         for seg in segments {
-            for i in 0..CHANNELS {
-                if seg[i].abs_diff(prev[i]) > self.max_step_deg as u32 {
-                    let joint = Joint::ALL
-                        .into_iter()
-                        .find(|&j| self.map.channel(j) == i)
-                        .unwrap_or(Joint::Base);
-                    let (lo, hi) = self.servo_range[i];
+            for channel in Channel::ALL {
+                if channel.of(seg).abs_diff(channel.of(&prev)) > self.max_step_deg as u32 {
+                    let joint = self.map.joint_on(channel).unwrap_or(Joint::Base);
+                    let (lo, hi) = self.servo_range(channel);
                     return Err(Refusal::StartOutsideLimits {
                         joint,
-                        servo_deg: from[i],
+                        servo_deg: channel.of(from),
                         min_servo_deg: lo,
                         max_servo_deg: hi,
                     });
@@ -640,7 +642,7 @@ mod tests {
                     for (seg, ms) in plan.segments().iter().zip(plan.segment_ms()) {
                         let a = seg.servo_deg();
                         for joint in Joint::ALL {
-                            let ch = gate.map().channel(joint);
+                            let ch = gate.map().channel(joint).index();
                             let j = c.joints.get(joint);
                             let back = gate.map().joint_from_servo(joint, f64::from(a[ch]));
                             prop_assert!(back >= j.min_deg - 1e-9 && back <= j.max_deg + 1e-9,
@@ -655,7 +657,7 @@ mod tests {
                     }
                     // The plan lands where asked, to the nearest allowed whole degree.
                     for joint in Joint::ARM {
-                        let ch = gate.map().channel(joint);
+                        let ch = gate.map().channel(joint).index();
                         let want = gate.map().servo_from_joint(joint, q[joint.index()]);
                         prop_assert!((f64::from(plan.target()[ch]) - want).abs() <= 1.0 + 1e-9);
                     }

@@ -3,14 +3,15 @@
 //! inclusive, so it lasts Σ over the six channels of (|Δ| + 1) · step_ms. The firmware clamps
 //! every target to ±limit first, so the model does too.
 
-use super::codec::{CHANNELS, ServoDeg};
+use super::codec::ServoDeg;
 
 /// Steps (each `step_ms` long) that one `SET` from `from` to `to` takes.
 pub fn set_steps(from: &ServoDeg, to: &ServoDeg, limit_deg: i32) -> u64 {
-    (0..CHANNELS)
-        .map(|i| {
-            let target = to[i].clamp(-limit_deg, limit_deg);
-            u64::from(target.abs_diff(from[i])) + 1
+    from.iter()
+        .zip(to)
+        .map(|(from, to)| {
+            let target = (*to).clamp(-limit_deg, limit_deg);
+            u64::from(target.abs_diff(*from)) + 1
         })
         .sum()
 }

@@ -7,6 +7,8 @@ use super::rng::SimRng;
 use crate::config::{Config, JointBiasDeg, Sim};
 use crate::joint::{ArmJointsDeg, Joint};
 use crate::kinematics::DhChain;
+use crate::servo::ServoMap;
+use crate::servo::codec::{CHANNELS, Channel};
 use nalgebra::{Isometry3, Point3, Vector3};
 
 /// Random-stream tag of joint noise.
@@ -19,7 +21,7 @@ const LEVER_STEP_DEG: f64 = 0.01;
 pub struct ArmModel {
     pub chain: DhChain,
     /// Channel of each joint in [`Joint::ALL`] order.
-    pub channel: [usize; 6],
+    pub channel: [Channel; 6],
     /// Servo turns with (+1) or against (-1) each joint, [`Joint::ALL`] order.
     pub direction: [f64; 6],
     pub bias_deg: [f64; 5],
@@ -45,7 +47,7 @@ impl ArmModel {
         let b = a.bias_deg;
         ArmModel {
             chain: arm.chain,
-            channel: Joint::ALL.map(|j| usize::from(config.joints.get(j).channel)),
+            channel: Joint::ALL.map(|j| ServoMap::from_config(config).channel(j)),
             direction: Joint::ALL.map(|j| f64::from(config.joints.get(j).direction)),
             bias_deg: [b.base, b.shoulder, b.elbow, b.wrist_pitch, b.wrist_roll],
             shoulder_compliance_deg_per_kg_m: a.shoulder_compliance_deg_per_kg_m,
@@ -83,8 +85,16 @@ impl ArmModel {
         }
         let heights = |q: &ArmJointsDeg| {
             let f = self.chain.frames(q);
-            let cam = (f[self.camera_frame - 1] * Point3::from(self.camera_in_frame_mm)).z;
-            let cube = (f[4] * Point3::from(self.cube_in_tool_mm)).z;
+            // Validation keeps the mount frame within 1..=5; a hand-built 0 means the base.
+            let mount = self
+                .camera_frame
+                .checked_sub(1)
+                .and_then(|i| f.get(i))
+                .copied()
+                .unwrap_or_else(Isometry3::identity);
+            let cam = (mount * Point3::from(self.camera_in_frame_mm)).z;
+            let [.., tool] = f;
+            let cube = (tool * Point3::from(self.cube_in_tool_mm)).z;
             (cam, cube)
         };
         let mut up = *q;
@@ -158,17 +168,22 @@ impl ArmPhysics {
     pub fn step(&mut self, servo_deg: [f64; 6], dt_ms: f64, holding: bool) -> TrueArmState {
         let max_move = self.model.servo_speed_deg_per_s * dt_ms.max(0.0) / 1000.0;
         let half_play = self.model.backlash_deg / 2.0;
-        for (ch, &command) in servo_deg.iter().enumerate() {
-            if (command - self.latched_deg[ch]).abs() > self.model.deadband_deg {
-                self.latched_deg[ch] = command;
+        let lanes = servo_deg
+            .iter()
+            .zip(&mut self.latched_deg)
+            .zip(&mut self.servo_deg)
+            .zip(&mut self.output_deg);
+        for (((&command, latched), servo), output) in lanes {
+            if (command - *latched).abs() > self.model.deadband_deg {
+                *latched = command;
             }
-            let to_go = self.latched_deg[ch] - self.servo_deg[ch];
-            self.servo_deg[ch] += to_go.clamp(-max_move, max_move);
-            let lag = self.servo_deg[ch] - self.output_deg[ch];
+            let to_go = *latched - *servo;
+            *servo += to_go.clamp(-max_move, max_move);
+            let lag = *servo - *output;
             if lag > half_play {
-                self.output_deg[ch] = self.servo_deg[ch] - half_play;
+                *output = *servo - half_play;
             } else if lag < -half_play {
-                self.output_deg[ch] = self.servo_deg[ch] + half_play;
+                *output = *servo + half_play;
             }
         }
         self.state(servo_deg, holding)
@@ -176,8 +191,10 @@ impl ArmPhysics {
 
     /// Steps until every servo has reached its command (a long settle).
     pub fn settle(&mut self, servo_deg: [f64; 6], holding: bool) -> TrueArmState {
-        let span = (0..6)
-            .map(|ch| (servo_deg[ch] - self.servo_deg[ch]).abs())
+        let span = servo_deg
+            .iter()
+            .zip(&self.servo_deg)
+            .map(|(to, at)| (to - at).abs())
             .fold(0.0, f64::max);
         let ms = 1000.0 * span / self.model.servo_speed_deg_per_s + 1.0;
         self.step(servo_deg, ms, holding)
@@ -185,21 +202,27 @@ impl ArmPhysics {
 
     fn state(&mut self, commanded: [f64; 6], holding: bool) -> TrueArmState {
         let m = &self.model;
+        let [c0, c1, c2, c3, c4, gripper_channel] = m.channel;
+        let [d0, d1, d2, d3, d4, gripper_direction] = m.direction;
         let mut q = [0.0; 5];
-        for (i, joint) in Joint::ARM.into_iter().enumerate() {
-            let out = self.output_deg[m.channel[joint.index()]];
-            q[i] = m.direction[i] * (out - m.bias_deg[i]);
+        let lanes = q
+            .iter_mut()
+            .zip([c0, c1, c2, c3, c4])
+            .zip([d0, d1, d2, d3, d4])
+            .zip(m.bias_deg);
+        for (((qi, channel), direction), bias) in lanes {
+            *qi = direction * (channel.of(&self.output_deg) - bias);
         }
         let sag = m.shoulder_sag_deg(&q, holding);
-        q[1] += sag;
+        let [_, shoulder, ..] = &mut q;
+        *shoulder += sag;
         if m.joint_noise_deg > 0.0 {
             for qi in &mut q {
                 *qi += m.joint_noise_deg * self.rng.normal();
             }
         }
-        let g = Joint::Gripper.index();
-        let gripper_deg = m.direction[g] * self.output_deg[m.channel[g]];
-        let commanded_deg = m.direction[g] * commanded[m.channel[g]];
+        let gripper_deg = gripper_direction * gripper_channel.of(&self.output_deg);
+        let commanded_deg = gripper_direction * gripper_channel.of(&commanded);
         let free_gap = m.gripper.free_gap_mm(gripper_deg);
         let cube = m.gripper.cube_size_mm;
         let (jaw_gap_mm, gripper_stalled) = if holding {
@@ -224,16 +247,15 @@ impl ArmPhysics {
 /// the servo bus's mapping (direction * joint + offset_deg), rounded to the firmware's integers
 /// and clamped to its -90..90 range.
 pub fn servo_command_deg(config: &Config, q: &ArmJointsDeg, gripper_deg: f64) -> [f64; 6] {
-    let map = crate::servo::ServoMap::from_config(config);
+    let map = ServoMap::from_config(config);
     let limit = f64::from(crate::servo::codec::FIRMWARE_LIMIT_DEG);
-    let mut servo = [0.0; 6];
-    for joint in Joint::ALL {
-        let angle = if joint == Joint::Gripper {
-            gripper_deg
-        } else {
-            q[joint.index()]
-        };
-        servo[map.channel(joint)] = map
+    let mut servo = [0.0; CHANNELS];
+    let angles = Joint::ARM
+        .into_iter()
+        .zip(*q)
+        .chain(std::iter::once((Joint::Gripper, gripper_deg)));
+    for (joint, angle) in angles {
+        *map.channel(joint).slot(&mut servo) = map
             .servo_from_joint(joint, angle)
             .round()
             .clamp(-limit, limit);

@@ -16,7 +16,7 @@ pub struct BoardGeometry {
 
 impl BoardGeometry {
     pub fn from_config(board: &Board) -> Self {
-        let r = Matrix3::from_fn(|i, j| board.to_robot.rotation[i][j]);
+        let r = Matrix3::from_rows(&board.to_robot.rotation.map(nalgebra::RowVector3::from));
         let t = board.to_robot.translation_mm;
         let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r));
         BoardGeometry {

@@ -11,7 +11,13 @@ pub type HsvPaint = [f64; 3];
 /// width in each channel. Saturation and value sit in the upper part of their windows so that
 /// the darker side faces still fall inside the window under nominal light.
 pub fn paint_for(class: &ColorClass, jitter: f64, rng: &mut SimRng) -> HsvPaint {
-    let w = class.hsv[0];
+    // Validation gives every class 1 to 4 windows; without one, any colour is as good.
+    let full = crate::config::HsvRange {
+        h: [0, 179],
+        s: [0, 255],
+        v: [0, 255],
+    };
+    let w = class.hsv.first().copied().unwrap_or(full);
     let pick = |lo: u8, hi: u8, at: f64, rng: &mut SimRng| {
         let (lo, hi) = (f64::from(lo), f64::from(hi));
         let span = hi - lo;

@@ -183,8 +183,8 @@ impl World {
                 requested: cube_count,
             });
         }
-        for (k, &(x, y, yaw)) in footprints.iter().enumerate() {
-            let (name, class) = classes[k % classes.len()];
+        // Colours in turn (validation guarantees at least one class).
+        for (&(x, y, yaw), &(name, class)) in footprints.iter().zip(classes.iter().cycle()) {
             let paint = paint_for(class, sim.render.color_jitter, &mut rng);
             let centre = world.board.to_robot * Point3::new(x, y, 0.0);
             world.cubes.push(Cube {
@@ -244,14 +244,16 @@ impl World {
                 )
             })
             .min_by(|a, b| a.1.total_cmp(&b.1));
-        let Some((index, _)) = nearest else {
+        let Some((index, cube_pose)) =
+            nearest.and_then(|(i, _)| self.cubes.get(i).map(|c| (i, c.pose)))
+        else {
             return GraspOutcome::Missed {
                 cube: None,
                 reason: MissReason::NoCube,
                 pushed_mm: None,
             };
         };
-        let offset = jaw_offset(&jaws, &self.cubes[index].pose);
+        let offset = jaw_offset(&jaws, &cube_pose);
         if !self.gripper.strikes(&offset) {
             return GraspOutcome::Missed {
                 cube: None,
@@ -266,8 +268,10 @@ impl World {
                     Translation3::new(offset.along_mm, 0.0, offset.height_mm),
                     UnitQuaternion::identity(),
                 );
-                self.cubes[index].place = CubePlace::Held;
-                self.cubes[index].pose = jaws * jaw_to_cube;
+                if let Some(cube) = self.cubes.get_mut(index) {
+                    cube.place = CubePlace::Held;
+                    cube.pose = jaws * jaw_to_cube;
+                }
                 self.held = Some(Held {
                     cube: index,
                     jaw_to_cube,
@@ -279,7 +283,9 @@ impl World {
             }
             Err(reason) => {
                 let push = self.gripper.push_mm(&jaws, &offset);
-                self.cubes[index].pose.translation.vector += push;
+                if let Some(cube) = self.cubes.get_mut(index) {
+                    cube.pose.translation.vector += push;
+                }
                 GraspOutcome::Missed {
                     cube: Some(index),
                     reason,
@@ -291,8 +297,10 @@ impl World {
 
     /// Moves a held cube with the jaws (call after every arm step).
     pub fn carry(&mut self, tool: &Isometry3<f64>) {
-        if let Some(h) = &self.held {
-            self.cubes[h.cube].pose = self.gripper.jaw_frame(tool) * h.jaw_to_cube;
+        if let Some(h) = &self.held
+            && let Some(cube) = self.cubes.get_mut(h.cube)
+        {
+            cube.pose = self.gripper.jaw_frame(tool) * h.jaw_to_cube;
         }
     }
 
@@ -301,7 +309,7 @@ impl World {
     pub fn open_gripper(&mut self, tool: &Isometry3<f64>) -> Option<DropOutcome> {
         self.carry(tool);
         let held = self.held.take()?;
-        let cube = &mut self.cubes[held.cube];
+        let cube = self.cubes.get_mut(held.cube)?;
         let p = cube.pose.translation.vector;
         let bin = self
             .bins

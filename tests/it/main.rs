@@ -1,27 +1,52 @@
 //! The integration tests, one binary: each file is a module, so the suite links OpenCV once
 //! instead of once per file. cargo-nextest still runs every test in its own process, which the
 //! pseudo-terminal tests need (`TTYPort::pair` is not thread-safe).
+//!
+//! Every module is `#[cfg(test)]` (always true in a test binary) so that clippy treats the
+//! helpers as test code too: the lint policy allows unwrap, expect, panic and indexing in tests.
 
+#[cfg(test)]
 mod common;
+#[cfg(test)]
 mod support;
 
+#[cfg(test)]
 mod cli_kinematics;
+#[cfg(test)]
 mod cli_values;
+#[cfg(test)]
 mod config_files;
+#[cfg(test)]
 mod config_invalid;
+#[cfg(test)]
 mod config_writeback;
+#[cfg(test)]
 mod ik_boundaries;
+#[cfg(test)]
 mod kinematics;
+#[cfg(test)]
 mod servo_arm;
+#[cfg(test)]
 mod servo_config;
+#[cfg(test)]
 mod servo_driver_pty;
+#[cfg(test)]
 mod servo_pty;
+#[cfg(test)]
 mod sim_arm;
+#[cfg(test)]
 mod sim_backend;
+#[cfg(test)]
 mod sim_config;
+#[cfg(test)]
 mod sim_grasp;
+#[cfg(test)]
 mod sim_mount;
+#[cfg(test)]
 mod sim_render;
+#[cfg(test)]
 mod sim_render_cli;
+#[cfg(test)]
 mod sim_source;
+#[cfg(test)]
 mod sim_world;

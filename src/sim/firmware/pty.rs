@@ -71,7 +71,7 @@ pub fn serve_pty(
                     connected = true;
                     client_opened(&mut fw, now);
                 }
-                fw.receive(now, &buf[..n]);
+                fw.receive(now, buf.get(..n).unwrap_or_default());
             }
             Err(e) if e.kind() == ErrorKind::TimedOut => {
                 if !connected {

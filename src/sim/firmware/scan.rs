@@ -6,40 +6,31 @@
 /// Parses the numbers after the `SET` prefix of `line`: (count as sscanf returns it, values).
 pub fn scan_set(line: &[u8]) -> (i32, [i32; 6]) {
     let mut values = [0i32; 6];
-    let mut pos = line.len().min(3); // the literal "SET", already matched by the prefix rule
+    // The literal "SET", already matched by the prefix rule.
+    let mut rest = line.get(3..).unwrap_or_default();
     let mut count = 0i32;
     for slot in values.iter_mut() {
-        while pos < line.len() && is_c_space(line[pos]) {
-            pos += 1;
-        }
-        if pos >= line.len() {
+        let blanks = rest.iter().take_while(|&&b| is_c_space(b)).count();
+        rest = rest.get(blanks..).unwrap_or_default();
+        if rest.is_empty() {
             return (if count == 0 { -1 } else { count }, values);
         }
-        let negative = match line[pos] {
-            b'-' => {
-                pos += 1;
-                true
-            }
-            b'+' => {
-                pos += 1;
-                false
-            }
-            _ => false,
+        let (negative, unsigned) = match rest.split_first() {
+            Some((b'-', tail)) => (true, tail),
+            Some((b'+', tail)) => (false, tail),
+            _ => (false, rest),
         };
-        let start = pos;
-        let mut acc: u32 = 0;
-        while pos < line.len() && line[pos].is_ascii_digit() {
-            acc = acc
-                .wrapping_mul(10)
-                .wrapping_add(u32::from(line[pos] - b'0'));
-            pos += 1;
-        }
-        if pos == start {
+        let digits = unsigned.iter().take_while(|b| b.is_ascii_digit()).count();
+        let Some((number, tail)) = unsigned.split_at_checked(digits).filter(|_| digits > 0) else {
             return (count, values);
-        }
+        };
+        let acc = number.iter().fold(0u32, |acc, d| {
+            acc.wrapping_mul(10).wrapping_add(u32::from(d - b'0'))
+        });
         let v = if negative { acc.wrapping_neg() } else { acc };
         *slot = i32::from(v as u16 as i16); // stored into a 16-bit int
         count += 1;
+        rest = tail;
     }
     (count, values)
 }

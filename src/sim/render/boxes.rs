@@ -43,42 +43,56 @@ pub fn draw_box(
     let r = rm.matrix().map(|v| v as f32);
     let h = solid.half_mm.map(|v| v as f32);
     for v in v0..=v1 {
-        for u in u0..=u1 {
-            let k = v * w + u;
-            let (x, y) = (rays.xy[2 * k], rays.xy[2 * k + 1]);
+        // This row's pixels u0..=u1 in each buffer (the bounds lie inside the image).
+        let (first, end) = (v * w + u0, v * w + u1 + 1);
+        let (Some(xy_row), Some(depth_row), Some(bgr_row)) = (
+            rays.xy.get(2 * first..2 * end),
+            depth.get_mut(first..end),
+            bgr.get_mut(3 * first..3 * end),
+        ) else {
+            continue;
+        };
+        let pixels = xy_row
+            .chunks_exact(2)
+            .zip(depth_row.iter_mut())
+            .zip(bgr_row.chunks_exact_mut(3));
+        for ((xy, depth_px), px) in pixels {
+            let &[x, y] = xy else { continue };
             let d = [
-                r[(0, 0)] * x + r[(0, 1)] * y + r[(0, 2)],
-                r[(1, 0)] * x + r[(1, 1)] * y + r[(1, 2)],
-                r[(2, 0)] * x + r[(2, 1)] * y + r[(2, 2)],
+                r.m11 * x + r.m12 * y + r.m13,
+                r.m21 * x + r.m22 * y + r.m23,
+                r.m31 * x + r.m32 * y + r.m33,
             ];
             let mut t_near = f32::NEG_INFINITY;
             let mut t_far = f32::INFINITY;
             let mut face = 0;
             let mut hit = true;
-            for a in 0..3 {
-                if d[a].abs() < 1e-12 {
-                    if o[a].abs() > h[a] {
+            for (a, ((&da, &oa), &ha)) in d.iter().zip(o.iter()).zip(h.iter()).enumerate() {
+                if da.abs() < 1e-12 {
+                    if oa.abs() > ha {
                         hit = false;
                         break;
                     }
                     continue;
                 }
-                let inv = 1.0 / d[a];
-                let t1 = (-h[a] - o[a]) * inv;
-                let t2 = (h[a] - o[a]) * inv;
+                let inv = 1.0 / da;
+                let t1 = (-ha - oa) * inv;
+                let t2 = (ha - oa) * inv;
                 let (lo, hi) = if t1 < t2 { (t1, t2) } else { (t2, t1) };
                 if lo > t_near {
                     t_near = lo;
                     // Entering through the face whose normal opposes the ray.
-                    face = 2 * a + usize::from(d[a] < 0.0);
+                    face = 2 * a + usize::from(da < 0.0);
                 }
                 t_far = t_far.min(hi);
             }
-            if !hit || t_near > t_far || t_near <= 0.0 || t_near >= depth[k] {
+            if !hit || t_near > t_far || t_near <= 0.0 || t_near >= *depth_px {
                 continue;
             }
-            depth[k] = t_near;
-            bgr[3 * k..3 * k + 3].copy_from_slice(&faces[face]);
+            if let Some(colour) = faces.get(face) {
+                *depth_px = t_near;
+                px.copy_from_slice(colour);
+            }
         }
     }
 }

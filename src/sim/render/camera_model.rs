@@ -144,6 +144,12 @@ impl CameraMount {
 
     /// Camera-to-robot transform for joint angles `q` (use the true ones to render).
     pub fn camera_to_robot(&self, chain: &DhChain, q: &ArmJointsDeg) -> Isometry3<f64> {
-        chain.frames(q)[self.frame - 1] * self.in_frame
+        // Validation keeps the mount frame within 1..=5; a hand-built 0 means the base.
+        let mount = self
+            .frame
+            .checked_sub(1)
+            .and_then(|i| chain.frames(q).get(i).copied())
+            .unwrap_or_else(Isometry3::identity);
+        mount * self.in_frame
     }
 }

@@ -58,9 +58,9 @@ pub fn draw_distractors(
             let d2 = (u as f32 - gu).powi(2) + (v as f32 - gv).powi(2);
             let add =
                 GLARE_PEAK * light_gain * (-d2 / (2.0 * GLARE_SIGMA_PX * GLARE_SIGMA_PX)).exp();
-            for c in 0..3 {
-                let i = 3 * (v * width_px + u) + c;
-                bgr[i] = (f32::from(bgr[i]) + add).min(255.0) as u8;
+            let i = 3 * (v * width_px + u);
+            for b in bgr.get_mut(i..i + 3).into_iter().flatten() {
+                *b = (f32::from(*b) + add).min(255.0) as u8;
             }
         }
     }
@@ -84,8 +84,11 @@ fn fill_ellipse(
     for v in v0..=v1 {
         for u in u0..=u1 {
             let e = ((u as f32 - cu) / ru).powi(2) + ((v as f32 - cv) / rv).powi(2);
-            if e <= 1.0 {
-                bgr[3 * (v * w + u)..3 * (v * w + u) + 3].copy_from_slice(&px);
+            let i = 3 * (v * w + u);
+            if e <= 1.0
+                && let Some(out) = bgr.get_mut(i..i + 3)
+            {
+                out.copy_from_slice(&px);
             }
         }
     }

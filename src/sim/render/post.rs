@@ -9,27 +9,38 @@ pub fn blur_pass(bgr: &mut [u8], width_px: usize, height_px: usize, scratch: &mu
     scratch.resize(bgr.len(), 0);
     let tap =
         |l: u8, c: u8, r: u8| ((u16::from(l) + 2 * u16::from(c) + u16::from(r) + 2) >> 2) as u8;
+    let last = row.saturating_sub(3);
     for (src, dst) in bgr.chunks_exact(row).zip(scratch.chunks_exact_mut(row)) {
         // Interior, branch-free so that it vectorises; then the first and last pixel.
-        for (((d, &l), &c), &r) in dst[3..row - 3]
-            .iter_mut()
-            .zip(&src[..row - 6])
-            .zip(&src[3..row - 3])
-            .zip(&src[6..])
-        {
-            *d = tap(l, c, r);
+        if let (Some(mid), Some(left), Some(centre), Some(right)) = (
+            dst.get_mut(3..last),
+            src.get(..last.saturating_sub(3)),
+            src.get(3..last),
+            src.get(6..),
+        ) {
+            for (((d, &l), &c), &r) in mid.iter_mut().zip(left).zip(centre).zip(right) {
+                *d = tap(l, c, r);
+            }
         }
-        for i in (0..3).chain(row - 3..row) {
-            let l = if i >= 3 { src[i - 3] } else { src[i] };
-            let r = if i + 3 < row { src[i + 3] } else { src[i] };
-            dst[i] = tap(l, src[i], r);
+        for i in (0..3).chain(last..row) {
+            let Some(&c) = src.get(i) else { continue };
+            // Off the row's ends the border pixel repeats.
+            let l = i
+                .checked_sub(3)
+                .and_then(|j| src.get(j))
+                .copied()
+                .unwrap_or(c);
+            let r = src.get(i + 3).copied().unwrap_or(c);
+            if let Some(d) = dst.get_mut(i) {
+                *d = tap(l, c, r);
+            }
         }
     }
-    for y in 0..height_px {
-        let up = &scratch[y.saturating_sub(1) * row..][..row];
-        let here = &scratch[y * row..][..row];
-        let down = &scratch[(y + 1).min(height_px - 1) * row..][..row];
-        let out = &mut bgr[y * row..][..row];
+    let rows: Vec<&[u8]> = scratch.chunks_exact(row).collect();
+    let pick = |y: usize| rows.get(y).copied().unwrap_or_default();
+    for (y, out) in bgr.chunks_exact_mut(row).enumerate() {
+        let (up, here) = (pick(y.saturating_sub(1)), pick(y));
+        let down = pick((y + 1).min(height_px.saturating_sub(1)));
         for (((o, &a), &b), &c) in out.iter_mut().zip(up).zip(here).zip(down) {
             *o = tap(a, b, c);
         }
@@ -52,7 +63,8 @@ pub fn add_noise(bgr: &mut [u8], sigma: f64, rng: &mut SimRng) {
     for chunk in bgr.chunks_mut(8) {
         let bits = rng.next_u64().to_le_bytes();
         for (b, &k) in chunk.iter_mut().zip(&bits) {
-            *b = (i16::from(*b) + table[usize::from(k)]).clamp(0, 255) as u8;
+            let noise = table.get(usize::from(k)).copied().unwrap_or(0);
+            *b = (i16::from(*b) + noise).clamp(0, 255) as u8;
         }
     }
 }

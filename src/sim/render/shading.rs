@@ -38,10 +38,8 @@ impl Shading {
 
     /// A lit colour: base BGR times the surface factor and the channel gains, saturated.
     pub fn lit(&self, base_bgr: [f64; 3], factor: f64) -> [u8; 3] {
-        [0, 1, 2].map(|c| {
-            (base_bgr[c] * factor * self.gain_bgr[c])
-                .round()
-                .clamp(0.0, 255.0) as u8
+        zip3(base_bgr, self.gain_bgr, |base, gain| {
+            (base * factor * gain).round().clamp(0.0, 255.0) as u8
         })
     }
 }
@@ -72,6 +70,12 @@ pub fn temperature_tint_bgr(kelvin: f64) -> [f64; 3] {
     let [r, g, b] = rgb(kelvin);
     let [r0, g0, b0] = rgb(6500.0);
     [b / b0, g / g0, r / r0]
+}
+
+/// `f` applied to the matching channels of two colours.
+pub(super) fn zip3<A: Copy, B: Copy, R>(a: [A; 3], b: [B; 3], f: impl Fn(A, B) -> R) -> [R; 3] {
+    let ([a0, a1, a2], [b0, b1, b2]) = (a, b);
+    [f(a0, b0), f(a1, b1), f(a2, b2)]
 }
 
 #[cfg(test)]

@@ -4,7 +4,7 @@
 
 use super::RenderOptions;
 use super::camera_model::RayTable;
-use super::shading::Shading;
+use super::shading::{Shading, zip3};
 use crate::sim::board::BoardGeometry;
 use crate::sim::rng::mix64;
 use nalgebra::{Isometry3, Vector3};
@@ -37,10 +37,15 @@ pub fn draw_table(
     let board_from_robot = board.to_robot.inverse();
     let m = board_from_robot.rotation.to_rotation_matrix().matrix() * r;
     let c = board_from_robot * nalgebra::Point3::from(o);
-    let (rz0, rz1, rz2) = (r[(2, 0)] as f32, r[(2, 1)] as f32, r[(2, 2)] as f32);
-    let mm = |i: usize, j: usize| m[(i, j)] as f32;
-    let (m00, m01, m02, m10, m11, m12) =
-        (mm(0, 0), mm(0, 1), mm(0, 2), mm(1, 0), mm(1, 1), mm(1, 2));
+    let (rz0, rz1, rz2) = (r.m31 as f32, r.m32 as f32, r.m33 as f32);
+    let (m00, m01, m02, m10, m11, m12) = (
+        m.m11 as f32,
+        m.m12 as f32,
+        m.m13 as f32,
+        m.m21 as f32,
+        m.m22 as f32,
+        m.m23 as f32,
+    );
     let (c0, c1, oz) = (c.x as f32, c.y as f32, o.z as f32);
     let sq = board.square_mm as f32;
     let inv_sq = 1.0 / sq;
@@ -54,11 +59,13 @@ pub fn draw_table(
 
     let flat = shading.factor(&Vector3::z());
     let gain = shading.gain_bgr;
-    let lit = |base: [u8; 3]| [0, 1, 2].map(|k| f32::from(base[k]) * (flat * gain[k]) as f32);
+    let lit = |base: [u8; 3]| zip3(base, gain, |b, g| f32::from(b) * (flat * g) as f32);
     let table = lit(options.table_bgr);
     let dark = lit(options.board_dark_bgr);
     let light = lit(options.board_light_bgr);
-    let backdrop = [0, 1, 2].map(|k| f32::from(options.table_bgr[k]) * BACKDROP * gain[k] as f32);
+    let backdrop = zip3(options.table_bgr, gain, |b, g| {
+        f32::from(b) * BACKDROP * g as f32
+    });
 
     let (dark_u8, light_u8) = (dark.map(to_u8), light.map(to_u8));
     let tile = wood_tile();
@@ -83,7 +90,7 @@ pub fn draw_table(
             .zip(row_bx.iter_mut())
             .zip(row_by.iter_mut())
         {
-            let (x, y) = (xy[0], xy[1]);
+            let &[x, y] = xy else { continue };
             let dz = rz0 * x + rz1 * y + rz2;
             let t = -oz / dz;
             let hit = dz < -1e-6 && oz > 0.0;
@@ -100,13 +107,19 @@ pub fn draw_table(
             };
         }
         // Pass 2: colour, filtering the board against each pixel's footprint.
-        for u in 0..w {
-            let px = &mut row_bgr[3 * u..3 * u + 3];
-            if row_depth[u] == f32::INFINITY {
+        // A neighbour's board coordinate; NaN (sharp) outside the row.
+        let at = |row: &[f32], i: usize| row.get(i).copied().unwrap_or(f32::NAN);
+        let pixels = row_bgr
+            .chunks_exact_mut(3)
+            .zip(row_depth.iter())
+            .zip(row_bx.iter().zip(row_by.iter()))
+            .zip(prev_bx.iter().zip(prev_by.iter()))
+            .enumerate();
+        for (u, (((px, &depth_px), (&bx, &by)), (&prev_x, &prev_y))) in pixels {
+            if depth_px == f32::INFINITY {
                 px.copy_from_slice(&backdrop.map(to_u8));
                 continue;
             }
-            let (bx, by) = (row_bx[u], row_by[u]);
             let (l, r) = (u.saturating_sub(1), (u + 1).min(w - 1));
             // The printed sheet: the squares inside a white margin. Far from it (the common
             // case) only the table's texture is needed.
@@ -116,17 +129,20 @@ pub fn draw_table(
             let table_colour = || {
                 let shade =
                     1.0 + TEXTURE_STRENGTH * f32::from(table_texture(tile, bx, by)) * (1.0 / 127.0);
-                [table[0] * shade, table[1] * shade, table[2] * shade]
+                table.map(|c| c * shade)
             };
             if !near_sheet {
                 // Plain table: its lit colour per texture level was made once per frame.
-                px.copy_from_slice(&wood_bgr[table_texture(tile, bx, by) as u8 as usize]);
+                let level = usize::from(table_texture(tile, bx, by) as u8);
+                px.copy_from_slice(wood_bgr.get(level).unwrap_or(&wood_bgr[0]));
                 continue;
             }
             let colour = {
                 // Pixel footprint on the board along board x and y, mm (sharp where unknown).
-                let fx = (0.5 * (row_bx[r] - row_bx[l]).abs() + (bx - prev_bx[u]).abs()).max(1e-3);
-                let fy = (0.5 * (row_by[r] - row_by[l]).abs() + (by - prev_by[u]).abs()).max(1e-3);
+                let fx =
+                    (0.5 * (at(&row_bx, r) - at(&row_bx, l)).abs() + (bx - prev_x).abs()).max(1e-3);
+                let fy =
+                    (0.5 * (at(&row_by, r) - at(&row_by, l)).abs() + (by - prev_y).abs()).max(1e-3);
                 let (ifx, ify) = (1.0 / fx, 1.0 / fy);
                 let paper = coverage(bx - x0 + margin, x1 + margin - bx, ifx)
                     * coverage(by - y0 + margin, y1 + margin - by, ify);
@@ -143,12 +159,12 @@ pub fn draw_table(
                     });
                     continue;
                 }
-                let sheet = [0, 1, 2].map(|k| dark[k] * dark_share + light[k] * (1.0 - dark_share));
+                let sheet = zip3(dark, light, |d, l| d * dark_share + l * (1.0 - dark_share));
                 if paper >= 1.0 {
                     sheet
                 } else {
                     let base = table_colour();
-                    [0, 1, 2].map(|k| sheet[k] * paper + base[k] * (1.0 - paper))
+                    zip3(sheet, base, |s, b| s * paper + b * (1.0 - paper))
                 }
             };
             px.copy_from_slice(&colour.map(to_u8));
@@ -224,7 +240,7 @@ fn wood_tile() -> &'static [i8] {
 fn table_texture(tile: &[i8], bx: f32, by: f32) -> i8 {
     let i = (floor_i32(bx * (1.0 / SPECKLE_MM)) as usize) & (TILE - 1);
     let j = (floor_i32(by * (1.0 / SPECKLE_MM)) as usize) & (TILE - 1);
-    tile[j * TILE + i]
+    tile.get(j * TILE + i).copied().unwrap_or(0)
 }
 
 #[cfg(test)]
