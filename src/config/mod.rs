@@ -4,10 +4,12 @@ pub mod edit;
 mod locate;
 mod schema;
 mod validate;
+mod vision;
 
 pub use locate::{Position, locate, path_at, position_of};
 pub use schema::*;
 pub use validate::{FIRMWARE_LIMIT_DEG, Problem, validate};
+pub use vision::{Calibration, GraspCheck, Registration, Vision};
 
 use std::fmt;
 use std::path::{Path, PathBuf};

@@ -24,6 +24,7 @@ pub struct Config {
     pub bins: BTreeMap<String, [f64; 3]>,
     pub motion: Motion,
     pub sort: SortPolicy,
+    pub vision: super::vision::Vision,
     /// The built-in simulator; absent in configs written for a real rig only.
     #[serde(default)]
     pub sim: Option<Sim>,

@@ -81,6 +81,7 @@ pub fn validate(config: &Config) -> Vec<Problem> {
     board(&mut c, &config.board);
     colors(&mut c, config);
     motion_and_sort(&mut c, config);
+    c.problems.extend(super::vision::validate(config));
     if let Some(sim) = &config.sim {
         sim_world(&mut c, sim);
         sim_arm(&mut c, &sim.arm);

@@ -22,3 +22,4 @@ mod sim_render;
 mod sim_render_cli;
 mod sim_source;
 mod sim_world;
+mod vision_detect;

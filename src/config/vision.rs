@@ -1,0 +1,371 @@
+//! `[vision]`: the thresholds of board registration, colour detection, the grasp check and
+//! camera calibration, with their validation (kept apart from `schema.rs`/`validate.rs`).
+
+use super::Config;
+use super::validate::Problem;
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Vision {
+    /// Edge of a cube, mm: its top face lies this far above the board.
+    pub cube_size_mm: f64,
+    /// CLAHE on the V channel: clip limit and tiles per side.
+    pub clahe_clip_limit: f64,
+    pub clahe_tiles: u32,
+    /// Median filter and opening kernel of the colour masks, px (odd).
+    pub median_px: u32,
+    pub open_px: u32,
+    /// Board mask: the squares plus this margin of paper, mm.
+    pub board_margin_mm: f64,
+    /// A blob's top face: pixels at least this fraction of the blob's brightest V.
+    pub top_face_v_ratio: f64,
+    /// Brightest V of a blob: this percentile of its pixels' V (robust to noise), 0..1.
+    pub top_face_v_percentile: f64,
+    /// Top face area on its plane over the cube's face area: accepted range.
+    pub top_area_ratio: [f64; 2],
+    /// A top face within this fraction of the cube's face area is taken at once.
+    pub top_area_good_tolerance: f64,
+    /// Longest over shortest side of the top face's rectangle on its plane, at most.
+    pub top_aspect_max: f64,
+    /// Top face area over its rectangle's area, at least.
+    pub top_fill_min: f64,
+    /// Blobs smaller than this fraction of a cube's expected top-face footprint are noise.
+    pub blob_min_footprint_ratio: f64,
+    /// `--whole-image` (no board pose): blob area window, px.
+    pub whole_image_area_px: [f64; 2],
+    pub registration: Registration,
+    pub grasp: GraspCheck,
+    pub calibration: Calibration,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Registration {
+    /// Half-size of the corner refinement windows, px: first pass, second pass.
+    pub coarse_window_px: u32,
+    pub fine_window_px: u32,
+    /// A refined corner further than this from its prediction is dropped, px.
+    pub max_shift_px: f64,
+    /// Before refining, the predicted grid is shifted by up to this much to meet the image's
+    /// saddles, px, in steps of `search_step_px`.
+    pub search_radius_px: f64,
+    pub search_step_px: f64,
+    /// Saddle check: samples this fraction of a square from the corner along the diagonals.
+    pub saddle_offset_squares: f64,
+    /// Saddle check: darkest light sample minus brightest dark sample, at least, grey levels.
+    pub saddle_min_contrast: f64,
+    /// Fewer surviving corners than this: the pose is not trusted.
+    pub min_corners: u32,
+    /// RANSAC inlier threshold, px.
+    pub ransac_threshold_px: f64,
+    /// A pose whose reprojection RMS exceeds this is rejected, px.
+    pub max_rms_px: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct GraspCheck {
+    /// Region where the jaws appear at the survey pose, fractions of the image height/width.
+    pub roi_rows: [f64; 2],
+    pub roi_cols: [f64; 2],
+    /// Saturation threshold, 0..255.
+    pub saturation_min: u32,
+    /// Median filter of the saturation mask, px (odd).
+    pub median_px: u32,
+    /// Largest contour must cover at least this many px.
+    pub min_area_px: f64,
+    /// Bounding box width over height: accepted range.
+    pub aspect_range: [f64; 2],
+    /// Bounding box bottom below this fraction of the ROI height.
+    pub bottom_min_fraction: f64,
+    /// Bounding box centre within this fraction of the ROI width of the ROI centre.
+    pub centre_tolerance_fraction: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Calibration {
+    /// cornerSubPix half window, px (5 gives 11 x 11).
+    pub subpix_window_px: u32,
+    /// A view whose reprojection RMS exceeds this many times the median of all views is an
+    /// outlier (and is dropped before the final fit).
+    pub outlier_ratio: f64,
+    /// ... and exceeds this absolute RMS, px.
+    pub outlier_min_px: f64,
+    /// Fewest usable views for a calibration.
+    pub min_views: u32,
+}
+
+struct Checker(Vec<Problem>);
+
+impl Checker {
+    fn fail(&mut self, path: &str, message: String) {
+        self.0.push(Problem {
+            path: path.to_string(),
+            message,
+        });
+    }
+
+    fn within(&mut self, path: &str, value: f64, lo: f64, hi: f64, unit: &str) {
+        if !value.is_finite() {
+            self.fail(path, format!("{value} is not a finite number"));
+        } else if !(lo..=hi).contains(&value) {
+            self.fail(
+                path,
+                format!("{value} is outside the allowed range {lo}..{hi} {unit}"),
+            );
+        }
+    }
+
+    fn range(&mut self, path: &str, r: [f64; 2], lo: f64, hi: f64, unit: &str) {
+        self.within(&format!("{path}[0]"), r[0], lo, hi, unit);
+        self.within(&format!("{path}[1]"), r[1], lo, hi, unit);
+        if r[0].is_finite() && r[1].is_finite() && r[0] >= r[1] {
+            self.fail(
+                path,
+                format!("[{}, {}] must be increasing (low, high)", r[0], r[1]),
+            );
+        }
+    }
+
+    fn odd(&mut self, path: &str, v: u32, lo: u32, hi: u32) {
+        if v.is_multiple_of(2) || !(lo..=hi).contains(&v) {
+            self.fail(
+                path,
+                format!("{v} must be an odd number in {lo}..{hi} px (a kernel size)"),
+            );
+        }
+    }
+
+    fn count(&mut self, path: &str, v: u32, lo: u32, hi: u32, unit: &str) {
+        if !(lo..=hi).contains(&v) {
+            self.fail(
+                path,
+                format!("{v} is outside the allowed range {lo}..{hi} {unit}"),
+            );
+        }
+    }
+}
+
+/// Problems of the `[vision]` section.
+pub fn validate(config: &Config) -> Vec<Problem> {
+    let v = &config.vision;
+    let mut c = Checker(Vec::new());
+    c.within("vision.cube_size_mm", v.cube_size_mm, 5.0, 100.0, "mm");
+    c.within("vision.clahe_clip_limit", v.clahe_clip_limit, 0.5, 40.0, "");
+    c.count("vision.clahe_tiles", v.clahe_tiles, 1, 64, "tiles per side");
+    c.odd("vision.median_px", v.median_px, 1, 15);
+    c.odd("vision.open_px", v.open_px, 1, 31);
+    c.within(
+        "vision.board_margin_mm",
+        v.board_margin_mm,
+        0.0,
+        100.0,
+        "mm",
+    );
+    c.within(
+        "vision.top_face_v_ratio",
+        v.top_face_v_ratio,
+        0.3,
+        1.0,
+        "(fraction)",
+    );
+    c.within(
+        "vision.top_face_v_percentile",
+        v.top_face_v_percentile,
+        0.5,
+        1.0,
+        "(fraction)",
+    );
+    c.range("vision.top_area_ratio", v.top_area_ratio, 0.05, 10.0, "");
+    c.within(
+        "vision.top_area_good_tolerance",
+        v.top_area_good_tolerance,
+        0.0,
+        1.0,
+        "(fraction)",
+    );
+    c.within("vision.top_aspect_max", v.top_aspect_max, 1.0, 5.0, "");
+    c.within(
+        "vision.top_fill_min",
+        v.top_fill_min,
+        0.0,
+        1.0,
+        "(fraction)",
+    );
+    c.within(
+        "vision.blob_min_footprint_ratio",
+        v.blob_min_footprint_ratio,
+        0.0,
+        1.0,
+        "(fraction)",
+    );
+    c.range(
+        "vision.whole_image_area_px",
+        v.whole_image_area_px,
+        1.0,
+        f64::from(config.camera.width_px) * f64::from(config.camera.height_px),
+        "px",
+    );
+
+    let r = &v.registration;
+    c.count(
+        "vision.registration.coarse_window_px",
+        r.coarse_window_px,
+        2,
+        40,
+        "px",
+    );
+    c.count(
+        "vision.registration.fine_window_px",
+        r.fine_window_px,
+        2,
+        40,
+        "px",
+    );
+    c.within(
+        "vision.registration.max_shift_px",
+        r.max_shift_px,
+        1.0,
+        200.0,
+        "px",
+    );
+    c.within(
+        "vision.registration.search_radius_px",
+        r.search_radius_px,
+        0.0,
+        400.0,
+        "px",
+    );
+    c.within(
+        "vision.registration.search_step_px",
+        r.search_step_px,
+        1.0,
+        20.0,
+        "px",
+    );
+    c.within(
+        "vision.registration.saddle_offset_squares",
+        r.saddle_offset_squares,
+        0.1,
+        0.45,
+        "squares",
+    );
+    c.within(
+        "vision.registration.saddle_min_contrast",
+        r.saddle_min_contrast,
+        1.0,
+        255.0,
+        "grey levels",
+    );
+    let corners =
+        config.board.squares_x.saturating_sub(1) * config.board.squares_y.saturating_sub(1);
+    c.count(
+        "vision.registration.min_corners",
+        r.min_corners,
+        6,
+        corners.max(6),
+        "corners",
+    );
+    c.within(
+        "vision.registration.ransac_threshold_px",
+        r.ransac_threshold_px,
+        0.1,
+        50.0,
+        "px",
+    );
+    c.within(
+        "vision.registration.max_rms_px",
+        r.max_rms_px,
+        0.01,
+        20.0,
+        "px",
+    );
+
+    let g = &v.grasp;
+    c.range(
+        "vision.grasp.roi_rows",
+        g.roi_rows,
+        0.0,
+        1.0,
+        "(fraction of the height)",
+    );
+    c.range(
+        "vision.grasp.roi_cols",
+        g.roi_cols,
+        0.0,
+        1.0,
+        "(fraction of the width)",
+    );
+    c.count("vision.grasp.saturation_min", g.saturation_min, 0, 255, "");
+    c.odd("vision.grasp.median_px", g.median_px, 1, 15);
+    c.within("vision.grasp.min_area_px", g.min_area_px, 1.0, 1e7, "px");
+    c.range("vision.grasp.aspect_range", g.aspect_range, 0.01, 100.0, "");
+    c.within(
+        "vision.grasp.bottom_min_fraction",
+        g.bottom_min_fraction,
+        0.0,
+        1.0,
+        "(fraction of the ROI height)",
+    );
+    c.within(
+        "vision.grasp.centre_tolerance_fraction",
+        g.centre_tolerance_fraction,
+        0.0,
+        0.5,
+        "(fraction of the ROI width)",
+    );
+
+    let k = &v.calibration;
+    c.count(
+        "vision.calibration.subpix_window_px",
+        k.subpix_window_px,
+        1,
+        30,
+        "px",
+    );
+    c.within(
+        "vision.calibration.outlier_ratio",
+        k.outlier_ratio,
+        1.0,
+        100.0,
+        "",
+    );
+    c.within(
+        "vision.calibration.outlier_min_px",
+        k.outlier_min_px,
+        0.0,
+        100.0,
+        "px",
+    );
+    c.count(
+        "vision.calibration.min_views",
+        k.min_views,
+        3,
+        1000,
+        "views",
+    );
+    c.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shipped_section_is_valid_and_a_bad_value_is_named() {
+        let mut config = crate::config::shipped();
+        assert!(validate(&config).is_empty());
+        config.vision.median_px = 4;
+        config.vision.grasp.roi_rows = [0.9, 0.6];
+        let problems = validate(&config);
+        let paths: Vec<&str> = problems.iter().map(|p| p.path.as_str()).collect();
+        assert_eq!(paths, ["vision.median_px", "vision.grasp.roi_rows"]);
+        assert!(
+            problems[0].message.contains("odd"),
+            "{}",
+            problems[0].message
+        );
+    }
+}

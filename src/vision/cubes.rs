@@ -1,0 +1,437 @@
+//! From one colour class's cleaned mask to cube measurements: each blob's top face (its
+//! brightest pixels: a high light makes the top brighter than any visible side), the face's
+//! outline carried onto the plane of the cube tops through the undistorted pixel rays
+//! (parallax-correct), and its centre, size, shape and yaw measured there.
+
+use super::VisionError;
+use super::geometry::{BoardPose, Intrinsics, plane_above_board, ray_on_board_plane};
+use crate::config::Vision;
+use nalgebra::{Isometry3, Point3, Vector3};
+use opencv::core::{Mat, Point, Point2f, Rect, Scalar, Vector};
+use opencv::prelude::*;
+
+/// One cube seen in a frame.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Detection {
+    pub color: String,
+    /// Centre of the top face in the (distorted) image, px.
+    pub pixel: [f64; 2],
+    /// Area of the whole blob (top and visible sides), px.
+    pub area_px: f64,
+    /// Heading of the faces about robot z (board pose known) or of the image axes (not),
+    /// folded to [-45, 45), deg.
+    pub yaw_deg: f64,
+    /// Centre of the top face, robot frame, mm; null without a board pose.
+    pub robot_mm: Option<[f64; 3]>,
+}
+
+/// The geometry a frame is measured with.
+pub struct Scene<'a> {
+    pub intrinsics: &'a Intrinsics,
+    /// Board pose in this frame; `None` measures in pixels only.
+    pub pose: Option<BoardPose>,
+    pub board_to_robot: Isometry3<f64>,
+    pub settings: &'a Vision,
+}
+
+/// Measures the blobs of one class. `mask` is the cleaned class mask of the region at
+/// `offset` (full-image px), `v_raw` the region's V before equalisation.
+pub fn measure_class(
+    scene: &Scene<'_>,
+    color: &str,
+    mask: &Mat,
+    v_raw: &Mat,
+    offset: Point,
+    out: &mut Vec<Detection>,
+) -> Result<(), VisionError> {
+    let mut contours = Vector::<Vector<Point>>::new();
+    opencv::imgproc::find_contours(
+        mask,
+        &mut contours,
+        opencv::imgproc::RETR_EXTERNAL,
+        opencv::imgproc::CHAIN_APPROX_NONE,
+        Point::new(0, 0),
+    )?;
+    for contour in contours.iter() {
+        let area_px = opencv::imgproc::contour_area(&contour, false)?;
+        let rect = opencv::imgproc::bounding_rect(&contour)?;
+        out.extend(measure_blob(
+            scene, color, mask, v_raw, offset, &contour, rect, area_px,
+        )?);
+    }
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn measure_blob(
+    scene: &Scene<'_>,
+    color: &str,
+    mask: &Mat,
+    v_raw: &Mat,
+    offset: Point,
+    contour: &Vector<Point>,
+    rect: Rect,
+    area_px: f64,
+) -> Result<Vec<Detection>, VisionError> {
+    let s = scene.settings;
+    let min_part_px = match scene.pose {
+        None => {
+            if !(s.whole_image_area_px[0]..=s.whole_image_area_px[1]).contains(&area_px) {
+                return Ok(Vec::new());
+            }
+            0.0
+        }
+        Some(pose) => {
+            let m = opencv::imgproc::moments(contour, false)?;
+            if m.m00 <= 0.0 {
+                return Ok(Vec::new());
+            }
+            let c = [
+                m.m10 / m.m00 + f64::from(offset.x),
+                m.m01 / m.m00 + f64::from(offset.y),
+            ];
+            let expected = expected_footprint_px(scene, &pose, c)?;
+            if area_px < s.blob_min_footprint_ratio * expected {
+                return Ok(Vec::new());
+            }
+            s.blob_min_footprint_ratio * expected
+        }
+    };
+    // The blob alone (other blobs may share its bounding box).
+    let mut blob = Mat::zeros(rect.height, rect.width, opencv::core::CV_8UC1)?.to_mat()?;
+    let mut one = Vector::<Vector<Point>>::new();
+    one.push(contour.clone());
+    opencv::imgproc::draw_contours(
+        &mut blob,
+        &one,
+        0,
+        Scalar::all(255.0),
+        opencv::imgproc::FILLED,
+        opencv::imgproc::LINE_8,
+        &opencv::core::no_array(),
+        i32::MAX,
+        Point::new(-rect.x, -rect.y),
+    )?;
+    // Continuous copies of the box, scanned as byte slices.
+    let mask_roi = Mat::roi(mask, rect)?.try_clone()?;
+    let v_roi = Mat::roi(v_raw, rect)?.try_clone()?;
+    let (blob_b, mask_b, v_b) = (
+        blob.data_bytes()?,
+        mask_roi.data_bytes()?,
+        v_roi.data_bytes()?,
+    );
+    let inside =
+        |i: usize| blob_b.get(i).is_some_and(|&b| b != 0) && mask_b.get(i).is_some_and(|&b| b != 0);
+    let n = (rect.width * rect.height) as usize;
+    let mut values: Vec<u8> = (0..n)
+        .filter(|&i| inside(i))
+        .filter_map(|i| v_b.get(i).copied())
+        .collect();
+    if values.is_empty() {
+        return Ok(Vec::new());
+    }
+    let otsu = otsu_threshold(&values);
+    let at = ((values.len() - 1) as f64 * s.top_face_v_percentile).round() as usize;
+    let (_, bright, _) = values.select_nth_unstable(at);
+    let ratio_threshold = s.top_face_v_ratio * f64::from(*bright);
+    values.sort_unstable();
+    // Otsu separates the top from the sides; the fixed ratio of the brightest V is the
+    // second try. A glare spot lifts part of a top far above the rest: then the V levels of
+    // the blob are scanned for the split whose top face has the cube's size on its plane.
+    let mut candidates = vec![otsu.min(ratio_threshold), ratio_threshold];
+    candidates.extend((1..10).filter_map(|d| {
+        let i = (values.len() - 1) * d / 10;
+        values.get(i).map(|&v| f64::from(v))
+    }));
+    // Touching cubes of one colour make one blob: every bright part is a candidate top.
+    // Rank the splits by tops of the right size, then by valid tops, then by closeness.
+    let mut best: Option<((usize, usize, f64), Vec<Detection>)> = None;
+    let origin = Point::new(rect.x + offset.x, rect.y + offset.y);
+    for threshold in candidates {
+        let mut top = Mat::zeros(rect.height, rect.width, opencv::core::CV_8UC1)?.to_mat()?;
+        for (i, t) in top.data_bytes_mut()?.iter_mut().enumerate() {
+            if inside(i) && v_b.get(i).is_some_and(|&v| f64::from(v) >= threshold) {
+                *t = 255;
+            }
+        }
+        let parts = bright_parts(&top, origin)?;
+        let Some(pose) = scene.pose else {
+            let largest = parts.into_iter().max_by(|a, b| a.0.total_cmp(&b.0));
+            return match largest {
+                Some((_, face)) => Ok(measure_in_pixels(color, &face, area_px)?
+                    .into_iter()
+                    .collect()),
+                None => Ok(Vec::new()),
+            };
+        };
+        let (mut good, mut dets, mut miss_sum, mut all_good) = (0, Vec::new(), 0.0, true);
+        for (part_px, face) in parts {
+            if part_px < min_part_px {
+                continue;
+            }
+            match measure_on_plane(scene, &pose, color, &face, area_px)? {
+                Some((d, ratio)) => {
+                    let miss = (ratio - 1.0).abs();
+                    if miss <= s.top_area_good_tolerance {
+                        good += 1;
+                    } else {
+                        all_good = false;
+                    }
+                    miss_sum += miss;
+                    dets.push(d);
+                }
+                None => all_good = false,
+            }
+        }
+        if all_good && !dets.is_empty() {
+            return Ok(dets);
+        }
+        let rank = (good, dets.len(), -miss_sum);
+        let better = best.as_ref().is_none_or(|(r, _)| {
+            (rank.0, rank.1)
+                .cmp(&(r.0, r.1))
+                .then(rank.2.total_cmp(&r.2))
+                .is_gt()
+        });
+        if better {
+            best = Some((rank, dets));
+        }
+    }
+    Ok(best.map(|(_, d)| d).unwrap_or_default())
+}
+
+/// External contours of `mask` after a 3 x 3 opening, shifted by `offset`, with their areas.
+fn bright_parts(mask: &Mat, offset: Point) -> Result<Vec<(f64, Vector<Point>)>, VisionError> {
+    let kernel = opencv::imgproc::get_structuring_element(
+        opencv::imgproc::MORPH_RECT,
+        opencv::core::Size::new(3, 3),
+        Point::new(-1, -1),
+    )?;
+    let mut open = Mat::default();
+    opencv::imgproc::morphology_ex(
+        mask,
+        &mut open,
+        opencv::imgproc::MORPH_OPEN,
+        &kernel,
+        Point::new(-1, -1),
+        1,
+        opencv::core::BORDER_CONSTANT,
+        opencv::imgproc::morphology_default_border_value()?,
+    )?;
+    let mut parts = Vector::<Vector<Point>>::new();
+    opencv::imgproc::find_contours(
+        &open,
+        &mut parts,
+        opencv::imgproc::RETR_EXTERNAL,
+        opencv::imgproc::CHAIN_APPROX_NONE,
+        offset,
+    )?;
+    let mut out = Vec::new();
+    for p in parts.iter() {
+        out.push((opencv::imgproc::contour_area(&p, false)?, p));
+    }
+    Ok(out)
+}
+
+/// Otsu's threshold of 8-bit values: the lowest value of the upper class.
+pub fn otsu_threshold(values: &[u8]) -> f64 {
+    let mut hist = [0u64; 256];
+    for &v in values {
+        hist[usize::from(v)] += 1;
+    }
+    let total = values.len() as f64;
+    let sum_all: f64 = hist
+        .iter()
+        .enumerate()
+        .map(|(i, &n)| i as f64 * n as f64)
+        .sum();
+    let (mut w0, mut sum0, mut best, mut at) = (0.0, 0.0, -1.0, 0usize);
+    for (t, &n) in hist.iter().enumerate() {
+        w0 += n as f64;
+        sum0 += t as f64 * n as f64;
+        let w1 = total - w0;
+        if w0 == 0.0 || w1 == 0.0 {
+            continue;
+        }
+        let m0 = sum0 / w0;
+        let m1 = (sum_all - sum0) / w1;
+        let between = w0 * w1 * (m0 - m1) * (m0 - m1);
+        if between > best {
+            best = between;
+            at = t;
+        }
+    }
+    at as f64 + 1.0
+}
+
+/// Pixel area a cube's top face would cover around image point `c` (distorted px).
+fn expected_footprint_px(
+    scene: &Scene<'_>,
+    pose: &BoardPose,
+    c: [f64; 2],
+) -> Result<f64, VisionError> {
+    let z = plane_above_board(pose, scene.settings.cube_size_mm);
+    let ideal = scene.intrinsics.undistort_px(&[c])?;
+    let Some(centre) = ideal
+        .first()
+        .and_then(|p| ray_on_board_plane(scene.intrinsics, pose, *p, z))
+    else {
+        return Ok(0.0);
+    };
+    let h = scene.settings.cube_size_mm / 2.0;
+    let px: Vec<[f64; 2]> = [(-h, -h), (h, -h), (h, h), (-h, h)]
+        .iter()
+        .filter_map(|&(dx, dy)| {
+            scene
+                .intrinsics
+                .project(&(pose * (centre + Vector3::new(dx, dy, 0.0))))
+        })
+        .collect();
+    Ok(shoelace(&px).abs())
+}
+
+fn measure_on_plane(
+    scene: &Scene<'_>,
+    pose: &BoardPose,
+    color: &str,
+    face: &Vector<Point>,
+    area_px: f64,
+) -> Result<Option<(Detection, f64)>, VisionError> {
+    let s = scene.settings;
+    let z = plane_above_board(pose, s.cube_size_mm);
+    let pixels: Vec<[f64; 2]> = face
+        .iter()
+        .map(|p| [f64::from(p.x), f64::from(p.y)])
+        .collect();
+    let ideal = scene.intrinsics.undistort_px(&pixels)?;
+    let plane: Vec<[f64; 2]> = ideal
+        .iter()
+        .filter_map(|p| ray_on_board_plane(scene.intrinsics, pose, *p, z))
+        .map(|p| [p.x, p.y])
+        .collect();
+    if plane.len() < 3 {
+        return Ok(None);
+    }
+    let area = shoelace(&plane).abs();
+    let face_mm2 = s.cube_size_mm * s.cube_size_mm;
+    let ratio = area / face_mm2;
+    if !(s.top_area_ratio[0]..=s.top_area_ratio[1]).contains(&ratio) {
+        return Ok(None);
+    }
+    let pts: Vector<Point2f> = plane
+        .iter()
+        .map(|p| Point2f::new(p[0] as f32, p[1] as f32))
+        .collect();
+    let r = opencv::imgproc::min_area_rect(&pts)?;
+    let (w, h) = (f64::from(r.size.width), f64::from(r.size.height));
+    if w <= 0.0
+        || h <= 0.0
+        || w.max(h) / w.min(h) > s.top_aspect_max
+        || area / (w * h) < s.top_fill_min
+    {
+        return Ok(None);
+    }
+    let Some(c) = polygon_centroid(&plane) else {
+        return Ok(None);
+    };
+    let centre_board = Point3::new(c[0], c[1], z);
+    let robot = scene.board_to_robot * centre_board;
+    let a = f64::from(r.angle).to_radians();
+    let dir = scene.board_to_robot.rotation * Vector3::new(a.cos(), a.sin(), 0.0);
+    let yaw = fold_quarter_deg(dir.y.atan2(dir.x).to_degrees());
+    let pixel = scene
+        .intrinsics
+        .project(&(pose * centre_board))
+        .unwrap_or([f64::NAN; 2]);
+    Ok(Some((
+        Detection {
+            color: color.to_string(),
+            pixel,
+            area_px,
+            yaw_deg: yaw,
+            robot_mm: Some([robot.x, robot.y, robot.z]),
+        },
+        ratio,
+    )))
+}
+
+fn measure_in_pixels(
+    color: &str,
+    face: &Vector<Point>,
+    area_px: f64,
+) -> Result<Option<Detection>, VisionError> {
+    let m = opencv::imgproc::moments(face, false)?;
+    if m.m00 <= 0.0 {
+        return Ok(None);
+    }
+    let pts: Vector<Point2f> = face
+        .iter()
+        .map(|p| Point2f::new(p.x as f32, p.y as f32))
+        .collect();
+    let r = opencv::imgproc::min_area_rect(&pts)?;
+    Ok(Some(Detection {
+        color: color.to_string(),
+        pixel: [m.m10 / m.m00, m.m01 / m.m00],
+        area_px,
+        yaw_deg: fold_quarter_deg(f64::from(r.angle)),
+        robot_mm: None,
+    }))
+}
+
+/// Signed area of a polygon (shoelace).
+pub fn shoelace(p: &[[f64; 2]]) -> f64 {
+    let n = p.len();
+    (0..n)
+        .map(|i| {
+            let (a, b) = (p[i], p[(i + 1) % n]);
+            a[0] * b[1] - b[0] * a[1]
+        })
+        .sum::<f64>()
+        / 2.0
+}
+
+/// Area centroid of a simple polygon.
+pub fn polygon_centroid(p: &[[f64; 2]]) -> Option<[f64; 2]> {
+    let n = p.len();
+    let a = shoelace(p);
+    if a.abs() < 1e-9 {
+        return None;
+    }
+    let (mut cx, mut cy) = (0.0, 0.0);
+    for i in 0..n {
+        let (u, v) = (p[i], p[(i + 1) % n]);
+        let cross = u[0] * v[1] - v[0] * u[1];
+        cx += (u[0] + v[0]) * cross;
+        cy += (u[1] + v[1]) * cross;
+    }
+    Some([cx / (6.0 * a), cy / (6.0 * a)])
+}
+
+/// An angle of a square's faces folded to [-45, 45) deg.
+pub fn fold_quarter_deg(deg: f64) -> f64 {
+    (deg + 45.0).rem_euclid(90.0) - 45.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn otsu_splits_two_levels() {
+        let mut v = vec![70u8; 400];
+        v.extend(std::iter::repeat_n(120u8, 300));
+        v.extend(std::iter::repeat_n(190u8, 100));
+        let t = otsu_threshold(&v);
+        assert!(t > 70.0 && t <= 120.0, "{t}");
+    }
+
+    #[test]
+    fn centroid_and_area_of_a_square_and_folding() {
+        let sq = [[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]];
+        assert_eq!(shoelace(&sq), 4.0);
+        assert_eq!(polygon_centroid(&sq), Some([1.0, 1.0]));
+        assert!((fold_quarter_deg(80.0) + 10.0).abs() < 1e-12);
+        assert!((fold_quarter_deg(-50.0) - 40.0).abs() < 1e-12);
+        assert!((fold_quarter_deg(45.0) + 45.0).abs() < 1e-12);
+    }
+}

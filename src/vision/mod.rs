@@ -1,0 +1,26 @@
+//! The vision: frames in, measurements out (no device, no screen). Board registration at every
+//! survey (tolerant of cubes covering corners), colour detection with parallax-correct
+//! robot-frame positions, the grasp check, camera calibration, and the original's pipeline as
+//! a benchmark baseline.
+
+pub mod baseline;
+pub mod board;
+pub mod calibrate;
+pub mod color;
+pub mod cubes;
+pub mod geometry;
+pub mod grasp;
+pub mod pipeline;
+pub mod register;
+
+pub use cubes::Detection;
+pub use pipeline::{FrameReport, VisionPipeline};
+
+/// What can go wrong inside the vision code.
+#[derive(Debug, thiserror::Error)]
+pub enum VisionError {
+    #[error("OpenCV: {0}")]
+    OpenCv(#[from] opencv::Error),
+    #[error("frame: {0}")]
+    Frame(String),
+}

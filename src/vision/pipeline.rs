@@ -1,0 +1,353 @@
+//! The per-frame pipeline: register the board (tracked from the last good pose or FK; the
+//! whole-grid finder as a second try; the last good pose as a declared fallback), then one HSV
+//! conversion of the board region, CLAHE on V, one label per pixel, and per class a median,
+//! an opening, external contours and the cube measurements.
+
+use super::VisionError;
+use super::board::BoardModel;
+use super::color::ColorTable;
+use super::cubes::{Detection, Scene, measure_class};
+use super::geometry::{
+    BoardPose, Intrinsics, board_to_robot, camera_to_robot_fk, plane_above_board,
+};
+use super::register::{BoardFix, PoseSource, Registrar};
+use crate::camera::Frame;
+use crate::config::{Config, Vision};
+use crate::joint::ArmJointsDeg;
+use crate::kinematics::Arm;
+use nalgebra::Isometry3;
+use opencv::core::{Mat, Point, Ptr, Rect, Scalar, Size, Vector};
+use opencv::imgproc::CLAHE;
+use opencv::prelude::*;
+
+/// Samples per board outline edge when drawing the workspace mask (the lens bends them).
+const OUTLINE_SAMPLES_PER_EDGE: usize = 12;
+
+/// What one frame gave: how the board was registered and the cubes found.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct FrameReport {
+    pub workspace_found: bool,
+    pub corners_used: usize,
+    pub reprojection_rms_px: Option<f64>,
+    /// "tracked", "chessboard", "fallback" (last good pose reused) or "none".
+    pub pose_source: String,
+    /// Why the frame's own registration failed, when it did.
+    pub registration_note: Option<String>,
+    pub detections: Vec<Detection>,
+}
+
+/// A board pose for this frame, and how it was obtained.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Registered {
+    pub pose: Option<BoardPose>,
+    pub fix: Option<BoardFix>,
+    pub source: &'static str,
+    pub note: Option<String>,
+}
+
+pub struct VisionPipeline {
+    pub intrinsics: Intrinsics,
+    pub board: BoardModel,
+    pub settings: Vision,
+    registration: crate::config::Registration,
+    colors: ColorTable,
+    clahe: Ptr<CLAHE>,
+    open_kernel: Mat,
+    board_to_robot: Isometry3<f64>,
+    config: Config,
+    arm: Arm,
+    last_good: Option<BoardPose>,
+}
+
+impl VisionPipeline {
+    pub fn new(config: &Config) -> Result<Self, VisionError> {
+        let _ = opencv::core::set_log_level(opencv::core::LogLevel::LOG_LEVEL_ERROR);
+        let v = &config.vision;
+        let tiles = v.clahe_tiles as i32;
+        let clahe = opencv::imgproc::create_clahe(v.clahe_clip_limit, Size::new(tiles, tiles))?;
+        let k = v.open_px as i32;
+        let open_kernel = opencv::imgproc::get_structuring_element(
+            opencv::imgproc::MORPH_RECT,
+            Size::new(k, k),
+            Point::new(-1, -1),
+        )?;
+        Ok(VisionPipeline {
+            intrinsics: Intrinsics::from_config(&config.camera)?,
+            board: BoardModel::from_config(&config.board),
+            settings: v.clone(),
+            registration: v.registration.clone(),
+            colors: ColorTable::new(&config.colors),
+            clahe,
+            open_kernel,
+            board_to_robot: board_to_robot(config),
+            config: config.clone(),
+            arm: Arm::from_config(config),
+            last_good: None,
+        })
+    }
+
+    /// The board pose the model expects with the arm at `q` (FK and the camera mount).
+    pub fn fk_pose(&self, q: &ArmJointsDeg) -> BoardPose {
+        let cam = camera_to_robot_fk(&self.config, &self.arm.chain, q);
+        cam.inverse() * self.board_to_robot
+    }
+
+    /// Seeds the tracking with a pose (e.g. from an empty-board registration).
+    pub fn set_last_good(&mut self, pose: Option<BoardPose>) {
+        self.last_good = pose;
+    }
+
+    pub fn last_good(&self) -> Option<BoardPose> {
+        self.last_good
+    }
+
+    pub fn registrar(&self) -> Registrar<'_> {
+        Registrar {
+            intrinsics: &self.intrinsics,
+            board: &self.board,
+            settings: &self.registration,
+        }
+    }
+
+    /// Registers the board in `gray` with the arm commanded to `q`.
+    pub fn register(&mut self, gray: &Mat, q: &ArmJointsDeg) -> Result<Registered, VisionError> {
+        let prior = self.last_good.unwrap_or_else(|| self.fk_pose(q));
+        let r = self.registrar();
+        let note = match r.track(gray, &prior)? {
+            Ok(fix) => return Ok(self.accept(fix)),
+            Err(miss) => miss.reason,
+        };
+        if let Some(fix) = r.find_chessboard(gray, &prior)?
+            && fix.rms_px <= self.registration.max_rms_px
+        {
+            return Ok(self.accept(fix));
+        }
+        Ok(match self.last_good {
+            Some(pose) => Registered {
+                pose: Some(pose),
+                fix: None,
+                source: "fallback",
+                note: Some(format!("{note}; using the last good board pose")),
+            },
+            None => Registered {
+                pose: None,
+                fix: None,
+                source: "none",
+                note: Some(format!("{note}; no earlier board pose to fall back on")),
+            },
+        })
+    }
+
+    /// Empty-board registration with the whole-grid finder (seeds the tracking).
+    pub fn register_empty(
+        &mut self,
+        gray: &Mat,
+        q: &ArmJointsDeg,
+    ) -> Result<Option<BoardFix>, VisionError> {
+        let prior = self.last_good.unwrap_or_else(|| self.fk_pose(q));
+        let fix = self.registrar().find_chessboard(gray, &prior)?;
+        if let Some(f) = &fix {
+            self.last_good = Some(f.pose);
+        }
+        Ok(fix)
+    }
+
+    fn accept(&mut self, fix: BoardFix) -> Registered {
+        self.last_good = Some(fix.pose);
+        Registered {
+            pose: Some(fix.pose),
+            source: match fix.source {
+                PoseSource::Chessboard => "chessboard",
+                PoseSource::Tracked => "tracked",
+            },
+            fix: Some(fix),
+            note: None,
+        }
+    }
+
+    /// The whole pipeline on a survey frame taken with the arm commanded to `q`.
+    pub fn process(&mut self, frame: &Frame, q: &ArmJointsDeg) -> Result<FrameReport, VisionError> {
+        let bgr = frame_mat(frame)?;
+        let mut gray = Mat::default();
+        opencv::imgproc::cvt_color_def(&bgr, &mut gray, opencv::imgproc::COLOR_BGR2GRAY)?;
+        let reg = self.register(&gray, q)?;
+        let detections = self.detect(&bgr, reg.pose)?;
+        Ok(FrameReport {
+            workspace_found: reg.pose.is_some(),
+            corners_used: reg.fix.as_ref().map_or(0, |f| f.corners_used),
+            reprojection_rms_px: reg.fix.as_ref().map(|f| f.rms_px),
+            pose_source: reg.source.to_string(),
+            registration_note: reg.note,
+            detections,
+        })
+    }
+
+    /// Pixel-only detections on the whole image (no board, area limits from the config).
+    pub fn process_whole_image(&mut self, frame: &Frame) -> Result<FrameReport, VisionError> {
+        let bgr = frame_mat(frame)?;
+        Ok(FrameReport {
+            workspace_found: false,
+            corners_used: 0,
+            reprojection_rms_px: None,
+            pose_source: "none".into(),
+            registration_note: None,
+            detections: self.detect(&bgr, None)?,
+        })
+    }
+
+    /// Colour detection: inside the board outline when `pose` is known, else everywhere.
+    pub fn detect(
+        &mut self,
+        bgr: &Mat,
+        pose: Option<BoardPose>,
+    ) -> Result<Vec<Detection>, VisionError> {
+        let full = Rect::new(0, 0, bgr.cols(), bgr.rows());
+        let (rect, mask) = match &pose {
+            Some(p) => match self.board_region(p, full)? {
+                Some(r) => r,
+                None => return Ok(Vec::new()),
+            },
+            None => (full, None),
+        };
+        let region = Mat::roi(bgr, rect)?.try_clone()?;
+        let mut hsv = Mat::default();
+        opencv::imgproc::cvt_color_def(&region, &mut hsv, opencv::imgproc::COLOR_BGR2HSV)?;
+        let mut v_raw = Mat::default();
+        opencv::core::extract_channel(&hsv, &mut v_raw, 2)?;
+        let mut v_eq = Mat::default();
+        self.clahe.apply(&v_raw, &mut v_eq)?;
+        let mut labels = Mat::zeros(rect.height, rect.width, opencv::core::CV_8UC1)?.to_mat()?;
+        {
+            let mask_bytes = match &mask {
+                Some(m) => Some(m.data_bytes()?),
+                None => None,
+            };
+            self.colors.label_image(
+                hsv.data_bytes()?,
+                v_eq.data_bytes()?,
+                mask_bytes,
+                labels.data_bytes_mut()?,
+            );
+        }
+        let scene = Scene {
+            intrinsics: &self.intrinsics,
+            pose,
+            board_to_robot: self.board_to_robot,
+            settings: &self.settings,
+        };
+        let mut out = Vec::new();
+        let (mut class_mask, mut smooth, mut clean) =
+            (Mat::default(), Mat::default(), Mat::default());
+        for (i, name) in self.colors.names.iter().enumerate() {
+            opencv::core::compare(
+                &labels,
+                &Scalar::all((i + 1) as f64),
+                &mut class_mask,
+                opencv::core::CMP_EQ,
+            )?;
+            if opencv::core::count_non_zero(&class_mask)? == 0 {
+                continue;
+            }
+            opencv::imgproc::median_blur(&class_mask, &mut smooth, self.settings.median_px as i32)?;
+            opencv::imgproc::morphology_ex(
+                &smooth,
+                &mut clean,
+                opencv::imgproc::MORPH_OPEN,
+                &self.open_kernel,
+                Point::new(-1, -1),
+                1,
+                opencv::core::BORDER_CONSTANT,
+                opencv::imgproc::morphology_default_border_value()?,
+            )?;
+            measure_class(
+                &scene,
+                name,
+                &clean,
+                &v_raw,
+                Point::new(rect.x, rect.y),
+                &mut out,
+            )?;
+        }
+        Ok(out)
+    }
+
+    /// The board outline's bounding box in the image and the outline's mask inside it.
+    fn board_region(
+        &self,
+        pose: &BoardPose,
+        full: Rect,
+    ) -> Result<Option<(Rect, Option<Mat>)>, VisionError> {
+        // The outline on the board and lifted to the cube tops: seen obliquely, a top near
+        // the far edge lies beyond the board's own outline in the image.
+        let corners = self.board.outline(self.settings.board_margin_mm);
+        let lift = nalgebra::Vector3::new(
+            0.0,
+            0.0,
+            plane_above_board(pose, self.settings.cube_size_mm),
+        );
+        let mut points: Vec<[f64; 2]> = Vec::new();
+        for z in [nalgebra::Vector3::zeros(), lift] {
+            for e in 0..4 {
+                let (a, b) = (corners[e] + z, corners[(e + 1) % 4] + z);
+                for n in 0..OUTLINE_SAMPLES_PER_EDGE {
+                    let t = n as f64 / OUTLINE_SAMPLES_PER_EDGE as f64;
+                    if let Some(px) = self.intrinsics.project(&(pose * (a + (b - a) * t))) {
+                        points.push(px);
+                    }
+                }
+            }
+        }
+        let cloud: Vector<opencv::core::Point2f> = points
+            .iter()
+            .map(|p| opencv::core::Point2f::new(p[0] as f32, p[1] as f32))
+            .collect();
+        let mut hull = Vector::<opencv::core::Point2f>::new();
+        if cloud.len() >= 3 {
+            opencv::imgproc::convex_hull(&cloud, &mut hull, false, true)?;
+        }
+        let poly: Vec<[f64; 2]> = hull
+            .iter()
+            .map(|p| [f64::from(p.x), f64::from(p.y)])
+            .collect();
+        if poly.len() < 3 {
+            return Ok(None);
+        }
+        let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
+        for p in &poly {
+            x0 = x0.min(p[0]);
+            y0 = y0.min(p[1]);
+            x1 = x1.max(p[0]);
+            y1 = y1.max(p[1]);
+        }
+        let clamp = |v: f64, hi: i32| (v.floor().max(0.0) as i32).min(hi);
+        let (rx0, ry0) = (clamp(x0, full.width), clamp(y0, full.height));
+        let (rx1, ry1) = (clamp(x1 + 1.0, full.width), clamp(y1 + 1.0, full.height));
+        if rx1 - rx0 < 2 || ry1 - ry0 < 2 {
+            return Ok(None);
+        }
+        let rect = Rect::new(rx0, ry0, rx1 - rx0, ry1 - ry0);
+        let mut mask = Mat::zeros(rect.height, rect.width, opencv::core::CV_8UC1)?.to_mat()?;
+        let pts: Vector<Point> = poly
+            .iter()
+            .map(|p| Point::new(p[0].round() as i32 - rect.x, p[1].round() as i32 - rect.y))
+            .collect();
+        let mut polys = Vector::<Vector<Point>>::new();
+        polys.push(pts);
+        opencv::imgproc::fill_poly_def(&mut mask, &polys, Scalar::all(255.0))?;
+        Ok(Some((rect, Some(mask))))
+    }
+}
+
+/// A frame as a BGR matrix, checked for size.
+pub fn frame_mat(frame: &Frame) -> Result<Mat, VisionError> {
+    let expected = frame.width_px as usize * frame.height_px as usize * 3;
+    if frame.bgr.len() != expected || frame.width_px == 0 || frame.height_px == 0 {
+        return Err(VisionError::Frame(format!(
+            "{} bytes for a {}x{} BGR frame (expected {expected})",
+            frame.bgr.len(),
+            frame.width_px,
+            frame.height_px
+        )));
+    }
+    Ok(frame.to_mat()?)
+}
