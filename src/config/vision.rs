@@ -18,10 +18,11 @@ pub struct Vision {
     pub open_px: u32,
     /// Board mask: the squares plus this margin of paper, mm.
     pub board_margin_mm: f64,
-    /// A blob's top face: pixels at least this fraction of the blob's brightest V.
-    pub top_face_v_ratio: f64,
-    /// Brightest V of a blob: this percentile of its pixels' V (robust to noise), 0..1.
-    pub top_face_v_percentile: f64,
+    /// A blob's top face: pixels with at least this fraction of the blob's bright chroma
+    /// (max - min of B, G, R; shading scales it, additive glare does not change it).
+    pub top_face_chroma_ratio: f64,
+    /// Bright chroma of a blob: this percentile of its pixels' chroma (robust to noise), 0..1.
+    pub top_face_chroma_percentile: f64,
     /// Top face area on its plane over the cube's face area: accepted range.
     pub top_area_ratio: [f64; 2],
     /// A top face within this fraction of the cube's face area is taken at once.
@@ -30,6 +31,9 @@ pub struct Vision {
     pub top_aspect_max: f64,
     /// Top face area over its rectangle's area, at least.
     pub top_fill_min: f64,
+    /// Pixels of a class's hue with at least this saturation may join a top face (glare
+    /// washes colour out but keeps the hue), 0..255.
+    pub glare_min_saturation: u8,
     /// Blobs smaller than this fraction of a cube's expected top-face footprint are noise.
     pub blob_min_footprint_ratio: f64,
     /// `--whole-image` (no board pose): blob area window, px.
@@ -165,15 +169,15 @@ pub fn validate(config: &Config) -> Vec<Problem> {
         "mm",
     );
     c.within(
-        "vision.top_face_v_ratio",
-        v.top_face_v_ratio,
+        "vision.top_face_chroma_ratio",
+        v.top_face_chroma_ratio,
         0.3,
         1.0,
         "(fraction)",
     );
     c.within(
-        "vision.top_face_v_percentile",
-        v.top_face_v_percentile,
+        "vision.top_face_chroma_percentile",
+        v.top_face_chroma_percentile,
         0.5,
         1.0,
         "(fraction)",
@@ -194,6 +198,12 @@ pub fn validate(config: &Config) -> Vec<Problem> {
         1.0,
         "(fraction)",
     );
+    if v.glare_min_saturation == 0 {
+        c.fail(
+            "vision.glare_min_saturation",
+            "0 would let grey pixels join a top face: use 1..255".into(),
+        );
+    }
     c.within(
         "vision.blob_min_footprint_ratio",
         v.blob_min_footprint_ratio,

@@ -38,6 +38,15 @@ impl ColorTable {
         }
     }
 
+    /// The windows of class `class` (index into `names`).
+    pub fn windows_of(&self, class: usize) -> Vec<HsvRange> {
+        self.windows
+            .iter()
+            .filter(|(c, _)| usize::from(*c) == class)
+            .map(|(_, w)| *w)
+            .collect()
+    }
+
     /// 1 + the class of an HSV pixel (V already equalised), 0 for none.
     #[inline]
     pub fn label(&self, h: u8, s: u8, v: u8) -> u8 {

@@ -1,14 +1,17 @@
 //! From one colour class's cleaned mask to cube measurements: each blob's top face (its
-//! brightest pixels: a high light makes the top brighter than any visible side), the face's
+//! most chromatic pixels: a high light makes the top brighter than any visible side), the face's
 //! outline carried onto the plane of the cube tops through the undistorted pixel rays
 //! (parallax-correct), and its centre, size, shape and yaw measured there.
 
 use super::VisionError;
 use super::geometry::{BoardPose, Intrinsics, plane_above_board, ray_on_board_plane};
-use crate::config::Vision;
+use crate::config::{HsvRange, Vision};
 use nalgebra::{Isometry3, Point3, Vector3};
 use opencv::core::{Mat, Point, Point2f, Rect, Scalar, Vector};
 use opencv::prelude::*;
+
+/// A blob's box is padded by this fraction of its size to catch glare-washed parts of its top.
+const GLARE_PAD_FRACTION: f64 = 0.15;
 
 /// One cube seen in a frame.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -34,16 +37,25 @@ pub struct Scene<'a> {
     pub settings: &'a Vision,
 }
 
-/// Measures the blobs of one class. `mask` is the cleaned class mask of the region at
-/// `offset` (full-image px), `v_raw` the region's V before equalisation.
+/// One class in the processed region of the frame.
+pub struct ClassRegion<'a> {
+    pub color: &'a str,
+    pub windows: &'a [HsvRange],
+    /// The cleaned class mask of the region.
+    pub mask: &'a Mat,
+    /// The region's HSV (V before equalisation).
+    pub hsv: &'a Mat,
+    /// Where the region starts in the frame, px.
+    pub offset: Point,
+}
+
+/// Measures the blobs of one class.
 pub fn measure_class(
     scene: &Scene<'_>,
-    color: &str,
-    mask: &Mat,
-    v_raw: &Mat,
-    offset: Point,
+    class: &ClassRegion<'_>,
     out: &mut Vec<Detection>,
 ) -> Result<(), VisionError> {
+    let mask = class.mask;
     let mut contours = Vector::<Vector<Point>>::new();
     opencv::imgproc::find_contours(
         mask,
@@ -55,25 +67,20 @@ pub fn measure_class(
     for contour in contours.iter() {
         let area_px = opencv::imgproc::contour_area(&contour, false)?;
         let rect = opencv::imgproc::bounding_rect(&contour)?;
-        out.extend(measure_blob(
-            scene, color, mask, v_raw, offset, &contour, rect, area_px,
-        )?);
+        out.extend(measure_blob(scene, class, &contour, rect, area_px)?);
     }
     Ok(())
 }
 
-#[allow(clippy::too_many_arguments)]
 fn measure_blob(
     scene: &Scene<'_>,
-    color: &str,
-    mask: &Mat,
-    v_raw: &Mat,
-    offset: Point,
+    class: &ClassRegion<'_>,
     contour: &Vector<Point>,
     rect: Rect,
     area_px: f64,
 ) -> Result<Vec<Detection>, VisionError> {
     let s = scene.settings;
+    let (color, mask, offset) = (class.color, class.mask, class.offset);
     let min_part_px = match scene.pose {
         None => {
             if !(s.whole_image_area_px[0]..=s.whole_image_area_px[1]).contains(&area_px) {
@@ -97,6 +104,10 @@ fn measure_blob(
             s.blob_min_footprint_ratio * expected
         }
     };
+    // The box around the blob, padded: glare may have washed a corner of the top out of
+    // the class mask.
+    let pad = ((f64::from(rect.width.max(rect.height)) * GLARE_PAD_FRACTION).ceil()) as i32;
+    let rect = pad_rect(rect, pad, mask.cols(), mask.rows());
     // The blob alone (other blobs may share its bounding box).
     let mut blob = Mat::zeros(rect.height, rect.width, opencv::core::CV_8UC1)?.to_mat()?;
     let mut one = Vector::<Vector<Point>>::new();
@@ -114,26 +125,37 @@ fn measure_blob(
     )?;
     // Continuous copies of the box, scanned as byte slices.
     let mask_roi = Mat::roi(mask, rect)?.try_clone()?;
-    let v_roi = Mat::roi(v_raw, rect)?.try_clone()?;
-    let (blob_b, mask_b, v_b) = (
+    let hsv_roi = Mat::roi(class.hsv, rect)?.try_clone()?;
+    let (blob_b, mask_b, hsv_b) = (
         blob.data_bytes()?,
         mask_roi.data_bytes()?,
-        v_roi.data_bytes()?,
+        hsv_roi.data_bytes()?,
     );
     let inside =
         |i: usize| blob_b.get(i).is_some_and(|&b| b != 0) && mask_b.get(i).is_some_and(|&b| b != 0);
+    // Additive glare keeps the hue and lowers the saturation: such pixels may join a top.
+    let washed = |i: usize| match hsv_b.get(3 * i..3 * i + 2) {
+        Some(&[h, sat]) => {
+            sat >= s.glare_min_saturation
+                && class.windows.iter().any(|w| (w.h[0]..=w.h[1]).contains(&h))
+        }
+        _ => false,
+    };
     let n = (rect.width * rect.height) as usize;
-    let mut values: Vec<u8> = (0..n)
-        .filter(|&i| inside(i))
-        .filter_map(|i| v_b.get(i).copied())
-        .collect();
+    // The split uses chroma (max - min of B, G, R = S * V / 255): a face's shading scales it,
+    // while additive glare leaves it unchanged (it lifts V and lowers S together).
+    let chroma = |i: usize| match hsv_b.get(3 * i + 1..3 * i + 3) {
+        Some(&[sat, v]) => (u16::from(sat) * u16::from(v) / 255) as u8,
+        _ => 0,
+    };
+    let mut values: Vec<u8> = (0..n).filter(|&i| inside(i)).map(chroma).collect();
     if values.is_empty() {
         return Ok(Vec::new());
     }
     let otsu = otsu_threshold(&values);
-    let at = ((values.len() - 1) as f64 * s.top_face_v_percentile).round() as usize;
+    let at = ((values.len() - 1) as f64 * s.top_face_chroma_percentile).round() as usize;
     let (_, bright, _) = values.select_nth_unstable(at);
-    let ratio_threshold = s.top_face_v_ratio * f64::from(*bright);
+    let ratio_threshold = s.top_face_chroma_ratio * f64::from(*bright);
     values.sort_unstable();
     // Otsu separates the top from the sides; the fixed ratio of the brightest V is the
     // second try. A glare spot lifts part of a top far above the rest: then the V levels of
@@ -150,7 +172,7 @@ fn measure_blob(
     for threshold in candidates {
         let mut top = Mat::zeros(rect.height, rect.width, opencv::core::CV_8UC1)?.to_mat()?;
         for (i, t) in top.data_bytes_mut()?.iter_mut().enumerate() {
-            if inside(i) && v_b.get(i).is_some_and(|&v| f64::from(v) >= threshold) {
+            if (inside(i) || washed(i)) && f64::from(chroma(i)) >= threshold {
                 *t = 255;
             }
         }
@@ -262,6 +284,16 @@ pub fn otsu_threshold(values: &[u8]) -> f64 {
         }
     }
     at as f64 + 1.0
+}
+
+/// `rect` grown by `pad` on every side, inside a `w` x `h` image.
+fn pad_rect(rect: Rect, pad: i32, w: i32, h: i32) -> Rect {
+    let (x0, y0) = ((rect.x - pad).max(0), (rect.y - pad).max(0));
+    let (x1, y1) = (
+        (rect.x + rect.width + pad).min(w),
+        (rect.y + rect.height + pad).min(h),
+    );
+    Rect::new(x0, y0, (x1 - x0).max(0), (y1 - y0).max(0))
 }
 
 /// Pixel area a cube's top face would cover around image point `c` (distorted px).

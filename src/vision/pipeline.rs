@@ -6,7 +6,7 @@
 use super::VisionError;
 use super::board::BoardModel;
 use super::color::ColorTable;
-use super::cubes::{Detection, Scene, measure_class};
+use super::cubes::{ClassRegion, Detection, Scene, measure_class};
 use super::geometry::{
     BoardPose, Intrinsics, board_to_robot, camera_to_robot_fk, plane_above_board,
 };
@@ -259,14 +259,15 @@ impl VisionPipeline {
                 opencv::core::BORDER_CONSTANT,
                 opencv::imgproc::morphology_default_border_value()?,
             )?;
-            measure_class(
-                &scene,
-                name,
-                &clean,
-                &v_raw,
-                Point::new(rect.x, rect.y),
-                &mut out,
-            )?;
+            let windows = self.colors.windows_of(i);
+            let class = ClassRegion {
+                color: name,
+                windows: &windows,
+                mask: &clean,
+                hsv: &hsv,
+                offset: Point::new(rect.x, rect.y),
+            };
+            measure_class(&scene, &class, &mut out)?;
         }
         Ok(out)
     }
