@@ -2,7 +2,11 @@
 //! lives in `sim::camera`; an OpenCV device and a recording replay behind the same trait).
 //! This module never imports the simulator.
 
+pub mod device;
+pub mod folder;
+
 use std::fmt;
+use std::path::Path;
 use std::time::Duration;
 
 /// One colour image, 8-bit BGR, row-major, no padding.
@@ -22,6 +26,39 @@ impl Frame {
     pub fn pixel(&self, u: u32, v: u32) -> [u8; 3] {
         let i = 3 * (v as usize * self.width_px as usize + u as usize);
         [self.bgr[i], self.bgr[i + 1], self.bgr[i + 2]]
+    }
+
+    /// A frame from an OpenCV `CV_8UC3` matrix (copied).
+    pub fn from_mat(
+        mat: &opencv::core::Mat,
+        seq: u64,
+        timestamp_ms: u64,
+    ) -> Result<Frame, CameraError> {
+        use opencv::prelude::*;
+        if mat.typ() != opencv::core::CV_8UC3 || mat.empty() {
+            return Err(CameraError::Device(
+                "expected a non-empty 8-bit, 3-channel colour image".into(),
+            ));
+        }
+        let owned;
+        let m = if mat.is_continuous() {
+            mat
+        } else {
+            owned = mat
+                .try_clone()
+                .map_err(|e| CameraError::Device(e.to_string()))?;
+            &owned
+        };
+        let bytes = m
+            .data_bytes()
+            .map_err(|e| CameraError::Device(e.to_string()))?;
+        Ok(Frame {
+            width_px: m.cols() as u32,
+            height_px: m.rows() as u32,
+            bgr: bytes.to_vec(),
+            seq,
+            timestamp_ms,
+        })
     }
 
     /// A copy as an OpenCV `CV_8UC3` matrix.
@@ -56,6 +93,20 @@ impl fmt::Display for CameraError {
 }
 
 impl std::error::Error for CameraError {}
+
+/// Reads one colour image file.
+pub fn read_image(path: &Path) -> Result<Frame, CameraError> {
+    let _ = opencv::core::set_log_level(opencv::core::LogLevel::LOG_LEVEL_ERROR);
+    let mat = opencv::imgcodecs::imread(path, opencv::imgcodecs::IMREAD_COLOR)
+        .map_err(|e| CameraError::Device(format!("{}: {e}", path.display())))?;
+    if opencv::prelude::MatTraitConst::empty(&mat) {
+        return Err(CameraError::Device(format!(
+            "{}: not a readable image",
+            path.display()
+        )));
+    }
+    Frame::from_mat(&mat, 0, 0)
+}
 
 /// Anything that yields frames.
 pub trait FrameSource {

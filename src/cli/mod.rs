@@ -1,6 +1,7 @@
 //! The command line: one file per subcommand, each a thin shell around the library.
 
 mod arm;
+mod detect;
 mod fk;
 mod ik;
 mod sim;
@@ -37,6 +38,8 @@ pub enum Command {
     Arm(arm::ArmArgs),
     /// The built-in simulator: a simulated firmware device, rendered frames.
     Sim(sim::SimArgs),
+    /// Find the board and the cubes in one photo of the survey view.
+    Detect(detect::DetectArgs),
 }
 
 /// Runs a parsed command line, writing its normal output to `out`.
@@ -52,6 +55,7 @@ pub fn run(cli: Cli, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
         Some(Command::Ik(args)) => ik::run(&load()?, args, out),
         Some(Command::Arm(args)) => arm::run(&load()?, args, out),
         Some(Command::Sim(args)) => sim::run(&load()?, args, out),
+        Some(Command::Detect(args)) => detect::run(&load()?, args, out),
     }
 }
 

@@ -22,4 +22,5 @@ mod sim_render;
 mod sim_render_cli;
 mod sim_source;
 mod sim_world;
+mod vision_cli;
 mod vision_detect;

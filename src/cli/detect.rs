@@ -1,0 +1,89 @@
+//! `visarm detect --image FILE`: the vision pipeline on one photo of the survey view.
+
+use super::write_out;
+use crate::camera::read_image;
+use crate::config::Config;
+use crate::exit::{CommandError, ExitCode};
+use crate::joint::parse_joint_list;
+use crate::vision::VisionPipeline;
+use std::io::Write;
+use std::path::PathBuf;
+
+#[derive(Debug, clap::Args)]
+pub struct DetectArgs {
+    /// The image to analyse (the camera's size and calibration unless --whole-image).
+    #[arg(long, value_name = "FILE")]
+    pub image: PathBuf,
+    /// Skip the board: pixel-only detections anywhere in the image (area limits from the config).
+    #[arg(long)]
+    pub whole_image: bool,
+    /// Joint angles the arm was commanded to when the photo was taken (default: survey pose),
+    /// q1,..,q5 deg: they predict where the board is.
+    #[arg(long, allow_hyphen_values = true, value_name = "DEG,..")]
+    pub joints: Option<String>,
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(
+    config: &Config,
+    args: &DetectArgs,
+    out: &mut dyn Write,
+) -> Result<ExitCode, CommandError> {
+    let frame = read_image(&args.image).map_err(|e| CommandError::bad_input(e.to_string()))?;
+    let q = match &args.joints {
+        Some(text) => {
+            parse_joint_list(text, config.poses.survey_deg[4]).map_err(CommandError::bad_input)?
+        }
+        None => config.poses.survey_deg,
+    };
+    let fault = |e: crate::vision::VisionError| CommandError::new(ExitCode::Fault, e.to_string());
+    let mut pipeline = VisionPipeline::new(config).map_err(fault)?;
+    let report = if args.whole_image {
+        pipeline.process_whole_image(&frame).map_err(fault)?
+    } else {
+        let (w, h) = (config.camera.width_px, config.camera.height_px);
+        if (frame.width_px, frame.height_px) != (w, h) {
+            return Err(CommandError::bad_input(format!(
+                "{} is {}x{} px but the camera is calibrated at {w}x{h} px (use --whole-image for pixel-only detection)",
+                args.image.display(),
+                frame.width_px,
+                frame.height_px
+            )));
+        }
+        pipeline.process(&frame, &q).map_err(fault)?
+    };
+    let text = if args.json {
+        let json = serde_json::to_string(&report).map_err(|e| {
+            CommandError::new(ExitCode::Fault, format!("cannot encode the report: {e}"))
+        })?;
+        format!("{json}\n")
+    } else {
+        let mut t = match (report.workspace_found, report.reprojection_rms_px) {
+            (true, Some(rms)) => format!(
+                "board: {} ({} corners, reprojection RMS {rms:.2} px)\n",
+                report.pose_source, report.corners_used
+            ),
+            (true, None) => format!("board: {}\n", report.pose_source),
+            (false, _) if args.whole_image => "board: skipped (--whole-image)\n".to_string(),
+            (false, _) => "board: not found\n".to_string(),
+        };
+        if let Some(note) = &report.registration_note {
+            t.push_str(&format!("  {note}\n"));
+        }
+        t.push_str(&format!("{} cubes\n", report.detections.len()));
+        for d in &report.detections {
+            let at = match d.robot_mm {
+                Some([x, y, z]) => format!("robot ({x:.1}, {y:.1}, {z:.1}) mm"),
+                None => "robot position unknown".to_string(),
+            };
+            t.push_str(&format!(
+                "  {:<7} pixel ({:.1}, {:.1})  {at}  yaw {:.1} deg  area {:.0} px\n",
+                d.color, d.pixel[0], d.pixel[1], d.yaw_deg, d.area_px
+            ));
+        }
+        t
+    };
+    write_out(out, &text)?;
+    Ok(ExitCode::Ok)
+}

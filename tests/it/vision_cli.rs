@@ -1,0 +1,115 @@
+//! `visarm detect`: the JSON contract on a rendered survey frame (against its truth.json),
+//! pixel-only detection with --whole-image, and clear refusals (exit 2) for bad images.
+
+use assert_cmd::Command;
+use serde_json::Value;
+
+fn visarm() -> Command {
+    Command::cargo_bin("visarm").unwrap()
+}
+
+fn render(dir: &std::path::Path, seed: &str) -> std::path::PathBuf {
+    visarm()
+        .args(["sim", "render", "--seed", seed, "--cubes", "6", "--out"])
+        .arg(dir)
+        .assert()
+        .success();
+    dir.to_path_buf()
+}
+
+fn detect_json(args: &[&str], image: &std::path::Path) -> Value {
+    let out = visarm()
+        .args(["detect", "--json", "--image"])
+        .arg(image)
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn detect_reports_the_board_and_every_cube_in_robot_millimetres() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = render(dir.path(), "11");
+    let truth: Value =
+        serde_json::from_str(&std::fs::read_to_string(scene.join("truth.json")).unwrap()).unwrap();
+    let report = detect_json(&[], &scene.join("frame.png"));
+    assert_eq!(report["workspace_found"], true);
+    assert!(report["corners_used"].as_u64().unwrap() >= 12);
+    assert!(report["reprojection_rms_px"].as_f64().unwrap() < 1.0);
+    let found = report["detections"].as_array().unwrap();
+    let cubes = truth["cubes"].as_array().unwrap();
+    assert_eq!(found.len(), cubes.len(), "{report}");
+    for c in cubes {
+        let want: Vec<f64> = serde_json::from_value(c["robot_mm"].clone()).unwrap();
+        let hit = found.iter().any(|d| {
+            let got: Vec<f64> = serde_json::from_value(d["robot_mm"].clone()).unwrap();
+            d["color"] == c["color"] && (got[0] - want[0]).hypot(got[1] - want[1]) < 3.0
+        });
+        assert!(hit, "{} cube at {want:?} not found in {report}", c["color"]);
+    }
+    for d in found {
+        for key in ["pixel", "area_px", "yaw_deg"] {
+            assert!(!d[key].is_null(), "{key} missing in {d}");
+        }
+    }
+}
+
+#[test]
+fn whole_image_detection_gives_pixels_and_no_robot_position() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = render(dir.path(), "12");
+    let truth: Value =
+        serde_json::from_str(&std::fs::read_to_string(scene.join("truth.json")).unwrap()).unwrap();
+    let report = detect_json(&["--whole-image"], &scene.join("frame.png"));
+    assert_eq!(report["workspace_found"], false);
+    let found = report["detections"].as_array().unwrap();
+    assert_eq!(found.len(), 6, "{report}");
+    for c in truth["cubes"].as_array().unwrap() {
+        let p: Vec<f64> = serde_json::from_value(c["pixel"].clone()).unwrap();
+        // The top-face centroid in the image is near the projected top centre.
+        assert!(
+            found.iter().any(|d| {
+                let q: Vec<f64> = serde_json::from_value(d["pixel"].clone()).unwrap();
+                d["color"] == c["color"]
+                    && d["robot_mm"].is_null()
+                    && (q[0] - p[0]).hypot(q[1] - p[1]) < 6.0
+            }),
+            "{} at {p:?} not in {report}",
+            c["color"]
+        );
+    }
+}
+
+#[test]
+fn an_unreadable_or_wrongly_sized_image_is_refused_with_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let junk = dir.path().join("junk.png");
+    std::fs::write(&junk, b"not an image").unwrap();
+    let out = visarm()
+        .args(["detect", "--image"])
+        .arg(&junk)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not a readable image"));
+    let out = visarm()
+        .args(["detect", "--image"])
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../shared/data/opencv-left/left01.jpg"
+        ))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("640x480"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
