@@ -1,6 +1,7 @@
 //! The command line: one file per subcommand, each a thin shell around the library.
 
 mod arm;
+mod calibrate;
 mod detect;
 mod fk;
 mod ik;
@@ -40,6 +41,8 @@ pub enum Command {
     Sim(sim::SimArgs),
     /// Find the board and the cubes in one photo of the survey view.
     Detect(detect::DetectArgs),
+    /// Camera intrinsics from chessboard photos (optionally written to the config).
+    Calibrate(calibrate::CalibrateArgs),
 }
 
 /// Runs a parsed command line, writing its normal output to `out`.
@@ -56,6 +59,7 @@ pub fn run(cli: Cli, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
         Some(Command::Arm(args)) => arm::run(&load()?, args, out),
         Some(Command::Sim(args)) => sim::run(&load()?, args, out),
         Some(Command::Detect(args)) => detect::run(&load()?, args, out),
+        Some(Command::Calibrate(args)) => calibrate::run(&load()?, &cli.config, args, out),
     }
 }
 

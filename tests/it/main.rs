@@ -22,5 +22,6 @@ mod sim_render;
 mod sim_render_cli;
 mod sim_source;
 mod sim_world;
+mod vision_calibrate;
 mod vision_cli;
 mod vision_detect;
