@@ -25,3 +25,4 @@ mod sim_world;
 mod vision_calibrate;
 mod vision_cli;
 mod vision_detect;
+mod vision_grasp;
