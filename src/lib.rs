@@ -14,3 +14,4 @@ pub mod servo;
 pub mod sim;
 pub mod sort;
 pub mod time_scale;
+pub mod vision;

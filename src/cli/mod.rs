@@ -1,6 +1,8 @@
 //! The command line: one file per subcommand, each a thin shell around the library.
 
 mod arm;
+mod calibrate;
+mod detect;
 mod fk;
 mod ik;
 mod sim;
@@ -39,6 +41,10 @@ pub enum Command {
     Arm(arm::ArmArgs),
     /// The built-in simulator: a simulated firmware device, rendered frames.
     Sim(sim::SimArgs),
+    /// Find the board and the cubes in one photo of the survey view.
+    Detect(detect::DetectArgs),
+    /// Camera intrinsics from chessboard photos (optionally written to the config).
+    Calibrate(calibrate::CalibrateArgs),
 }
 
 /// Runs a parsed command line, writing its normal output to `out`.
@@ -57,6 +63,12 @@ pub fn run(cli: Cli, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
         Some(Command::Ik(args)) => ik::run(&load()?, args, out),
         Some(Command::Arm(args)) => arm::run(&load()?, args, out),
         Some(Command::Sim(args)) => sim::run(&load()?, args, out),
+        Some(Command::Detect(args)) => detect::run(&load()?, args, out),
+        Some(Command::Calibrate(args)) => {
+            let path = config::find(cli.config.as_deref())?;
+            let config = Config::load(&path).map_err(CommandError::from)?;
+            calibrate::run(&config, &path, args, out)
+        }
     }
 }
 

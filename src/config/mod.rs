@@ -5,6 +5,7 @@ mod locate;
 mod pick;
 mod schema;
 mod validate;
+mod vision;
 
 mod error;
 mod find;
@@ -17,6 +18,7 @@ pub use pick::Pick;
 pub use read::{MAX_FILE_BYTES, read_source};
 pub use schema::*;
 pub use validate::{Problem, SIM_BIAS_LIMIT_DEG, SIM_LIGHT_LEVEL_RANGE, SIM_MAX_CUBES, validate};
+pub use vision::{Calibration, GraspCheck, Registration, Vision};
 
 use std::path::Path;
 

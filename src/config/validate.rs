@@ -103,6 +103,7 @@ pub fn validate(config: &Config) -> Vec<Problem> {
     colors(&mut c, config);
     motion_and_sort(&mut c, config);
     super::pick::validate(&mut c, &config.pick);
+    c.problems.extend(super::vision::validate(config));
     if let Some(sim) = &config.sim {
         sim_world(&mut c, sim);
         sim_arm(&mut c, &sim.arm);

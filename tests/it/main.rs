@@ -60,3 +60,11 @@ mod sim_source;
 mod sim_world;
 #[cfg(test)]
 mod sort_engine_sim;
+#[cfg(test)]
+mod vision_calibrate;
+#[cfg(test)]
+mod vision_cli;
+#[cfg(test)]
+mod vision_detect;
+#[cfg(test)]
+mod vision_grasp;
