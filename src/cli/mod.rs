@@ -8,6 +8,7 @@ mod ik;
 mod sim;
 mod sim_device;
 mod sim_render;
+mod sort;
 pub mod values;
 
 use crate::config::{self, Config};
@@ -45,6 +46,8 @@ pub enum Command {
     Detect(detect::DetectArgs),
     /// Camera intrinsics from chessboard photos (optionally written to the config).
     Calibrate(calibrate::CalibrateArgs),
+    /// A whole sort run: headless on the simulator, with a report.
+    Sort(sort::SortArgs),
 }
 
 /// Runs a parsed command line, writing its normal output to `out`.
@@ -64,6 +67,7 @@ pub fn run(cli: Cli, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
         Some(Command::Arm(args)) => arm::run(&load()?, args, out),
         Some(Command::Sim(args)) => sim::run(&load()?, args, out),
         Some(Command::Detect(args)) => detect::run(&load()?, args, out),
+        Some(Command::Sort(args)) => sort::run(&load()?, args, out),
         Some(Command::Calibrate(args)) => {
             let path = config::find(cli.config.as_deref())?;
             let config = Config::load(&path).map_err(CommandError::from)?;

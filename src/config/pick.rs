@@ -7,8 +7,6 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Pick {
-    /// Cube edge, mm.
-    pub cube_size_mm: f64,
     /// Centre of the jaw pads beyond the tool point along the approach, mm.
     pub pad_depth_mm: f64,
     /// How far back along the approach the tool waits before the straight descent, mm.
@@ -29,7 +27,6 @@ pub struct Pick {
 }
 
 pub(super) fn validate(c: &mut Checker, p: &Pick) {
-    c.within("pick.cube_size_mm", p.cube_size_mm, 5.0, 100.0, "mm");
     c.within("pick.pad_depth_mm", p.pad_depth_mm, 0.0, 150.0, "mm");
     c.within("pick.approach_mm", p.approach_mm, 10.0, 200.0, "mm");
     c.within("pick.match_radius_mm", p.match_radius_mm, 1.0, 100.0, "mm");

@@ -63,6 +63,8 @@ pub enum PlanError {
 #[derive(Debug, Clone)]
 pub struct Planner {
     arm: Arm,
+    /// Cube edge (`[vision].cube_size_mm`), mm.
+    cube_size_mm: f64,
     /// The camera, and the cube once it is held, loading the shoulder.
     camera: Payload,
     cube: Payload,
@@ -87,6 +89,7 @@ impl Planner {
                 point_mm: Vector3::new(0.0, 0.0, p.pad_depth_mm),
             },
             arm: Arm::from_config(config),
+            cube_size_mm: config.vision.cube_size_mm,
             corrections: config.corrections.clone(),
             pick: config.pick.clone(),
             motion: config.motion.clone(),
@@ -101,7 +104,7 @@ impl Planner {
     /// The way to grasp the cube seen as `sighting`, from the pose `from`.
     pub fn pick(&self, sighting: &Sighting, from: &ArmJointsDeg) -> Result<PickPlan, PlanError> {
         let [x, y, z] = sighting.top_mm;
-        let centre = Vector3::new(x, y, z - self.pick.cube_size_mm / 2.0);
+        let centre = Vector3::new(x, y, z - self.cube_size_mm / 2.0);
         let unreachable = |what| PlanError::Unreachable {
             what,
             target_mm: centre.into(),
@@ -129,7 +132,7 @@ impl Planner {
         let grasp = solved.ok_or_else(|| unreachable("the cube"))?;
         // The jaw centre must sit on the cube's centre, within a small fraction of the cube.
         let pads = Vector3::from(grasp.tool_mm) + grasp.approach * self.pick.pad_depth_mm;
-        if (pads - centre).norm() > self.pick.cube_size_mm / 10.0 {
+        if (pads - centre).norm() > self.cube_size_mm / 10.0 {
             return Err(unreachable("the cube"));
         }
         let (roll_deg, yaw_error_deg) = self.square_roll(&grasp.joints_deg, sighting.yaw_deg, from);

@@ -97,7 +97,7 @@ fn run(config: &Config, seed: u64, cubes: usize, style: MotionStyle) -> RunResul
     let gate = Gate::from_config(config);
     let mut eyes = PerfectEyes {
         truth: truth.clone(),
-        size_mm: config.pick.cube_size_mm,
+        size_mm: config.vision.cube_size_mm,
     };
     let mut engine = Engine::new(config, style, None);
     run_to_end(

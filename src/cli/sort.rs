@@ -1,0 +1,308 @@
+//! `visarm sort --sim --headless`: a whole sort run on the built-in simulator, without a
+//! terminal, as fast as the CPU allows (the simulated clock jumps), then a report held against
+//! the simulator's truth. Exit 5 when a fault stopped the run.
+
+use super::values::{BiasOverrides, cube_count, light_level};
+use super::write_out;
+use crate::camera::Frame;
+use crate::config::Config;
+use crate::exit::{CommandError, ExitCode};
+use crate::record::{Recorder, RecordingTransport};
+use crate::servo::{BusSettings, Gate, ServoBus};
+use crate::sim::audit::{Audit, RunReport};
+use crate::sim::backend::{SimOptions, SimRig, Truth};
+use crate::sim::firmware::{Fault, Faults};
+use crate::sim::render::{RenderOptions, Renderer};
+use crate::sim::rng::mix64;
+use crate::sort::run::{RunRig, execute};
+use crate::sort::{Action, Engine, EngineState, MotionStyle, Outcome};
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// A run never needs more actions than this (a guard against a planning loop).
+const MAX_ACTIONS: usize = 20_000;
+
+#[derive(Debug, clap::Args)]
+pub struct SortArgs {
+    /// Run on the built-in simulator (the only backend for headless runs so far).
+    #[arg(long)]
+    pub sim: bool,
+    /// No terminal: run the whole job and print a report.
+    #[arg(long)]
+    pub headless: bool,
+    /// Scene and noise seed (default: sim.seed).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Cubes on the board (default: sim.cube_count).
+    #[arg(long, value_parser = cube_count)]
+    pub cubes: Option<u32>,
+    /// Print the report as JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Light level, 1.0 nominal (default: sim.render.light_level).
+    #[arg(long, value_name = "F", value_parser = light_level)]
+    pub light: Option<f64>,
+    /// The simulated arm's assembly bias, joint=deg (e.g. base=6).
+    #[arg(
+        long = "sim-bias",
+        allow_hyphen_values = true,
+        value_name = "JOINT=DEG,.."
+    )]
+    pub sim_bias: Option<BiasOverrides>,
+    /// Faults of the simulated firmware, comma-separated.
+    #[arg(
+        long = "sim-faults",
+        value_enum,
+        value_delimiter = ',',
+        value_name = "LIST"
+    )]
+    pub sim_faults: Vec<Fault>,
+    /// How the arm moves: planned waypoints, or the paper's original sequence.
+    #[arg(long, value_enum, default_value_t = MotionStyle::Planned)]
+    pub motion: MotionStyle,
+    /// Grasps tried per cube (default: sort.max_attempts).
+    #[arg(long = "max-retries", value_name = "N", value_parser = clap::value_parser!(u32).range(1..=20))]
+    pub max_retries: Option<u32>,
+    /// Record the session (frames, transcript, events, detections, config) into DIR.
+    #[arg(long, value_name = "DIR")]
+    pub record: Option<PathBuf>,
+}
+
+/// The simulator as the runner sees it: the bus, the rig's clock, a camera that renders the
+/// scene as the arm truly is.
+struct SimRunRig {
+    bus: ServoBus<RecordingTransport<SimRig>>,
+    renderer: Renderer,
+    options: RenderOptions,
+    seed: u64,
+    frames: u64,
+}
+
+impl RunRig for SimRunRig {
+    type Link = RecordingTransport<SimRig>;
+
+    fn bus(&mut self) -> &mut ServoBus<Self::Link> {
+        &mut self.bus
+    }
+
+    fn wait_ms(&mut self, ms: u64) {
+        let rig = self.bus.transport_mut().inner_mut();
+        let now = crate::servo::Transport::now_ms(rig);
+        rig.idle_until(now + ms);
+    }
+
+    fn frame(&mut self) -> Result<Frame, String> {
+        self.frames += 1;
+        let seed = mix64(self.seed ^ self.frames);
+        Ok(self
+            .bus
+            .transport()
+            .inner()
+            .snapshot(&self.renderer, &self.options, seed))
+    }
+}
+
+pub fn run(
+    config: &Config,
+    args: &SortArgs,
+    out: &mut dyn Write,
+) -> Result<ExitCode, CommandError> {
+    if !args.headless {
+        return Err(CommandError::bad_input(
+            "give --headless; to step through a sort run interactively open the console (`visarm`) and press n",
+        ));
+    }
+    let _ = opencv::core::set_log_level(opencv::core::LogLevel::LOG_LEVEL_ERROR);
+    let sim = config
+        .sim
+        .as_ref()
+        .ok_or_else(|| CommandError::bad_input("--sim needs a [sim] section in the config"))?;
+    let mut options = SimOptions::from_sim(sim);
+    options.seed = args.seed.unwrap_or(sim.seed);
+    options.cube_count = args.cubes.unwrap_or(sim.cube_count) as usize;
+    options.bias = args.sim_bias.as_ref().map(|b| b.apply(sim.arm.bias_deg));
+    options.faults = args
+        .sim_faults
+        .iter()
+        .fold(Faults::none(), |f, fault| f.with(*fault));
+    let mut render = RenderOptions::from_config(&sim.render);
+    if let Some(light) = args.light {
+        render.light_level = light;
+    }
+    let wall = Instant::now();
+    let rig = SimRig::new(config, &options).map_err(|e| CommandError::bad_input(e.to_string()))?;
+    let truth = rig.truth();
+    let bus = ServoBus::open(
+        RecordingTransport::new(rig),
+        BusSettings::from_config(config),
+    )
+    .map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()))?;
+    let start_ms = bus.transport().inner().modelled_ms();
+    let mut rig = SimRunRig {
+        bus,
+        renderer: Renderer::new(config),
+        options: render,
+        seed: options.seed,
+        frames: 0,
+    };
+    let mut recorder = match &args.record {
+        Some(dir) => Some(
+            Recorder::create(dir, &config_text(config)?)
+                .map_err(|e| CommandError::bad_input(e.to_string()))?,
+        ),
+        None => None,
+    };
+    let mut perception = crate::sort::eyes::VisionEyes::new(config)
+        .map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()))?;
+    let gate = Gate::from_config(config);
+    let mut engine = Engine::new(config, args.motion, args.max_retries);
+    let mut audit = Audit::default();
+    drive(
+        &mut engine,
+        &mut rig,
+        &gate,
+        &mut perception,
+        &mut audit,
+        &truth,
+        config.vision.cube_size_mm,
+        recorder.as_mut(),
+    )?;
+    let sim_ms = rig.bus.transport().inner().modelled_ms() - start_ms;
+    let report = audit.report(
+        &engine,
+        &truth,
+        sim_ms as f64 / 1000.0,
+        wall.elapsed().as_secs_f64(),
+    );
+    let text = if args.json {
+        format!(
+            "{}\n",
+            serde_json::to_string(&report)
+                .map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()))?
+        )
+    } else {
+        text_report(&report)
+    };
+    write_out(out, &text)?;
+    Ok(match engine.state() {
+        EngineState::Faulted(_) => ExitCode::Fault,
+        _ => ExitCode::Ok,
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn drive(
+    engine: &mut Engine,
+    rig: &mut SimRunRig,
+    gate: &Gate,
+    eyes: &mut crate::sort::eyes::VisionEyes,
+    audit: &mut Audit,
+    truth: &Truth,
+    cube_size_mm: f64,
+    mut recorder: Option<&mut Recorder>,
+) -> Result<(), CommandError> {
+    let mut commanded = engine_start(engine, rig, gate);
+    let record_err =
+        |e: crate::record::RecordError| CommandError::new(ExitCode::Fault, e.to_string());
+    for _ in 0..MAX_ACTIONS {
+        let Some(action) = engine.next().cloned() else {
+            break;
+        };
+        let outcome = execute(rig, gate, eyes, &action, &commanded);
+        audit.on_events(truth);
+        match &outcome {
+            Outcome::Looked(survey) => audit.on_survey(survey, truth, cube_size_mm),
+            Outcome::Checked { verdict, board } => {
+                audit.on_grasp_check(verdict, truth);
+                if let Some(survey) = board {
+                    audit.on_survey(survey, truth, cube_size_mm);
+                }
+            }
+            Outcome::Moved => {
+                if let Action::Move { joints_deg, .. } = &action {
+                    commanded = *joints_deg;
+                }
+            }
+            _ => {}
+        }
+        if let Some(r) = recorder.as_deref_mut() {
+            if let (Action::Look, Some((frame, detections))) = (&action, eyes.last_frame()) {
+                r.frame(frame, commanded, detections.to_vec())
+                    .map_err(record_err)?;
+            }
+            let lines = rig.bus.transport_mut().take_lines();
+            r.transcript(&lines).map_err(record_err)?;
+            r.event(action.to_string(), describe(&outcome))
+                .map_err(record_err)?;
+        }
+        engine.feed(outcome);
+        if *engine.state() != EngineState::Running {
+            break;
+        }
+    }
+    Ok(())
+}
+
+/// The engine starts from the pose the bus read on connect.
+fn engine_start(engine: &mut Engine, rig: &mut SimRunRig, gate: &Gate) -> [f64; 5] {
+    match rig.bus.last_angles() {
+        Some(servo) => {
+            let (q, gripper) = gate.map().joints_from_servos(&servo);
+            engine.set_pose(q, gripper);
+            q
+        }
+        None => [0.0; 5],
+    }
+}
+
+fn describe(outcome: &Outcome) -> String {
+    match outcome {
+        Outcome::Moved => "moved".into(),
+        Outcome::Waited => "waited".into(),
+        Outcome::Looked(s) => format!("{} cube(s); board {}", s.sightings.len(), s.registration),
+        Outcome::LookFailed(why) => format!("survey failed: {why}"),
+        Outcome::Checked { verdict: v, .. } => format!(
+            "{} ({})",
+            if v.held { "held" } else { "not held" },
+            v.detail
+        ),
+        Outcome::Failed { error, .. } => format!("failed: {error}"),
+    }
+}
+
+/// The config as TOML, for the recording.
+fn config_text(config: &Config) -> Result<String, CommandError> {
+    toml::to_string(config).map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()))
+}
+
+fn text_report(r: &RunReport) -> String {
+    let mut s = format!(
+        "sorted {} of {} ({} misplaced, {} left)\n\
+         grasps: {} attempts, {} first-try successes; grasp check: {} false positives, {} false negatives\n\
+         localization error: mean {:.2} mm, max {:.2} mm\n\
+         time: {:.1} s simulated, {:.1} s wall\n",
+        r.cubes_sorted_correctly,
+        r.cubes_total,
+        r.cubes_misplaced,
+        r.cubes_left,
+        r.grasp_attempts,
+        r.first_try_successes,
+        r.verify_false_positives,
+        r.verify_false_negatives,
+        r.localization_error_mm.mean,
+        r.localization_error_mm.max,
+        r.sim_time_s,
+        r.wall_time_s,
+    );
+    for c in &r.cubes {
+        s.push_str(&format!(
+            "  {:<8} {:<10} {} attempt(s)\n",
+            c.color, c.result, c.attempts
+        ));
+    }
+    for f in &r.faults {
+        s.push_str(&format!("fault: {f}\n"));
+    }
+    s
+}
