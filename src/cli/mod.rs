@@ -5,6 +5,7 @@ mod calibrate;
 mod detect;
 mod fk;
 mod ik;
+mod replay;
 mod sim;
 mod sim_device;
 mod sim_render;
@@ -48,6 +49,8 @@ pub enum Command {
     Calibrate(calibrate::CalibrateArgs),
     /// A whole sort run: headless on the simulator, with a report.
     Sort(sort::SortArgs),
+    /// Play a recorded session through today's pipeline.
+    Replay(replay::ReplayArgs),
 }
 
 /// Runs a parsed command line, writing its normal output to `out`.
@@ -68,6 +71,8 @@ pub fn run(cli: Cli, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
         Some(Command::Sim(args)) => sim::run(&load()?, args, out),
         Some(Command::Detect(args)) => detect::run(&load()?, args, out),
         Some(Command::Sort(args)) => sort::run(&load()?, args, out),
+        // A recording carries the config it ran with.
+        Some(Command::Replay(args)) => replay::run(args, out),
         Some(Command::Calibrate(args)) => {
             let path = config::find(cli.config.as_deref())?;
             let config = Config::load(&path).map_err(CommandError::from)?;

@@ -227,9 +227,9 @@ fn drive(
             _ => {}
         }
         if let Some(r) = recorder.as_deref_mut() {
-            if let (Action::Look, Some((frame, detections))) = (&action, eyes.last_frame()) {
-                r.frame(frame, commanded, detections.to_vec())
-                    .map_err(record_err)?;
+            // Survey frames and grasp-check frames: both are read for the board.
+            if let Some((frame, detections)) = eyes.take_last_frame() {
+                r.frame(&frame, commanded, detections).map_err(record_err)?;
             }
             let lines = rig.bus.transport_mut().take_lines();
             r.transcript(&lines).map_err(record_err)?;

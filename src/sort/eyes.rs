@@ -26,9 +26,9 @@ impl VisionEyes {
         })
     }
 
-    /// The last survey frame and its detections.
-    pub fn last_frame(&self) -> Option<(&Frame, &[RecordedDetection])> {
-        self.last.as_ref().map(|(f, d)| (f, d.as_slice()))
+    /// The frame the last survey looked at and its detections, once (for recordings).
+    pub fn take_last_frame(&mut self) -> Option<(Frame, Vec<RecordedDetection>)> {
+        self.last.take()
     }
 }
 

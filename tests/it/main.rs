@@ -59,7 +59,11 @@ mod sim_source;
 #[cfg(test)]
 mod sim_world;
 #[cfg(test)]
+mod sort_cli;
+#[cfg(test)]
 mod sort_engine_sim;
+#[cfg(test)]
+mod sort_live;
 #[cfg(test)]
 mod vision_calibrate;
 #[cfg(test)]

@@ -1,0 +1,291 @@
+//! A sort run driven by events, for the console: the engine's actions become bus commands
+//! (through the bus thread, so the UI never waits on the firmware), waits run on the rig's
+//! clock, and a look takes the first camera frame from after the arm settled. One step at a
+//! time (`step`), or continuously (`run`); `pause` and `abort` take effect at the next step
+//! boundary. A soft stop of the arm pauses the run; the interrupted move is sent again on the
+//! next step.
+
+use super::action::{Action, Outcome};
+use super::cubes::CubeRecord;
+use super::engine::{Engine, EngineState, LogLine};
+use super::observe::Perception;
+use crate::camera::Frame;
+use crate::joint::ArmJointsDeg;
+use crate::servo::{BusCommand, BusEvent, MoveId, Target};
+
+/// Move ids of the run: far above the ones an operator's jogs use, so that the two never mix.
+const FIRST_MOVE_ID: MoveId = 1 << 48;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunMode {
+    /// One action per step.
+    Stepping,
+    /// Actions follow each other.
+    Running,
+    /// The action in flight finishes; nothing new starts.
+    Paused,
+}
+
+/// What the run waits for.
+#[derive(Debug, Clone, PartialEq)]
+enum Pending {
+    Nothing,
+    Move {
+        id: MoveId,
+        joints_deg: ArmJointsDeg,
+    },
+    Wait {
+        until_ms: u64,
+    },
+    /// A frame taken at or after `after_ms` (rig clock).
+    Frame {
+        after_ms: u64,
+    },
+}
+
+/// What the operator asks of the run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunCommand {
+    Step,
+    Run,
+    Pause,
+    Abort,
+}
+
+pub struct LiveRun {
+    engine: Engine,
+    eyes: Box<dyn Perception + Send>,
+    mode: RunMode,
+    pending: Pending,
+    next_id: MoveId,
+    commanded: ArmJointsDeg,
+    log: Vec<LogLine>,
+}
+
+impl LiveRun {
+    /// A run that starts with the arm at `pose_deg`, gripper at `gripper_deg`.
+    pub fn new(
+        mut engine: Engine,
+        eyes: Box<dyn Perception + Send>,
+        pose_deg: ArmJointsDeg,
+        gripper_deg: f64,
+    ) -> LiveRun {
+        engine.set_pose(pose_deg, gripper_deg);
+        LiveRun {
+            engine,
+            eyes,
+            mode: RunMode::Paused,
+            pending: Pending::Nothing,
+            next_id: FIRST_MOVE_ID,
+            commanded: pose_deg,
+            log: Vec::new(),
+        }
+    }
+
+    pub fn engine(&self) -> &Engine {
+        &self.engine
+    }
+
+    pub fn mode(&self) -> RunMode {
+        self.mode
+    }
+
+    /// Whether an action is in flight.
+    pub fn busy(&self) -> bool {
+        self.pending != Pending::Nothing
+    }
+
+    /// The action the next step carries out (or the one in flight).
+    pub fn next_action(&self) -> Option<&Action> {
+        self.engine.next()
+    }
+
+    pub fn cubes(&self) -> &[CubeRecord] {
+        self.engine.cubes().all()
+    }
+
+    /// Engine log lines since the last call.
+    pub fn take_log(&mut self) -> Vec<LogLine> {
+        let mut lines = std::mem::take(&mut self.log);
+        lines.extend(self.engine.take_log());
+        lines
+    }
+
+    /// A short state for the status line.
+    pub fn state_label(&self) -> String {
+        match self.engine.state() {
+            EngineState::Running => match (self.mode, self.busy()) {
+                (RunMode::Running, _) => "running".into(),
+                (_, true) => "stepping".into(),
+                (RunMode::Paused, false) => "paused".into(),
+                (RunMode::Stepping, false) => "waiting for a step".into(),
+            },
+            EngineState::Faulted(why) => format!("fault: {why}"),
+            EngineState::Finished => "finished".into(),
+            EngineState::Aborted => "aborted".into(),
+        }
+    }
+
+    /// The operator's command; the bus commands to send.
+    pub fn command(&mut self, command: RunCommand, now_ms: u64) -> Vec<BusCommand> {
+        match command {
+            RunCommand::Step => {
+                self.mode = RunMode::Stepping;
+                self.start_next(now_ms)
+            }
+            RunCommand::Run => {
+                self.mode = RunMode::Running;
+                self.start_next(now_ms)
+            }
+            RunCommand::Pause => {
+                self.mode = RunMode::Paused;
+                Vec::new()
+            }
+            RunCommand::Abort => {
+                self.mode = RunMode::Paused;
+                self.engine.abort();
+                Vec::new()
+            }
+        }
+    }
+
+    /// Leaves a fault: the pose comes from the bus again (after it was resumed).
+    pub fn resume(&mut self, pose_deg: ArmJointsDeg, gripper_deg: f64) {
+        self.pending = Pending::Nothing;
+        self.commanded = pose_deg;
+        self.mode = RunMode::Paused;
+        self.engine.resume(pose_deg, gripper_deg);
+    }
+
+    /// A bus event; only the run's own moves concern it.
+    pub fn on_bus_event(&mut self, event: &BusEvent, now_ms: u64) -> Vec<BusCommand> {
+        let Pending::Move { id, joints_deg } = self.pending.clone() else {
+            return Vec::new();
+        };
+        let outcome = match event {
+            BusEvent::MoveDone { id: done, .. } if *done == id => {
+                self.commanded = joints_deg;
+                Outcome::Moved
+            }
+            // Stopped by the operator, or replaced by a jog: pause; the same move goes out
+            // again on the next step.
+            BusEvent::Stopped { id: s, .. } | BusEvent::Superseded { id: s } if *s == id => {
+                self.pending = Pending::Nothing;
+                self.mode = RunMode::Paused;
+                self.say("the run's move was interrupted: paused (the next step sends it again)");
+                return Vec::new();
+            }
+            BusEvent::Refused { id: r, refusal } if *r == id => Outcome::Failed {
+                error: format!("refused by the safety gate: {refusal}"),
+                pose_known: true,
+            },
+            BusEvent::Fault {
+                id: Some(f),
+                error,
+                pose_known,
+            } if *f == id => Outcome::Failed {
+                error: error.to_string(),
+                pose_known: *pose_known,
+            },
+            _ => return Vec::new(),
+        };
+        self.finish_action(outcome, now_ms)
+    }
+
+    /// A camera frame: a pending look takes the first one taken after the arm settled.
+    pub fn on_frame(&mut self, frame: &Frame, now_ms: u64) -> Vec<BusCommand> {
+        let Pending::Frame { after_ms } = self.pending else {
+            return Vec::new();
+        };
+        if frame.timestamp_ms < after_ms {
+            return Vec::new();
+        }
+        let outcome = match self.engine.next() {
+            Some(Action::Look) => match self.eyes.survey(frame, &self.commanded) {
+                Ok(survey) => Outcome::Looked(survey),
+                Err(why) => Outcome::LookFailed(why),
+            },
+            Some(Action::CheckGrasp { .. }) => match self.eyes.grasp(frame) {
+                Ok(verdict) => Outcome::Checked {
+                    verdict,
+                    board: self.eyes.survey(frame, &self.commanded).ok(),
+                },
+                Err(error) => Outcome::Failed {
+                    error: format!("grasp check: {error}"),
+                    pose_known: true,
+                },
+            },
+            _ => return Vec::new(),
+        };
+        self.finish_action(outcome, now_ms)
+    }
+
+    /// The rig's clock moved: a pending wait may be over.
+    pub fn tick(&mut self, now_ms: u64) -> Vec<BusCommand> {
+        match self.pending {
+            Pending::Wait { until_ms } if now_ms >= until_ms => {
+                self.finish_action(Outcome::Waited, now_ms)
+            }
+            _ => Vec::new(),
+        }
+    }
+
+    fn finish_action(&mut self, outcome: Outcome, now_ms: u64) -> Vec<BusCommand> {
+        self.pending = Pending::Nothing;
+        self.engine.feed(outcome);
+        if self.mode == RunMode::Running {
+            self.start_next(now_ms)
+        } else {
+            Vec::new()
+        }
+    }
+
+    /// Starts the engine's next action unless one is in flight.
+    fn start_next(&mut self, now_ms: u64) -> Vec<BusCommand> {
+        if self.busy() {
+            return Vec::new();
+        }
+        let Some(action) = self.engine.next().cloned() else {
+            return Vec::new();
+        };
+        match action {
+            Action::Move {
+                joints_deg,
+                gripper_deg,
+                ..
+            } => {
+                let id = self.next_id;
+                self.next_id += 1;
+                self.pending = Pending::Move { id, joints_deg };
+                vec![BusCommand::Move {
+                    id,
+                    target: Target {
+                        joints_deg,
+                        gripper_deg: Some(gripper_deg),
+                    },
+                }]
+            }
+            Action::Wait { ms } => {
+                self.pending = Pending::Wait {
+                    until_ms: now_ms + ms,
+                };
+                Vec::new()
+            }
+            Action::Look | Action::CheckGrasp { .. } => {
+                self.pending = Pending::Frame { after_ms: now_ms };
+                Vec::new()
+            }
+            Action::Finish => {
+                self.engine.feed(Outcome::Waited);
+                Vec::new()
+            }
+        }
+    }
+
+    fn say(&mut self, text: &str) {
+        self.log.push(LogLine {
+            kind: super::engine::LogKind::Info,
+            text: text.to_string(),
+        });
+    }
+}

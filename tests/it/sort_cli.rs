@@ -1,0 +1,169 @@
+//! `visarm sort --sim --headless` end to end with the real vision pipeline, and `visarm replay`
+//! of what it recorded.
+
+use serde_json::Value;
+use std::path::Path;
+use std::process::{Command, Output};
+
+const BIN: &str = env!("CARGO_BIN_EXE_visarm");
+const CONFIG: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/config/visarm.toml");
+
+fn visarm(config: &str, args: &[&str]) -> Output {
+    Command::new(BIN)
+        .args(["--config", config])
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn sort(config: &str, extra: &[&str]) -> (Option<i32>, Value) {
+    let mut args = vec!["sort", "--sim", "--headless", "--json"];
+    args.extend_from_slice(extra);
+    let out = visarm(config, &args);
+    let report: Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!(
+            "no JSON report ({e}): {}\n{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        )
+    });
+    (out.status.code(), report)
+}
+
+fn n(v: &Value, key: &str) -> u64 {
+    v[key]
+        .as_u64()
+        .unwrap_or_else(|| panic!("{key} missing in {v}"))
+}
+
+#[test]
+fn a_headless_run_sorts_every_cube_and_reports_against_the_truth() {
+    let (code, r) = sort(CONFIG, &["--seed", "3", "--cubes", "4"]);
+    assert_eq!(code, Some(0), "{r}");
+    for key in [
+        "cubes_total",
+        "cubes_sorted_correctly",
+        "cubes_misplaced",
+        "cubes_left",
+        "grasp_attempts",
+        "first_try_successes",
+        "verify_false_positives",
+        "verify_false_negatives",
+    ] {
+        assert!(r[key].is_u64(), "{key} in {r}");
+    }
+    assert_eq!(n(&r, "cubes_total"), 4);
+    assert_eq!(n(&r, "cubes_sorted_correctly"), 4, "{r}");
+    assert_eq!(n(&r, "cubes_misplaced") + n(&r, "cubes_left"), 0, "{r}");
+    assert_eq!(n(&r, "verify_false_positives"), 0, "{r}");
+    assert_eq!(n(&r, "verify_false_negatives"), 0, "{r}");
+    let err = &r["localization_error_mm"];
+    assert!(err["mean"].as_f64().unwrap() <= 2.0, "{r}");
+    assert!(err["max"].as_f64().unwrap() <= 5.0, "{r}");
+    assert!(r["sim_time_s"].as_f64().unwrap() > 0.0);
+    assert!(r["faults"].as_array().unwrap().is_empty());
+    let cubes = r["cubes"].as_array().unwrap();
+    assert_eq!(cubes.len(), 4);
+    assert!(
+        cubes
+            .iter()
+            .all(|c| c["result"] == "sorted" && c["attempts"].as_u64() >= Some(1))
+    );
+}
+
+#[test]
+fn a_controller_reset_stops_the_run_with_a_report_and_exit_5() {
+    let (code, r) = sort(
+        CONFIG,
+        &[
+            "--seed",
+            "3",
+            "--cubes",
+            "2",
+            "--sim-faults",
+            "reset-during-set",
+        ],
+    );
+    assert_eq!(code, Some(5), "{r}");
+    let faults = r["faults"].as_array().unwrap();
+    assert!(!faults.is_empty(), "{r}");
+    assert!(faults[0].as_str().unwrap().contains("reset"), "{r}");
+    assert_eq!(n(&r, "cubes_left"), 2, "{r}");
+}
+
+/// The shipped config with the base's offset set.
+fn config_with_base_offset(dir: &Path, offset_deg: f64) -> String {
+    let text = std::fs::read_to_string(CONFIG).unwrap();
+    let mut doc: toml_edit::DocumentMut = text.parse().unwrap();
+    doc["joints"]["base"]["offset_deg"] = toml_edit::value(offset_deg);
+    let path = dir.join("visarm.toml");
+    std::fs::write(&path, doc.to_string()).unwrap();
+    path.to_str().unwrap().to_string()
+}
+
+#[test]
+fn a_base_bias_spoils_the_run_and_the_same_offset_restores_it() {
+    let args = ["--seed", "3", "--cubes", "3", "--sim-bias", "base=6"];
+    let (_, biased) = sort(CONFIG, &args);
+    let spoiled = n(&biased, "cubes_sorted_correctly") < 3 || n(&biased, "first_try_successes") < 3;
+    assert!(spoiled, "a 6 deg base bias went unnoticed: {biased}");
+    let dir = tempfile::tempdir().unwrap();
+    let tuned = config_with_base_offset(dir.path(), 6.0);
+    let (code, restored) = sort(&tuned, &args);
+    assert_eq!(code, Some(0), "{restored}");
+    assert_eq!(n(&restored, "cubes_sorted_correctly"), 3, "{restored}");
+    assert_eq!(n(&restored, "first_try_successes"), 3, "{restored}");
+}
+
+#[test]
+fn the_original_motion_takes_far_longer_per_cube() {
+    let (_, planned) = sort(CONFIG, &["--seed", "7", "--cubes", "2"]);
+    let (_, original) = sort(
+        CONFIG,
+        &["--seed", "7", "--cubes", "2", "--motion", "original"],
+    );
+    let t = |r: &Value| r["sim_time_s"].as_f64().unwrap();
+    assert!(
+        t(&original) >= 3.0 * t(&planned),
+        "original {} s vs planned {} s",
+        t(&original),
+        t(&planned)
+    );
+}
+
+#[test]
+fn a_recorded_run_replays_frame_for_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("session");
+    let rec = rec.to_str().unwrap();
+    let (code, _) = sort(CONFIG, &["--seed", "3", "--cubes", "1", "--record", rec]);
+    assert_eq!(code, Some(0));
+    for f in [
+        "config.toml",
+        "detections.jsonl",
+        "transcript.jsonl",
+        "events.jsonl",
+    ] {
+        assert!(Path::new(rec).join(f).is_file(), "{f}");
+    }
+    let transcript = std::fs::read_to_string(Path::new(rec).join("transcript.jsonl")).unwrap();
+    assert!(transcript.contains("\"dir\":\"tx\"") && transcript.contains("SET "));
+    let out = visarm(CONFIG, &["replay", rec, "--headless", "--json"]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(n(&v, "frames") >= 2, "{v}");
+    assert_eq!(v["frames"], v["frames_matching"], "{v}");
+    // A cut-off detections file is named with its line.
+    let path = Path::new(rec).join("detections.jsonl");
+    let text = std::fs::read_to_string(&path).unwrap();
+    std::fs::write(&path, &text[..text.len() - 7]).unwrap();
+    let out = visarm(CONFIG, &["replay", rec, "--headless", "--json"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("detections.jsonl:"), "{err}");
+}

@@ -1,0 +1,168 @@
+//! The event-driven sort run the console uses: engine actions over the bus thread, waits on the
+//! live simulator's clock, looks on frames taken after the arm settled; stepped one action at a
+//! time or run to the end.
+
+use crate::support::config;
+use crossbeam_channel::RecvTimeoutError;
+use std::time::{Duration, Instant};
+use visarm::camera::Frame;
+use visarm::joint::ArmJointsDeg;
+use visarm::servo::{BusCommand, BusEvent, BusSettings, BusWorker, Gate};
+use visarm::sim::backend::{SimOptions, SimRig, Truth};
+use visarm::sim::clock::SimClock;
+use visarm::sim::world::CubePlace;
+use visarm::sort::live::{LiveRun, RunCommand};
+use visarm::sort::{Engine, EngineState, GraspVerdict, MotionStyle, Perception, Sighting, Survey};
+
+/// Sees exactly what is on the board (the test's stand-in for the vision pipeline).
+struct PerfectEyes {
+    truth: Truth,
+    size_mm: f64,
+}
+
+impl Perception for PerfectEyes {
+    fn survey(&mut self, _: &Frame, _: &ArmJointsDeg) -> Result<Survey, String> {
+        let sightings = self
+            .truth
+            .scene()
+            .world
+            .cubes
+            .iter()
+            .filter(|c| c.place == CubePlace::Table)
+            .map(|c| {
+                let top = c.top_centre_mm(self.size_mm);
+                Sighting {
+                    color: c.color.clone(),
+                    top_mm: [top.x, top.y, top.z],
+                    yaw_deg: c.yaw_deg(),
+                    pixel: [0.0, 0.0],
+                    area_px: 0.0,
+                }
+            })
+            .collect();
+        Ok(Survey {
+            sightings,
+            registration: "perfect".into(),
+        })
+    }
+    fn grasp(&mut self, _: &Frame) -> Result<GraspVerdict, String> {
+        Ok(GraspVerdict {
+            held: self.truth.scene().world.held().is_some(),
+            detail: "truth".into(),
+        })
+    }
+}
+
+struct Setup {
+    worker: BusWorker,
+    clock: SimClock,
+    truth: Truth,
+    run: LiveRun,
+}
+
+fn setup(cubes: usize) -> Setup {
+    let c = config();
+    let mut options = SimOptions::from_sim(c.sim.as_ref().unwrap());
+    options.seed = 3;
+    options.cube_count = cubes;
+    options.time_scale = Some(0.01); // 100 simulated seconds per wall second
+    let rig = SimRig::new(&c, &options).unwrap();
+    let (clock, truth) = (rig.clock(), rig.truth());
+    let worker =
+        BusWorker::spawn(rig, BusSettings::from_config(&c), Gate::from_config(&c)).unwrap();
+    match worker.events().recv_timeout(Duration::from_secs(30)) {
+        Ok(BusEvent::Connected { .. }) => {}
+        other => panic!("{other:?}"),
+    }
+    let eyes = PerfectEyes {
+        truth: truth.clone(),
+        size_mm: c.vision.cube_size_mm,
+    };
+    let engine = Engine::new(&c, MotionStyle::Planned, None);
+    let run = LiveRun::new(engine, Box::new(eyes), [0.0; 5], 0.0);
+    Setup {
+        worker,
+        clock,
+        truth,
+        run,
+    }
+}
+
+impl Setup {
+    fn send(&self, commands: Vec<BusCommand>) {
+        for c in commands {
+            assert!(self.worker.send(c));
+        }
+    }
+
+    /// Feeds bus events, frames (one per loop, stamped with the clock) and ticks until `done`.
+    fn pump(&mut self, mut done: impl FnMut(&LiveRun) -> bool) {
+        let give_up = Instant::now() + Duration::from_secs(120);
+        while !done(&self.run) {
+            assert!(Instant::now() < give_up, "{}", self.run.state_label());
+            let now = self.clock.now_ms();
+            let mut commands = match self.worker.events().recv_timeout(Duration::from_millis(2)) {
+                Ok(e) => self.run.on_bus_event(&e, now),
+                Err(RecvTimeoutError::Timeout) => Vec::new(),
+                Err(RecvTimeoutError::Disconnected) => panic!("bus gone"),
+            };
+            let frame = Frame {
+                width_px: 1,
+                height_px: 1,
+                bgr: vec![0; 3],
+                seq: 0,
+                timestamp_ms: now,
+            };
+            commands.extend(self.run.on_frame(&frame, now));
+            commands.extend(self.run.tick(now));
+            self.send(commands);
+        }
+    }
+}
+
+#[test]
+fn one_step_is_one_action() {
+    let mut s = setup(1);
+    assert_eq!(s.run.state_label(), "paused");
+    let first = s.run.next_action().cloned().unwrap();
+    let commands = s.run.command(RunCommand::Step, s.clock.now_ms());
+    assert!(
+        matches!(commands.as_slice(), [BusCommand::Move { .. }]),
+        "{commands:?}"
+    );
+    s.send(commands);
+    assert!(s.run.busy());
+    s.pump(|r| !r.busy());
+    // The first action is done, the next one is waiting for a step.
+    assert_ne!(s.run.next_action(), Some(&first));
+    assert_eq!(s.run.state_label(), "waiting for a step");
+    let t = s.clock.now_ms();
+    std::thread::sleep(Duration::from_millis(20));
+    assert!(!s.run.busy(), "nothing starts without a step");
+    assert!(s.clock.now_ms() > t);
+}
+
+#[test]
+fn run_mode_sorts_the_cubes_to_the_end() {
+    let mut s = setup(2);
+    let commands = s.run.command(RunCommand::Run, s.clock.now_ms());
+    s.send(commands);
+    s.pump(|r| *r.engine().state() != EngineState::Running);
+    assert_eq!(*s.run.engine().state(), EngineState::Finished);
+    assert_eq!(s.truth.scene().world.score().correct, 2);
+}
+
+#[test]
+fn pause_lets_the_action_in_flight_finish_and_starts_nothing_new() {
+    let mut s = setup(1);
+    let commands = s.run.command(RunCommand::Run, s.clock.now_ms());
+    s.send(commands);
+    assert!(
+        s.run
+            .command(RunCommand::Pause, s.clock.now_ms())
+            .is_empty()
+    );
+    s.pump(|r| !r.busy());
+    assert_eq!(s.run.state_label(), "paused");
+    assert_eq!(*s.run.engine().state(), EngineState::Running);
+}
