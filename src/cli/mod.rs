@@ -1,6 +1,7 @@
 //! The command line: one file per subcommand, each a thin shell around the library.
 
 mod arm;
+mod bench;
 mod calibrate;
 mod detect;
 mod fk;
@@ -43,6 +44,8 @@ pub enum Command {
     Detect(detect::DetectArgs),
     /// Camera intrinsics from chessboard photos (optionally written to the config).
     Calibrate(calibrate::CalibrateArgs),
+    /// Benchmarks that compare against a baseline in the same run.
+    Bench(bench::BenchArgs),
 }
 
 /// Runs a parsed command line, writing its normal output to `out`.
@@ -60,6 +63,7 @@ pub fn run(cli: Cli, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
         Some(Command::Sim(args)) => sim::run(&load()?, args, out),
         Some(Command::Detect(args)) => detect::run(&load()?, args, out),
         Some(Command::Calibrate(args)) => calibrate::run(&load()?, &cli.config, args, out),
+        Some(Command::Bench(args)) => bench::run(&load()?, args, out),
     }
 }
 

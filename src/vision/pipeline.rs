@@ -111,17 +111,26 @@ impl VisionPipeline {
 
     /// Registers the board in `gray` with the arm commanded to `q`.
     pub fn register(&mut self, gray: &Mat, q: &ArmJointsDeg) -> Result<Registered, VisionError> {
-        let prior = self.last_good.unwrap_or_else(|| self.fk_pose(q));
+        let fk = self.fk_pose(q);
         let r = self.registrar();
-        let note = match r.track(gray, &prior)? {
+        // From the last good pose first (cheap: no search), then from FK with the search.
+        let mut note = None;
+        if let Some(last) = self.last_good {
+            match r.track(gray, &last, false)? {
+                Ok(fix) => return Ok(self.accept(fix)),
+                Err(miss) => note = Some(miss.reason),
+            }
+        }
+        match r.track(gray, &fk, true)? {
             Ok(fix) => return Ok(self.accept(fix)),
-            Err(miss) => miss.reason,
-        };
-        if let Some(fix) = r.find_chessboard(gray, &prior)?
+            Err(miss) => note = Some(note.map_or(miss.reason.clone(), |n| format!("{n}; from FK: {}", miss.reason))),
+        }
+        if let Some(fix) = r.find_chessboard(gray, &self.last_good.unwrap_or(fk))?
             && fix.rms_px <= self.registration.max_rms_px
         {
             return Ok(self.accept(fix));
         }
+        let note = note.unwrap_or_default();
         Ok(match self.last_good {
             Some(pose) => Registered {
                 pose: Some(pose),
@@ -270,6 +279,16 @@ impl VisionPipeline {
             measure_class(&scene, &class, &mut out)?;
         }
         Ok(out)
+    }
+
+    /// The workspace mask (board outline, lifted to the cube tops) as a full-frame image.
+    pub fn workspace_mask(&self, pose: &BoardPose, width: i32, height: i32) -> Result<Mat, VisionError> {
+        let mut full = Mat::zeros(height, width, opencv::core::CV_8UC1)?.to_mat()?;
+        if let Some((rect, Some(mask))) = self.board_region(pose, Rect::new(0, 0, width, height))? {
+            let mut dst = Mat::roi_mut(&mut full, rect)?;
+            mask.copy_to(&mut dst)?;
+        }
+        Ok(full)
     }
 
     /// The board outline's bounding box in the image and the outline's mask inside it.

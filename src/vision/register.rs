@@ -119,15 +119,17 @@ impl Registrar<'_> {
         }))
     }
 
-    /// The occlusion-tolerant method from a prior pose.
+    /// The occlusion-tolerant method from a prior pose. `search` first shifts the predicted
+    /// grid to meet the image (for a prior from FK; a last good pose is close enough).
     pub fn track(
         &self,
         gray: &Mat,
         prior: &BoardPose,
+        search: bool,
     ) -> Result<Result<BoardFix, RegistrationMiss>, VisionError> {
         let s = self.settings;
         let view = GrayView::new(gray)?;
-        let shift = self.align(&view, prior);
+        let shift = if search { self.align(&view, prior) } else { [0.0, 0.0] };
         let mut pose = *prior;
         let mut last = None;
         let near = f64::from(s.fine_window_px) + s.ransac_threshold_px;
