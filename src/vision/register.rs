@@ -20,6 +20,8 @@ const SUBPIX_EPS: f64 = 1e-3;
 /// Refinement passes of the tracked method, and the fewest corners an intermediate pose
 /// may rest on (a planar pose needs four; two more guard against a degenerate set).
 const PASSES: usize = 3;
+/// The grid search takes the centre of the positions scoring at least this share of the best.
+const PLATEAU_SHARE: f64 = 0.9;
 /// A refined corner closer than this to its start point was not refined at all, px.
 const GAVE_UP_PX: f64 = 1e-4;
 const MIN_POSE_CORNERS: usize = 6;
@@ -264,7 +266,7 @@ impl Registrar<'_> {
             Size::new(-1, -1),
             subpix_criteria()?,
         )?;
-        let diagonals = self.diagonals(pose);
+        let diagonals = self.diagonals(pose, self.settings.saddle_offset_squares);
         let mut ids = Vec::new();
         for (n, &k) in inside.iter().enumerate() {
             let p = pts.get(n)?;
@@ -287,8 +289,8 @@ impl Registrar<'_> {
 
     /// Diagonal sample offsets (px) of every corner under `pose`: (+x+y, -x-y, +x-y, -x+y) at
     /// `saddle_offset_squares` of a square, relative to the corner's own projection.
-    fn diagonals(&self, pose: &BoardPose) -> Vec<Option<[[f64; 2]; 4]>> {
-        let d = self.settings.saddle_offset_squares * self.board.square_mm;
+    fn diagonals(&self, pose: &BoardPose, squares: f64) -> Vec<Option<[[f64; 2]; 4]>> {
+        let d = squares * self.board.square_mm;
         (0..self.board.corner_count())
             .map(|k| {
                 let c = self.board.corner(k);
@@ -312,51 +314,56 @@ impl Registrar<'_> {
     /// sag). A coarse grid over `search_radius_px`, then single pixels around the best.
     fn align(&self, view: &GrayView<'_>, pose: &BoardPose) -> [f64; 2] {
         let predicted = self.predict(pose);
-        let diagonals = self.diagonals(pose);
-        let corners: Vec<([f64; 2], [[f64; 2]; 4], bool)> = (0..predicted.len())
-            .filter_map(|k| {
-                let d = (*diagonals.get(k)?)?;
-                Some((*predicted.get(k)?, d, self.board.plus_diagonal_dark(k)))
-            })
-            .collect();
+        let share = self.settings.saddle_offset_squares;
+        let corners = |squares: f64| -> Vec<([f64; 2], [[f64; 2]; 4], bool)> {
+            let diagonals = self.diagonals(pose, squares);
+            (0..predicted.len())
+                .filter_map(|k| {
+                    let d = (*diagonals.get(k)?)?;
+                    Some((*predicted.get(k)?, d, self.board.plus_diagonal_dark(k)))
+                })
+                .collect()
+        };
         let clip = 2.0 * self.settings.saddle_min_contrast;
-        let score = |du: f64, dv: f64| -> f64 {
-            corners
-                .iter()
+        let score = |set: &[([f64; 2], [[f64; 2]; 4], bool)], du: f64, dv: f64| -> f64 {
+            set.iter()
                 .map(|(p, d, dark)| {
                     let c = contrast_at(view, d, *dark, [p[0] + du, p[1] + dv]);
-                    if c.is_finite() {
-                        c.clamp(-clip, clip)
-                    } else {
-                        0.0
-                    }
+                    if c.is_finite() { c.clamp(-clip, clip) } else { 0.0 }
                 })
                 .sum()
         };
-        let r = self.settings.search_radius_px;
+        // Coarse: the saddle check's samples, whose score stays high over a wide plateau
+        // (every sample inside its square), so a coarse step cannot jump over it.
+        let wide = corners(share);
         let step = self.settings.search_step_px.max(1.0);
-        let n = (r / step).ceil() as i64;
-        let mut best = (score(0.0, 0.0), 0.0, 0.0);
+        let n = (self.settings.search_radius_px / step).ceil() as i64;
+        let mut grid = Vec::new();
         for i in -n..=n {
             for j in -n..=n {
                 let (du, dv) = (i as f64 * step, j as f64 * step);
-                let sc = score(du, dv);
-                if sc > best.0 {
-                    best = (sc, du, dv);
-                }
+                grid.push((score(&wide, du, dv), du, dv));
             }
         }
-        let (mut fine, reach) = (best, step.ceil() as i64);
-        for i in -reach..=reach {
-            for j in -reach..=reach {
-                let (du, dv) = (best.1 + i as f64, best.2 + j as f64);
-                let sc = score(du, dv);
-                if sc > fine.0 {
-                    fine = (sc, du, dv);
-                }
-            }
-        }
-        [fine.1, fine.2]
+        let Some(&(top, bu, bv)) = grid.iter().max_by(|a, b| a.0.total_cmp(&b.0)) else {
+            return [0.0, 0.0];
+        };
+        // The score is flat while every sample stays inside its square: take the centre of
+        // the near-best positions around the best (within the plateau's reach), not an edge.
+        let reach = predicted
+            .get(1)
+            .zip(predicted.first())
+            .map_or(step, |(a, b)| (a[0] - b[0]).hypot(a[1] - b[1]) * share)
+            + step;
+        let plateau: Vec<&(f64, f64, f64)> = grid
+            .iter()
+            .filter(|g| g.0 >= PLATEAU_SHARE * top && (g.1 - bu).hypot(g.2 - bv) <= reach)
+            .collect();
+        let count = plateau.len().max(1) as f64;
+        [
+            plateau.iter().map(|g| g.1).sum::<f64>() / count,
+            plateau.iter().map(|g| g.2).sum::<f64>() / count,
+        ]
     }
 
     /// PnP on the corners `ids` (ideal pixels after undistortion): RANSAC, then LM on the

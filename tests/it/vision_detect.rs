@@ -162,14 +162,17 @@ fn check(cases: &[Case]) {
 }
 
 #[test]
-fn six_cubes_nominal_light_no_bias() {
-    check(&[Case {
-        seed: 7,
-        cubes: 6,
-        light: 1.0,
-        distractors: false,
-        bias: JointBiasDeg::default(),
-    }]);
+fn six_cubes_nominal_light_no_bias_over_ten_seeds() {
+    let cases: Vec<Case> = (1..=10)
+        .map(|seed| Case {
+            seed,
+            cubes: 6,
+            light: 1.0,
+            distractors: false,
+            bias: JointBiasDeg::default(),
+        })
+        .collect();
+    check(&cases);
 }
 
 fn sweep(first_seed: u64, cubes: usize, bias: JointBiasDeg) -> Vec<Case> {
