@@ -1,6 +1,7 @@
 //! The command line: one file per subcommand, each a thin shell around the library.
 
 mod arm;
+mod bench;
 mod calibrate;
 mod detect;
 mod fk;
@@ -51,6 +52,8 @@ pub enum Command {
     Sort(sort::SortArgs),
     /// Play a recorded session through today's pipeline.
     Replay(replay::ReplayArgs),
+    /// Benchmarks that compare against a baseline in the same run.
+    Bench(bench::BenchArgs),
 }
 
 /// Runs a parsed command line, writing its normal output to `out`.
@@ -78,6 +81,7 @@ pub fn run(cli: Cli, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
             let config = Config::load(&path).map_err(CommandError::from)?;
             calibrate::run(&config, &path, args, out)
         }
+        Some(Command::Bench(args)) => bench::run(&load()?, args, out),
     }
 }
 
