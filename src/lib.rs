@@ -11,3 +11,4 @@ pub mod joint;
 pub mod kinematics;
 pub mod servo;
 pub mod sim;
+pub mod tui;

@@ -1,6 +1,7 @@
 //! The command line: one file per subcommand, each a thin shell around the library.
 
 mod arm;
+mod console;
 mod fk;
 mod ik;
 mod sim;
@@ -17,12 +18,18 @@ use std::path::PathBuf;
 #[command(
     name = "visarm",
     version,
-    about = "Operator console for the Visarm colour-sorting robot arm"
+    about = "Operator console for the Visarm colour-sorting robot arm",
+    long_about = "Operator console for the Visarm colour-sorting robot arm.\n\nWithout a \
+                  subcommand, opens the interactive console (on the built-in simulator unless \
+                  --port or backend = \"serial\"); press ? in it for the keys.",
+    args_conflicts_with_subcommands = true
 )]
 pub struct Cli {
     /// Rig description to use.
     #[arg(long, global = true, default_value = DEFAULT_PATH, value_name = "PATH")]
     pub config: PathBuf,
+    #[command(flatten)]
+    pub console: console::ConsoleArgs,
     #[command(subcommand)]
     pub command: Option<Command>,
 }
@@ -43,11 +50,7 @@ pub enum Command {
 pub fn run(cli: Cli, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
     let load = || Config::load(&cli.config).map_err(CommandError::from);
     match &cli.command {
-        None => {
-            use clap::CommandFactory;
-            write_out(out, &format!("{}\n", Cli::command().render_help()))?;
-            Ok(ExitCode::Ok)
-        }
+        None => console::run(load()?, &cli.config, &cli.console),
         Some(Command::Fk(args)) => fk::run(&load()?, args, out),
         Some(Command::Ik(args)) => ik::run(&load()?, args, out),
         Some(Command::Arm(args)) => arm::run(&load()?, args, out),

@@ -1,5 +1,6 @@
 //! The rig description: loading with located errors, validation and comment-preserving edits.
 
+pub mod console;
 pub mod edit;
 mod locate;
 mod schema;

@@ -27,6 +27,9 @@ pub struct Config {
     /// The built-in simulator; absent in configs written for a real rig only.
     #[serde(default)]
     pub sim: Option<Sim>,
+    /// The operator console: steps, pacing, keys (defaults when absent).
+    #[serde(default)]
+    pub console: super::console::Console,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]

@@ -87,6 +87,7 @@ pub fn validate(config: &Config) -> Vec<Problem> {
         sim_gripper(&mut c, sim);
         sim_render(&mut c, &sim.render);
     }
+    c.problems.extend(super::console::problems(&config.console));
     c.problems
 }
 

@@ -4,7 +4,24 @@
 use super::transport::{LinkOp, Transport, TransportError};
 use serialport::{DataBits, FlowControl, Parity, SerialPort, StopBits, TTYPort};
 use std::io::{ErrorKind, Read, Write};
+use std::os::fd::{AsRawFd, RawFd};
 use std::time::{Duration, Instant};
+
+/// Clears a terminal's hang-up-on-close flag (`HUPCL`, what `stty -hupcl` does): the last
+/// close then leaves DTR up, so the next open of an Uno's port does not reset the board.
+pub fn clear_hupcl(fd: RawFd) -> std::io::Result<()> {
+    use nix::sys::termios::{ControlFlags, SetArg, tcgetattr, tcsetattr};
+    let mut termios = tcgetattr(fd).map_err(std::io::Error::from)?;
+    termios.control_flags.remove(ControlFlags::HUPCL);
+    tcsetattr(fd, SetArg::TCSANOW, &termios).map_err(std::io::Error::from)
+}
+
+/// Whether a terminal's `HUPCL` flag is set.
+pub fn hupcl_is_set(fd: RawFd) -> std::io::Result<bool> {
+    use nix::sys::termios::{ControlFlags, tcgetattr};
+    let termios = tcgetattr(fd).map_err(std::io::Error::from)?;
+    Ok(termios.control_flags.contains(ControlFlags::HUPCL))
+}
 
 pub struct SerialTransport {
     path: String,
@@ -41,6 +58,15 @@ impl SerialTransport {
             .timeout(Duration::from_millis(10))
             .open_native()
             .map_err(|e| TransportError::io(LinkOp::Open, &self.path, e.into()))
+    }
+
+    /// Clears `HUPCL` on the open port (see [`clear_hupcl`]).
+    pub fn clear_hang_up_on_close(&self) -> Result<(), TransportError> {
+        let port = self.port.as_ref().ok_or_else(|| TransportError::Closed {
+            port: self.path.clone(),
+        })?;
+        clear_hupcl(port.as_raw_fd())
+            .map_err(|e| TransportError::io(LinkOp::Configure, &self.path, e))
     }
 
     fn port(&mut self) -> Result<&mut TTYPort, TransportError> {

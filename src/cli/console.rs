@@ -1,0 +1,81 @@
+//! `visarm` with no subcommand: the operator console, on the built-in simulator or a real arm.
+
+use crate::config::{Backend, Config};
+use crate::exit::{CommandError, ExitCode};
+use crate::tui::run::{BackendChoice, Options};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Clone, clap::Args)]
+pub struct ConsoleArgs {
+    /// The simulator's time scale: F wall seconds per simulated second (0.1 runs ten times
+    /// faster than real time). The console's time-scale key changes it while running.
+    #[arg(long, default_value_t = 1.0, value_name = "F")]
+    pub time_scale: f64,
+    /// Drive a real arm on this serial port (opening it resets the Uno: the console asks first).
+    #[arg(long, value_name = "PATH")]
+    pub port: Option<String>,
+    /// Where the console writes its log [default: $XDG_STATE_HOME/visarm/console.log, else
+    /// ~/.local/state/visarm/console.log, else console.log beside the config].
+    #[arg(long, value_name = "PATH")]
+    pub log_file: Option<PathBuf>,
+}
+
+pub fn run(
+    config: Config,
+    config_path: &Path,
+    args: &ConsoleArgs,
+) -> Result<ExitCode, CommandError> {
+    if !(args.time_scale.is_finite() && args.time_scale > 0.0 && args.time_scale <= 100.0) {
+        return Err(CommandError::bad_input(format!(
+            "--time-scale {} must be a number in (0, 100] (wall s per simulated s)",
+            args.time_scale
+        )));
+    }
+    if !std::io::stdout().is_terminal() || !std::io::stdin().is_terminal() {
+        return Err(CommandError::bad_input(
+            "the console needs a terminal; for scripts use the subcommands (visarm --help)",
+        ));
+    }
+    let backend = match (&args.port, config.backend) {
+        (Some(port), _) => BackendChoice::Serial { port: port.clone() },
+        (None, Backend::Serial) => BackendChoice::Serial {
+            port: config.serial.port.clone(),
+        },
+        (None, Backend::Sim) => BackendChoice::Sim {
+            time_scale: args.time_scale,
+        },
+    };
+    // The simulated camera's renderer must not print OpenCV's warnings over the screen.
+    let _ = opencv::core::set_log_level(opencv::core::LogLevel::LOG_LEVEL_ERROR);
+    let log_file = args
+        .log_file
+        .clone()
+        .unwrap_or_else(|| default_log_file(config_path));
+    crate::tui::run::run(Options {
+        config,
+        config_path: config_path.to_path_buf(),
+        backend,
+        log_file,
+    })
+    .map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()))?;
+    Ok(ExitCode::Ok)
+}
+
+fn default_log_file(config_path: &Path) -> PathBuf {
+    let state = std::env::var_os("XDG_STATE_HOME")
+        .filter(|v| !v.is_empty())
+        .map(PathBuf::from)
+        .or_else(|| {
+            std::env::var_os("HOME")
+                .filter(|v| !v.is_empty())
+                .map(|h| PathBuf::from(h).join(".local/state"))
+        });
+    match state {
+        Some(dir) => dir.join("visarm").join("console.log"),
+        None => config_path
+            .parent()
+            .unwrap_or(Path::new("."))
+            .join("console.log"),
+    }
+}

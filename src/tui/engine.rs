@@ -1,0 +1,69 @@
+//! What the console shows of the sort engine and the detections, as plain snapshots.
+//!
+//! The vision pipeline and the sort engine are built elsewhere; the console only ever sees an
+//! [`EngineView`] (sent by whoever runs the engine, as `Event::Engine`) and answers the sort
+//! keys with `Effect::Engine`. Until an engine is attached, `available` is false and the keys
+//! only log that the engine is not there yet.
+
+use super::action::SortKey;
+
+/// Where a cube is in the sort run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CubeStatus {
+    Queued,
+    Picking,
+    Verified,
+    Placed,
+    Failed,
+}
+
+impl CubeStatus {
+    pub fn label(self) -> &'static str {
+        match self {
+            CubeStatus::Queued => "queued",
+            CubeStatus::Picking => "picking",
+            CubeStatus::Verified => "verified",
+            CubeStatus::Placed => "placed",
+            CubeStatus::Failed => "failed",
+        }
+    }
+}
+
+/// One detected cube as the vision pipeline reports it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DetectionRow {
+    pub color: String,
+    pub pixel: [f64; 2],
+    /// Robot frame, mm; `None` when the board is not registered.
+    pub robot_mm: Option<[f64; 3]>,
+    pub area_px: f64,
+    pub yaw_deg: f64,
+    pub status: CubeStatus,
+}
+
+/// A snapshot of the engine for the status line, the detections panel and the map.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct EngineView {
+    /// Whether an engine is attached at all.
+    pub available: bool,
+    /// `idle`, `running`, `paused`, `picking red #2`, ...
+    pub state: String,
+    /// What the next step will do.
+    pub next_action: Option<String>,
+    pub detections: Vec<DetectionRow>,
+}
+
+impl EngineView {
+    /// No engine yet: the panels say so.
+    pub fn unavailable() -> EngineView {
+        EngineView {
+            available: false,
+            state: "not available".into(),
+            next_action: None,
+            detections: Vec::new(),
+        }
+    }
+}
+
+/// What the sort keys ask of an attached engine.
+pub type EngineCommand = SortKey;

@@ -1,0 +1,71 @@
+//! What reaches [`super::update::update`] and what it asks the loop to do.
+
+use super::action::SortKey;
+use super::engine::EngineView;
+use super::state::TruthView;
+use crate::joint::Joint;
+use crate::servo::{BusCommand, BusEvent};
+use ratatui::crossterm::event::KeyEvent;
+
+/// A signal from the operating system, fed into the same queue as the keys.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Signal {
+    /// SIGHUP: the SSH session dropped.
+    HangUp,
+    /// SIGTERM.
+    Terminate,
+    /// SIGINT from outside (Ctrl-C itself is a key in raw mode).
+    Interrupt,
+}
+
+/// One line of a save's diff: line number in the file, the old and the new text.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DiffLine {
+    pub line: usize,
+    pub old: String,
+    pub new: String,
+}
+
+#[derive(Debug, Clone)]
+pub enum Event {
+    Key(KeyEvent),
+    Bus(BusEvent),
+    /// The clock moved on (the status line's age of things, nothing else).
+    Tick,
+    /// Where the simulated arm truly is (only on the simulator).
+    Truth(TruthView),
+    /// Frames per second the camera delivered lately; `None`: no camera.
+    CameraRate(Option<f64>),
+    Signal(Signal),
+    /// The diff a save would make, prepared by the loop (reading the file is I/O).
+    SaveDiff {
+        offsets: Vec<(Joint, f64)>,
+        diff: Result<Vec<DiffLine>, String>,
+    },
+    /// The save happened (`Ok`: path of the backup) or failed.
+    Saved {
+        offsets: Vec<(Joint, f64)>,
+        result: Result<String, String>,
+    },
+    /// Opening a real arm's port failed.
+    ConnectFailed(String),
+    /// The sort engine's newest snapshot.
+    Engine(EngineView),
+    Resize,
+}
+
+#[derive(Debug, Clone)]
+pub enum Effect {
+    Bus(BusCommand),
+    /// `BusWorker::stop`: raise the flag the running move checks between segments.
+    SoftStop,
+    SetTimeScale(f64),
+    /// Read the config file and work out the diff of saving these offsets.
+    PrepareSave(Vec<(Joint, f64)>),
+    /// Write these offsets into the config file (atomic, with a backup, comments kept).
+    Save(Vec<(Joint, f64)>),
+    /// Open the real arm's port (the Uno resets) and start the bus.
+    Connect,
+    Engine(SortKey),
+    Quit,
+}

@@ -1,0 +1,24 @@
+//! The operator console: a ratatui + crossterm TUI over the servo bus and the simulator.
+//!
+//! - [`state::App`] holds everything shown; [`update::update`] changes it for one event and
+//!   returns [`event::Effect`]s, without I/O.
+//! - [`ui::render`] draws it, one file per panel under [`panels`].
+//! - [`run`] owns the terminal and the threads: keys, signals, the bus, the simulator's truth
+//!   and the camera feed one `select!`; it redraws only after a change, at most
+//!   `console.max_fps` times a second, in synchronized updates.
+
+pub mod action;
+pub mod engine;
+pub mod event;
+pub mod keymap;
+pub mod log;
+pub mod panels;
+pub mod run;
+pub mod state;
+pub mod theme;
+pub mod ui;
+pub mod update;
+
+pub use event::{Effect, Event};
+pub use state::App;
+pub use update::update;

@@ -1,0 +1,68 @@
+//! A question in the middle of the screen: `y` answers yes, anything else no.
+
+use crate::tui::state::{App, Prompt};
+use crate::tui::theme::Theme;
+use ratatui::Frame;
+use ratatui::layout::Rect;
+use ratatui::text::Line;
+use ratatui::widgets::{Clear, Paragraph, Wrap};
+
+pub fn render(frame: &mut Frame, app: &App, theme: &Theme) {
+    let Some(prompt) = &app.prompt else {
+        return;
+    };
+    let (title, mut lines) = match prompt {
+        Prompt::Quit { reason } => (
+            "Quit?",
+            vec![Line::raw(format!("{reason}.")), Line::raw("")],
+        ),
+        Prompt::Save { diff, .. } => {
+            let mut lines = vec![
+                Line::raw(format!("Save to {}:", app.config_path.display())),
+                Line::raw(""),
+            ];
+            for d in diff {
+                lines.push(Line::styled(
+                    format!("{:>4} - {}", d.line, d.old),
+                    theme.error(),
+                ));
+                lines.push(Line::styled(
+                    format!("{:>4} + {}", d.line, d.new),
+                    theme.ok(),
+                ));
+            }
+            lines.push(Line::raw(""));
+            lines.push(Line::raw(
+                "Atomic write; the old file is kept as .bak; comments stay.",
+            ));
+            ("Save offsets?", lines)
+        }
+        Prompt::Connect { port } => (
+            "Connect the arm?",
+            vec![
+                Line::raw(format!(
+                    "Opening {port} resets the Uno: every servo jumps to 0 deg, at once."
+                )),
+                Line::raw("Make sure the arm has room to do that."),
+                Line::raw(""),
+            ],
+        ),
+    };
+    lines.push(Line::styled("y: yes    any other key: no", theme.title()));
+    let area = frame.area();
+    let width = area.width.saturating_sub(4).min(76);
+    let height = (lines.len() as u16 + 2).min(area.height);
+    let rect = Rect {
+        x: area.x + (area.width - width) / 2,
+        y: area.y + (area.height - height) / 2,
+        width,
+        height,
+    };
+    frame.render_widget(Clear, rect);
+    frame.render_widget(
+        Paragraph::new(lines)
+            .wrap(Wrap { trim: false })
+            .block(super::block(title, theme)),
+        rect,
+    );
+}

@@ -1,0 +1,103 @@
+//! The status line (backend and link, time scale, camera, mode, engine, config file with an
+//! unsaved mark, stop latch) and a line of key hints.
+
+use crate::tui::action::Action;
+use crate::tui::state::{App, BackendKind, Link, Mode};
+use crate::tui::theme::Theme;
+use ratatui::Frame;
+use ratatui::layout::Rect;
+use ratatui::text::{Line, Span};
+use ratatui::widgets::Paragraph;
+
+pub const HEIGHT: u16 = 2;
+
+pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
+    let sep = || Span::styled(" │ ", theme.dim());
+    let backend = match &app.backend {
+        BackendKind::Sim { time_scale } => format!("sim ×{}", speed(*time_scale)),
+        BackendKind::Serial { port } => port.clone(),
+    };
+    let (link, link_style) = match &app.link {
+        Link::NotConnected => ("not connected".to_string(), theme.warn()),
+        Link::Connecting => ("connecting…".to_string(), theme.warn()),
+        Link::Ready => ("ready".to_string(), theme.ok()),
+        Link::Moving { done, of, .. } => (format!("moving {done}/{of}"), theme.warn()),
+        Link::Halted { .. } => ("HALTED".to_string(), theme.error()),
+        Link::Closed => ("closed".to_string(), theme.error()),
+    };
+    let mode = match app.mode {
+        Mode::Jog => "JOG".to_string(),
+        Mode::Tune => "TUNE".to_string(),
+    };
+    let camera = match app.camera_fps {
+        Some(fps) => format!("cam {fps:.0}/s"),
+        None => "no cam".to_string(),
+    };
+    let engine = match (&app.engine.available, &app.engine.next_action) {
+        (false, _) => "engine n/a".to_string(),
+        (true, Some(next)) => format!("{} → {next}", app.engine.state),
+        (true, None) => app.engine.state.clone(),
+    };
+    let file = app.config_path.file_name().map_or_else(
+        || app.config_path.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    );
+    let unsaved = if app.has_unsaved() { "*" } else { "" };
+    let mut spans = vec![
+        Span::styled(backend, theme.title()),
+        sep(),
+        Span::styled(link, link_style),
+        sep(),
+        Span::raw(mode),
+        sep(),
+        Span::raw(engine),
+        sep(),
+        Span::raw(camera),
+        sep(),
+        Span::styled(
+            format!("{file}{unsaved}"),
+            if app.has_unsaved() {
+                theme.warn()
+            } else {
+                ratatui::style::Style::default()
+            },
+        ),
+    ];
+    if app.stop_latched {
+        spans.push(sep());
+        spans.push(Span::styled(
+            "STOP",
+            theme
+                .error()
+                .add_modifier(ratatui::style::Modifier::REVERSED),
+        ));
+    }
+    if app.recording {
+        spans.push(sep());
+        spans.push(Span::styled("● REC", theme.error()));
+    }
+    let k = |a: Action| app.keymap.key_for(a);
+    let hints = format!(
+        "{}:help {}:quit 1-6:joint {}{}:jog []:step {}:tune {}:save {}:stop {}:panel",
+        k(Action::Help),
+        k(Action::Quit),
+        k(Action::Minus),
+        k(Action::Plus),
+        k(Action::TuneOffsets),
+        k(Action::SaveOffsets),
+        k(Action::SoftStop),
+        k(Action::NextTab),
+    );
+    let lines = vec![Line::from(spans), Line::styled(hints, theme.dim())];
+    frame.render_widget(Paragraph::new(lines), area);
+}
+
+/// `1`, `10`, `0.5`: simulated seconds per wall second.
+fn speed(time_scale: f64) -> String {
+    let s = 1.0 / time_scale;
+    if (s - s.round()).abs() < 1e-6 {
+        format!("{s:.0}")
+    } else {
+        format!("{s:.2}")
+    }
+}

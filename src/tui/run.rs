@@ -1,0 +1,532 @@
+//! The console's loop: the main thread owns the terminal and the state; keys, signals, the
+//! servo bus, the simulator's truth and the camera arrive over channels into one `select!`.
+//! It never waits on the bus: a 2.5 s segment runs on the bus thread while keys keep coming.
+
+use super::event::{DiffLine, Effect, Event, Signal};
+use super::log::clock_text;
+use super::state::{App, BackendKind, TruthView};
+use super::theme::Theme;
+use super::ui;
+use super::update::update;
+use crate::camera::Frame as CameraFrame;
+use crate::config::{Config, edit};
+use crate::joint::Joint;
+use crate::kinematics::DhChain;
+use crate::servo::{BusEvent, BusSettings, BusWorker, Gate, SerialTransport};
+use crate::sim::backend::{SimOptions, SimRig, Truth};
+use crate::sim::camera::SimSource;
+use crate::sim::clock::SimClock;
+use crate::sim::render::{RenderOptions, Renderer};
+use crate::sim::world::CubePlace;
+use crossbeam_channel::{Receiver, Sender, never, select, tick, unbounded};
+use ratatui::crossterm::event as term_event;
+use ratatui::crossterm::terminal::{BeginSynchronizedUpdate, EndSynchronizedUpdate};
+use ratatui::crossterm::{execute, queue};
+use std::fs::File;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+/// How long the input thread waits for a key before it looks at its stop flag.
+const INPUT_POLL: Duration = Duration::from_millis(100);
+/// The truth overlay follows the simulated arm only when it moved more than this (the model's
+/// joint noise must not redraw the screen five times a second), mm and deg.
+const TRUTH_MOVE_MM: f64 = 1.5;
+const TRUTH_TURN_DEG: f64 = 0.5;
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum BackendChoice {
+    Sim { time_scale: f64 },
+    Serial { port: String },
+}
+
+pub struct Options {
+    pub config: Config,
+    pub config_path: PathBuf,
+    pub backend: BackendChoice,
+    pub log_file: PathBuf,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ConsoleError {
+    #[error("cannot open the log file {path}: {source}")]
+    LogFile {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("cannot start the simulator: {0}")]
+    Sim(#[from] crate::sim::backend::SimError),
+    #[error("cannot start the servo bus thread: {0}")]
+    Bus(std::io::Error),
+    #[error("cannot start a console thread: {0}")]
+    Thread(std::io::Error),
+    #[error("cannot listen for signals: {0}")]
+    Signals(std::io::Error),
+    #[error("terminal: {0}")]
+    Terminal(std::io::Error),
+}
+
+/// Wall clock, ms since the epoch.
+pub fn wall_ms() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| u64::try_from(d.as_millis()).unwrap_or(u64::MAX))
+}
+
+/// The simulator's handles the loop keeps after the rig moved into the bus thread.
+struct SimHandles {
+    truth: Truth,
+    clock: SimClock,
+    camera: Option<SimSource>,
+}
+
+/// The log file: every log entry, appended, and the loop's own notes.
+struct LogFile {
+    file: File,
+    cursor: u64,
+}
+
+impl LogFile {
+    fn open(path: &Path) -> Result<LogFile, ConsoleError> {
+        let err = |source| ConsoleError::LogFile {
+            path: path.to_path_buf(),
+            source,
+        };
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(err)?;
+        }
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(path)
+            .map_err(err)?;
+        Ok(LogFile { file, cursor: 0 })
+    }
+
+    /// Appends the entries the file has not seen yet. A full disk must not stop the console.
+    fn sync(&mut self, app: &App) {
+        let (entries, next) = app.log.since(self.cursor);
+        let mut text = String::new();
+        for e in entries {
+            text.push_str(&format!(
+                "{} {:?} {}\n",
+                clock_text(e.at_ms),
+                e.level,
+                e.text
+            ));
+        }
+        self.cursor = next;
+        if !text.is_empty() {
+            let _ = self.file.write_all(text.as_bytes());
+        }
+    }
+
+    fn note(&mut self, text: &str) {
+        let _ = writeln!(self.file, "{} console {text}", clock_text(wall_ms()));
+    }
+}
+
+/// Runs the console until the operator quits, a signal arrives or the terminal goes away.
+pub fn run(options: Options) -> Result<(), ConsoleError> {
+    let mut log_file = LogFile::open(&options.log_file)?;
+    log_file.note(&format!(
+        "started, pid {}, config {}",
+        std::process::id(),
+        options.config_path.display()
+    ));
+    let config = options.config;
+    let backend = match &options.backend {
+        BackendChoice::Sim { time_scale } => BackendKind::Sim {
+            time_scale: *time_scale,
+        },
+        BackendChoice::Serial { port } => BackendKind::Serial { port: port.clone() },
+    };
+    let mut app = App::new(
+        config.clone(),
+        options.config_path.clone(),
+        backend,
+        wall_ms(),
+    );
+    let (mut worker, sim) = match &options.backend {
+        BackendChoice::Sim { time_scale } => {
+            let (w, s) = start_sim(&config, *time_scale)?;
+            (Some(w), Some(s))
+        }
+        BackendChoice::Serial { port } => {
+            app.prompt = Some(super::state::Prompt::Connect { port: port.clone() });
+            (None, None)
+        }
+    };
+    match &options.backend {
+        BackendChoice::Sim { .. } => app.log(
+            super::log::Level::Info,
+            "built-in simulator: connecting (nothing moves on connect)",
+        ),
+        BackendChoice::Serial { .. } => app.log(
+            super::log::Level::Warn,
+            "real arm: opening the port resets the Uno and every servo jumps to 0 deg; answer y to connect",
+        ),
+    }
+
+    let (event_tx, event_rx) = unbounded::<Event>();
+    let input_stop = Arc::new(AtomicBool::new(false));
+    spawn_input(event_tx.clone(), input_stop.clone())?;
+    spawn_signals(event_tx.clone())?;
+
+    let mut terminal = ratatui::try_init().map_err(ConsoleError::Terminal)?;
+    let theme = Theme::from_env();
+    let result = event_loop(
+        &mut terminal,
+        &mut app,
+        &theme,
+        &event_rx,
+        &mut worker,
+        sim.as_ref(),
+        &mut log_file,
+        &config,
+    );
+    // Stop first, then give the terminal back, then wait for the bus to reach a boundary.
+    if let Some(w) = &worker {
+        w.stop();
+    }
+    input_stop.store(true, Ordering::Relaxed);
+    ratatui::restore();
+    drop(worker);
+    drop(sim);
+    log_file.sync(&app);
+    log_file.note("stopped; terminal restored");
+    result
+}
+
+fn start_sim(config: &Config, time_scale: f64) -> Result<(BusWorker, SimHandles), ConsoleError> {
+    let mut sim_options = match &config.sim {
+        Some(sim) => SimOptions::from_sim(sim),
+        None => return Err(crate::sim::backend::SimError::NoSimSection.into()),
+    };
+    sim_options.time_scale = Some(time_scale);
+    let rig = SimRig::new(config, &sim_options)?;
+    let truth = rig.truth();
+    let clock = rig.clock();
+    let camera = match (&config.sim, config.console.camera_fps) {
+        (Some(sim), fps) if fps > 0 => {
+            let renderer = Arc::new(Renderer::new(config));
+            rig.camera(renderer, RenderOptions::from_config(&sim.render), fps)
+                .ok()
+        }
+        _ => None,
+    };
+    // The rig's clock is the transport's: the timing model needs no time scale.
+    let worker = BusWorker::spawn(
+        rig,
+        BusSettings::from_config(config),
+        Gate::from_config(config),
+    )
+    .map_err(ConsoleError::Bus)?;
+    Ok((
+        worker,
+        SimHandles {
+            truth,
+            clock,
+            camera,
+        },
+    ))
+}
+
+fn spawn_input(tx: Sender<Event>, stop: Arc<AtomicBool>) -> Result<(), ConsoleError> {
+    std::thread::Builder::new()
+        .name("console-keys".into())
+        .spawn(move || {
+            while !stop.load(Ordering::Relaxed) {
+                match term_event::poll(INPUT_POLL) {
+                    Ok(false) => {}
+                    Ok(true) => {
+                        let event = match term_event::read() {
+                            Ok(term_event::Event::Key(k)) => Event::Key(k),
+                            Ok(term_event::Event::Resize(..)) => Event::Resize,
+                            Ok(_) => continue,
+                            Err(_) => return,
+                        };
+                        if tx.send(event).is_err() {
+                            return;
+                        }
+                    }
+                    // The terminal is gone (SSH dropped): the signal thread reports it.
+                    Err(_) => return,
+                }
+            }
+        })
+        .map(|_| ())
+        .map_err(ConsoleError::Thread)
+}
+
+fn spawn_signals(tx: Sender<Event>) -> Result<(), ConsoleError> {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+    let mut signals = signal_hook::iterator::Signals::new([SIGHUP, SIGTERM, SIGINT])
+        .map_err(ConsoleError::Signals)?;
+    std::thread::Builder::new()
+        .name("console-signals".into())
+        .spawn(move || {
+            for s in signals.forever() {
+                let signal = match s {
+                    SIGHUP => Signal::HangUp,
+                    SIGTERM => Signal::Terminate,
+                    _ => Signal::Interrupt,
+                };
+                if tx.send(Event::Signal(signal)).is_err() {
+                    return;
+                }
+            }
+        })
+        .map(|_| ())
+        .map_err(ConsoleError::Thread)
+}
+
+/// Counts camera frames over the last second of ticks.
+struct CameraRate {
+    frames: u32,
+    since: Instant,
+    shown: Option<u32>,
+}
+
+#[allow(clippy::too_many_arguments)]
+fn event_loop(
+    terminal: &mut ratatui::DefaultTerminal,
+    app: &mut App,
+    theme: &Theme,
+    events: &Receiver<Event>,
+    worker: &mut Option<BusWorker>,
+    sim: Option<&SimHandles>,
+    log_file: &mut LogFile,
+    config: &Config,
+) -> Result<(), ConsoleError> {
+    let frame_gap = Duration::from_millis(1000 / u64::from(config.console.max_fps.max(1)));
+    let ticker = tick(Duration::from_millis(config.console.tick_ms));
+    let chain = app.arm.chain.clone();
+    let no_frames = never::<CameraFrame>();
+    let frames = sim
+        .and_then(|s| s.camera.as_ref())
+        .map_or(&no_frames, |c| c.frames());
+    let mut rate = CameraRate {
+        frames: 0,
+        since: Instant::now(),
+        shown: None,
+    };
+    let mut dirty = true;
+    let mut last_draw: Option<Instant> = None;
+    loop {
+        let due = last_draw.map_or(Duration::ZERO, |t| frame_gap.saturating_sub(t.elapsed()));
+        if dirty && due.is_zero() {
+            draw(terminal, app, theme)?;
+            dirty = false;
+            last_draw = Some(Instant::now());
+        }
+        let no_bus = never::<BusEvent>();
+        let bus = worker.as_ref().map_or(&no_bus, |w| w.events());
+        let wait = if dirty {
+            due
+        } else {
+            Duration::from_secs(3600)
+        };
+        let event = select! {
+            recv(events) -> e => match e {
+                Ok(e) => Some(e),
+                Err(_) => return Ok(()),
+            },
+            recv(bus) -> e => e.ok().map(Event::Bus),
+            recv(frames) -> f => {
+                if f.is_ok() {
+                    rate.frames += 1;
+                }
+                None
+            }
+            recv(ticker) -> _ => on_tick(app, sim, &chain, &mut rate),
+            default(wait) => None,
+        };
+        let Some(event) = event else {
+            continue;
+        };
+        app.now_ms = wall_ms();
+        let mut effects: std::collections::VecDeque<Effect> = update(app, event).into();
+        dirty = true;
+        while let Some(effect) = effects.pop_front() {
+            if let Some(e) = perform(effect, app, worker, sim, config) {
+                effects.extend(update(app, e));
+            }
+        }
+        log_file.sync(app);
+        if app.quit {
+            return Ok(());
+        }
+    }
+}
+
+fn draw(
+    terminal: &mut ratatui::DefaultTerminal,
+    app: &App,
+    theme: &Theme,
+) -> Result<(), ConsoleError> {
+    queue!(terminal.backend_mut(), BeginSynchronizedUpdate).map_err(ConsoleError::Terminal)?;
+    terminal
+        .draw(|frame| ui::render(frame, app, theme))
+        .map_err(ConsoleError::Terminal)?;
+    execute!(terminal.backend_mut(), EndSynchronizedUpdate).map_err(ConsoleError::Terminal)?;
+    Ok(())
+}
+
+/// The clock moved: look at the simulator's truth and the camera; an event only when what the
+/// screen shows would change.
+fn on_tick(
+    app: &App,
+    sim: Option<&SimHandles>,
+    chain: &DhChain,
+    rate: &mut CameraRate,
+) -> Option<Event> {
+    let sim = sim?;
+    if sim.camera.is_some() && rate.since.elapsed() >= Duration::from_secs(1) {
+        let per_s = (f64::from(rate.frames) / rate.since.elapsed().as_secs_f64()).round() as u32;
+        rate.frames = 0;
+        rate.since = Instant::now();
+        if rate.shown != Some(per_s) {
+            rate.shown = Some(per_s);
+            return Some(Event::CameraRate(Some(f64::from(per_s))));
+        }
+    }
+    let scene = sim.truth.scene();
+    let tool = scene.arm.tool_pose(chain).translation.vector;
+    let cubes: Vec<(String, [f64; 2])> = scene
+        .world
+        .cubes
+        .iter()
+        .filter(|c| c.place == CubePlace::Table)
+        .map(|c| {
+            let t = c.pose.translation.vector;
+            (c.color.clone(), [t.x, t.y])
+        })
+        .collect();
+    let view = TruthView {
+        joints_deg: scene.arm.joints_deg,
+        tool_mm: [tool.x, tool.y, tool.z],
+        cubes,
+    };
+    let changed = match &app.truth {
+        None => true,
+        Some(old) => {
+            let moved = old
+                .tool_mm
+                .iter()
+                .zip(&view.tool_mm)
+                .map(|(a, b)| (a - b).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            let turned = old
+                .joints_deg
+                .iter()
+                .zip(&view.joints_deg)
+                .any(|(a, b)| (a - b).abs() > TRUTH_TURN_DEG);
+            let cubes_moved = old.cubes.len() != view.cubes.len()
+                || old.cubes.iter().zip(&view.cubes).any(|(a, b)| {
+                    a.0 != b.0 || (a.1[0] - b.1[0]).hypot(a.1[1] - b.1[1]) > TRUTH_MOVE_MM
+                });
+            moved > TRUTH_MOVE_MM || turned || cubes_moved
+        }
+    };
+    changed.then_some(Event::Truth(view))
+}
+
+/// Does what `update` asked; what comes of it right away is another event.
+fn perform(
+    effect: Effect,
+    app: &mut App,
+    worker: &mut Option<BusWorker>,
+    sim: Option<&SimHandles>,
+    config: &Config,
+) -> Option<Event> {
+    match effect {
+        Effect::Bus(command) => {
+            if let Some(w) = worker {
+                w.send(command);
+            }
+            None
+        }
+        Effect::SoftStop => {
+            if let Some(w) = worker {
+                w.stop();
+            }
+            None
+        }
+        Effect::SetTimeScale(scale) => {
+            if let Some(s) = sim {
+                s.clock.set_time_scale(Some(scale));
+            }
+            None
+        }
+        Effect::PrepareSave(offsets) => Some(Event::SaveDiff {
+            diff: save_diff(&app.config_path, &offsets),
+            offsets,
+        }),
+        Effect::Save(offsets) => Some(Event::Saved {
+            result: edit::save_offsets(&app.config_path, &offsets)
+                .map(|backup| backup.display().to_string())
+                .map_err(|e| e.to_string()),
+            offsets,
+        }),
+        Effect::Connect => {
+            let BackendKind::Serial { port } = &app.backend else {
+                return None;
+            };
+            match connect_serial(port, config) {
+                Ok(w) => {
+                    *worker = Some(w);
+                    None
+                }
+                Err(e) => Some(Event::ConnectFailed(e)),
+            }
+        }
+        // No engine is attached yet: `update` never asks while `engine.available` is false.
+        Effect::Engine(_) => None,
+        Effect::Quit => None,
+    }
+}
+
+fn connect_serial(port: &str, config: &Config) -> Result<BusWorker, String> {
+    let transport =
+        SerialTransport::from_config(port, &config.serial).map_err(|e| e.to_string())?;
+    // Later opens (a one-shot `visarm arm`) must not reset the board again.
+    transport
+        .clear_hang_up_on_close()
+        .map_err(|e| format!("{port}: cannot clear HUPCL: {e}"))?;
+    BusWorker::spawn(
+        transport,
+        BusSettings::from_config(config),
+        Gate::from_config(config),
+    )
+    .map_err(|e| e.to_string())
+}
+
+/// The lines a save would change, old and new, from the file as it is now.
+pub fn save_diff(path: &Path, offsets: &[(Joint, f64)]) -> Result<Vec<DiffLine>, String> {
+    let source = std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let edits: Vec<edit::Edit> = offsets
+        .iter()
+        .map(|(j, deg)| edit::Edit::new(format!("joints.{}.offset_deg", j.key()), *deg, 2))
+        .collect();
+    let updated = edit::apply(&source, path, &edits).map_err(|e| e.to_string())?;
+    Ok(line_diff(&source, &updated))
+}
+
+/// Changed lines of two texts with the same line structure (an edit changes values only).
+pub fn line_diff(old: &str, new: &str) -> Vec<DiffLine> {
+    old.lines()
+        .zip(new.lines())
+        .enumerate()
+        .filter(|(_, (a, b))| a != b)
+        .map(|(i, (a, b))| DiffLine {
+            line: i + 1,
+            old: a.to_string(),
+            new: b.to_string(),
+        })
+        .collect()
+}

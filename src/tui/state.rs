@@ -1,0 +1,316 @@
+//! The console's state: everything the panels show, owned by the main thread, changed only by
+//! [`super::update::update`].
+
+use super::engine::EngineView;
+use super::event::DiffLine;
+use super::keymap::KeyMap;
+use super::log::{Level, Log};
+use crate::config::Config;
+use crate::joint::{ArmJointsDeg, Joint};
+use crate::kinematics::{Arm, IkSolution, ToolPose};
+use crate::servo::{MoveId, ServoDeg, Target};
+use std::path::PathBuf;
+
+/// Which arm the console drives.
+#[derive(Debug, Clone, PartialEq)]
+pub enum BackendKind {
+    /// The built-in simulator at this time scale (wall s per simulated s).
+    Sim { time_scale: f64 },
+    /// A real arm on this serial port.
+    Serial { port: String },
+}
+
+/// The servo bus as the console last heard of it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Link {
+    /// A real arm's port is not open yet (the operator has not said yes).
+    NotConnected,
+    /// The bus thread is waiting for the banner and the first `GET`.
+    Connecting,
+    Ready,
+    /// A move is running: `done` of `of` segments.
+    Moving {
+        id: MoveId,
+        done: usize,
+        of: usize,
+    },
+    /// A fault left the pose unknown; nothing is sent until the bus is resumed.
+    Halted {
+        reason: String,
+    },
+    /// The bus thread ended.
+    Closed,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// ←/→ jog the selected joint.
+    Jog,
+    /// ←/→ change the selected joint's offset; the arm re-moves to the same joint angles.
+    Tune,
+}
+
+/// Panels that share the screen's lower part on a small terminal.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Tab {
+    Log,
+    Ik,
+    Map,
+    Detections,
+}
+
+impl Tab {
+    pub const ALL: [Tab; 4] = [Tab::Log, Tab::Ik, Tab::Map, Tab::Detections];
+
+    pub fn title(self) -> &'static str {
+        match self {
+            Tab::Log => "Log",
+            Tab::Ik => "IK",
+            Tab::Map => "Map",
+            Tab::Detections => "Detections",
+        }
+    }
+
+    pub fn next(self) -> Tab {
+        let i = Tab::ALL.iter().position(|t| *t == self).unwrap_or(0);
+        Tab::ALL.get(i + 1).copied().unwrap_or(Tab::Log)
+    }
+}
+
+/// A question the operator answers with `y` (anything else declines).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Prompt {
+    Quit {
+        reason: String,
+    },
+    Save {
+        offsets: Vec<(Joint, f64)>,
+        diff: Vec<DiffLine>,
+    },
+    Connect {
+        port: String,
+    },
+}
+
+/// Where the simulated arm truly is, for the map's overlay (never for decisions).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TruthView {
+    pub joints_deg: ArmJointsDeg,
+    pub tool_mm: [f64; 3],
+    /// Cubes on the table: colour and robot-frame x, y, mm.
+    pub cubes: Vec<(String, [f64; 2])>,
+}
+
+/// The IK table's subject: a Cartesian target and every candidate for it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IkView {
+    /// What asked for it (`tool x+ 5 mm`).
+    pub label: String,
+    pub solution: IkSolution,
+}
+
+pub struct App {
+    /// The config in force, with the offsets as tuned now.
+    pub config: Config,
+    pub config_path: PathBuf,
+    /// The offsets in the config file, per joint in [`Joint::ALL`] order, deg.
+    pub saved_offsets_deg: [f64; 6],
+    /// The offsets the bus's gate was built with: targets are translated so that the servo
+    /// angle follows the tuned offset (the gate cannot be rebuilt while the bus runs).
+    pub gate_offsets_deg: [f64; 6],
+    pub arm: Arm,
+    pub keymap: KeyMap,
+    pub backend: BackendKind,
+    pub link: Link,
+    /// The servo angles the firmware last reported, per channel.
+    pub pose: Option<ServoDeg>,
+    /// The joint angles the operator asked for (q1..q5, then the gripper), deg.
+    pub commanded_deg: [f64; 6],
+    pub selected: Joint,
+    pub mode: Mode,
+    pub jog_step: usize,
+    pub offset_step: usize,
+    pub time_scale_index: usize,
+    pub stop_latched: bool,
+    pub prompt: Option<Prompt>,
+    pub help: bool,
+    pub log: Log,
+    pub ik: Option<IkView>,
+    pub truth: Option<TruthView>,
+    pub engine: EngineView,
+    pub recording: bool,
+    pub tab: Tab,
+    pub camera_fps: Option<f64>,
+    /// The last move sent and not yet ended.
+    pub in_flight: Option<MoveId>,
+    pub next_move_id: MoveId,
+    /// Wall clock of the event being handled, ms since the epoch.
+    pub now_ms: u64,
+    pub quit: bool,
+}
+
+impl App {
+    pub fn new(config: Config, config_path: PathBuf, backend: BackendKind, now_ms: u64) -> App {
+        let offsets = Joint::ALL.map(|j| config.joints.get(j).offset_deg);
+        let mut commanded_deg = [0.0; 6];
+        commanded_deg[..5].copy_from_slice(&config.poses.home_deg);
+        commanded_deg[5] = config.gripper.open_deg;
+        let time_scale_index = match &backend {
+            BackendKind::Sim { time_scale } => config
+                .console
+                .time_scales
+                .iter()
+                .position(|s| (s - time_scale).abs() < 1e-9)
+                .unwrap_or(0),
+            BackendKind::Serial { .. } => 0,
+        };
+        let link = match backend {
+            BackendKind::Sim { .. } => Link::Connecting,
+            BackendKind::Serial { .. } => Link::NotConnected,
+        };
+        let jog_step = config
+            .console
+            .jog_steps_deg
+            .iter()
+            .position(|s| *s >= 1.0)
+            .unwrap_or(0);
+        App {
+            arm: Arm::from_config(&config),
+            keymap: KeyMap::from_config(&config.console),
+            log: Log::new(config.console.log_entries),
+            saved_offsets_deg: offsets,
+            gate_offsets_deg: offsets,
+            config,
+            config_path,
+            backend,
+            link,
+            pose: None,
+            commanded_deg,
+            selected: Joint::Base,
+            mode: Mode::Jog,
+            jog_step,
+            offset_step: 0,
+            time_scale_index,
+            stop_latched: false,
+            prompt: None,
+            help: false,
+            ik: None,
+            truth: None,
+            engine: EngineView::unavailable(),
+            recording: false,
+            tab: Tab::Log,
+            camera_fps: None,
+            in_flight: None,
+            next_move_id: 1,
+            now_ms,
+            quit: false,
+        }
+    }
+
+    pub fn log(&mut self, level: Level, text: impl Into<String>) {
+        self.log.push(self.now_ms, level, text);
+    }
+
+    pub fn offset_deg(&self, joint: Joint) -> f64 {
+        self.config.joints.get(joint).offset_deg
+    }
+
+    pub fn offsets_deg(&self) -> [f64; 6] {
+        Joint::ALL.map(|j| self.offset_deg(j))
+    }
+
+    /// Offsets that differ from the file.
+    pub fn unsaved_offsets(&self) -> Vec<(Joint, f64)> {
+        Joint::ALL
+            .into_iter()
+            .filter(|j| (self.offset_deg(*j) - self.saved_offsets_deg[j.index()]).abs() > 1e-9)
+            .map(|j| (j, self.offset_deg(j)))
+            .collect()
+    }
+
+    pub fn has_unsaved(&self) -> bool {
+        !self.unsaved_offsets().is_empty()
+    }
+
+    /// A move is running or on its way to the bus.
+    pub fn is_moving(&self) -> bool {
+        matches!(self.link, Link::Moving { .. }) || self.in_flight.is_some()
+    }
+
+    pub fn jog_step_deg(&self) -> f64 {
+        pick(&self.config.console.jog_steps_deg, self.jog_step)
+    }
+
+    pub fn cartesian_step_mm(&self) -> f64 {
+        pick(&self.config.console.cartesian_steps_mm, self.jog_step)
+    }
+
+    pub fn offset_step_deg(&self) -> f64 {
+        pick(&self.config.console.offset_steps_deg, self.offset_step)
+    }
+
+    /// The servo angle a joint angle gives with the offsets as tuned now (unrounded), deg.
+    pub fn servo_for(&self, joint: Joint, joint_deg: f64) -> f64 {
+        let j = self.config.joints.get(joint);
+        f64::from(j.direction) * joint_deg + j.offset_deg
+    }
+
+    /// The joint angles (q1..q5, gripper) the firmware's servo angles stand for now, deg.
+    pub fn joints_from_pose(&self, pose: &ServoDeg) -> [f64; 6] {
+        Joint::ALL.map(|joint| {
+            let j = self.config.joints.get(joint);
+            let servo = pose
+                .get(usize::from(j.channel))
+                .copied()
+                .map_or(0.0, f64::from);
+            (servo - j.offset_deg) * f64::from(j.direction)
+        })
+    }
+
+    /// The servo angle last reported for a joint's channel.
+    pub fn servo_reported(&self, joint: Joint) -> Option<i32> {
+        let channel = usize::from(self.config.joints.get(joint).channel);
+        self.pose.and_then(|p| p.get(channel).copied())
+    }
+
+    /// The target for the bus: joint angles whose servo angles, through the gate's offsets,
+    /// are those of `q` with the tuned offsets.
+    pub fn bus_target(&self, q: &[f64; 6]) -> Target {
+        let shifted = Joint::ALL.map(|joint| {
+            let j = self.config.joints.get(joint);
+            let delta = j.offset_deg - self.gate_offsets_deg[joint.index()];
+            q[joint.index()] + f64::from(j.direction) * delta
+        });
+        let mut joints_deg = [0.0; 5];
+        joints_deg.copy_from_slice(&shifted[..5]);
+        Target {
+            joints_deg,
+            gripper_deg: Some(shifted[5]),
+        }
+    }
+
+    pub fn arm_joints(&self) -> ArmJointsDeg {
+        let mut q = [0.0; 5];
+        q.copy_from_slice(&self.commanded_deg[..5]);
+        q
+    }
+
+    /// FK of the commanded joints.
+    pub fn tool(&self) -> ToolPose {
+        self.arm.chain.tool(&self.arm_joints())
+    }
+
+    pub fn time_scale(&self) -> Option<f64> {
+        match self.backend {
+            BackendKind::Sim { time_scale } => Some(time_scale),
+            BackendKind::Serial { .. } => None,
+        }
+    }
+}
+
+fn pick(list: &[f64], index: usize) -> f64 {
+    list.get(index)
+        .or_else(|| list.last())
+        .copied()
+        .unwrap_or(1.0)
+}

@@ -1,0 +1,719 @@
+//! `update(state, event) -> effects`: every decision of the console, without I/O. The loop
+//! performs the effects and feeds what comes of them back in as events.
+
+use super::action::{Action, Axis, SortKey, axis_name};
+use super::event::{Effect, Event, Signal};
+use super::log::Level;
+use super::state::{App, BackendKind, IkView, Link, Mode, Prompt};
+use crate::joint::Joint;
+use crate::kinematics::IkSolution;
+use crate::servo::{BusCommand, BusEvent, ServoDeg};
+use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyEventKind};
+use std::collections::BTreeMap;
+
+/// Offsets beyond this are refused by the config validation (`joints.*.offset_deg`), deg.
+const OFFSET_LIMIT_DEG: f64 = 45.0;
+/// Log entries one scroll key moves.
+const LOG_PAGE: isize = 5;
+
+pub fn update(app: &mut App, event: Event) -> Vec<Effect> {
+    match event {
+        Event::Key(key) => on_key(app, &key),
+        Event::Bus(e) => {
+            on_bus(app, e);
+            Vec::new()
+        }
+        Event::Tick | Event::Resize => Vec::new(),
+        Event::Truth(t) => {
+            app.truth = Some(t);
+            Vec::new()
+        }
+        Event::CameraRate(r) => {
+            app.camera_fps = r;
+            Vec::new()
+        }
+        Event::Signal(s) => {
+            let why = match s {
+                Signal::HangUp => "SIGHUP (the terminal went away)",
+                Signal::Terminate => "SIGTERM",
+                Signal::Interrupt => "SIGINT",
+            };
+            interrupt(app, why)
+        }
+        Event::SaveDiff { offsets, diff } => {
+            match diff {
+                Ok(diff) => app.prompt = Some(Prompt::Save { offsets, diff }),
+                Err(e) => app.log(Level::Error, format!("cannot save the offsets: {e}")),
+            }
+            Vec::new()
+        }
+        Event::Saved { offsets, result } => {
+            match result {
+                Ok(backup) => {
+                    for (joint, deg) in &offsets {
+                        app.saved_offsets_deg[joint.index()] = *deg;
+                    }
+                    app.log(
+                        Level::Info,
+                        format!(
+                            "saved {} offset(s) to {} (previous file kept as {backup})",
+                            offsets.len(),
+                            app.config_path.display()
+                        ),
+                    );
+                }
+                Err(e) => app.log(Level::Error, format!("save failed, nothing written: {e}")),
+            }
+            Vec::new()
+        }
+        Event::ConnectFailed(e) => {
+            app.link = Link::NotConnected;
+            app.log(Level::Error, format!("cannot connect: {e}"));
+            Vec::new()
+        }
+        Event::Engine(view) => {
+            app.engine = view;
+            Vec::new()
+        }
+    }
+}
+
+fn on_key(app: &mut App, key: &KeyEvent) -> Vec<Effect> {
+    if key.kind == KeyEventKind::Release {
+        return Vec::new();
+    }
+    let action = app.keymap.action(key);
+    if action == Some(Action::Interrupt) {
+        return interrupt(app, "Ctrl-C");
+    }
+    if let Some(prompt) = app.prompt.take() {
+        return answer(app, prompt, key.code == KeyCode::Char('y'));
+    }
+    if app.help {
+        app.help = false;
+        return Vec::new();
+    }
+    match action {
+        Some(a) => on_action(app, a),
+        None => Vec::new(),
+    }
+}
+
+fn interrupt(app: &mut App, why: &str) -> Vec<Effect> {
+    app.log(
+        Level::Warn,
+        format!("{why}: stopping at the next segment boundary and quitting"),
+    );
+    app.quit = true;
+    vec![Effect::SoftStop, Effect::Quit]
+}
+
+fn answer(app: &mut App, prompt: Prompt, yes: bool) -> Vec<Effect> {
+    match (prompt, yes) {
+        (Prompt::Quit { .. }, true) => {
+            app.quit = true;
+            vec![Effect::SoftStop, Effect::Quit]
+        }
+        (Prompt::Save { offsets, .. }, true) => vec![Effect::Save(offsets)],
+        (Prompt::Connect { port }, true) => {
+            app.link = Link::Connecting;
+            app.log(
+                Level::Warn,
+                format!("opening {port}: the Uno resets and every servo jumps to 0 deg"),
+            );
+            vec![Effect::Connect]
+        }
+        (Prompt::Quit { .. }, false) => {
+            app.log(Level::Info, "quit cancelled");
+            Vec::new()
+        }
+        (Prompt::Save { .. }, false) => {
+            app.log(Level::Info, "save cancelled: nothing written");
+            Vec::new()
+        }
+        (Prompt::Connect { .. }, false) => {
+            let key = app.keymap.key_for(Action::Connect);
+            app.log(
+                Level::Info,
+                format!("not connected; press {key} to connect later"),
+            );
+            Vec::new()
+        }
+    }
+}
+
+fn on_action(app: &mut App, action: Action) -> Vec<Effect> {
+    match action {
+        Action::Help => {
+            app.help = true;
+            Vec::new()
+        }
+        Action::Quit => quit(app),
+        Action::Interrupt => interrupt(app, "Ctrl-C"),
+        Action::SelectJoint(j) => {
+            app.selected = j;
+            Vec::new()
+        }
+        Action::PreviousJoint | Action::NextJoint => {
+            let i = app.selected.index();
+            let n = Joint::ALL.len();
+            let next = if action == Action::NextJoint {
+                (i + 1) % n
+            } else {
+                (i + n - 1) % n
+            };
+            app.selected = Joint::ALL.get(next).copied().unwrap_or(Joint::Base);
+            Vec::new()
+        }
+        Action::Minus => nudge(app, -1.0),
+        Action::Plus => nudge(app, 1.0),
+        Action::SmallerStep | Action::LargerStep => {
+            change_step(app, action == Action::LargerStep);
+            Vec::new()
+        }
+        Action::Cartesian(axis, sign) => cartesian(app, axis, sign),
+        Action::Gripper => {
+            let g = &app.config.gripper;
+            let mid = 0.5 * (g.open_deg + g.closed_deg);
+            let closing = (app.commanded_deg[5] - g.open_deg).abs() < (mid - g.open_deg).abs();
+            let mut q = app.commanded_deg;
+            q[5] = if closing { g.closed_deg } else { g.open_deg };
+            let what = if closing {
+                "close the gripper"
+            } else {
+                "open the gripper"
+            };
+            send_move(app, q, what)
+        }
+        Action::Home | Action::Survey => {
+            let (pose, name) = if action == Action::Home {
+                (app.config.poses.home_deg, "home")
+            } else {
+                (app.config.poses.survey_deg, "survey")
+            };
+            let mut q = app.commanded_deg;
+            q[..5].copy_from_slice(&pose);
+            send_move(app, q, &format!("{name} pose"))
+        }
+        Action::SoftStop => soft_stop(app),
+        Action::TuneOffsets => {
+            app.mode = match app.mode {
+                Mode::Jog => Mode::Tune,
+                Mode::Tune => Mode::Jog,
+            };
+            let text = match app.mode {
+                Mode::Tune => {
+                    "offset tuning: ←/→ change the selected joint's offset; the arm \
+                               re-moves to the same joint angles"
+                }
+                Mode::Jog => "jog mode: ←/→ jog the selected joint",
+            };
+            app.log(Level::Info, text);
+            Vec::new()
+        }
+        Action::SaveOffsets => {
+            let offsets = app.unsaved_offsets();
+            if offsets.is_empty() {
+                app.log(
+                    Level::Info,
+                    "no offset differs from the config file: nothing to save",
+                );
+                Vec::new()
+            } else {
+                vec![Effect::PrepareSave(offsets)]
+            }
+        }
+        Action::Sort(key) => sort(app, key),
+        Action::Record => {
+            app.recording = !app.recording;
+            let text = if app.recording {
+                "recording on (placeholder: the session recorder is not built yet, nothing is written)"
+            } else {
+                "recording off"
+            };
+            app.log(Level::Info, text);
+            Vec::new()
+        }
+        Action::TimeScale => time_scale(app),
+        Action::ResumeBus => {
+            if matches!(app.link, Link::Halted { .. }) {
+                app.log(Level::Info, "resuming the bus: reading the pose back");
+                vec![Effect::Bus(BusCommand::Resume)]
+            } else {
+                app.log(Level::Info, "the bus is not halted: nothing to resume");
+                Vec::new()
+            }
+        }
+        Action::Connect => match (&app.backend, &app.link) {
+            (BackendKind::Serial { port }, Link::NotConnected) => {
+                app.prompt = Some(Prompt::Connect { port: port.clone() });
+                Vec::new()
+            }
+            _ => {
+                app.log(Level::Info, "already connected");
+                Vec::new()
+            }
+        },
+        Action::NextTab => {
+            app.tab = app.tab.next();
+            Vec::new()
+        }
+        Action::LogOlder => {
+            app.log.scroll_by(LOG_PAGE);
+            Vec::new()
+        }
+        Action::LogNewer => {
+            app.log.scroll_by(-LOG_PAGE);
+            Vec::new()
+        }
+        Action::LogLatest => {
+            app.log.scroll = 0;
+            Vec::new()
+        }
+    }
+}
+
+fn quit(app: &mut App) -> Vec<Effect> {
+    let mut reasons = Vec::new();
+    if app.is_moving() {
+        reasons.push("the arm is moving (it stops at the next segment boundary)".to_string());
+    }
+    let unsaved = app.unsaved_offsets();
+    if !unsaved.is_empty() {
+        let key = app.keymap.key_for(Action::SaveOffsets);
+        reasons.push(format!(
+            "{} offset(s) are not saved ({key} saves)",
+            unsaved.len()
+        ));
+    }
+    if reasons.is_empty() {
+        app.quit = true;
+        return vec![Effect::SoftStop, Effect::Quit];
+    }
+    app.prompt = Some(Prompt::Quit {
+        reason: reasons.join("; "),
+    });
+    Vec::new()
+}
+
+fn change_step(app: &mut App, larger: bool) {
+    let step = |i: usize, len: usize| {
+        if larger {
+            (i + 1).min(len.saturating_sub(1))
+        } else {
+            i.saturating_sub(1)
+        }
+    };
+    match app.mode {
+        Mode::Jog => {
+            app.jog_step = step(app.jog_step, app.config.console.jog_steps_deg.len());
+            let text = format!(
+                "jog step {} deg / {} mm",
+                app.jog_step_deg(),
+                app.cartesian_step_mm()
+            );
+            app.log(Level::Detail, text);
+        }
+        Mode::Tune => {
+            app.offset_step = step(app.offset_step, app.config.console.offset_steps_deg.len());
+            let text = format!("offset step {} deg", app.offset_step_deg());
+            app.log(Level::Detail, text);
+        }
+    }
+}
+
+/// ←/→: one jog step of the selected joint, or (tuning) one offset step.
+fn nudge(app: &mut App, sign: f64) -> Vec<Effect> {
+    let joint = app.selected;
+    match app.mode {
+        Mode::Jog => {
+            let mut q = app.commanded_deg;
+            q[joint.index()] += sign * app.jog_step_deg();
+            let what = format!("jog {joint} {:+} deg", sign * app.jog_step_deg());
+            send_move(app, q, &what)
+        }
+        Mode::Tune => {
+            let old = app.offset_deg(joint);
+            let new = round2(old + sign * app.offset_step_deg());
+            if new.abs() > OFFSET_LIMIT_DEG {
+                app.log(
+                    Level::Warn,
+                    format!(
+                        "refused: joints.{joint}.offset_deg {new:+.2} is outside the allowed range \
+                         -{OFFSET_LIMIT_DEG}..{OFFSET_LIMIT_DEG} deg"
+                    ),
+                );
+                return Vec::new();
+            }
+            app.config.joints.get_mut(joint).offset_deg = new;
+            app.log(
+                Level::Info,
+                format!("{joint} offset {old:+.2} -> {new:+.2} deg (unsaved)"),
+            );
+            let q = app.commanded_deg;
+            let effects = send_move(app, q, &format!("re-move {joint} with its new offset"));
+            if effects.is_empty() {
+                app.log(
+                    Level::Info,
+                    "the arm takes the new offset with the next move",
+                );
+            }
+            effects
+        }
+    }
+}
+
+fn round2(v: f64) -> f64 {
+    (v * 100.0).round() / 100.0
+}
+
+/// Sends a move to joint angles `q` (q1..q5, gripper), after the console's own checks.
+fn send_move(app: &mut App, q: [f64; 6], what: &str) -> Vec<Effect> {
+    match &app.link {
+        Link::Ready | Link::Moving { .. } => {}
+        Link::Halted { .. } => {
+            let key = app.keymap.key_for(Action::ResumeBus);
+            app.log(
+                Level::Warn,
+                format!("{what}: not sent, the bus is halted (the pose is unknown); press {key} to resume"),
+            );
+            return Vec::new();
+        }
+        other => {
+            let state = match other {
+                Link::NotConnected => "not connected",
+                Link::Connecting => "still connecting",
+                _ => "closed",
+            };
+            app.log(Level::Warn, format!("{what}: not sent, the bus is {state}"));
+            return Vec::new();
+        }
+    }
+    if app.stop_latched {
+        let key = app.keymap.key_for(Action::SoftStop);
+        app.log(
+            Level::Warn,
+            format!("{what}: not sent, the soft stop is latched ({key} releases it)"),
+        );
+        return Vec::new();
+    }
+    for joint in Joint::ALL {
+        let j = app.config.joints.get(joint);
+        let v = q[joint.index()];
+        if !(j.min_deg..=j.max_deg).contains(&v) {
+            app.log(
+                Level::Warn,
+                format!(
+                    "{what}: refused, {joint} {v:.1} deg is outside its soft limits {}..{} deg \
+                     (joints.{joint}); nothing sent",
+                    j.min_deg, j.max_deg
+                ),
+            );
+            return Vec::new();
+        }
+    }
+    let id = app.next_move_id;
+    app.next_move_id += 1;
+    app.commanded_deg = q;
+    app.in_flight = Some(id);
+    let target = app.bus_target(&q);
+    app.log(Level::Detail, format!("move #{id}: {what}"));
+    vec![Effect::Bus(BusCommand::Move { id, target })]
+}
+
+fn soft_stop(app: &mut App) -> Vec<Effect> {
+    let key = app.keymap.key_for(Action::SoftStop);
+    if app.stop_latched {
+        app.stop_latched = false;
+        app.log(Level::Info, "soft stop released: moves are sent again");
+        return Vec::new();
+    }
+    app.stop_latched = true;
+    let text = if app.is_moving() {
+        format!("soft stop: the arm halts at the next segment boundary; latched until {key}")
+    } else {
+        format!("soft stop latched: no move is sent until {key} releases it")
+    };
+    app.log(Level::Warn, text);
+    vec![Effect::SoftStop]
+}
+
+fn time_scale(app: &mut App) -> Vec<Effect> {
+    let BackendKind::Sim { .. } = app.backend else {
+        app.log(Level::Info, "time scale: only the simulator has one");
+        return Vec::new();
+    };
+    let scales = &app.config.console.time_scales;
+    if scales.is_empty() {
+        return Vec::new();
+    }
+    app.time_scale_index = (app.time_scale_index + 1) % scales.len();
+    let scale = scales.get(app.time_scale_index).copied().unwrap_or(1.0);
+    app.backend = BackendKind::Sim { time_scale: scale };
+    app.log(
+        Level::Info,
+        format!(
+            "simulator time scale {scale} ({:.3}x real time)",
+            1.0 / scale
+        ),
+    );
+    vec![Effect::SetTimeScale(scale)]
+}
+
+fn sort(app: &mut App, key: SortKey) -> Vec<Effect> {
+    if !app.engine.available {
+        let name = match key {
+            SortKey::Step => "step",
+            SortKey::Run => "run",
+            SortKey::Pause => "pause",
+            SortKey::Abort => "abort",
+        };
+        app.log(
+            Level::Info,
+            format!("sort {name}: the sort engine is not available yet"),
+        );
+        return Vec::new();
+    }
+    vec![Effect::Engine(key)]
+}
+
+/// The approach pitch of a tool pose as the IK counts it: degrees below horizontal, measured
+/// outwards (90 straight down); `None` when the tool point is on the base axis.
+fn approach_pitch_deg(tool: &crate::kinematics::ToolPose) -> Option<f64> {
+    let p = tool.position_mm;
+    let radial = p.x.hypot(p.y);
+    if radial < 1.0 {
+        return None;
+    }
+    let outward = (tool.approach.x * p.x + tool.approach.y * p.y) / radial;
+    Some((-tool.approach.z).atan2(outward).to_degrees())
+}
+
+fn cartesian(app: &mut App, axis: Axis, sign: i8) -> Vec<Effect> {
+    let step = app.cartesian_step_mm() * f64::from(sign);
+    let tool = app.tool();
+    let mut target = [tool.position_mm.x, tool.position_mm.y, tool.position_mm.z];
+    let k = match axis {
+        Axis::X => 0,
+        Axis::Y => 1,
+        Axis::Z => 2,
+    };
+    if let Some(v) = target.get_mut(k) {
+        *v += step;
+    }
+    let from = app.arm_joints();
+    let label = format!("tool {}{step:+} mm", axis_name(axis));
+    let pitch = approach_pitch_deg(&tool);
+    // Keep the approach while jogging; only when that is impossible sweep the pitch.
+    let mut solution = app.arm.solve(target, pitch, Some(&from));
+    let mut note = String::new();
+    if solution.chosen.is_none() && pitch.is_some() {
+        let swept = app.arm.solve(target, None, Some(&from));
+        if let Some(c) = swept.chosen_candidate() {
+            note = format!(
+                " (the approach changes from {:.1} to {:.1} deg)",
+                pitch.unwrap_or(0.0),
+                c.pitch_deg
+            );
+            solution = swept;
+        }
+    }
+    let [x, y, z] = target;
+    let chosen = solution
+        .chosen_candidate()
+        .and_then(|c| c.joints_deg.map(|q| (q, c.branch)));
+    let summary = rejection_summary(&solution);
+    app.ik = Some(IkView {
+        label: label.clone(),
+        solution,
+    });
+    match chosen {
+        Some((q, branch)) => {
+            let mut next = app.commanded_deg;
+            next[..4].copy_from_slice(&q[..4]);
+            // The roll turns about the approach axis: it does not move the tool point.
+            let what = format!("{label} to ({x:.1}, {y:.1}, {z:.1}) mm, {branch}{note}");
+            send_move(app, next, &what)
+        }
+        None => {
+            app.log(
+                Level::Warn,
+                format!(
+                    "{label}: refused, ({x:.1}, {y:.1}, {z:.1}) mm has no usable IK candidate: \
+                     {summary}; nothing sent"
+                ),
+            );
+            Vec::new()
+        }
+    }
+}
+
+/// `out of reach ×270, shoulder limit ×73`: why the candidates were rejected.
+pub fn rejection_summary(solution: &IkSolution) -> String {
+    let mut reasons: BTreeMap<String, usize> = BTreeMap::new();
+    for r in solution
+        .candidates
+        .iter()
+        .filter_map(|c| c.rejected.as_ref())
+    {
+        *reasons.entry(r.kind()).or_default() += 1;
+    }
+    let mut parts: Vec<(String, usize)> = reasons.into_iter().collect();
+    parts.sort_by_key(|p| std::cmp::Reverse(p.1));
+    parts
+        .iter()
+        .map(|(r, n)| format!("{r} x{n}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn fmt_pose(pose: &ServoDeg) -> String {
+    pose.iter()
+        .map(|a| a.to_string())
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+fn on_bus(app: &mut App, event: BusEvent) {
+    match event {
+        BusEvent::Connected {
+            pose, banner_seen, ..
+        } => {
+            app.link = Link::Ready;
+            app.pose = Some(pose);
+            app.commanded_deg = app.joints_from_pose(&pose);
+            app.in_flight = None;
+            let how = if banner_seen {
+                "boot banner seen"
+            } else {
+                "no banner, read with GET"
+            };
+            app.log(
+                Level::Info,
+                format!(
+                    "connected ({how}): servo angles {}; nothing moved",
+                    fmt_pose(&pose)
+                ),
+            );
+        }
+        BusEvent::Refused { id, refusal } => {
+            end_move(app, id);
+            resync_commanded(app);
+            app.log(Level::Warn, format!("move #{id} {refusal}; nothing sent"));
+        }
+        BusEvent::Superseded { id } => {
+            app.log(
+                Level::Detail,
+                format!(
+                    "move #{id} dropped before it started (a newer move or a stop replaced it)"
+                ),
+            );
+        }
+        BusEvent::MoveStarted { id, plan } => {
+            app.link = Link::Moving {
+                id,
+                done: 0,
+                of: plan.segments().len(),
+            };
+            app.log(
+                Level::Detail,
+                format!(
+                    "move #{id}: {} segment(s), {} ms modelled; a stop lands within {} ms",
+                    plan.segments().len(),
+                    plan.total_ms(),
+                    plan.worst_stop_latency_ms()
+                ),
+            );
+        }
+        BusEvent::Segment {
+            id,
+            index,
+            of,
+            line,
+            pose,
+            ..
+        } => {
+            app.pose = Some(pose);
+            app.link = Link::Moving {
+                id,
+                done: index,
+                of,
+            };
+            app.log(Level::Detail, format!("sent {line} ({index}/{of})"));
+        }
+        BusEvent::MoveDone { id, pose } => {
+            app.pose = Some(pose);
+            app.link = Link::Ready;
+            end_move(app, id);
+            app.log(Level::Detail, format!("move #{id} done"));
+        }
+        BusEvent::Stopped { id, pose } => {
+            app.pose = Some(pose);
+            app.link = Link::Ready;
+            app.in_flight = None;
+            app.commanded_deg = app.joints_from_pose(&pose);
+            app.log(
+                Level::Warn,
+                format!(
+                    "move #{id} stopped between segments; the arm stands at servo {}",
+                    fmt_pose(&pose)
+                ),
+            );
+        }
+        BusEvent::Angles { pose, .. } => {
+            app.pose = Some(pose);
+        }
+        BusEvent::Fault {
+            id,
+            error,
+            pose_known,
+        } => {
+            app.in_flight = None;
+            let which = id.map(|i| format!("move #{i}: ")).unwrap_or_default();
+            app.log(
+                Level::Error,
+                format!("{which}bus fault [{}]: {error}", error.kind()),
+            );
+            if pose_known {
+                if matches!(app.link, Link::Moving { .. }) {
+                    app.link = Link::Ready;
+                }
+                resync_commanded(app);
+            } else {
+                app.pose = None;
+                app.link = Link::Halted {
+                    reason: error.to_string(),
+                };
+                let key = app.keymap.key_for(Action::ResumeBus);
+                app.log(
+                    Level::Warn,
+                    format!("the pose is unknown: nothing is sent until {key} resumes the bus"),
+                );
+            }
+        }
+        BusEvent::Closed => {
+            app.link = Link::Closed;
+            app.in_flight = None;
+            app.log(Level::Warn, "the servo bus thread ended");
+        }
+    }
+}
+
+/// A move ended: it is no longer in flight, unless a newer one is.
+fn end_move(app: &mut App, id: u64) {
+    if app.in_flight == Some(id) {
+        app.in_flight = None;
+    }
+    if matches!(app.link, Link::Moving { id: m, .. } if m == id) {
+        app.link = Link::Ready;
+    }
+}
+
+/// What was asked did not happen: the commanded angles fall back to the pose.
+fn resync_commanded(app: &mut App) {
+    if let Some(pose) = app.pose
+        && app.in_flight.is_none()
+    {
+        app.commanded_deg = app.joints_from_pose(&pose);
+    }
+}
