@@ -22,3 +22,6 @@ pub mod update;
 pub use event::{Effect, Event};
 pub use state::App;
 pub use update::update;
+
+#[cfg(test)]
+mod update_tests;

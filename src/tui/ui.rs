@@ -67,7 +67,10 @@ fn compact(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
         };
         spans.push(Span::styled(format!(" {} ", tab.title()), style));
     }
-    frame.render_widget(ratatui::widgets::Paragraph::new(Line::from(spans)), tabs_area);
+    frame.render_widget(
+        ratatui::widgets::Paragraph::new(Line::from(spans)),
+        tabs_area,
+    );
     match app.tab {
         Tab::Log => log::render(frame, panel_area, app, theme),
         Tab::Ik => ik::render(frame, panel_area, app, theme),

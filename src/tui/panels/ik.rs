@@ -37,10 +37,12 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     frame.render_widget(block, area);
     let rows_available = usize::from(inner.height).saturating_sub(2);
     let order = shown(s, rows_available);
+    // The fixed columns take 65 cells; a narrow verdict column gets the reason's kind only.
+    let verdict_width = usize::from(inner.width).saturating_sub(65);
     let rows: Vec<Row> = order
         .iter()
         .filter_map(|&i| s.candidates.get(i).map(|c| (i, c)))
-        .map(|(i, c)| row(i, c, Some(i) == s.chosen, theme))
+        .map(|(i, c)| row(i, c, Some(i) == s.chosen, verdict_width, theme))
         .collect();
     let header = Row::new([
         "", "#", "branch", "pitch", "q1", "q2", "q3", "q4", "err mm", "verdict",
@@ -121,7 +123,13 @@ fn shown(s: &crate::kinematics::IkSolution, rows: usize) -> Vec<usize> {
     out
 }
 
-fn row<'a>(index: usize, c: &IkCandidate, chosen: bool, theme: &Theme) -> Row<'a> {
+fn row<'a>(
+    index: usize,
+    c: &IkCandidate,
+    chosen: bool,
+    verdict_width: usize,
+    theme: &Theme,
+) -> Row<'a> {
     let q = |k: usize| {
         c.joints_deg
             .and_then(|q| q.get(k).copied())
@@ -132,7 +140,14 @@ fn row<'a>(index: usize, c: &IkCandidate, chosen: bool, theme: &Theme) -> Row<'a
         .map_or_else(|| "-".to_string(), |e| format!("{e:.3}"));
     let verdict = match &c.rejected {
         None => "ok".to_string(),
-        Some(r) => r.to_string(),
+        Some(r) => {
+            let full = r.to_string();
+            if full.chars().count() <= verdict_width {
+                full
+            } else {
+                r.kind()
+            }
+        }
     };
     let style = if chosen {
         theme.ok().add_modifier(ratatui::style::Modifier::BOLD)
