@@ -8,6 +8,8 @@ mod support;
 mod cli_kinematics;
 mod config_invalid;
 mod config_writeback;
+mod console_e2e;
+mod console_panels;
 mod kinematics;
 mod servo_arm;
 mod servo_config;

@@ -50,7 +50,7 @@ pub fn render(frame: &mut Frame, app: &App, theme: &Theme) {
     };
     lines.push(Line::styled("y: yes    any other key: no", theme.title()));
     let area = frame.area();
-    let width = area.width.saturating_sub(4).min(76);
+    let width = area.width.min(100);
     let height = (lines.len() as u16 + 2).min(area.height);
     let rect = Rect {
         x: area.x + (area.width - width) / 2,

@@ -1,0 +1,269 @@
+//! The real binary as an operator uses it, inside tmux at 80x24: jog a joint and watch the
+//! simulated arm move, tune an offset, save it (the config then differs only in that value,
+//! comments kept), quit with the terminal restored; and the same restore after SIGHUP.
+//!
+//! Every wait has a deadline ([`PATIENCE`]) and polls the screen; nothing sleeps a fixed time.
+
+use crate::support::{BIN, CONFIG, PATIENCE};
+use std::path::PathBuf;
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+const POLL: Duration = Duration::from_millis(50);
+
+/// A private tmux server (its own socket) running the console in one 80x24 pane; killed on
+/// drop. After the console exits the pane prints its exit status and `stty -a`.
+struct Pane {
+    socket: String,
+    dir: tempfile::TempDir,
+}
+
+impl Pane {
+    fn start(extra: &str) -> Pane {
+        let dir = tempfile::tempdir().unwrap();
+        let config = dir.path().join("visarm.toml");
+        // The camera is off: nothing here looks at frames, and it saves the machine's CPU.
+        let text = std::fs::read_to_string(CONFIG)
+            .unwrap()
+            .replace("camera_fps = 2 ", "camera_fps = 0 ");
+        std::fs::write(&config, text).unwrap();
+        let socket = format!("visarm-e2e-{}", std::process::id());
+        let log = dir.path().join("console.log");
+        let script = format!(
+            "{BIN} --config {} --log-file {} --time-scale 0.05 {extra}; \
+             echo \"[exited $?]\"; stty -a; sleep 600",
+            config.display(),
+            log.display()
+        );
+        let pane = Pane { socket, dir };
+        pane.tmux(&[
+            "-f",
+            "/dev/null",
+            "new-session",
+            "-d",
+            "-s",
+            "e2e",
+            "-x",
+            "80",
+            "-y",
+            "24",
+            &script,
+        ]);
+        pane
+    }
+
+    fn tmux(&self, args: &[&str]) -> Output {
+        let out = Command::new("tmux")
+            .arg("-L")
+            .arg(&self.socket)
+            .args(args)
+            .output()
+            .expect("run tmux");
+        assert!(
+            out.status.success(),
+            "tmux {args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        out
+    }
+
+    fn config(&self) -> PathBuf {
+        self.dir.path().join("visarm.toml")
+    }
+
+    fn log(&self) -> String {
+        std::fs::read_to_string(self.dir.path().join("console.log")).unwrap_or_default()
+    }
+
+    fn keys(&self, keys: &[&str]) {
+        let mut args = vec!["send-keys", "-t", "e2e"];
+        args.extend_from_slice(keys);
+        self.tmux(&args);
+    }
+
+    fn screen(&self) -> String {
+        String::from_utf8_lossy(&self.tmux(&["capture-pane", "-p", "-t", "e2e"]).stdout)
+            .into_owned()
+    }
+
+    /// Polls the screen until `done` holds, or fails with the last screen and the log.
+    fn wait_for(&self, what: &str, done: impl Fn(&str) -> bool) -> String {
+        let deadline = Instant::now() + PATIENCE;
+        loop {
+            let s = self.screen();
+            if done(&s) {
+                return s;
+            }
+            assert!(
+                Instant::now() < deadline,
+                "waited {PATIENCE:?} for {what}; screen:\n{s}\nlog:\n{}",
+                self.log()
+            );
+            std::thread::sleep(POLL);
+        }
+    }
+
+    fn alternate_screen_on(&self) -> bool {
+        let out = self.tmux(&["display-message", "-p", "-t", "e2e", "#{alternate_on}"]);
+        String::from_utf8_lossy(&out.stdout).trim() == "1"
+    }
+}
+
+impl Drop for Pane {
+    fn drop(&mut self) {
+        let _ = Command::new("tmux")
+            .args(["-L", &self.socket, "kill-server"])
+            .output();
+    }
+}
+
+/// The joint's row of the joints panel: (angle, servo column).
+fn joint_row(screen: &str, joint: &str) -> Option<(String, String)> {
+    let line = screen.lines().find(|l| {
+        l.trim_start_matches(['│', ' ', '▶'])
+            .starts_with(&format!("{joint} "))
+    })?;
+    let fields: Vec<&str> = line
+        .trim_matches('│')
+        .split_whitespace()
+        .filter(|f| *f != "▶")
+        .collect();
+    // joint angle offset servo min gauge max
+    Some((fields.get(1)?.to_string(), fields.get(3)?.to_string()))
+}
+
+/// The true tool point the joints panel shows on the simulator, mm.
+fn true_tool(screen: &str) -> Option<[f64; 3]> {
+    let line = screen.lines().find(|l| l.contains(" true "))?;
+    let rest = line.split(" true ").nth(1)?;
+    let v: Vec<f64> = rest
+        .split_whitespace()
+        .take(3)
+        .filter_map(|t| t.parse().ok())
+        .collect();
+    Some([*v.first()?, *v.get(1)?, *v.get(2)?])
+}
+
+fn status_line(screen: &str) -> String {
+    screen
+        .lines()
+        .find(|l| l.starts_with("sim "))
+        .unwrap_or_default()
+        .to_string()
+}
+
+fn is_ready(screen: &str) -> bool {
+    status_line(screen).contains("│ ready │")
+}
+
+/// After the console exited: the shell's `stty -a` shows a cooked terminal again.
+fn assert_restored(pane: &Pane, screen: &str) {
+    assert!(
+        !pane.alternate_screen_on(),
+        "still on the alternate screen:\n{screen}"
+    );
+    let stty: String = screen
+        .lines()
+        .skip_while(|l| !l.starts_with("[exited"))
+        .collect::<Vec<_>>()
+        .join(" ");
+    for flag in ["icanon", "echo", "icrnl", "opost"] {
+        assert!(
+            stty.split_whitespace().any(|w| w == flag),
+            "terminal not restored ({flag} off):\n{screen}"
+        );
+    }
+}
+
+#[test]
+fn jog_tune_save_and_quit_on_the_simulator() {
+    let pane = Pane::start("");
+    let before = std::fs::read_to_string(pane.config()).unwrap();
+    pane.wait_for("the bus to connect", is_ready);
+
+    // Survey first: there the base turns the tool sideways, which the truth shows.
+    pane.keys(&["S"]);
+    let s = pane.wait_for("the survey pose", |s| {
+        is_ready(s) && joint_row(s, "base") == Some(("-6.0".into(), "-6".into()))
+    });
+    let at_survey = true_tool(&s).expect("the true tool point");
+
+    // Five presses, five 1-degree steps of the base.
+    pane.keys(&["l", "l", "l", "l", "l"]);
+    let s = pane.wait_for("the base jog", |s| {
+        is_ready(s) && joint_row(s, "base") == Some(("-1.0".into(), "-1".into()))
+    });
+    // The simulated arm really turned: its tool point moved sideways (about 12 mm at this
+    // reach), as the firmware's servo angles drove its physics.
+    pane.wait_for("the simulated arm to follow", |s| {
+        true_tool(s).is_some_and(|t| (t[1] - at_survey[1]).abs() > 5.0)
+    });
+
+    // Tune the base offset by +2: same joint angle, servo angle +2.
+    pane.keys(&["o", "]", "l", "l"]);
+    pane.wait_for("the tuned offset", |s| {
+        is_ready(s)
+            && s.contains("+2.00*")
+            && joint_row(s, "base") == Some(("-1.0".into(), "+1".into()))
+            && status_line(s).contains("visarm.toml*")
+    });
+
+    // Save: the diff first, then y.
+    pane.keys(&["C-s"]);
+    let s = pane.wait_for("the save diff", |s| s.contains("Save offsets?"));
+    assert!(s.contains("+ offset_deg = 2.00"), "{s}");
+    pane.keys(&["y"]);
+    pane.wait_for("the save", |s| !status_line(s).contains("visarm.toml*"));
+
+    let after = std::fs::read_to_string(pane.config()).unwrap();
+    let changed: Vec<(usize, &str, &str)> = before
+        .lines()
+        .zip(after.lines())
+        .enumerate()
+        .filter(|(_, (a, b))| a != b)
+        .map(|(i, (a, b))| (i + 1, a, b))
+        .collect();
+    assert_eq!(before.lines().count(), after.lines().count());
+    assert_eq!(
+        changed,
+        vec![(
+            17,
+            "offset_deg = 0.0    # servo minus joint angle, deg",
+            "offset_deg = 2.00    # servo minus joint angle, deg"
+        )],
+        "only [joints.base].offset_deg changes, its comment kept"
+    );
+    let backup = std::fs::read_to_string(pane.dir.path().join("visarm.toml.bak")).unwrap();
+    assert_eq!(backup, before, "the previous file is kept as .bak");
+
+    // Nothing unsaved and nothing moving: q quits at once, the terminal comes back.
+    pane.keys(&["q"]);
+    let s = pane.wait_for("the console to exit", |s| s.contains("[exited 0]"));
+    assert_restored(&pane, &s);
+    let log = pane.log();
+    assert!(log.contains("saved 1 offset(s)"), "{log}");
+}
+
+#[test]
+fn sighup_stops_and_restores_the_terminal() {
+    let pane = Pane::start("");
+    pane.wait_for("the bus to connect", is_ready);
+    pane.keys(&["S"]);
+    pane.wait_for("the move to start", |s| status_line(s).contains("moving"));
+    let log = pane.log();
+    let pid = log
+        .split("started, pid ")
+        .nth(1)
+        .and_then(|r| r.split(',').next())
+        .expect("the console logs its pid");
+    let kill = Command::new("kill").args(["-HUP", pid]).output().unwrap();
+    assert!(kill.status.success());
+    let s = pane.wait_for("the console to exit", |s| s.contains("[exited"));
+    assert_restored(&pane, &s);
+    let log = pane.log();
+    assert!(
+        log.contains("SIGHUP (the terminal went away): stopping at the next segment boundary"),
+        "{log}"
+    );
+    assert!(log.contains("terminal restored"), "{log}");
+}

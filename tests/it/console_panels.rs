@@ -1,0 +1,310 @@
+//! The console's panels and key flows, drawn into an off-screen terminal and compared with
+//! reviewed snapshots (`tests/it/snapshots/`). Colours are off (`NO_COLOR`-style): the
+//! snapshots hold the text, which is what must not change unnoticed.
+
+use ratatui::Terminal;
+use ratatui::backend::TestBackend;
+use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
+use ratatui::layout::Rect;
+use std::path::{Path, PathBuf};
+use visarm::config::Config;
+use visarm::servo::{BusCommand, BusEvent, Gate, Target};
+use visarm::tui::engine::{CubeStatus, DetectionRow, EngineView};
+use visarm::tui::panels;
+use visarm::tui::state::{App, BackendKind, Tab, TruthView};
+use visarm::tui::theme::Theme;
+use visarm::tui::{Effect, Event, ui, update};
+
+const CONFIG: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/config/visarm.toml");
+
+fn config() -> Config {
+    Config::load(Path::new(CONFIG)).unwrap()
+}
+
+/// A console on the simulator, connected at the boot pose, the clock at 00:00:00.
+fn console() -> App {
+    let mut app = App::new(
+        config(),
+        PathBuf::from("config/visarm.toml"),
+        BackendKind::Sim { time_scale: 1.0 },
+        0,
+    );
+    feed(
+        &mut app,
+        BusEvent::Connected {
+            pose: [0; 6],
+            angles: [0.0; 6],
+            banner_seen: true,
+        },
+    );
+    app
+}
+
+fn feed(app: &mut App, e: BusEvent) {
+    update(app, Event::Bus(e));
+}
+
+fn press(app: &mut App, code: KeyCode) -> Vec<Effect> {
+    update(app, Event::Key(KeyEvent::new(code, KeyModifiers::NONE)))
+}
+
+fn keys(app: &mut App, text: &str) -> Vec<Effect> {
+    text.chars()
+        .flat_map(|c| press(app, KeyCode::Char(c)))
+        .collect()
+}
+
+/// Runs the moves the effects ask for through a real gate built from the file's config (as
+/// the bus thread's is, before any tuning), as the bus thread would: started, each segment,
+/// done.
+fn run_moves(app: &mut App, effects: &[Effect]) {
+    let gate = Gate::from_config(&config());
+    for e in effects {
+        let Effect::Bus(BusCommand::Move { id, target }) = e else {
+            continue;
+        };
+        let plan = gate.plan(target, app.pose.as_ref()).unwrap();
+        feed(
+            app,
+            BusEvent::MoveStarted {
+                id: *id,
+                plan: plan.clone(),
+            },
+        );
+        for (i, seg) in plan.segments().iter().enumerate() {
+            feed(
+                app,
+                BusEvent::Segment {
+                    id: *id,
+                    index: i + 1,
+                    of: plan.segments().len(),
+                    line: seg.line(),
+                    pose: seg.servo_deg(),
+                    angles: seg.servo_deg().map(f64::from),
+                },
+            );
+        }
+        feed(
+            app,
+            BusEvent::MoveDone {
+                id: *id,
+                pose: plan.target(),
+            },
+        );
+    }
+}
+
+fn screen(app: &App, w: u16, h: u16) -> Terminal<TestBackend> {
+    let mut t = Terminal::new(TestBackend::new(w, h)).unwrap();
+    t.draw(|f| ui::render(f, app, &Theme::plain())).unwrap();
+    t
+}
+
+fn panel(
+    w: u16,
+    h: u16,
+    draw: impl FnOnce(&mut ratatui::Frame, Rect, &Theme),
+) -> Terminal<TestBackend> {
+    let mut t = Terminal::new(TestBackend::new(w, h)).unwrap();
+    t.draw(|f| draw(f, f.area(), &Theme::plain())).unwrap();
+    t
+}
+
+fn truth_at_survey() -> TruthView {
+    TruthView {
+        joints_deg: [-4.0, 28.6, 77.1, 90.0, -10.0],
+        tool_mm: [139.9, -9.6, 166.3],
+        cubes: vec![
+            ("red".into(), [250.0, 10.0]),
+            ("blue".into(), [280.0, -60.0]),
+        ],
+    }
+}
+
+fn at_survey() -> App {
+    let mut app = console();
+    let effects = keys(&mut app, "S");
+    run_moves(&mut app, &effects);
+    app.truth = Some(truth_at_survey());
+    app
+}
+
+#[test]
+fn joints_panel() {
+    let mut app = at_survey();
+    keys(&mut app, "3");
+    let t = panel(80, panels::joints::HEIGHT, |f, a, th| {
+        panels::joints::render(f, a, &app, th)
+    });
+    insta::assert_snapshot!(t.backend());
+}
+
+#[test]
+fn ik_panel_after_a_cartesian_jog() {
+    let mut app = at_survey();
+    let effects = keys(&mut app, "w");
+    assert_eq!(effects.len(), 1);
+    let t = panel(100, 12, |f, a, th| panels::ik::render(f, a, &app, th));
+    insta::assert_snapshot!(t.backend());
+}
+
+#[test]
+fn ik_panel_for_an_unreachable_target() {
+    let mut app = console();
+    assert!(keys(&mut app, "+").is_empty());
+    let t = panel(80, 10, |f, a, th| panels::ik::render(f, a, &app, th));
+    insta::assert_snapshot!(t.backend());
+}
+
+#[test]
+fn log_panel_wraps_and_scrolls() {
+    let mut app = at_survey();
+    let t = panel(80, 12, |f, a, th| panels::log::render(f, a, &app, th));
+    insta::assert_snapshot!("log_newest", t.backend());
+    press(&mut app, KeyCode::PageUp);
+    let t = panel(80, 12, |f, a, th| panels::log::render(f, a, &app, th));
+    insta::assert_snapshot!("log_scrolled_back", t.backend());
+}
+
+#[test]
+fn detections_panel_placeholder_and_with_an_engine() {
+    let mut app = console();
+    let t = panel(80, 6, |f, a, th| panels::detections::render(f, a, &app, th));
+    insta::assert_snapshot!("detections_unavailable", t.backend());
+    app.engine = EngineView {
+        available: true,
+        state: "running".into(),
+        next_action: Some("pick red #1".into()),
+        detections: vec![DetectionRow {
+            color: "red".into(),
+            pixel: [640.0, 360.0],
+            robot_mm: Some([250.0, 10.0, 15.0]),
+            area_px: 2500.0,
+            yaw_deg: 12.5,
+            status: CubeStatus::Picking,
+        }],
+    };
+    let t = panel(80, 6, |f, a, th| panels::detections::render(f, a, &app, th));
+    insta::assert_snapshot!("detections_with_engine", t.backend());
+}
+
+#[test]
+fn map_panel() {
+    let app = at_survey();
+    let t = panel(80, 20, |f, a, th| panels::map::render(f, a, &app, th));
+    insta::assert_snapshot!(t.backend());
+}
+
+#[test]
+fn status_line_shows_backend_link_mode_file_and_latch() {
+    let mut app = console();
+    let t = panel(80, 2, |f, a, th| panels::status::render(f, a, &app, th));
+    insta::assert_snapshot!("status_ready", t.backend());
+    keys(&mut app, "o");
+    keys(&mut app, "l");
+    press(&mut app, KeyCode::Char(' '));
+    let t = panel(80, 2, |f, a, th| panels::status::render(f, a, &app, th));
+    insta::assert_snapshot!("status_tuning_unsaved_latched", t.backend());
+}
+
+#[test]
+fn the_whole_screen_fits_80x24_and_grows() {
+    let mut app = at_survey();
+    insta::assert_snapshot!("screen_80x24_log", screen(&app, 80, 24).backend());
+    app.tab = Tab::Map;
+    insta::assert_snapshot!("screen_80x24_map", screen(&app, 80, 24).backend());
+    app.tab = Tab::Log;
+    insta::assert_snapshot!("screen_160x45", screen(&app, 160, 45).backend());
+}
+
+#[test]
+fn the_help_lists_every_key_on_80x24() {
+    let mut app = console();
+    keys(&mut app, "?");
+    let t = screen(&app, 80, 24);
+    let text = t.backend().to_string();
+    for key in [
+        "Ctrl-s", "Space", "← h", "→ l", "Ctrl-c", "PageUp", "H ", "S ", "?",
+    ] {
+        assert!(text.contains(key), "{key} missing from the help:\n{text}");
+    }
+    insta::assert_snapshot!(t.backend());
+}
+
+#[test]
+fn flow_jog() {
+    let mut app = console();
+    let effects = keys(&mut app, "2]lll");
+    assert_eq!(effects.len(), 3, "three presses, three moves");
+    run_moves(&mut app, &effects);
+    assert_eq!(app.pose, Some([0, 6, 0, 0, 0, 0]));
+    insta::assert_snapshot!(screen(&app, 80, 24).backend());
+}
+
+#[test]
+fn flow_tune() {
+    let mut app = at_survey();
+    let effects = keys(&mut app, "1o]ll");
+    run_moves(&mut app, &effects);
+    assert_eq!(
+        app.pose.map(|p| p[0]),
+        Some(-4),
+        "survey base -6 with offset +2"
+    );
+    insta::assert_snapshot!(screen(&app, 80, 24).backend());
+}
+
+#[test]
+fn flow_save_shows_the_diff_of_the_real_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("visarm.toml");
+    std::fs::copy(CONFIG, &path).unwrap();
+    let mut app = at_survey();
+    app.config_path = path.clone();
+    keys(&mut app, "1o]l");
+    let effects = update(
+        &mut app,
+        Event::Key(KeyEvent::new(KeyCode::Char('s'), KeyModifiers::CONTROL)),
+    );
+    let [Effect::PrepareSave(offsets)] = effects.as_slice() else {
+        panic!("{effects:?}")
+    };
+    let diff = visarm::tui::run::save_diff(&path, offsets);
+    update(
+        &mut app,
+        Event::SaveDiff {
+            offsets: offsets.clone(),
+            diff,
+        },
+    );
+    app.config_path = PathBuf::from("config/visarm.toml");
+    insta::assert_snapshot!(screen(&app, 80, 24).backend());
+}
+
+#[test]
+fn flow_step_without_an_engine() {
+    let mut app = console();
+    keys(&mut app, "n");
+    app.tab = Tab::Detections;
+    let text = screen(&app, 80, 24).backend().to_string();
+    assert!(text.contains("not attached yet"), "{text}");
+    app.tab = Tab::Log;
+    insta::assert_snapshot!(screen(&app, 80, 24).backend());
+}
+
+#[test]
+fn a_move_target_keeps_the_gripper() {
+    // Guard for the snapshots above: jogs carry the commanded gripper, never None.
+    let mut app = console();
+    let effects = keys(&mut app, "l");
+    let Some(Effect::Bus(BusCommand::Move { target, .. })) = effects.first() else {
+        panic!("{effects:?}")
+    };
+    assert_eq!(
+        *target,
+        Target {
+            joints_deg: [1.0, 0.0, 0.0, 0.0, 0.0],
+            gripper_deg: Some(0.0)
+        }
+    );
+}
