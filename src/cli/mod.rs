@@ -21,8 +21,7 @@ use std::path::PathBuf;
     about = "Operator console for the Visarm colour-sorting robot arm",
     long_about = "Operator console for the Visarm colour-sorting robot arm.\n\nWithout a \
                   subcommand, opens the interactive console (on the built-in simulator unless \
-                  --port or backend = \"serial\"); press ? in it for the keys.",
-    args_conflicts_with_subcommands = true
+                  --port or backend = \"serial\"); press ? in it for the keys."
 )]
 pub struct Cli {
     /// Rig description to use.

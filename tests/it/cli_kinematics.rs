@@ -126,9 +126,31 @@ fn bad_input_exits_2_with_a_reason() {
     }
 }
 
+/// Without a subcommand `visarm` opens the console, which needs a terminal: from a pipe it
+/// says so and points to the subcommands, and prints nothing on stdout.
 #[test]
-fn no_subcommand_prints_help() {
+fn no_subcommand_without_a_terminal_explains() {
     let out = visarm(&[]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(out.stdout.is_empty());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("the console needs a terminal") && err.contains("visarm --help"),
+        "{err}"
+    );
+}
+
+#[test]
+fn help_says_that_no_subcommand_opens_the_console() {
+    let out = visarm(&["--help"]);
     assert_eq!(out.status.code(), Some(0));
-    assert!(String::from_utf8_lossy(&out.stdout).contains("Usage: visarm"));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("Usage: visarm") && text.contains("opens the interactive console"),
+        "{text}"
+    );
+    assert!(
+        text.contains("--time-scale") && text.contains("--port") && text.contains("--log-file"),
+        "{text}"
+    );
 }

@@ -14,6 +14,7 @@ mod kinematics;
 mod servo_arm;
 mod servo_config;
 mod servo_driver_pty;
+mod servo_hupcl;
 mod servo_pty;
 mod servo_worker;
 mod sim_arm;
