@@ -33,8 +33,14 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 const INPUT_POLL: Duration = Duration::from_millis(100);
 /// The truth overlay follows the simulated arm only when it moved more than this (the model's
 /// joint noise must not redraw the screen five times a second), mm and deg.
-const TRUTH_MOVE_MM: f64 = 1.5;
-const TRUTH_TURN_DEG: f64 = 0.5;
+const TRUTH_MOVE_MM: f64 = 2.0;
+const TRUTH_TURN_DEG: f64 = 1.0;
+/// Weight of a new truth sample in the running average that evens out the joint noise.
+const TRUTH_SMOOTHING: f64 = 0.3;
+/// A sample this far from the average is a real move: the average jumps to it, mm.
+const TRUTH_JUMP_MM: f64 = 10.0;
+/// The camera rate shown is counted over this long, so that it does not flicker.
+const CAMERA_RATE_WINDOW: Duration = Duration::from_secs(3);
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum BackendChoice {
@@ -283,11 +289,48 @@ fn spawn_signals(tx: Sender<Event>) -> Result<(), ConsoleError> {
         .map_err(ConsoleError::Thread)
 }
 
-/// Counts camera frames over the last second of ticks.
+/// Counts camera frames over the last [`CAMERA_RATE_WINDOW`].
 struct CameraRate {
     frames: u32,
     since: Instant,
     shown: Option<u32>,
+}
+
+/// The running average of the simulated arm's truth.
+#[derive(Default)]
+struct TruthAverage {
+    joints_deg: [f64; 5],
+    tool_mm: [f64; 3],
+    started: bool,
+}
+
+impl TruthAverage {
+    fn add(&mut self, joints_deg: [f64; 5], tool_mm: [f64; 3]) {
+        let far = distance(&self.tool_mm, &tool_mm) > TRUTH_JUMP_MM;
+        if !self.started || far {
+            *self = TruthAverage {
+                joints_deg,
+                tool_mm,
+                started: true,
+            };
+            return;
+        }
+        let mix = |old: &mut f64, new: f64| *old += TRUTH_SMOOTHING * (new - *old);
+        for (o, n) in self.joints_deg.iter_mut().zip(joints_deg) {
+            mix(o, n);
+        }
+        for (o, n) in self.tool_mm.iter_mut().zip(tool_mm) {
+            mix(o, n);
+        }
+    }
+}
+
+fn distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).powi(2))
+        .sum::<f64>()
+        .sqrt()
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -313,6 +356,7 @@ fn event_loop(
         since: Instant::now(),
         shown: None,
     };
+    let mut average = TruthAverage::default();
     let mut dirty = true;
     let mut last_draw: Option<Instant> = None;
     loop {
@@ -341,7 +385,7 @@ fn event_loop(
                 }
                 None
             }
-            recv(ticker) -> _ => on_tick(app, sim, &chain, &mut rate),
+            recv(ticker) -> _ => on_tick(app, sim, &chain, &mut rate, &mut average),
             default(wait) => None,
         };
         let Some(event) = event else {
@@ -382,9 +426,10 @@ fn on_tick(
     sim: Option<&SimHandles>,
     chain: &DhChain,
     rate: &mut CameraRate,
+    average: &mut TruthAverage,
 ) -> Option<Event> {
     let sim = sim?;
-    if sim.camera.is_some() && rate.since.elapsed() >= Duration::from_secs(1) {
+    if sim.camera.is_some() && rate.since.elapsed() >= CAMERA_RATE_WINDOW {
         let per_s = (f64::from(rate.frames) / rate.since.elapsed().as_secs_f64()).round() as u32;
         rate.frames = 0;
         rate.since = Instant::now();
@@ -405,21 +450,16 @@ fn on_tick(
             (c.color.clone(), [t.x, t.y])
         })
         .collect();
+    average.add(scene.arm.joints_deg, [tool.x, tool.y, tool.z]);
     let view = TruthView {
-        joints_deg: scene.arm.joints_deg,
-        tool_mm: [tool.x, tool.y, tool.z],
+        joints_deg: average.joints_deg,
+        tool_mm: average.tool_mm,
         cubes,
     };
     let changed = match &app.truth {
         None => true,
         Some(old) => {
-            let moved = old
-                .tool_mm
-                .iter()
-                .zip(&view.tool_mm)
-                .map(|(a, b)| (a - b).powi(2))
-                .sum::<f64>()
-                .sqrt();
+            let moved = distance(&old.tool_mm, &view.tool_mm);
             let turned = old
                 .joints_deg
                 .iter()

@@ -2,8 +2,8 @@
 //! with it cleared, closing the port no longer drops DTR, so the next open does not reset an
 //! Uno (a one-shot `visarm arm` after the console).
 
-use std::os::fd::AsRawFd;
 use serialport::SerialPort;
+use std::os::fd::AsRawFd;
 use visarm::servo::SerialTransport;
 use visarm::servo::serial::{clear_hupcl, hupcl_is_set};
 
