@@ -9,7 +9,8 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, Clone, clap::Args)]
 pub struct ConsoleArgs {
     /// The simulator's time scale: F wall seconds per simulated second (0.1 runs ten times
-    /// faster than real time). The console's time-scale key changes it while running.
+    /// faster than real time); the time-scale key changes it while running. With --port only
+    /// for a `visarm sim device --pty --time-scale F` (leave it at 1 for a real arm).
     #[arg(long, default_value_t = 1.0, value_name = "F")]
     pub time_scale: f64,
     /// Drive a real arm on this serial port (opening it resets the Uno: the console asks first).
@@ -38,9 +39,13 @@ pub fn run(
         ));
     }
     let backend = match (&args.port, config.backend) {
-        (Some(port), _) => BackendChoice::Serial { port: port.clone() },
+        (Some(port), _) => BackendChoice::Serial {
+            port: port.clone(),
+            time_scale: args.time_scale,
+        },
         (None, Backend::Serial) => BackendChoice::Serial {
             port: config.serial.port.clone(),
+            time_scale: args.time_scale,
         },
         (None, Backend::Sim) => BackendChoice::Sim {
             time_scale: args.time_scale,

@@ -44,8 +44,14 @@ const CAMERA_RATE_WINDOW: Duration = Duration::from_secs(3);
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum BackendChoice {
-    Sim { time_scale: f64 },
-    Serial { port: String },
+    Sim {
+        time_scale: f64,
+    },
+    /// A real arm (or a `visarm sim device --pty` running at `time_scale`).
+    Serial {
+        port: String,
+        time_scale: f64,
+    },
 }
 
 pub struct Options {
@@ -147,7 +153,7 @@ pub fn run(options: Options) -> Result<(), ConsoleError> {
         BackendChoice::Sim { time_scale } => BackendKind::Sim {
             time_scale: *time_scale,
         },
-        BackendChoice::Serial { port } => BackendKind::Serial { port: port.clone() },
+        BackendChoice::Serial { port, .. } => BackendKind::Serial { port: port.clone() },
     };
     let mut app = App::new(
         config.clone(),
@@ -160,7 +166,7 @@ pub fn run(options: Options) -> Result<(), ConsoleError> {
             let (w, s) = start_sim(&config, *time_scale)?;
             (Some(w), Some(s))
         }
-        BackendChoice::Serial { port } => {
+        BackendChoice::Serial { port, .. } => {
             app.prompt = Some(super::state::Prompt::Connect { port: port.clone() });
             (None, None)
         }
@@ -192,13 +198,17 @@ pub fn run(options: Options) -> Result<(), ConsoleError> {
         sim.as_ref(),
         &mut log_file,
         &config,
+        &options.backend,
     );
     // Stop first, then give the terminal back, then wait for the bus to reach a boundary.
     if let Some(w) = &worker {
         w.stop();
     }
     input_stop.store(true, Ordering::Relaxed);
-    ratatui::restore();
+    if let Err(e) = ratatui::try_restore() {
+        // The terminal may be gone (SSH dropped): nothing to print to, only the file.
+        log_file.note(&format!("cannot restore the terminal: {e}"));
+    }
     drop(worker);
     drop(sim);
     log_file.sync(&app);
@@ -343,6 +353,7 @@ fn event_loop(
     sim: Option<&SimHandles>,
     log_file: &mut LogFile,
     config: &Config,
+    backend: &BackendChoice,
 ) -> Result<(), ConsoleError> {
     let frame_gap = Duration::from_millis(1000 / u64::from(config.console.max_fps.max(1)));
     let ticker = tick(Duration::from_millis(config.console.tick_ms));
@@ -395,7 +406,7 @@ fn event_loop(
         let mut effects: std::collections::VecDeque<Effect> = update(app, event).into();
         dirty = true;
         while let Some(effect) = effects.pop_front() {
-            if let Some(e) = perform(effect, app, worker, sim, config) {
+            if let Some(e) = perform(effect, app, worker, sim, config, backend) {
                 effects.extend(update(app, e));
             }
         }
@@ -482,6 +493,7 @@ fn perform(
     worker: &mut Option<BusWorker>,
     sim: Option<&SimHandles>,
     config: &Config,
+    backend: &BackendChoice,
 ) -> Option<Event> {
     match effect {
         Effect::Bus(command) => {
@@ -513,10 +525,10 @@ fn perform(
             offsets,
         }),
         Effect::Connect => {
-            let BackendKind::Serial { port } = &app.backend else {
+            let BackendChoice::Serial { port, time_scale } = backend else {
                 return None;
             };
-            match connect_serial(port, config) {
+            match connect_serial(port, *time_scale, config) {
                 Ok(w) => {
                     *worker = Some(w);
                     None
@@ -530,7 +542,7 @@ fn perform(
     }
 }
 
-fn connect_serial(port: &str, config: &Config) -> Result<BusWorker, String> {
+fn connect_serial(port: &str, time_scale: f64, config: &Config) -> Result<BusWorker, String> {
     let transport =
         SerialTransport::from_config(port, &config.serial).map_err(|e| e.to_string())?;
     // Later opens (a one-shot `visarm arm`) must not reset the board again.
@@ -539,7 +551,7 @@ fn connect_serial(port: &str, config: &Config) -> Result<BusWorker, String> {
         .map_err(|e| format!("{port}: cannot clear HUPCL: {e}"))?;
     BusWorker::spawn(
         transport,
-        BusSettings::from_config(config),
+        BusSettings::from_config(config).with_time_scale(time_scale),
         Gate::from_config(config),
     )
     .map_err(|e| e.to_string())

@@ -4,7 +4,7 @@
 //!
 //! Every wait has a deadline ([`PATIENCE`]) and polls the screen; nothing sleeps a fixed time.
 
-use crate::support::{BIN, CONFIG, PATIENCE};
+use crate::support::{BIN, CONFIG, Device, PATIENCE};
 use std::path::PathBuf;
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
@@ -144,12 +144,15 @@ fn true_tool(screen: &str) -> Option<[f64; 3]> {
     Some([*v.first()?, *v.get(1)?, *v.get(2)?])
 }
 
+/// The line above the key hints.
 fn status_line(screen: &str) -> String {
-    screen
-        .lines()
-        .find(|l| l.starts_with("sim "))
-        .unwrap_or_default()
-        .to_string()
+    let lines: Vec<&str> = screen.lines().collect();
+    lines
+        .iter()
+        .position(|l| l.starts_with("?:help"))
+        .and_then(|i| i.checked_sub(1))
+        .and_then(|i| lines.get(i))
+        .map_or_else(String::new, |l| l.to_string())
 }
 
 fn is_ready(screen: &str) -> bool {
@@ -266,4 +269,32 @@ fn sighup_stops_and_restores_the_terminal() {
         "{log}"
     );
     assert!(log.contains("terminal restored"), "{log}");
+}
+
+#[test]
+fn a_real_arm_is_connected_only_after_the_operator_says_yes() {
+    // The simulated firmware on a pseudo-terminal stands in for the Uno.
+    let device = Device::spawn(0.05, &[]);
+    let pane = Pane::start(&format!("--port {}", device.path));
+    let s = pane.wait_for("the question", |s| s.contains("Connect the arm?"));
+    assert!(s.contains("every servo jumps to 0 deg"), "{s}");
+    assert!(status_line(&s).contains("not connected"), "{s}");
+    assert!(device.received().is_empty(), "nothing before the answer");
+    pane.keys(&["y"]);
+    pane.wait_for("the connection", |s| status_line(s).contains("│ ready │"));
+    // Connecting reads the angles and sends nothing else: nothing moves.
+    device.assert_received(&["GET"]);
+    pane.keys(&["l"]);
+    pane.wait_for("the jog", |s| {
+        joint_row(s, "base") == Some(("+1.0".into(), "+1".into()))
+    });
+    let sets: Vec<String> = device
+        .received()
+        .into_iter()
+        .filter(|l| l.starts_with("SET"))
+        .collect();
+    assert_eq!(sets, ["SET 1 0 0 0 0 0"], "one press, one gated SET");
+    pane.keys(&["q"]);
+    let s = pane.wait_for("the console to exit", |s| s.contains("[exited 0]"));
+    assert_restored(&pane, &s);
 }
