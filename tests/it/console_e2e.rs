@@ -193,7 +193,7 @@ fn jog_tune_save_and_quit_on_the_simulator() {
 
     // Five presses, five 1-degree steps of the base.
     pane.keys(&["l", "l", "l", "l", "l"]);
-    let s = pane.wait_for("the base jog", |s| {
+    pane.wait_for("the base jog", |s| {
         is_ready(s) && joint_row(s, "base") == Some(("-1.0".into(), "-1".into()))
     });
     // The simulated arm really turned: its tool point moved sideways (about 12 mm at this

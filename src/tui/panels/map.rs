@@ -64,9 +64,7 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
                 radius: reach,
                 color: t.color(Color::DarkGray),
             });
-            for i in 0..corners.len() {
-                let a = corners[i];
-                let b = corners[(i + 1) % corners.len()];
+            for (a, b) in corners.iter().zip(corners.iter().cycle().skip(1)) {
                 ctx.draw(&CanvasLine {
                     x1: -a.y,
                     y1: a.x,
