@@ -7,8 +7,9 @@ mod ik;
 mod sim;
 mod sim_device;
 mod sim_render;
+pub mod values;
 
-use crate::config::{Config, DEFAULT_PATH};
+use crate::config::{self, Config};
 use crate::exit::{CommandError, ExitCode};
 use clap::{Parser, Subcommand};
 use std::io::Write;
@@ -24,9 +25,10 @@ use std::path::PathBuf;
                   --port or backend = \"serial\"); press ? in it for the keys."
 )]
 pub struct Cli {
-    /// Rig description to use.
-    #[arg(long, global = true, default_value = DEFAULT_PATH, value_name = "PATH")]
-    pub config: PathBuf,
+    /// Rig description to use [default: $VISARM_CONFIG, else ./config/visarm.toml, else
+    /// $XDG_CONFIG_HOME/visarm/visarm.toml (~/.config when unset)].
+    #[arg(long, global = true, value_name = "PATH")]
+    pub config: Option<PathBuf>,
     #[command(flatten)]
     pub console: console::ConsoleArgs,
     #[command(subcommand)]
@@ -47,9 +49,15 @@ pub enum Command {
 
 /// Runs a parsed command line, writing its normal output to `out`.
 pub fn run(cli: Cli, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
-    let load = || Config::load(&cli.config).map_err(CommandError::from);
+    let load = || {
+        let path = config::find(cli.config.as_deref())?;
+        Config::load(&path).map_err(CommandError::from)
+    };
     match &cli.command {
-        None => console::run(load()?, &cli.config, &cli.console),
+        None => {
+            let path = config::find(cli.config.as_deref())?;
+            console::run(Config::load(&path)?, &path, &cli.console)
+        }
         Some(Command::Fk(args)) => fk::run(&load()?, args, out),
         Some(Command::Ik(args)) => ik::run(&load()?, args, out),
         Some(Command::Arm(args)) => arm::run(&load()?, args, out),
@@ -60,16 +68,4 @@ pub fn run(cli: Cli, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
 pub(crate) fn write_out(out: &mut dyn Write, text: &str) -> Result<(), CommandError> {
     out.write_all(text.as_bytes())
         .map_err(|e| CommandError::new(ExitCode::Fault, format!("cannot write the output: {e}")))
-}
-
-/// Parses `"x,y,z"` millimetres.
-pub(crate) fn parse_point(text: &str) -> Result<[f64; 3], CommandError> {
-    let v = crate::joint::parse_numbers(text).map_err(CommandError::bad_input)?;
-    match v.as_slice() {
-        [x, y, z] => Ok([*x, *y, *z]),
-        _ => Err(CommandError::bad_input(format!(
-            "expected a point as x,y,z in millimetres, got {} numbers",
-            v.len()
-        ))),
-    }
 }

@@ -1,6 +1,7 @@
 //! The typed shape of `config/visarm.toml`. Unknown keys are refused everywhere so that a typo
 //! never silently falls back to a default.
 
+use crate::joint::Joint;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -14,6 +15,8 @@ pub struct Config {
     pub dh: Vec<DhRow>,
     pub ik: IkSettings,
     pub poses: Poses,
+    /// TOML spells an empty array of tables by leaving out every `[[corrections]]`: absent is
+    /// the one way to say "none", not a default standing in for a forgotten value.
     #[serde(default)]
     pub corrections: Vec<Correction>,
     pub safety: Safety,
@@ -24,7 +27,9 @@ pub struct Config {
     pub bins: BTreeMap<String, [f64; 3]>,
     pub motion: Motion,
     pub sort: SortPolicy,
-    /// The built-in simulator; absent in configs written for a real rig only.
+    pub pick: super::Pick,
+    /// The built-in simulator; absent in configs written for a real rig only (validation
+    /// refuses `backend = "sim"` without it).
     #[serde(default)]
     pub sim: Option<Sim>,
     /// The operator console: steps, pacing, keys (defaults when absent).
@@ -51,19 +56,38 @@ pub struct Joints {
     pub gripper: JointConfig,
 }
 
+impl Joints {
+    pub fn get(&self, joint: Joint) -> &JointConfig {
+        match joint {
+            Joint::Base => &self.base,
+            Joint::Shoulder => &self.shoulder,
+            Joint::Elbow => &self.elbow,
+            Joint::WristPitch => &self.wrist_pitch,
+            Joint::WristRoll => &self.wrist_roll,
+            Joint::Gripper => &self.gripper,
+        }
+    }
+
+    pub fn get_mut(&mut self, joint: Joint) -> &mut JointConfig {
+        match joint {
+            Joint::Base => &mut self.base,
+            Joint::Shoulder => &mut self.shoulder,
+            Joint::Elbow => &mut self.elbow,
+            Joint::WristPitch => &mut self.wrist_pitch,
+            Joint::WristRoll => &mut self.wrist_roll,
+            Joint::Gripper => &mut self.gripper,
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct JointConfig {
     pub channel: u8,
     pub offset_deg: f64,
-    #[serde(default = "plus_one")]
     pub direction: i8,
     pub min_deg: f64,
     pub max_deg: f64,
-}
-
-fn plus_one() -> i8 {
-    1
 }
 
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
@@ -105,7 +129,8 @@ pub struct Poses {
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Correction {
-    pub joint: String,
+    /// An arm joint (validation refuses the gripper).
+    pub joint: Joint,
     pub add_deg: f64,
     pub axis: Axis,
     pub below_mm: Option<f64>,
@@ -142,6 +167,10 @@ pub struct Serial {
     pub step_ms: u64,
     pub reply_margin_ms: u64,
     pub rx_buffer_bytes: usize,
+    /// The Uno's transmit ring; a print that does not fit blocks the sketch (simulated device).
+    pub tx_buffer_bytes: usize,
+    /// The longest line the firmware's `String` can hold in the Uno's RAM (simulated device).
+    pub line_capacity_bytes: usize,
     pub early_ready_ratio: f64,
 }
 
