@@ -2,6 +2,9 @@
 //! `cargo bench --bench tui`. The baseline in the same run is an empty frame (the terminal's
 //! own diffing and buffer work), so the ratio is the panels' cost.
 
+// The lint policy allows unwrap and expect only in test code, which criterion benches are not.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use criterion::{Criterion, criterion_group, criterion_main};
 use ratatui::Terminal;
 use ratatui::backend::TestBackend;

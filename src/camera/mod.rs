@@ -18,10 +18,16 @@ pub struct Frame {
 }
 
 impl Frame {
-    /// B, G, R of pixel (u, v).
-    pub fn pixel(&self, u: u32, v: u32) -> [u8; 3] {
+    /// B, G, R of pixel (u, v); `None` outside the frame.
+    pub fn pixel(&self, u: u32, v: u32) -> Option<[u8; 3]> {
+        if u >= self.width_px || v >= self.height_px {
+            return None;
+        }
         let i = 3 * (v as usize * self.width_px as usize + u as usize);
-        [self.bgr[i], self.bgr[i + 1], self.bgr[i + 2]]
+        match self.bgr.get(i..i + 3)? {
+            &[b, g, r] => Some([b, g, r]),
+            _ => None,
+        }
     }
 
     /// A copy as an OpenCV `CV_8UC3` matrix.

@@ -306,7 +306,7 @@ mod tests {
                 "{}",
                 match step {
                     Step::Failed(f) => f,
-                    _ => unreachable!(),
+                    other => panic!("{other:?}"),
                 }
             )
             .contains("controller reset")

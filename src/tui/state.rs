@@ -223,7 +223,7 @@ impl App {
     pub fn unsaved_offsets(&self) -> Vec<(Joint, f64)> {
         Joint::ALL
             .into_iter()
-            .filter(|j| (self.offset_deg(*j) - self.saved_offsets_deg[j.index()]).abs() > 1e-9)
+            .filter(|j| (self.offset_deg(*j) - of(&self.saved_offsets_deg, *j)).abs() > 1e-9)
             .map(|j| (j, self.offset_deg(j)))
             .collect()
     }
@@ -278,8 +278,8 @@ impl App {
     pub fn bus_target(&self, q: &[f64; 6]) -> Target {
         let shifted = Joint::ALL.map(|joint| {
             let j = self.config.joints.get(joint);
-            let delta = j.offset_deg - self.gate_offsets_deg[joint.index()];
-            q[joint.index()] + f64::from(j.direction) * delta
+            let delta = j.offset_deg - of(&self.gate_offsets_deg, joint);
+            of(q, joint) + f64::from(j.direction) * delta
         });
         let mut joints_deg = [0.0; 5];
         joints_deg.copy_from_slice(&shifted[..5]);
@@ -306,6 +306,16 @@ impl App {
             BackendKind::Serial { .. } => None,
         }
     }
+}
+
+/// A joint's entry of a per-joint array ([`Joint::ALL`] order). Every joint has one; NaN
+/// would only reach the gate, which refuses it.
+pub fn of(values: &[f64; 6], joint: Joint) -> f64 {
+    values.get(joint.index()).copied().unwrap_or(f64::NAN)
+}
+
+pub fn of_mut(values: &mut [f64; 6], joint: Joint) -> Option<&mut f64> {
+    values.get_mut(joint.index())
 }
 
 fn pick(list: &[f64], index: usize) -> f64 {

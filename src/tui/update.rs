@@ -4,7 +4,7 @@
 use super::action::{Action, Axis, SortKey, axis_name};
 use super::event::{Effect, Event, Signal};
 use super::log::Level;
-use super::state::{App, BackendKind, IkView, Link, Mode, Prompt};
+use super::state::{App, BackendKind, IkView, Link, Mode, Prompt, of, of_mut};
 use crate::joint::Joint;
 use crate::kinematics::IkSolution;
 use crate::servo::{BusCommand, BusEvent, ServoDeg};
@@ -51,7 +51,9 @@ pub fn update(app: &mut App, event: Event) -> Vec<Effect> {
             match result {
                 Ok(backup) => {
                     for (joint, deg) in &offsets {
-                        app.saved_offsets_deg[joint.index()] = *deg;
+                        if let Some(saved) = of_mut(&mut app.saved_offsets_deg, *joint) {
+                            *saved = *deg;
+                        }
                     }
                     app.log(
                         Level::Info,
@@ -328,7 +330,9 @@ fn nudge(app: &mut App, sign: f64) -> Vec<Effect> {
     match app.mode {
         Mode::Jog => {
             let mut q = app.commanded_deg;
-            q[joint.index()] += sign * app.jog_step_deg();
+            if let Some(v) = of_mut(&mut q, joint) {
+                *v += sign * app.jog_step_deg();
+            }
             let what = format!("jog {joint} {:+} deg", sign * app.jog_step_deg());
             send_move(app, q, &what)
         }
@@ -399,7 +403,7 @@ fn send_move(app: &mut App, q: [f64; 6], what: &str) -> Vec<Effect> {
     }
     for joint in Joint::ALL {
         let j = app.config.joints.get(joint);
-        let v = q[joint.index()];
+        let v = of(&q, joint);
         if !(j.min_deg..=j.max_deg).contains(&v) {
             app.log(
                 Level::Warn,

@@ -3,7 +3,7 @@
 
 use super::block;
 use crate::joint::Joint;
-use crate::tui::state::{App, Mode};
+use crate::tui::state::{App, Mode, of};
 use crate::tui::theme::Theme;
 use ratatui::Frame;
 use ratatui::layout::Rect;
@@ -41,9 +41,9 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
 }
 
 fn joint_line<'a>(app: &App, joint: Joint, gauge_width: usize, theme: &Theme) -> Line<'a> {
-    let q = app.commanded_deg[joint.index()];
+    let q = of(&app.commanded_deg, joint);
     let offset = app.offset_deg(joint);
-    let unsaved = (offset - app.saved_offsets_deg[joint.index()]).abs() > 1e-9;
+    let unsaved = (offset - of(&app.saved_offsets_deg, joint)).abs() > 1e-9;
     let target_servo = app.servo_for(joint, q).round() as i64;
     let servo = match app.servo_reported(joint) {
         Some(s) if i64::from(s) == target_servo => format!("{s:+}"),
