@@ -51,6 +51,12 @@ pub enum Event {
     ConnectFailed(String),
     /// The sort engine's newest snapshot.
     Engine(EngineView),
+    /// A thread other than the main one panicked (the panic hook sends this instead of
+    /// printing over the screen).
+    Panicked {
+        thread: String,
+        message: String,
+    },
     Resize,
 }
 

@@ -188,6 +188,7 @@ pub fn run(options: Options) -> Result<(), ConsoleError> {
     spawn_signals(event_tx.clone())?;
 
     let mut terminal = ratatui::try_init().map_err(ConsoleError::Terminal)?;
+    route_panics(event_tx.clone());
     let theme = Theme::from_env();
     let result = event_loop(
         &mut terminal,
@@ -211,9 +212,32 @@ pub fn run(options: Options) -> Result<(), ConsoleError> {
     }
     drop(worker);
     drop(sim);
+    // Panics print again as usual now that the screen is the shell's.
+    drop(std::panic::take_hook());
     log_file.sync(&app);
     log_file.note("stopped; terminal restored");
     result
+}
+
+/// A panic on the main thread restores the terminal first (ratatui's hook, kept as the
+/// fallback); one on any other thread must not: the main thread still owns the screen. It
+/// becomes an event instead, and the loop stops the arm and quits (or, for the camera, goes on
+/// without it).
+fn route_panics(events: Sender<Event>) {
+    let main = std::thread::current().id();
+    let restore_and_print = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let current = std::thread::current();
+        if current.id() == main {
+            restore_and_print(info);
+            return;
+        }
+        let thread = current.name().unwrap_or("unnamed").to_string();
+        let message = info.to_string().replace('\n', " ");
+        if events.send(Event::Panicked { thread, message }).is_err() {
+            restore_and_print(info);
+        }
+    }));
 }
 
 fn start_sim(config: &Config, time_scale: f64) -> Result<(BusWorker, SimHandles), ConsoleError> {

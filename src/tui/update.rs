@@ -77,8 +77,28 @@ pub fn update(app: &mut App, event: Event) -> Vec<Effect> {
             app.engine = view;
             Vec::new()
         }
+        Event::Panicked { thread, message } => {
+            app.log(
+                Level::Error,
+                format!("the {thread} thread failed: {message}"),
+            );
+            if thread == CAMERA_THREAD {
+                // The arm does not need the camera: go on without it.
+                app.camera_fps = None;
+                app.log(
+                    Level::Warn,
+                    "the camera stopped; the console goes on without it",
+                );
+                Vec::new()
+            } else {
+                interrupt(app, "a thread failed")
+            }
+        }
     }
 }
+
+/// The simulated camera's thread name (`sim::camera`): the one thread the console can lose.
+const CAMERA_THREAD: &str = "sim-camera";
 
 fn on_key(app: &mut App, key: &KeyEvent) -> Vec<Effect> {
     if key.kind == KeyEventKind::Release {

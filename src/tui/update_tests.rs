@@ -483,3 +483,42 @@ fn a_real_arm_asks_before_connecting() {
     assert!(matches!(effects.as_slice(), [Effect::Connect]));
     assert_eq!(a.link, Link::Connecting);
 }
+
+#[test]
+fn a_failed_camera_thread_is_logged_and_the_console_goes_on() {
+    let mut a = connected([0; 6]);
+    a.camera_fps = Some(2.0);
+    let effects = update(
+        &mut a,
+        Event::Panicked {
+            thread: "sim-camera".into(),
+            message: "attempt to subtract with overflow".into(),
+        },
+    );
+    assert!(effects.is_empty() && !a.quit);
+    assert_eq!(a.camera_fps, None);
+    let log: Vec<String> = a.log.entries().iter().map(|e| e.text.clone()).collect();
+    assert!(
+        log.iter()
+            .any(|l| l.contains("sim-camera thread failed: attempt to subtract")),
+        "{log:?}"
+    );
+    the_move(&update(&mut a, key('l')));
+}
+
+#[test]
+fn any_other_failed_thread_stops_the_arm_and_quits() {
+    let mut a = connected([0; 6]);
+    let effects = update(
+        &mut a,
+        Event::Panicked {
+            thread: "servo-bus".into(),
+            message: "boom".into(),
+        },
+    );
+    assert!(
+        matches!(effects.as_slice(), [Effect::SoftStop, Effect::Quit]),
+        "{effects:?}"
+    );
+    assert!(a.quit);
+}
