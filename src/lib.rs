@@ -15,3 +15,4 @@ pub mod sim;
 pub mod sort;
 pub mod time_scale;
 pub mod tui;
+pub mod vision;

@@ -29,6 +29,7 @@ pub struct Config {
     pub motion: Motion,
     pub sort: SortPolicy,
     pub pick: super::Pick,
+    pub vision: super::vision::Vision,
     /// The built-in simulator; absent in configs written for a real rig only (validation
     /// refuses `backend = "sim"` without it).
     #[serde(default)]
