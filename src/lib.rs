@@ -14,4 +14,5 @@ pub mod servo;
 pub mod sim;
 pub mod sort;
 pub mod time_scale;
+pub mod tui;
 pub mod vision;

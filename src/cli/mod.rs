@@ -3,6 +3,7 @@
 mod arm;
 mod bench;
 mod calibrate;
+mod console;
 mod detect;
 mod fk;
 mod ik;
@@ -23,13 +24,18 @@ use std::path::PathBuf;
 #[command(
     name = "visarm",
     version,
-    about = "Operator console for the Visarm colour-sorting robot arm"
+    about = "Operator console for the Visarm colour-sorting robot arm",
+    long_about = "Operator console for the Visarm colour-sorting robot arm.\n\nWithout a \
+                  subcommand, opens the interactive console (on the built-in simulator unless \
+                  --port or backend = \"serial\"); press ? in it for the keys."
 )]
 pub struct Cli {
     /// Rig description to use [default: $VISARM_CONFIG, else ./config/visarm.toml, else
     /// $XDG_CONFIG_HOME/visarm/visarm.toml (~/.config when unset)].
     #[arg(long, global = true, value_name = "PATH")]
     pub config: Option<PathBuf>,
+    #[command(flatten)]
+    pub console: console::ConsoleArgs,
     #[command(subcommand)]
     pub command: Option<Command>,
 }
@@ -64,9 +70,8 @@ pub fn run(cli: Cli, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
     };
     match &cli.command {
         None => {
-            use clap::CommandFactory;
-            write_out(out, &format!("{}\n", Cli::command().render_help()))?;
-            Ok(ExitCode::Ok)
+            let path = config::find(cli.config.as_deref())?;
+            console::run(Config::load(&path)?, &path, &cli.console)
         }
         Some(Command::Fk(args)) => fk::run(&load()?, args, out),
         Some(Command::Ik(args)) => ik::run(&load()?, args, out),

@@ -34,6 +34,9 @@ pub struct Config {
     /// refuses `backend = "sim"` without it).
     #[serde(default)]
     pub sim: Option<Sim>,
+    /// The operator console: steps, pacing, keys (defaults when absent).
+    #[serde(default)]
+    pub console: super::console::Console,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]

@@ -21,6 +21,10 @@ mod config_invalid;
 #[cfg(test)]
 mod config_writeback;
 #[cfg(test)]
+mod console_e2e;
+#[cfg(test)]
+mod console_panels;
+#[cfg(test)]
 mod ik_boundaries;
 #[cfg(test)]
 mod kinematics;
@@ -32,6 +36,8 @@ mod servo_arm;
 mod servo_config;
 #[cfg(test)]
 mod servo_driver_pty;
+#[cfg(test)]
+mod servo_hupcl;
 #[cfg(test)]
 mod servo_pty;
 #[cfg(test)]
