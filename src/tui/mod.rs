@@ -14,6 +14,7 @@ pub mod keymap;
 pub mod log;
 pub mod panels;
 pub mod run;
+pub mod sort_link;
 pub mod state;
 pub mod theme;
 pub mod ui;

@@ -3,7 +3,8 @@
 //! It never waits on the bus: a 2.5 s segment runs on the bus thread while keys keep coming.
 
 use super::event::{DiffLine, Effect, Event, Signal};
-use super::log::clock_text;
+use super::log::{Level, clock_text};
+use super::sort_link::SortLink;
 use super::state::{App, BackendKind, TruthView};
 use super::theme::Theme;
 use super::ui;
@@ -12,7 +13,7 @@ use crate::camera::Frame as CameraFrame;
 use crate::config::{Config, edit};
 use crate::joint::Joint;
 use crate::kinematics::DhChain;
-use crate::servo::{BusEvent, BusSettings, BusWorker, Gate, SerialTransport};
+use crate::servo::{BusCommand, BusEvent, BusSettings, BusWorker, Gate, SerialTransport};
 use crate::sim::backend::{SimOptions, SimRig, Truth};
 use crate::sim::camera::SimSource;
 use crate::sim::clock::SimClock;
@@ -392,6 +393,20 @@ fn event_loop(
         shown: None,
     };
     let mut average = TruthAverage::default();
+    // The sort engine runs on the simulator (its camera is the engine's eyes).
+    let mut sort = match sim {
+        Some(s) if s.camera.is_some() => match SortLink::new(config, s.clock.clone()) {
+            Ok(link) => Some(link),
+            Err(e) => {
+                app.log(Level::Warn, format!("sort engine unavailable: {e}"));
+                None
+            }
+        },
+        _ => None,
+    };
+    if let Some(view) = sort.as_mut().and_then(SortLink::view) {
+        update(app, Event::Engine(view));
+    }
     let mut dirty = true;
     let mut last_draw: Option<Instant> = None;
     loop {
@@ -413,14 +428,31 @@ fn event_loop(
                 Ok(e) => Some(e),
                 Err(_) => return Ok(()),
             },
-            recv(bus) -> e => e.ok().map(Event::Bus),
-            recv(frames) -> f => {
-                if f.is_ok() {
-                    rate.frames += 1;
+            recv(bus) -> e => e.ok().map(|e| {
+                if let Some(link) = sort.as_mut() {
+                    let commands = link.on_bus(&e);
+                    send_all(worker, commands);
                 }
-                None
+                Event::Bus(e)
+            }),
+            recv(frames) -> f => {
+                if let Ok(frame) = f {
+                    rate.frames += 1;
+                    if let Some(link) = sort.as_mut() {
+                        let commands = link.on_frame(&frame);
+                        send_all(worker, commands);
+                    }
+                }
+                engine_news(app, sort.as_mut())
             }
-            recv(ticker) -> _ => on_tick(app, sim, &chain, &mut rate, &mut average),
+            recv(ticker) -> _ => {
+                if let Some(link) = sort.as_mut() {
+                    let commands = link.tick();
+                    send_all(worker, commands);
+                }
+                engine_news(app, sort.as_mut())
+                    .or_else(|| on_tick(app, sim, &chain, &mut rate, &mut average))
+            }
             default(wait) => None,
         };
         let Some(event) = event else {
@@ -430,9 +462,20 @@ fn event_loop(
         let mut effects: std::collections::VecDeque<Effect> = update(app, event).into();
         dirty = true;
         while let Some(effect) = effects.pop_front() {
+            if let (Effect::Engine(key), Some(link)) = (&effect, sort.as_mut()) {
+                let commands = link.command(*key);
+                send_all(worker, commands);
+                if let Some(e) = engine_news(app, Some(link)) {
+                    effects.extend(update(app, e));
+                }
+                continue;
+            }
             if let Some(e) = perform(effect, app, worker, sim, config, backend) {
                 effects.extend(update(app, e));
             }
+        }
+        if let Some(e) = engine_news(app, sort.as_mut()) {
+            update(app, e);
         }
         log_file.sync(app);
         if app.quit {
@@ -510,6 +553,23 @@ fn on_tick(
     changed.then_some(Event::Truth(view))
 }
 
+fn send_all(worker: &Option<BusWorker>, commands: Vec<BusCommand>) {
+    if let Some(w) = worker {
+        for c in commands {
+            w.send(c);
+        }
+    }
+}
+
+/// The engine's log lines go to the log; its view, when it changed, becomes an event.
+fn engine_news(app: &mut App, sort: Option<&mut SortLink>) -> Option<Event> {
+    let link = sort?;
+    for (level, text) in link.take_log() {
+        app.log(level, text);
+    }
+    link.view().map(Event::Engine)
+}
+
 /// Does what `update` asked; what comes of it right away is another event.
 fn perform(
     effect: Effect,
@@ -560,7 +620,7 @@ fn perform(
                 Err(e) => Some(Event::ConnectFailed(e)),
             }
         }
-        // No engine is attached yet: `update` never asks while `engine.available` is false.
+        // The loop hands the sort keys to the attached engine; without one `update` never asks.
         Effect::Engine(_) => None,
         Effect::Quit => None,
     }

@@ -1,0 +1,107 @@
+//! The sort engine attached to the console: the event-driven run ([`LiveRun`]) with the vision
+//! pipeline as its eyes, fed the bus events, camera frames and clock ticks the loop already
+//! receives; what it shows goes to the screen as an [`EngineView`].
+
+use super::action::SortKey;
+use super::engine::{CubeStatus, DetectionRow, EngineView};
+use super::log::Level;
+use crate::camera::Frame;
+use crate::config::Config;
+use crate::servo::{BusCommand, BusEvent, Gate};
+use crate::sim::clock::SimClock;
+use crate::sort::eyes::VisionEyes;
+use crate::sort::live::{LiveRun, RunCommand};
+use crate::sort::{CubeStatus as RunStatus, Engine, LogKind, MotionStyle};
+
+pub struct SortLink {
+    run: LiveRun,
+    clock: SimClock,
+    shown: Option<EngineView>,
+}
+
+impl SortLink {
+    /// A run on the simulator's clock, from the pose the board boots into.
+    pub fn new(config: &Config, clock: SimClock) -> Result<SortLink, String> {
+        let eyes = VisionEyes::new(config).map_err(|e| e.to_string())?;
+        let (pose, gripper) = Gate::from_config(config)
+            .map()
+            .joints_from_servos(&[0.0; 6]);
+        let engine = Engine::new(config, MotionStyle::Planned, None);
+        Ok(SortLink {
+            run: LiveRun::new(engine, Box::new(eyes), pose, gripper),
+            clock,
+            shown: None,
+        })
+    }
+
+    pub fn command(&mut self, key: SortKey) -> Vec<BusCommand> {
+        let command = match key {
+            SortKey::Step => RunCommand::Step,
+            SortKey::Run => RunCommand::Run,
+            SortKey::Pause => RunCommand::Pause,
+            SortKey::Abort => RunCommand::Abort,
+        };
+        self.run.command(command, self.clock.now_ms())
+    }
+
+    pub fn on_bus(&mut self, event: &BusEvent) -> Vec<BusCommand> {
+        self.run.on_bus_event(event, self.clock.now_ms())
+    }
+
+    pub fn on_frame(&mut self, frame: &Frame) -> Vec<BusCommand> {
+        self.run.on_frame(frame, self.clock.now_ms())
+    }
+
+    pub fn tick(&mut self) -> Vec<BusCommand> {
+        self.run.tick(self.clock.now_ms())
+    }
+
+    /// The engine's log since the last call, with the console's levels.
+    pub fn take_log(&mut self) -> Vec<(Level, String)> {
+        self.run
+            .take_log()
+            .into_iter()
+            .map(|l| {
+                let level = match l.kind {
+                    LogKind::Info | LogKind::Grasp => Level::Info,
+                    LogKind::Retry | LogKind::Skip => Level::Warn,
+                    LogKind::Fault => Level::Error,
+                };
+                (level, format!("sort: {}", l.text))
+            })
+            .collect()
+    }
+
+    /// What the screen should show, when it changed.
+    pub fn view(&mut self) -> Option<EngineView> {
+        let view = EngineView {
+            available: true,
+            state: self.run.state_label(),
+            next_action: self.run.next_action().map(|a| a.to_string()),
+            detections: self
+                .run
+                .cubes()
+                .iter()
+                .map(|r| DetectionRow {
+                    color: r.last_seen.color.clone(),
+                    pixel: r.last_seen.pixel,
+                    robot_mm: Some(r.last_seen.top_mm),
+                    area_px: r.last_seen.area_px,
+                    yaw_deg: r.last_seen.yaw_deg,
+                    status: match r.status {
+                        RunStatus::Queued | RunStatus::Unseen => CubeStatus::Queued,
+                        RunStatus::Picking => CubeStatus::Picking,
+                        RunStatus::Verified => CubeStatus::Verified,
+                        RunStatus::Placed => CubeStatus::Placed,
+                        RunStatus::Skipped(_) | RunStatus::Failed => CubeStatus::Failed,
+                    },
+                })
+                .collect(),
+        };
+        if self.shown.as_ref() == Some(&view) {
+            return None;
+        }
+        self.shown = Some(view.clone());
+        Some(view)
+    }
+}
