@@ -38,19 +38,31 @@ pub struct VisionBenchArgs {
     pub json: bool,
 }
 
-pub fn run(config: &Config, args: &BenchArgs, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
+pub fn run(
+    config: &Config,
+    args: &BenchArgs,
+    out: &mut dyn Write,
+) -> Result<ExitCode, CommandError> {
     match &args.what {
         BenchWhat::Vision(a) => vision(config, a, out),
     }
 }
 
-fn vision(config: &Config, args: &VisionBenchArgs, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
+fn vision(
+    config: &Config,
+    args: &VisionBenchArgs,
+    out: &mut dyn Write,
+) -> Result<ExitCode, CommandError> {
     let fault = |e: &dyn std::fmt::Display| CommandError::new(ExitCode::Fault, e.to_string());
     let sim = config.sim.as_ref().ok_or_else(|| {
-        CommandError::bad_input("the benchmark renders its frames: the config needs a [sim] section")
+        CommandError::bad_input(
+            "the benchmark renders its frames: the config needs a [sim] section",
+        )
     })?;
     if args.frames == 0 || args.repeats == 0 {
-        return Err(CommandError::bad_input("--frames and --repeats must be at least 1"));
+        return Err(CommandError::bad_input(
+            "--frames and --repeats must be at least 1",
+        ));
     }
     let q = config.poses.survey_deg;
     let renderer = Renderer::new(config);
@@ -59,17 +71,22 @@ fn vision(config: &Config, args: &VisionBenchArgs, out: &mut dyn Write) -> Resul
     let mut frames: Vec<Frame> = Vec::new();
     for seed in 1..=u64::from(args.frames) {
         let world = World::generate(config, sim, 6, seed).map_err(|e| fault(&e))?;
-        let state = ArmPhysics::new(ArmModel::from_config(config, sim), servo, seed).settle(servo, false);
+        let state =
+            ArmPhysics::new(ArmModel::from_config(config, sim), servo, seed).settle(servo, false);
         frames.push(renderer.render(&world, &state, &options, seed));
     }
     let mut pipeline = VisionPipeline::new(config).map_err(|e| fault(&e))?;
-    let (w, h) = (config.camera.width_px as i32, config.camera.height_px as i32);
+    let (w, h) = (
+        config.camera.width_px as i32,
+        config.camera.height_px as i32,
+    );
     let mask = pipeline
         .workspace_mask(&pipeline.fk_pose(&q), w, h)
         .map_err(|e| fault(&e))?;
     let mut original = OriginalPipeline::new(config, mask).map_err(|e| fault(&e))?;
 
-    let (mut ours, mut theirs, mut register, mut detect) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut ours, mut theirs, mut register, mut detect) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut found = 0;
     for frame in &frames {
         for _ in 0..args.repeats {
@@ -81,7 +98,8 @@ fn vision(config: &Config, args: &VisionBenchArgs, out: &mut dyn Write) -> Resul
             let bgr = frame_mat(frame).map_err(|e| fault(&e))?;
             let t = Instant::now();
             let mut gray = opencv::core::Mat::default();
-            opencv::imgproc::cvt_color_def(&bgr, &mut gray, opencv::imgproc::COLOR_BGR2GRAY).map_err(|e| fault(&e))?;
+            opencv::imgproc::cvt_color_def(&bgr, &mut gray, opencv::imgproc::COLOR_BGR2GRAY)
+                .map_err(|e| fault(&e))?;
             let reg = pipeline.register(&gray, &q).map_err(|e| fault(&e))?;
             register.push(ms(t));
             let t = Instant::now();

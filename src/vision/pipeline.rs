@@ -123,7 +123,11 @@ impl VisionPipeline {
         }
         match r.track(gray, &fk, true)? {
             Ok(fix) => return Ok(self.accept(fix)),
-            Err(miss) => note = Some(note.map_or(miss.reason.clone(), |n| format!("{n}; from FK: {}", miss.reason))),
+            Err(miss) => {
+                note = Some(note.map_or(miss.reason.clone(), |n| {
+                    format!("{n}; from FK: {}", miss.reason)
+                }))
+            }
         }
         if let Some(fix) = r.find_chessboard(gray, &self.last_good.unwrap_or(fk))?
             && fix.rms_px <= self.registration.max_rms_px
@@ -282,7 +286,12 @@ impl VisionPipeline {
     }
 
     /// The workspace mask (board outline, lifted to the cube tops) as a full-frame image.
-    pub fn workspace_mask(&self, pose: &BoardPose, width: i32, height: i32) -> Result<Mat, VisionError> {
+    pub fn workspace_mask(
+        &self,
+        pose: &BoardPose,
+        width: i32,
+        height: i32,
+    ) -> Result<Mat, VisionError> {
         let mut full = Mat::zeros(height, width, opencv::core::CV_8UC1)?.to_mat()?;
         if let Some((rect, Some(mask))) = self.board_region(pose, Rect::new(0, 0, width, height))? {
             let mut dst = Mat::roi_mut(&mut full, rect)?;

@@ -131,7 +131,11 @@ impl Registrar<'_> {
     ) -> Result<Result<BoardFix, RegistrationMiss>, VisionError> {
         let s = self.settings;
         let view = GrayView::new(gray)?;
-        let shift = if search { self.align(&view, prior) } else { [0.0, 0.0] };
+        let shift = if search {
+            self.align(&view, prior)
+        } else {
+            [0.0, 0.0]
+        };
         let mut pose = *prior;
         let mut last = None;
         let near = f64::from(s.fine_window_px) + s.ransac_threshold_px;
@@ -315,7 +319,7 @@ impl Registrar<'_> {
     fn align(&self, view: &GrayView<'_>, pose: &BoardPose) -> [f64; 2] {
         let predicted = self.predict(pose);
         let share = self.settings.saddle_offset_squares;
-        let corners = |squares: f64| -> Vec<([f64; 2], [[f64; 2]; 4], bool)> {
+        let corners = |squares: f64| -> Vec<AlignCorner> {
             let diagonals = self.diagonals(pose, squares);
             (0..predicted.len())
                 .filter_map(|k| {
@@ -325,11 +329,15 @@ impl Registrar<'_> {
                 .collect()
         };
         let clip = 2.0 * self.settings.saddle_min_contrast;
-        let score = |set: &[([f64; 2], [[f64; 2]; 4], bool)], du: f64, dv: f64| -> f64 {
+        let score = |set: &[AlignCorner], du: f64, dv: f64| -> f64 {
             set.iter()
                 .map(|(p, d, dark)| {
                     let c = contrast_at(view, d, *dark, [p[0] + du, p[1] + dv]);
-                    if c.is_finite() { c.clamp(-clip, clip) } else { 0.0 }
+                    if c.is_finite() {
+                        c.clamp(-clip, clip)
+                    } else {
+                        0.0
+                    }
                 })
                 .sum()
         };
@@ -461,6 +469,9 @@ fn mismatch(found: &[[f64; 2]], order: &[usize], predicted: &[[f64; 2]]) -> f64 
     }
     if sum.is_finite() { sum } else { f64::INFINITY }
 }
+
+/// A corner in the grid search: predicted pixel, diagonal offsets, whether +x+y is dark.
+type AlignCorner = ([f64; 2], [[f64; 2]; 4], bool);
 
 /// A grey image as bytes, for fast sampling.
 struct GrayView<'a> {

@@ -26,3 +26,4 @@ mod vision_calibrate;
 mod vision_cli;
 mod vision_detect;
 mod vision_grasp;
+mod vision_sources;

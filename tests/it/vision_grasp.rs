@@ -35,9 +35,16 @@ fn reading(color: &str, holding: bool, light: f64, seed: u64) -> GraspReading {
             Translation3::from(c + Vector3::z() * sim.gripper.pad_depth_mm),
             UnitQuaternion::from_rotation_matrix(&r),
         );
-        assert!(matches!(world.close_gripper(&tool), GraspOutcome::Grasped { .. }));
+        assert!(matches!(
+            world.close_gripper(&tool),
+            GraspOutcome::Grasped { .. }
+        ));
     }
-    let grip = if holding { config.gripper.hold_deg } else { config.gripper.open_deg };
+    let grip = if holding {
+        config.gripper.hold_deg
+    } else {
+        config.gripper.open_deg
+    };
     let mut physics = ArmPhysics::new(
         ArmModel::from_config(&config, &sim),
         servo_command_deg(&config, &q, config.gripper.open_deg),
