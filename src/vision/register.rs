@@ -22,8 +22,6 @@ const SUBPIX_EPS: f64 = 1e-3;
 const PASSES: usize = 3;
 /// The grid search takes the centre of the positions scoring at least this share of the best.
 const PLATEAU_SHARE: f64 = 0.9;
-/// A predicted corner, its four diagonal sample offsets and which diagonal is dark.
-type SaddleProbe = ([f64; 2], [[f64; 2]; 4], bool);
 /// A refined corner closer than this to its start point was not refined at all, px.
 const GAVE_UP_PX: f64 = 1e-4;
 const MIN_POSE_CORNERS: usize = 6;
@@ -327,7 +325,7 @@ impl Registrar<'_> {
     fn align(&self, view: &GrayView<'_>, pose: &BoardPose) -> [f64; 2] {
         let predicted = self.predict(pose);
         let share = self.settings.saddle_offset_squares;
-        let corners = |squares: f64| -> Vec<SaddleProbe> {
+        let corners = |squares: f64| -> Vec<AlignCorner> {
             let diagonals = self.diagonals(pose, squares);
             (0..predicted.len())
                 .filter_map(|k| {
@@ -337,7 +335,7 @@ impl Registrar<'_> {
                 .collect()
         };
         let clip = 2.0 * self.settings.saddle_min_contrast;
-        let score = |set: &[SaddleProbe], du: f64, dv: f64| -> f64 {
+        let score = |set: &[AlignCorner], du: f64, dv: f64| -> f64 {
             set.iter()
                 .map(|(p, d, dark)| {
                     let c = contrast_at(view, d, *dark, [p[0] + du, p[1] + dv]);
@@ -477,6 +475,9 @@ fn mismatch(found: &[[f64; 2]], order: &[usize], predicted: &[[f64; 2]]) -> f64 
     }
     if sum.is_finite() { sum } else { f64::INFINITY }
 }
+
+/// A corner in the grid search: predicted pixel, diagonal offsets, whether +x+y is dark.
+type AlignCorner = ([f64; 2], [[f64; 2]; 4], bool);
 
 /// A grey image as bytes, for fast sampling.
 struct GrayView<'a> {

@@ -78,3 +78,4 @@ mod vision_cli;
 mod vision_detect;
 #[cfg(test)]
 mod vision_grasp;
+mod vision_sources;
