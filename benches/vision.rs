@@ -1,6 +1,9 @@
 //! The vision stages on one simulated 1280x720 survey frame (6 cubes), and the original's
 //! per-colour pipeline on the same frame as the baseline in the same run.
 
+// Benchmarks are test code: a failed setup aborts the run like a failed test.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use criterion::{Criterion, criterion_group, criterion_main};
 use opencv::prelude::*;
 use std::hint::black_box;
