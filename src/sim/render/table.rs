@@ -185,8 +185,11 @@ fn to_u8(v: f32) -> u8 {
 /// which covers any table distance (mm) the camera can see.
 fn floor_i32(x: f32) -> i32 {
     const MAGIC: f32 = 12_582_912.0;
-    let nearest = ((x + MAGIC).to_bits() as i32) - (MAGIC.to_bits() as i32);
-    nearest - i32::from(nearest as f32 > x)
+    // The trick holds for |x| < 2^22; far off the table (a camera looking at the horizon
+    // mid-move) the exact square does not matter, only that nothing overflows.
+    let x = x.clamp(-4_000_000.0, 4_000_000.0);
+    let nearest = ((x + MAGIC).to_bits() as i32).wrapping_sub(MAGIC.to_bits() as i32);
+    nearest.wrapping_sub(i32::from(nearest as f32 > x))
 }
 
 /// Box-filtered +-1 square wave of period two squares (s in squares, `inv_f` the inverse of the
@@ -254,5 +257,15 @@ mod tests {
         ] {
             assert_eq!(floor_i32(x), x.floor() as i32, "{x}");
         }
+    }
+
+    /// A camera looking at the horizon mid-move: far-off table points must not overflow
+    /// (a debug build panicked here and took the camera thread down).
+    #[test]
+    fn fast_floor_never_overflows() {
+        for x in [1.0e9f32, -1.0e9, f32::MAX, f32::MIN, f32::INFINITY, f32::NAN] {
+            let _ = floor_i32(x);
+        }
+        assert_eq!(floor_i32(3_999_999.0), 3_999_999);
     }
 }
