@@ -31,7 +31,7 @@ impl Pane {
         let log = dir.path().join("console.log");
         let script = format!(
             "{BIN} --config {} --log-file {} --time-scale 0.05 {extra}; \
-             echo \"[exited $?]\"; stty -a; sleep 600",
+             echo \"[exited $?]\"; stty -a; echo \"[stty done]\"; sleep 600",
             config.display(),
             log.display()
         );
@@ -168,6 +168,7 @@ fn assert_restored(pane: &Pane, screen: &str) {
     let stty: String = screen
         .lines()
         .skip_while(|l| !l.starts_with("[exited"))
+        .take_while(|l| !l.starts_with("[stty done]"))
         .collect::<Vec<_>>()
         .join(" ");
     for flag in ["icanon", "echo", "icrnl", "opost"] {
@@ -241,7 +242,9 @@ fn jog_tune_save_and_quit_on_the_simulator() {
 
     // Nothing unsaved and nothing moving: q quits at once, the terminal comes back.
     pane.keys(&["q"]);
-    let s = pane.wait_for("the console to exit", |s| s.contains("[exited 0]"));
+    let s = pane.wait_for("the console to exit", |s| {
+        s.contains("[exited 0]") && s.contains("[stty done]")
+    });
     assert_restored(&pane, &s);
     let log = pane.log();
     assert!(log.contains("saved 1 offset(s)"), "{log}");
@@ -261,7 +264,9 @@ fn sighup_stops_and_restores_the_terminal() {
         .expect("the console logs its pid");
     let kill = Command::new("kill").args(["-HUP", pid]).output().unwrap();
     assert!(kill.status.success());
-    let s = pane.wait_for("the console to exit", |s| s.contains("[exited"));
+    let s = pane.wait_for("the console to exit", |s| {
+        s.contains("[exited") && s.contains("[stty done]")
+    });
     assert_restored(&pane, &s);
     let log = pane.log();
     assert!(
@@ -295,6 +300,8 @@ fn a_real_arm_is_connected_only_after_the_operator_says_yes() {
         .collect();
     assert_eq!(sets, ["SET 1 0 0 0 0 0"], "one press, one gated SET");
     pane.keys(&["q"]);
-    let s = pane.wait_for("the console to exit", |s| s.contains("[exited 0]"));
+    let s = pane.wait_for("the console to exit", |s| {
+        s.contains("[exited 0]") && s.contains("[stty done]")
+    });
     assert_restored(&pane, &s);
 }
