@@ -173,6 +173,9 @@ enum Jaws {
     Closed,
 }
 
+/// Most physics steps one catch-up of a live rig takes; more time behind makes them longer.
+const LIVE_CATCH_UP_STEPS: u64 = 200;
+
 /// How often a live rig's clock thread brings the physics up to the wall clock, wall time.
 const LIVE_TICK_WALL: Duration = Duration::from_millis(10);
 
@@ -357,8 +360,16 @@ impl RigCore {
     /// PWM angles.
     fn step_physics(&mut self) {
         let now = self.link.clock().now_ms();
+        // Live, a starved CPU must not leave the physics ever further behind the wall clock:
+        // past a bound it catches up in coarser steps (a headless run keeps its exact ticks).
+        let behind = now.saturating_sub(self.physics_ms);
+        let tick_ms = if self.link.clock().time_scale().is_some() {
+            self.tick_ms.max(behind / LIVE_CATCH_UP_STEPS)
+        } else {
+            self.tick_ms
+        };
         while self.physics_ms < now {
-            let t = (self.physics_ms + self.tick_ms).min(now);
+            let t = (self.physics_ms + tick_ms).min(now);
             let servo = self.link.firmware().channel_angles_at(t).map(f64::from);
             let dt = (t - self.physics_ms) as f64;
             self.physics_ms = t;

@@ -43,7 +43,7 @@ fn a_live_rig_moves_on_while_nobody_reads() {
 
 #[test]
 fn a_live_rig_finishes_a_set_nobody_waits_for() {
-    let mut rig = rig(Some(0.01));
+    let mut rig = rig(Some(0.05));
     let truth = rig.truth();
     // The board boots (bootloader, then the sketch) by itself; then a SET is written and never
     // read back: the firmware and the physics still carry it out.
@@ -58,7 +58,7 @@ fn a_live_rig_finishes_a_set_nobody_waits_for() {
     // What the firmware printed meanwhile waits for the next read, in order.
     let mut text = Vec::new();
     while !String::from_utf8_lossy(&text).contains("COUNT=6\r\nREADY") {
-        let deadline = rig.now_ms() + 60_000;
+        let deadline = rig.now_ms() + 5_000;
         let bytes = rig.read(deadline).unwrap();
         assert!(!bytes.is_empty(), "{}", String::from_utf8_lossy(&text));
         text.extend(bytes);

@@ -263,7 +263,14 @@ mod tests {
     /// (a debug build panicked here and took the camera thread down).
     #[test]
     fn fast_floor_never_overflows() {
-        for x in [1.0e9f32, -1.0e9, f32::MAX, f32::MIN, f32::INFINITY, f32::NAN] {
+        for x in [
+            1.0e9f32,
+            -1.0e9,
+            f32::MAX,
+            f32::MIN,
+            f32::INFINITY,
+            f32::NAN,
+        ] {
             let _ = floor_i32(x);
         }
         assert_eq!(floor_i32(3_999_999.0), 3_999_999);
