@@ -10,6 +10,7 @@ use super::observe::Sighting;
 use crate::config::{Config, Correction, Motion, Pick};
 use crate::joint::ArmJointsDeg;
 use crate::kinematics::{Arm, Payload, apply_corrections, compensate_sag, wrap_deg};
+use crate::servo::{Gate, Target};
 use nalgebra::Vector3;
 use std::collections::BTreeMap;
 
@@ -63,6 +64,8 @@ pub enum PlanError {
 #[derive(Debug, Clone)]
 pub struct Planner {
     arm: Arm,
+    /// The safety gate: a waypoint the servos cannot reach with their offsets is no waypoint.
+    gate: Gate,
     /// Cube edge (`[vision].cube_size_mm`), mm.
     cube_size_mm: f64,
     /// The camera, and the cube once it is held, loading the shoulder.
@@ -89,6 +92,7 @@ impl Planner {
                 point_mm: Vector3::new(0.0, 0.0, p.pad_depth_mm),
             },
             arm: Arm::from_config(config),
+            gate: Gate::from_config(config),
             cube_size_mm: config.vision.cube_size_mm,
             corrections: config.corrections.clone(),
             pick: config.pick.clone(),
@@ -196,34 +200,63 @@ impl Planner {
     /// `from`.
     fn reach_nearest(&self, target_mm: [f64; 3], from: &ArmJointsDeg) -> Option<Reach> {
         let solution = self.arm.solve(target_mm, None, Some(from));
-        let motion = |q: &ArmJointsDeg| -> f64 {
-            q.iter()
-                .zip(from)
-                .take(4)
-                .map(|(a, b)| wrap_deg(a - b).abs())
-                .sum()
-        };
-        let (index, candidate, joints_deg) = solution
-            .candidates
-            .iter()
-            .enumerate()
-            .filter(|(_, c)| c.is_usable())
-            .filter_map(|(i, c)| c.joints_deg.map(|q| (i, c, q)))
-            .min_by(|a, b| motion(&a.2).total_cmp(&motion(&b.2)))?;
-        let tool = self.arm.chain.tool(&joints_deg);
-        Some(Reach {
-            joints_deg,
-            tool_mm: target_mm,
-            approach: tool.approach,
-            pitch_deg: candidate.pitch_deg,
-            candidate: index,
-        })
+        let index = self.best_candidate(&solution, |q, _| (motion(q, from), 0.0))?;
+        self.reach_of(&solution, index, target_mm)
     }
 
     /// Steepest usable IK candidate for a tool point (at `pitch` if given).
     fn reach(&self, target_mm: [f64; 3], pitch: Option<f64>, from: &ArmJointsDeg) -> Option<Reach> {
         let solution = self.arm.solve(target_mm, pitch, Some(from));
-        let index = solution.chosen?;
+        // The IK's choice (steepest, then least motion), unless the servos cannot reach it
+        // with their offsets: then the steepest one they can.
+        let steep = |q: &ArmJointsDeg, pitch_deg: f64| ((pitch_deg - 90.0).abs(), motion(q, from));
+        let chosen = solution
+            .chosen
+            .filter(|&i| {
+                solution
+                    .candidates
+                    .get(i)
+                    .and_then(|c| c.joints_deg)
+                    .is_some_and(|q| self.servos_reach(&q))
+            })
+            .or_else(|| self.best_candidate(&solution, |q, p| steep(q, p)))?;
+        self.reach_of(&solution, chosen, target_mm)
+    }
+
+    /// Whether the gate would accept these joint angles (soft limits, and the firmware's range
+    /// after each joint's offset).
+    fn servos_reach(&self, q: &ArmJointsDeg) -> bool {
+        self.gate
+            .check_target(&Target {
+                joints_deg: *q,
+                gripper_deg: None,
+            })
+            .is_ok()
+    }
+
+    /// The usable, servo-reachable candidate that `key` ranks first.
+    fn best_candidate(
+        &self,
+        solution: &crate::kinematics::IkSolution,
+        key: impl Fn(&ArmJointsDeg, f64) -> (f64, f64),
+    ) -> Option<usize> {
+        solution
+            .candidates
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| c.is_usable())
+            .filter_map(|(i, c)| c.joints_deg.map(|q| (i, key(&q, c.pitch_deg), q)))
+            .filter(|(_, _, q)| self.servos_reach(q))
+            .min_by(|a, b| a.1.0.total_cmp(&b.1.0).then(a.1.1.total_cmp(&b.1.1)))
+            .map(|(i, _, _)| i)
+    }
+
+    fn reach_of(
+        &self,
+        solution: &crate::kinematics::IkSolution,
+        index: usize,
+        target_mm: [f64; 3],
+    ) -> Option<Reach> {
         let candidate = solution.candidates.get(index)?;
         let joints_deg = candidate.joints_deg?;
         let tool = self.arm.chain.tool(&joints_deg);
@@ -312,6 +345,15 @@ struct Reach {
     approach: Vector3<f64>,
     pitch_deg: f64,
     candidate: usize,
+}
+
+/// Sum of the arm joints' changes from `from`, deg.
+fn motion(q: &ArmJointsDeg, from: &ArmJointsDeg) -> f64 {
+    q.iter()
+        .zip(from)
+        .take(4)
+        .map(|(a, b)| wrap_deg(a - b).abs())
+        .sum()
 }
 
 /// Wraps an angle to [-45, 45): a cube looks the same every quarter turn.
