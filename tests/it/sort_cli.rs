@@ -102,7 +102,7 @@ fn config_with_base_offset(dir: &Path, offset_deg: f64) -> String {
 }
 
 #[test]
-#[ignore = "open in issue 8: with offset 6 the run still stops short; being fixed"]
+#[ignore = "open in issue 8: with offset 6 the run still stops short, cause not found yet"]
 fn a_base_bias_spoils_the_run_and_the_same_offset_restores_it() {
     let args = ["--seed", "3", "--cubes", "3", "--sim-bias", "base=6"];
     let (_, biased) = sort(CONFIG, &args);

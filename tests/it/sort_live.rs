@@ -121,7 +121,7 @@ impl Setup {
 }
 
 #[test]
-#[ignore = "open in issue 9: fails since the firmware byte pacing landed; being fixed"]
+#[ignore = "open in issue 9: fails after the last merges, cause not found yet"]
 fn one_step_is_one_action() {
     let mut s = setup(1);
     assert_eq!(s.run.state_label(), "paused");
@@ -144,7 +144,7 @@ fn one_step_is_one_action() {
 }
 
 #[test]
-#[ignore = "open in issue 9: fails since the firmware byte pacing landed; being fixed"]
+#[ignore = "open in issue 9: fails after the last merges, cause not found yet"]
 fn run_mode_sorts_the_cubes_to_the_end() {
     let mut s = setup(2);
     let commands = s.run.command(RunCommand::Run, s.clock.now_ms());
