@@ -8,6 +8,8 @@
 #[cfg(test)]
 mod common;
 #[cfg(test)]
+mod perfect_eyes;
+#[cfg(test)]
 mod support;
 
 #[cfg(test)]

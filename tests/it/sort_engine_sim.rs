@@ -3,17 +3,14 @@
 //! the engine itself never sees it): every cube reaches its bin, mostly on the first try, with
 //! the jaws squared to each cube's yaw and the pads on its centre.
 
+use crate::perfect_eyes::PerfectEyes;
 use crate::support::config;
 use visarm::camera::Frame;
 use visarm::config::Config;
-use visarm::joint::ArmJointsDeg;
 use visarm::servo::{BusSettings, Gate, ServoBus};
 use visarm::sim::backend::{SimOptions, SimRig, Truth};
-use visarm::sim::world::CubePlace;
 use visarm::sort::run::{RunRig, run_to_end};
-use visarm::sort::{
-    Action, Engine, EngineState, GraspVerdict, MotionStyle, Outcome, Perception, Sighting, Survey,
-};
+use visarm::sort::{Action, Engine, EngineState, MotionStyle, Outcome};
 
 struct Rig {
     bus: ServoBus<SimRig>,
@@ -36,44 +33,6 @@ impl RunRig for Rig {
             bgr: vec![0; 3],
             seq: 0,
             timestamp_ms: 0,
-        })
-    }
-}
-
-/// Sees exactly what is on the board.
-struct PerfectEyes {
-    truth: Truth,
-    size_mm: f64,
-}
-
-impl Perception for PerfectEyes {
-    fn survey(&mut self, _: &Frame, _: &ArmJointsDeg) -> Result<Survey, String> {
-        let scene = self.truth.scene();
-        let sightings = scene
-            .world
-            .cubes
-            .iter()
-            .filter(|c| c.place == CubePlace::Table)
-            .map(|c| {
-                let top = c.top_centre_mm(self.size_mm);
-                Sighting {
-                    color: c.color.clone(),
-                    top_mm: [top.x, top.y, top.z],
-                    yaw_deg: c.yaw_deg(),
-                    pixel: [0.0, 0.0],
-                    area_px: 0.0,
-                }
-            })
-            .collect();
-        Ok(Survey {
-            sightings,
-            registration: "perfect".into(),
-        })
-    }
-    fn grasp(&mut self, _: &Frame) -> Result<GraspVerdict, String> {
-        Ok(GraspVerdict {
-            held: self.truth.scene().world.held().is_some(),
-            detail: "truth".into(),
         })
     }
 }

@@ -2,56 +2,16 @@
 //! live simulator's clock, looks on frames taken after the arm settled; stepped one action at a
 //! time or run to the end.
 
+use crate::perfect_eyes::PerfectEyes;
 use crate::support::config;
 use crossbeam_channel::RecvTimeoutError;
 use std::time::{Duration, Instant};
 use visarm::camera::Frame;
-use visarm::joint::ArmJointsDeg;
 use visarm::servo::{BusCommand, BusEvent, BusSettings, BusWorker, Gate};
 use visarm::sim::backend::{SimOptions, SimRig, Truth};
 use visarm::sim::clock::SimClock;
-use visarm::sim::world::CubePlace;
 use visarm::sort::live::{LiveRun, RunCommand};
-use visarm::sort::{Engine, EngineState, GraspVerdict, MotionStyle, Perception, Sighting, Survey};
-
-/// Sees exactly what is on the board (the test's stand-in for the vision pipeline).
-struct PerfectEyes {
-    truth: Truth,
-    size_mm: f64,
-}
-
-impl Perception for PerfectEyes {
-    fn survey(&mut self, _: &Frame, _: &ArmJointsDeg) -> Result<Survey, String> {
-        let sightings = self
-            .truth
-            .scene()
-            .world
-            .cubes
-            .iter()
-            .filter(|c| c.place == CubePlace::Table)
-            .map(|c| {
-                let top = c.top_centre_mm(self.size_mm);
-                Sighting {
-                    color: c.color.clone(),
-                    top_mm: [top.x, top.y, top.z],
-                    yaw_deg: c.yaw_deg(),
-                    pixel: [0.0, 0.0],
-                    area_px: 0.0,
-                }
-            })
-            .collect();
-        Ok(Survey {
-            sightings,
-            registration: "perfect".into(),
-        })
-    }
-    fn grasp(&mut self, _: &Frame) -> Result<GraspVerdict, String> {
-        Ok(GraspVerdict {
-            held: self.truth.scene().world.held().is_some(),
-            detail: "truth".into(),
-        })
-    }
-}
+use visarm::sort::{Engine, EngineState, MotionStyle};
 
 struct Setup {
     worker: BusWorker,
@@ -65,7 +25,9 @@ fn setup(cubes: usize) -> Setup {
     let mut options = SimOptions::from_sim(c.sim.as_ref().unwrap());
     options.seed = 3;
     options.cube_count = cubes;
-    options.time_scale = Some(0.01); // 100 simulated seconds per wall second
+    // 10 simulated seconds per wall second: faster, and a loaded debug build misses the
+    // driver's reply margin (1.5 simulated s) on the live clock.
+    options.time_scale = Some(0.1);
     let rig = SimRig::new(&c, &options).unwrap();
     let (clock, truth) = (rig.clock(), rig.truth());
     let worker =
@@ -121,7 +83,6 @@ impl Setup {
 }
 
 #[test]
-#[ignore = "open in issue 9: fails after the last merges, cause not found yet"]
 fn one_step_is_one_action() {
     let mut s = setup(1);
     assert_eq!(s.run.state_label(), "paused");
@@ -144,7 +105,6 @@ fn one_step_is_one_action() {
 }
 
 #[test]
-#[ignore = "open in issue 9: fails after the last merges, cause not found yet"]
 fn run_mode_sorts_the_cubes_to_the_end() {
     let mut s = setup(2);
     let commands = s.run.command(RunCommand::Run, s.clock.now_ms());
