@@ -297,9 +297,13 @@ fn text_report(r: &RunReport) -> String {
     );
     for c in &r.cubes {
         s.push_str(&format!(
-            "  {:<8} {:<10} {} attempt(s)\n",
+            "  {:<8} {:<10} {} attempt(s)",
             c.color, c.result, c.attempts
         ));
+        if let Some(why) = &c.reason {
+            s.push_str(&format!(": {why}"));
+        }
+        s.push('\n');
     }
     for f in &r.faults {
         s.push_str(&format!("fault: {f}\n"));

@@ -24,6 +24,9 @@ pub struct Pick {
     pub camera_mass_g: f64,
     /// One cube, g.
     pub cube_mass_g: f64,
+    /// A bin is wider than its point: when the servos cannot reach the point (an offset
+    /// near a servo's end), the cube may be dropped up to this far from it, mm.
+    pub bin_drop_radius_mm: f64,
 }
 
 pub(super) fn validate(c: &mut Checker, p: &Pick) {
@@ -40,6 +43,13 @@ pub(super) fn validate(c: &mut Checker, p: &Pick) {
     );
     c.within("pick.camera_mass_g", p.camera_mass_g, 0.0, 2000.0, "g");
     c.within("pick.cube_mass_g", p.cube_mass_g, 0.0, 1000.0, "g");
+    c.within(
+        "pick.bin_drop_radius_mm",
+        p.bin_drop_radius_mm,
+        0.0,
+        200.0,
+        "mm",
+    );
     if p.settle_ms > 10_000 {
         c.fail(
             "pick.settle_ms",

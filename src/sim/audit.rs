@@ -30,6 +30,9 @@ pub struct CubeResult {
     pub attempts: u32,
     /// sorted | misplaced | skipped | left
     pub result: &'static str,
+    /// Why the engine gave up on it (its record nearest to where the cube stands).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -133,6 +136,13 @@ impl Audit {
                     }
                     _ => "left",
                 },
+                reason: match c.place {
+                    CubePlace::Table => {
+                        let t = c.pose.translation.vector;
+                        gave_up_reason(engine, &c.color, [t.x, t.y])
+                    }
+                    _ => None,
+                },
             })
             .collect();
         let count = |r: &str| cubes.iter().filter(|c| c.result == r).count();
@@ -161,4 +171,21 @@ impl Audit {
             cubes,
         }
     }
+}
+
+/// The reason the engine gave up on the cube of `color` whose last sighting is nearest to
+/// `at_mm` (xy), if it gave up on one.
+fn gave_up_reason(engine: &Engine, color: &str, at_mm: [f64; 2]) -> Option<String> {
+    let distance = |p: [f64; 3]| (p[0] - at_mm[0]).hypot(p[1] - at_mm[1]);
+    engine
+        .cubes()
+        .all()
+        .iter()
+        .filter(|r| r.last_seen.color == color)
+        .min_by(|a, b| distance(a.last_seen.top_mm).total_cmp(&distance(b.last_seen.top_mm)))
+        .and_then(|r| match &r.status {
+            CubeStatus::Skipped(why) => Some(why.clone()),
+            CubeStatus::Failed => Some(format!("not held after {} attempt(s)", r.attempts)),
+            _ => None,
+        })
 }

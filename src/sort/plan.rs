@@ -19,6 +19,10 @@ use std::collections::BTreeMap;
 const REFINE_ROUNDS: usize = 8;
 /// The target has settled when a round moves it less than this, mm.
 const SETTLED_MM: f64 = 0.05;
+/// Search grid of the drop points around a bin point the servos cannot reach: ring spacing,
+/// mm, and points per ring.
+const DROP_RING_STEP_MM: f64 = 5.0;
+const DROP_RING_POINTS: usize = 16;
 
 /// One place the tool goes.
 #[derive(Debug, Clone, PartialEq)]
@@ -155,12 +159,37 @@ impl Planner {
         })
     }
 
-    /// The way into the bin for `color`, from `from` (the lift), wrist roll kept.
+    /// The way into the bin for `color`, from `from` (the lift), wrist roll kept: over the bin
+    /// point, or when the servos cannot reach it, over the nearest drop point within
+    /// `bin_drop_radius_mm` that they can.
     pub fn place(&self, color: &str, from: &ArmJointsDeg) -> Result<PlacePlan, PlanError> {
         let bin = *self.bins.get(color).ok_or_else(|| PlanError::NoBin {
             color: color.to_string(),
         })?;
-        let [bx, by, bz] = bin;
+        let roll = from[4];
+        let mut first_error = None;
+        for drop in drop_points(bin, self.pick.bin_drop_radius_mm) {
+            match self.place_at(drop, from) {
+                Ok((above, into)) => {
+                    return Ok(PlacePlan {
+                        above: self.finish(above, roll, Load::CameraAndCube),
+                        into: self.finish(into, roll, Load::CameraAndCube),
+                    });
+                }
+                Err(e) => {
+                    first_error.get_or_insert(e);
+                }
+            }
+        }
+        Err(first_error.unwrap_or(PlanError::Unreachable {
+            what: "the bin",
+            target_mm: bin,
+        }))
+    }
+
+    /// Above `drop` at transit height, then down to it.
+    fn place_at(&self, drop: [f64; 3], from: &ArmJointsDeg) -> Result<(Reach, Reach), PlanError> {
+        let [bx, by, bz] = drop;
         let above_target = [bx, by, bz.max(self.motion.transit_z_mm)];
         // Any approach will do over a bin: the one that moves the joints least.
         let above = self
@@ -170,16 +199,12 @@ impl Planner {
                 target_mm: above_target,
             })?;
         let into = self
-            .reach_nearest(bin, &above.joints_deg)
+            .reach_nearest(drop, &above.joints_deg)
             .ok_or(PlanError::Unreachable {
                 what: "the bin",
-                target_mm: bin,
+                target_mm: drop,
             })?;
-        let roll = from[4];
-        Ok(PlacePlan {
-            above: self.finish(above, roll, Load::CameraAndCube),
-            into: self.finish(into, roll, Load::CameraAndCube),
-        })
+        Ok((above, into))
     }
 
     /// The original's way to a point: the tool point itself goes there (no pad-depth
@@ -345,6 +370,20 @@ struct Reach {
     approach: Vector3<f64>,
     pitch_deg: f64,
     candidate: usize,
+}
+
+/// Where a cube may be dropped into the bin at `bin`: the point itself, then rings around it
+/// out to `radius_mm`, nearest first.
+fn drop_points(bin: [f64; 3], radius_mm: f64) -> impl Iterator<Item = [f64; 3]> {
+    let rings = (radius_mm / DROP_RING_STEP_MM).floor() as usize;
+    let [x, y, z] = bin;
+    std::iter::once(bin).chain((1..=rings).flat_map(move |ring| {
+        let r = ring as f64 * DROP_RING_STEP_MM;
+        (0..DROP_RING_POINTS).map(move |k| {
+            let a = std::f64::consts::TAU * k as f64 / DROP_RING_POINTS as f64;
+            [x + r * a.cos(), y + r * a.sin(), z]
+        })
+    }))
 }
 
 /// Sum of the arm joints' changes from `from`, deg.

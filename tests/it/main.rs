@@ -73,6 +73,8 @@ mod sort_engine_sim;
 #[cfg(test)]
 mod sort_live;
 #[cfg(test)]
+mod sort_plan;
+#[cfg(test)]
 mod vision_calibrate;
 #[cfg(test)]
 mod vision_cli;

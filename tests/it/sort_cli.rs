@@ -102,7 +102,6 @@ fn config_with_base_offset(dir: &Path, offset_deg: f64) -> String {
 }
 
 #[test]
-#[ignore = "open in issue 8: with offset 6 the run still stops short, cause not found yet"]
 fn a_base_bias_spoils_the_run_and_the_same_offset_restores_it() {
     let args = ["--seed", "3", "--cubes", "3", "--sim-bias", "base=6"];
     let (_, biased) = sort(CONFIG, &args);
@@ -114,6 +113,26 @@ fn a_base_bias_spoils_the_run_and_the_same_offset_restores_it() {
     assert_eq!(code, Some(0), "{restored}");
     assert_eq!(n(&restored, "cubes_sorted_correctly"), 3, "{restored}");
     assert_eq!(n(&restored, "first_try_successes"), 3, "{restored}");
+}
+
+#[test]
+fn a_skipped_cube_is_reported_with_its_reason() {
+    // Offset 6 with no room to drop beside the green bin's point: green cannot be placed.
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(config_with_base_offset(dir.path(), 6.0)).unwrap();
+    let mut doc: toml_edit::DocumentMut = text.parse().unwrap();
+    doc["pick"]["bin_drop_radius_mm"] = toml_edit::value(0.0);
+    let path = dir.path().join("visarm.toml");
+    std::fs::write(&path, doc.to_string()).unwrap();
+    let (_, r) = sort(path.to_str().unwrap(), &["--seed", "3", "--cubes", "3"]);
+    let cubes = r["cubes"].as_array().unwrap();
+    let green = cubes.iter().find(|c| c["color"] == "green").unwrap();
+    assert_eq!(green["result"], "skipped", "{r}");
+    let reason = green["reason"].as_str().unwrap_or_default();
+    assert!(reason.contains("out of reach"), "{r}");
+    for c in cubes.iter().filter(|c| c["result"] == "sorted") {
+        assert!(c.get("reason").is_none(), "{r}");
+    }
 }
 
 #[test]
