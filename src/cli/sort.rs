@@ -8,7 +8,7 @@ use crate::camera::Frame;
 use crate::config::Config;
 use crate::exit::{CommandError, ExitCode};
 use crate::record::{Recorder, RecordingTransport};
-use crate::servo::{BusSettings, Gate, ServoBus};
+use crate::servo::{BusSettings, Gate, ServoBus, Target};
 use crate::sim::audit::{Audit, RunReport};
 use crate::sim::backend::{SimOptions, SimRig, Truth};
 use crate::sim::firmware::{Fault, Faults};
@@ -202,7 +202,7 @@ fn drive(
     cube_size_mm: f64,
     mut recorder: Option<&mut Recorder>,
 ) -> Result<(), CommandError> {
-    let mut commanded = engine_start(engine, rig, gate);
+    let (mut commanded, mut gripper) = engine_start(engine, rig, gate);
     let record_err =
         |e: crate::record::RecordError| CommandError::new(ExitCode::Fault, e.to_string());
     for _ in 0..MAX_ACTIONS {
@@ -220,8 +220,23 @@ fn drive(
                 }
             }
             Outcome::Moved => {
-                if let Action::Move { joints_deg, .. } = &action {
+                if let Action::Move {
+                    joints_deg,
+                    gripper_deg,
+                    ..
+                } = &action
+                {
+                    let target = |joints_deg, gripper_deg| Target {
+                        joints_deg,
+                        gripper_deg: Some(gripper_deg),
+                    };
+                    let one_set = gate.one_set_ms(
+                        &target(commanded, gripper),
+                        &target(*joints_deg, *gripper_deg),
+                    );
+                    audit.on_planned_move(one_set.unwrap_or(0));
                     commanded = *joints_deg;
+                    gripper = *gripper_deg;
                 }
             }
             _ => {}
@@ -244,16 +259,12 @@ fn drive(
     Ok(())
 }
 
-/// The engine starts from the pose the bus read on connect.
-fn engine_start(engine: &mut Engine, rig: &mut SimRunRig, gate: &Gate) -> [f64; 5] {
-    match rig.bus.last_angles() {
-        Some(servo) => {
-            let (q, gripper) = gate.map().joints_from_servos(&servo);
-            engine.set_pose(q, gripper);
-            q
-        }
-        None => [0.0; 5],
-    }
+/// The engine starts from the pose the bus read on connect (joints, gripper).
+fn engine_start(engine: &mut Engine, rig: &mut SimRunRig, gate: &Gate) -> ([f64; 5], f64) {
+    let servo = rig.bus.last_angles().unwrap_or([0.0; 6]);
+    let (q, gripper) = gate.map().joints_from_servos(&servo);
+    engine.set_pose(q, gripper);
+    (q, gripper)
 }
 
 fn describe(outcome: &Outcome) -> String {
@@ -281,7 +292,7 @@ fn text_report(r: &RunReport) -> String {
         "sorted {} of {} ({} misplaced, {} left)\n\
          grasps: {} attempts, {} first-try successes; grasp check: {} false positives, {} false negatives\n\
          localization error: mean {:.2} mm, max {:.2} mm\n\
-         time: {:.1} s simulated, {:.1} s wall\n",
+         time: {:.1} s simulated ({:.1} s the firmware's own limit for its moves), {:.1} s wall\n",
         r.cubes_sorted_correctly,
         r.cubes_total,
         r.cubes_misplaced,
@@ -293,6 +304,7 @@ fn text_report(r: &RunReport) -> String {
         r.localization_error_mm.mean,
         r.localization_error_mm.max,
         r.sim_time_s,
+        r.firmware_limit_s,
         r.wall_time_s,
     );
     for c in &r.cubes {

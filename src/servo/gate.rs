@@ -273,6 +273,14 @@ impl Gate {
         self.servo_target(&with_gripper, None).map(|_| ())
     }
 
+    /// The firmware's own limit for a move from `from` to `to`: one `SET`, no split, ms
+    /// (Σ over the channels of (|Δ| + 1) · step_ms). Both give the gripper angle.
+    pub fn one_set_ms(&self, from: &Target, to: &Target) -> Result<u64, Refusal> {
+        let a = self.servo_target(from, None)?;
+        let b = self.servo_target(to, None)?;
+        Ok(set_steps(&a, &b, self.limit_deg) * self.step_ms)
+    }
+
     /// Plans a move from `pose` (None: unknown) to `target`.
     pub fn plan(&self, target: &Target, pose: Option<&ServoDeg>) -> Result<Plan, Refusal> {
         let to = self.servo_target(target, pose)?;

@@ -16,6 +16,8 @@ pub struct Audit {
     events_cursor: u64,
     /// Closing attempts per true cube (grasped or missed).
     attempts: Vec<u32>,
+    /// The firmware's own time for the moves the run made, each as one `SET`, ms.
+    firmware_limit_ms: u64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -47,6 +49,9 @@ pub struct RunReport {
     pub verify_false_negatives: u32,
     pub localization_error_mm: ErrorStats,
     pub sim_time_s: f64,
+    /// The firmware's own limit for the moves the plan made: each as one `SET`
+    /// (Σ(|Δ| + 1) · step_ms), without the splitting, settling and looking a run adds, s.
+    pub firmware_limit_s: f64,
     pub wall_time_s: f64,
     pub faults: Vec<String>,
     pub cubes: Vec<CubeResult>,
@@ -102,6 +107,11 @@ impl Audit {
                 }
             }
         }
+    }
+
+    /// A move the engine made, timed as the firmware would do it in one `SET`, ms.
+    pub fn on_planned_move(&mut self, one_set_ms: u64) {
+        self.firmware_limit_ms += one_set_ms;
     }
 
     /// The report at the end of the run.
@@ -166,6 +176,7 @@ impl Audit {
                 max: errors.iter().copied().fold(0.0, f64::max),
             },
             sim_time_s,
+            firmware_limit_s: self.firmware_limit_ms as f64 / 1000.0,
             wall_time_s,
             faults: engine.faults.clone(),
             cubes,

@@ -60,7 +60,12 @@ fn a_headless_run_sorts_every_cube_and_reports_against_the_truth() {
     let err = &r["localization_error_mm"];
     assert!(err["mean"].as_f64().unwrap() <= 2.0, "{r}");
     assert!(err["max"].as_f64().unwrap() <= 5.0, "{r}");
-    assert!(r["sim_time_s"].as_f64().unwrap() > 0.0);
+    // Simulated time is deterministic: the run stays within 25 % of the firmware's own time
+    // for the moves it made (the rest is splitting, settling and looking).
+    let sim_s = r["sim_time_s"].as_f64().unwrap();
+    let limit_s = r["firmware_limit_s"].as_f64().unwrap();
+    assert!(limit_s > 0.0 && sim_s >= limit_s, "{r}");
+    assert!(sim_s <= 1.25 * limit_s, "{r}");
     assert!(r["faults"].as_array().unwrap().is_empty());
     let cubes = r["cubes"].as_array().unwrap();
     assert_eq!(cubes.len(), 4);
