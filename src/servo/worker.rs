@@ -37,6 +37,9 @@ pub enum BusCommand {
     Get,
     /// Close and open the port (the Uno resets; every servo jumps to 0°), then connect.
     Reconnect,
+    /// Plan the moves from now on through this gate (the operator tuned an offset). A move
+    /// in flight keeps the plan it started with.
+    SetGate(Box<Gate>),
     /// End the thread (after the current segment).
     Shutdown,
 }
@@ -214,6 +217,7 @@ impl<T: Transport> Worker<T> {
                 }
                 Err(e) => self.fault(None, e),
             },
+            BusCommand::SetGate(gate) => self.gate = *gate,
             BusCommand::Shutdown => self.shutting_down = true,
         }
     }

@@ -102,6 +102,12 @@ pub struct Engine {
 
 impl Engine {
     /// A run that starts with the arm at `pose_deg` (as the bus reports it).
+    /// The operator tuned the offsets: plans from now on check reach with `config`'s. The
+    /// actions already queued are joint angles, which the offsets do not change.
+    pub fn retune(&mut self, config: &Config) {
+        self.planner = Planner::from_config(config);
+    }
+
     pub fn new(config: &Config, style: MotionStyle, max_attempts: Option<u32>) -> Engine {
         let mut e = Engine {
             planner: Planner::from_config(config),

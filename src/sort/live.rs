@@ -14,7 +14,7 @@ use crate::joint::ArmJointsDeg;
 use crate::servo::{BusCommand, BusEvent, MoveId, Target};
 
 /// Move ids of the run: far above the ones an operator's jogs use, so that the two never mix.
-const FIRST_MOVE_ID: MoveId = 1 << 48;
+pub const FIRST_MOVE_ID: MoveId = 1 << 48;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum RunMode {
@@ -84,6 +84,11 @@ impl LiveRun {
 
     pub fn engine(&self) -> &Engine {
         &self.engine
+    }
+
+    /// The operator tuned the offsets (see [`Engine::retune`]).
+    pub fn retune(&mut self, config: &crate::config::Config) {
+        self.engine.retune(config);
     }
 
     pub fn mode(&self) -> RunMode {

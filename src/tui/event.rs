@@ -73,5 +73,8 @@ pub enum Effect {
     /// Open the real arm's port (the Uno resets) and start the bus.
     Connect,
     Engine(SortKey),
+    /// An offset changed: the bus's gate and the sort engine's planner take the config's
+    /// offsets from the next move on.
+    Retune,
     Quit,
 }

@@ -462,6 +462,14 @@ fn event_loop(
         let mut effects: std::collections::VecDeque<Effect> = update(app, event).into();
         dirty = true;
         while let Some(effect) = effects.pop_front() {
+            if let Effect::Retune = effect {
+                let gate = Gate::from_config(&app.config);
+                send_all(worker, vec![BusCommand::SetGate(Box::new(gate))]);
+                if let Some(link) = sort.as_mut() {
+                    link.retune(&app.config);
+                }
+                continue;
+            }
             if let (Effect::Engine(key), Some(link)) = (&effect, sort.as_mut()) {
                 let commands = link.command(*key);
                 send_all(worker, commands);
@@ -470,7 +478,7 @@ fn event_loop(
                 }
                 continue;
             }
-            if let Some(e) = perform(effect, app, worker, sim, config, backend) {
+            if let Some(e) = perform(effect, app, worker, sim, backend) {
                 effects.extend(update(app, e));
             }
         }
@@ -576,7 +584,6 @@ fn perform(
     app: &mut App,
     worker: &mut Option<BusWorker>,
     sim: Option<&SimHandles>,
-    config: &Config,
     backend: &BackendChoice,
 ) -> Option<Event> {
     match effect {
@@ -612,7 +619,7 @@ fn perform(
             let BackendChoice::Serial { port, time_scale } = backend else {
                 return None;
             };
-            match connect_serial(port, *time_scale, config) {
+            match connect_serial(port, *time_scale, &app.config) {
                 Ok(w) => {
                     *worker = Some(w);
                     None
@@ -621,7 +628,7 @@ fn perform(
             }
         }
         // The loop hands the sort keys to the attached engine; without one `update` never asks.
-        Effect::Engine(_) => None,
+        Effect::Engine(_) | Effect::Retune => None,
         Effect::Quit => None,
     }
 }

@@ -44,6 +44,11 @@ impl SortLink {
         self.run.command(command, self.clock.now_ms())
     }
 
+    /// The operator tuned the offsets: the planner checks reach with them from now on.
+    pub fn retune(&mut self, config: &Config) {
+        self.run.retune(config);
+    }
+
     pub fn on_bus(&mut self, event: &BusEvent) -> Vec<BusCommand> {
         self.run.on_bus_event(event, self.clock.now_ms())
     }

@@ -115,9 +115,6 @@ pub struct App {
     pub config_path: PathBuf,
     /// The offsets in the config file, per joint in [`Joint::ALL`] order, deg.
     pub saved_offsets_deg: [f64; 6],
-    /// The offsets the bus's gate was built with: targets are translated so that the servo
-    /// angle follows the tuned offset (the gate cannot be rebuilt while the bus runs).
-    pub gate_offsets_deg: [f64; 6],
     pub arm: Arm,
     pub keymap: KeyMap,
     pub backend: BackendKind,
@@ -179,7 +176,6 @@ impl App {
             keymap: KeyMap::from_config(&config.console),
             log: Log::new(config.console.log_entries),
             saved_offsets_deg: offsets,
-            gate_offsets_deg: offsets,
             config,
             config_path,
             backend,
@@ -273,19 +269,14 @@ impl App {
         self.pose.and_then(|p| p.get(channel).copied())
     }
 
-    /// The target for the bus: joint angles whose servo angles, through the gate's offsets,
-    /// are those of `q` with the tuned offsets.
+    /// The target for the bus (q1..q5, then the gripper); the bus's gate has the tuned
+    /// offsets (every offset change sends it the new ones first).
     pub fn bus_target(&self, q: &[f64; 6]) -> Target {
-        let shifted = Joint::ALL.map(|joint| {
-            let j = self.config.joints.get(joint);
-            let delta = j.offset_deg - of(&self.gate_offsets_deg, joint);
-            of(q, joint) + f64::from(j.direction) * delta
-        });
         let mut joints_deg = [0.0; 5];
-        joints_deg.copy_from_slice(&shifted[..5]);
+        joints_deg.copy_from_slice(&q[..5]);
         Target {
             joints_deg,
-            gripper_deg: Some(shifted[5]),
+            gripper_deg: Some(of(q, Joint::Gripper)),
         }
     }
 

@@ -375,8 +375,11 @@ fn nudge(app: &mut App, sign: f64) -> Vec<Effect> {
                 format!("{joint} offset {old:+.2} -> {new:+.2} deg (unsaved)"),
             );
             let q = app.commanded_deg;
-            let effects = send_move(app, q, &format!("re-move {joint} with its new offset"));
-            if effects.is_empty() {
+            let moves = send_move(app, q, &format!("re-move {joint} with its new offset"));
+            // The gate first: the re-move is planned with the new offset.
+            let mut effects = vec![Effect::Retune];
+            effects.extend(moves);
+            if effects.len() == 1 {
                 app.log(
                     Level::Info,
                     "the arm takes the new offset with the next move",
@@ -441,7 +444,7 @@ fn send_move(app: &mut App, q: [f64; 6], what: &str) -> Vec<Effect> {
     app.commanded_deg = q;
     app.in_flight = Some(id);
     let target = app.bus_target(&q);
-    app.log(Level::Detail, format!("move #{id}: {what}"));
+    app.log(Level::Detail, format!("{}: {what}", move_name(id)));
     vec![Effect::Bus(BusCommand::Move { id, target })]
 }
 
@@ -623,13 +626,17 @@ fn on_bus(app: &mut App, event: BusEvent) {
         BusEvent::Refused { id, refusal } => {
             end_move(app, id);
             resync_commanded(app);
-            app.log(Level::Warn, format!("move #{id} {refusal}; nothing sent"));
+            app.log(
+                Level::Warn,
+                format!("{} {refusal}; nothing sent", move_name(id)),
+            );
         }
         BusEvent::Superseded { id } => {
             app.log(
                 Level::Detail,
                 format!(
-                    "move #{id} dropped before it started (a newer move or a stop replaced it)"
+                    "{} dropped before it started (a newer move or a stop replaced it)",
+                    move_name(id)
                 ),
             );
         }
@@ -642,7 +649,8 @@ fn on_bus(app: &mut App, event: BusEvent) {
             app.log(
                 Level::Detail,
                 format!(
-                    "move #{id}: {} segment(s), {} ms modelled; a stop lands within {} ms",
+                    "{}: {} segment(s), {} ms modelled; a stop lands within {} ms",
+                    move_name(id),
                     plan.segments().len(),
                     plan.total_ms(),
                     plan.worst_stop_latency_ms()
@@ -669,7 +677,7 @@ fn on_bus(app: &mut App, event: BusEvent) {
             app.pose = Some(pose);
             app.link = Link::Ready;
             end_move(app, id);
-            app.log(Level::Detail, format!("move #{id} done"));
+            app.log(Level::Detail, format!("{} done", move_name(id)));
         }
         BusEvent::Stopped { id, pose } => {
             app.pose = Some(pose);
@@ -679,7 +687,8 @@ fn on_bus(app: &mut App, event: BusEvent) {
             app.log(
                 Level::Warn,
                 format!(
-                    "move #{id} stopped between segments; the arm stands at servo {}",
+                    "{} stopped between segments; the arm stands at servo {}",
+                    move_name(id),
                     fmt_pose(&pose)
                 ),
             );
@@ -693,7 +702,9 @@ fn on_bus(app: &mut App, event: BusEvent) {
             pose_known,
         } => {
             app.in_flight = None;
-            let which = id.map(|i| format!("move #{i}: ")).unwrap_or_default();
+            let which = id
+                .map(|i| format!("{}: ", move_name(i)))
+                .unwrap_or_default();
             app.log(
                 Level::Error,
                 format!("{which}bus fault [{}]: {error}", error.kind()),
@@ -739,5 +750,14 @@ fn resync_commanded(app: &mut App) {
         && app.in_flight.is_none()
     {
         app.commanded_deg = app.joints_from_pose(&pose);
+    }
+}
+
+/// `move #3` for the operator's own moves, `sort move #3` for the run's (their ids start far
+/// above, see [`crate::sort::live::FIRST_MOVE_ID`]).
+fn move_name(id: crate::servo::MoveId) -> String {
+    match id.checked_sub(crate::sort::live::FIRST_MOVE_ID) {
+        Some(k) => format!("sort move #{}", k + 1),
+        None => format!("move #{id}"),
     }
 }

@@ -141,11 +141,17 @@ fn tuning_changes_the_offset_and_re_moves_to_the_same_joint_angles() {
     let mut a = connected([10, 0, 0, 0, 0, 0]);
     update(&mut a, key('o'));
     assert_eq!(a.mode, Mode::Tune);
-    let (_, t) = the_move(&update(&mut a, key('l')));
+    let effects = update(&mut a, key('l'));
+    let (_, t) = the_move(&effects);
     assert_eq!(a.offset_deg(Joint::Base), 0.5);
     assert_eq!(a.commanded_deg[0], 10.0, "the joint angle stays");
-    // The gate still has offset 0: the joint target is shifted so the servo gets 10.5.
-    assert_eq!(t.joints_deg[0], 10.5);
+    assert_eq!(t.joints_deg[0], 10.0);
+    // The gate gets the new offset before the re-move is planned (the servo then gets 10.5).
+    assert!(
+        matches!(effects.first(), Some(Effect::Retune)),
+        "{effects:?}"
+    );
+    assert_eq!(a.servo_for(Joint::Base, 10.0), 10.5);
     assert!(a.has_unsaved());
     update(&mut a, key(']'));
     update(&mut a, code(KeyCode::Left));
@@ -153,7 +159,7 @@ fn tuning_changes_the_offset_and_re_moves_to_the_same_joint_angles() {
 }
 
 #[test]
-fn a_reversed_joint_shifts_its_target_the_other_way() {
+fn a_reversed_joint_turns_its_servo_the_other_way() {
     let mut config = crate::config::shipped();
     config.joints.base.direction = -1;
     let mut a = app_with(config);
@@ -162,10 +168,9 @@ fn a_reversed_joint_shifts_its_target_the_other_way() {
     update(&mut a, key('o'));
     update(&mut a, key(']'));
     let (_, t) = the_move(&update(&mut a, key('l')));
-    // servo = -q + offset: 1.0 offset with q = 10 is servo -9, which the gate (offset 0)
-    // gives for joint 9.
+    // servo = -q + offset: 1.0 offset with q = 10 is servo -9.
     assert_eq!(a.offset_deg(Joint::Base), 1.0);
-    assert_eq!(t.joints_deg[0], 9.0);
+    assert_eq!(t.joints_deg[0], 10.0);
     assert_eq!(a.servo_for(Joint::Base, 10.0), -9.0);
 }
 

@@ -144,13 +144,13 @@ fn true_tool(screen: &str) -> Option<[f64; 3]> {
     Some([*v.first()?, *v.get(1)?, *v.get(2)?])
 }
 
-/// The line above the key hints.
+/// The status line: two above the key hints (the sort engine's line is between).
 fn status_line(screen: &str) -> String {
     let lines: Vec<&str> = screen.lines().collect();
     lines
         .iter()
         .position(|l| l.starts_with("?:help"))
-        .and_then(|i| i.checked_sub(1))
+        .and_then(|i| i.checked_sub(2))
         .and_then(|i| lines.get(i))
         .map_or_else(String::new, |l| l.to_string())
 }

@@ -57,9 +57,13 @@ fn keys(app: &mut App, text: &str) -> Vec<Effect> {
 /// Runs the moves the effects ask for through a real gate built from the file's config (as
 /// the bus thread's is, before any tuning), as the bus thread would: started, each segment,
 /// done.
+/// Plays the bus thread: a retune replaces its gate, a move runs through it.
 fn run_moves(app: &mut App, effects: &[Effect]) {
-    let gate = Gate::from_config(&config());
+    let mut gate = Gate::from_config(&app.config);
     for e in effects {
+        if let Effect::Retune = e {
+            gate = Gate::from_config(&app.config);
+        }
         let Effect::Bus(BusCommand::Move { id, target }) = e else {
             continue;
         };
@@ -198,12 +202,12 @@ fn map_panel() {
 #[test]
 fn status_line_shows_backend_link_mode_file_and_latch() {
     let mut app = console();
-    let t = panel(80, 2, |f, a, th| panels::status::render(f, a, &app, th));
+    let t = panel(80, 3, |f, a, th| panels::status::render(f, a, &app, th));
     insta::assert_snapshot!("status_ready", t.backend());
     keys(&mut app, "o");
     keys(&mut app, "l");
     press(&mut app, KeyCode::Char(' '));
-    let t = panel(80, 2, |f, a, th| panels::status::render(f, a, &app, th));
+    let t = panel(80, 3, |f, a, th| panels::status::render(f, a, &app, th));
     insta::assert_snapshot!("status_tuning_unsaved_latched", t.backend());
 }
 
@@ -244,8 +248,11 @@ fn flow_jog() {
 #[test]
 fn flow_tune() {
     let mut app = at_survey();
-    let effects = keys(&mut app, "1o]ll");
-    run_moves(&mut app, &effects);
+    // As the loop does: each key's effects are carried out before the next key.
+    for k in ["1", "o", "]", "l", "l"] {
+        let effects = keys(&mut app, k);
+        run_moves(&mut app, &effects);
+    }
     assert_eq!(
         app.pose.map(|p| p[0]),
         Some(-4),

@@ -275,3 +275,22 @@ fn a_device_that_goes_away_is_an_io_fault_with_the_pose_unknown() {
         "{error:?}"
     );
 }
+
+#[test]
+fn a_new_gate_plans_the_next_move_with_its_offsets() {
+    let worker = sim_worker(None, Faults::none());
+    connected(&worker);
+    let mut tuned = config();
+    tuned.joints.base.offset_deg = 5.0;
+    worker.send(BusCommand::SetGate(Box::new(Gate::from_config(&tuned))));
+    worker.send(BusCommand::Move {
+        id: 1,
+        target: target([10.0, 0.0, 0.0, 0.0, -10.0], 0.0),
+    });
+    let events = until(&worker, |e| matches!(e, BusEvent::MoveDone { .. }));
+    let Some(BusEvent::MoveDone { pose, .. }) = events.last() else {
+        panic!("{events:?}")
+    };
+    // servo = joint + offset: base 10 deg with offset 5 is servo 15 (channel 0).
+    assert_eq!(pose[0], 15, "{events:?}");
+}

@@ -1,5 +1,6 @@
-//! The status line (backend and link, time scale, camera, mode, engine, config file with an
-//! unsaved mark, stop latch) and a line of key hints.
+//! The status line (backend and link, time scale, camera, mode, config file with an unsaved
+//! mark, stop latch, recording), the sort engine's state and next action on a line of its own
+//! (it is long, and what an operator stepping a run reads), and a line of key hints.
 
 use crate::tui::action::Action;
 use crate::tui::state::{App, BackendKind, Link, Mode};
@@ -9,7 +10,7 @@ use ratatui::layout::Rect;
 use ratatui::text::{Line, Span};
 use ratatui::widgets::Paragraph;
 
-pub const HEIGHT: u16 = 2;
+pub const HEIGHT: u16 = 3;
 
 pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     let sep = || Span::styled(" │ ", theme.dim());
@@ -34,9 +35,9 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
         None => "no cam".to_string(),
     };
     let engine = match (&app.engine.available, &app.engine.next_action) {
-        (false, _) => "engine n/a".to_string(),
-        (true, Some(next)) => format!("{} → {next}", app.engine.state),
-        (true, None) => app.engine.state.clone(),
+        (false, _) => "sort: engine n/a".to_string(),
+        (true, Some(next)) => format!("sort: {} → {next}", app.engine.state),
+        (true, None) => format!("sort: {}", app.engine.state),
     };
     let file = app.config_path.file_name().map_or_else(
         || app.config_path.display().to_string(),
@@ -49,8 +50,6 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
         Span::styled(link, link_style),
         sep(),
         Span::raw(mode),
-        sep(),
-        Span::raw(engine),
         sep(),
         Span::raw(camera),
         sep(),
@@ -88,7 +87,11 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
         k(Action::SoftStop),
         k(Action::NextTab),
     );
-    let lines = vec![Line::from(spans), Line::styled(hints, theme.dim())];
+    let lines = vec![
+        Line::from(spans),
+        Line::raw(engine),
+        Line::styled(hints, theme.dim()),
+    ];
     frame.render_widget(Paragraph::new(lines), area);
 }
 
