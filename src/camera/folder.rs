@@ -1,5 +1,6 @@
 //! A folder of images as a frame source, in file-name order (replay and tests). Each call
-//! returns the next image; after the last one the source is closed.
+//! returns the next image; after the last one the source is closed, or starts over when it
+//! repeats (a still image or a recording as the console's camera).
 
 use super::{CameraError, Frame, FrameSource, read_image};
 use std::path::{Path, PathBuf};
@@ -13,6 +14,9 @@ pub struct FolderSource {
     next: usize,
     /// Time between frames stamped on them, ms (the recording's frame period).
     period_ms: u64,
+    repeat: bool,
+    /// Frames served so far (their sequence numbers go on when the folder starts over).
+    served: u64,
 }
 
 impl FolderSource {
@@ -40,7 +44,15 @@ impl FolderSource {
             files,
             next: 0,
             period_ms,
+            repeat: false,
+            served: 0,
         })
+    }
+
+    /// After the last image, start over instead of closing.
+    pub fn repeating(mut self) -> Self {
+        self.repeat = true;
+        self
     }
 
     pub fn len(&self) -> usize {
@@ -54,13 +66,17 @@ impl FolderSource {
 
 impl FrameSource for FolderSource {
     fn next_frame(&mut self, _timeout: Duration) -> Result<Frame, CameraError> {
+        if self.repeat && self.next >= self.files.len() {
+            self.next = 0;
+        }
         let Some(path) = self.files.get(self.next) else {
             return Err(CameraError::Closed);
         };
         let mut frame = read_image(path)?;
-        frame.seq = self.next as u64;
-        frame.timestamp_ms = self.next as u64 * self.period_ms;
+        frame.seq = self.served;
+        frame.timestamp_ms = self.served * self.period_ms;
         self.next += 1;
+        self.served += 1;
         Ok(frame)
     }
 }

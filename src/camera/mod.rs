@@ -3,6 +3,7 @@
 //! This module never imports the simulator.
 
 pub mod device;
+pub mod feed;
 pub mod folder;
 
 use std::fmt;
@@ -118,4 +119,32 @@ pub fn read_image(path: &Path) -> Result<Frame, CameraError> {
 pub trait FrameSource {
     /// The newest frame, waiting at most `timeout` for one.
     fn next_frame(&mut self, timeout: Duration) -> Result<Frame, CameraError>;
+}
+
+/// `--camera DEVICE|DIR`: a folder of images (a recording's `frames/` when it has one),
+/// repeated, else a V4L2 device (`/dev/video4`, or an index) at the config's size and rate.
+pub fn open_spec(
+    spec: &str,
+    camera: &crate::config::Camera,
+    period_ms: u64,
+) -> Result<Box<dyn FrameSource + Send>, CameraError> {
+    let path = Path::new(spec);
+    if path.is_dir() {
+        let recorded = path.join("frames");
+        let dir = if recorded.is_dir() {
+            recorded
+        } else {
+            path.to_path_buf()
+        };
+        return Ok(Box::new(
+            folder::FolderSource::open(&dir, period_ms)?.repeating(),
+        ));
+    }
+    let settings = device::DeviceSettings {
+        device: spec.to_string(),
+        width_px: camera.width_px,
+        height_px: camera.height_px,
+        fps: camera.fps,
+    };
+    Ok(Box::new(device::DeviceSource::open(&settings)?))
 }

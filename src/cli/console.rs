@@ -16,6 +16,10 @@ pub struct ConsoleArgs {
     /// Drive a real arm on this serial port (opening it resets the Uno: the console asks first).
     #[arg(long, value_name = "PATH")]
     pub port: Option<String>,
+    /// A real camera (a V4L2 device such as /dev/video4, or its index) or a folder of images
+    /// or a recording, instead of the simulated camera: the sort engine's eyes.
+    #[arg(long, value_name = "DEVICE|DIR")]
+    pub camera: Option<String>,
     /// Where the console writes its log [default: $XDG_STATE_HOME/visarm/console.log, else
     /// ~/.local/state/visarm/console.log, else console.log beside the config].
     #[arg(long, value_name = "PATH")]
@@ -61,6 +65,7 @@ pub fn run(
         config,
         config_path: config_path.to_path_buf(),
         backend,
+        camera: args.camera.clone(),
         log_file,
     })
     .map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()))?;

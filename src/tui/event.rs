@@ -36,6 +36,8 @@ pub enum Event {
     Truth(TruthView),
     /// Frames per second the camera delivered lately; `None`: no camera.
     CameraRate(Option<f64>),
+    /// The `--camera` source ended (a folder's last image, an unplugged camera): why.
+    CameraEnded(String),
     Signal(Signal),
     /// The diff a save would make, prepared by the loop (reading the file is I/O).
     SaveDiff {

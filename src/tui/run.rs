@@ -10,6 +10,7 @@ use super::theme::Theme;
 use super::ui;
 use super::update::update;
 use crate::camera::Frame as CameraFrame;
+use crate::camera::feed::{CameraFeed, Clock};
 use crate::config::{Config, edit};
 use crate::joint::Joint;
 use crate::kinematics::DhChain;
@@ -59,6 +60,8 @@ pub struct Options {
     pub config: Config,
     pub config_path: PathBuf,
     pub backend: BackendChoice,
+    /// `--camera DEVICE|DIR`: a real camera or a folder/recording instead of the simulated one.
+    pub camera: Option<String>,
     pub log_file: PathBuf,
 }
 
@@ -79,6 +82,11 @@ pub enum ConsoleError {
     Signals(std::io::Error),
     #[error("terminal: {0}")]
     Terminal(std::io::Error),
+    #[error("cannot open the camera {spec}: {source}")]
+    Camera {
+        spec: String,
+        source: crate::camera::CameraError,
+    },
 }
 
 /// Wall clock, ms since the epoch.
@@ -93,6 +101,13 @@ struct SimHandles {
     truth: Truth,
     clock: SimClock,
     camera: Option<SimSource>,
+}
+
+/// Where the console's frames come from, and the clock the sort run and the frames share.
+struct Eyes {
+    clock: Clock,
+    /// `--camera`: a real camera or a folder, on its own thread.
+    feed: Option<CameraFeed>,
 }
 
 /// The log file: every log entry, appended, and the loop's own notes.
@@ -162,9 +177,10 @@ pub fn run(options: Options) -> Result<(), ConsoleError> {
         backend,
         wall_ms(),
     );
+    let external_camera = options.camera.is_some();
     let (mut worker, sim) = match &options.backend {
         BackendChoice::Sim { time_scale } => {
-            let (w, s) = start_sim(&config, *time_scale)?;
+            let (w, s) = start_sim(&config, *time_scale, !external_camera)?;
             (Some(w), Some(s))
         }
         BackendChoice::Serial { port, .. } => {
@@ -183,6 +199,41 @@ pub fn run(options: Options) -> Result<(), ConsoleError> {
         ),
     }
 
+    let clock: Clock = match &sim {
+        Some(s) => {
+            let c = s.clock.clone();
+            Arc::new(move || c.now_ms())
+        }
+        None => {
+            let origin = Instant::now();
+            Arc::new(move || u64::try_from(origin.elapsed().as_millis()).unwrap_or(u64::MAX))
+        }
+    };
+    let feed = match &options.camera {
+        Some(spec) => {
+            let period_ms = 1000 / u64::from(config.console.camera_fps.max(1));
+            let source =
+                crate::camera::open_spec(spec, &config.camera, period_ms).map_err(|source| {
+                    ConsoleError::Camera {
+                        spec: spec.clone(),
+                        source,
+                    }
+                })?;
+            app.log(
+                super::log::Level::Info,
+                format!("camera: {spec} (the sort engine's eyes)"),
+            );
+            let feed = CameraFeed::spawn(source, Duration::from_millis(period_ms), clock.clone())
+                .map_err(|source| ConsoleError::Camera {
+                spec: spec.clone(),
+                source,
+            })?;
+            Some(feed)
+        }
+        None => None,
+    };
+    let mut eyes = Eyes { clock, feed };
+
     let (event_tx, event_rx) = unbounded::<Event>();
     let input_stop = Arc::new(AtomicBool::new(false));
     spawn_input(event_tx.clone(), input_stop.clone())?;
@@ -198,6 +249,7 @@ pub fn run(options: Options) -> Result<(), ConsoleError> {
         &event_rx,
         &mut worker,
         sim.as_ref(),
+        &eyes,
         &mut log_file,
         &config,
         &options.backend,
@@ -212,6 +264,9 @@ pub fn run(options: Options) -> Result<(), ConsoleError> {
         log_file.note(&format!("cannot restore the terminal: {e}"));
     }
     drop(worker);
+    if let Some(f) = eyes.feed.as_mut() {
+        f.stop();
+    }
     drop(sim);
     // Panics print again as usual now that the screen is the shell's.
     drop(std::panic::take_hook());
@@ -241,7 +296,11 @@ fn route_panics(events: Sender<Event>) {
     }));
 }
 
-fn start_sim(config: &Config, time_scale: f64) -> Result<(BusWorker, SimHandles), ConsoleError> {
+fn start_sim(
+    config: &Config,
+    time_scale: f64,
+    with_camera: bool,
+) -> Result<(BusWorker, SimHandles), ConsoleError> {
     let mut sim_options = match &config.sim {
         Some(sim) => SimOptions::from_sim(sim),
         None => return Err(crate::sim::backend::SimError::NoSimSection.into()),
@@ -251,7 +310,7 @@ fn start_sim(config: &Config, time_scale: f64) -> Result<(BusWorker, SimHandles)
     let truth = rig.truth();
     let clock = rig.clock();
     let camera = match (&config.sim, config.console.camera_fps) {
-        (Some(sim), fps) if fps > 0 => {
+        (Some(sim), fps) if fps > 0 && with_camera => {
             let renderer = Arc::new(Renderer::new(config));
             rig.camera(renderer, RenderOptions::from_config(&sim.render), fps)
                 .ok()
@@ -376,6 +435,7 @@ fn event_loop(
     events: &Receiver<Event>,
     worker: &mut Option<BusWorker>,
     sim: Option<&SimHandles>,
+    eyes: &Eyes,
     log_file: &mut LogFile,
     config: &Config,
     backend: &BackendChoice,
@@ -384,25 +444,31 @@ fn event_loop(
     let ticker = tick(Duration::from_millis(config.console.tick_ms));
     let chain = app.arm.chain.clone();
     let no_frames = never::<CameraFrame>();
-    let frames = sim
-        .and_then(|s| s.camera.as_ref())
-        .map_or(&no_frames, |c| c.frames());
+    let no_end = never::<crate::camera::CameraError>();
+    let frames = match (&eyes.feed, sim.and_then(|s| s.camera.as_ref())) {
+        (Some(feed), _) => feed.frames(),
+        (None, Some(camera)) => camera.frames(),
+        (None, None) => &no_frames,
+    };
+    let mut camera_end = eyes.feed.as_ref().map_or(&no_end, |f| f.ended());
+    let has_camera = eyes.feed.is_some() || sim.is_some_and(|s| s.camera.is_some());
     let mut rate = CameraRate {
         frames: 0,
         since: Instant::now(),
         shown: None,
     };
     let mut average = TruthAverage::default();
-    // The sort engine runs on the simulator (its camera is the engine's eyes).
-    let mut sort = match sim {
-        Some(s) if s.camera.is_some() => match SortLink::new(config, s.clock.clone()) {
+    // The sort engine runs wherever there is a camera to be its eyes.
+    let mut sort = if has_camera {
+        match SortLink::new(config, eyes.clock.clone()) {
             Ok(link) => Some(link),
             Err(e) => {
                 app.log(Level::Warn, format!("sort engine unavailable: {e}"));
                 None
             }
-        },
-        _ => None,
+        }
+    } else {
+        None
     };
     if let Some(view) = sort.as_mut().and_then(SortLink::view) {
         update(app, Event::Engine(view));
@@ -445,13 +511,18 @@ fn event_loop(
                 }
                 engine_news(app, sort.as_mut())
             }
+            recv(camera_end) -> e => {
+                camera_end = &no_end;
+                e.ok().map(|e| Event::CameraEnded(e.to_string()))
+            }
             recv(ticker) -> _ => {
                 if let Some(link) = sort.as_mut() {
                     let commands = link.tick();
                     send_all(worker, commands);
                 }
                 engine_news(app, sort.as_mut())
-                    .or_else(|| on_tick(app, sim, &chain, &mut rate, &mut average))
+                    .or_else(|| camera_rate(has_camera, &mut rate))
+                    .or_else(|| on_tick(app, sim, &chain, &mut average))
             }
             default(wait) => None,
         };
@@ -511,19 +582,9 @@ fn on_tick(
     app: &App,
     sim: Option<&SimHandles>,
     chain: &DhChain,
-    rate: &mut CameraRate,
     average: &mut TruthAverage,
 ) -> Option<Event> {
     let sim = sim?;
-    if sim.camera.is_some() && rate.since.elapsed() >= CAMERA_RATE_WINDOW {
-        let per_s = (f64::from(rate.frames) / rate.since.elapsed().as_secs_f64()).round() as u32;
-        rate.frames = 0;
-        rate.since = Instant::now();
-        if rate.shown != Some(per_s) {
-            rate.shown = Some(per_s);
-            return Some(Event::CameraRate(Some(f64::from(per_s))));
-        }
-    }
     let scene = sim.truth.scene();
     let tool = scene.arm.tool_pose(chain).translation.vector;
     let cubes: Vec<(String, [f64; 2])> = scene
@@ -559,6 +620,21 @@ fn on_tick(
         }
     };
     changed.then_some(Event::Truth(view))
+}
+
+/// The camera's rate over the last window, when it changed.
+fn camera_rate(has_camera: bool, rate: &mut CameraRate) -> Option<Event> {
+    if !has_camera || rate.since.elapsed() < CAMERA_RATE_WINDOW {
+        return None;
+    }
+    let per_s = (f64::from(rate.frames) / rate.since.elapsed().as_secs_f64()).round() as u32;
+    rate.frames = 0;
+    rate.since = Instant::now();
+    if rate.shown == Some(per_s) {
+        return None;
+    }
+    rate.shown = Some(per_s);
+    Some(Event::CameraRate(Some(f64::from(per_s))))
 }
 
 fn send_all(worker: &Option<BusWorker>, commands: Vec<BusCommand>) {

@@ -6,22 +6,23 @@ use super::action::SortKey;
 use super::engine::{CubeStatus, DetectionRow, EngineView};
 use super::log::Level;
 use crate::camera::Frame;
+use crate::camera::feed::Clock;
 use crate::config::Config;
 use crate::servo::{BusCommand, BusEvent, Gate};
-use crate::sim::clock::SimClock;
 use crate::sort::eyes::VisionEyes;
 use crate::sort::live::{LiveRun, RunCommand};
 use crate::sort::{CubeStatus as RunStatus, Engine, LogKind, MotionStyle};
 
 pub struct SortLink {
     run: LiveRun,
-    clock: SimClock,
+    clock: Clock,
     shown: Option<EngineView>,
 }
 
 impl SortLink {
-    /// A run on the simulator's clock, from the pose the board boots into.
-    pub fn new(config: &Config, clock: SimClock) -> Result<SortLink, String> {
+    /// A run on the rig's clock (the simulator's, or the wall clock for a real arm; the
+    /// camera's frames are stamped on the same one), from the pose the board boots into.
+    pub fn new(config: &Config, clock: Clock) -> Result<SortLink, String> {
         let eyes = VisionEyes::new(config).map_err(|e| e.to_string())?;
         let (pose, gripper) = Gate::from_config(config)
             .map()
@@ -41,7 +42,7 @@ impl SortLink {
             SortKey::Pause => RunCommand::Pause,
             SortKey::Abort => RunCommand::Abort,
         };
-        self.run.command(command, self.clock.now_ms())
+        self.run.command(command, (self.clock)())
     }
 
     /// The operator tuned the offsets: the planner checks reach with them from now on.
@@ -50,15 +51,15 @@ impl SortLink {
     }
 
     pub fn on_bus(&mut self, event: &BusEvent) -> Vec<BusCommand> {
-        self.run.on_bus_event(event, self.clock.now_ms())
+        self.run.on_bus_event(event, (self.clock)())
     }
 
     pub fn on_frame(&mut self, frame: &Frame) -> Vec<BusCommand> {
-        self.run.on_frame(frame, self.clock.now_ms())
+        self.run.on_frame(frame, (self.clock)())
     }
 
     pub fn tick(&mut self) -> Vec<BusCommand> {
-        self.run.tick(self.clock.now_ms())
+        self.run.tick((self.clock)())
     }
 
     /// The engine's log since the last call, with the console's levels.

@@ -77,6 +77,14 @@ pub fn update(app: &mut App, event: Event) -> Vec<Effect> {
             app.engine = view;
             Vec::new()
         }
+        Event::CameraEnded(why) => {
+            app.camera_fps = None;
+            app.log(
+                Level::Warn,
+                format!("camera: {why}; the console goes on without new frames"),
+            );
+            Vec::new()
+        }
         Event::Panicked { thread, message } => {
             app.log(
                 Level::Error,

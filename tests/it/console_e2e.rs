@@ -305,3 +305,65 @@ fn a_real_arm_is_connected_only_after_the_operator_says_yes() {
     });
     assert_restored(&pane, &s);
 }
+
+/// The line of the status area that shows the sort engine.
+fn engine_line(screen: &str) -> String {
+    screen
+        .lines()
+        .find(|l| l.starts_with("sort: "))
+        .map_or_else(String::new, str::to_string)
+}
+
+#[test]
+fn a_folder_camera_gives_a_real_arm_the_sort_engine() {
+    // A still survey frame as the camera, the simulated firmware on a pty as the Uno.
+    let frames = tempfile::tempdir().unwrap();
+    let render = Command::new(BIN)
+        .args([
+            "--config", CONFIG, "sim", "render", "--seed", "7", "--cubes", "3",
+        ])
+        .arg("--out")
+        .arg(frames.path())
+        .output()
+        .unwrap();
+    assert!(render.status.success(), "{render:?}");
+    let device = Device::spawn(0.05, &[]);
+    let pane = Pane::start(&format!(
+        "--port {} --camera {}",
+        device.path,
+        frames.path().display()
+    ));
+    pane.wait_for("the question", |s| s.contains("Connect the arm?"));
+    pane.keys(&["y"]);
+    pane.wait_for("the connection", is_ready);
+    let s = pane.wait_for("the engine", |s| engine_line(s).contains("paused"));
+    assert!(
+        engine_line(&s).contains("go to the survey pose"),
+        "the first step is shown before it is taken: {s}"
+    );
+    // Survey move, settle, look: three steps, each waited for.
+    pane.keys(&["n"]);
+    pane.wait_for("the survey move", |s| engine_line(s).contains("→ wait"));
+    pane.keys(&["n"]);
+    pane.wait_for("the settle", |s| {
+        engine_line(s).contains("look at the board")
+    });
+    pane.keys(&["n"]);
+    pane.wait_for("the first pick", |s| engine_line(s).contains("move above"));
+    let log = pane.log();
+    assert!(log.contains("survey: 3 cube(s) seen"), "{log}");
+    assert!(
+        device
+            .received()
+            .iter()
+            .any(|l| l == "SET -6 29 77 90 -10 0"),
+        "the survey pose went to the arm: {:?}",
+        device.received()
+    );
+    // Between steps nothing moves and nothing is unsaved: q quits at once.
+    pane.keys(&["q"]);
+    let s = pane.wait_for("the console to exit", |s| {
+        s.contains("[exited 0]") && s.contains("[stty done]")
+    });
+    assert_restored(&pane, &s);
+}

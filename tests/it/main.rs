@@ -13,6 +13,8 @@ mod perfect_eyes;
 mod support;
 
 #[cfg(test)]
+mod camera_feed;
+#[cfg(test)]
 mod cli_kinematics;
 #[cfg(test)]
 mod cli_values;
