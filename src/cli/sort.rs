@@ -15,7 +15,7 @@ use crate::sim::firmware::{Fault, Faults};
 use crate::sim::render::{RenderOptions, Renderer};
 use crate::sim::rng::mix64;
 use crate::sort::run::{RunRig, execute};
-use crate::sort::{Action, Engine, EngineState, MotionStyle, Outcome};
+use crate::sort::{Action, Engine, EngineState, MotionStyle, Outcome, Perception};
 use std::io::Write;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -248,7 +248,7 @@ fn drive(
             }
             let lines = rig.bus.transport_mut().take_lines();
             r.transcript(&lines).map_err(record_err)?;
-            r.event(action.to_string(), describe(&outcome))
+            r.event(action.to_string(), outcome.to_string())
                 .map_err(record_err)?;
         }
         engine.feed(outcome);
@@ -265,21 +265,6 @@ fn engine_start(engine: &mut Engine, rig: &mut SimRunRig, gate: &Gate) -> ([f64;
     let (q, gripper) = gate.map().joints_from_servos(&servo);
     engine.set_pose(q, gripper);
     (q, gripper)
-}
-
-fn describe(outcome: &Outcome) -> String {
-    match outcome {
-        Outcome::Moved => "moved".into(),
-        Outcome::Waited => "waited".into(),
-        Outcome::Looked(s) => format!("{} cube(s); board {}", s.sightings.len(), s.registration),
-        Outcome::LookFailed(why) => format!("survey failed: {why}"),
-        Outcome::Checked { verdict: v, .. } => format!(
-            "{} ({})",
-            if v.held { "held" } else { "not held" },
-            v.detail
-        ),
-        Outcome::Failed { error, .. } => format!("failed: {error}"),
-    }
 }
 
 /// The config as TOML, for the recording.

@@ -1,8 +1,34 @@
-//! A [`Transport`] that keeps a transcript of every line crossing it, for recordings.
+//! A [`Transport`] that keeps a transcript of every line crossing it, for recordings: in its
+//! own list (a headless run takes the lines between actions), or in a shared sink that another
+//! thread switches on and drains (the console, whose bus runs on its own thread).
 
 use super::format::TranscriptLine;
 use crate::servo::codec::LineFramer;
 use crate::servo::{Transport, TransportError};
+use std::sync::{Arc, Mutex};
+
+/// Where a shared transcript goes: `None` while nobody records (nothing is kept).
+pub type TranscriptSink = Arc<Mutex<Option<Vec<TranscriptLine>>>>;
+
+enum Lines {
+    Own(Vec<TranscriptLine>),
+    Shared(TranscriptSink),
+}
+
+impl Lines {
+    fn push(&mut self, line: TranscriptLine) {
+        match self {
+            Lines::Own(v) => v.push(line),
+            Lines::Shared(sink) => {
+                if let Ok(mut guard) = sink.lock()
+                    && let Some(v) = guard.as_mut()
+                {
+                    v.push(line);
+                }
+            }
+        }
+    }
+}
 
 /// Longest line the transcript keeps whole, bytes (the firmware's lines are far shorter).
 const LONGEST_LINE_BYTES: usize = 256;
@@ -10,7 +36,7 @@ const LONGEST_LINE_BYTES: usize = 256;
 pub struct RecordingTransport<T: Transport> {
     inner: T,
     rx: LineFramer,
-    lines: Vec<TranscriptLine>,
+    lines: Lines,
 }
 
 impl<T: Transport> RecordingTransport<T> {
@@ -18,7 +44,16 @@ impl<T: Transport> RecordingTransport<T> {
         RecordingTransport {
             inner,
             rx: LineFramer::new(LONGEST_LINE_BYTES),
-            lines: Vec::new(),
+            lines: Lines::Own(Vec::new()),
+        }
+    }
+
+    /// A transcript into `sink`, kept only while the sink is `Some`.
+    pub fn shared(inner: T, sink: TranscriptSink) -> Self {
+        RecordingTransport {
+            inner,
+            rx: LineFramer::new(LONGEST_LINE_BYTES),
+            lines: Lines::Shared(sink),
         }
     }
 
@@ -30,9 +65,12 @@ impl<T: Transport> RecordingTransport<T> {
         &mut self.inner
     }
 
-    /// The lines since the last call.
+    /// The lines since the last call (none for a shared transcript: drain its sink).
     pub fn take_lines(&mut self) -> Vec<TranscriptLine> {
-        std::mem::take(&mut self.lines)
+        match &mut self.lines {
+            Lines::Own(v) => std::mem::take(v),
+            Lines::Shared(_) => Vec::new(),
+        }
     }
 }
 

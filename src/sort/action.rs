@@ -102,6 +102,27 @@ pub enum Outcome {
     },
 }
 
+impl fmt::Display for Outcome {
+    /// One line for the log and the recording's events.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Outcome::Moved => write!(f, "moved"),
+            Outcome::Waited => write!(f, "waited"),
+            Outcome::Looked(s) => {
+                write!(f, "{} cube(s); board {}", s.sightings.len(), s.registration)
+            }
+            Outcome::LookFailed(why) => write!(f, "survey failed: {why}"),
+            Outcome::Checked { verdict: v, .. } => write!(
+                f,
+                "{} ({})",
+                if v.held { "held" } else { "not held" },
+                v.detail
+            ),
+            Outcome::Failed { error, .. } => write!(f, "failed: {error}"),
+        }
+    }
+}
+
 impl fmt::Display for Purpose {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {

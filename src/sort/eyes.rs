@@ -25,14 +25,13 @@ impl VisionEyes {
             last: None,
         })
     }
-
-    /// The frame the last survey looked at and its detections, once (for recordings).
-    pub fn take_last_frame(&mut self) -> Option<(Frame, Vec<RecordedDetection>)> {
-        self.last.take()
-    }
 }
 
 impl Perception for VisionEyes {
+    fn take_last_frame(&mut self) -> Option<(Frame, Vec<RecordedDetection>)> {
+        self.last.take()
+    }
+
     fn survey(&mut self, frame: &Frame, joints_deg: &ArmJointsDeg) -> Result<Survey, String> {
         let report = self
             .pipeline

@@ -60,6 +60,8 @@ pub struct LiveRun {
     next_id: MoveId,
     commanded: ArmJointsDeg,
     log: Vec<LogLine>,
+    /// Actions carried out and what they gave, since the last [`LiveRun::take_steps`].
+    steps: Vec<(String, String)>,
 }
 
 impl LiveRun {
@@ -79,6 +81,7 @@ impl LiveRun {
             next_id: FIRST_MOVE_ID,
             commanded: pose_deg,
             log: Vec::new(),
+            steps: Vec::new(),
         }
     }
 
@@ -114,6 +117,19 @@ impl LiveRun {
         let mut lines = std::mem::take(&mut self.log);
         lines.extend(self.engine.take_log());
         lines
+    }
+
+    /// Actions carried out since the last call, each with what it gave (for recordings).
+    pub fn take_steps(&mut self) -> Vec<(String, String)> {
+        std::mem::take(&mut self.steps)
+    }
+
+    /// The frame the last look used, the joints it was taken at, and its detections, once.
+    pub fn take_frame(
+        &mut self,
+    ) -> Option<(Frame, ArmJointsDeg, Vec<crate::record::RecordedDetection>)> {
+        let (frame, detections) = self.eyes.take_last_frame()?;
+        Some((frame, self.commanded, detections))
     }
 
     /// A short state for the status line.
@@ -237,6 +253,9 @@ impl LiveRun {
 
     fn finish_action(&mut self, outcome: Outcome, now_ms: u64) -> Vec<BusCommand> {
         self.pending = Pending::Nothing;
+        if let Some(action) = self.engine.next() {
+            self.steps.push((action.to_string(), outcome.to_string()));
+        }
         self.engine.feed(outcome);
         if self.mode == RunMode::Running {
             self.start_next(now_ms)

@@ -41,4 +41,11 @@ pub trait Perception {
         joints_deg: &crate::joint::ArmJointsDeg,
     ) -> Result<Survey, String>;
     fn grasp(&mut self, frame: &crate::camera::Frame) -> Result<GraspVerdict, String>;
+
+    /// The frame the last survey looked at and what was found in it, once (for recordings).
+    fn take_last_frame(
+        &mut self,
+    ) -> Option<(crate::camera::Frame, Vec<crate::record::RecordedDetection>)> {
+        None
+    }
 }

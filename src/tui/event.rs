@@ -36,6 +36,11 @@ pub enum Event {
     Truth(TruthView),
     /// Frames per second the camera delivered lately; `None`: no camera.
     CameraRate(Option<f64>),
+    /// A recording started or stopped (`Ok`: its directory) or could not (why).
+    Recording {
+        on: bool,
+        result: Result<String, String>,
+    },
     /// The `--camera` source ended (a folder's last image, an unplugged camera): why.
     CameraEnded(String),
     Signal(Signal),
@@ -75,6 +80,8 @@ pub enum Effect {
     /// Open the real arm's port (the Uno resets) and start the bus.
     Connect,
     Engine(SortKey),
+    /// Start (`true`) or stop a session recording.
+    Record(bool),
     /// An offset changed: the bus's gate and the sort engine's planner take the config's
     /// offsets from the next move on.
     Retune,

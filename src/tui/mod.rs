@@ -6,6 +6,7 @@
 //! - [`run`] owns the terminal and the threads: keys, signals, the bus, the simulator's truth
 //!   and the camera feed one `select!`; it redraws only after a change, at most
 //!   `console.max_fps` times a second, in synchronized updates.
+//! - [`recording`] writes a session (the record key) that `visarm replay` reads.
 
 pub mod action;
 pub mod engine;
@@ -13,6 +14,7 @@ pub mod event;
 pub mod keymap;
 pub mod log;
 pub mod panels;
+pub mod recording;
 pub mod run;
 pub mod sort_link;
 pub mod state;

@@ -4,7 +4,9 @@
 
 use super::event::{DiffLine, Effect, Event, Signal};
 use super::log::{Level, clock_text};
+use super::recording::{ConsoleRecording, session_name};
 use super::sort_link::SortLink;
+use super::sort_link::Steps;
 use super::state::{App, BackendKind, TruthView};
 use super::theme::Theme;
 use super::ui;
@@ -14,6 +16,8 @@ use crate::camera::feed::{CameraFeed, Clock};
 use crate::config::{Config, edit};
 use crate::joint::Joint;
 use crate::kinematics::DhChain;
+use crate::record::RecordingTransport;
+use crate::record::transcript::TranscriptSink;
 use crate::servo::{BusCommand, BusEvent, BusSettings, BusWorker, Gate, SerialTransport};
 use crate::sim::backend::{SimOptions, SimRig, Truth};
 use crate::sim::camera::SimSource;
@@ -103,12 +107,17 @@ struct SimHandles {
     camera: Option<SimSource>,
 }
 
-/// Where the console's frames come from, and the clock the sort run and the frames share.
+/// Where the console's frames come from, the clock the sort run and the frames share, and
+/// the serial transcript a recording drains.
 struct Eyes {
     clock: Clock,
     /// `--camera`: a real camera or a folder, on its own thread.
     feed: Option<CameraFeed>,
+    transcript: TranscriptSink,
 }
+
+/// Recordings go under `./recordings/` (a checkout's own folder when run from it).
+const RECORDINGS_DIR: &str = "recordings";
 
 /// The log file: every log entry, appended, and the loop's own notes.
 struct LogFile {
@@ -178,9 +187,10 @@ pub fn run(options: Options) -> Result<(), ConsoleError> {
         wall_ms(),
     );
     let external_camera = options.camera.is_some();
+    let transcript: TranscriptSink = Arc::new(std::sync::Mutex::new(None));
     let (mut worker, sim) = match &options.backend {
         BackendChoice::Sim { time_scale } => {
-            let (w, s) = start_sim(&config, *time_scale, !external_camera)?;
+            let (w, s) = start_sim(&config, *time_scale, !external_camera, &transcript)?;
             (Some(w), Some(s))
         }
         BackendChoice::Serial { port, .. } => {
@@ -232,7 +242,11 @@ pub fn run(options: Options) -> Result<(), ConsoleError> {
         }
         None => None,
     };
-    let mut eyes = Eyes { clock, feed };
+    let mut eyes = Eyes {
+        clock,
+        feed,
+        transcript,
+    };
 
     let (event_tx, event_rx) = unbounded::<Event>();
     let input_stop = Arc::new(AtomicBool::new(false));
@@ -300,6 +314,7 @@ fn start_sim(
     config: &Config,
     time_scale: f64,
     with_camera: bool,
+    transcript: &TranscriptSink,
 ) -> Result<(BusWorker, SimHandles), ConsoleError> {
     let mut sim_options = match &config.sim {
         Some(sim) => SimOptions::from_sim(sim),
@@ -319,7 +334,7 @@ fn start_sim(
     };
     // The rig's clock is the transport's: the timing model needs no time scale.
     let worker = BusWorker::spawn(
-        rig,
+        RecordingTransport::shared(rig, transcript.clone()),
         BusSettings::from_config(config),
         Gate::from_config(config),
     )
@@ -473,6 +488,7 @@ fn event_loop(
     if let Some(view) = sort.as_mut().and_then(SortLink::view) {
         update(app, Event::Engine(view));
     }
+    let mut recording: Option<ConsoleRecording> = None;
     let mut dirty = true;
     let mut last_draw: Option<Instant> = None;
     loop {
@@ -533,6 +549,11 @@ fn event_loop(
         let mut effects: std::collections::VecDeque<Effect> = update(app, event).into();
         dirty = true;
         while let Some(effect) = effects.pop_front() {
+            if let Effect::Record(on) = effect {
+                let e = toggle_recording(on, &mut recording, app, eyes, sort.as_mut());
+                effects.extend(update(app, e));
+                continue;
+            }
             if let Effect::Retune = effect {
                 let gate = Gate::from_config(&app.config);
                 send_all(worker, vec![BusCommand::SetGate(Box::new(gate))]);
@@ -549,18 +570,78 @@ fn event_loop(
                 }
                 continue;
             }
-            if let Some(e) = perform(effect, app, worker, sim, backend) {
+            if let Some(e) = perform(effect, app, worker, sim, eyes, backend) {
                 effects.extend(update(app, e));
             }
         }
         if let Some(e) = engine_news(app, sort.as_mut()) {
             update(app, e);
         }
+        // Taken every time, so that nothing piles up while nobody records.
+        let steps = sort
+            .as_mut()
+            .map_or_else(Steps::none, SortLink::take_record);
+        if let Some(r) = recording.as_mut()
+            && let Err(e) = r.collect(steps)
+        {
+            recording = None;
+            update(
+                app,
+                Event::Recording {
+                    on: false,
+                    result: Err(format!("stopped: {e}")),
+                },
+            );
+        }
         log_file.sync(app);
         if app.quit {
+            if recording.is_some() {
+                let e = toggle_recording(false, &mut recording, app, eyes, sort.as_mut());
+                update(app, e);
+                log_file.sync(app);
+            }
             return Ok(());
         }
     }
+}
+
+/// Starts or stops the session recording; what happened, as an event.
+fn toggle_recording(
+    on: bool,
+    recording: &mut Option<ConsoleRecording>,
+    app: &App,
+    eyes: &Eyes,
+    sort: Option<&mut SortLink>,
+) -> Event {
+    let result = if on {
+        // What the run did before the recording started is not part of it.
+        if let Some(link) = sort {
+            let _ = link.take_record();
+        }
+        ConsoleRecording::start(
+            Path::new(RECORDINGS_DIR),
+            &app.config,
+            eyes.transcript.clone(),
+            &session_name(wall_ms()),
+        )
+        .map(|r| {
+            let dir = r.dir().display().to_string();
+            *recording = Some(r);
+            dir
+        })
+        .map_err(|e| e.to_string())
+    } else {
+        match recording.take() {
+            Some(r) => {
+                let last = sort.map_or_else(Steps::none, SortLink::take_record);
+                r.stop(last)
+                    .map(|d| d.display().to_string())
+                    .map_err(|e| e.to_string())
+            }
+            None => Err("no recording is running".into()),
+        }
+    };
+    Event::Recording { on, result }
 }
 
 fn draw(
@@ -660,6 +741,7 @@ fn perform(
     app: &mut App,
     worker: &mut Option<BusWorker>,
     sim: Option<&SimHandles>,
+    eyes: &Eyes,
     backend: &BackendChoice,
 ) -> Option<Event> {
     match effect {
@@ -695,7 +777,7 @@ fn perform(
             let BackendChoice::Serial { port, time_scale } = backend else {
                 return None;
             };
-            match connect_serial(port, *time_scale, &app.config) {
+            match connect_serial(port, *time_scale, &app.config, &eyes.transcript) {
                 Ok(w) => {
                     *worker = Some(w);
                     None
@@ -704,12 +786,17 @@ fn perform(
             }
         }
         // The loop hands the sort keys to the attached engine; without one `update` never asks.
-        Effect::Engine(_) | Effect::Retune => None,
+        Effect::Engine(_) | Effect::Retune | Effect::Record(_) => None,
         Effect::Quit => None,
     }
 }
 
-fn connect_serial(port: &str, time_scale: f64, config: &Config) -> Result<BusWorker, String> {
+fn connect_serial(
+    port: &str,
+    time_scale: f64,
+    config: &Config,
+    transcript: &TranscriptSink,
+) -> Result<BusWorker, String> {
     let transport =
         SerialTransport::from_config(port, &config.serial).map_err(|e| e.to_string())?;
     // Later opens (a one-shot `visarm arm`) must not reset the board again.
@@ -717,7 +804,7 @@ fn connect_serial(port: &str, time_scale: f64, config: &Config) -> Result<BusWor
         .clear_hang_up_on_close()
         .map_err(|e| format!("{port}: cannot clear HUPCL: {e}"))?;
     BusWorker::spawn(
-        transport,
+        RecordingTransport::shared(transport, transcript.clone()),
         BusSettings::from_config(config).with_time_scale(time_scale),
         Gate::from_config(config),
     )

@@ -13,6 +13,26 @@ use crate::sort::eyes::VisionEyes;
 use crate::sort::live::{LiveRun, RunCommand};
 use crate::sort::{CubeStatus as RunStatus, Engine, LogKind, MotionStyle};
 
+/// What a recording takes from the run between two looks at it.
+pub struct Steps {
+    pub done: Vec<(String, String)>,
+    pub frame: Option<(
+        Frame,
+        crate::joint::ArmJointsDeg,
+        Vec<crate::record::RecordedDetection>,
+    )>,
+}
+
+impl Steps {
+    /// Nothing (no sort engine attached).
+    pub fn none() -> Steps {
+        Steps {
+            done: Vec::new(),
+            frame: None,
+        }
+    }
+}
+
 pub struct SortLink {
     run: LiveRun,
     clock: Clock,
@@ -60,6 +80,15 @@ impl SortLink {
 
     pub fn tick(&mut self) -> Vec<BusCommand> {
         self.run.tick((self.clock)())
+    }
+
+    /// For a recording: the steps carried out since the last call, and the frame the last
+    /// look used (with the joints it was taken at and its detections).
+    pub fn take_record(&mut self) -> Steps {
+        Steps {
+            done: self.run.take_steps(),
+            frame: self.run.take_frame(),
+        }
     }
 
     /// The engine's log since the last call, with the console's levels.

@@ -77,6 +77,31 @@ pub fn update(app: &mut App, event: Event) -> Vec<Effect> {
             app.engine = view;
             Vec::new()
         }
+        Event::Recording { on, result } => {
+            match result {
+                Ok(dir) if on => {
+                    app.recording = true;
+                    let what = if app.engine.available {
+                        "the frames the sort run looks at, its steps, the serial transcript"
+                    } else {
+                        "the serial transcript (no sort engine: no frames)"
+                    };
+                    app.log(Level::Info, format!("recording {what} into {dir}"));
+                }
+                Ok(dir) => {
+                    app.recording = false;
+                    app.log(
+                        Level::Info,
+                        format!("recording stopped: {dir} (visarm replay {dir} plays it back)"),
+                    );
+                }
+                Err(e) => {
+                    app.recording = false;
+                    app.log(Level::Error, format!("recording: {e}"));
+                }
+            }
+            Vec::new()
+        }
         Event::CameraEnded(why) => {
             app.camera_fps = None;
             app.log(
@@ -254,16 +279,7 @@ fn on_action(app: &mut App, action: Action) -> Vec<Effect> {
             }
         }
         Action::Sort(key) => sort(app, key),
-        Action::Record => {
-            app.recording = !app.recording;
-            let text = if app.recording {
-                "recording on (placeholder: the session recorder is not built yet, nothing is written)"
-            } else {
-                "recording off"
-            };
-            app.log(Level::Info, text);
-            Vec::new()
-        }
+        Action::Record => vec![Effect::Record(!app.recording)],
         Action::TimeScale => time_scale(app),
         Action::ResumeBus => {
             if matches!(app.link, Link::Halted { .. }) {

@@ -29,9 +29,11 @@ impl Pane {
         std::fs::write(&config, text).unwrap();
         let socket = format!("visarm-e2e-{}", std::process::id());
         let log = dir.path().join("console.log");
+        // In the temporary directory: recordings go under ./recordings.
         let script = format!(
-            "{BIN} --config {} --log-file {} --time-scale 0.05 {extra}; \
+            "cd {} && {BIN} --config {} --log-file {} --time-scale 0.05 {extra}; \
              echo \"[exited $?]\"; stty -a; echo \"[stty done]\"; sleep 600",
+            dir.path().display(),
             config.display(),
             log.display()
         );
@@ -366,4 +368,64 @@ fn a_folder_camera_gives_a_real_arm_the_sort_engine() {
         s.contains("[exited 0]") && s.contains("[stty done]")
     });
     assert_restored(&pane, &s);
+}
+
+#[test]
+fn a_recorded_console_session_replays() {
+    let frames = tempfile::tempdir().unwrap();
+    let render = Command::new(BIN)
+        .args([
+            "--config", CONFIG, "sim", "render", "--seed", "7", "--cubes", "3",
+        ])
+        .arg("--out")
+        .arg(frames.path())
+        .output()
+        .unwrap();
+    assert!(render.status.success(), "{render:?}");
+    let pane = Pane::start(&format!("--camera {}", frames.path().display()));
+    pane.wait_for("the bus to connect", is_ready);
+    pane.keys(&["v"]);
+    pane.wait_for("the recording", |s| status_line(s).contains("REC"));
+    pane.keys(&["n"]);
+    pane.wait_for("the survey move", |s| engine_line(s).contains("→ wait"));
+    pane.keys(&["n"]);
+    pane.wait_for("the settle", |s| {
+        engine_line(s).contains("look at the board")
+    });
+    pane.keys(&["n"]);
+    pane.wait_for("the first pick", |s| engine_line(s).contains("move above"));
+    pane.keys(&["v"]);
+    pane.wait_for("the recording to stop", |s| !status_line(s).contains("REC"));
+    let log = pane.log();
+    let dir = log
+        .split("recording stopped: ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .unwrap_or_else(|| panic!("no recording directory in the log:\n{log}"));
+    let session = pane.dir.path().join(dir);
+    let events = std::fs::read_to_string(session.join("events.jsonl")).unwrap();
+    let actions: Vec<serde_json::Value> = events
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(actions.len(), 3, "{events}");
+    assert_eq!(actions[0]["outcome"], "moved");
+    assert!(
+        actions[2]["outcome"]
+            .as_str()
+            .unwrap()
+            .starts_with("3 cube(s)"),
+        "{events}"
+    );
+    let transcript = std::fs::read_to_string(session.join("transcript.jsonl")).unwrap();
+    assert!(transcript.contains("SET -6 29 77 90 -10 0"), "{transcript}");
+    let replay = Command::new(BIN)
+        .args(["replay", "--headless", "--json"])
+        .arg(&session)
+        .output()
+        .unwrap();
+    assert!(replay.status.success(), "{replay:?}");
+    let r: serde_json::Value = serde_json::from_slice(&replay.stdout).unwrap();
+    assert_eq!(r["frames"], 1, "{r}");
+    assert_eq!(r["frames_matching"], 1, "{r}");
 }
