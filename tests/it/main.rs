@@ -35,6 +35,8 @@ mod kinematics;
 #[cfg(test)]
 mod record_replay;
 #[cfg(test)]
+mod record_shipped;
+#[cfg(test)]
 mod servo_arm;
 #[cfg(test)]
 mod servo_config;
