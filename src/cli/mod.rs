@@ -12,6 +12,7 @@ mod sim;
 mod sim_device;
 mod sim_render;
 mod sort;
+mod sort_rig;
 pub mod values;
 
 use crate::config::{self, Config};

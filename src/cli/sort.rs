@@ -10,7 +10,7 @@ use crate::exit::{CommandError, ExitCode};
 use crate::record::{Recorder, RecordingTransport};
 use crate::servo::{BusSettings, Gate, ServoBus, Target};
 use crate::sim::audit::{Audit, RunReport};
-use crate::sim::backend::{SimOptions, SimRig, Truth};
+use crate::sim::backend::{SimOptions, SimRig};
 use crate::sim::firmware::{Fault, Faults};
 use crate::sim::render::{RenderOptions, Renderer};
 use crate::sim::rng::mix64;
@@ -25,9 +25,19 @@ const MAX_ACTIONS: usize = 20_000;
 
 #[derive(Debug, clap::Args)]
 pub struct SortArgs {
-    /// Run on the built-in simulator (the only backend for headless runs so far).
-    #[arg(long)]
+    /// Run on the built-in simulator.
+    #[arg(long, conflicts_with = "port")]
     pub sim: bool,
+    /// Run on a real arm on this serial port (opening it resets the Uno), with --camera.
+    #[arg(long, value_name = "PATH", requires = "camera")]
+    pub port: Option<String>,
+    /// The real rig's camera: a V4L2 device (/dev/video4, or an index) or a folder of images.
+    #[arg(long, value_name = "DEVICE|DIR", requires = "port")]
+    pub camera: Option<String>,
+    /// With --port: the device's clock, wall s per device s (only for a `visarm sim device
+    /// --pty --time-scale F`; a real Uno runs at 1).
+    #[arg(long, default_value_t = crate::time_scale::TimeScale::REAL_TIME, value_name = "F", requires = "port")]
+    pub time_scale: crate::time_scale::TimeScale,
     /// No terminal: run the whole job and print a report.
     #[arg(long)]
     pub headless: bool,
@@ -114,6 +124,26 @@ pub fn run(
         ));
     }
     let _ = opencv::core::set_log_level(opencv::core::LogLevel::LOG_LEVEL_ERROR);
+    if let Some(port) = &args.port {
+        let sim_only = [
+            ("--seed", args.seed.is_some()),
+            ("--cubes", args.cubes.is_some()),
+            ("--light", args.light.is_some()),
+            ("--sim-bias", args.sim_bias.is_some()),
+            ("--sim-faults", !args.sim_faults.is_empty()),
+        ];
+        if let Some((flag, _)) = sim_only.iter().find(|(_, given)| *given) {
+            return Err(CommandError::bad_input(format!(
+                "{flag} describes the simulator; a real rig (--port) has its own scene"
+            )));
+        }
+        return super::sort_rig::run(config, args, port, out);
+    }
+    if !args.sim {
+        return Err(CommandError::bad_input(
+            "say where to sort: --sim (the built-in simulator) or --port PATH --camera DEVICE|DIR",
+        ));
+    }
     let sim = config
         .sim
         .as_ref()
@@ -158,21 +188,33 @@ pub fn run(
     let gate = Gate::from_config(config);
     let mut engine = Engine::new(config, args.motion, args.max_retries);
     let mut audit = Audit::default();
-    drive(
+    let cube_size_mm = config.vision.cube_size_mm;
+    let firmware_limit_ms = drive(
         &mut engine,
         &mut rig,
         &gate,
         &mut perception,
-        &mut audit,
-        &truth,
-        config.vision.cube_size_mm,
         recorder.as_mut(),
+        &mut |outcome| {
+            audit.on_events(&truth);
+            match outcome {
+                Outcome::Looked(survey) => audit.on_survey(survey, &truth, cube_size_mm),
+                Outcome::Checked { verdict, board } => {
+                    audit.on_grasp_check(verdict, &truth);
+                    if let Some(survey) = board {
+                        audit.on_survey(survey, &truth, cube_size_mm);
+                    }
+                }
+                _ => {}
+            }
+        },
     )?;
     let sim_ms = rig.bus.transport().inner().modelled_ms() - start_ms;
     let report = audit.report(
         &engine,
         &truth,
         sim_ms as f64 / 1000.0,
+        firmware_limit_ms as f64 / 1000.0,
         wall.elapsed().as_secs_f64(),
     );
     let text = if args.json {
@@ -191,18 +233,23 @@ pub fn run(
     })
 }
 
-#[allow(clippy::too_many_arguments)]
-fn drive(
+/// Carries out the engine's actions on `rig` until it finishes, faults or is stopped; each
+/// outcome goes to `observe` (the simulator's audit), the recording gets every step. Returns
+/// the firmware's own time for the moves made, each as one `SET`, ms.
+pub(super) fn drive<R, L>(
     engine: &mut Engine,
-    rig: &mut SimRunRig,
+    rig: &mut R,
     gate: &Gate,
     eyes: &mut crate::sort::eyes::VisionEyes,
-    audit: &mut Audit,
-    truth: &Truth,
-    cube_size_mm: f64,
     mut recorder: Option<&mut Recorder>,
-) -> Result<(), CommandError> {
-    let (mut commanded, mut gripper) = engine_start(engine, rig, gate);
+    observe: &mut dyn FnMut(&Outcome),
+) -> Result<u64, CommandError>
+where
+    R: RunRig<Link = RecordingTransport<L>>,
+    L: crate::servo::Transport,
+{
+    let (mut commanded, mut gripper) = engine_start(engine, rig.bus(), gate);
+    let mut firmware_limit_ms = 0;
     let record_err =
         |e: crate::record::RecordError| CommandError::new(ExitCode::Fault, e.to_string());
     for _ in 0..MAX_ACTIONS {
@@ -210,43 +257,35 @@ fn drive(
             break;
         };
         let outcome = execute(rig, gate, eyes, &action, &commanded);
-        audit.on_events(truth);
-        match &outcome {
-            Outcome::Looked(survey) => audit.on_survey(survey, truth, cube_size_mm),
-            Outcome::Checked { verdict, board } => {
-                audit.on_grasp_check(verdict, truth);
-                if let Some(survey) = board {
-                    audit.on_survey(survey, truth, cube_size_mm);
-                }
-            }
-            Outcome::Moved => {
-                if let Action::Move {
-                    joints_deg,
-                    gripper_deg,
-                    ..
-                } = &action
-                {
-                    let target = |joints_deg, gripper_deg| Target {
-                        joints_deg,
-                        gripper_deg: Some(gripper_deg),
-                    };
-                    let one_set = gate.one_set_ms(
-                        &target(commanded, gripper),
-                        &target(*joints_deg, *gripper_deg),
-                    );
-                    audit.on_planned_move(one_set.unwrap_or(0));
-                    commanded = *joints_deg;
-                    gripper = *gripper_deg;
-                }
-            }
-            _ => {}
+        observe(&outcome);
+        if let (
+            Outcome::Moved,
+            Action::Move {
+                joints_deg,
+                gripper_deg,
+                ..
+            },
+        ) = (&outcome, &action)
+        {
+            let target = |joints_deg, gripper_deg| Target {
+                joints_deg,
+                gripper_deg: Some(gripper_deg),
+            };
+            firmware_limit_ms += gate
+                .one_set_ms(
+                    &target(commanded, gripper),
+                    &target(*joints_deg, *gripper_deg),
+                )
+                .unwrap_or(0);
+            commanded = *joints_deg;
+            gripper = *gripper_deg;
         }
         if let Some(r) = recorder.as_deref_mut() {
             // Survey frames and grasp-check frames: both are read for the board.
             if let Some((frame, detections)) = eyes.take_last_frame() {
                 r.frame(&frame, commanded, detections).map_err(record_err)?;
             }
-            let lines = rig.bus.transport_mut().take_lines();
+            let lines = rig.bus().transport_mut().take_lines();
             r.transcript(&lines).map_err(record_err)?;
             r.event(action.to_string(), outcome.to_string())
                 .map_err(record_err)?;
@@ -256,19 +295,23 @@ fn drive(
             break;
         }
     }
-    Ok(())
+    Ok(firmware_limit_ms)
 }
 
 /// The engine starts from the pose the bus read on connect (joints, gripper).
-fn engine_start(engine: &mut Engine, rig: &mut SimRunRig, gate: &Gate) -> ([f64; 5], f64) {
-    let servo = rig.bus.last_angles().unwrap_or([0.0; 6]);
+fn engine_start<T: crate::servo::Transport>(
+    engine: &mut Engine,
+    bus: &ServoBus<T>,
+    gate: &Gate,
+) -> ([f64; 5], f64) {
+    let servo = bus.last_angles().unwrap_or([0.0; 6]);
     let (q, gripper) = gate.map().joints_from_servos(&servo);
     engine.set_pose(q, gripper);
     (q, gripper)
 }
 
 /// The config as TOML, for the recording.
-fn config_text(config: &Config) -> Result<String, CommandError> {
+pub(super) fn config_text(config: &Config) -> Result<String, CommandError> {
     toml::to_string(config).map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()))
 }
 

@@ -16,8 +16,6 @@ pub struct Audit {
     events_cursor: u64,
     /// Closing attempts per true cube (grasped or missed).
     attempts: Vec<u32>,
-    /// The firmware's own time for the moves the run made, each as one `SET`, ms.
-    firmware_limit_ms: u64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -109,17 +107,13 @@ impl Audit {
         }
     }
 
-    /// A move the engine made, timed as the firmware would do it in one `SET`, ms.
-    pub fn on_planned_move(&mut self, one_set_ms: u64) {
-        self.firmware_limit_ms += one_set_ms;
-    }
-
     /// The report at the end of the run.
     pub fn report(
         mut self,
         engine: &Engine,
         truth: &Truth,
         sim_time_s: f64,
+        firmware_limit_s: f64,
         wall_time_s: f64,
     ) -> RunReport {
         self.on_events(truth);
@@ -176,7 +170,7 @@ impl Audit {
                 max: errors.iter().copied().fold(0.0, f64::max),
             },
             sim_time_s,
-            firmware_limit_s: self.firmware_limit_ms as f64 / 1000.0,
+            firmware_limit_s,
             wall_time_s,
             faults: engine.faults.clone(),
             cubes,

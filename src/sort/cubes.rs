@@ -90,10 +90,11 @@ impl Cubes {
         }
     }
 
-    /// Folds in what a grasp-check frame shows: the cube in the jaws (`held`) is not on the
-    /// board, and the cubes it hides are not taken as gone.
-    pub fn update_except(&mut self, sightings: &[Sighting], radius_mm: f64, held: usize) {
-        self.fold(sightings, radius_mm, Some(held));
+    /// Folds in what a grasp-check frame shows: the cube in the jaws (`held`, when the check
+    /// found one) is not on the board, and the cubes the jaws hide are not taken as gone. A
+    /// missed cube is still on the board and is matched as any other.
+    pub fn update_except(&mut self, sightings: &[Sighting], radius_mm: f64, held: Option<usize>) {
+        self.fold(sightings, radius_mm, held);
     }
 
     /// Matches each sighting to a known cube or adds it; which records were seen.
@@ -205,5 +206,26 @@ mod tests {
         cubes.update(&[seen("red", 200.0, 0.0)], 20.0);
         cubes.update(&[seen("red", 205.0, 0.0), seen("red", 195.0, 0.0)], 20.0);
         assert_eq!(cubes.all().len(), 2);
+    }
+
+    #[test]
+    fn a_missed_cube_seen_in_the_grasp_check_frame_is_the_same_cube() {
+        let mut cubes = Cubes::default();
+        cubes.update(&[seen("blue", 250.0, 0.0), seen("red", 200.0, 50.0)], 20.0);
+        // Missed: the check frame shows blue where it was; no new cube.
+        cubes.update_except(
+            &[seen("blue", 251.0, 0.0), seen("red", 200.0, 50.0)],
+            20.0,
+            None,
+        );
+        assert_eq!(cubes.all().len(), 2);
+        // Held: blue is in the jaws, so a blue sighting there is another cube.
+        cubes.update_except(&[seen("blue", 251.0, 0.0)], 20.0, Some(1));
+        assert_eq!(cubes.all().len(), 3);
+        assert_eq!(
+            cubes.get(2).unwrap().status,
+            CubeStatus::Queued,
+            "hidden, not gone"
+        );
     }
 }

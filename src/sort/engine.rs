@@ -234,8 +234,9 @@ impl Engine {
             (Action::CheckGrasp { cube }, Outcome::Checked { verdict, board }) => {
                 self.fresh_board = board.is_some();
                 if let Some(survey) = &board {
+                    let held = verdict.held.then_some(cube.id);
                     self.cubes
-                        .update_except(&survey.sightings, self.match_radius_mm, cube.id);
+                        .update_except(&survey.sightings, self.match_radius_mm, held);
                 }
                 self.checked(&cube, verdict.held, &verdict.detail)
             }

@@ -192,3 +192,81 @@ fn a_recorded_run_replays_frame_for_frame() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("detections.jsonl:"), "{err}");
 }
+
+#[test]
+fn a_real_rig_run_uses_the_port_and_the_camera_and_reports_what_the_engine_saw() {
+    // The simulated firmware on a pty stands in for the Uno; a still survey frame for the
+    // camera. Nothing physical moves, so every grasp check sees empty jaws: each cube is tried
+    // the configured number of times and reported as failed, with the reason.
+    let frames = tempfile::tempdir().unwrap();
+    let render = Command::new(BIN)
+        .args([
+            "--config", CONFIG, "sim", "render", "--seed", "7", "--cubes", "2",
+        ])
+        .arg("--out")
+        .arg(frames.path())
+        .output()
+        .unwrap();
+    assert!(render.status.success(), "{render:?}");
+    let device = crate::support::Device::spawn(0.02, &[]);
+    let out = Command::new(BIN)
+        .args(["--config", CONFIG, "sort", "--headless", "--json"])
+        .args([
+            "--port",
+            &device.path,
+            "--time-scale",
+            "0.02",
+            "--max-retries",
+            "2",
+        ])
+        .arg("--camera")
+        .arg(frames.path())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{out:?}");
+    let r: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(n(&r, "cubes_seen"), 2, "{r}");
+    assert_eq!(n(&r, "cubes_placed"), 0, "{r}");
+    assert_eq!(n(&r, "grasp_attempts"), 4, "{r}");
+    for c in r["cubes"].as_array().unwrap() {
+        assert_eq!(c["result"], "failed", "{r}");
+        assert!(c["reason"].as_str().unwrap().contains("not held"), "{r}");
+    }
+    let received = device.received();
+    assert!(
+        received.iter().any(|l| l == "SET -6 29 77 90 -10 0"),
+        "the survey pose went to the arm: {received:?}"
+    );
+    assert!(r["firmware_limit_s"].as_f64().unwrap() > 0.0, "{r}");
+}
+
+#[test]
+fn sim_flags_are_refused_on_a_real_rig_and_a_backend_is_required() {
+    let out = visarm(
+        CONFIG,
+        &[
+            "sort",
+            "--headless",
+            "--port",
+            "/dev/null",
+            "--camera",
+            "/tmp",
+            "--seed",
+            "3",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--seed describes the simulator"));
+    let out = visarm(CONFIG, &["sort", "--headless"]);
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("--sim"),
+        "{out:?}"
+    );
+    let out = visarm(CONFIG, &["sort", "--headless", "--port", "/dev/null"]);
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "--port without --camera: {out:?}"
+    );
+}

@@ -1,0 +1,237 @@
+//! `visarm sort --headless --port PATH --camera DEVICE|DIR`: the same engine and runner on a
+//! real arm. The port is opened once per run (that resets the Uno; the bus waits for its
+//! banner), looks take the first camera frame from after the arm settled, and the report says
+//! what the engine saw and did: there is no truth to compare with on a real rig.
+
+use super::sort::{SortArgs, config_text, drive};
+use super::write_out;
+use crate::camera::feed::{CameraFeed, Clock};
+use crate::camera::{CameraError, Frame};
+use crate::config::Config;
+use crate::exit::{CommandError, ExitCode};
+use crate::record::{Recorder, RecordingTransport};
+use crate::servo::{BusSettings, Gate, SerialTransport, ServoBus};
+use crate::sort::run::RunRig;
+use crate::sort::{CubeStatus, Engine, EngineState};
+use serde::Serialize;
+use std::io::Write;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// How long a look waits for a fresh frame before it fails.
+const FRAME_PATIENCE: Duration = Duration::from_secs(5);
+
+struct SerialRunRig {
+    bus: ServoBus<RecordingTransport<SerialTransport>>,
+    camera: CameraFeed,
+    clock: Clock,
+    /// Wall seconds per device second (1 for a real Uno).
+    time_scale: f64,
+}
+
+impl RunRig for SerialRunRig {
+    type Link = RecordingTransport<SerialTransport>;
+
+    fn bus(&mut self) -> &mut ServoBus<Self::Link> {
+        &mut self.bus
+    }
+
+    fn wait_ms(&mut self, ms: u64) {
+        std::thread::sleep(Duration::from_secs_f64(
+            ms as f64 / 1000.0 * self.time_scale,
+        ));
+    }
+
+    /// The first frame taken after this call (an older one may show the arm still moving).
+    fn frame(&mut self) -> Result<Frame, String> {
+        let asked = (self.clock)();
+        let deadline = Instant::now() + FRAME_PATIENCE;
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            match self.camera.frames().recv_timeout(left) {
+                Ok(f) if f.timestamp_ms >= asked => return Ok(f),
+                Ok(_) => {}
+                Err(_) => {
+                    let why = self
+                        .camera
+                        .ended()
+                        .try_recv()
+                        .unwrap_or(CameraError::Timeout);
+                    return Err(why.to_string());
+                }
+            }
+        }
+    }
+}
+
+/// One cube as the engine knows it.
+#[derive(Debug, Serialize)]
+struct RigCube {
+    color: String,
+    attempts: u32,
+    /// placed | skipped | failed | left
+    result: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    reason: Option<String>,
+}
+
+#[derive(Debug, Serialize)]
+struct RigReport {
+    port: String,
+    camera: String,
+    cubes_seen: usize,
+    cubes_placed: usize,
+    cubes_left: usize,
+    grasp_attempts: u32,
+    first_try_successes: u32,
+    /// The firmware's own time for the moves made, each as one `SET`, s.
+    firmware_limit_s: f64,
+    wall_time_s: f64,
+    faults: Vec<String>,
+    cubes: Vec<RigCube>,
+}
+
+pub fn run(
+    config: &Config,
+    args: &SortArgs,
+    port: &str,
+    out: &mut dyn Write,
+) -> Result<ExitCode, CommandError> {
+    let camera_spec = args.camera.as_deref().ok_or_else(|| {
+        CommandError::bad_input("--port needs --camera DEVICE|DIR: the engine needs its eyes")
+    })?;
+    let origin = Instant::now();
+    let clock: Clock =
+        Arc::new(move || u64::try_from(origin.elapsed().as_millis()).unwrap_or(u64::MAX));
+    let period_ms = 1000 / u64::from(config.camera.fps.max(1));
+    let source = crate::camera::open_spec(camera_spec, &config.camera, period_ms)
+        .map_err(|e| CommandError::bad_input(format!("--camera {camera_spec}: {e}")))?;
+    let camera = CameraFeed::spawn(source, Duration::from_millis(period_ms), clock.clone())
+        .map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()))?;
+    let transport = SerialTransport::from_config(port, &config.serial)
+        .map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()))?;
+    // A later one-shot `visarm arm` must not reset the board again.
+    transport
+        .clear_hang_up_on_close()
+        .map_err(|e| CommandError::new(ExitCode::Fault, format!("{port}: HUPCL: {e}")))?;
+    let bus = ServoBus::open(
+        RecordingTransport::new(transport),
+        BusSettings::from_config(config).with_time_scale(args.time_scale.factor()),
+    )
+    .map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()))?;
+    let mut rig = SerialRunRig {
+        bus,
+        camera,
+        clock,
+        time_scale: args.time_scale.factor(),
+    };
+    let mut recorder = match &args.record {
+        Some(dir) => Some(
+            Recorder::create(dir, &config_text(config)?)
+                .map_err(|e| CommandError::bad_input(e.to_string()))?,
+        ),
+        None => None,
+    };
+    let mut eyes = crate::sort::eyes::VisionEyes::new(config)
+        .map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()))?;
+    let gate = Gate::from_config(config);
+    let mut engine = Engine::new(config, args.motion, args.max_retries);
+    let firmware_limit_ms = drive(
+        &mut engine,
+        &mut rig,
+        &gate,
+        &mut eyes,
+        recorder.as_mut(),
+        &mut |_| {},
+    )?;
+    let report = report(&engine, port, camera_spec, firmware_limit_ms, origin);
+    let text = if args.json {
+        format!(
+            "{}\n",
+            serde_json::to_string(&report)
+                .map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()))?
+        )
+    } else {
+        text_report(&report)
+    };
+    write_out(out, &text)?;
+    Ok(match engine.state() {
+        EngineState::Faulted(_) => ExitCode::Fault,
+        _ => ExitCode::Ok,
+    })
+}
+
+fn report(
+    engine: &Engine,
+    port: &str,
+    camera: &str,
+    firmware_limit_ms: u64,
+    origin: Instant,
+) -> RigReport {
+    let cubes: Vec<RigCube> = engine
+        .cubes()
+        .all()
+        .iter()
+        .map(|r| {
+            let (result, reason) = match &r.status {
+                CubeStatus::Placed => ("placed", None),
+                CubeStatus::Skipped(why) => ("skipped", Some(why.clone())),
+                CubeStatus::Failed => (
+                    "failed",
+                    Some(format!("not held after {} attempt(s)", r.attempts)),
+                ),
+                _ => ("left", None),
+            };
+            RigCube {
+                color: r.last_seen.color.clone(),
+                attempts: r.attempts,
+                result,
+                reason,
+            }
+        })
+        .collect();
+    let count = |what: &str| cubes.iter().filter(|c| c.result == what).count();
+    RigReport {
+        port: port.to_string(),
+        camera: camera.to_string(),
+        cubes_seen: cubes.len(),
+        cubes_placed: count("placed"),
+        cubes_left: cubes.len() - count("placed"),
+        grasp_attempts: engine.grasp_attempts,
+        first_try_successes: engine.first_try_successes,
+        firmware_limit_s: firmware_limit_ms as f64 / 1000.0,
+        wall_time_s: origin.elapsed().as_secs_f64(),
+        faults: engine.faults.clone(),
+        cubes,
+    }
+}
+
+fn text_report(r: &RigReport) -> String {
+    let mut s = format!(
+        "{}: placed {} of {} cube(s) seen ({} left)\n\
+         grasps: {} attempts, {} first-try successes\n\
+         time: {:.1} s wall ({:.1} s the firmware's own limit for its moves)\n",
+        r.port,
+        r.cubes_placed,
+        r.cubes_seen,
+        r.cubes_left,
+        r.grasp_attempts,
+        r.first_try_successes,
+        r.wall_time_s,
+        r.firmware_limit_s,
+    );
+    for c in &r.cubes {
+        s.push_str(&format!(
+            "  {:<8} {:<10} {} attempt(s)",
+            c.color, c.result, c.attempts
+        ));
+        if let Some(why) = &c.reason {
+            s.push_str(&format!(": {why}"));
+        }
+        s.push('\n');
+    }
+    for f in &r.faults {
+        s.push_str(&format!("fault: {f}\n"));
+    }
+    s
+}
