@@ -20,7 +20,7 @@ fn render(c: &mut Criterion) {
     let servo = servo_command_deg(&config, &config.poses.survey_deg, config.gripper.open_deg);
     let state =
         ArmPhysics::new(ArmModel::from_config(&config, &sim), servo, 1).settle(servo, false);
-    let renderer = Renderer::new(&config);
+    let renderer = Renderer::new(&config).unwrap();
     let options = RenderOptions::from_config(&sim.render);
     let with_distractors = RenderOptions {
         distractors: true,

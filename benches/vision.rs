@@ -24,7 +24,7 @@ fn vision(c: &mut Criterion) {
     let servo = servo_command_deg(&config, &q, config.gripper.open_deg);
     let state =
         ArmPhysics::new(ArmModel::from_config(&config, &sim), servo, 1).settle(servo, false);
-    let renderer = Renderer::new(&config);
+    let renderer = Renderer::new(&config).unwrap();
     let frame = renderer.render(&world, &state, &RenderOptions::from_config(&sim.render), 1);
     let bgr = frame.to_mat().unwrap();
     let mut gray = opencv::core::Mat::default();

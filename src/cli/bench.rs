@@ -65,7 +65,7 @@ fn vision(
         ));
     }
     let q = config.poses.survey_deg;
-    let renderer = Renderer::new(config);
+    let renderer = Renderer::new(config).map_err(|e| fault(&e))?;
     let options = RenderOptions::from_config(&sim.render);
     let servo = servo_command_deg(config, &q, config.gripper.open_deg);
     let mut frames: Vec<Frame> = Vec::new();

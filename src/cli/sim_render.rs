@@ -72,7 +72,8 @@ pub fn run(
         seed,
     );
     let state = arm.settle(servo, false);
-    let renderer = Renderer::new(config);
+    let renderer =
+        Renderer::new(config).map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()))?;
     let frame = renderer.render(&world, &state, &options, seed);
     let truth = frame_truth(&world, &renderer, &q, &state);
 

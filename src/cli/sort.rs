@@ -141,7 +141,8 @@ pub fn run(
     let start_ms = bus.transport().inner().modelled_ms();
     let mut rig = SimRunRig {
         bus,
-        renderer: Renderer::new(config),
+        renderer: Renderer::new(config)
+            .map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()))?,
         options: render,
         seed: options.seed,
         frames: 0,

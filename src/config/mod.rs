@@ -7,6 +7,7 @@ mod pick;
 mod schema;
 mod validate;
 mod vision;
+mod workspace;
 
 mod error;
 mod find;
@@ -20,6 +21,7 @@ pub use read::{MAX_FILE_BYTES, read_source};
 pub use schema::*;
 pub use validate::{Problem, SIM_BIAS_LIMIT_DEG, SIM_LIGHT_LEVEL_RANGE, SIM_MAX_CUBES, validate};
 pub use vision::{Calibration, GraspCheck, Registration, Vision};
+pub use workspace::{Aruco, MarkerDictionary, MarkerPlace, RegistrationMethod, Workspace};
 
 use std::path::Path;
 

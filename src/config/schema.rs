@@ -30,6 +30,10 @@ pub struct Config {
     pub sort: SortPolicy,
     pub pick: super::Pick,
     pub vision: super::vision::Vision,
+    /// How the board is registered (checkerboard or ArUco markers); the checkerboard with the
+    /// shipped marker layout when absent (configs written before the markers).
+    #[serde(default)]
+    pub workspace: super::workspace::Workspace,
     /// The built-in simulator; absent in configs written for a real rig only (validation
     /// refuses `backend = "sim"` without it).
     #[serde(default)]
@@ -317,4 +321,7 @@ pub struct SimRender {
     pub board_light_bgr: [u8; 3],
     pub paper_margin_mm: f64,
     pub jaw_bgr: [u8; 3],
+    /// Print the `[workspace.aruco]` markers on the paper margin (off when absent).
+    #[serde(default)]
+    pub markers: bool,
 }

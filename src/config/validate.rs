@@ -104,6 +104,7 @@ pub fn validate(config: &Config) -> Vec<Problem> {
     motion_and_sort(&mut c, config);
     super::pick::validate(&mut c, &config.pick);
     c.problems.extend(super::vision::validate(config));
+    c.problems.extend(super::workspace::validate(config));
     if let Some(sim) = &config.sim {
         sim_world(&mut c, sim);
         sim_arm(&mut c, &sim.arm);

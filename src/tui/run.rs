@@ -71,6 +71,8 @@ pub enum ConsoleError {
     },
     #[error("cannot start the simulator: {0}")]
     Sim(#[from] crate::sim::backend::SimError),
+    #[error("cannot start the simulated camera: {0}")]
+    Camera(#[from] crate::sim::render::RenderError),
     #[error("cannot start the servo bus thread: {0}")]
     Bus(std::io::Error),
     #[error("cannot start a console thread: {0}")]
@@ -252,7 +254,7 @@ fn start_sim(config: &Config, time_scale: f64) -> Result<(BusWorker, SimHandles)
     let clock = rig.clock();
     let camera = match (&config.sim, config.console.camera_fps) {
         (Some(sim), fps) if fps > 0 => {
-            let renderer = Arc::new(Renderer::new(config));
+            let renderer = Arc::new(Renderer::new(config)?);
             rig.camera(renderer, RenderOptions::from_config(&sim.render), fps)
                 .ok()
         }

@@ -10,9 +10,10 @@ use super::cubes::{ClassRegion, Detection, Scene, measure_class};
 use super::geometry::{
     BoardPose, Intrinsics, board_to_robot, camera_to_robot_fk, plane_above_board,
 };
-use super::register::{BoardFix, PoseSource, Registrar};
+use super::markers::MarkerLayout;
+use super::register::{BoardFix, PoseSource, Registrar, RegistrationMiss};
 use crate::camera::Frame;
-use crate::config::{Config, Vision};
+use crate::config::{Config, RegistrationMethod, Vision};
 use crate::joint::ArmJointsDeg;
 use crate::kinematics::Arm;
 use nalgebra::Isometry3;
@@ -29,7 +30,7 @@ pub struct FrameReport {
     pub workspace_found: bool,
     pub corners_used: usize,
     pub reprojection_rms_px: Option<f64>,
-    /// "tracked", "chessboard", "fallback" (last good pose reused) or "none".
+    /// "tracked", "chessboard", "aruco", "fallback" (last good pose reused) or "none".
     pub pose_source: String,
     /// Why the frame's own registration failed, when it did.
     pub registration_note: Option<String>,
@@ -50,6 +51,10 @@ pub struct VisionPipeline {
     pub board: BoardModel,
     pub settings: Vision,
     registration: crate::config::Registration,
+    /// `[workspace] method`.
+    pub method: RegistrationMethod,
+    markers: Option<MarkerLayout>,
+    min_markers: usize,
     colors: ColorTable,
     clahe: Ptr<CLAHE>,
     open_kernel: Mat,
@@ -76,6 +81,12 @@ impl VisionPipeline {
             board: BoardModel::from_config(&config.board),
             settings: v.clone(),
             registration: v.registration.clone(),
+            method: config.workspace.method,
+            markers: match config.workspace.method {
+                RegistrationMethod::Aruco => Some(MarkerLayout::new(&config.workspace.aruco)?),
+                RegistrationMethod::Checkerboard => None,
+            },
+            min_markers: config.workspace.aruco.min_markers as usize,
             colors: ColorTable::new(&config.colors),
             clahe,
             open_kernel,
@@ -106,6 +117,8 @@ impl VisionPipeline {
             intrinsics: &self.intrinsics,
             board: &self.board,
             settings: &self.registration,
+            markers: self.markers.as_ref(),
+            min_markers: self.min_markers,
         }
     }
 
@@ -113,8 +126,14 @@ impl VisionPipeline {
     pub fn register(&mut self, gray: &Mat, q: &ArmJointsDeg) -> Result<Registered, VisionError> {
         let fk = self.fk_pose(q);
         let r = self.registrar();
-        // From the last good pose first (cheap: no search), then from FK with the search.
         let mut note = None;
+        if self.method == RegistrationMethod::Aruco {
+            match r.find_markers(gray, &self.last_good.unwrap_or(fk))? {
+                Ok(fix) => return Ok(self.accept(fix)),
+                Err(miss) => return Ok(self.fall_back(miss.reason)),
+            }
+        }
+        // From the last good pose first (cheap: no search), then from FK with the search.
         if let Some(last) = self.last_good {
             match r.track(gray, &last, false)? {
                 Ok(fix) => return Ok(self.accept(fix)),
@@ -134,8 +153,12 @@ impl VisionPipeline {
         {
             return Ok(self.accept(fix));
         }
-        let note = note.unwrap_or_default();
-        Ok(match self.last_good {
+        Ok(self.fall_back(note.unwrap_or_default()))
+    }
+
+    /// No pose from this frame: the last good one, declared, or none.
+    fn fall_back(&self, note: String) -> Registered {
+        match self.last_good {
             Some(pose) => Registered {
                 pose: Some(pose),
                 fix: None,
@@ -148,18 +171,42 @@ impl VisionPipeline {
                 source: "none",
                 note: Some(format!("{note}; no earlier board pose to fall back on")),
             },
-        })
+        }
     }
 
-    /// Empty-board registration with the whole-grid finder (seeds the tracking).
+    /// Empty-board registration (seeds the tracking): the whole-grid finder, or the markers
+    /// with `method = "aruco"`. Why it failed when it did.
     pub fn register_empty(
         &mut self,
         gray: &Mat,
         q: &ArmJointsDeg,
-    ) -> Result<Option<BoardFix>, VisionError> {
+    ) -> Result<Result<BoardFix, RegistrationMiss>, VisionError> {
         let prior = self.last_good.unwrap_or_else(|| self.fk_pose(q));
-        let fix = self.registrar().find_chessboard(gray, &prior)?;
-        if let Some(f) = &fix {
+        let r = self.registrar();
+        let fix = match self.method {
+            RegistrationMethod::Aruco => r.find_markers(gray, &prior)?,
+            RegistrationMethod::Checkerboard => match r.find_chessboard(gray, &prior)? {
+                Some(f) if f.rms_px <= self.registration.max_rms_px => Ok(f),
+                Some(f) => Err(RegistrationMiss {
+                    corners_found: f.corners_used,
+                    rms_px: Some(f.rms_px),
+                    reason: format!(
+                        "reprojection RMS {:.2} px is above vision.registration.max_rms_px {} px",
+                        f.rms_px, self.registration.max_rms_px
+                    ),
+                }),
+                None => Err(RegistrationMiss {
+                    corners_found: 0,
+                    rms_px: None,
+                    reason: format!(
+                        "OpenCV's chessboard finder did not find the {} x {} inner corners \
+                         (is the whole board in view and nothing on it?)",
+                        self.board.cols, self.board.rows
+                    ),
+                }),
+            },
+        };
+        if let Ok(f) = &fix {
             self.last_good = Some(f.pose);
         }
         Ok(fix)
@@ -172,6 +219,7 @@ impl VisionPipeline {
             source: match fix.source {
                 PoseSource::Chessboard => "chessboard",
                 PoseSource::Tracked => "tracked",
+                PoseSource::Aruco => "aruco",
             },
             fix: Some(fix),
             note: None,

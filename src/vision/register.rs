@@ -5,10 +5,14 @@
 //! the camera mount), refine each in a small window, keep those that still look like a saddle
 //! of the right polarity, solve PnP with RANSAC, refine, and check the reprojection RMS. Two
 //! passes: the first from the prior with a wide window, the second from the first pose.
+//!
+//! With `[workspace] method = "aruco"`: the four corners of every ArUco marker found on the
+//! paper margin, PnP the same way (RANSAC, refinement, the RMS check).
 
 use super::VisionError;
 use super::board::BoardModel;
 use super::geometry::{BoardPose, Intrinsics, object_points, pose_from_rt, rt_from_pose};
+use super::markers::MarkerLayout;
 use crate::config::Registration;
 use nalgebra::{Point3, Vector3};
 use opencv::core::{Mat, Point2f, Size, TermCriteria, Vector};
@@ -37,6 +41,8 @@ pub enum PoseSource {
     Chessboard,
     /// Predicted corners refined one by one (tolerates occlusion).
     Tracked,
+    /// The corners of the ArUco markers on the paper margin.
+    Aruco,
 }
 
 /// A board pose solved in this frame.
@@ -62,6 +68,10 @@ pub struct Registrar<'a> {
     pub intrinsics: &'a Intrinsics,
     pub board: &'a BoardModel,
     pub settings: &'a Registration,
+    /// The ArUco layout (`[workspace.aruco]`), for the marker method.
+    pub markers: Option<&'a MarkerLayout>,
+    /// Fewest markers the marker method trusts a pose from.
+    pub min_markers: usize,
 }
 
 impl Registrar<'_> {
@@ -380,8 +390,8 @@ impl Registrar<'_> {
         ]
     }
 
-    /// PnP on the corners `ids` (ideal pixels after undistortion): RANSAC, then LM on the
-    /// inliers. Returns the pose, the inlier ids and their reprojection RMS.
+    /// PnP on the board corners `ids` (their refined pixels in `image`, distorted): RANSAC,
+    /// then LM on the inliers. Returns the pose, the inlier ids and their reprojection RMS.
     fn solve(
         &self,
         ids: &[usize],
@@ -389,13 +399,33 @@ impl Registrar<'_> {
         guess: &BoardPose,
     ) -> Result<Option<(BoardPose, Vec<usize>, f64)>, VisionError> {
         let distorted: Vec<[f64; 2]> = ids.iter().filter_map(|&k| image.get(k).copied()).collect();
-        let ideal = self.intrinsics.undistort_px(&distorted)?;
         let obj: Vec<Point3<f64>> = ids.iter().map(|&k| self.board.corner(k)).collect();
-        let obj_cv = object_points(&obj);
+        Ok(self
+            .solve_points(&obj, &distorted, guess)?
+            .map(|(pose, keep, rms)| {
+                let used = keep.iter().filter_map(|&i| ids.get(i).copied()).collect();
+                (pose, used, rms)
+            }))
+    }
+
+    /// PnP on board points `obj` seen at distorted pixels `distorted` (undistorted to ideal
+    /// pixels first): RANSAC, then LM on the inliers. Returns the pose, the inliers' indices
+    /// into `obj` and their reprojection RMS (ideal pixels).
+    fn solve_points(
+        &self,
+        obj: &[Point3<f64>],
+        distorted: &[[f64; 2]],
+        guess: &BoardPose,
+    ) -> Result<Option<(BoardPose, Vec<usize>, f64)>, VisionError> {
+        let ideal = self.intrinsics.undistort_px(distorted)?;
+        let obj_cv = object_points(obj);
         let img_cv: Vector<Point2f> = ideal
             .iter()
             .map(|p| Point2f::new(p[0] as f32, p[1] as f32))
             .collect();
+        if obj_cv.len() < 4 || obj_cv.len() != img_cv.len() {
+            return Ok(None);
+        }
         let (mut rvec, mut tvec) = rt_from_pose(guess)?;
         let mut inliers = Vector::<i32>::new();
         let ok = opencv::calib3d::solve_pnp_ransac(
@@ -451,8 +481,82 @@ impl Registrar<'_> {
             sq += (u - p[0]).powi(2) + (v - p[1]).powi(2);
         }
         let rms = (sq / keep.len().max(1) as f64).sqrt();
-        let used: Vec<usize> = keep.iter().filter_map(|&i| ids.get(i).copied()).collect();
-        Ok(Some((pose, used, rms)))
+        Ok(Some((pose, keep, rms)))
+    }
+
+    /// The ArUco method: every layout marker found, all four corners of each (sub-pixel
+    /// refined by the detector), PnP with RANSAC and refinement, the RMS checked. `guess`
+    /// only seeds the solver.
+    pub fn find_markers(
+        &self,
+        gray: &Mat,
+        guess: &BoardPose,
+    ) -> Result<Result<BoardFix, RegistrationMiss>, VisionError> {
+        let Some(layout) = self.markers else {
+            return Ok(Err(RegistrationMiss {
+                corners_found: 0,
+                rms_px: None,
+                reason: "no [workspace.aruco] marker layout".into(),
+            }));
+        };
+        let found = layout.detect(gray)?;
+        let miss = |corners: usize, rms: Option<f64>, reason: String| {
+            Ok(Err(RegistrationMiss {
+                corners_found: corners,
+                rms_px: rms,
+                reason,
+            }))
+        };
+        if found.len() < self.min_markers.max(1) {
+            let ids: Vec<String> = found.iter().map(|f| f.id.to_string()).collect();
+            return miss(
+                4 * found.len(),
+                None,
+                format!(
+                    "only {} of {} ArUco markers found ({}; at least {} needed)",
+                    found.len(),
+                    layout.len(),
+                    if ids.is_empty() {
+                        "none".to_string()
+                    } else {
+                        format!("ids {}", ids.join(", "))
+                    },
+                    self.min_markers
+                ),
+            );
+        }
+        let mut obj = Vec::new();
+        let mut px = Vec::new();
+        for f in &found {
+            if let Some(c) = layout.corners_of(f.id) {
+                obj.extend(c);
+                px.extend(f.corners_px);
+            }
+        }
+        let Some((pose, keep, rms)) = self.solve_points(&obj, &px, guess)? else {
+            return miss(
+                px.len(),
+                None,
+                "the marker corners do not agree on one board pose (too few RANSAC inliers)".into(),
+            );
+        };
+        if rms > self.settings.max_rms_px {
+            return miss(
+                keep.len(),
+                Some(rms),
+                format!(
+                    "reprojection RMS {rms:.2} px is above vision.registration.max_rms_px {} px",
+                    self.settings.max_rms_px
+                ),
+            );
+        }
+        Ok(Ok(BoardFix {
+            pose,
+            corners_used: keep.len(),
+            rms_px: rms,
+            source: PoseSource::Aruco,
+            corners_px: keep.iter().filter_map(|&i| px.get(i).copied()).collect(),
+        }))
     }
 }
 

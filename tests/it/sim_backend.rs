@@ -100,7 +100,7 @@ fn the_true_arm_follows_the_bias_not_the_command() {
     // The camera renders from the true pose: the same scene unbiased looks different.
     let (mut plain_bus, plain_truth) = rig(&config, |_| {});
     move_to(&mut plain_bus, &config, survey, config.gripper.open_deg);
-    let renderer = Renderer::new(&config);
+    let renderer = Renderer::new(&config).unwrap();
     let options = RenderOptions::from_config(&config.sim.as_ref().unwrap().render);
     let a = bus.transport().snapshot(&renderer, &options, 7);
     let b = plain_bus.transport().snapshot(&renderer, &options, 7);
@@ -291,7 +291,7 @@ fn the_arm_command_drives_the_built_in_simulator_without_a_port() {
 fn a_paced_rig_moves_in_wall_time_while_its_camera_streams() {
     let config = config();
     let (bus, truth) = rig(&config, |o| o.time_scale = Some(0.2));
-    let renderer = std::sync::Arc::new(Renderer::new(&config));
+    let renderer = std::sync::Arc::new(Renderer::new(&config).unwrap());
     let options = RenderOptions::from_config(&config.sim.as_ref().unwrap().render);
     let mut camera = bus.transport().camera(renderer, options, 5).unwrap();
     let thread_config = config.clone();

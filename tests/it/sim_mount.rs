@@ -15,7 +15,7 @@ fn the_whole_board_is_in_view_from_the_survey_pose() {
     let config = config();
     let sim = sim(&config);
     let world = World::empty(&config, &sim);
-    let renderer = Renderer::new(&config);
+    let renderer = Renderer::new(&config).unwrap();
     // The console's model (no sag, no bias): where the camera should be.
     let cam = renderer.camera_pose(&config.poses.survey_deg);
     let (w, h) = (
@@ -51,7 +51,7 @@ fn the_jaws_and_a_held_cube_project_into_the_grasp_check_roi_below_the_board() {
     let config = config();
     let sim = sim(&config);
     let world = World::empty(&config, &sim);
-    let renderer = Renderer::new(&config);
+    let renderer = Renderer::new(&config).unwrap();
     let q = config.poses.survey_deg;
     let cam = renderer.camera_pose(&q);
     let tool = Arm::from_config(&config).chain.frames(&q)[4];
@@ -121,7 +121,7 @@ fn a_held_cube_fills_the_grasp_check_roi_and_empty_jaws_do_not() {
 
     let config = config();
     let sim = sim(&config);
-    let renderer = Renderer::new(&config);
+    let renderer = Renderer::new(&config).unwrap();
     let options = RenderOptions::from_config(&sim.render);
     let q = config.poses.survey_deg;
     let saturated_blob = |holding: bool| {

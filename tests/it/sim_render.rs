@@ -92,7 +92,7 @@ fn model_projection_matches_opencv_project_points() {
 #[test]
 fn distortion_round_trips_through_opencv_undistort_points() {
     let config = config();
-    let renderer = Renderer::new(&config);
+    let renderer = Renderer::new(&config).unwrap();
     let cam = &renderer.camera;
     // Pixels across the whole image, corners included: our inverse against OpenCV's.
     let mut pixels = Vector::<Point2d>::new();
@@ -161,7 +161,7 @@ fn noise_changes_with_the_frame_seed_only() {
     let sim = sim(&config);
     let world = World::generate(&config, &sim, 3, 5).unwrap();
     let state = settled(&config, &sim, &config.poses.survey_deg, 5);
-    let renderer = Renderer::new(&config);
+    let renderer = Renderer::new(&config).unwrap();
     let options = RenderOptions::from_config(&sim.render);
     let a = renderer.render(&world, &state, &options, 1);
     let b = renderer.render(&world, &state, &options, 2);
@@ -194,7 +194,7 @@ fn light_level_scales_brightness_and_colour_temperature_tints() {
     let sim = sim(&config);
     let world = World::generate(&config, &sim, 0, 5).unwrap();
     let state = settled(&config, &sim, &config.poses.survey_deg, 5);
-    let renderer = Renderer::new(&config);
+    let renderer = Renderer::new(&config).unwrap();
     let base = RenderOptions {
         pixel_noise_sigma: 0.0,
         ..RenderOptions::from_config(&sim.render)
@@ -232,7 +232,7 @@ fn distractors_add_a_skin_tone_blob() {
     let sim = sim(&config);
     let world = World::generate(&config, &sim, 0, 5).unwrap();
     let state = settled(&config, &sim, &config.poses.survey_deg, 5);
-    let renderer = Renderer::new(&config);
+    let renderer = Renderer::new(&config).unwrap();
     let plain = RenderOptions {
         distractors: false,
         ..RenderOptions::from_config(&sim.render)
@@ -309,7 +309,7 @@ fn opencv_still_finds_the_board_in_dim_and_bright_light_and_with_distractors() {
     let sim = sim(&config);
     let world = World::generate(&config, &sim, 0, 4).unwrap();
     let state = settled(&config, &sim, &config.poses.survey_deg, 4);
-    let renderer = Renderer::new(&config);
+    let renderer = Renderer::new(&config).unwrap();
     for (light, distractors) in [(0.5, false), (1.6, false), (1.0, true)] {
         let options = RenderOptions {
             light_level: light,

@@ -20,7 +20,7 @@ fn streams_numbered_frames_of_the_current_scene_and_stops() {
         arm,
         time_ms: 1234,
     }));
-    let renderer = Arc::new(Renderer::new(&config));
+    let renderer = Arc::new(Renderer::new(&config).unwrap());
     let mut source = SimSource::spawn(
         renderer,
         scene.clone(),

@@ -75,7 +75,7 @@ fn simulated_views_recover_the_renderers_intrinsics_within_one_percent() {
     let config = config();
     let sim = sim(&config);
     let world = World::empty(&config, &sim);
-    let renderer = Renderer::new(&config);
+    let renderer = Renderer::new(&config).unwrap();
     let options = RenderOptions::from_config(&sim.render);
     let s = config.poses.survey_deg;
     // The survey pose tilted and turned so the board is seen from several directions.

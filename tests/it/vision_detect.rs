@@ -4,7 +4,7 @@
 //! 6 and 8 cubes, and an assembly bias the model does not know about.
 
 use crate::common::*;
-use visarm::config::{Config, JointBiasDeg};
+use visarm::config::{Config, JointBiasDeg, RegistrationMethod};
 use visarm::sim::arm_model::{ArmModel, ArmPhysics, servo_command_deg};
 use visarm::sim::render::{RenderOptions, Renderer};
 use visarm::sim::truth::frame_truth;
@@ -44,7 +44,7 @@ pub fn run_case(config: &Config, case: &Case) -> Outcome {
     let servo = servo_command_deg(config, &q, config.gripper.open_deg);
     let model = ArmModel::from_config(config, &sim).with_bias(case.bias);
     let state = ArmPhysics::new(model, servo, case.seed).settle(servo, false);
-    let renderer = Renderer::new(config);
+    let renderer = Renderer::new(config).unwrap();
     let mut options = RenderOptions::from_config(&sim.render);
     options.light_level = case.light;
     options.distractors = case.distractors;
@@ -126,14 +126,38 @@ fn covered_by_hand(frame: &visarm::camera::Frame, p: [f64; 2], gain: f64) -> boo
     n > 0 && skin * 100 >= 3 * n
 }
 
+/// The shipped config registering by the ArUco markers, printed by the simulator.
+pub fn aruco_config() -> Config {
+    let mut config = config();
+    config.workspace.method = RegistrationMethod::Aruco;
+    config.sim.as_mut().unwrap().render.markers = true;
+    config
+}
+
 fn check(cases: &[Case]) {
-    let config = config();
+    check_with(&config(), cases, &["tracked", "chessboard"]);
+}
+
+fn check_aruco(cases: &[Case]) {
+    check_with(&aruco_config(), cases, &["aruco"]);
+}
+
+/// Every case: all cubes found with their colour, nothing extra, the board registered in the
+/// frame itself by one of `sources`; then the xy error bounds over all cubes.
+fn check_with(config: &Config, cases: &[Case], sources: &[&str]) {
     let mut all = Vec::new();
     let mut yaw_max: f64 = 0.0;
     let mut failures = Vec::new();
+    let (mut corners_min, mut corners_max) = (usize::MAX, 0);
     for case in cases {
-        let o = run_case(&config, case);
-        if !o.missed.is_empty() || o.extra > 0 || !o.report.workspace_found {
+        let o = run_case(config, case);
+        corners_min = corners_min.min(o.report.corners_used);
+        corners_max = corners_max.max(o.report.corners_used);
+        if !o.missed.is_empty()
+            || o.extra > 0
+            || !o.report.workspace_found
+            || !sources.contains(&o.report.pose_source.as_str())
+        {
             failures.push(format!(
                 "seed {} light {} cubes {}: missed {:?}, {} extra, registration {} ({:?})",
                 case.seed,
@@ -152,7 +176,8 @@ fn check(cases: &[Case]) {
     let mean = all.iter().sum::<f64>() / all.len() as f64;
     let max = all.iter().copied().fold(0.0, f64::max);
     eprintln!(
-        "{} cubes over {} frames: xy error mean {mean:.2} mm, max {max:.2} mm; yaw error max {yaw_max:.1} deg",
+        "{} cubes over {} frames: xy error mean {mean:.2} mm, max {max:.2} mm; yaw error max {yaw_max:.1} deg; \
+         {corners_min}..{corners_max} corners used",
         all.len(),
         cases.len()
     );
@@ -214,5 +239,53 @@ fn an_empty_board_is_registered_and_gives_no_detections() {
     assert!(o.report.workspace_found);
     assert_eq!(o.report.corners_used, 45, "{:?}", o.report);
     assert!(o.report.reprojection_rms_px.unwrap() < 0.5);
+    assert!(o.report.detections.is_empty(), "{:?}", o.report.detections);
+}
+
+#[test]
+fn aruco_six_cubes_nominal_light_no_bias_over_ten_seeds() {
+    let cases: Vec<Case> = (1..=10)
+        .map(|seed| Case {
+            seed,
+            cubes: 6,
+            light: 1.0,
+            distractors: false,
+            bias: JointBiasDeg::default(),
+        })
+        .collect();
+    check_aruco(&cases);
+}
+
+#[test]
+fn aruco_six_cubes_over_ten_seeds_dim_to_bright_with_distractors_and_bias() {
+    check_aruco(&sweep(100, 6, bias(2.0, -1.5, 1.0)));
+}
+
+#[test]
+fn aruco_eight_cubes_over_ten_seeds_dim_to_bright_with_distractors_and_bias() {
+    check_aruco(&sweep(200, 8, bias(-2.0, 1.5, -1.0)));
+}
+
+#[test]
+fn aruco_an_empty_board_is_registered_from_every_marker() {
+    let config = aruco_config();
+    let o = run_case(
+        &config,
+        &Case {
+            seed: 3,
+            cubes: 0,
+            light: 1.0,
+            distractors: false,
+            bias: bias(1.0, 1.0, 0.0),
+        },
+    );
+    assert_eq!(o.report.pose_source, "aruco", "{:?}", o.report);
+    let markers = config.workspace.aruco.markers.len();
+    assert_eq!(o.report.corners_used, 4 * markers, "{:?}", o.report);
+    assert!(
+        o.report.reprojection_rms_px.unwrap() < 0.5,
+        "{:?}",
+        o.report
+    );
     assert!(o.report.detections.is_empty(), "{:?}", o.report.detections);
 }

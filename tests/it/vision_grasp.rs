@@ -13,7 +13,7 @@ use visarm::vision::grasp::{GraspReading, check_grasp};
 fn reading(color: &str, holding: bool, light: f64, seed: u64) -> GraspReading {
     let config = config();
     let sim = sim(&config);
-    let renderer = Renderer::new(&config);
+    let renderer = Renderer::new(&config).unwrap();
     let mut options = RenderOptions::from_config(&sim.render);
     options.light_level = light;
     let q = config.poses.survey_deg;

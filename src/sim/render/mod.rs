@@ -9,12 +9,14 @@
 mod boxes;
 mod camera_model;
 mod distractors;
+mod markers;
 mod post;
 mod shading;
 mod table;
 
 pub use boxes::SolidBox;
 pub use camera_model::{CameraModel, CameraMount, RayTable};
+pub use markers::{MarkerSheet, PrintedMarker};
 pub use shading::{Shading, temperature_tint_bgr};
 
 use super::arm_model::TrueArmState;
@@ -57,19 +59,31 @@ pub struct Renderer {
     pub camera: CameraModel,
     pub mount: CameraMount,
     pub chain: DhChain,
+    /// The ArUco markers on the paper margin (none unless `sim.render.markers`).
+    pub markers: MarkerSheet,
     rays: RayTable,
 }
 
+/// Why a renderer could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    /// OpenCV could not draw a marker of `[workspace.aruco]` (validation keeps the ids in the
+    /// dictionary, so this is OpenCV itself failing).
+    #[error("cannot print the [workspace.aruco] markers: {0}")]
+    Markers(#[from] opencv::Error),
+}
+
 impl Renderer {
-    pub fn new(config: &Config) -> Renderer {
+    pub fn new(config: &Config) -> Result<Renderer, RenderError> {
         let camera = CameraModel::from_config(&config.camera);
         let rays = RayTable::new(&camera);
-        Renderer {
+        Ok(Renderer {
             mount: CameraMount::from_config(&config.camera),
             chain: crate::kinematics::Arm::from_config(config).chain,
+            markers: MarkerSheet::from_config(config)?,
             camera,
             rays,
-        }
+        })
     }
 
     /// Camera-to-robot transform at joint angles `q` (deg).
@@ -106,6 +120,7 @@ impl Renderer {
             &world.board,
             &shading,
             options,
+            &self.markers,
             &mut bgr,
             &mut depth,
         );
@@ -160,6 +175,7 @@ impl Renderer {
             &world.board,
             &options.shading(),
             options,
+            &self.markers,
             &mut bgr,
             &mut depth,
         );

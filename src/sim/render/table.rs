@@ -4,6 +4,7 @@
 
 use super::RenderOptions;
 use super::camera_model::RayTable;
+use super::markers::MarkerSheet;
 use super::shading::{Shading, zip3};
 use crate::sim::board::BoardGeometry;
 use crate::sim::rng::mix64;
@@ -21,12 +22,14 @@ const SHEET_GUARD_MM: f32 = 10.0;
 const BACKDROP: f32 = 0.5;
 
 /// Draws the table plane into `bgr` and writes the camera-frame depth (z) into `depth`.
+#[allow(clippy::too_many_arguments)]
 pub fn draw_table(
     rays: &RayTable,
     camera_to_robot: &Isometry3<f64>,
     board: &BoardGeometry,
     shading: &Shading,
     options: &RenderOptions,
+    markers: &MarkerSheet,
     bgr: &mut [u8],
     depth: &mut [f32],
 ) {
@@ -143,6 +146,12 @@ pub fn draw_table(
                     (0.5 * (at(&row_bx, r) - at(&row_bx, l)).abs() + (bx - prev_x).abs()).max(1e-3);
                 let fy =
                     (0.5 * (at(&row_by, r) - at(&row_by, l)).abs() + (by - prev_y).abs()).max(1e-3);
+                // A printed marker (on the paper, clear of the squares: validated).
+                if let Some(ink) = markers.dark_share(bx, by, fx, fy) {
+                    let c = zip3(dark, light, |d, l| d * ink + l * (1.0 - ink));
+                    px.copy_from_slice(&c.map(to_u8));
+                    continue;
+                }
                 let (ifx, ify) = (1.0 / fx, 1.0 / fy);
                 let paper = coverage(bx - x0 + margin, x1 + margin - bx, ifx)
                     * coverage(by - y0 + margin, y1 + margin - by, ify);

@@ -34,7 +34,7 @@ pub fn survey_frame(
     let sim = sim(config);
     let world = World::generate(config, &sim, cubes, seed).unwrap();
     let state = settled(config, &sim, &config.poses.survey_deg, seed);
-    let renderer = Renderer::new(config);
+    let renderer = Renderer::new(config).unwrap();
     let frame = renderer.render(
         &world,
         &state,
