@@ -14,6 +14,8 @@ pub enum ExitCode {
     Refused = 4,
     /// The device or the run failed (time-out, reset, I/O).
     Fault = 5,
+    /// What was looked for is not in the frame (`visarm register`: the board).
+    NotFound = 6,
 }
 
 /// An error on its way out of a command: a message for stderr, the exit code, and the typed

@@ -7,6 +7,7 @@ mod console;
 mod detect;
 mod fk;
 mod ik;
+mod register;
 mod replay;
 mod sim;
 mod sim_device;
@@ -52,6 +53,8 @@ pub enum Command {
     Sim(sim::SimArgs),
     /// Find the board and the cubes in one photo of the survey view.
     Detect(detect::DetectArgs),
+    /// Empty-board registration at the survey pose (simulator, or --image): exit 6 if not found.
+    Register(register::RegisterArgs),
     /// Camera intrinsics from chessboard photos (optionally written to the config).
     Calibrate(calibrate::CalibrateArgs),
     /// A whole sort run: headless on the simulator, with a report.
@@ -78,6 +81,7 @@ pub fn run(cli: Cli, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
         Some(Command::Arm(args)) => arm::run(&load()?, args, out),
         Some(Command::Sim(args)) => sim::run(&load()?, args, out),
         Some(Command::Detect(args)) => detect::run(&load()?, args, out),
+        Some(Command::Register(args)) => register::run(&load()?, args, out),
         Some(Command::Sort(args)) => sort::run(&load()?, args, out),
         // A recording carries the config it ran with.
         Some(Command::Replay(args)) => replay::run(args, out),

@@ -13,6 +13,7 @@ pub mod grasp;
 pub mod markers;
 pub mod pipeline;
 pub mod register;
+pub mod survey;
 
 pub use cubes::Detection;
 pub use pipeline::{FrameReport, VisionPipeline};

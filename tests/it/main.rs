@@ -80,4 +80,6 @@ mod vision_cli;
 mod vision_detect;
 #[cfg(test)]
 mod vision_grasp;
+#[cfg(test)]
+mod vision_register;
 mod vision_sources;
