@@ -11,6 +11,17 @@ pub struct ColorTable {
     windows: Vec<(u8, HsvRange)>,
     /// For each hue, the bit set of windows whose hue range holds it.
     by_hue: [u64; 256],
+    /// For each hue held by exactly one window: that window's label and S and V ranges, so
+    /// the per-pixel test is one table look-up and two range checks.
+    single: [HueEntry; 256],
+}
+
+/// One hue's class when a single window holds it (`label` 0: none or several).
+#[derive(Debug, Clone, Copy, Default)]
+struct HueEntry {
+    label: u8,
+    s: [u8; 2],
+    v: [u8; 2],
 }
 
 impl ColorTable {
@@ -33,10 +44,22 @@ impl ColorTable {
                 }
             }
         }
+        let single = std::array::from_fn(|h| {
+            let bits = by_hue.get(h).copied().unwrap_or(0);
+            match windows.get(bits.trailing_zeros() as usize) {
+                Some((class, w)) if bits.count_ones() == 1 => HueEntry {
+                    label: class + 1,
+                    s: w.s,
+                    v: w.v,
+                },
+                _ => HueEntry::default(),
+            }
+        });
         ColorTable {
             names,
             windows,
             by_hue,
+            single,
         }
     }
 
@@ -52,6 +75,17 @@ impl ColorTable {
     /// 1 + the class of an HSV pixel (V already equalised), 0 for none.
     #[inline]
     pub fn label(&self, h: u8, s: u8, v: u8) -> u8 {
+        // A u8 always indexes a 256-entry table: the checks compile away.
+        let e = self.single.get(usize::from(h)).copied().unwrap_or_default();
+        if e.label != 0 {
+            let inside = s >= e.s[0] && s <= e.s[1] && v >= e.v[0] && v <= e.v[1];
+            return if inside { e.label } else { 0 };
+        }
+        self.label_overlapping(h, s, v)
+    }
+
+    /// `label` for a hue that no window or several windows hold.
+    fn label_overlapping(&self, h: u8, s: u8, v: u8) -> u8 {
         // A u8 always indexes a 256-entry table: the check compiles away.
         let mut bits = self.by_hue.get(usize::from(h)).copied().unwrap_or(0);
         while bits != 0 {
@@ -69,13 +103,35 @@ impl ColorTable {
 
     /// Labels of a packed HSV image (3 bytes a pixel) with its V channel replaced by `v_eq`,
     /// only where `mask` is non-zero (all pixels when `mask` is `None`).
+    /// Pixels beyond the shortest of the slices get label 0.
     pub fn label_image(&self, hsv: &[u8], v_eq: &[u8], mask: Option<&[u8]>, out: &mut [u8]) {
-        for (i, slot) in out.iter_mut().enumerate() {
-            let keep = mask.is_none_or(|m| m.get(i).is_some_and(|&b| b != 0));
-            *slot = match (keep, hsv.get(3 * i..3 * i + 2), v_eq.get(i)) {
-                (true, Some(&[h, s]), Some(&v)) => self.label(h, s, v),
-                _ => 0,
-            };
+        let pixels = hsv.chunks_exact(3).zip(v_eq.iter());
+        let n = match mask {
+            Some(m) => {
+                let mut n = 0;
+                for ((slot, (p, &v)), &m) in out.iter_mut().zip(pixels).zip(m.iter()) {
+                    *slot = match p {
+                        &[h, s, _] if m != 0 => self.label(h, s, v),
+                        _ => 0,
+                    };
+                    n += 1;
+                }
+                n
+            }
+            None => {
+                let mut n = 0;
+                for (slot, (p, &v)) in out.iter_mut().zip(pixels) {
+                    *slot = match p {
+                        &[h, s, _] => self.label(h, s, v),
+                        _ => 0,
+                    };
+                    n += 1;
+                }
+                n
+            }
+        };
+        for slot in out.iter_mut().skip(n) {
+            *slot = 0;
         }
     }
 }
@@ -83,6 +139,42 @@ impl ColorTable {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_single_window_table_agrees_with_the_window_scan_and_overlaps_take_the_first() {
+        let mut config = crate::config::shipped();
+        // An overlapping window: hues 30..40 are both yellow's (18..36) and this one's.
+        config.colors.insert(
+            "zz".into(),
+            ColorClass {
+                hsv: vec![HsvRange {
+                    h: [30, 40],
+                    s: [50, 255],
+                    v: [50, 255],
+                }],
+            },
+        );
+        let t = ColorTable::new(&config.colors);
+        for h in 0..=255u8 {
+            for s in (0..=255u8).step_by(5) {
+                for v in (0..=255u8).step_by(5) {
+                    assert_eq!(
+                        t.label(h, s, v),
+                        t.label_overlapping(h, s, v),
+                        "{h},{s},{v}"
+                    );
+                }
+            }
+        }
+        let mut out = [9u8; 4];
+        t.label_image(
+            &[2, 200, 0, 90, 30, 0],
+            &[200, 200],
+            Some(&[255, 255]),
+            &mut out,
+        );
+        assert_eq!(out[1..], [0, 0, 0], "pixels past the input are 0");
+    }
 
     #[test]
     fn red_wraps_and_each_pixel_gets_at_most_one_class() {

@@ -148,23 +148,28 @@ fn measure_blob(
         Some(&[sat, v]) => (u16::from(sat) * u16::from(v) / 255) as u8,
         _ => 0,
     };
-    let mut values: Vec<u8> = (0..n).filter(|&i| inside(i)).map(chroma).collect();
-    if values.is_empty() {
+    // The blob's chroma levels as a histogram: Otsu, the percentile and the deciles all read
+    // it (no sort of the pixels).
+    let mut hist = [0u64; 256];
+    let mut count = 0usize;
+    for i in (0..n).filter(|&i| inside(i)) {
+        if let Some(h) = hist.get_mut(usize::from(chroma(i))) {
+            *h += 1;
+            count += 1;
+        }
+    }
+    if count == 0 {
         return Ok(Vec::new());
     }
-    let otsu = otsu_threshold(&values);
-    let at = ((values.len() - 1) as f64 * s.top_face_chroma_percentile).round() as usize;
-    let (_, bright, _) = values.select_nth_unstable(at);
-    let ratio_threshold = s.top_face_chroma_ratio * f64::from(*bright);
-    values.sort_unstable();
+    let otsu = otsu_from_histogram(&hist, count as f64);
+    let at = ((count - 1) as f64 * s.top_face_chroma_percentile).round() as usize;
+    let bright = nth_of_histogram(&hist, at);
+    let ratio_threshold = s.top_face_chroma_ratio * f64::from(bright);
     // Otsu separates the top from the sides; the fixed ratio of the brightest V is the
     // second try. A glare spot lifts part of a top far above the rest: then the V levels of
     // the blob are scanned for the split whose top face has the cube's size on its plane.
     let mut candidates = vec![otsu.min(ratio_threshold), ratio_threshold];
-    candidates.extend((1..10).filter_map(|d| {
-        let i = (values.len() - 1) * d / 10;
-        values.get(i).map(|&v| f64::from(v))
-    }));
+    candidates.extend((1..10).map(|d| f64::from(nth_of_histogram(&hist, (count - 1) * d / 10))));
     // Touching cubes of one colour make one blob: every bright part is a candidate top.
     // Rank the splits by tops of the right size, then by valid tops, then by closeness.
     let mut best: Option<((usize, usize, f64), Vec<Detection>)> = None;
@@ -240,12 +245,14 @@ fn bright_parts(mask: &Mat, offset: Point) -> Result<Vec<(f64, Vector<Point>)>, 
         opencv::core::BORDER_CONSTANT,
         opencv::imgproc::morphology_default_border_value()?,
     )?;
+    // The simple chain keeps every corner of the pixel outline (the same polygon, far fewer
+    // points to undistort and carry onto the plane).
     let mut parts = Vector::<Vector<Point>>::new();
     opencv::imgproc::find_contours(
         &open,
         &mut parts,
         opencv::imgproc::RETR_EXTERNAL,
-        opencv::imgproc::CHAIN_APPROX_NONE,
+        opencv::imgproc::CHAIN_APPROX_SIMPLE,
         offset,
     )?;
     let mut out = Vec::new();
@@ -253,6 +260,18 @@ fn bright_parts(mask: &Mat, offset: Point) -> Result<Vec<(f64, Vector<Point>)>, 
         out.push((opencv::imgproc::contour_area(&p, false)?, p));
     }
     Ok(out)
+}
+
+/// The `k`-th smallest (from 0) of the values counted in `hist` (255 past the end).
+fn nth_of_histogram(hist: &[u64; 256], k: usize) -> u8 {
+    let mut seen = 0u64;
+    for (v, &n) in hist.iter().enumerate() {
+        seen += n;
+        if seen > k as u64 {
+            return v as u8;
+        }
+    }
+    u8::MAX
 }
 
 /// Otsu's threshold of 8-bit values: the lowest value of the upper class.
@@ -263,7 +282,11 @@ pub fn otsu_threshold(values: &[u8]) -> f64 {
             *count += 1;
         }
     }
-    let total = values.len() as f64;
+    otsu_from_histogram(&hist, values.len() as f64)
+}
+
+/// Otsu's threshold from a histogram of `total` values.
+fn otsu_from_histogram(hist: &[u64; 256], total: f64) -> f64 {
     let sum_all: f64 = hist
         .iter()
         .enumerate()
@@ -444,6 +467,20 @@ pub fn fold_quarter_deg(deg: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn histogram_ranks_match_a_sort() {
+        let v: Vec<u8> = (0..1000u32).map(|i| ((i * 7919) % 251) as u8).collect();
+        let mut hist = [0u64; 256];
+        for &x in &v {
+            hist[usize::from(x)] += 1;
+        }
+        let mut sorted = v.clone();
+        sorted.sort_unstable();
+        for k in [0, 1, 499, 500, 950, 999] {
+            assert_eq!(nth_of_histogram(&hist, k), sorted[k], "{k}");
+        }
+    }
 
     #[test]
     fn otsu_splits_two_levels() {

@@ -62,6 +62,117 @@ pub struct VisionPipeline {
     config: Config,
     arm: Arm,
     last_good: Option<BoardPose>,
+    /// Images reused from frame to frame (no per-frame or per-class allocations).
+    work: Work,
+}
+
+/// The detection's intermediate images, kept between frames.
+#[derive(Default)]
+struct Work {
+    hsv: Mat,
+    v_raw: Mat,
+    v_eq: Mat,
+    labels: Mat,
+    class_mask: Mat,
+    smooth: Mat,
+    clean: Mat,
+}
+
+/// A blob's measurement pads its box by this share of its size (cubes.rs, glare): the
+/// candidate boxes leave that much room, and a little more.
+const CANDIDATE_PAD_SHARE: f64 = 0.2;
+/// Extra room around a candidate box beyond the filters' reach, px.
+const CANDIDATE_PAD_PX: i32 = 2;
+
+/// Side of the coarse cells the candidate boxes are found on, px.
+const CELL_PX: usize = 4;
+
+/// Per class, the coarse cells (`CELL_PX` square) holding at least one of its labels: one
+/// `cols` x `rows` byte image per class, 255 where occupied.
+fn occupied_cells(labels: &[u8], width: usize, classes: usize) -> (Vec<Vec<u8>>, usize, usize) {
+    let width = width.max(1);
+    let height = labels.len() / width;
+    let (cols, rows) = (width.div_ceil(CELL_PX), height.div_ceil(CELL_PX));
+    let mut cells = vec![vec![0u8; cols * rows]; classes];
+    for (y, row) in labels.chunks_exact(width).enumerate() {
+        let base = (y / CELL_PX) * cols;
+        for (x, &l) in row.iter().enumerate() {
+            if l != 0
+                && let Some(slot) = cells
+                    .get_mut(usize::from(l) - 1)
+                    .and_then(|c| c.get_mut(base + x / CELL_PX))
+            {
+                *slot = 255;
+            }
+        }
+    }
+    (cells, cols, rows)
+}
+
+/// Boxes (in the labels' coordinates, `width` x `height` px) around the connected groups of
+/// one class's occupied cells, each grown by the filters' reach (`filter_reach`, px), the blob
+/// measurement's glare pad and a margin, overlapping boxes merged: every pixel of the class
+/// lies in one box, with a ring free of it inside and outside the box's edge wider than the
+/// filters reach, so filtering a box gives what filtering the whole image would there.
+fn candidate_boxes(
+    cells: &[u8],
+    (cols, rows): (usize, usize),
+    (width, height): (i32, i32),
+    filter_reach: i32,
+) -> Result<Vec<Rect>, VisionError> {
+    let grid = Mat::new_rows_cols_with_data(rows as i32, cols as i32, cells)?;
+    let mut contours = Vector::<Vector<Point>>::new();
+    opencv::imgproc::find_contours(
+        &grid,
+        &mut contours,
+        opencv::imgproc::RETR_EXTERNAL,
+        opencv::imgproc::CHAIN_APPROX_SIMPLE,
+        Point::new(0, 0),
+    )?;
+    let cell = CELL_PX as i32;
+    let mut boxes: Vec<Rect> = Vec::new();
+    for c in contours.iter() {
+        let r = opencv::imgproc::bounding_rect(&c)?;
+        let r = Rect::new(r.x * cell, r.y * cell, r.width * cell, r.height * cell);
+        let glare = (f64::from(r.width.max(r.height)) * CANDIDATE_PAD_SHARE).ceil() as i32;
+        let pad = filter_reach + glare + CANDIDATE_PAD_PX;
+        boxes.push(grow_within(r, pad, width, height));
+    }
+    // Merge until no two boxes overlap (a handful of boxes: quadratic is fine).
+    let mut merged = true;
+    while merged {
+        merged = false;
+        'outer: for i in 0..boxes.len() {
+            for j in i + 1..boxes.len() {
+                if let (Some(&a), Some(&b)) = (boxes.get(i), boxes.get(j))
+                    && overlaps(a, b)
+                {
+                    let x0 = a.x.min(b.x);
+                    let y0 = a.y.min(b.y);
+                    let x1 = (a.x + a.width).max(b.x + b.width);
+                    let y1 = (a.y + a.height).max(b.y + b.height);
+                    if let Some(slot) = boxes.get_mut(i) {
+                        *slot = Rect::new(x0, y0, x1 - x0, y1 - y0);
+                    }
+                    boxes.swap_remove(j);
+                    merged = true;
+                    break 'outer;
+                }
+            }
+        }
+    }
+    boxes.sort_by_key(|r| (r.y, r.x));
+    Ok(boxes)
+}
+
+fn grow_within(r: Rect, pad: i32, w: i32, h: i32) -> Rect {
+    let (x0, y0) = ((r.x - pad).max(0), (r.y - pad).max(0));
+    let (x1, y1) = ((r.x + r.width + pad).min(w), (r.y + r.height + pad).min(h));
+    Rect::new(x0, y0, (x1 - x0).max(0), (y1 - y0).max(0))
+}
+
+fn overlaps(a: Rect, b: Rect) -> bool {
+    a.x < b.x + b.width && b.x < a.x + a.width && a.y < b.y + b.height && b.y < a.y + a.height
 }
 
 impl VisionPipeline {
@@ -94,6 +205,7 @@ impl VisionPipeline {
             config: config.clone(),
             arm: Arm::from_config(config),
             last_good: None,
+            work: Work::default(),
         })
     }
 
@@ -257,6 +369,11 @@ impl VisionPipeline {
     }
 
     /// Colour detection: inside the board outline when `pose` is known, else everywhere.
+    ///
+    /// One HSV conversion and one CLAHE of the board's bounding rectangle, one label per
+    /// pixel; then the median, the opening and the contours of each class only inside the
+    /// boxes around the labelled pixels (padded so that the filters see exactly what they
+    /// would over the whole rectangle), never over the whole rectangle per class.
     pub fn detect(
         &mut self,
         bgr: &Mat,
@@ -270,26 +387,34 @@ impl VisionPipeline {
             },
             None => (full, None),
         };
-        let region = Mat::roi(bgr, rect)?.try_clone()?;
-        let mut hsv = Mat::default();
-        opencv::imgproc::cvt_color_def(&region, &mut hsv, opencv::imgproc::COLOR_BGR2HSV)?;
-        let mut v_raw = Mat::default();
-        opencv::core::extract_channel(&hsv, &mut v_raw, 2)?;
-        let mut v_eq = Mat::default();
-        self.clahe.apply(&v_raw, &mut v_eq)?;
-        let mut labels = Mat::zeros(rect.height, rect.width, opencv::core::CV_8UC1)?.to_mat()?;
+        let w = &mut self.work;
+        let region = Mat::roi(bgr, rect)?;
+        opencv::imgproc::cvt_color_def(&region, &mut w.hsv, opencv::imgproc::COLOR_BGR2HSV)?;
+        opencv::core::extract_channel(&w.hsv, &mut w.v_raw, 2)?;
+        self.clahe.apply(&w.v_raw, &mut w.v_eq)?;
+        if w.labels.rows() != rect.height || w.labels.cols() != rect.width {
+            w.labels = Mat::zeros(rect.height, rect.width, opencv::core::CV_8UC1)?.to_mat()?;
+        }
         {
             let mask_bytes = match &mask {
                 Some(m) => Some(m.data_bytes()?),
                 None => None,
             };
             self.colors.label_image(
-                hsv.data_bytes()?,
-                v_eq.data_bytes()?,
+                w.hsv.data_bytes()?,
+                w.v_eq.data_bytes()?,
                 mask_bytes,
-                labels.data_bytes_mut()?,
+                w.labels.data_bytes_mut()?,
             );
         }
+        // How far a labelled pixel can influence the cleaned mask: the median's half
+        // window, then the opening's erosion and dilation.
+        let filter_reach = (self.settings.median_px / 2 + 2 * (self.settings.open_px / 2)) as i32;
+        let (cells, cols, rows) = occupied_cells(
+            w.labels.data_bytes()?,
+            rect.width as usize,
+            self.colors.names.len(),
+        );
         let scene = Scene {
             intrinsics: &self.intrinsics,
             pose,
@@ -297,38 +422,49 @@ impl VisionPipeline {
             settings: &self.settings,
         };
         let mut out = Vec::new();
-        let (mut class_mask, mut smooth, mut clean) =
-            (Mat::default(), Mat::default(), Mat::default());
-        for (i, name) in self.colors.names.iter().enumerate() {
-            opencv::core::compare(
-                &labels,
-                &Scalar::all((i + 1) as f64),
-                &mut class_mask,
-                opencv::core::CMP_EQ,
-            )?;
-            if opencv::core::count_non_zero(&class_mask)? == 0 {
+        for ((i, name), cells) in self.colors.names.iter().enumerate().zip(&cells) {
+            if !cells.iter().any(|&c| c != 0) {
                 continue;
             }
-            opencv::imgproc::median_blur(&class_mask, &mut smooth, self.settings.median_px as i32)?;
-            opencv::imgproc::morphology_ex(
-                &smooth,
-                &mut clean,
-                opencv::imgproc::MORPH_OPEN,
-                &self.open_kernel,
-                Point::new(-1, -1),
-                1,
-                opencv::core::BORDER_CONSTANT,
-                opencv::imgproc::morphology_default_border_value()?,
-            )?;
+            let boxes =
+                candidate_boxes(cells, (cols, rows), (rect.width, rect.height), filter_reach)?;
             let windows = self.colors.windows_of(i);
-            let class = ClassRegion {
-                color: name,
-                windows: &windows,
-                mask: &clean,
-                hsv: &hsv,
-                offset: Point::new(rect.x, rect.y),
-            };
-            measure_class(&scene, &class, &mut out)?;
+            for b in &boxes {
+                let labels = Mat::roi(&w.labels, *b)?;
+                opencv::core::compare(
+                    &labels,
+                    &Scalar::all((i + 1) as f64),
+                    &mut w.class_mask,
+                    opencv::core::CMP_EQ,
+                )?;
+                if opencv::core::count_non_zero(&w.class_mask)? == 0 {
+                    continue;
+                }
+                opencv::imgproc::median_blur(
+                    &w.class_mask,
+                    &mut w.smooth,
+                    self.settings.median_px as i32,
+                )?;
+                opencv::imgproc::morphology_ex(
+                    &w.smooth,
+                    &mut w.clean,
+                    opencv::imgproc::MORPH_OPEN,
+                    &self.open_kernel,
+                    Point::new(-1, -1),
+                    1,
+                    opencv::core::BORDER_CONSTANT,
+                    opencv::imgproc::morphology_default_border_value()?,
+                )?;
+                let hsv = Mat::roi(&w.hsv, *b)?.try_clone()?;
+                let class = ClassRegion {
+                    color: name,
+                    windows: &windows,
+                    mask: &w.clean,
+                    hsv: &hsv,
+                    offset: Point::new(rect.x + b.x, rect.y + b.y),
+                };
+                measure_class(&scene, &class, &mut out)?;
+            }
         }
         Ok(out)
     }
@@ -427,4 +563,49 @@ pub fn frame_mat(frame: &Frame) -> Result<Mat, VisionError> {
         )));
     }
     Ok(frame.to_mat()?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn candidate_boxes_cover_every_pixel_of_a_class_with_a_free_ring_and_never_overlap() {
+        let (w, h) = (200usize, 120usize);
+        let mut labels = vec![0u8; w * h];
+        // Class 1: two blobs close enough to merge and one far off; class 2: one blob.
+        for (x0, y0, l) in [(20, 20, 1u8), (52, 24, 1), (150, 80, 1), (100, 30, 2)] {
+            for y in y0..y0 + 12 {
+                for x in x0..x0 + 12 {
+                    labels[y * w + x] = l;
+                }
+            }
+        }
+        let (cells, cols, rows) = occupied_cells(&labels, w, 2);
+        let reach = 6;
+        let boxes = candidate_boxes(&cells[0], (cols, rows), (w as i32, h as i32), reach).unwrap();
+        assert_eq!(boxes.len(), 2, "{boxes:?}");
+        for (i, a) in boxes.iter().enumerate() {
+            for b in boxes.iter().skip(i + 1) {
+                assert!(!overlaps(*a, *b), "{a:?} {b:?}");
+            }
+        }
+        for y in 0..h as i32 {
+            for x in 0..w as i32 {
+                if labels[y as usize * w + x as usize] != 1 {
+                    continue;
+                }
+                // Inside a box, and at least `reach` from its edge unless the image ends there.
+                assert!(boxes.iter().any(|b| {
+                    x - b.x >= reach
+                        && y - b.y >= reach
+                        && b.x + b.width - 1 - x >= reach
+                        && b.y + b.height - 1 - y >= reach
+                }));
+            }
+        }
+        // Class 2's blob is in none of class 1's boxes' business: its own box only.
+        let other = candidate_boxes(&cells[1], (cols, rows), (w as i32, h as i32), reach).unwrap();
+        assert_eq!(other.len(), 1);
+    }
 }
