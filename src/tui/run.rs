@@ -78,6 +78,8 @@ pub enum ConsoleError {
     },
     #[error("cannot start the simulator: {0}")]
     Sim(#[from] crate::sim::backend::SimError),
+    #[error("cannot start the simulated camera: {0}")]
+    SimCamera(#[from] crate::sim::render::RenderError),
     #[error("cannot start the servo bus thread: {0}")]
     Bus(std::io::Error),
     #[error("cannot start a console thread: {0}")]
@@ -326,7 +328,7 @@ fn start_sim(
     let clock = rig.clock();
     let camera = match (&config.sim, config.console.camera_fps) {
         (Some(sim), fps) if fps > 0 && with_camera => {
-            let renderer = Arc::new(Renderer::new(config));
+            let renderer = Arc::new(Renderer::new(config)?);
             rig.camera(renderer, RenderOptions::from_config(&sim.render), fps)
                 .ok()
         }

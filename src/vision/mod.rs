@@ -10,8 +10,10 @@ pub mod color;
 pub mod cubes;
 pub mod geometry;
 pub mod grasp;
+pub mod markers;
 pub mod pipeline;
 pub mod register;
+pub mod survey;
 
 pub use cubes::Detection;
 pub use pipeline::{FrameReport, VisionPipeline};

@@ -86,4 +86,7 @@ mod vision_cli;
 mod vision_detect;
 #[cfg(test)]
 mod vision_grasp;
+#[cfg(test)]
+mod vision_register;
+#[cfg(test)]
 mod vision_sources;
