@@ -86,6 +86,7 @@ pub const DEFAULT_KEYS: &[(&str, &[&str])] = &[
     ("sort_pause", &["p"]),
     ("sort_abort", &["x"]),
     ("record", &["v"]),
+    ("register", &["R"]),
     ("time_scale", &["t"]),
     ("resume_bus", &["u"]),
     ("connect", &["C"]),

@@ -28,6 +28,30 @@ impl VisionEyes {
 }
 
 impl Perception for VisionEyes {
+    fn register_empty(
+        &mut self,
+        frame: &Frame,
+        joints_deg: &ArmJointsDeg,
+    ) -> Result<String, String> {
+        match crate::vision::survey::register_survey(&mut self.pipeline, frame, joints_deg) {
+            Ok(Ok(s)) => {
+                let [x, y, z] = s.camera_in_board_mm;
+                Ok(format!(
+                    "board registered ({}): {} corners, {:.2} px; camera at ({x:.1}, {y:.1}, \
+                     {z:.1}) mm in the board frame; the tracking starts from it",
+                    s.method.name(),
+                    s.fix.corners_used,
+                    s.fix.rms_px
+                ))
+            }
+            Ok(Err(miss)) => Err(format!(
+                "board not found: {} ({} corners)",
+                miss.reason, miss.corners_found
+            )),
+            Err(e) => Err(e.to_string()),
+        }
+    }
+
     fn take_last_frame(&mut self) -> Option<(Frame, Vec<RecordedDetection>)> {
         self.last.take()
     }

@@ -89,6 +89,16 @@ impl LiveRun {
         &self.engine
     }
 
+    /// The empty-board registration on `frame`, taken at `joints_deg` (see
+    /// [`Perception::register_empty`]).
+    pub fn register_empty(
+        &mut self,
+        frame: &Frame,
+        joints_deg: &ArmJointsDeg,
+    ) -> Result<String, String> {
+        self.eyes.register_empty(frame, joints_deg)
+    }
+
     /// The operator tuned the offsets (see [`Engine::retune`]).
     pub fn retune(&mut self, config: &crate::config::Config) {
         self.engine.retune(config);

@@ -42,6 +42,16 @@ pub trait Perception {
     ) -> Result<Survey, String>;
     fn grasp(&mut self, frame: &crate::camera::Frame) -> Result<GraspVerdict, String>;
 
+    /// Registers the empty board in `frame` (taken at `joints_deg`) and seeds the tracking;
+    /// what was found, for the log.
+    fn register_empty(
+        &mut self,
+        _frame: &crate::camera::Frame,
+        _joints_deg: &crate::joint::ArmJointsDeg,
+    ) -> Result<String, String> {
+        Err("these eyes cannot register the board".into())
+    }
+
     /// The frame the last survey looked at and what was found in it, once (for recordings).
     fn take_last_frame(
         &mut self,

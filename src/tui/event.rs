@@ -82,6 +82,8 @@ pub enum Effect {
     Engine(SortKey),
     /// Start (`true`) or stop a session recording.
     Record(bool),
+    /// Register the empty board from the next frame, taken with the arm at these joints.
+    Register([f64; 5]),
     /// An offset changed: the bus's gate and the sort engine's planner take the config's
     /// offsets from the next move on.
     Retune,

@@ -556,6 +556,12 @@ fn event_loop(
                 effects.extend(update(app, e));
                 continue;
             }
+            if let Effect::Register(q) = effect {
+                if let Some(link) = sort.as_mut() {
+                    link.request_register(q);
+                }
+                continue;
+            }
             if let Effect::Retune = effect {
                 let gate = Gate::from_config(&app.config);
                 send_all(worker, vec![BusCommand::SetGate(Box::new(gate))]);
@@ -788,7 +794,7 @@ fn perform(
             }
         }
         // The loop hands the sort keys to the attached engine; without one `update` never asks.
-        Effect::Engine(_) | Effect::Retune | Effect::Record(_) => None,
+        Effect::Engine(_) | Effect::Retune | Effect::Record(_) | Effect::Register(_) => None,
         Effect::Quit => None,
     }
 }

@@ -37,6 +37,9 @@ pub struct SortLink {
     run: LiveRun,
     clock: Clock,
     shown: Option<EngineView>,
+    /// A registration asked for: the joints, and the clock time the frame must be newer than.
+    register: Option<([f64; 5], u64)>,
+    log: Vec<(Level, String)>,
 }
 
 impl SortLink {
@@ -52,6 +55,8 @@ impl SortLink {
             run: LiveRun::new(engine, Box::new(eyes), pose, gripper),
             clock,
             shown: None,
+            register: None,
+            log: Vec::new(),
         })
     }
 
@@ -75,7 +80,22 @@ impl SortLink {
     }
 
     pub fn on_frame(&mut self, frame: &Frame) -> Vec<BusCommand> {
+        if let Some((q, after_ms)) = self.register
+            && frame.timestamp_ms >= after_ms
+        {
+            self.register = None;
+            let entry = match self.run.register_empty(frame, &q) {
+                Ok(found) => (Level::Info, found),
+                Err(why) => (Level::Warn, format!("registration failed: {why}")),
+            };
+            self.log.push(entry);
+        }
         self.run.on_frame(frame, (self.clock)())
+    }
+
+    /// Registers the empty board from the next frame, taken at `joints_deg`.
+    pub fn request_register(&mut self, joints_deg: [f64; 5]) {
+        self.register = Some((joints_deg, (self.clock)()));
     }
 
     pub fn tick(&mut self) -> Vec<BusCommand> {
@@ -93,17 +113,16 @@ impl SortLink {
 
     /// The engine's log since the last call, with the console's levels.
     pub fn take_log(&mut self) -> Vec<(Level, String)> {
-        self.run
-            .take_log()
-            .into_iter()
-            .map(|l| {
+        let own = std::mem::take(&mut self.log);
+        own.into_iter()
+            .chain(self.run.take_log().into_iter().map(|l| {
                 let level = match l.kind {
                     LogKind::Info | LogKind::Grasp => Level::Info,
                     LogKind::Retry | LogKind::Skip => Level::Warn,
                     LogKind::Fault => Level::Error,
                 };
                 (level, format!("sort: {}", l.text))
-            })
+            }))
             .collect()
     }
 

@@ -280,6 +280,7 @@ fn on_action(app: &mut App, action: Action) -> Vec<Effect> {
         }
         Action::Sort(key) => sort(app, key),
         Action::Record => vec![Effect::Record(!app.recording)],
+        Action::Register => register(app),
         Action::TimeScale => time_scale(app),
         Action::ResumeBus => {
             if matches!(app.link, Link::Halted { .. }) {
@@ -785,3 +786,37 @@ fn move_name(id: crate::servo::MoveId) -> String {
         None => format!("move #{id}"),
     }
 }
+
+/// The empty-board registration: only with the eyes attached, at the survey pose, standing.
+fn register(app: &mut App) -> Vec<Effect> {
+    if !app.engine.available {
+        app.log(
+            Level::Warn,
+            "no camera, no registration: the board is registered from a camera frame",
+        );
+        return Vec::new();
+    }
+    let q = app.arm_joints();
+    let at_survey = q
+        .iter()
+        .zip(&app.config.poses.survey_deg)
+        .all(|(a, b)| (a - b).abs() < SURVEY_TOLERANCE_DEG);
+    if !at_survey || app.is_moving() {
+        let key = app.keymap.key_for(Action::Survey);
+        app.log(
+            Level::Warn,
+            format!(
+                "registration needs the arm standing at the survey pose with the board empty: press {key} first"
+            ),
+        );
+        return Vec::new();
+    }
+    app.log(
+        Level::Info,
+        "registering the empty board from the next frame",
+    );
+    vec![Effect::Register(q)]
+}
+
+/// Commanded joints this close to `poses.survey_deg` are at the survey pose, deg.
+const SURVEY_TOLERANCE_DEG: f64 = 0.5;

@@ -527,3 +527,24 @@ fn any_other_failed_thread_stops_the_arm_and_quits() {
     );
     assert!(a.quit);
 }
+
+#[test]
+fn registration_needs_the_eyes_and_the_arm_standing_at_the_survey_pose() {
+    // Connected at the survey pose's servo angles (offsets 0, directions +1).
+    let mut a = connected([-6, 29, 77, 90, -10, 0]);
+    assert!(
+        update(&mut a, key('R')).is_empty(),
+        "no camera, no registration"
+    );
+    assert!(last_log(&a).contains("no camera"), "{}", last_log(&a));
+    a.engine.available = true;
+    let effects = update(&mut a, key('R'));
+    assert!(
+        matches!(effects.as_slice(), [Effect::Register(q)] if *q == a.config.poses.survey_deg),
+        "{effects:?}"
+    );
+    // One jog away from the survey pose: refused, with the key that gets there.
+    update(&mut a, key('l'));
+    assert!(update(&mut a, key('R')).is_empty());
+    assert!(last_log(&a).contains("press S first"), "{}", last_log(&a));
+}

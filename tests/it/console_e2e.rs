@@ -429,3 +429,34 @@ fn a_recorded_console_session_replays() {
     assert_eq!(r["frames"], 1, "{r}");
     assert_eq!(r["frames_matching"], 1, "{r}");
 }
+
+#[test]
+fn the_register_key_registers_the_empty_board_at_the_survey_pose() {
+    let frames = tempfile::tempdir().unwrap();
+    let render = Command::new(BIN)
+        .args([
+            "--config", CONFIG, "sim", "render", "--seed", "7", "--cubes", "0",
+        ])
+        .arg("--out")
+        .arg(frames.path())
+        .output()
+        .unwrap();
+    assert!(render.status.success(), "{render:?}");
+    let pane = Pane::start(&format!("--camera {}", frames.path().display()));
+    pane.wait_for("the bus to connect", is_ready);
+    pane.keys(&["R"]);
+    pane.wait_for("the refusal", |_| pane.log().contains("press S first"));
+    pane.keys(&["S"]);
+    pane.wait_for("the survey pose", |s| {
+        is_ready(s) && joint_row(s, "base").is_some_and(|(angle, _)| angle == "-6.0")
+    });
+    pane.keys(&["R"]);
+    pane.wait_for("the registration", |_| {
+        pane.log().contains("board registered")
+    });
+    let log = pane.log();
+    assert!(
+        log.contains("board registered (checkerboard): 45 corners"),
+        "{log}"
+    );
+}
