@@ -65,6 +65,19 @@ pub struct Registration {
     pub ransac_threshold_px: f64,
     /// A pose whose reprojection RMS exceeds this is rejected, px.
     pub max_rms_px: f64,
+    /// With no earlier pose and FK's prediction off the board (a base bias turns the view
+    /// about the base axis), predictions from FK with the base turned by up to this much,
+    /// nearest first, deg; 0 = none (configs written before this key).
+    #[serde(default)]
+    pub cold_base_sweep_deg: f64,
+    /// Step of that sweep, deg.
+    #[serde(default = "default_cold_base_step_deg")]
+    pub cold_base_step_deg: f64,
+}
+
+/// A config without the sweep has no sweep; its step only needs to be valid.
+fn default_cold_base_step_deg() -> f64 {
+    1.0
 }
 
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
@@ -291,6 +304,20 @@ pub fn validate(config: &Config) -> Vec<Problem> {
         0.01,
         20.0,
         "px",
+    );
+    c.within(
+        "vision.registration.cold_base_sweep_deg",
+        r.cold_base_sweep_deg,
+        0.0,
+        30.0,
+        "deg",
+    );
+    c.within(
+        "vision.registration.cold_base_step_deg",
+        r.cold_base_step_deg,
+        0.1,
+        10.0,
+        "deg",
     );
 
     let g = &v.grasp;

@@ -260,6 +260,15 @@ impl VisionPipeline {
                 }))
             }
         }
+        if self.last_good.is_none() {
+            for delta in base_sweep(&self.registration) {
+                let mut turned = *q;
+                turned[0] += delta;
+                if let Ok(fix) = r.track(gray, &self.fk_pose(&turned), true)? {
+                    return Ok(self.accept(fix));
+                }
+            }
+        }
         if let Some(fix) = r.find_chessboard(gray, &self.last_good.unwrap_or(fk))?
             && fix.rms_px <= self.registration.max_rms_px
         {
@@ -608,4 +617,15 @@ mod tests {
         let other = candidate_boxes(&cells[1], (cols, rows), (w as i32, h as i32), reach).unwrap();
         assert_eq!(other.len(), 1);
     }
+}
+
+/// The cold start's base offsets to try, nearest first: +s, -s, +2s, -2s, .. up to the sweep.
+fn base_sweep(r: &crate::config::Registration) -> Vec<f64> {
+    let steps = (r.cold_base_sweep_deg / r.cold_base_step_deg).floor() as usize;
+    (1..=steps)
+        .flat_map(|k| {
+            let d = k as f64 * r.cold_base_step_deg;
+            [d, -d]
+        })
+        .collect()
 }

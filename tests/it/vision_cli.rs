@@ -113,3 +113,45 @@ fn an_unreadable_or_wrongly_sized_image_is_refused_with_exit_2() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+#[test]
+fn a_cold_start_finds_the_board_under_a_base_bias_by_turning_the_prediction() {
+    // A 6 deg base bias turns the view about the base axis: FK's prediction misses the board,
+    // and with cubes on it the whole-grid finder fails too. The sweep finds it.
+    for seed in ["1", "4"] {
+        let dir = tempfile::tempdir().unwrap();
+        visarm()
+            .args([
+                "sim",
+                "render",
+                "--seed",
+                seed,
+                "--cubes",
+                "6",
+                "--sim-bias",
+                "base=6",
+            ])
+            .arg("--out")
+            .arg(dir.path())
+            .assert()
+            .success();
+        let truth: Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.path().join("truth.json")).unwrap())
+                .unwrap();
+        let report = detect_json(&[], &dir.path().join("frame.png"));
+        assert_eq!(report["workspace_found"], true, "seed {seed}: {report}");
+        let found = report["detections"].as_array().unwrap();
+        for c in truth["cubes"].as_array().unwrap() {
+            let want: Vec<f64> = serde_json::from_value(c["robot_mm"].clone()).unwrap();
+            let hit = found.iter().any(|d| {
+                let got: Vec<f64> = serde_json::from_value(d["robot_mm"].clone()).unwrap();
+                d["color"] == c["color"] && (got[0] - want[0]).hypot(got[1] - want[1]) < 3.0
+            });
+            assert!(
+                hit,
+                "seed {seed}: {} cube at {want:?} not in {report}",
+                c["color"]
+            );
+        }
+    }
+}
