@@ -574,6 +574,17 @@ pub fn frame_mat(frame: &Frame) -> Result<Mat, VisionError> {
     Ok(frame.to_mat()?)
 }
 
+/// The cold start's base offsets to try, nearest first: +s, -s, +2s, -2s, .. up to the sweep.
+fn base_sweep(r: &crate::config::Registration) -> Vec<f64> {
+    let steps = (r.cold_base_sweep_deg / r.cold_base_step_deg).floor() as usize;
+    (1..=steps)
+        .flat_map(|k| {
+            let d = k as f64 * r.cold_base_step_deg;
+            [d, -d]
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -617,15 +628,4 @@ mod tests {
         let other = candidate_boxes(&cells[1], (cols, rows), (w as i32, h as i32), reach).unwrap();
         assert_eq!(other.len(), 1);
     }
-}
-
-/// The cold start's base offsets to try, nearest first: +s, -s, +2s, -2s, .. up to the sweep.
-fn base_sweep(r: &crate::config::Registration) -> Vec<f64> {
-    let steps = (r.cold_base_sweep_deg / r.cold_base_step_deg).floor() as usize;
-    (1..=steps)
-        .flat_map(|k| {
-            let d = k as f64 * r.cold_base_step_deg;
-            [d, -d]
-        })
-        .collect()
 }
