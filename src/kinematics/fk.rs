@@ -88,6 +88,11 @@ pub fn wrap_deg(deg: f64) -> f64 {
     if w > 180.0 { w - 360.0 } else { w }
 }
 
+/// Wraps an angle to [-45, 45): a cube looks the same every quarter turn.
+pub fn wrap_quarter_deg(deg: f64) -> f64 {
+    (deg + 45.0).rem_euclid(90.0) - 45.0
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

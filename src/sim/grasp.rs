@@ -3,6 +3,7 @@
 //! faces aligned with the jaws mod 90 deg), misses it cleanly, or strikes and shoves it.
 
 use crate::config::{Config, Sim};
+use crate::kinematics::wrap_quarter_deg;
 use nalgebra::{Isometry3, Translation3, Vector3};
 
 /// How close to the jaw centre a cube must be to be grasped.
@@ -109,11 +110,6 @@ pub fn jaw_offset(jaws: &Isometry3<f64>, cube: &Isometry3<f64>) -> JawOffset {
         height_mm: p.z,
         yaw_deg: wrap_quarter_deg(yaw),
     }
-}
-
-/// Wraps an angle to [-45, 45): a cube looks the same every quarter turn.
-pub fn wrap_quarter_deg(deg: f64) -> f64 {
-    (deg + 45.0).rem_euclid(90.0) - 45.0
 }
 
 /// The verdict for a cube at `offset` from the jaw centre.

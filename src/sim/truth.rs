@@ -2,10 +2,10 @@
 //! the decision path.
 
 use super::arm_model::TrueArmState;
-use super::grasp::wrap_quarter_deg;
 use super::render::Renderer;
 use super::world::{CubePlace, World};
 use crate::joint::ArmJointsDeg;
+use crate::kinematics::wrap_quarter_deg;
 use serde::Serialize;
 
 #[derive(Debug, Clone, PartialEq, Serialize)]

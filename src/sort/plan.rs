@@ -9,7 +9,9 @@
 use super::observe::Sighting;
 use crate::config::{Config, Correction, Motion, Pick};
 use crate::joint::ArmJointsDeg;
-use crate::kinematics::{Arm, Payload, apply_corrections, compensate_sag, wrap_deg};
+use crate::kinematics::{
+    Arm, Payload, apply_corrections, compensate_sag, wrap_deg, wrap_quarter_deg,
+};
 use crate::servo::{Gate, Target};
 use nalgebra::Vector3;
 use std::collections::BTreeMap;
@@ -393,9 +395,4 @@ fn motion(q: &ArmJointsDeg, from: &ArmJointsDeg) -> f64 {
         .take(4)
         .map(|(a, b)| wrap_deg(a - b).abs())
         .sum()
-}
-
-/// Wraps an angle to [-45, 45): a cube looks the same every quarter turn.
-pub fn wrap_quarter_deg(deg: f64) -> f64 {
-    (deg + 45.0).rem_euclid(90.0) - 45.0
 }
