@@ -671,6 +671,12 @@ fn on_bus(app: &mut App, event: BusEvent) {
                 done: 0,
                 of: plan.segments().len(),
             };
+            // The sort run's move (the console's own ids are below its range): its target is
+            // what the arm is commanded to now, so the joints panel shows it and the next jog
+            // starts there.
+            if id >= crate::sort::live::FIRST_MOVE_ID && !plan.is_empty() {
+                app.commanded_deg = app.joints_from_pose(&plan.target());
+            }
             app.log(
                 Level::Detail,
                 format!(

@@ -548,3 +548,35 @@ fn registration_needs_the_eyes_and_the_arm_standing_at_the_survey_pose() {
     assert!(update(&mut a, key('R')).is_empty());
     assert!(last_log(&a).contains("press S first"), "{}", last_log(&a));
 }
+
+#[test]
+fn a_move_the_console_did_not_send_becomes_the_commanded_pose() {
+    // The sort run's moves go to the bus directly; the joints panel and the next jog follow.
+    let mut a = connected([0; 6]);
+    let gate = crate::servo::Gate::from_config(&a.config);
+    let survey = a.config.poses.survey_deg;
+    let target = Target {
+        joints_deg: survey,
+        gripper_deg: Some(0.0),
+    };
+    let plan = gate.plan(&target, a.pose.as_ref()).unwrap();
+    update(
+        &mut a,
+        Event::Bus(BusEvent::MoveStarted {
+            id: crate::sort::live::FIRST_MOVE_ID,
+            plan,
+        }),
+    );
+    assert_eq!(&a.commanded_deg[..5], &survey[..]);
+    // A jog now starts from the survey pose, not from where the console last sent the arm.
+    update(
+        &mut a,
+        Event::Bus(BusEvent::MoveDone {
+            id: crate::sort::live::FIRST_MOVE_ID,
+            pose: [-6, 29, 77, 90, -10, 0],
+        }),
+    );
+    let (_, t) = the_move(&update(&mut a, key('l')));
+    assert_eq!(t.joints_deg[0], survey[0] + 1.0);
+    assert_eq!(&t.joints_deg[1..], &survey[1..]);
+}
