@@ -2,7 +2,7 @@
 
 use super::write_out;
 use crate::camera::read_image;
-use crate::config::Config;
+use crate::config::{Config, PositionMethod};
 use crate::exit::{CommandError, ExitCode};
 use crate::joint::JointList;
 use crate::vision::VisionPipeline;
@@ -21,8 +21,30 @@ pub struct DetectArgs {
     /// q1,..,q5 deg: they predict where the board is.
     #[arg(long, allow_hyphen_values = true, value_name = "DEG,..")]
     pub joints: Option<JointList>,
+    /// How each cube's position is measured, overriding `[vision] position_method`: its top
+    /// face (parallax-correct) or the paper's equation 16 on the whole blob (for comparison).
+    #[arg(long, value_enum, value_name = "METHOD")]
+    pub position: Option<PositionArg>,
     #[arg(long)]
     pub json: bool,
+}
+
+/// `--position`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PositionArg {
+    /// `top_face`.
+    TopFace,
+    /// `eq16`.
+    Eq16,
+}
+
+impl From<PositionArg> for PositionMethod {
+    fn from(a: PositionArg) -> Self {
+        match a {
+            PositionArg::TopFace => PositionMethod::TopFace,
+            PositionArg::Eq16 => PositionMethod::Eq16,
+        }
+    }
 }
 
 pub fn run(
@@ -36,6 +58,11 @@ pub fn run(
         list.resolve(survey_roll_deg)
     });
     let fault = |e: crate::vision::VisionError| CommandError::new(ExitCode::Fault, e.to_string());
+    let mut config = config.clone();
+    if let Some(p) = args.position {
+        config.vision.position_method = p.into();
+    }
+    let config = &config;
     let mut pipeline = VisionPipeline::new(config).map_err(fault)?;
     let report = if args.whole_image {
         pipeline.process_whole_image(&frame).map_err(fault)?
@@ -68,6 +95,9 @@ pub fn run(
         };
         if let Some(note) = &report.registration_note {
             t.push_str(&format!("  {note}\n"));
+        }
+        if report.workspace_found && config.vision.position_method == PositionMethod::Eq16 {
+            t.push_str("positions: eq16 (the paper's equation 16 on each whole blob's centroid)\n");
         }
         t.push_str(&format!("{} cubes\n", report.detections.len()));
         for d in &report.detections {

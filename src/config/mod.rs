@@ -20,7 +20,7 @@ pub use pick::Pick;
 pub use read::{MAX_FILE_BYTES, read_source};
 pub use schema::*;
 pub use validate::{Problem, SIM_BIAS_LIMIT_DEG, SIM_LIGHT_LEVEL_RANGE, SIM_MAX_CUBES, validate};
-pub use vision::{Calibration, GraspCheck, Registration, Vision};
+pub use vision::{Calibration, GraspCheck, PositionMethod, Registration, Vision};
 pub use workspace::{Aruco, MarkerDictionary, MarkerPlace, RegistrationMethod, Workspace};
 
 use std::path::Path;

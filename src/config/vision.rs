@@ -38,9 +38,44 @@ pub struct Vision {
     pub blob_min_footprint_ratio: f64,
     /// `--whole-image` (no board pose): blob area window, px.
     pub whole_image_area_px: [f64; 2],
+    /// How a cube's position is measured: its top face's centre carried onto the cube-top
+    /// plane (parallax-correct), or the paper's equation 16 on the whole blob's centroid (kept
+    /// for comparison). Absent (configs written before this key): the top face.
+    #[serde(default)]
+    pub position_method: PositionMethod,
+    /// `eq16`: the paper's max_err (the correction at the workspace's bottom row), mm.
+    /// Absent: the paper's 10 mm (unused with `top_face`).
+    #[serde(default = "default_eq16_max_err_mm")]
+    pub eq16_max_err_mm: f64,
     pub registration: Registration,
     pub grasp: GraspCheck,
     pub calibration: Calibration,
+}
+
+/// `[vision] position_method`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PositionMethod {
+    /// The centre of the top face, its ray met with the plane of the cube tops.
+    #[default]
+    TopFace,
+    /// The paper's equation 16: the whole blob's centroid shifted up the image in proportion
+    /// to its row in the workspace, then its ray met with the plane of the cube tops.
+    Eq16,
+}
+
+impl PositionMethod {
+    pub fn name(self) -> &'static str {
+        match self {
+            PositionMethod::TopFace => "top_face",
+            PositionMethod::Eq16 => "eq16",
+        }
+    }
+}
+
+/// The paper's max_err: "a max err of 1cm was found", mm.
+fn default_eq16_max_err_mm() -> f64 {
+    10.0
 }
 
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
@@ -231,6 +266,7 @@ pub fn validate(config: &Config) -> Vec<Problem> {
         f64::from(config.camera.width_px) * f64::from(config.camera.height_px),
         "px",
     );
+    c.within("vision.eq16_max_err_mm", v.eq16_max_err_mm, 0.0, 50.0, "mm");
 
     let r = &v.registration;
     c.count(

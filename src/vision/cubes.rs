@@ -2,10 +2,14 @@
 //! most chromatic pixels: a high light makes the top brighter than any visible side), the face's
 //! outline carried onto the plane of the cube tops through the undistorted pixel rays
 //! (parallax-correct), and its centre, size, shape and yaw measured there.
+//!
+//! With `[vision] position_method = "eq16"` the same cubes are found (the top faces still decide
+//! which blobs are cubes, and give the yaw), but each one's position is the paper's: the whole
+//! blob's centroid corrected by equation 16 (see [`eq16_positions`]), kept for comparison.
 
 use super::VisionError;
 use super::geometry::{BoardPose, Intrinsics, plane_above_board, ray_on_board_plane};
-use crate::config::{HsvRange, Vision};
+use crate::config::{HsvRange, PositionMethod, Vision};
 use nalgebra::{Isometry3, Point3, Vector3};
 use opencv::core::{Mat, Point, Point2f, Rect, Scalar, Vector};
 use opencv::prelude::*;
@@ -17,14 +21,16 @@ const GLARE_PAD_FRACTION: f64 = 0.15;
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Detection {
     pub color: String,
-    /// Centre of the top face in the (distorted) image, px.
+    /// The measured centre in the (distorted) image, px: the top face's, or with `eq16` where
+    /// the corrected position projects.
     pub pixel: [f64; 2],
     /// Area of the whole blob (top and visible sides), px.
     pub area_px: f64,
     /// Heading of the faces about robot z (board pose known) or of the image axes (not),
     /// folded to [-45, 45), deg.
     pub yaw_deg: f64,
-    /// Centre of the top face, robot frame, mm; null without a board pose.
+    /// Centre of the top face (with `eq16`: the corrected blob centroid on the plane of the
+    /// cube tops), robot frame, mm; null without a board pose.
     pub robot_mm: Option<[f64; 3]>,
 }
 
@@ -35,6 +41,8 @@ pub struct Scene<'a> {
     pub pose: Option<BoardPose>,
     pub board_to_robot: Isometry3<f64>,
     pub settings: &'a Vision,
+    /// The workspace outline on the board, board frame, mm: `eq16`'s top row and vertical span.
+    pub workspace: [Point3<f64>; 4],
 }
 
 /// One class in the processed region of the frame.
@@ -72,7 +80,132 @@ pub fn measure_class(
     Ok(())
 }
 
+/// The cubes of one blob, placed by `[vision] position_method`.
 fn measure_blob(
+    scene: &Scene<'_>,
+    class: &ClassRegion<'_>,
+    contour: &Vector<Point>,
+    rect: Rect,
+    area_px: f64,
+) -> Result<Vec<Detection>, VisionError> {
+    let dets = find_tops(scene, class, contour, rect, area_px)?;
+    match (scene.settings.position_method, scene.pose) {
+        (PositionMethod::Eq16, Some(pose)) if !dets.is_empty() => {
+            eq16_positions(scene, &pose, contour, class.offset, dets)
+        }
+        _ => Ok(dets),
+    }
+}
+
+/// The paper's vertical offset correction (its equation 16), on the cubes `dets` found in one
+/// blob (`contour`, in the class mask's coordinates, `offset` px from the frame's origin):
+///
+///   c_y_corrected = c_y - max_err * (c_y - y_top) / H
+///
+/// with c the blob's centroid in the undistorted image, y_top the workspace's top row and H its
+/// vertical span there (the squares' outline, as the original took the checkerboard's bounding
+/// box at the survey pose). max_err (`eq16_max_err_mm`) is applied in mm, not pixels: along the
+/// direction in which the image row grows on the plane of the cube tops at the centroid, so
+/// "1 cm" means 1 cm wherever the cube stands. The original intersected the ray of the
+/// corrected pixel with the board plane (Z = 0, its planar assumption), which adds the cube's
+/// height parallax; here the ray meets the plane of the cube tops, as the top-face method's does.
+///
+/// Several cubes in one blob (touching cubes of one colour): each gets the centroid of the blob
+/// pixels nearest its top face. The top face's yaw is kept (the original measured none).
+fn eq16_positions(
+    scene: &Scene<'_>,
+    pose: &BoardPose,
+    contour: &Vector<Point>,
+    offset: Point,
+    dets: Vec<Detection>,
+) -> Result<Vec<Detection>, VisionError> {
+    let intr = scene.intrinsics;
+    // The workspace's rows in the undistorted image (a plane's outline stays a quadrilateral
+    // there: its corners bound it).
+    let rows: Vec<f64> = scene
+        .workspace
+        .iter()
+        .map(|p| pose * p)
+        .filter(|p| p.z > 1e-9)
+        .map(|p| intr.fy_px * p.y / p.z + intr.cy_px)
+        .collect();
+    let y_top = rows.iter().copied().fold(f64::INFINITY, f64::min);
+    let span = rows.iter().copied().fold(f64::NEG_INFINITY, f64::max) - y_top;
+    if rows.len() < 4 || span <= 0.0 {
+        return Ok(Vec::new());
+    }
+    // The blob's pixels, each given to the nearest cube's top face (frame px).
+    let rect = opencv::imgproc::bounding_rect(contour)?;
+    let mut blob = Mat::zeros(rect.height, rect.width, opencv::core::CV_8UC1)?.to_mat()?;
+    let mut one = Vector::<Vector<Point>>::new();
+    one.push(contour.clone());
+    opencv::imgproc::draw_contours(
+        &mut blob,
+        &one,
+        0,
+        Scalar::all(255.0),
+        opencv::imgproc::FILLED,
+        opencv::imgproc::LINE_8,
+        &opencv::core::no_array(),
+        i32::MAX,
+        Point::new(-rect.x, -rect.y),
+    )?;
+    let (x0, y0) = (f64::from(rect.x + offset.x), f64::from(rect.y + offset.y));
+    let mut sums = vec![(0.0f64, 0.0f64, 0usize); dets.len()];
+    let width = rect.width.max(1) as usize;
+    for (i, _) in blob
+        .data_bytes()?
+        .iter()
+        .enumerate()
+        .filter(|(_, b)| **b != 0)
+    {
+        let (x, y) = (x0 + (i % width) as f64, y0 + (i / width) as f64);
+        let nearest = dets
+            .iter()
+            .map(|d| (d.pixel[0] - x).hypot(d.pixel[1] - y))
+            .enumerate()
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(k, _)| k);
+        if let Some(sum) = nearest.and_then(|k| sums.get_mut(k)) {
+            sum.0 += x;
+            sum.1 += y;
+            sum.2 += 1;
+        }
+    }
+    // The original undistorted the frame and took the blob's moments there; the centroid of
+    // the distorted blob, undistorted as a point, differs from that by far less than a pixel.
+    let centroids: Vec<[f64; 2]> = sums
+        .iter()
+        .map(|&(sx, sy, n)| [sx / n.max(1) as f64, sy / n.max(1) as f64])
+        .collect();
+    let ideal = intr.undistort_px(&centroids)?;
+    let z = plane_above_board(pose, scene.settings.cube_size_mm);
+    let mut out = Vec::new();
+    for ((mut d, c), &(_, _, n)) in dets.into_iter().zip(&ideal).zip(&sums) {
+        if n == 0 {
+            continue;
+        }
+        let (Some(here), Some(below)) = (
+            ray_on_board_plane(intr, pose, *c, z),
+            ray_on_board_plane(intr, pose, [c[0], c[1] + 1.0], z),
+        ) else {
+            continue;
+        };
+        let Some(down) = (below - here).try_normalize(1e-12) else {
+            continue;
+        };
+        let shift_mm = scene.settings.eq16_max_err_mm * (c[1] - y_top) / span;
+        let corrected = here - down * shift_mm;
+        let robot = scene.board_to_robot * corrected;
+        d.pixel = intr.project(&(pose * corrected)).unwrap_or([f64::NAN; 2]);
+        d.robot_mm = Some([robot.x, robot.y, robot.z]);
+        out.push(d);
+    }
+    Ok(out)
+}
+
+/// The top faces of one blob, each placed at its own centre.
+fn find_tops(
     scene: &Scene<'_>,
     class: &ClassRegion<'_>,
     contour: &Vector<Point>,

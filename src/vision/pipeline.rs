@@ -429,6 +429,8 @@ impl VisionPipeline {
             pose,
             board_to_robot: self.board_to_robot,
             settings: &self.settings,
+            // The checkerboard's squares: the workspace whose rows equation 16 normalises by.
+            workspace: self.board.outline(0.0),
         };
         let mut out = Vec::new();
         for ((i, name), cells) in self.colors.names.iter().enumerate().zip(&cells) {

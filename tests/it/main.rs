@@ -85,6 +85,8 @@ mod vision_cli;
 #[cfg(test)]
 mod vision_detect;
 #[cfg(test)]
+mod vision_eq16;
+#[cfg(test)]
 mod vision_grasp;
 #[cfg(test)]
 mod vision_register;
