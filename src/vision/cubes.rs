@@ -132,6 +132,7 @@ fn eq16_positions(
     let y_top = rows.iter().copied().fold(f64::INFINITY, f64::min);
     let span = rows.iter().copied().fold(f64::NEG_INFINITY, f64::max) - y_top;
     if rows.len() < 4 || span <= 0.0 {
+        // Part of the board behind the camera: no workspace rows to normalise by.
         return Ok(Vec::new());
     }
     // The blob's pixels, each given to the nearest cube's top face (frame px).

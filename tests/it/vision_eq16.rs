@@ -85,7 +85,7 @@ fn eq16_finds_every_cube_but_places_them_worse_than_the_top_face_over_ten_seeds(
 }
 
 #[test]
-fn an_absent_position_method_is_the_top_face_and_eq16_without_max_err_is_the_centroid() {
+fn an_absent_position_method_is_the_top_face_and_eq16_moves_centroids_up_the_image() {
     // Configs written before the keys (old recordings) load with the current behaviour.
     let text = std::fs::read_to_string("config/visarm.toml").unwrap();
     let old: String = text
@@ -98,8 +98,8 @@ fn an_absent_position_method_is_the_top_face_and_eq16_without_max_err_is_the_cen
     assert_eq!(config.vision.position_method, PositionMethod::TopFace);
     assert_eq!(config.vision.eq16_max_err_mm, 10.0);
 
-    // The correction matters: with max_err 0 the eq16 positions are the plain centroid's, and
-    // on the same frame they differ from the corrected ones.
+    // The correction matters: with max_err 0 the eq16 positions are the plain centroid's; on
+    // the same frame the corrected ones lie up the image from them, by at most max_err.
     let case = Case {
         seed: 3,
         cubes: 6,
@@ -114,6 +114,10 @@ fn an_absent_position_method_is_the_top_face_and_eq16_without_max_err_is_the_cen
         .report
         .detections;
     assert_eq!(a.len(), b.len());
+    for (p, q) in a.iter().zip(&b) {
+        assert_eq!(p.color, q.color);
+        assert!(q.pixel[1] < p.pixel[1] + 0.5, "{p:?} -> {q:?}");
+    }
     let moved = a
         .iter()
         .zip(&b)
