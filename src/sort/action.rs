@@ -69,7 +69,7 @@ pub enum Action {
         /// The tool point it reaches, robot frame, mm (for the log and the map).
         tool_mm: [f64; 3],
         /// Which IK candidate was used, when one was.
-        candidate: Option<usize>,
+        candidate: Option<super::plan::IkChoice>,
     },
     /// Let the arm stand for this long (settling, or the original's fixed sleeps), ms.
     Wait { ms: u64 },
@@ -154,7 +154,7 @@ impl fmt::Display for Action {
             } => {
                 write!(f, "{purpose} at ({x:.0}, {y:.0}, {z:.0})")?;
                 match candidate {
-                    Some(c) => write!(f, " with candidate {c}"),
+                    Some(c) => write!(f, " with candidate {}", c.index),
                     None => Ok(()),
                 }
             }

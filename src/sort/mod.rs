@@ -16,4 +16,4 @@ pub use action::{Action, CubeTag, Outcome, Purpose};
 pub use cubes::{CubeRecord, CubeStatus, Cubes};
 pub use engine::{Engine, EngineState, LogKind, LogLine, MotionStyle};
 pub use observe::{GraspVerdict, Perception, Sighting, Survey};
-pub use plan::{PickPlan, PlacePlan, PlanError, Planner, Waypoint};
+pub use plan::{IkChoice, PickPlan, PlacePlan, PlanError, Planner, Waypoint};

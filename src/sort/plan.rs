@@ -26,13 +26,23 @@ const SETTLED_MM: f64 = 0.05;
 const DROP_RING_STEP_MM: f64 = 5.0;
 const DROP_RING_POINTS: usize = 16;
 
+/// Which IK candidate a waypoint uses, and how the IK was asked (so that the console can show
+/// the same candidate table).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IkChoice {
+    /// Index of the candidate (as `visarm ik` lists them for the same question).
+    pub index: usize,
+    /// The approach pitch the IK was asked for; `None`: the whole sweep.
+    pub asked_pitch_deg: Option<f64>,
+}
+
 /// One place the tool goes.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Waypoint {
     pub joints_deg: ArmJointsDeg,
     pub tool_mm: [f64; 3],
-    /// Index of the IK candidate used (as `visarm ik` lists them).
-    pub candidate: Option<usize>,
+    /// The IK candidate used.
+    pub candidate: Option<IkChoice>,
     /// Approach below horizontal, deg.
     pub pitch_deg: f64,
 }
@@ -228,7 +238,7 @@ impl Planner {
     fn reach_nearest(&self, target_mm: [f64; 3], from: &ArmJointsDeg) -> Option<Reach> {
         let solution = self.arm.solve(target_mm, None, Some(from));
         let index = self.best_candidate(&solution, |q, _| (motion(q, from), 0.0))?;
-        self.reach_of(&solution, index, target_mm)
+        self.reach_of(&solution, index, target_mm, None)
     }
 
     /// Steepest usable IK candidate for a tool point (at `pitch` if given).
@@ -247,7 +257,7 @@ impl Planner {
                     .is_some_and(|q| self.servos_reach(&q))
             })
             .or_else(|| self.best_candidate(&solution, |q, p| steep(q, p)))?;
-        self.reach_of(&solution, chosen, target_mm)
+        self.reach_of(&solution, chosen, target_mm, pitch)
     }
 
     /// Whether the gate would accept these joint angles (soft limits, and the firmware's range
@@ -283,6 +293,7 @@ impl Planner {
         solution: &crate::kinematics::IkSolution,
         index: usize,
         target_mm: [f64; 3],
+        asked_pitch_deg: Option<f64>,
     ) -> Option<Reach> {
         let candidate = solution.candidates.get(index)?;
         let joints_deg = candidate.joints_deg?;
@@ -292,7 +303,10 @@ impl Planner {
             tool_mm: target_mm,
             approach: tool.approach,
             pitch_deg: candidate.pitch_deg,
-            candidate: index,
+            candidate: IkChoice {
+                index,
+                asked_pitch_deg,
+            },
         })
     }
 
@@ -371,7 +385,7 @@ struct Reach {
     tool_mm: [f64; 3],
     approach: Vector3<f64>,
     pitch_deg: f64,
-    candidate: usize,
+    candidate: IkChoice,
 }
 
 /// Where a cube may be dropped into the bin at `bin`: the point itself, then rings around it

@@ -50,7 +50,18 @@ pub struct EngineView {
     pub state: String,
     /// What the next step will do.
     pub next_action: Option<String>,
+    /// The next step's IK question and the candidate the engine chose, when it is a move to a
+    /// Cartesian target (the IK panel shows its table).
+    pub next_ik: Option<NextIk>,
     pub detections: Vec<DetectionRow>,
+}
+
+/// A move's IK question: where the tool goes and which candidate the engine took.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NextIk {
+    pub label: String,
+    pub tool_mm: [f64; 3],
+    pub choice: crate::sort::IkChoice,
 }
 
 impl EngineView {
@@ -60,6 +71,7 @@ impl EngineView {
             available: false,
             state: "not available".into(),
             next_action: None,
+            next_ik: None,
             detections: Vec::new(),
         }
     }

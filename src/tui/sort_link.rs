@@ -3,7 +3,7 @@
 //! receives; what it shows goes to the screen as an [`EngineView`].
 
 use super::action::SortKey;
-use super::engine::{CubeStatus, DetectionRow, EngineView};
+use super::engine::{CubeStatus, DetectionRow, EngineView, NextIk};
 use super::log::Level;
 use crate::camera::Frame;
 use crate::camera::feed::Clock;
@@ -132,6 +132,20 @@ impl SortLink {
             available: true,
             state: self.run.state_label(),
             next_action: self.run.next_action().map(|a| a.to_string()),
+            next_ik: match self.run.next_action() {
+                Some(
+                    a @ crate::sort::Action::Move {
+                        tool_mm,
+                        candidate: Some(choice),
+                        ..
+                    },
+                ) => Some(NextIk {
+                    label: format!("sort: {a}"),
+                    tool_mm: *tool_mm,
+                    choice: *choice,
+                }),
+                _ => None,
+            },
             detections: self
                 .run
                 .cubes()

@@ -74,6 +74,11 @@ pub fn update(app: &mut App, event: Event) -> Vec<Effect> {
             Vec::new()
         }
         Event::Engine(view) => {
+            if view.next_ik != app.engine.next_ik
+                && let Some(next) = &view.next_ik
+            {
+                app.ik = Some(sort_ik_view(app, next));
+            }
             app.engine = view;
             Vec::new()
         }
@@ -826,3 +831,19 @@ fn register(app: &mut App) -> Vec<Effect> {
 
 /// Commanded joints this close to `poses.survey_deg` are at the survey pose, deg.
 const SURVEY_TOLERANCE_DEG: f64 = 0.5;
+
+/// The IK table of the sort run's next move: the question the planner asked, from where the
+/// arm is commanded now, with the engine's candidate marked as the chosen one.
+fn sort_ik_view(app: &App, next: &super::engine::NextIk) -> IkView {
+    let from = app.arm_joints();
+    let mut solution = app
+        .arm
+        .solve(next.tool_mm, next.choice.asked_pitch_deg, Some(&from));
+    if next.choice.index < solution.candidates.len() {
+        solution.chosen = Some(next.choice.index);
+    }
+    IkView {
+        label: next.label.clone(),
+        solution,
+    }
+}

@@ -580,3 +580,49 @@ fn a_move_the_console_did_not_send_becomes_the_commanded_pose() {
     assert_eq!(t.joints_deg[0], survey[0] + 1.0);
     assert_eq!(&t.joints_deg[1..], &survey[1..]);
 }
+
+#[test]
+fn the_sort_runs_next_move_fills_the_ik_table_with_the_engines_candidate() {
+    use super::engine::{EngineView, NextIk};
+    use crate::sort::{Planner, Sighting};
+    let mut a = connected([-6, 29, 77, 90, -10, 0]);
+    let survey = a.config.poses.survey_deg;
+    let sighting = Sighting {
+        color: "red".into(),
+        top_mm: [240.0, 20.0, 30.0],
+        yaw_deg: 10.0,
+        pixel: [0.0, 0.0],
+        area_px: 1000.0,
+    };
+    let pick = Planner::from_config(&a.config)
+        .pick(&sighting, &survey)
+        .unwrap();
+    let w = pick.above;
+    let view = EngineView {
+        available: true,
+        state: "waiting for a step".into(),
+        next_action: Some("move above red cube #1".into()),
+        next_ik: Some(NextIk {
+            label: "sort: move above red cube #1".into(),
+            tool_mm: w.tool_mm,
+            choice: w.candidate.unwrap(),
+        }),
+        detections: Vec::new(),
+    };
+    update(&mut a, Event::Engine(view));
+    let ik =
+        a.ik.as_ref()
+            .expect("the IK table shows the run's next move");
+    assert!(ik.label.starts_with("sort:"), "{}", ik.label);
+    let chosen = ik
+        .solution
+        .chosen_candidate()
+        .expect("the engine's candidate");
+    // The same question from the same pose: the marked candidate is the planner's.
+    assert!((chosen.pitch_deg - w.pitch_deg).abs() < 1e-9);
+    assert_eq!(
+        ik.solution.chosen,
+        Some(w.candidate.unwrap().index),
+        "marked by index"
+    );
+}

@@ -179,6 +179,7 @@ fn detections_panel_placeholder_and_with_an_engine() {
         available: true,
         state: "running".into(),
         next_action: Some("pick red #1".into()),
+        next_ik: None,
         detections: vec![DetectionRow {
             color: "red".into(),
             pixel: [640.0, 360.0],
