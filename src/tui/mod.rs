@@ -6,6 +6,9 @@
 //! - [`run`] owns the terminal and the threads: keys, signals, the bus, the simulator's truth
 //!   and the camera feed one `select!`; it redraws only after a change, at most
 //!   `console.max_fps` times a second, in synchronized updates.
+//!   [`threads`] feeds it keys, signals and other threads' panics; [`watch`] turns the clock
+//!   tick into truth and camera-rate events; [`log_file`] keeps the log off the screen.
+//! - [`sort_link`] attaches the sort engine wherever there is a camera.
 //! - [`recording`] writes a session (the record key) that `visarm replay` reads.
 
 pub mod action;
@@ -13,14 +16,17 @@ pub mod engine;
 pub mod event;
 pub mod keymap;
 pub mod log;
+pub mod log_file;
 pub mod panels;
 pub mod recording;
 pub mod run;
 pub mod sort_link;
 pub mod state;
 pub mod theme;
+pub mod threads;
 pub mod ui;
 pub mod update;
+pub mod watch;
 
 pub use event::{Effect, Event};
 pub use state::App;

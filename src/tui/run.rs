@@ -2,20 +2,22 @@
 //! servo bus, the simulator's truth and the camera arrive over channels into one `select!`.
 //! It never waits on the bus: a 2.5 s segment runs on the bus thread while keys keep coming.
 
-use super::event::{DiffLine, Effect, Event, Signal};
-use super::log::{Level, clock_text};
+use super::event::{DiffLine, Effect, Event};
+use super::log::Level;
+use super::log_file::LogFile;
 use super::recording::{ConsoleRecording, session_name};
 use super::sort_link::SortLink;
 use super::sort_link::Steps;
-use super::state::{App, BackendKind, TruthView};
+use super::state::{App, BackendKind};
 use super::theme::Theme;
+use super::threads::{route_panics, spawn_input, spawn_signals};
 use super::ui;
 use super::update::update;
+use super::watch::{CameraRate, TruthAverage, camera_rate, on_tick};
 use crate::camera::Frame as CameraFrame;
 use crate::camera::feed::{CameraFeed, Clock};
 use crate::config::{Config, edit};
 use crate::joint::Joint;
-use crate::kinematics::DhChain;
 use crate::record::RecordingTransport;
 use crate::record::transcript::TranscriptSink;
 use crate::servo::{BusCommand, BusEvent, BusSettings, BusWorker, Gate, SerialTransport};
@@ -23,30 +25,13 @@ use crate::sim::backend::{SimOptions, SimRig, Truth};
 use crate::sim::camera::SimSource;
 use crate::sim::clock::SimClock;
 use crate::sim::render::{RenderOptions, Renderer};
-use crate::sim::world::CubePlace;
-use crossbeam_channel::{Receiver, Sender, never, select, tick, unbounded};
-use ratatui::crossterm::event as term_event;
+use crossbeam_channel::{Receiver, never, select, tick, unbounded};
 use ratatui::crossterm::terminal::{BeginSynchronizedUpdate, EndSynchronizedUpdate};
 use ratatui::crossterm::{execute, queue};
-use std::fs::File;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
-
-/// How long the input thread waits for a key before it looks at its stop flag.
-const INPUT_POLL: Duration = Duration::from_millis(100);
-/// The truth overlay follows the simulated arm only when it moved more than this (the model's
-/// joint noise must not redraw the screen five times a second), mm and deg.
-const TRUTH_MOVE_MM: f64 = 2.0;
-const TRUTH_TURN_DEG: f64 = 1.0;
-/// Weight of a new truth sample in the running average that evens out the joint noise.
-const TRUTH_SMOOTHING: f64 = 0.3;
-/// A sample this far from the average is a real move: the average jumps to it, mm.
-const TRUTH_JUMP_MM: f64 = 10.0;
-/// The camera rate shown is counted over this long, so that it does not flicker.
-const CAMERA_RATE_WINDOW: Duration = Duration::from_secs(3);
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum BackendChoice {
@@ -120,52 +105,6 @@ struct Eyes {
 
 /// Recordings go under `./recordings/` (a checkout's own folder when run from it).
 const RECORDINGS_DIR: &str = "recordings";
-
-/// The log file: every log entry, appended, and the loop's own notes.
-struct LogFile {
-    file: File,
-    cursor: u64,
-}
-
-impl LogFile {
-    fn open(path: &Path) -> Result<LogFile, ConsoleError> {
-        let err = |source| ConsoleError::LogFile {
-            path: path.to_path_buf(),
-            source,
-        };
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(err)?;
-        }
-        let file = std::fs::OpenOptions::new()
-            .create(true)
-            .append(true)
-            .open(path)
-            .map_err(err)?;
-        Ok(LogFile { file, cursor: 0 })
-    }
-
-    /// Appends the entries the file has not seen yet. A full disk must not stop the console.
-    fn sync(&mut self, app: &App) {
-        let (entries, next) = app.log.since(self.cursor);
-        let mut text = String::new();
-        for e in entries {
-            text.push_str(&format!(
-                "{} {:?} {}\n",
-                clock_text(e.at_ms),
-                e.level,
-                e.text
-            ));
-        }
-        self.cursor = next;
-        if !text.is_empty() {
-            let _ = self.file.write_all(text.as_bytes());
-        }
-    }
-
-    fn note(&mut self, text: &str) {
-        let _ = writeln!(self.file, "{} console {text}", clock_text(wall_ms()));
-    }
-}
 
 /// Runs the console until the operator quits, a signal arrives or the terminal goes away.
 pub fn run(options: Options) -> Result<(), ConsoleError> {
@@ -291,27 +230,6 @@ pub fn run(options: Options) -> Result<(), ConsoleError> {
     result
 }
 
-/// A panic on the main thread restores the terminal first (ratatui's hook, kept as the
-/// fallback); one on any other thread must not: the main thread still owns the screen. It
-/// becomes an event instead, and the loop stops the arm and quits (or, for the camera, goes on
-/// without it).
-fn route_panics(events: Sender<Event>) {
-    let main = std::thread::current().id();
-    let restore_and_print = std::panic::take_hook();
-    std::panic::set_hook(Box::new(move |info| {
-        let current = std::thread::current();
-        if current.id() == main {
-            restore_and_print(info);
-            return;
-        }
-        let thread = current.name().unwrap_or("unnamed").to_string();
-        let message = info.to_string().replace('\n', " ");
-        if events.send(Event::Panicked { thread, message }).is_err() {
-            restore_and_print(info);
-        }
-    }));
-}
-
 fn start_sim(
     config: &Config,
     time_scale: f64,
@@ -351,99 +269,6 @@ fn start_sim(
     ))
 }
 
-fn spawn_input(tx: Sender<Event>, stop: Arc<AtomicBool>) -> Result<(), ConsoleError> {
-    std::thread::Builder::new()
-        .name("console-keys".into())
-        .spawn(move || {
-            while !stop.load(Ordering::Relaxed) {
-                match term_event::poll(INPUT_POLL) {
-                    Ok(false) => {}
-                    Ok(true) => {
-                        let event = match term_event::read() {
-                            Ok(term_event::Event::Key(k)) => Event::Key(k),
-                            Ok(term_event::Event::Resize(..)) => Event::Resize,
-                            Ok(_) => continue,
-                            Err(_) => return,
-                        };
-                        if tx.send(event).is_err() {
-                            return;
-                        }
-                    }
-                    // The terminal is gone (SSH dropped): the signal thread reports it.
-                    Err(_) => return,
-                }
-            }
-        })
-        .map(|_| ())
-        .map_err(ConsoleError::Thread)
-}
-
-fn spawn_signals(tx: Sender<Event>) -> Result<(), ConsoleError> {
-    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
-    let mut signals = signal_hook::iterator::Signals::new([SIGHUP, SIGTERM, SIGINT])
-        .map_err(ConsoleError::Signals)?;
-    std::thread::Builder::new()
-        .name("console-signals".into())
-        .spawn(move || {
-            for s in signals.forever() {
-                let signal = match s {
-                    SIGHUP => Signal::HangUp,
-                    SIGTERM => Signal::Terminate,
-                    _ => Signal::Interrupt,
-                };
-                if tx.send(Event::Signal(signal)).is_err() {
-                    return;
-                }
-            }
-        })
-        .map(|_| ())
-        .map_err(ConsoleError::Thread)
-}
-
-/// Counts camera frames over the last [`CAMERA_RATE_WINDOW`].
-struct CameraRate {
-    frames: u32,
-    since: Instant,
-    shown: Option<u32>,
-}
-
-/// The running average of the simulated arm's truth.
-#[derive(Default)]
-struct TruthAverage {
-    joints_deg: [f64; 5],
-    tool_mm: [f64; 3],
-    started: bool,
-}
-
-impl TruthAverage {
-    fn add(&mut self, joints_deg: [f64; 5], tool_mm: [f64; 3]) {
-        let far = distance(&self.tool_mm, &tool_mm) > TRUTH_JUMP_MM;
-        if !self.started || far {
-            *self = TruthAverage {
-                joints_deg,
-                tool_mm,
-                started: true,
-            };
-            return;
-        }
-        let mix = |old: &mut f64, new: f64| *old += TRUTH_SMOOTHING * (new - *old);
-        for (o, n) in self.joints_deg.iter_mut().zip(joints_deg) {
-            mix(o, n);
-        }
-        for (o, n) in self.tool_mm.iter_mut().zip(tool_mm) {
-            mix(o, n);
-        }
-    }
-}
-
-fn distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).powi(2))
-        .sum::<f64>()
-        .sqrt()
-}
-
 #[allow(clippy::too_many_arguments)]
 fn event_loop(
     terminal: &mut ratatui::DefaultTerminal,
@@ -469,11 +294,7 @@ fn event_loop(
     };
     let mut camera_end = eyes.feed.as_ref().map_or(&no_end, |f| f.ended());
     let has_camera = eyes.feed.is_some() || sim.is_some_and(|s| s.camera.is_some());
-    let mut rate = CameraRate {
-        frames: 0,
-        since: Instant::now(),
-        shown: None,
-    };
+    let mut rate = CameraRate::default();
     let mut average = TruthAverage::default();
     // The sort engine runs wherever there is a camera to be its eyes.
     let mut sort = if has_camera {
@@ -540,7 +361,7 @@ fn event_loop(
                 }
                 engine_news(app, sort.as_mut())
                     .or_else(|| camera_rate(has_camera, &mut rate))
-                    .or_else(|| on_tick(app, sim, &chain, &mut average))
+                    .or_else(|| on_tick(app, sim.map(|s| &s.truth), &chain, &mut average))
             }
             default(wait) => None,
         };
@@ -663,67 +484,6 @@ fn draw(
         .map_err(ConsoleError::Terminal)?;
     execute!(terminal.backend_mut(), EndSynchronizedUpdate).map_err(ConsoleError::Terminal)?;
     Ok(())
-}
-
-/// The clock moved: look at the simulator's truth and the camera; an event only when what the
-/// screen shows would change.
-fn on_tick(
-    app: &App,
-    sim: Option<&SimHandles>,
-    chain: &DhChain,
-    average: &mut TruthAverage,
-) -> Option<Event> {
-    let sim = sim?;
-    let scene = sim.truth.scene();
-    let tool = scene.arm.tool_pose(chain).translation.vector;
-    let cubes: Vec<(String, [f64; 2])> = scene
-        .world
-        .cubes
-        .iter()
-        .filter(|c| c.place == CubePlace::Table)
-        .map(|c| {
-            let t = c.pose.translation.vector;
-            (c.color.clone(), [t.x, t.y])
-        })
-        .collect();
-    average.add(scene.arm.joints_deg, [tool.x, tool.y, tool.z]);
-    let view = TruthView {
-        joints_deg: average.joints_deg,
-        tool_mm: average.tool_mm,
-        cubes,
-    };
-    let changed = match &app.truth {
-        None => true,
-        Some(old) => {
-            let moved = distance(&old.tool_mm, &view.tool_mm);
-            let turned = old
-                .joints_deg
-                .iter()
-                .zip(&view.joints_deg)
-                .any(|(a, b)| (a - b).abs() > TRUTH_TURN_DEG);
-            let cubes_moved = old.cubes.len() != view.cubes.len()
-                || old.cubes.iter().zip(&view.cubes).any(|(a, b)| {
-                    a.0 != b.0 || (a.1[0] - b.1[0]).hypot(a.1[1] - b.1[1]) > TRUTH_MOVE_MM
-                });
-            moved > TRUTH_MOVE_MM || turned || cubes_moved
-        }
-    };
-    changed.then_some(Event::Truth(view))
-}
-
-/// The camera's rate over the last window, when it changed.
-fn camera_rate(has_camera: bool, rate: &mut CameraRate) -> Option<Event> {
-    if !has_camera || rate.since.elapsed() < CAMERA_RATE_WINDOW {
-        return None;
-    }
-    let per_s = (f64::from(rate.frames) / rate.since.elapsed().as_secs_f64()).round() as u32;
-    rate.frames = 0;
-    rate.since = Instant::now();
-    if rate.shown == Some(per_s) {
-        return None;
-    }
-    rate.shown = Some(per_s);
-    Some(Event::CameraRate(Some(f64::from(per_s))))
 }
 
 fn send_all(worker: &Option<BusWorker>, commands: Vec<BusCommand>) {
