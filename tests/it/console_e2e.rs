@@ -447,8 +447,9 @@ fn the_register_key_registers_the_empty_board_at_the_survey_pose() {
     pane.keys(&["R"]);
     pane.wait_for("the refusal", |_| pane.log().contains("press S first"));
     pane.keys(&["S"]);
+    // The commanded angles change at the key press; the arm stands there once the move is done.
     pane.wait_for("the survey pose", |s| {
-        is_ready(s) && joint_row(s, "base").is_some_and(|(angle, _)| angle == "-6.0")
+        is_ready(s) && pane.log().contains("move #1 done")
     });
     pane.keys(&["R"]);
     pane.wait_for("the registration", |_| {
