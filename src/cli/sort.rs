@@ -336,17 +336,29 @@ fn text_report(r: &RunReport) -> String {
         r.firmware_limit_s,
         r.wall_time_s,
     );
-    for c in &r.cubes {
-        s.push_str(&format!(
-            "  {:<8} {:<10} {} attempt(s)",
-            c.color, c.result, c.attempts
-        ));
-        if let Some(why) = &c.reason {
+    let cubes = r
+        .cubes
+        .iter()
+        .map(|c| (c.color.as_str(), c.result, c.attempts, c.reason.as_deref()));
+    s.push_str(&cube_lines(cubes, &r.faults));
+    s
+}
+
+/// The report's per-cube lines (colour, result, attempts, and why when given up) and faults,
+/// shared by the simulator's and a real rig's reports.
+pub(super) fn cube_lines<'a>(
+    cubes: impl Iterator<Item = (&'a str, &'a str, u32, Option<&'a str>)>,
+    faults: &[String],
+) -> String {
+    let mut s = String::new();
+    for (color, result, attempts, reason) in cubes {
+        s.push_str(&format!("  {color:<8} {result:<10} {attempts} attempt(s)"));
+        if let Some(why) = reason {
             s.push_str(&format!(": {why}"));
         }
         s.push('\n');
     }
-    for f in &r.faults {
+    for f in faults {
         s.push_str(&format!("fault: {f}\n"));
     }
     s

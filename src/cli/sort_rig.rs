@@ -3,7 +3,7 @@
 //! banner), looks take the first camera frame from after the arm settled, and the report says
 //! what the engine saw and did: there is no truth to compare with on a real rig.
 
-use super::sort::{SortArgs, config_text, drive};
+use super::sort::{SortArgs, config_text, cube_lines, drive};
 use super::write_out;
 use crate::camera::feed::{CameraFeed, Clock};
 use crate::camera::{CameraError, Frame};
@@ -173,20 +173,17 @@ fn report(
         .all()
         .iter()
         .map(|r| {
-            let (result, reason) = match &r.status {
-                CubeStatus::Placed => ("placed", None),
-                CubeStatus::Skipped(why) => ("skipped", Some(why.clone())),
-                CubeStatus::Failed => (
-                    "failed",
-                    Some(format!("not held after {} attempt(s)", r.attempts)),
-                ),
-                _ => ("left", None),
+            let result = match &r.status {
+                CubeStatus::Placed => "placed",
+                CubeStatus::Skipped(_) => "skipped",
+                CubeStatus::Failed => "failed",
+                _ => "left",
             };
             RigCube {
                 color: r.last_seen.color.clone(),
                 attempts: r.attempts,
                 result,
-                reason,
+                reason: r.gave_up_reason(),
             }
         })
         .collect();
@@ -220,18 +217,10 @@ fn text_report(r: &RigReport) -> String {
         r.wall_time_s,
         r.firmware_limit_s,
     );
-    for c in &r.cubes {
-        s.push_str(&format!(
-            "  {:<8} {:<10} {} attempt(s)",
-            c.color, c.result, c.attempts
-        ));
-        if let Some(why) = &c.reason {
-            s.push_str(&format!(": {why}"));
-        }
-        s.push('\n');
-    }
-    for f in &r.faults {
-        s.push_str(&format!("fault: {f}\n"));
-    }
+    let cubes = r
+        .cubes
+        .iter()
+        .map(|c| (c.color.as_str(), c.result, c.attempts, c.reason.as_deref()));
+    s.push_str(&cube_lines(cubes, &r.faults));
     s
 }

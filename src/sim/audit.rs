@@ -4,7 +4,7 @@
 
 use super::backend::{RigEvent, Truth};
 use super::world::CubePlace;
-use crate::sort::{CubeStatus, Engine, EngineState, GraspVerdict, Survey};
+use crate::sort::{CubeRecord, CubeStatus, Engine, EngineState, GraspVerdict, Survey};
 use serde::Serialize;
 
 /// Collects the honest figures while a run goes.
@@ -188,9 +188,5 @@ fn gave_up_reason(engine: &Engine, color: &str, at_mm: [f64; 2]) -> Option<Strin
         .iter()
         .filter(|r| r.last_seen.color == color)
         .min_by(|a, b| distance(a.last_seen.top_mm).total_cmp(&distance(b.last_seen.top_mm)))
-        .and_then(|r| match &r.status {
-            CubeStatus::Skipped(why) => Some(why.clone()),
-            CubeStatus::Failed => Some(format!("not held after {} attempt(s)", r.attempts)),
-            _ => None,
-        })
+        .and_then(CubeRecord::gave_up_reason)
 }

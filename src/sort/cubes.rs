@@ -51,6 +51,15 @@ pub struct CubeRecord {
 }
 
 impl CubeRecord {
+    /// Why the engine gave up on this cube, if it did.
+    pub fn gave_up_reason(&self) -> Option<String> {
+        match &self.status {
+            CubeStatus::Skipped(why) => Some(why.clone()),
+            CubeStatus::Failed => Some(format!("not held after {} attempt(s)", self.attempts)),
+            _ => None,
+        }
+    }
+
     pub fn tag(&self) -> CubeTag {
         CubeTag {
             id: self.id,

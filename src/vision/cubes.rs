@@ -137,20 +137,7 @@ fn eq16_positions(
     }
     // The blob's pixels, each given to the nearest cube's top face (frame px).
     let rect = opencv::imgproc::bounding_rect(contour)?;
-    let mut blob = Mat::zeros(rect.height, rect.width, opencv::core::CV_8UC1)?.to_mat()?;
-    let mut one = Vector::<Vector<Point>>::new();
-    one.push(contour.clone());
-    opencv::imgproc::draw_contours(
-        &mut blob,
-        &one,
-        0,
-        Scalar::all(255.0),
-        opencv::imgproc::FILLED,
-        opencv::imgproc::LINE_8,
-        &opencv::core::no_array(),
-        i32::MAX,
-        Point::new(-rect.x, -rect.y),
-    )?;
+    let blob = fill_contour(contour, rect)?;
     let (x0, y0) = (f64::from(rect.x + offset.x), f64::from(rect.y + offset.y));
     let mut sums = vec![(0.0f64, 0.0f64, 0usize); dets.len()];
     let width = rect.width.max(1) as usize;
@@ -243,20 +230,7 @@ fn find_tops(
     let pad = ((f64::from(rect.width.max(rect.height)) * GLARE_PAD_FRACTION).ceil()) as i32;
     let rect = pad_rect(rect, pad, mask.cols(), mask.rows());
     // The blob alone (other blobs may share its bounding box).
-    let mut blob = Mat::zeros(rect.height, rect.width, opencv::core::CV_8UC1)?.to_mat()?;
-    let mut one = Vector::<Vector<Point>>::new();
-    one.push(contour.clone());
-    opencv::imgproc::draw_contours(
-        &mut blob,
-        &one,
-        0,
-        Scalar::all(255.0),
-        opencv::imgproc::FILLED,
-        opencv::imgproc::LINE_8,
-        &opencv::core::no_array(),
-        i32::MAX,
-        Point::new(-rect.x, -rect.y),
-    )?;
+    let blob = fill_contour(contour, rect)?;
     // Continuous copies of the box, scanned as byte slices.
     let mask_roi = Mat::roi(mask, rect)?.try_clone()?;
     let hsv_roi = Mat::roi(class.hsv, rect)?.try_clone()?;
@@ -596,6 +570,25 @@ pub fn polygon_centroid(p: &[[f64; 2]]) -> Option<[f64; 2]> {
 /// An angle of a square's faces folded to [-45, 45) deg.
 pub fn fold_quarter_deg(deg: f64) -> f64 {
     (deg + 45.0).rem_euclid(90.0) - 45.0
+}
+
+/// `contour` filled (255) in a mask the size of `rect`, drawn in `rect`'s coordinates.
+fn fill_contour(contour: &Vector<Point>, rect: opencv::core::Rect) -> opencv::Result<Mat> {
+    let mut blob = Mat::zeros(rect.height, rect.width, opencv::core::CV_8UC1)?.to_mat()?;
+    let mut one = Vector::<Vector<Point>>::new();
+    one.push(contour.clone());
+    opencv::imgproc::draw_contours(
+        &mut blob,
+        &one,
+        0,
+        Scalar::all(255.0),
+        opencv::imgproc::FILLED,
+        opencv::imgproc::LINE_8,
+        &opencv::core::no_array(),
+        i32::MAX,
+        Point::new(-rect.x, -rect.y),
+    )?;
+    Ok(blob)
 }
 
 #[cfg(test)]

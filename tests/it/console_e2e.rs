@@ -319,16 +319,7 @@ fn engine_line(screen: &str) -> String {
 #[test]
 fn a_folder_camera_gives_a_real_arm_the_sort_engine() {
     // A still survey frame as the camera, the simulated firmware on a pty as the Uno.
-    let frames = tempfile::tempdir().unwrap();
-    let render = Command::new(BIN)
-        .args([
-            "--config", CONFIG, "sim", "render", "--seed", "7", "--cubes", "3",
-        ])
-        .arg("--out")
-        .arg(frames.path())
-        .output()
-        .unwrap();
-    assert!(render.status.success(), "{render:?}");
+    let frames = crate::support::survey_frame(7, 3);
     let device = Device::spawn(0.05, &[]);
     let pane = Pane::start(&format!(
         "--port {} --camera {}",
@@ -372,16 +363,7 @@ fn a_folder_camera_gives_a_real_arm_the_sort_engine() {
 
 #[test]
 fn a_recorded_console_session_replays() {
-    let frames = tempfile::tempdir().unwrap();
-    let render = Command::new(BIN)
-        .args([
-            "--config", CONFIG, "sim", "render", "--seed", "7", "--cubes", "3",
-        ])
-        .arg("--out")
-        .arg(frames.path())
-        .output()
-        .unwrap();
-    assert!(render.status.success(), "{render:?}");
+    let frames = crate::support::survey_frame(7, 3);
     let pane = Pane::start(&format!("--camera {}", frames.path().display()));
     pane.wait_for("the bus to connect", is_ready);
     pane.keys(&["v"]);
@@ -432,16 +414,7 @@ fn a_recorded_console_session_replays() {
 
 #[test]
 fn the_register_key_registers_the_empty_board_at_the_survey_pose() {
-    let frames = tempfile::tempdir().unwrap();
-    let render = Command::new(BIN)
-        .args([
-            "--config", CONFIG, "sim", "render", "--seed", "7", "--cubes", "0",
-        ])
-        .arg("--out")
-        .arg(frames.path())
-        .output()
-        .unwrap();
-    assert!(render.status.success(), "{render:?}");
+    let frames = crate::support::survey_frame(7, 0);
     let pane = Pane::start(&format!("--camera {}", frames.path().display()));
     pane.wait_for("the bus to connect", is_ready);
     pane.keys(&["R"]);

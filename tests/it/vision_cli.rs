@@ -17,7 +17,7 @@ fn render(dir: &std::path::Path, seed: &str) -> std::path::PathBuf {
     dir.to_path_buf()
 }
 
-fn detect_json(args: &[&str], image: &std::path::Path) -> Value {
+pub fn detect_json(args: &[&str], image: &std::path::Path) -> Value {
     let out = visarm()
         .args(["detect", "--json", "--image"])
         .arg(image)

@@ -186,9 +186,9 @@ fn check_with(config: &Config, cases: &[Case], sources: &[&str]) {
     assert!(yaw_max <= 5.0, "max yaw error {yaw_max:.1} deg");
 }
 
-#[test]
-fn six_cubes_nominal_light_no_bias_over_ten_seeds() {
-    let cases: Vec<Case> = (1..=10)
+/// Seeds 1..=10, six cubes, nominal light, no distractors, no bias.
+pub fn nominal_six_cubes() -> Vec<Case> {
+    (1..=10)
         .map(|seed| Case {
             seed,
             cubes: 6,
@@ -196,7 +196,12 @@ fn six_cubes_nominal_light_no_bias_over_ten_seeds() {
             distractors: false,
             bias: JointBiasDeg::default(),
         })
-        .collect();
+        .collect()
+}
+
+#[test]
+fn six_cubes_nominal_light_no_bias_over_ten_seeds() {
+    let cases = nominal_six_cubes();
     check(&cases);
 }
 
@@ -244,15 +249,7 @@ fn an_empty_board_is_registered_and_gives_no_detections() {
 
 #[test]
 fn aruco_six_cubes_nominal_light_no_bias_over_ten_seeds() {
-    let cases: Vec<Case> = (1..=10)
-        .map(|seed| Case {
-            seed,
-            cubes: 6,
-            light: 1.0,
-            distractors: false,
-            bias: JointBiasDeg::default(),
-        })
-        .collect();
+    let cases = nominal_six_cubes();
     check_aruco(&cases);
 }
 

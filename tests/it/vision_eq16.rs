@@ -5,7 +5,8 @@
 //! `--no-capture` shows both methods' figures.
 
 use crate::common::*;
-use crate::vision_detect::{Case, Outcome, run_case};
+use crate::vision_cli::detect_json;
+use crate::vision_detect::{Case, Outcome, nominal_six_cubes, run_case};
 use assert_cmd::Command;
 use serde_json::Value;
 use visarm::config::{Config, JointBiasDeg, PositionMethod};
@@ -55,15 +56,7 @@ fn mean_max(e: &[f64]) -> (f64, f64) {
 
 #[test]
 fn eq16_finds_every_cube_but_places_them_worse_than_the_top_face_over_ten_seeds() {
-    let cases: Vec<Case> = (1..=10)
-        .map(|seed| Case {
-            seed,
-            cubes: 6,
-            light: 1.0,
-            distractors: false,
-            bias: JointBiasDeg::default(),
-        })
-        .collect();
+    let cases = nominal_six_cubes();
     let top = errors(&with_method(PositionMethod::TopFace), &cases);
     let eq16 = errors(&with_method(PositionMethod::Eq16), &cases);
     assert_eq!(top.len(), 6 * cases.len());
@@ -130,22 +123,6 @@ fn an_absent_position_method_is_the_top_face_and_eq16_moves_centroids_up_the_ima
         moved > 1.0 && moved <= 10.0 + 1e-9,
         "equation 16 moved a cube by {moved:.2} mm"
     );
-}
-
-fn detect_json(args: &[&str], image: &std::path::Path) -> Value {
-    let out = Command::cargo_bin("visarm")
-        .unwrap()
-        .args(["detect", "--json", "--image"])
-        .arg(image)
-        .args(args)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
 }
 
 fn xy(d: &Value) -> [f64; 2] {

@@ -233,3 +233,19 @@ pub fn stderr(o: &Output) -> String {
 pub fn config() -> visarm::config::Config {
     visarm::config::Config::load(std::path::Path::new(CONFIG)).unwrap()
 }
+
+/// A folder holding one simulated survey frame (`visarm sim render`: `frame.png` and
+/// `truth.json`) of the scene `seed` with `cubes` cubes, for a folder camera.
+#[allow(dead_code)]
+pub fn survey_frame(seed: u64, cubes: u32) -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    let out = Command::new(BIN)
+        .args(["--config", CONFIG, "sim", "render"])
+        .args(["--seed", &seed.to_string(), "--cubes", &cubes.to_string()])
+        .arg("--out")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{out:?}");
+    dir
+}
