@@ -30,7 +30,7 @@ fn busy_app() -> App {
         Event::Bus(BusEvent::Connected {
             pose: [0; 6],
             angles: [0.0; 6],
-            banner_seen: true,
+            how: visarm::servo::Synced::Booted,
         }),
     );
     let key = |c| Event::Key(KeyEvent::new(KeyCode::Char(c), KeyModifiers::NONE));

@@ -275,6 +275,16 @@ impl<T: Transport> ServoBus<T> {
     /// Sends the run's next segment and waits for it (echo, `COUNT=6`, `READY`, read-back), or
     /// stops there if a stop was requested. Blocks for that one segment at most.
     pub fn step(&mut self, run: &mut MoveRun) -> Result<Progress, BusError> {
+        self.step_with(run, |_, _, _| {})
+    }
+
+    /// [`ServoBus::step`], telling `sending(index, of, line)` just before the segment's bytes
+    /// are written (index counts from 1), so that a log can stamp the send, not the reply.
+    pub fn step_with(
+        &mut self,
+        run: &mut MoveRun,
+        sending: impl FnOnce(usize, usize, &str),
+    ) -> Result<Progress, BusError> {
         let Some(segment) = run.plan.segments().get(run.next).cloned() else {
             run.report.completed = true;
             return Ok(Progress::Done);
@@ -292,6 +302,7 @@ impl<T: Transport> ServoBus<T> {
             .timing
             .set_motion_ms(&from, &target, self.settings.limit_deg);
         run.report.sent.push(segment.line());
+        sending(run.next + 1, run.plan.segments().len(), &segment.line());
         let sent_at = self.transport.now_ms();
         self.transport
             .write(&bytes)

@@ -22,4 +22,4 @@ pub use mapping::ServoMap;
 pub use serial::SerialTransport;
 pub use timing::TimingModel;
 pub use transport::{Transport, TransportError};
-pub use worker::{BusCommand, BusEvent, BusWorker, MoveId};
+pub use worker::{BusCommand, BusEvent, BusWorker, MoveId, Synced};

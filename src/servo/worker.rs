@@ -3,6 +3,10 @@
 //! 2.5 s segment blocks only this thread); a soft stop takes effect at the next segment
 //! boundary.
 //!
+//! The soft stop is a latch kept here, at the motion edge: from [`BusWorker::stop`] until
+//! [`BusWorker::release`] every move is held ([`BusEvent::Held`], nothing sent), whoever asked
+//! for it — a jog, a named pose, a tuning re-move, the sort run.
+//!
 //! The worker plans every move itself, through the one gate, from the pose it knows at that
 //! moment, so a plan is never stale. While a move runs, at most one next move waits (the newest
 //! wins: a burst of jog presses becomes one move to the last target); other commands wait in
@@ -15,6 +19,8 @@ use super::gate::{Gate, Plan, Refusal, Target};
 use super::transport::Transport;
 use crossbeam_channel::{Receiver, RecvTimeoutError, Sender, TryRecvError, unbounded};
 use std::collections::VecDeque;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
@@ -28,9 +34,13 @@ pub type MoveId = u64;
 pub enum BusCommand {
     /// Move through the gate to `target`, planned from the pose the bus knows when it starts.
     Move { id: MoveId, target: Target },
-    /// Soft stop: the current move ends at its next segment boundary. Use [`BusWorker::stop`],
-    /// which also raises the flag the running move checks.
+    /// Soft stop: the current move ends at its next segment boundary and the latch holds every
+    /// later move. Use [`BusWorker::stop`], which raises the latch and the running move's flag
+    /// at once.
     Stop,
+    /// Open the latch: moves asked for after this are planned and sent again. Use
+    /// [`BusWorker::release`].
+    Release,
     /// Leave the halted state after the operator has looked: drain, read the pose back.
     Resume,
     /// Read the angles (`GET`).
@@ -50,15 +60,24 @@ pub enum BusEvent {
     Connected {
         pose: ServoDeg,
         angles: [f64; CHANNELS],
-        banner_seen: bool,
+        how: Synced,
     },
     /// The gate refused the move: nothing was sent.
     Refused { id: MoveId, refusal: Refusal },
     /// A move that waited was dropped before it started: a newer one replaced it, or a stop or
     /// a fault ended the move before it.
     Superseded { id: MoveId },
+    /// The soft stop is latched: the move was not planned and nothing was sent.
+    Held { id: MoveId },
     /// A move started; `plan` says what will be sent.
     MoveStarted { id: MoveId, plan: Plan },
+    /// One segment is being written now (the firmware answers when it has moved).
+    Sending {
+        id: MoveId,
+        index: usize,
+        of: usize,
+        line: String,
+    },
     /// One segment is done and read back.
     Segment {
         id: MoveId,
@@ -88,11 +107,50 @@ pub enum BusEvent {
     Closed,
 }
 
+/// How a [`BusEvent::Connected`] pose was read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Synced {
+    /// The port was opened (or reopened) and the board's boot banner came, then `GET`.
+    Booted,
+    /// The port was opened but no banner came (the board did not reset); read with `GET`.
+    NoBanner,
+    /// A halted bus was resumed: stale input drained, the pose read with `GET`; no boot.
+    Resumed,
+}
+
+impl std::fmt::Display for Synced {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Synced::Booted => "boot banner seen",
+            Synced::NoBanner => "no banner, read with GET",
+            Synced::Resumed => "resumed, no reset: read back with GET",
+        })
+    }
+}
+
+/// The soft-stop latch, shared by the handle (which raises it at once) and the thread (which
+/// opens it in command order, so a move sent before the release is still held).
+#[derive(Debug, Clone, Default)]
+struct Latch(Arc<AtomicBool>);
+
+impl Latch {
+    fn raise(&self) {
+        self.0.store(true, Ordering::SeqCst);
+    }
+    fn open(&self) {
+        self.0.store(false, Ordering::SeqCst);
+    }
+    fn is_raised(&self) -> bool {
+        self.0.load(Ordering::SeqCst)
+    }
+}
+
 /// The handle the UI thread holds.
 pub struct BusWorker {
     commands: Sender<BusCommand>,
     events: Receiver<BusEvent>,
     stop: StopHandle,
+    latch: Latch,
     thread: Option<JoinHandle<()>>,
 }
 
@@ -108,12 +166,15 @@ impl BusWorker {
         let (event_tx, events) = unbounded();
         let bus = ServoBus::new(transport, settings);
         let stop = bus.stop_handle();
+        let latch = Latch::default();
+        let worker_latch = latch.clone();
         let thread = std::thread::Builder::new()
             .name("servo-bus".into())
             .spawn(move || {
                 let mut worker = Worker {
                     bus,
                     gate,
+                    latch: worker_latch,
                     commands: command_rx,
                     events: event_tx,
                     next_move: None,
@@ -127,6 +188,7 @@ impl BusWorker {
             commands,
             events,
             stop,
+            latch,
             thread: Some(thread),
         })
     }
@@ -136,10 +198,23 @@ impl BusWorker {
         self.commands.send(command).is_ok()
     }
 
-    /// Soft stop, at once: the running move ends at its next segment boundary.
+    /// Soft stop, at once: the running move ends at its next segment boundary and every move
+    /// is held until [`BusWorker::release`].
     pub fn stop(&self) {
+        self.latch.raise();
         self.stop.request_stop();
         let _ = self.commands.send(BusCommand::Stop);
+    }
+
+    /// Opens the soft-stop latch for the moves sent after this call. A move that the stop is
+    /// ending still ends at its segment boundary.
+    pub fn release(&self) -> bool {
+        self.send(BusCommand::Release)
+    }
+
+    /// Whether the soft stop is latched (the release is applied in command order).
+    pub fn latched(&self) -> bool {
+        self.latch.is_raised()
     }
 
     /// The events, for `crossbeam_channel::select!`.
@@ -162,6 +237,7 @@ impl Drop for BusWorker {
 struct Worker<T: Transport> {
     bus: ServoBus<T>,
     gate: Gate,
+    latch: Latch,
     commands: Receiver<BusCommand>,
     events: Sender<BusEvent>,
     /// The newest move asked for while another ran.
@@ -174,7 +250,8 @@ struct Worker<T: Transport> {
 impl<T: Transport> Worker<T> {
     fn serve(&mut self) {
         let connected = self.bus.connect();
-        self.report_sync(connected, None);
+        let how = self.connect_kind();
+        self.report_sync(connected.map(|p| (p, how)));
         while !self.shutting_down {
             let command = if let Some(c) = self.deferred.pop_front() {
                 c
@@ -197,17 +274,17 @@ impl<T: Transport> Worker<T> {
     fn handle(&mut self, command: BusCommand) {
         match command {
             BusCommand::Move { id, target } => self.run_move(id, &target),
-            // Idle: nothing to stop; clear the flag so that the next move is not stopped.
-            BusCommand::Stop => {
-                self.bus.stop_handle().take();
-            }
+            // Idle: nothing to stop; the latch (raised by the handle) holds what comes.
+            BusCommand::Stop => {}
+            BusCommand::Release => self.release(),
             BusCommand::Resume => {
                 let r = self.bus.resume();
-                self.report_sync(r, None);
+                self.report_sync(r.map(|p| (p, Synced::Resumed)));
             }
             BusCommand::Reconnect => {
                 let r = self.bus.reconnect();
-                self.report_sync(r, None);
+                let how = self.connect_kind();
+                self.report_sync(r.map(|p| (p, how)));
             }
             BusCommand::Get => match self.bus.get() {
                 Ok(angles) => {
@@ -222,7 +299,25 @@ impl<T: Transport> Worker<T> {
         }
     }
 
+    /// Opens the latch; the stop flag a finished move left behind goes with it, so the next
+    /// move is not stopped before its first segment.
+    fn release(&mut self) {
+        self.latch.open();
+        self.bus.stop_handle().take();
+    }
+
+    fn connect_kind(&self) -> Synced {
+        if self.bus.banner_seen() {
+            Synced::Booted
+        } else {
+            Synced::NoBanner
+        }
+    }
+
     fn run_move(&mut self, id: MoveId, target: &Target) {
+        if self.latch.is_raised() {
+            return self.emit(BusEvent::Held { id });
+        }
         let plan = match self.gate.plan(target, self.bus.pose().as_ref()) {
             Ok(p) => p,
             Err(refusal) => {
@@ -240,7 +335,16 @@ impl<T: Transport> Worker<T> {
         });
         loop {
             self.take_commands_during_move();
-            match self.bus.step(&mut run) {
+            let events = &self.events;
+            let sending = |index: usize, of: usize, line: &str| {
+                let _ = events.send(BusEvent::Sending {
+                    id,
+                    index,
+                    of,
+                    line: line.to_string(),
+                });
+            };
+            match self.bus.step_with(&mut run, sending) {
                 Ok(Progress::Segment {
                     index,
                     of,
@@ -264,6 +368,10 @@ impl<T: Transport> Worker<T> {
                     return self.emit(BusEvent::Stopped { id, pose });
                 }
                 Ok(Progress::Done) => {
+                    // A stop that came during the last segment found nothing left to stop.
+                    if !self.latch.is_raised() {
+                        self.bus.stop_handle().take();
+                    }
                     let pose = run.report().pose;
                     return self.emit(BusEvent::MoveDone { id, pose });
                 }
@@ -285,6 +393,9 @@ impl<T: Transport> Worker<T> {
     fn take_commands_during_move(&mut self) {
         loop {
             match self.commands.try_recv() {
+                Ok(BusCommand::Move { id, .. }) if self.latch.is_raised() => {
+                    self.emit(BusEvent::Held { id });
+                }
                 Ok(BusCommand::Move { id, target }) => {
                     if let Some((old, _)) = self.next_move.replace((id, target)) {
                         self.emit(BusEvent::Superseded { id: old });
@@ -292,6 +403,9 @@ impl<T: Transport> Worker<T> {
                 }
                 // The flag the move checks is already raised by `BusWorker::stop`.
                 Ok(BusCommand::Stop) => {}
+                // In order: moves after the release go through; the move the stop is ending
+                // still ends (its flag stays raised).
+                Ok(BusCommand::Release) => self.latch.open(),
                 Ok(BusCommand::Shutdown) => {
                     self.bus.request_stop();
                     self.shutting_down = true;
@@ -318,21 +432,16 @@ impl<T: Transport> Worker<T> {
         }
     }
 
-    fn report_sync(&mut self, result: Result<ServoDeg, BusError>, id: Option<MoveId>) {
+    fn report_sync(&mut self, result: Result<(ServoDeg, Synced), BusError>) {
         match result {
-            Ok(pose) => {
+            Ok((pose, how)) => {
                 let angles = self
                     .bus
                     .last_angles()
                     .unwrap_or_else(|| pose.map(f64::from));
-                let banner_seen = self.bus.banner_seen();
-                self.emit(BusEvent::Connected {
-                    pose,
-                    angles,
-                    banner_seen,
-                });
+                self.emit(BusEvent::Connected { pose, angles, how });
             }
-            Err(e) => self.fault(id, e),
+            Err(e) => self.fault(None, e),
         }
     }
 

@@ -188,6 +188,17 @@ pub struct SimRig {
     ticker: Option<Ticker>,
 }
 
+/// The host's lines as the simulated firmware received them (see [`SimRig::wiretap`]).
+#[derive(Clone)]
+pub struct Wiretap(Arc<Mutex<RigCore>>);
+
+impl Wiretap {
+    /// The lines received so far, the last few thousand.
+    pub fn written_lines(&self) -> Vec<String> {
+        lock(&self.0).link.written_lines().to_vec()
+    }
+}
+
 /// The firmware, the physics and the world, advanced together to the clock's now.
 struct RigCore {
     link: SimLink,
@@ -276,6 +287,12 @@ impl SimRig {
     /// The host's lines as the firmware received them, the last few thousand.
     pub fn written_lines(&self) -> Vec<String> {
         lock(&self.core).link.written_lines().to_vec()
+    }
+
+    /// The same lines, readable after the rig moved into the bus thread: what the device
+    /// received is what safety is checked on, not what the host says it sent.
+    pub fn wiretap(&self) -> Wiretap {
+        Wiretap(self.core.clone())
     }
 
     /// A live camera: renders the scene as the arm truly is at `fps` frames per wall second.

@@ -265,6 +265,15 @@ impl Engine {
         }
     }
 
+    /// Something outside the engine's own actions went wrong (the bus halted while it
+    /// waited): it faults as if its action had failed; [`Engine::resume`] leaves it.
+    pub fn halt(&mut self, why: &str) {
+        if self.state == EngineState::Running {
+            self.queue.clear();
+            self.fault(why.to_string());
+        }
+    }
+
     /// Stops planning: the run ends where it is.
     pub fn abort(&mut self) {
         self.queue.clear();

@@ -2,8 +2,9 @@
 //! (through the bus thread, so the UI never waits on the firmware), waits run on the rig's
 //! clock, and a look takes the first camera frame from after the arm settled. One step at a
 //! time (`step`), or continuously (`run`); `pause` and `abort` take effect at the next step
-//! boundary. A soft stop of the arm pauses the run; the interrupted move is sent again on the
-//! next step.
+//! boundary. A soft stop of the arm pauses the run; the interrupted (or held) move is sent
+//! again on the next step. A bus that halts (the pose unknown) faults the run; once the bus
+//! is resumed ([`LiveRun::resume`]) the next step surveys again.
 
 use super::action::{Action, Outcome};
 use super::cubes::CubeRecord;
@@ -11,7 +12,17 @@ use super::engine::{Engine, EngineState, LogLine};
 use super::observe::Perception;
 use crate::camera::Frame;
 use crate::joint::ArmJointsDeg;
-use crate::servo::{BusCommand, BusEvent, MoveId, Target};
+use crate::servo::{BusCommand, BusError, BusEvent, MoveId, Refusal, Target};
+
+/// Why the live run stopped acting, for the engine's fault line.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum RunError {
+    /// The gate's own words ("refused by the safety gate: …").
+    #[error("{0}")]
+    Refused(Refusal),
+    #[error("the bus halted while the run waited ({0}): the pose is unknown")]
+    BusHalted(BusError),
+}
 
 /// Move ids of the run: far above the ones an operator's jogs use, so that the two never mix.
 pub const FIRST_MOVE_ID: MoveId = 1 << 48;
@@ -62,6 +73,8 @@ pub struct LiveRun {
     log: Vec<LogLine>,
     /// Actions carried out and what they gave, since the last [`LiveRun::take_steps`].
     steps: Vec<(String, String)>,
+    /// Rig clock when the run first started an action, for the summary, ms.
+    started_ms: Option<u64>,
 }
 
 impl LiveRun {
@@ -82,6 +95,7 @@ impl LiveRun {
             commanded: pose_deg,
             log: Vec::new(),
             steps: Vec::new(),
+            started_ms: None,
         }
     }
 
@@ -180,16 +194,47 @@ impl LiveRun {
         }
     }
 
-    /// Leaves a fault: the pose comes from the bus again (after it was resumed).
+    /// Whether the run is faulted and waits for the bus to be resumed.
+    pub fn faulted(&self) -> bool {
+        matches!(self.engine.state(), EngineState::Faulted(_))
+    }
+
+    /// Leaves a fault: the pose comes from the bus again (after it was resumed). Nothing is
+    /// sent now; the next step (or run) surveys again.
     pub fn resume(&mut self, pose_deg: ArmJointsDeg, gripper_deg: f64) {
+        if !self.faulted() {
+            return;
+        }
         self.pending = Pending::Nothing;
         self.commanded = pose_deg;
         self.mode = RunMode::Paused;
         self.engine.resume(pose_deg, gripper_deg);
+        self.say("the bus was resumed: the next step surveys the board again");
     }
 
-    /// A bus event; only the run's own moves concern it.
+    /// A bus event: the run's own moves, and a bus that halted under it.
     pub fn on_bus_event(&mut self, event: &BusEvent, now_ms: u64) -> Vec<BusCommand> {
+        let pending_move = match &self.pending {
+            Pending::Move { id, .. } => Some(*id),
+            _ => None,
+        };
+        // A halt that is not the run's own move's (a reset while it waited or looked): the
+        // arm may have jumped and the jaws opened; nothing the run believes holds any more.
+        if let BusEvent::Fault {
+            id,
+            error,
+            pose_known: false,
+        } = event
+            && (id.is_none() || *id != pending_move)
+            && *self.engine.state() == EngineState::Running
+            && self.started_ms.is_some()
+        {
+            self.pending = Pending::Nothing;
+            self.mode = RunMode::Paused;
+            self.engine
+                .halt(&RunError::BusHalted(error.clone()).to_string());
+            return Vec::new();
+        }
         let Pending::Move { id, joints_deg } = self.pending.clone() else {
             return Vec::new();
         };
@@ -206,8 +251,17 @@ impl LiveRun {
                 self.say("the run's move was interrupted: paused (the next step sends it again)");
                 return Vec::new();
             }
+            BusEvent::Held { id: h } if *h == id => {
+                self.pending = Pending::Nothing;
+                self.mode = RunMode::Paused;
+                self.say(
+                    "the soft stop is latched: the run's move was held, nothing sent; paused \
+                     (after the release the next step sends it)",
+                );
+                return Vec::new();
+            }
             BusEvent::Refused { id: r, refusal } if *r == id => Outcome::Failed {
-                error: format!("refused by the safety gate: {refusal}"),
+                error: RunError::Refused(refusal.clone()).to_string(),
                 pose_known: true,
             },
             BusEvent::Fault {
@@ -267,6 +321,9 @@ impl LiveRun {
             self.steps.push((action.to_string(), outcome.to_string()));
         }
         self.engine.feed(outcome);
+        if *self.engine.state() == EngineState::Finished {
+            self.summarise(now_ms);
+        }
         if self.mode == RunMode::Running {
             self.start_next(now_ms)
         } else {
@@ -274,10 +331,29 @@ impl LiveRun {
         }
     }
 
+    /// One line when the run ends: what was sorted, the attempts, the rig time it took.
+    fn summarise(&mut self, now_ms: u64) {
+        let cubes = self.engine.cubes().all();
+        let placed = cubes
+            .iter()
+            .filter(|c| c.status == super::cubes::CubeStatus::Placed)
+            .count();
+        let attempts: u32 = cubes.iter().map(|c| c.attempts).sum();
+        let seconds = now_ms.saturating_sub(self.started_ms.unwrap_or(now_ms)) as f64 / 1000.0;
+        let text = format!(
+            "run finished: {placed} of {} cube(s) sorted, {attempts} pick attempt(s), {seconds:.1} s",
+            cubes.len()
+        );
+        self.say(&text);
+    }
+
     /// Starts the engine's next action unless one is in flight.
     fn start_next(&mut self, now_ms: u64) -> Vec<BusCommand> {
         if self.busy() {
             return Vec::new();
+        }
+        if *self.engine.state() == EngineState::Running && self.started_ms.is_none() {
+            self.started_ms = Some(now_ms);
         }
         let Some(action) = self.engine.next().cloned() else {
             return Vec::new();

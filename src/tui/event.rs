@@ -22,6 +22,8 @@ pub enum Signal {
 #[derive(Debug, Clone, PartialEq)]
 pub struct DiffLine {
     pub line: usize,
+    /// The TOML table the line is in (`[joints.shoulder]`): `offset_deg` alone says little.
+    pub table: Option<String>,
     pub old: String,
     pub new: String,
 }

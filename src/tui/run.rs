@@ -547,7 +547,17 @@ fn perform(
             };
             match connect_serial(port, *time_scale, &app.config, &eyes.transcript) {
                 Ok(w) => {
-                    *worker = Some(w);
+                    // A latched stop holds on the new link too.
+                    if app.stop_latched {
+                        w.stop();
+                    }
+                    // The old link's thread may still wait on a dead handle: let it end on
+                    // its own instead of joining it here.
+                    if let Some(old) = worker.replace(w) {
+                        let _ = std::thread::Builder::new()
+                            .name("servo-bus-close".into())
+                            .spawn(move || drop(old));
+                    }
                     None
                 }
                 Err(e) => Some(Event::ConnectFailed(e)),
@@ -591,16 +601,29 @@ pub fn save_diff(path: &Path, offsets: &[(Joint, f64)]) -> Result<Vec<DiffLine>,
     Ok(line_diff(&source, &updated))
 }
 
-/// Changed lines of two texts with the same line structure (an edit changes values only).
+/// Changed lines of two texts with the same line structure (an edit changes values only),
+/// each with the table header above it.
 pub fn line_diff(old: &str, new: &str) -> Vec<DiffLine> {
-    old.lines()
-        .zip(new.lines())
-        .enumerate()
-        .filter(|(_, (a, b))| a != b)
-        .map(|(i, (a, b))| DiffLine {
-            line: i + 1,
-            old: a.to_string(),
-            new: b.to_string(),
-        })
-        .collect()
+    let mut table = None;
+    let mut changed = Vec::new();
+    for (i, (a, b)) in old.lines().zip(new.lines()).enumerate() {
+        if let Some(header) = table_header(a) {
+            table = Some(header);
+        }
+        if a != b {
+            changed.push(DiffLine {
+                line: i + 1,
+                table: table.clone(),
+                old: a.to_string(),
+                new: b.to_string(),
+            });
+        }
+    }
+    changed
+}
+
+/// `[joints.shoulder]` (comment dropped) when the line opens a TOML table.
+fn table_header(line: &str) -> Option<String> {
+    let code = line.split('#').next().unwrap_or("").trim();
+    (code.starts_with('[') && code.ends_with(']')).then(|| code.to_string())
 }

@@ -8,7 +8,7 @@ use super::log::Level;
 use crate::camera::Frame;
 use crate::camera::feed::Clock;
 use crate::config::Config;
-use crate::servo::{BusCommand, BusEvent, Gate};
+use crate::servo::{BusCommand, BusEvent, Gate, ServoMap};
 use crate::sort::eyes::VisionEyes;
 use crate::sort::live::{LiveRun, RunCommand};
 use crate::sort::{CubeStatus as RunStatus, Engine, LogKind, MotionStyle};
@@ -40,6 +40,8 @@ pub struct SortLink {
     /// A registration asked for: the joints, and the clock time the frame must be newer than.
     register: Option<([f64; 5], u64)>,
     log: Vec<(Level, String)>,
+    /// Servo to joint angles with the offsets in force (a resumed bus reports servo angles).
+    map: ServoMap,
 }
 
 impl SortLink {
@@ -57,6 +59,7 @@ impl SortLink {
             shown: None,
             register: None,
             log: Vec::new(),
+            map: ServoMap::from_config(config),
         })
     }
 
@@ -72,10 +75,19 @@ impl SortLink {
 
     /// The operator tuned the offsets: the planner checks reach with them from now on.
     pub fn retune(&mut self, config: &Config) {
+        self.map = ServoMap::from_config(config);
         self.run.retune(config);
     }
 
     pub fn on_bus(&mut self, event: &BusEvent) -> Vec<BusCommand> {
+        // The bus read the pose back after a halt (`u`, or a reconnect): a faulted run takes
+        // it and surveys again on the next step.
+        if let BusEvent::Connected { angles, .. } = event
+            && self.run.faulted()
+        {
+            let (pose, gripper) = self.map.joints_from_servos(angles);
+            self.run.resume(pose, gripper);
+        }
         self.run.on_bus_event(event, (self.clock)())
     }
 

@@ -147,7 +147,10 @@ fn on_key(app: &mut App, key: &KeyEvent) -> Vec<Effect> {
         return interrupt(app, "Ctrl-C");
     }
     if let Some(prompt) = app.prompt.take() {
-        return answer(app, prompt, key.code == KeyCode::Char('y'));
+        // The connect key answers its own question: pressing it means "connect".
+        let yes = key.code == KeyCode::Char('y')
+            || (matches!(prompt, Prompt::Connect { .. }) && action == Some(Action::Connect));
+        return answer(app, prompt, yes);
     }
     if app.help {
         app.help = false;
@@ -296,16 +299,7 @@ fn on_action(app: &mut App, action: Action) -> Vec<Effect> {
                 Vec::new()
             }
         }
-        Action::Connect => match (&app.backend, &app.link) {
-            (BackendKind::Serial { port }, Link::NotConnected) => {
-                app.prompt = Some(Prompt::Connect { port: port.clone() });
-                Vec::new()
-            }
-            _ => {
-                app.log(Level::Info, "already connected");
-                Vec::new()
-            }
-        },
+        Action::Connect => connect(app),
         Action::NextTab => {
             app.tab = app.tab.next();
             Vec::new()
@@ -323,6 +317,27 @@ fn on_action(app: &mut App, action: Action) -> Vec<Effect> {
             Vec::new()
         }
     }
+}
+
+/// `C`: open a real arm's port — the first time, or again after the link died (the device
+/// vanished, or the bus is halted on a handle that no longer answers). The reset prompt first.
+fn connect(app: &mut App) -> Vec<Effect> {
+    let BackendKind::Serial { port } = &app.backend else {
+        let key = app.keymap.key_for(Action::ResumeBus);
+        app.log(
+            Level::Info,
+            format!("the simulator is always connected; {key} resumes a halted bus"),
+        );
+        return Vec::new();
+    };
+    match &app.link {
+        Link::NotConnected | Link::Halted { .. } | Link::Closed => {
+            app.prompt = Some(Prompt::Connect { port: port.clone() });
+        }
+        Link::Connecting => app.log(Level::Info, "still connecting"),
+        Link::Ready | Link::Moving { .. } => app.log(Level::Info, "already connected"),
+    }
+    Vec::new()
 }
 
 fn quit(app: &mut App) -> Vec<Effect> {
@@ -399,10 +414,19 @@ fn nudge(app: &mut App, sign: f64) -> Vec<Effect> {
                 );
                 return Vec::new();
             }
+            // The firmware takes whole degrees: a half-degree step may change nothing.
+            let q = of(&app.commanded_deg, joint);
+            let servo_before = app.servo_for(joint, q).round();
             app.config.joints.get_mut(joint).offset_deg = new;
+            let same_servo = servo_before == app.servo_for(joint, q).round();
+            let note = if same_servo {
+                " (rounds to the same whole-degree servo angle: the arm does not move)"
+            } else {
+                ""
+            };
             app.log(
                 Level::Info,
-                format!("{joint} offset {old:+.2} -> {new:+.2} deg (unsaved)"),
+                format!("{joint} offset {old:+.2} -> {new:+.2} deg (unsaved){note}"),
             );
             let q = app.commanded_deg;
             let moves = send_move(app, q, &format!("re-move {joint} with its new offset"));
@@ -478,12 +502,23 @@ fn send_move(app: &mut App, q: [f64; 6], what: &str) -> Vec<Effect> {
     vec![Effect::Bus(BusCommand::Move { id, target })]
 }
 
+/// Space: latch the soft stop (the bus thread holds every move, whoever sends it, and the
+/// sort run pauses), or release it. After the release the run goes on only on a step or run.
 fn soft_stop(app: &mut App) -> Vec<Effect> {
     let key = app.keymap.key_for(Action::SoftStop);
     if app.stop_latched {
         app.stop_latched = false;
-        app.log(Level::Info, "soft stop released: moves are sent again");
-        return Vec::new();
+        let text = if app.engine.available {
+            let step = app.keymap.key_for(Action::Sort(SortKey::Step));
+            let run = app.keymap.key_for(Action::Sort(SortKey::Run));
+            format!(
+                "soft stop released: moves are sent again; the sort run goes on with {step} or {run}"
+            )
+        } else {
+            "soft stop released: moves are sent again".to_string()
+        };
+        app.log(Level::Info, text);
+        return vec![Effect::Bus(BusCommand::Release)];
     }
     app.stop_latched = true;
     let text = if app.is_moving() {
@@ -492,7 +527,11 @@ fn soft_stop(app: &mut App) -> Vec<Effect> {
         format!("soft stop latched: no move is sent until {key} releases it")
     };
     app.log(Level::Warn, text);
-    vec![Effect::SoftStop]
+    let mut effects = vec![Effect::SoftStop];
+    if app.engine.available {
+        effects.push(Effect::Engine(SortKey::Pause));
+    }
+    effects
 }
 
 fn time_scale(app: &mut App) -> Vec<Effect> {
@@ -633,18 +672,11 @@ fn fmt_pose(pose: &ServoDeg) -> String {
 
 fn on_bus(app: &mut App, event: BusEvent) {
     match event {
-        BusEvent::Connected {
-            pose, banner_seen, ..
-        } => {
+        BusEvent::Connected { pose, how, .. } => {
             app.link = Link::Ready;
             app.pose = Some(pose);
             app.commanded_deg = app.joints_from_pose(&pose);
             app.in_flight = None;
-            let how = if banner_seen {
-                "boot banner seen"
-            } else {
-                "no banner, read with GET"
-            };
             app.log(
                 Level::Info,
                 format!(
@@ -660,6 +692,31 @@ fn on_bus(app: &mut App, event: BusEvent) {
                 Level::Warn,
                 format!("{} {refusal}; nothing sent", move_name(id)),
             );
+        }
+        BusEvent::Held { id } => {
+            end_move(app, id);
+            resync_commanded(app);
+            let key = app.keymap.key_for(Action::SoftStop);
+            app.log(
+                Level::Warn,
+                format!(
+                    "{} held: the soft stop is latched ({key} releases it); nothing sent",
+                    move_name(id)
+                ),
+            );
+        }
+        BusEvent::Sending {
+            id,
+            index,
+            of,
+            line,
+        } => {
+            app.link = Link::Moving {
+                id,
+                done: index.saturating_sub(1),
+                of,
+            };
+            app.log(Level::Detail, format!("sent {line} ({index}/{of})"));
         }
         BusEvent::Superseded { id } => {
             app.log(
@@ -693,11 +750,11 @@ fn on_bus(app: &mut App, event: BusEvent) {
                 ),
             );
         }
+        // The send was logged when it went out (`Sending`); the read-back only moves the pose.
         BusEvent::Segment {
             id,
             index,
             of,
-            line,
             pose,
             ..
         } => {
@@ -707,7 +764,6 @@ fn on_bus(app: &mut App, event: BusEvent) {
                 done: index,
                 of,
             };
-            app.log(Level::Detail, format!("sent {line} ({index}/{of})"));
         }
         BusEvent::MoveDone { id, pose } => {
             app.pose = Some(pose);

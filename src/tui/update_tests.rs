@@ -34,7 +34,7 @@ fn connect(a: &mut App, pose: [i32; 6]) {
         Event::Bus(BusEvent::Connected {
             pose,
             angles: pose.map(f64::from),
-            banner_seen: true,
+            how: crate::servo::Synced::Booted,
         }),
     );
     assert!(effects.is_empty(), "nothing is sent on connect");
@@ -203,7 +203,12 @@ fn the_soft_stop_latches_blocks_moves_and_releases() {
     assert!(a.stop_latched);
     assert!(update(&mut a, key('l')).is_empty());
     assert!(last_log(&a).contains("latched"), "{}", last_log(&a));
-    assert!(update(&mut a, code(KeyCode::Char(' '))).is_empty());
+    // The release opens the bus thread's latch (in command order, behind any held move).
+    let effects = update(&mut a, code(KeyCode::Char(' ')));
+    assert!(
+        matches!(effects.as_slice(), [Effect::Bus(BusCommand::Release)]),
+        "{effects:?}"
+    );
     assert!(!a.stop_latched);
     the_move(&update(&mut a, key('l')));
 }
@@ -300,6 +305,7 @@ fn saving_shows_the_diff_then_writes_on_y() {
     assert_eq!(offsets, &vec![(Joint::Base, 0.5)]);
     let diff = vec![DiffLine {
         line: 17,
+        table: Some("[joints.base]".into()),
         old: "offset_deg = 0.0".into(),
         new: "offset_deg = 0.50".into(),
     }];

@@ -434,3 +434,88 @@ fn the_register_key_registers_the_empty_board_at_the_survey_pose() {
         "{log}"
     );
 }
+
+#[test]
+fn space_during_a_run_stops_every_byte_until_release() {
+    // The simulated firmware on a pty as the Uno, a still survey frame as the camera.
+    let frames = crate::support::survey_frame(7, 3);
+    let device = Device::spawn(0.05, &[]);
+    let pane = Pane::start(&format!(
+        "--port {} --camera {}",
+        device.path,
+        frames.path().display()
+    ));
+    pane.wait_for("the question", |s| s.contains("Connect the arm?"));
+    pane.keys(&["y"]);
+    pane.wait_for("the connection", is_ready);
+    pane.wait_for("the engine", |s| engine_line(s).contains("paused"));
+    // Run, and stop once the run has looked and is picking (the survey move, the settle and
+    // the look are behind it).
+    pane.keys(&["r"]);
+    pane.wait_for("the first pick", |_| {
+        pane.log().contains("survey: 3 cube(s) seen")
+    });
+    pane.keys(&["Space"]);
+    pane.wait_for("the latch", |s| {
+        pane.log().contains("soft stop") && status_line(s).contains("STOP")
+    });
+    // The segment in flight may finish; then the device hears nothing more.
+    pane.wait_for("the arm to rest", |s| !status_line(s).contains("moving"));
+    let at_rest = quiet(&device);
+    // A step, a run and a jog while latched: each is held at the bus, nothing sent.
+    pane.keys(&["n"]);
+    pane.wait_for("the held step", |_| {
+        pane.log().contains("held: the soft stop is latched")
+    });
+    pane.keys(&["r", "l"]);
+    let window = Instant::now() + Duration::from_secs(3);
+    while Instant::now() < window {
+        assert_eq!(
+            device.received(),
+            at_rest,
+            "bytes reached the device while latched"
+        );
+        std::thread::sleep(POLL);
+    }
+    // Released: the run goes on only on n; its next step sends the held move.
+    pane.keys(&["Space"]);
+    pane.wait_for("the release", |_| pane.log().contains("soft stop released"));
+    assert_eq!(
+        device.received(),
+        at_rest,
+        "the release alone sends nothing"
+    );
+    pane.keys(&["n"]);
+    device.wait_log("the resent move", |log| {
+        log.iter().filter(|l| l.starts_with("rx: ")).count() > at_rest.len()
+    });
+    pane.keys(&["Space"]);
+    pane.wait_for("the second latch", |_| {
+        pane.log()
+            .split("soft stop released")
+            .nth(1)
+            .is_some_and(|after| after.contains("soft stop"))
+    });
+    pane.wait_for("the arm to rest", |s| !status_line(s).contains("moving"));
+    pane.keys(&["q"]);
+    let s = pane.wait_for("the console to exit", |s| {
+        s.contains("[exited 0]") && s.contains("[stty done]")
+    });
+    assert_restored(&pane, &s);
+}
+
+/// What the device received, once its log has been still for a moment (its reader thread
+/// may lag behind the device by a few lines).
+fn quiet(device: &Device) -> Vec<String> {
+    let mut last = device.received();
+    let mut still_since = Instant::now();
+    while still_since.elapsed() < Duration::from_millis(300) {
+        std::thread::sleep(POLL);
+        let now = device.received();
+        if now != last {
+            last = now;
+            still_since = Instant::now();
+        }
+    }
+    last
+}

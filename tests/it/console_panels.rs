@@ -34,7 +34,7 @@ fn console() -> App {
         BusEvent::Connected {
             pose: [0; 6],
             angles: [0.0; 6],
-            banner_seen: true,
+            how: visarm::servo::Synced::Booted,
         },
     );
     app
@@ -76,6 +76,15 @@ fn run_moves(app: &mut App, effects: &[Effect]) {
             },
         );
         for (i, seg) in plan.segments().iter().enumerate() {
+            feed(
+                app,
+                BusEvent::Sending {
+                    id: *id,
+                    index: i + 1,
+                    of: plan.segments().len(),
+                    line: seg.line(),
+                },
+            );
             feed(
                 app,
                 BusEvent::Segment {

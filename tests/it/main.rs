@@ -79,6 +79,8 @@ mod sort_live;
 #[cfg(test)]
 mod sort_plan;
 #[cfg(test)]
+mod sort_stop;
+#[cfg(test)]
 mod vision_calibrate;
 #[cfg(test)]
 mod vision_cli;

@@ -93,6 +93,22 @@ fn a_move_reports_each_segment_then_done() {
         events.last(),
         Some(BusEvent::MoveDone { id: 1, pose }) if *pose == [60, 20, 0, 0, -10, 0]
     ));
+    // Each segment is announced as it is written, before its reply: a log stamps the send.
+    let order: Vec<(bool, usize, String)> = events
+        .iter()
+        .filter_map(|e| match e {
+            BusEvent::Sending { index, line, .. } => Some((true, *index, line.clone())),
+            BusEvent::Segment { index, line, .. } => Some((false, *index, line.clone())),
+            _ => None,
+        })
+        .collect();
+    let expected: Vec<(bool, usize, String)> = plan
+        .segments()
+        .iter()
+        .enumerate()
+        .flat_map(|(i, s)| [(true, i + 1, s.line()), (false, i + 1, s.line())])
+        .collect();
+    assert_eq!(order, expected);
 }
 
 #[test]
@@ -144,7 +160,6 @@ fn a_soft_stop_lands_at_the_next_segment_boundary() {
         panic!("{rest:?}")
     };
     assert_eq!(*pose, plan.segments()[done.len() - 1].servo_deg());
-    // The stop was consumed: a new move runs to the end.
     worker.send(BusCommand::Get);
     let after = until(&worker, |e| matches!(e, BusEvent::Angles { .. }));
     assert!(
@@ -153,8 +168,20 @@ fn a_soft_stop_lands_at_the_next_segment_boundary() {
             .all(|e| !matches!(e, BusEvent::MoveStarted { id: 2, .. })),
         "the move asked for during the stopped one never started: {after:?}"
     );
+    // The stop is latched: a new move is held, nothing planned or sent.
+    assert!(worker.latched());
     worker.send(BusCommand::Move {
         id: 3,
+        target: target([10.0, 0.0, 0.0, 0.0, 0.0], 0.0),
+    });
+    assert!(matches!(
+        until(&worker, |e| matches!(e, BusEvent::Held { .. })).last(),
+        Some(BusEvent::Held { id: 3 })
+    ));
+    // Released: the next move runs to the end.
+    assert!(worker.release());
+    worker.send(BusCommand::Move {
+        id: 4,
         target: target([10.0, 0.0, 0.0, 0.0, 0.0], 0.0),
     });
     let events = until(&worker, |e| {
@@ -162,8 +189,61 @@ fn a_soft_stop_lands_at_the_next_segment_boundary() {
     });
     assert!(matches!(
         events.last(),
-        Some(BusEvent::MoveDone { id: 3, .. })
+        Some(BusEvent::MoveDone { id: 4, .. })
     ));
+    assert!(!worker.latched());
+}
+
+#[test]
+fn a_latched_stop_holds_every_move_on_the_wire_until_release() {
+    let c = crate::support::config();
+    let mut options = SimOptions::from_sim(c.sim.as_ref().unwrap());
+    options.time_scale = Some(0.05);
+    let rig = SimRig::new(&c, &options).unwrap();
+    let wire = rig.wiretap();
+    let worker =
+        BusWorker::spawn(rig, BusSettings::from_config(&c), Gate::from_config(&c)).unwrap();
+    connected(&worker);
+    let before = wire.written_lines();
+    // Idle stop, then moves from anyone: each is held.
+    worker.stop();
+    for id in 1..=3 {
+        worker.send(BusCommand::Move {
+            id,
+            target: target([5.0 * id as f64, 0.0, 0.0, 0.0, 0.0], 0.0),
+        });
+    }
+    let events = until(&worker, |e| matches!(e, BusEvent::Held { id: 3 }));
+    let held: Vec<u64> = events
+        .iter()
+        .filter_map(|e| match e {
+            BusEvent::Held { id } => Some(*id),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(held, [1, 2, 3], "{events:?}");
+    assert_eq!(wire.written_lines(), before, "nothing reached the firmware");
+    // A move sent before the release is held; one sent after it runs.
+    worker.send(BusCommand::Move {
+        id: 4,
+        target: target([5.0, 0.0, 0.0, 0.0, 0.0], 0.0),
+    });
+    assert!(worker.release());
+    worker.send(BusCommand::Move {
+        id: 5,
+        target: target([5.0, 0.0, 0.0, 0.0, 0.0], 0.0),
+    });
+    let events = until(&worker, |e| matches!(e, BusEvent::MoveDone { .. }));
+    assert!(
+        events.iter().any(|e| matches!(e, BusEvent::Held { id: 4 })),
+        "{events:?}"
+    );
+    assert!(matches!(
+        events.last(),
+        Some(BusEvent::MoveDone { id: 5, .. })
+    ));
+    let sent: Vec<String> = wire.written_lines()[before.len()..].to_vec();
+    assert!(sent.iter().any(|l| l.starts_with("SET 5 ")), "{sent:?}");
 }
 
 #[test]

@@ -22,6 +22,9 @@ pub fn render(frame: &mut Frame, app: &App, theme: &Theme) {
                 Line::raw(""),
             ];
             for d in diff {
+                if let Some(table) = &d.table {
+                    lines.push(Line::raw(format!("     {table}")));
+                }
                 lines.push(Line::styled(
                     format!("{:>4} - {}", d.line, d.old),
                     theme.error(),
