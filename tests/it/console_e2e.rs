@@ -496,7 +496,15 @@ fn space_during_a_run_stops_every_byte_until_release() {
             .nth(1)
             .is_some_and(|after| after.contains("soft stop"))
     });
-    pane.wait_for("the arm to rest", |s| !status_line(s).contains("moving"));
+    // The log is written before the screen is drawn: wait on the log for the move's end.
+    pane.wait_for("the arm to rest", |_| {
+        pane.log()
+            .split("soft stop released")
+            .nth(1)
+            .is_some_and(|after| {
+                after.contains("stopped between segments") || after.contains(" done")
+            })
+    });
     pane.keys(&["q"]);
     let s = pane.wait_for("the console to exit", |s| {
         s.contains("[exited 0]") && s.contains("[stty done]")
