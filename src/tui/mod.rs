@@ -8,7 +8,8 @@
 //!   `console.max_fps` times a second, in synchronized updates.
 //!   [`threads`] feeds it keys, signals and other threads' panics; [`watch`] turns the clock
 //!   tick into truth and camera-rate events; [`log_file`] keeps the log off the screen.
-//! - [`sort_link`] attaches the sort engine wherever there is a camera.
+//! - [`sort_link`] attaches the sort engine wherever there is a camera; [`sort_thread`] runs
+//!   it, its vision and the session recording beside the bus thread, off the UI thread.
 //! - [`recording`] writes a session (the record key) that `visarm replay` reads.
 
 pub mod action;
@@ -21,6 +22,7 @@ pub mod panels;
 pub mod recording;
 pub mod run;
 pub mod sort_link;
+pub mod sort_thread;
 pub mod state;
 pub mod theme;
 pub mod threads;

@@ -5,9 +5,9 @@
 use super::event::{DiffLine, Effect, Event};
 use super::log::Level;
 use super::log_file::LogFile;
-use super::recording::{ConsoleRecording, session_name};
+use super::recording::session_name;
 use super::sort_link::SortLink;
-use super::sort_link::Steps;
+use super::sort_thread::{SortInput, SortNews, SortSetup, SortThread};
 use super::state::{App, BackendKind};
 use super::theme::Theme;
 use super::threads::{route_panics, spawn_input, spawn_signals};
@@ -30,7 +30,7 @@ use ratatui::crossterm::terminal::{BeginSynchronizedUpdate, EndSynchronizedUpdat
 use ratatui::crossterm::{execute, queue};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 #[derive(Debug, Clone, PartialEq)]
@@ -296,8 +296,8 @@ fn event_loop(
     let has_camera = eyes.feed.is_some() || sim.is_some_and(|s| s.camera.is_some());
     let mut rate = CameraRate::default();
     let mut average = TruthAverage::default();
-    // The sort engine runs wherever there is a camera to be its eyes.
-    let mut sort = if has_camera {
+    // The sort engine runs wherever there is a camera to be its eyes, on its own thread.
+    let link = if has_camera {
         match SortLink::new(config, eyes.clock.clone()) {
             Ok(link) => Some(link),
             Err(e) => {
@@ -308,10 +308,18 @@ fn event_loop(
     } else {
         None
     };
-    if let Some(view) = sort.as_mut().and_then(SortLink::view) {
-        update(app, Event::Engine(view));
-    }
-    let mut recording: Option<ConsoleRecording> = None;
+    let frame_count = Arc::new(AtomicU64::new(0));
+    let sort = SortThread::spawn(
+        link,
+        SortSetup {
+            frames: frames.clone(),
+            tick_ms: config.console.tick_ms,
+            frame_count: frame_count.clone(),
+            transcript: eyes.transcript.clone(),
+            recordings: PathBuf::from(RECORDINGS_DIR),
+        },
+    )
+    .map_err(ConsoleError::Thread)?;
     let mut dirty = true;
     let mut last_draw: Option<Instant> = None;
     loop {
@@ -334,33 +342,24 @@ fn event_loop(
                 Err(_) => return Ok(()),
             },
             recv(bus) -> e => e.ok().map(|e| {
-                if let Some(link) = sort.as_mut() {
-                    let commands = link.on_bus(&e);
-                    send_all(worker, commands);
-                }
+                sort.send(SortInput::Bus(e.clone()));
                 Event::Bus(e)
             }),
-            recv(frames) -> f => {
-                if let Ok(frame) = f {
-                    rate.frames += 1;
-                    if let Some(link) = sort.as_mut() {
-                        let commands = link.on_frame(&frame);
-                        send_all(worker, commands);
-                    }
+            recv(sort.news()) -> news => match news {
+                Ok(SortNews::Bus(commands)) => {
+                    send_all(worker, commands);
+                    None
                 }
-                engine_news(app, sort.as_mut())
-            }
+                Ok(news) => Some(news_event(news)),
+                Err(_) => None,
+            },
             recv(camera_end) -> e => {
                 camera_end = &no_end;
                 e.ok().map(|e| Event::CameraEnded(e.to_string()))
             }
             recv(ticker) -> _ => {
-                if let Some(link) = sort.as_mut() {
-                    let commands = link.tick();
-                    send_all(worker, commands);
-                }
-                engine_news(app, sort.as_mut())
-                    .or_else(|| camera_rate(has_camera, &mut rate))
+                rate.frames += u32::try_from(frame_count.swap(0, Ordering::Relaxed)).unwrap_or(u32::MAX);
+                camera_rate(has_camera, &mut rate)
                     .or_else(|| on_tick(app, sim.map(|s| &s.truth), &chain, &mut average))
             }
             default(wait) => None,
@@ -372,61 +371,36 @@ fn event_loop(
         let mut effects: std::collections::VecDeque<Effect> = update(app, event).into();
         dirty = true;
         while let Some(effect) = effects.pop_front() {
-            if let Effect::Record(on) = effect {
-                let e = toggle_recording(on, &mut recording, app, eyes, sort.as_mut());
-                effects.extend(update(app, e));
-                continue;
-            }
-            if let Effect::Register(q) = effect {
-                if let Some(link) = sort.as_mut() {
-                    link.request_register(q);
+            match effect {
+                Effect::Record(on) => {
+                    sort.send(SortInput::Record {
+                        on,
+                        config: Box::new(app.config.clone()),
+                        name: session_name(wall_ms()),
+                    });
                 }
-                continue;
-            }
-            if let Effect::Retune = effect {
-                let gate = Gate::from_config(&app.config);
-                send_all(worker, vec![BusCommand::SetGate(Box::new(gate))]);
-                if let Some(link) = sort.as_mut() {
-                    link.retune(&app.config);
+                Effect::Register(q) => {
+                    sort.send(SortInput::Register(q));
                 }
-                continue;
-            }
-            if let (Effect::Engine(key), Some(link)) = (&effect, sort.as_mut()) {
-                let commands = link.command(*key);
-                send_all(worker, commands);
-                if let Some(e) = engine_news(app, Some(link)) {
-                    effects.extend(update(app, e));
+                Effect::Retune => {
+                    let gate = Gate::from_config(&app.config);
+                    send_all(worker, vec![BusCommand::SetGate(Box::new(gate))]);
+                    sort.send(SortInput::Retune(Box::new(app.config.clone())));
                 }
-                continue;
+                Effect::Engine(key) => {
+                    sort.send(SortInput::Key(key));
+                }
+                effect => {
+                    if let Some(e) = perform(effect, app, worker, sim, eyes, backend) {
+                        effects.extend(update(app, e));
+                    }
+                }
             }
-            if let Some(e) = perform(effect, app, worker, sim, eyes, backend) {
-                effects.extend(update(app, e));
-            }
-        }
-        if let Some(e) = engine_news(app, sort.as_mut()) {
-            update(app, e);
-        }
-        // Taken every time, so that nothing piles up while nobody records.
-        let steps = sort
-            .as_mut()
-            .map_or_else(Steps::none, SortLink::take_record);
-        if let Some(r) = recording.as_mut()
-            && let Err(e) = r.collect(steps)
-        {
-            recording = None;
-            update(
-                app,
-                Event::Recording {
-                    on: false,
-                    result: Err(format!("stopped: {e}")),
-                },
-            );
         }
         log_file.sync(app);
         if app.quit {
-            if recording.is_some() {
-                let e = toggle_recording(false, &mut recording, app, eyes, sort.as_mut());
-                update(app, e);
+            if app.recording {
+                close_recording(app, &sort);
                 log_file.sync(app);
             }
             return Ok(());
@@ -434,43 +408,37 @@ fn event_loop(
     }
 }
 
-/// Starts or stops the session recording; what happened, as an event.
-fn toggle_recording(
-    on: bool,
-    recording: &mut Option<ConsoleRecording>,
-    app: &App,
-    eyes: &Eyes,
-    sort: Option<&mut SortLink>,
-) -> Event {
-    let result = if on {
-        // What the run did before the recording started is not part of it.
-        if let Some(link) = sort {
-            let _ = link.take_record();
+/// How long quitting waits for a recording to write its last files, wall time.
+const RECORDING_CLOSE_WAIT: Duration = Duration::from_secs(5);
+
+/// Quitting while recording: the sort thread writes the rest and says where it went.
+fn close_recording(app: &mut App, sort: &SortThread) {
+    sort.send(SortInput::Record {
+        on: false,
+        config: Box::new(app.config.clone()),
+        name: String::new(),
+    });
+    let deadline = Instant::now() + RECORDING_CLOSE_WAIT;
+    while let Ok(news) = sort.news().recv_deadline(deadline) {
+        if let SortNews::Recording { .. } = news {
+            update(app, news_event(news));
+            return;
         }
-        ConsoleRecording::start(
-            Path::new(RECORDINGS_DIR),
-            &app.config,
-            eyes.transcript.clone(),
-            &session_name(wall_ms()),
-        )
-        .map(|r| {
-            let dir = r.dir().display().to_string();
-            *recording = Some(r);
-            dir
-        })
-        .map_err(|e| e.to_string())
-    } else {
-        match recording.take() {
-            Some(r) => {
-                let last = sort.map_or_else(Steps::none, SortLink::take_record);
-                r.stop(last)
-                    .map(|d| d.display().to_string())
-                    .map_err(|e| e.to_string())
-            }
-            None => Err("no recording is running".into()),
-        }
-    };
-    Event::Recording { on, result }
+    }
+    app.log(
+        Level::Warn,
+        "the recording did not close in time: its last steps may be missing",
+    );
+}
+
+/// The sort thread's news (other than bus commands) as a console event.
+fn news_event(news: SortNews) -> Event {
+    match news {
+        SortNews::Log(lines) => Event::SortLog(lines),
+        SortNews::View(view) => Event::Engine(view),
+        SortNews::Recording { on, result } => Event::Recording { on, result },
+        SortNews::Bus(_) => Event::Tick,
+    }
 }
 
 fn draw(
@@ -492,15 +460,6 @@ fn send_all(worker: &Option<BusWorker>, commands: Vec<BusCommand>) {
             w.send(c);
         }
     }
-}
-
-/// The engine's log lines go to the log; its view, when it changed, becomes an event.
-fn engine_news(app: &mut App, sort: Option<&mut SortLink>) -> Option<Event> {
-    let link = sort?;
-    for (level, text) in link.take_log() {
-        app.log(level, text);
-    }
-    link.view().map(Event::Engine)
 }
 
 /// Does what `update` asked; what comes of it right away is another event.

@@ -73,6 +73,12 @@ pub fn update(app: &mut App, event: Event) -> Vec<Effect> {
             app.log(Level::Error, format!("cannot connect: {e}"));
             Vec::new()
         }
+        Event::SortLog(lines) => {
+            for (level, text) in lines {
+                app.log(level, text);
+            }
+            Vec::new()
+        }
         Event::Engine(view) => {
             if view.next_ik != app.engine.next_ik
                 && let Some(next) = &view.next_ik

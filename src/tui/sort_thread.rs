@@ -1,0 +1,280 @@
+//! The sort run, its vision and the session recording on a thread of their own, beside the
+//! bus thread: registration, colour detection and PNG encoding never hold up the UI thread
+//! (a look costs tens of ms of OpenCV; a recorded frame its PNG). The loop forwards bus events,
+//! the operator's sort keys and config changes; the thread takes the camera's frames itself and
+//! answers with [`SortNews`] into the loop's `select!` (gitui's `AsyncSingleJob` pattern), so
+//! that the console's state changes only in `update`.
+
+use super::action::SortKey;
+use super::engine::EngineView;
+use super::log::Level;
+use super::recording::ConsoleRecording;
+use super::sort_link::{SortLink, Steps};
+use crate::camera::Frame;
+use crate::config::Config;
+use crate::record::transcript::TranscriptSink;
+use crate::servo::{BusCommand, BusEvent};
+use crossbeam_channel::{Receiver, Sender, select, tick, unbounded};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+/// What the loop tells the sort thread.
+#[derive(Debug)]
+pub enum SortInput {
+    /// Every bus event (the run's own moves, a halt, a resumed bus).
+    Bus(BusEvent),
+    Key(SortKey),
+    /// Register the empty board from the next frame, taken at these joints.
+    Register([f64; 5]),
+    /// The operator tuned the offsets: the planner uses these from now on.
+    Retune(Box<Config>),
+    /// Start a session recording named `name` (with the config in force), or stop it.
+    Record {
+        on: bool,
+        config: Box<Config>,
+        name: String,
+    },
+    Shutdown,
+}
+
+/// What the sort thread tells the loop.
+#[derive(Debug)]
+pub enum SortNews {
+    /// Moves of the run, for the bus thread.
+    Bus(Vec<BusCommand>),
+    /// The engine's log lines.
+    Log(Vec<(Level, String)>),
+    /// The engine's view changed.
+    View(EngineView),
+    /// A recording started or stopped (`Ok`: its directory) or failed.
+    Recording {
+        on: bool,
+        result: Result<String, String>,
+    },
+}
+
+/// The handle the loop holds; dropping it ends the thread (a recording is closed first).
+pub struct SortThread {
+    inputs: Sender<SortInput>,
+    news: Receiver<SortNews>,
+    thread: Option<JoinHandle<()>>,
+}
+
+/// What the thread needs besides the run itself.
+pub struct SortSetup {
+    /// The camera's frames (never, without a camera).
+    pub frames: Receiver<Frame>,
+    /// The run's clock ticks (waits end on them), ms.
+    pub tick_ms: u64,
+    /// Counts the frames that arrived, for the camera rate the status line shows.
+    pub frame_count: Arc<AtomicU64>,
+    /// The serial transcript a recording drains.
+    pub transcript: TranscriptSink,
+    /// Where recordings go.
+    pub recordings: PathBuf,
+}
+
+impl SortThread {
+    /// Starts the thread with `link` (no sort engine: `None`; recordings still take the serial
+    /// transcript).
+    pub fn spawn(link: Option<SortLink>, setup: SortSetup) -> std::io::Result<SortThread> {
+        let (inputs, input_rx) = unbounded();
+        let (news_tx, news) = unbounded();
+        let thread = std::thread::Builder::new()
+            .name("sort-run".into())
+            .spawn(move || {
+                let mut worker = Worker {
+                    link,
+                    setup,
+                    news: news_tx,
+                    recording: None,
+                };
+                worker.serve(&input_rx);
+            })?;
+        Ok(SortThread {
+            inputs,
+            news,
+            thread: Some(thread),
+        })
+    }
+
+    /// False when the thread has ended.
+    pub fn send(&self, input: SortInput) -> bool {
+        self.inputs.send(input).is_ok()
+    }
+
+    /// The news, for `crossbeam_channel::select!`.
+    pub fn news(&self) -> &Receiver<SortNews> {
+        &self.news
+    }
+}
+
+impl Drop for SortThread {
+    fn drop(&mut self) {
+        let _ = self.inputs.send(SortInput::Shutdown);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+struct Worker {
+    link: Option<SortLink>,
+    setup: SortSetup,
+    news: Sender<SortNews>,
+    recording: Option<ConsoleRecording>,
+}
+
+impl Worker {
+    fn serve(&mut self, inputs: &Receiver<SortInput>) {
+        let ticker = tick(Duration::from_millis(self.setup.tick_ms.max(1)));
+        let frames = self.setup.frames.clone();
+        if let Some(view) = self.link.as_mut().and_then(SortLink::view) {
+            self.tell(SortNews::View(view));
+        }
+        loop {
+            select! {
+                recv(inputs) -> input => match input {
+                    Ok(SortInput::Shutdown) | Err(_) => break,
+                    Ok(input) => self.handle(input),
+                },
+                recv(frames) -> frame => if let Ok(frame) = frame {
+                    self.setup.frame_count.fetch_add(1, Ordering::Relaxed);
+                    if let Some(link) = self.link.as_mut() {
+                        let commands = link.on_frame(&frame);
+                        self.bus(commands);
+                    }
+                },
+                recv(ticker) -> _ => if let Some(link) = self.link.as_mut() {
+                    let commands = link.tick();
+                    self.bus(commands);
+                },
+            }
+            self.report();
+        }
+        if self.recording.is_some() {
+            self.record_off();
+        }
+    }
+
+    fn handle(&mut self, input: SortInput) {
+        match input {
+            SortInput::Bus(event) => {
+                if let Some(link) = self.link.as_mut() {
+                    let commands = link.on_bus(&event);
+                    self.bus(commands);
+                }
+            }
+            SortInput::Key(key) => {
+                if let Some(link) = self.link.as_mut() {
+                    let commands = link.command(key);
+                    self.bus(commands);
+                }
+            }
+            SortInput::Register(q) => {
+                if let Some(link) = self.link.as_mut() {
+                    link.request_register(q);
+                }
+            }
+            SortInput::Retune(config) => {
+                if let Some(link) = self.link.as_mut() {
+                    link.retune(&config);
+                }
+            }
+            SortInput::Record {
+                on: true,
+                config,
+                name,
+            } => self.record_on(&config, &name),
+            SortInput::Record { on: false, .. } => self.record_off(),
+            SortInput::Shutdown => {}
+        }
+    }
+
+    fn bus(&self, commands: Vec<BusCommand>) {
+        if !commands.is_empty() {
+            self.tell(SortNews::Bus(commands));
+        }
+    }
+
+    /// The engine's log and view when they changed; what a recording takes.
+    fn report(&mut self) {
+        let Some(link) = self.link.as_mut() else {
+            self.collect(Steps::none());
+            return;
+        };
+        let log = link.take_log();
+        let view = link.view();
+        // Taken every time, so that nothing piles up while nobody records.
+        let steps = link.take_record();
+        if !log.is_empty() {
+            self.tell(SortNews::Log(log));
+        }
+        if let Some(view) = view {
+            self.tell(SortNews::View(view));
+        }
+        self.collect(steps);
+    }
+
+    fn collect(&mut self, steps: Steps) {
+        if let Some(r) = self.recording.as_mut()
+            && let Err(e) = r.collect(steps)
+        {
+            self.recording = None;
+            self.tell(SortNews::Recording {
+                on: false,
+                result: Err(format!("stopped: {e}")),
+            });
+        }
+    }
+
+    fn record_on(&mut self, config: &Config, name: &str) {
+        if self.recording.is_some() {
+            return self.tell(SortNews::Recording {
+                on: true,
+                result: Err("a recording is already running".into()),
+            });
+        }
+        // What the run did before the recording started is not part of it.
+        if let Some(link) = self.link.as_mut() {
+            let _ = link.take_record();
+        }
+        let result = ConsoleRecording::start(
+            &self.setup.recordings,
+            config,
+            self.setup.transcript.clone(),
+            name,
+        )
+        .map(|r| {
+            let dir = r.dir().display().to_string();
+            self.recording = Some(r);
+            dir
+        })
+        .map_err(|e| e.to_string());
+        self.tell(SortNews::Recording { on: true, result });
+    }
+
+    fn record_off(&mut self) {
+        let result = match self.recording.take() {
+            Some(r) => {
+                let last = self
+                    .link
+                    .as_mut()
+                    .map_or_else(Steps::none, SortLink::take_record);
+                r.stop(last)
+                    .map(|d| d.display().to_string())
+                    .map_err(|e| e.to_string())
+            }
+            None => Err("no recording is running".into()),
+        };
+        self.tell(SortNews::Recording { on: false, result });
+    }
+
+    fn tell(&self, news: SortNews) {
+        // The loop has gone: nothing to tell; the thread ends on Shutdown.
+        let _ = self.news.send(news);
+    }
+}
