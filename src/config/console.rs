@@ -26,6 +26,8 @@ pub struct Console {
     pub log_entries: usize,
     /// Frames per second the simulated camera renders for the console (0: no camera).
     pub camera_fps: u32,
+    /// Live detections on the camera's frames while no sort run looks, per second (0: off).
+    pub live_detect_hz: u32,
     pub keys: ConsoleKeys,
 }
 
@@ -40,6 +42,7 @@ impl Default for Console {
             tick_ms: 200,
             log_entries: 1000,
             camera_fps: 2,
+            live_detect_hz: 2,
             keys: ConsoleKeys::default(),
         }
     }
@@ -293,6 +296,15 @@ pub fn problems(console: &Console) -> Vec<Problem> {
             format!(
                 "{} is outside the allowed range 0..30 frames/s",
                 console.camera_fps
+            ),
+        );
+    }
+    if console.live_detect_hz > 10 {
+        fail(
+            "console.live_detect_hz".into(),
+            format!(
+                "{} is outside the allowed range 0..10 detections/s",
+                console.live_detect_hz
             ),
         );
     }

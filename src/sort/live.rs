@@ -127,6 +127,11 @@ impl LiveRun {
         self.pending != Pending::Nothing
     }
 
+    /// Whether the run waits for a camera frame (a look or a grasp check is pending).
+    pub fn looking(&self) -> bool {
+        matches!(self.pending, Pending::Frame { .. })
+    }
+
     /// The action the next step carries out (or the one in flight).
     pub fn next_action(&self) -> Option<&Action> {
         self.engine.next()

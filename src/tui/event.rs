@@ -60,6 +60,8 @@ pub enum Event {
     ConnectFailed(String),
     /// The sort engine's newest snapshot.
     Engine(EngineView),
+    /// What the camera sees now (live detections), or why the frame could not be read.
+    Live(Result<super::live_detect::LiveDetections, String>),
     /// Log lines of the sort run (from its thread).
     SortLog(Vec<(super::log::Level, String)>),
     /// A thread other than the main one panicked (the panic hook sends this instead of

@@ -16,6 +16,7 @@ pub mod action;
 pub mod engine;
 pub mod event;
 pub mod keymap;
+pub mod live_detect;
 pub mod log;
 pub mod log_file;
 pub mod panels;

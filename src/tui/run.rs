@@ -3,6 +3,7 @@
 //! It never waits on the bus: a 2.5 s segment runs on the bus thread while keys keep coming.
 
 use super::event::{DiffLine, Effect, Event};
+use super::live_detect::LiveDetector;
 use super::log::Level;
 use super::log_file::LogFile;
 use super::recording::session_name;
@@ -317,6 +318,8 @@ fn event_loop(
             frame_count: frame_count.clone(),
             transcript: eyes.transcript.clone(),
             recordings: PathBuf::from(RECORDINGS_DIR),
+            live: live_detector(app, config, has_camera),
+            clock: eyes.clock.clone(),
         },
     )
     .map_err(ConsoleError::Thread)?;
@@ -408,6 +411,20 @@ fn event_loop(
     }
 }
 
+/// Live detections wherever there is a camera, unless `console.live_detect_hz` is 0.
+fn live_detector(app: &mut App, config: &Config, has_camera: bool) -> Option<LiveDetector> {
+    if !has_camera {
+        return None;
+    }
+    match LiveDetector::new(config) {
+        Ok(live) => live,
+        Err(e) => {
+            app.log(Level::Warn, format!("live detections unavailable: {e}"));
+            None
+        }
+    }
+}
+
 /// How long quitting waits for a recording to write its last files, wall time.
 const RECORDING_CLOSE_WAIT: Duration = Duration::from_secs(5);
 
@@ -437,6 +454,7 @@ fn news_event(news: SortNews) -> Event {
         SortNews::Log(lines) => Event::SortLog(lines),
         SortNews::View(view) => Event::Engine(view),
         SortNews::Recording { on, result } => Event::Recording { on, result },
+        SortNews::Live(live) => Event::Live(live),
         SortNews::Bus(_) => Event::Tick,
     }
 }

@@ -105,6 +105,16 @@ impl SortLink {
         self.run.on_frame(frame, (self.clock)())
     }
 
+    /// Whether the run (or a registration) waits for the next frame.
+    pub fn looking(&self) -> bool {
+        self.register.is_some() || self.run.looking()
+    }
+
+    /// The rig's clock now, ms.
+    pub fn now_ms(&self) -> u64 {
+        (self.clock)()
+    }
+
     /// Registers the empty board from the next frame, taken at `joints_deg`.
     pub fn request_register(&mut self, joints_deg: [f64; 5]) {
         self.register = Some((joints_deg, (self.clock)()));

@@ -7,6 +7,7 @@
 
 use super::action::SortKey;
 use super::engine::EngineView;
+use super::live_detect::{LiveDetections, LiveDetector};
 use super::log::Level;
 use super::recording::ConsoleRecording;
 use super::sort_link::{SortLink, Steps};
@@ -54,6 +55,8 @@ pub enum SortNews {
         on: bool,
         result: Result<String, String>,
     },
+    /// What the camera sees now, while no run looks (or why it could not tell).
+    Live(Result<LiveDetections, String>),
 }
 
 /// The handle the loop holds; dropping it ends the thread (a recording is closed first).
@@ -75,6 +78,10 @@ pub struct SortSetup {
     pub transcript: TranscriptSink,
     /// Where recordings go.
     pub recordings: PathBuf,
+    /// Live detections between the run's looks (`console.live_detect_hz` 0: none).
+    pub live: Option<LiveDetector>,
+    /// The rig's clock (frames are stamped on it).
+    pub clock: crate::camera::feed::Clock,
 }
 
 impl SortThread {
@@ -91,6 +98,7 @@ impl SortThread {
                     setup,
                     news: news_tx,
                     recording: None,
+                    shown: None,
                 };
                 worker.serve(&input_rx);
             })?;
@@ -126,6 +134,27 @@ struct Worker {
     setup: SortSetup,
     news: Sender<SortNews>,
     recording: Option<ConsoleRecording>,
+    /// The live detections last told (news only when they change).
+    shown: Option<LiveDetections>,
+}
+
+/// Live detections that would look the same on screen: same cubes within a pixel and a
+/// millimetre, the same pose source.
+fn same_view(a: &LiveDetections, b: &LiveDetections) -> bool {
+    let close = |x: f64, y: f64, tol: f64| (x - y).abs() < tol;
+    a.pose_source == b.pose_source
+        && a.pose_from_frame == b.pose_from_frame
+        && a.rows.len() == b.rows.len()
+        && a.rows.iter().zip(&b.rows).all(|(r, s)| {
+            r.color == s.color
+                && close(r.pixel[0], s.pixel[0], 1.0)
+                && close(r.pixel[1], s.pixel[1], 1.0)
+                && match (r.robot_mm, s.robot_mm) {
+                    (Some(p), Some(q)) => p.iter().zip(&q).all(|(u, v)| close(*u, *v, 1.0)),
+                    (None, None) => true,
+                    _ => false,
+                }
+        })
 }
 
 impl Worker {
@@ -143,10 +172,7 @@ impl Worker {
                 },
                 recv(frames) -> frame => if let Ok(frame) = frame {
                     self.setup.frame_count.fetch_add(1, Ordering::Relaxed);
-                    if let Some(link) = self.link.as_mut() {
-                        let commands = link.on_frame(&frame);
-                        self.bus(commands);
-                    }
+                    self.on_frame(&frame);
                 },
                 recv(ticker) -> _ => if let Some(link) = self.link.as_mut() {
                     let commands = link.tick();
@@ -160,9 +186,35 @@ impl Worker {
         }
     }
 
+    /// The run's look takes the frame when it waits for one; otherwise live detection may.
+    fn on_frame(&mut self, frame: &Frame) {
+        let looking = self.link.as_ref().is_some_and(SortLink::looking);
+        if let Some(link) = self.link.as_mut() {
+            let commands = link.on_frame(frame);
+            self.bus(commands);
+        }
+        if looking {
+            return;
+        }
+        let Some(live) = self.setup.live.as_mut() else {
+            return;
+        };
+        match live.on_frame(frame) {
+            Some(Ok(view)) if !self.shown.as_ref().is_some_and(|s| same_view(s, &view)) => {
+                self.shown = Some(view.clone());
+                self.tell(SortNews::Live(Ok(view)));
+            }
+            Some(Err(e)) => self.tell(SortNews::Live(Err(e.to_string()))),
+            Some(Ok(_)) | None => {}
+        }
+    }
+
     fn handle(&mut self, input: SortInput) {
         match input {
             SortInput::Bus(event) => {
+                if let Some(live) = self.setup.live.as_mut() {
+                    live.on_bus(&event, (self.setup.clock)());
+                }
                 if let Some(link) = self.link.as_mut() {
                     let commands = link.on_bus(&event);
                     self.bus(commands);
@@ -180,6 +232,9 @@ impl Worker {
                 }
             }
             SortInput::Retune(config) => {
+                if let Some(live) = self.setup.live.as_mut() {
+                    live.retune(&config);
+                }
                 if let Some(link) = self.link.as_mut() {
                     link.retune(&config);
                 }

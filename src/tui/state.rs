@@ -57,10 +57,12 @@ pub enum Tab {
     Ik,
     Map,
     Detections,
+    /// What the camera sees now, between the sort run's looks.
+    Live,
 }
 
 impl Tab {
-    pub const ALL: [Tab; 4] = [Tab::Log, Tab::Ik, Tab::Map, Tab::Detections];
+    pub const ALL: [Tab; 5] = [Tab::Log, Tab::Ik, Tab::Map, Tab::Detections, Tab::Live];
 
     pub fn title(self) -> &'static str {
         match self {
@@ -68,6 +70,7 @@ impl Tab {
             Tab::Ik => "IK",
             Tab::Map => "Map",
             Tab::Detections => "Detections",
+            Tab::Live => "Live",
         }
     }
 
@@ -129,6 +132,10 @@ pub struct App {
     pub offset_step: usize,
     pub time_scale_index: usize,
     pub stop_latched: bool,
+    /// What the camera sees now, between the sort run's looks.
+    pub live: Option<super::live_detect::LiveDetections>,
+    /// The last live-detection failure logged (each kind once).
+    pub live_error: Option<String>,
     pub prompt: Option<Prompt>,
     pub help: bool,
     pub log: Log,
@@ -188,6 +195,8 @@ impl App {
             offset_step: 0,
             time_scale_index,
             stop_latched: false,
+            live: None,
+            live_error: None,
             prompt: None,
             help: false,
             ik: None,

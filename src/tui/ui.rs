@@ -1,7 +1,7 @@
 //! The screen: on a large terminal every panel at once; on a small one (down to 80x24) the
 //! joints stay and the other panels share the space below as tabs.
 
-use super::panels::{detections, help, ik, joints, log, map, prompt, status};
+use super::panels::{detections, help, ik, joints, live, log, map, prompt, status};
 use super::state::{App, Tab};
 use super::theme::Theme;
 use ratatui::Frame;
@@ -76,5 +76,6 @@ fn compact(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
         Tab::Ik => ik::render(frame, panel_area, app, theme),
         Tab::Map => map::render(frame, panel_area, app, theme),
         Tab::Detections => detections::render(frame, panel_area, app, theme),
+        Tab::Live => live::render(frame, panel_area, app, theme),
     }
 }

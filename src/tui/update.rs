@@ -73,6 +73,19 @@ pub fn update(app: &mut App, event: Event) -> Vec<Effect> {
             app.log(Level::Error, format!("cannot connect: {e}"));
             Vec::new()
         }
+        Event::Live(live) => {
+            match live {
+                Ok(view) => app.live = Some(view),
+                Err(e) => {
+                    // Said once per kind of failure, not at every frame.
+                    if app.live_error.as_deref() != Some(e.as_str()) {
+                        app.log(Level::Warn, format!("live detections: {e}"));
+                        app.live_error = Some(e);
+                    }
+                }
+            }
+            Vec::new()
+        }
         Event::SortLog(lines) => {
             for (level, text) in lines {
                 app.log(level, text);

@@ -527,3 +527,18 @@ fn quiet(device: &Device) -> Vec<String> {
     }
     last
 }
+
+#[test]
+fn the_live_tab_lists_what_the_camera_sees_while_the_arm_stands() {
+    let frames = crate::support::survey_frame(7, 3);
+    let pane = Pane::start(&format!("--camera {}", frames.path().display()));
+    pane.wait_for("the bus to connect", is_ready);
+    pane.keys(&["S"]);
+    pane.wait_for("the survey pose", |_| pane.log().contains("move #1 done"));
+    // Log → IK → Map → Detections → Live.
+    pane.keys(&["Tab", "Tab", "Tab", "Tab"]);
+    let s = pane.wait_for("the live detections", |s| {
+        s.contains("Live · 3 cube(s)") && s.contains("(this frame)")
+    });
+    assert!(s.contains("robot mm"), "{s}");
+}

@@ -27,6 +27,8 @@ mod config_writeback;
 #[cfg(test)]
 mod console_e2e;
 #[cfg(test)]
+mod console_live;
+#[cfg(test)]
 mod console_panels;
 #[cfg(test)]
 mod ik_boundaries;

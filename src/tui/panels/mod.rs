@@ -4,6 +4,7 @@ pub mod detections;
 pub mod help;
 pub mod ik;
 pub mod joints;
+pub mod live;
 pub mod log;
 pub mod map;
 pub mod prompt;
