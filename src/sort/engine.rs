@@ -242,18 +242,20 @@ impl Engine {
             }
             (Action::Finish, _) => self.state = EngineState::Finished,
             (action, outcome) => {
-                self.fault(format!("internal: {outcome:?} does not answer '{action}'"))
+                self.fault(format!("internal: '{outcome}' does not answer '{action}'"))
             }
         }
     }
 
-    /// Leaves the fault state: the pose comes from the bus again; the run looks again.
+    /// Leaves the fault state: the pose comes from the bus again; the run looks again. The
+    /// cube being picked or carried goes back to the queue (the jaws may have let it go): the
+    /// next survey finds it again or marks it unseen.
     pub fn resume(&mut self, pose_deg: ArmJointsDeg, gripper_deg: f64) {
         if let EngineState::Faulted(_) = self.state {
             self.state = EngineState::Running;
             self.set_pose(pose_deg, gripper_deg);
             if let Some(r) = self.current.and_then(|id| self.cubes.get_mut(id))
-                && r.status == CubeStatus::Picking
+                && matches!(r.status, CubeStatus::Picking | CubeStatus::Verified)
             {
                 r.status = CubeStatus::Queued;
             }
@@ -274,18 +276,26 @@ impl Engine {
         }
     }
 
-    /// Stops planning: the run ends where it is.
+    /// Stops planning: the run ends where it is. A run that already finished or was aborted
+    /// stays as it ended.
     pub fn abort(&mut self) {
+        if matches!(self.state, EngineState::Finished | EngineState::Aborted) {
+            return;
+        }
         self.queue.clear();
         self.state = EngineState::Aborted;
         self.say(LogKind::Info, "run aborted by the operator".to_string());
     }
 
     /// Gives up on a cube; if it is the one being picked, the jaws open and the run looks again.
+    /// A cube already in its bin stays placed.
     pub fn skip(&mut self, id: usize) {
         let Some(r) = self.cubes.get_mut(id) else {
             return;
         };
+        if r.status == CubeStatus::Placed {
+            return;
+        }
         let tag = r.tag();
         r.status = CubeStatus::Skipped("skipped by the operator".to_string());
         self.say(LogKind::Skip, format!("{tag} skipped by the operator"));
@@ -556,6 +566,15 @@ impl Engine {
                 self.queue.push_back(Action::Wait {
                     ms: ORIGINAL_NOTHING_FOUND_MS,
                 });
+            }
+            // The cubes still seen after the last round are given up, saying why.
+            let why = format!("still on the board after {} round(s)", self.original_rounds);
+            for id in ids {
+                if let Some(r) = self.cubes.get_mut(id) {
+                    let tag = r.tag();
+                    r.status = CubeStatus::Skipped(why.clone());
+                    self.say(LogKind::Skip, format!("{tag} skipped: {why}"));
+                }
             }
             self.queue.push_back(Action::Finish);
             return;

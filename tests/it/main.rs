@@ -73,6 +73,8 @@ mod sim_world;
 #[cfg(test)]
 mod sort_cli;
 #[cfg(test)]
+mod sort_engine_script;
+#[cfg(test)]
 mod sort_engine_sim;
 #[cfg(test)]
 mod sort_live;
