@@ -40,8 +40,9 @@ pub fn execute<R: RunRig>(
             let plan = match gate.plan(&target, bus.pose().as_ref()) {
                 Ok(p) => p,
                 Err(refusal) => {
+                    // The refusal names the gate itself.
                     return Outcome::Failed {
-                        error: format!("refused by the safety gate: {refusal}"),
+                        error: refusal.to_string(),
                         pose_known: bus.pose().is_some(),
                     };
                 }

@@ -4,9 +4,14 @@
 //! engine's public types, with cubes where the board lies in the shipped config (robot x from
 //! about 190 to 328 mm, y from about -85 to 145 mm, tops 30 mm up).
 
+use crate::perfect_eyes::PerfectEyes;
 use crate::support::config;
+use visarm::camera::Frame;
 use visarm::config::Config;
 use visarm::joint::ArmJointsDeg;
+use visarm::servo::{BusSettings, Gate, ServoBus};
+use visarm::sim::backend::{SimOptions, SimRig};
+use visarm::sort::run::{RunRig, execute};
 use visarm::sort::{
     Action, CubeRecord, CubeStatus, Engine, EngineState, GraspVerdict, LogKind, LogLine,
     MotionStyle, Outcome, Purpose, Sighting, Survey,
@@ -1008,4 +1013,76 @@ fn a_failed_action_faults_naming_the_action_and_whether_the_pose_is_known() {
         assert!(why.contains("grasp check: no frame"), "{why}");
         assert_eq!(why.contains("the pose is unknown"), !pose_known, "{why}");
     }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The headless runner's answers
+// ---------------------------------------------------------------------------------------------
+
+struct SimOnly {
+    bus: ServoBus<SimRig>,
+}
+
+impl RunRig for SimOnly {
+    type Link = SimRig;
+    fn bus(&mut self) -> &mut ServoBus<SimRig> {
+        &mut self.bus
+    }
+    fn wait_ms(&mut self, _: u64) {}
+    fn frame(&mut self) -> Result<Frame, String> {
+        Err("no camera".into())
+    }
+}
+
+#[test]
+fn a_move_the_gate_refuses_fails_saying_so_once() {
+    let config = config();
+    let sim = SimRig::new(&config, &SimOptions::from_sim(config.sim.as_ref().unwrap())).unwrap();
+    let truth = sim.truth();
+    let bus = ServoBus::open(sim, BusSettings::from_config(&config)).unwrap();
+    let mut rig = SimOnly { bus };
+    let gate = Gate::from_config(&config);
+    let mut eyes = PerfectEyes {
+        truth,
+        size_mm: config.vision.cube_size_mm,
+    };
+    let max_base = config.joints.base.max_deg;
+    let beyond = Action::Move {
+        joints_deg: [max_base + 5.0, 0.0, 0.0, 0.0, -10.0],
+        gripper_deg: config.gripper.open_deg,
+        purpose: Purpose::Home,
+        tool_mm: [0.0, 0.0, 0.0],
+        candidate: None,
+    };
+    let outcome = execute(&mut rig, &gate, &mut eyes, &beyond, &config.poses.home_deg);
+    let Outcome::Failed { error, pose_known } = &outcome else {
+        panic!("{outcome:?}");
+    };
+    assert!(*pose_known, "nothing was sent");
+    assert_eq!(
+        error.matches("refused by the safety gate").count(),
+        1,
+        "{error}"
+    );
+    assert!(error.contains("base"), "{error}");
+    // And the engine's fault line says it once too.
+    let mut d = Driver::planned(config.clone());
+    d.feed(outcome);
+    let EngineState::Faulted(why) = d.state().clone() else {
+        panic!("{:?}", d.state());
+    };
+    assert_eq!(
+        why.matches("refused by the safety gate").count(),
+        1,
+        "{why}"
+    );
+    // A look without a frame is a failed look with the camera's reason, not a fault.
+    let look = execute(
+        &mut rig,
+        &gate,
+        &mut eyes,
+        &Action::Look,
+        &config.poses.home_deg,
+    );
+    assert_eq!(look, Outcome::LookFailed("no camera".into()));
 }
