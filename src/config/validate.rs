@@ -257,8 +257,28 @@ fn poses(c: &mut Checker, config: &Config) {
         ("survey_deg", &config.poses.survey_deg),
     ] {
         for (i, (joint, angle)) in Joint::ARM.into_iter().zip(pose).enumerate() {
-            joint_range(c, config, joint, &format!("poses.{name}[{i}]"), *angle);
+            let path = format!("poses.{name}[{i}]");
+            joint_range(c, config, joint, &path, *angle);
+            servo_reach(c, config, joint, &path, *angle);
         }
+    }
+}
+
+/// A named pose the offsets push past the firmware's servo range could never be reached:
+/// every run would stop at its first move.
+fn servo_reach(c: &mut Checker, config: &Config, joint: Joint, path: &str, angle: f64) {
+    let j = config.joints.get(joint);
+    let servo = f64::from(j.direction) * angle + j.offset_deg;
+    let limit = f64::from(FIRMWARE_LIMIT_DEG);
+    if servo.is_finite() && servo.round().abs() > limit {
+        c.fail(
+            path,
+            format!(
+                "{joint} at {angle} deg needs servo {servo:.1} deg with joints.{joint}.offset_deg \
+                 {:+}, past the firmware's -{limit}..{limit} deg: change the pose or the offset",
+                j.offset_deg
+            ),
+        );
     }
 }
 

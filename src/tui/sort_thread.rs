@@ -172,6 +172,14 @@ impl Worker {
                 },
                 recv(frames) -> frame => if let Ok(frame) = frame {
                     self.setup.frame_count.fetch_add(1, Ordering::Relaxed);
+                    // What the loop said before this frame came counts first (the arm came
+                    // to rest, a key): select! picks among ready channels at random.
+                    while let Ok(input) = inputs.try_recv() {
+                        if let SortInput::Shutdown = input {
+                            return self.close();
+                        }
+                        self.handle(input);
+                    }
                     self.on_frame(&frame);
                 },
                 recv(ticker) -> _ => if let Some(link) = self.link.as_mut() {
@@ -181,6 +189,11 @@ impl Worker {
             }
             self.report();
         }
+        self.close();
+    }
+
+    /// The thread ends: a recording writes the rest first.
+    fn close(&mut self) {
         if self.recording.is_some() {
             self.record_off();
         }

@@ -96,3 +96,44 @@ fn a_rate_of_zero_turns_live_detection_off() {
     c.console.live_detect_hz = 0;
     assert!(LiveDetector::new(&c).unwrap().is_none());
 }
+
+#[test]
+fn the_sort_thread_tells_live_detections_between_looks() {
+    use crossbeam_channel::unbounded;
+    use std::sync::Arc;
+    use std::sync::atomic::AtomicU64;
+    use visarm::tui::sort_thread::{SortInput, SortNews, SortSetup, SortThread};
+    let c = config();
+    let dir = survey_frame(11, 4);
+    let mut frame = visarm::camera::read_image(&dir.path().join("frame.png")).unwrap();
+    frame.timestamp_ms = 1_000;
+    let (frames, frame_rx) = unbounded();
+    let count = Arc::new(AtomicU64::new(0));
+    let thread = SortThread::spawn(
+        None,
+        SortSetup {
+            frames: frame_rx,
+            tick_ms: 200,
+            frame_count: count.clone(),
+            transcript: Arc::new(std::sync::Mutex::new(None)),
+            recordings: dir.path().to_path_buf(),
+            live: LiveDetector::new(&c).unwrap(),
+            clock: Arc::new(|| 0),
+        },
+    )
+    .unwrap();
+    assert!(thread.send(SortInput::Bus(standing_at(survey_servo(&c)))));
+    frames.send(frame).unwrap();
+    loop {
+        match thread.news().recv_timeout(crate::support::PATIENCE) {
+            Ok(SortNews::Live(Ok(view))) => {
+                assert_eq!(view.rows.len(), 4, "{view:?}");
+                break;
+            }
+            Ok(SortNews::Live(Err(e))) => panic!("{e}"),
+            Ok(_) => {}
+            Err(e) => panic!("no live detections: {e}"),
+        }
+    }
+    assert_eq!(count.load(std::sync::atomic::Ordering::Relaxed), 1);
+}
