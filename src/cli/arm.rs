@@ -1,6 +1,7 @@
 //! `visarm arm`: one-shot commands to a real (or simulated) arm through the servo driver and
 //! the safety gate.
 
+use super::arm_failure::ArmFailure;
 use super::write_out;
 use crate::config::{Backend, Config};
 use crate::exit::{CommandError, ExitCode};
@@ -50,6 +51,15 @@ pub struct SetArgs {
     pub json: bool,
 }
 
+impl ArmArgs {
+    pub(super) fn wants_json(&self) -> bool {
+        match &self.command {
+            ArmCommand::Get { json } => *json,
+            ArmCommand::Set(s) => s.json,
+        }
+    }
+}
+
 pub fn run(config: &Config, args: &ArmArgs, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
     let settings = BusSettings::from_config(config).with_time_scale(args.time_scale.factor());
     // An explicit port is always the serial line; without one the config's backend decides.
@@ -61,22 +71,22 @@ pub fn run(config: &Config, args: &ArmArgs, out: &mut dyn Write) -> Result<ExitC
     match link {
         Link::Serial(port) => {
             let open = || {
-                let t = SerialTransport::from_config(&port, &config.serial)
-                    .map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()))?;
-                ServoBus::open(t, settings).map_err(fault)
+                let t =
+                    SerialTransport::from_config(&port, &config.serial).map_err(BusError::from)?;
+                Ok(ServoBus::open(t, settings)?)
             };
             command(config, args, open, out)
         }
         Link::Sim => {
             let open = || {
                 let sim = config.sim.as_ref().ok_or_else(|| {
-                    CommandError::bad_input(
+                    ArmFailure::Input(CommandError::bad_input(
                         "backend = \"sim\" needs a [sim] section in the config, or give --port",
-                    )
+                    ))
                 })?;
                 let rig = SimRig::new(config, &SimOptions::from_sim(sim))
-                    .map_err(|e| CommandError::bad_input(e.to_string()))?;
-                ServoBus::open(rig, BusSettings::from_config(config)).map_err(fault)
+                    .map_err(|e| ArmFailure::Input(CommandError::bad_input(e.to_string())))?;
+                Ok(ServoBus::open(rig, BusSettings::from_config(config))?)
             };
             command(config, args, open, out)
         }
@@ -93,33 +103,42 @@ enum Link {
 fn command<T: Transport>(
     config: &Config,
     args: &ArmArgs,
-    open: impl FnOnce() -> Result<ServoBus<T>, CommandError>,
+    open: impl FnOnce() -> Result<ServoBus<T>, ArmFailure>,
     out: &mut dyn Write,
 ) -> Result<ExitCode, CommandError> {
-    match &args.command {
-        ArmCommand::Get { json } => get(config, open()?, *json, out),
-        ArmCommand::Set(set_args) => set(config, open, set_args, out),
+    let (json, result) = match &args.command {
+        ArmCommand::Get { json } => (*json, get(config, open, *json)),
+        ArmCommand::Set(set_args) => (set_args.json, set(config, open, set_args)),
+    };
+    match result {
+        Ok((text, code)) => {
+            write_out(out, &text)?;
+            Ok(code)
+        }
+        Err((failure, sent)) => {
+            // A script must learn what was already sent, and whether the pose is still known;
+            // the text output prints nothing, the error on stderr says it all.
+            if json {
+                write_out(out, &format!("{}\n", failure.answer(&sent)))?;
+            }
+            Err(failure.into_command_error(&sent))
+        }
     }
 }
 
-fn fault(e: BusError) -> CommandError {
-    let pose = if e.pose_known() {
-        ""
-    } else {
-        " (the arm's pose is now unknown)"
-    };
-    CommandError::new(ExitCode::Fault, format!("{e}{pose}"))
-}
+/// What a command printed and its exit code, or why it failed and the `SET`s sent before.
+type Answer = Result<(String, ExitCode), (ArmFailure, Vec<String>)>;
 
 fn get<T: Transport>(
     config: &Config,
-    bus: ServoBus<T>,
+    open: impl FnOnce() -> Result<ServoBus<T>, ArmFailure>,
     json: bool,
-    out: &mut dyn Write,
-) -> Result<ExitCode, CommandError> {
+) -> Answer {
+    let bus = open().map_err(|f| (f, Vec::new()))?;
     // Connecting already read the angles with GET; nothing else is sent.
     let angles = bus.last_angles().ok_or_else(|| {
-        CommandError::new(ExitCode::Fault, "connected, but the angles were not read")
+        let e = CommandError::new(ExitCode::Fault, "connected, but the angles were not read");
+        (ArmFailure::Input(e), Vec::new())
     })?;
     let (q, g) = Gate::from_config(config).map().joints_from_servos(&angles);
     let text = if json {
@@ -140,8 +159,7 @@ fn get<T: Transport>(
             list(&q)
         )
     };
-    write_out(out, &text)?;
-    Ok(ExitCode::Ok)
+    Ok((text, ExitCode::Ok))
 }
 
 fn parse_gripper(config: &Config, text: &str) -> Result<f64, CommandError> {
@@ -159,27 +177,30 @@ fn parse_gripper(config: &Config, text: &str) -> Result<f64, CommandError> {
 
 fn set<T: Transport>(
     config: &Config,
-    open: impl FnOnce() -> Result<ServoBus<T>, CommandError>,
+    open: impl FnOnce() -> Result<ServoBus<T>, ArmFailure>,
     args: &SetArgs,
-    out: &mut dyn Write,
-) -> Result<ExitCode, CommandError> {
+) -> Answer {
+    let nothing_sent = |f: ArmFailure| (f, Vec::new());
     let joints_deg = args.joints.resolve(config.ik.wrist_roll_deg);
     let gripper_deg = args
         .gripper
         .as_deref()
         .map(|g| parse_gripper(config, g))
-        .transpose()?;
+        .transpose()
+        .map_err(|e| nothing_sent(ArmFailure::Input(e)))?;
     let target = Target {
         joints_deg,
         gripper_deg,
     };
     let gate = Gate::from_config(config);
-    let refused = |r: crate::servo::Refusal| CommandError::new(ExitCode::Refused, r.to_string());
     // Everything the gate can judge without the pose is judged before the port is even opened.
-    gate.check_target(&target).map_err(refused)?;
-    let mut bus = open()?;
-    let plan = gate.plan(&target, bus.pose().as_ref()).map_err(refused)?;
-    let mut run = bus.start_move(&plan).map_err(fault)?;
+    gate.check_target(&target)
+        .map_err(|r| nothing_sent(r.into()))?;
+    let mut bus = open().map_err(nothing_sent)?;
+    let plan = gate
+        .plan(&target, bus.pose().as_ref())
+        .map_err(|r| nothing_sent(r.into()))?;
+    let mut run = bus.start_move(&plan).map_err(|e| nothing_sent(e.into()))?;
     let failure = loop {
         match bus.step(&mut run) {
             Ok(Progress::Segment { .. }) => {}
@@ -188,44 +209,29 @@ fn set<T: Transport>(
         }
     };
     let report = run.report();
-    let text = match (&failure, args.json) {
-        (None, true) => format!(
+    if let Some(e) = failure {
+        return Err((e.into(), report.sent.clone()));
+    }
+    let text = if args.json {
+        format!(
             "{}\n",
             serde_json::json!({ "sent": report.sent, "completed": report.completed })
-        ),
-        // A script must learn what was already sent, and whether the pose is still known.
-        (Some(e), true) => format!(
-            "{}\n",
-            serde_json::json!({
-                "completed": false,
-                "sent": report.sent,
-                "error": { "kind": e.kind(), "message": e.to_string() },
-                "pose_known": e.pose_known(),
-            })
-        ),
-        // A fault prints no success output; the error on stderr says what was sent.
-        (Some(_), false) => String::new(),
-        (None, false) => {
-            let mut s: String = report.sent.iter().map(|l| format!("sent: {l}\n")).collect();
-            s.push_str(&format!(
-                "completed: {} ({} segment(s), {} ms of modelled motion; a stop takes effect within {} ms)\n",
-                report.completed,
-                plan.segments().len(),
-                plan.total_ms(),
-                plan.worst_stop_latency_ms()
-            ));
-            s
-        }
+        )
+    } else {
+        let mut s: String = report.sent.iter().map(|l| format!("sent: {l}\n")).collect();
+        s.push_str(&format!(
+            "completed: {} ({} segment(s), {} ms of modelled motion; a stop takes effect within {} ms)\n",
+            report.completed,
+            plan.segments().len(),
+            plan.total_ms(),
+            plan.worst_stop_latency_ms()
+        ));
+        s
     };
-    write_out(out, &text)?;
-    match failure {
-        Some(e) => {
-            let mut err = fault(e);
-            err.message
-                .push_str(&format!("; sent before it: {}", report.sent.join(", ")));
-            Err(err)
-        }
-        None if report.completed => Ok(ExitCode::Ok),
-        None => Ok(ExitCode::Fault),
-    }
+    let code = if report.completed {
+        ExitCode::Ok
+    } else {
+        ExitCode::Fault
+    };
+    Ok((text, code))
 }

@@ -1,6 +1,8 @@
 //! The command line: one file per subcommand, each a thin shell around the library.
 
+mod answer;
 mod arm;
+mod arm_failure;
 mod bench;
 mod calibrate;
 mod console;
@@ -13,6 +15,7 @@ mod sim;
 mod sim_device;
 mod sim_render;
 mod sort;
+mod sort_drive;
 mod sort_rig;
 pub mod values;
 
@@ -66,8 +69,39 @@ pub enum Command {
     Bench(bench::BenchArgs),
 }
 
-/// Runs a parsed command line, writing its normal output to `out`.
+/// Runs a parsed command line, writing its normal output to `out`. A `--json` command that
+/// fails answers on stdout too (see [`answer`]).
 pub fn run(cli: Cli, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
+    let json = cli.command.as_ref().is_some_and(Command::wants_json);
+    let mut out = answer::Tracked::new(out);
+    let result = dispatch(cli, &mut out);
+    if json {
+        answer::on_failure(&result, &mut out)?;
+    }
+    result
+}
+
+impl Command {
+    /// Whether the command was asked for JSON.
+    fn wants_json(&self) -> bool {
+        match self {
+            Command::Fk(a) => a.json,
+            Command::Ik(a) => a.json,
+            Command::Arm(a) => a.wants_json(),
+            Command::Sim(_) => false,
+            Command::Detect(a) => a.json,
+            Command::Register(a) => a.json,
+            Command::Calibrate(a) => a.json,
+            Command::Sort(a) => a.json,
+            Command::Replay(a) => a.json,
+            Command::Bench(a) => match &a.what {
+                bench::BenchWhat::Vision(v) => v.json,
+            },
+        }
+    }
+}
+
+fn dispatch(cli: Cli, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
     let load = || {
         let path = config::find(cli.config.as_deref())?;
         Config::load(&path).map_err(CommandError::from)

@@ -2,26 +2,24 @@
 //! terminal, as fast as the CPU allows (the simulated clock jumps), then a report held against
 //! the simulator's truth. Exit 5 when a fault stopped the run.
 
+use super::sort_drive::drive;
 use super::values::{BiasOverrides, cube_count, light_level};
 use super::write_out;
 use crate::camera::Frame;
 use crate::config::Config;
 use crate::exit::{CommandError, ExitCode};
 use crate::record::{Recorder, RecordingTransport};
-use crate::servo::{BusSettings, Gate, ServoBus, Target};
-use crate::sim::audit::{Audit, RunReport};
+use crate::servo::{BusSettings, Gate, ServoBus};
+use crate::sim::audit::{Audit, RunReport, RunTimes};
 use crate::sim::backend::{SimOptions, SimRig};
 use crate::sim::firmware::{Fault, Faults};
 use crate::sim::render::{RenderOptions, Renderer};
 use crate::sim::rng::mix64;
-use crate::sort::run::{RunRig, execute};
-use crate::sort::{Action, Engine, EngineState, MotionStyle, Outcome, Perception};
+use crate::sort::run::RunRig;
+use crate::sort::{Engine, EngineState, MotionStyle};
 use std::io::Write;
 use std::path::PathBuf;
 use std::time::Instant;
-
-/// A run never needs more actions than this (a guard against a planning loop).
-const MAX_ACTIONS: usize = 20_000;
 
 #[derive(Debug, clap::Args)]
 pub struct SortArgs {
@@ -68,10 +66,15 @@ pub struct SortArgs {
         value_name = "LIST"
     )]
     pub sim_faults: Vec<Fault>,
-    /// How the arm moves: planned waypoints, or the paper's original sequence.
-    #[arg(long, value_enum, default_value_t = MotionStyle::Planned)]
+    /// How the arm moves: `planned` (straight to each waypoint; after each pick a grasp check
+    /// from the survey pose, and a cube not held is tried again, up to --max-retries grasps)
+    /// or `original` (the paper's sequence: the vertical home pose before every move, one joint
+    /// at a time, fixed pauses, every cube of one frame with no grasp check; then it looks
+    /// again and repeats the round for the cubes still on the board, up to --max-retries
+    /// rounds).
+    #[arg(long, value_enum, default_value_t = MotionStyle::Planned, hide_possible_values = true, value_name = "planned|original")]
     pub motion: MotionStyle,
-    /// Grasps tried per cube (default: sort.max_attempts).
+    /// Grasps tried per cube; with --motion original, rounds (default: sort.max_attempts).
     #[arg(long = "max-retries", value_name = "N", value_parser = clap::value_parser!(u32).range(1..=20))]
     pub max_retries: Option<u32>,
     /// Record the session (frames, transcript, events, detections, config) into DIR.
@@ -163,11 +166,27 @@ pub fn run(
     let wall = Instant::now();
     let rig = SimRig::new(config, &options).map_err(|e| CommandError::bad_input(e.to_string()))?;
     let truth = rig.truth();
-    let bus = ServoBus::open(
+    let mut audit = Audit::new(&truth);
+    let mut engine = Engine::new(config, args.motion, args.max_retries);
+    let bus = match ServoBus::open(
         RecordingTransport::new(rig),
         BusSettings::from_config(config),
-    )
-    .map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()))?;
+    ) {
+        Ok(bus) => bus,
+        Err(e) => {
+            // The simulated firmware did not answer (--sim-faults silent, garble): the run
+            // never started, and the report says so.
+            let fault = format!("connect: {e}");
+            let times = RunTimes {
+                sim_s: 0.0,
+                firmware_limit_s: 0.0,
+                wall_s: wall.elapsed().as_secs_f64(),
+            };
+            let report = audit.report(&engine, &truth, times, Some(fault.clone()));
+            write_out(out, &report_text(&report, args.json)?)?;
+            return Err(CommandError::new(ExitCode::Fault, fault).with_source(e));
+        }
+    };
     let start_ms = bus.transport().inner().modelled_ms();
     let mut rig = SimRunRig {
         bus,
@@ -180,135 +199,47 @@ pub fn run(
     let mut recorder = match &args.record {
         Some(dir) => Some(
             Recorder::create(dir, &config_text(config)?)
-                .map_err(|e| CommandError::bad_input(e.to_string()))?,
+                .map_err(|e| CommandError::bad_input(e.to_string()).with_source(e))?,
         ),
         None => None,
     };
     let mut perception = crate::sort::eyes::VisionEyes::new(config)
         .map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()))?;
     let gate = Gate::from_config(config);
-    let mut engine = Engine::new(config, args.motion, args.max_retries);
-    let mut audit = Audit::default();
-    let cube_size_mm = config.vision.cube_size_mm;
-    let firmware_limit_ms = drive(
+    let cube_mm = config.vision.cube_size_mm;
+    let driven = drive(
         &mut engine,
         &mut rig,
         &gate,
         &mut perception,
         recorder.as_mut(),
-        &mut |outcome| {
-            audit.on_events(&truth);
-            match outcome {
-                Outcome::Looked(survey) => audit.on_survey(survey, &truth, cube_size_mm),
-                Outcome::Checked { verdict, board } => {
-                    audit.on_grasp_check(verdict, &truth);
-                    if let Some(survey) = board {
-                        audit.on_survey(survey, &truth, cube_size_mm);
-                    }
-                }
-                _ => {}
-            }
-        },
-    )?;
-    let sim_ms = rig.bus.transport().inner().modelled_ms() - start_ms;
-    let report = audit.report(
-        &engine,
-        &truth,
-        sim_ms as f64 / 1000.0,
-        firmware_limit_ms as f64 / 1000.0,
-        wall.elapsed().as_secs_f64(),
+        &mut |action, outcome| audit.on_step(action, outcome, &truth, cube_mm),
     );
-    let text = if args.json {
-        format!(
-            "{}\n",
-            serde_json::to_string(&report)
-                .map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()))?
-        )
-    } else {
-        text_report(&report)
+    let sim_ms = rig.bus.transport().inner().modelled_ms() - start_ms;
+    let times = RunTimes {
+        sim_s: sim_ms as f64 / 1000.0,
+        firmware_limit_s: driven.firmware_limit_ms as f64 / 1000.0,
+        wall_s: wall.elapsed().as_secs_f64(),
     };
-    write_out(out, &text)?;
+    let mut report = audit.report(&engine, &truth, times, None);
+    report.recording_error = driven.record_error.as_ref().map(ToString::to_string);
+    write_out(out, &report_text(&report, args.json)?)?;
+    if let Some(e) = driven.record_error {
+        return Err(recording_stopped(e));
+    }
     Ok(match engine.state() {
         EngineState::Faulted(_) => ExitCode::Fault,
         _ => ExitCode::Ok,
     })
 }
 
-/// Carries out the engine's actions on `rig` until it finishes, faults or is stopped; each
-/// outcome goes to `observe` (the simulator's audit), the recording gets every step. Returns
-/// the firmware's own time for the moves made, each as one `SET`, ms.
-pub(super) fn drive<R, L>(
-    engine: &mut Engine,
-    rig: &mut R,
-    gate: &Gate,
-    eyes: &mut crate::sort::eyes::VisionEyes,
-    mut recorder: Option<&mut Recorder>,
-    observe: &mut dyn FnMut(&Outcome),
-) -> Result<u64, CommandError>
-where
-    R: RunRig<Link = RecordingTransport<L>>,
-    L: crate::servo::Transport,
-{
-    let (mut commanded, mut gripper) = engine_start(engine, rig.bus(), gate);
-    let mut firmware_limit_ms = 0;
-    let record_err =
-        |e: crate::record::RecordError| CommandError::new(ExitCode::Fault, e.to_string());
-    for _ in 0..MAX_ACTIONS {
-        let Some(action) = engine.next().cloned() else {
-            break;
-        };
-        let outcome = execute(rig, gate, eyes, &action, &commanded);
-        observe(&outcome);
-        if let (
-            Outcome::Moved,
-            Action::Move {
-                joints_deg,
-                gripper_deg,
-                ..
-            },
-        ) = (&outcome, &action)
-        {
-            let target = |joints_deg, gripper_deg| Target {
-                joints_deg,
-                gripper_deg: Some(gripper_deg),
-            };
-            firmware_limit_ms += gate
-                .one_set_ms(
-                    &target(commanded, gripper),
-                    &target(*joints_deg, *gripper_deg),
-                )
-                .unwrap_or(0);
-            commanded = *joints_deg;
-            gripper = *gripper_deg;
-        }
-        if let Some(r) = recorder.as_deref_mut() {
-            // Survey frames and grasp-check frames: both are read for the board.
-            if let Some((frame, detections)) = eyes.take_last_frame() {
-                r.frame(&frame, commanded, detections).map_err(record_err)?;
-            }
-            let lines = rig.bus().transport_mut().take_lines();
-            r.transcript(&lines).map_err(record_err)?;
-            r.event(action.to_string(), outcome.to_string())
-                .map_err(record_err)?;
-        }
-        engine.feed(outcome);
-        if *engine.state() != EngineState::Running {
-            break;
-        }
-    }
-    Ok(firmware_limit_ms)
-}
-
-/// The engine starts from the pose the bus read on connect (joints, gripper).
-fn engine_start<T: crate::servo::Transport>(
-    engine: &mut Engine,
-    bus: &ServoBus<T>,
-    gate: &Gate,
-) -> ([f64; 5], f64) {
-    let servo = bus.last_angles().unwrap_or([0.0; 6]);
-    let (q, gripper) = gate.map().joints_from_servos(&servo);
-    engine.set_pose(q, gripper);
-    (q, gripper)
+/// The error when the recording stopped during a run (exit 5), naming the file.
+pub(super) fn recording_stopped(e: crate::record::RecordError) -> CommandError {
+    CommandError::new(
+        ExitCode::Fault,
+        format!("the recording stopped: {e}; the run went on without it"),
+    )
+    .with_source(e)
 }
 
 /// The config as TOML, for the recording.
@@ -316,12 +247,19 @@ pub(super) fn config_text(config: &Config) -> Result<String, CommandError> {
     toml::to_string(config).map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()))
 }
 
-fn text_report(r: &RunReport) -> String {
+fn report_text(r: &RunReport, json: bool) -> Result<String, CommandError> {
+    if json {
+        return serde_json::to_string(r)
+            .map(|j| format!("{j}\n"))
+            .map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()));
+    }
+    let per = |s: Option<f64>| s.map_or_else(|| "-".to_string(), |s| format!("{s:.1} s"));
     let mut s = format!(
         "sorted {} of {} ({} misplaced, {} left)\n\
          grasps: {} attempts, {} first-try successes; grasp check: {} false positives, {} false negatives\n\
          localization error: mean {:.2} mm, max {:.2} mm\n\
-         time: {:.1} s simulated ({:.1} s the firmware's own limit for its moves), {:.1} s wall\n",
+         time: {:.1} s simulated ({:.1} s the firmware's own limit for its moves), {:.1} s wall\n\
+         per pick cycle {}, per cube sorted {}\n",
         r.cubes_sorted_correctly,
         r.cubes_total,
         r.cubes_misplaced,
@@ -335,13 +273,18 @@ fn text_report(r: &RunReport) -> String {
         r.sim_time_s,
         r.firmware_limit_s,
         r.wall_time_s,
+        per(r.time_per_pick_cycle_s),
+        per(r.time_per_cube_sorted_s),
     );
     let cubes = r
         .cubes
         .iter()
         .map(|c| (c.color.as_str(), c.result, c.attempts, c.reason.as_deref()));
     s.push_str(&cube_lines(cubes, &r.faults));
-    s
+    if let Some(e) = &r.recording_error {
+        s.push_str(&format!("recording stopped: {e}\n"));
+    }
+    Ok(s)
 }
 
 /// The report's per-cube lines (colour, result, attempts, and why when given up) and faults,

@@ -3,14 +3,15 @@
 //! banner), looks take the first camera frame from after the arm settled, and the report says
 //! what the engine saw and did: there is no truth to compare with on a real rig.
 
-use super::sort::{SortArgs, config_text, cube_lines, drive};
+use super::sort::{SortArgs, config_text, cube_lines, recording_stopped};
+use super::sort_drive::drive;
 use super::write_out;
 use crate::camera::feed::{CameraFeed, Clock};
 use crate::camera::{CameraError, Frame};
 use crate::config::Config;
 use crate::exit::{CommandError, ExitCode};
 use crate::record::{Recorder, RecordingTransport};
-use crate::servo::{BusSettings, Gate, SerialTransport, ServoBus};
+use crate::servo::{BusError, BusSettings, Gate, SerialTransport, ServoBus};
 use crate::sort::run::RunRig;
 use crate::sort::{CubeStatus, Engine, EngineState};
 use serde::Serialize;
@@ -88,6 +89,9 @@ struct RigReport {
     firmware_limit_s: f64,
     wall_time_s: f64,
     faults: Vec<String>,
+    /// Why the recording stopped (`--record`), naming the file.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    recording_error: Option<String>,
     cubes: Vec<RigCube>,
 }
 
@@ -108,17 +112,18 @@ pub fn run(
         .map_err(|e| CommandError::bad_input(format!("--camera {camera_spec}: {e}")))?;
     let camera = CameraFeed::spawn(source, Duration::from_millis(period_ms), clock.clone())
         .map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()))?;
-    let transport = SerialTransport::from_config(port, &config.serial)
-        .map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()))?;
-    // A later one-shot `visarm arm` must not reset the board again.
-    transport
-        .clear_hang_up_on_close()
-        .map_err(|e| CommandError::new(ExitCode::Fault, format!("{port}: HUPCL: {e}")))?;
-    let bus = ServoBus::open(
-        RecordingTransport::new(transport),
-        BusSettings::from_config(config).with_time_scale(args.time_scale.factor()),
-    )
-    .map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()))?;
+    let bus = match connect(config, args, port) {
+        Ok(bus) => bus,
+        Err(e) => {
+            // The report of a run that never started: what went wrong, nothing seen.
+            let fault = format!("connect: {e}");
+            let engine = Engine::new(config, args.motion, args.max_retries);
+            let mut report = report(&engine, port, camera_spec, 0, origin);
+            report.faults.push(fault.clone());
+            write_out(out, &report_text(&report, args.json)?)?;
+            return Err(CommandError::new(ExitCode::Fault, fault).with_source(e));
+        }
+    };
     let mut rig = SerialRunRig {
         bus,
         camera,
@@ -128,7 +133,7 @@ pub fn run(
     let mut recorder = match &args.record {
         Some(dir) => Some(
             Recorder::create(dir, &config_text(config)?)
-                .map_err(|e| CommandError::bad_input(e.to_string()))?,
+                .map_err(|e| CommandError::bad_input(e.to_string()).with_source(e))?,
         ),
         None => None,
     };
@@ -136,29 +141,39 @@ pub fn run(
         .map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()))?;
     let gate = Gate::from_config(config);
     let mut engine = Engine::new(config, args.motion, args.max_retries);
-    let firmware_limit_ms = drive(
+    let driven = drive(
         &mut engine,
         &mut rig,
         &gate,
         &mut eyes,
         recorder.as_mut(),
-        &mut |_| {},
-    )?;
-    let report = report(&engine, port, camera_spec, firmware_limit_ms, origin);
-    let text = if args.json {
-        format!(
-            "{}\n",
-            serde_json::to_string(&report)
-                .map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()))?
-        )
-    } else {
-        text_report(&report)
-    };
-    write_out(out, &text)?;
+        &mut |_, _| {},
+    );
+    let mut report = report(&engine, port, camera_spec, driven.firmware_limit_ms, origin);
+    report.recording_error = driven.record_error.as_ref().map(ToString::to_string);
+    write_out(out, &report_text(&report, args.json)?)?;
+    if let Some(e) = driven.record_error {
+        return Err(recording_stopped(e));
+    }
     Ok(match engine.state() {
         EngineState::Faulted(_) => ExitCode::Fault,
         _ => ExitCode::Ok,
     })
+}
+
+/// Opens the port once (the Uno resets), clears its hang-up-on-close flag so that a later
+/// one-shot `visarm arm` does not reset the board again, and waits for the banner.
+fn connect(
+    config: &Config,
+    args: &SortArgs,
+    port: &str,
+) -> Result<ServoBus<RecordingTransport<SerialTransport>>, BusError> {
+    let transport = SerialTransport::from_config(port, &config.serial)?;
+    transport.clear_hang_up_on_close()?;
+    ServoBus::open(
+        RecordingTransport::new(transport),
+        BusSettings::from_config(config).with_time_scale(args.time_scale.factor()),
+    )
 }
 
 fn report(
@@ -199,11 +214,17 @@ fn report(
         firmware_limit_s: firmware_limit_ms as f64 / 1000.0,
         wall_time_s: origin.elapsed().as_secs_f64(),
         faults: engine.faults.clone(),
+        recording_error: None,
         cubes,
     }
 }
 
-fn text_report(r: &RigReport) -> String {
+fn report_text(r: &RigReport, json: bool) -> Result<String, CommandError> {
+    if json {
+        return serde_json::to_string(r)
+            .map(|j| format!("{j}\n"))
+            .map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()));
+    }
     let mut s = format!(
         "{}: placed {} of {} cube(s) seen ({} left)\n\
          grasps: {} attempts, {} first-try successes\n\
@@ -222,5 +243,8 @@ fn text_report(r: &RigReport) -> String {
         .iter()
         .map(|c| (c.color.as_str(), c.result, c.attempts, c.reason.as_deref()));
     s.push_str(&cube_lines(cubes, &r.faults));
-    s
+    if let Some(e) = &r.recording_error {
+        s.push_str(&format!("recording stopped: {e}\n"));
+    }
+    Ok(s)
 }

@@ -1,21 +1,29 @@
 //! The run report of a simulated sort: what the engine did, held against the simulator's truth
-//! (where every cube really is, whether the jaws really hold one). Only the report sees the
-//! truth; the engine decided without it.
+//! (where every cube really is, what the jaws really closed on and held). Only the report sees
+//! the truth; the engine decided without it. Grasp attempts and first-try successes are the
+//! jaws' own (the simulator's events), never the engine's verdicts.
 
-use super::backend::{RigEvent, Truth};
+mod jaws;
+mod left;
+
+use super::backend::Truth;
 use super::world::CubePlace;
-use crate::sort::{CubeRecord, CubeStatus, Engine, EngineState, GraspVerdict, Survey};
+use crate::sort::{Action, CubeRecord, Engine, Outcome, Purpose, Survey};
+use jaws::Jaws;
 use serde::Serialize;
 
 /// Collects the honest figures while a run goes.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub struct Audit {
     localization_errors_mm: Vec<f64>,
     verify_false_positives: u32,
     verify_false_negatives: u32,
     events_cursor: u64,
-    /// Closing attempts per true cube (grasped or missed).
-    attempts: Vec<u32>,
+    jaws: Jaws,
+    /// The engine's cube the last action that named one was for.
+    aimed: Option<usize>,
+    /// Where each true cube stood when the run began, xy mm.
+    start_xy: Vec<[f64; 2]>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -27,12 +35,22 @@ pub struct ErrorStats {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CubeResult {
     pub color: String,
+    /// Closings of the jaws on it (or on empty air aimed at it).
     pub attempts: u32,
     /// sorted | misplaced | skipped | left
     pub result: &'static str,
-    /// Why the engine gave up on it (its record nearest to where the cube stands).
+    /// Why it is not in its bin; every cube that is not in a bin has one.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reason: Option<String>,
+}
+
+/// The run's times, s.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunTimes {
+    pub sim_s: f64,
+    /// The firmware's own limit for the moves sent: each as one `SET`.
+    pub firmware_limit_s: f64,
+    pub wall_s: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -41,23 +59,79 @@ pub struct RunReport {
     pub cubes_sorted_correctly: usize,
     pub cubes_misplaced: usize,
     pub cubes_left: usize,
+    /// Closings of the jaws (each a pick cycle).
     pub grasp_attempts: u32,
+    /// Cubes the jaws truly held on the first closing charged to them.
     pub first_try_successes: u32,
+    /// Grasp checks that said "held" with empty jaws, and "not held" with a cube in them.
     pub verify_false_positives: u32,
     pub verify_false_negatives: u32,
     pub localization_error_mm: ErrorStats,
     pub sim_time_s: f64,
-    /// The firmware's own limit for the moves the plan made: each as one `SET`
+    /// The firmware's own limit for the moves the plan sent: each as one `SET`
     /// (Σ(|Δ| + 1) · step_ms), without the splitting, settling and looking a run adds, s.
+    /// A move that needed no `SET` (already there) costs nothing.
     pub firmware_limit_s: f64,
     pub wall_time_s: f64,
+    /// Simulated time per grasp attempt, s (none without attempts).
+    pub time_per_pick_cycle_s: Option<f64>,
+    /// Simulated time per cube sorted into its bin, s (none when none was).
+    pub time_per_cube_sorted_s: Option<f64>,
     pub faults: Vec<String>,
+    /// Why the recording stopped (`--record`), naming the file.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub recording_error: Option<String>,
     pub cubes: Vec<CubeResult>,
 }
 
 impl Audit {
+    /// Starts with the scene as it is before the run.
+    pub fn new(truth: &Truth) -> Audit {
+        let start_xy = truth
+            .scene()
+            .world
+            .cubes
+            .iter()
+            .map(|c| {
+                let t = c.pose.translation.vector;
+                [t.x, t.y]
+            })
+            .collect();
+        let (_, events_cursor) = truth.events_since(u64::MAX);
+        Audit {
+            localization_errors_mm: Vec::new(),
+            verify_false_positives: 0,
+            verify_false_negatives: 0,
+            events_cursor,
+            jaws: Jaws::default(),
+            aimed: None,
+            start_xy,
+        }
+    }
+
+    /// One action of the run and what it gave: the jaws' events while it ran (charged to the
+    /// cube it was for), the survey against the true cubes, the grasp check against the jaws.
+    pub fn on_step(&mut self, action: &Action, outcome: &Outcome, truth: &Truth, cube_mm: f64) {
+        if let Some(id) = aimed(action) {
+            self.aimed = Some(id);
+        }
+        let (events, next) = truth.events_since(self.events_cursor);
+        self.events_cursor = next;
+        self.jaws.on_events(self.aimed, &events);
+        match outcome {
+            Outcome::Looked(survey) => self.on_survey(survey, truth, cube_mm),
+            Outcome::Checked { verdict, board } => {
+                self.on_verdict(verdict.held);
+                if let Some(survey) = board {
+                    self.on_survey(survey, truth, cube_mm);
+                }
+            }
+            _ => {}
+        }
+    }
+
     /// Each sighting against the nearest true cube of its colour on the table, in xy.
-    pub fn on_survey(&mut self, survey: &Survey, truth: &Truth, cube_size_mm: f64) {
+    fn on_survey(&mut self, survey: &Survey, truth: &Truth, cube_size_mm: f64) {
         let scene = truth.scene();
         for s in &survey.sightings {
             let nearest = scene
@@ -76,79 +150,79 @@ impl Audit {
         }
     }
 
-    /// The check's verdict against whether the jaws really hold a cube.
-    pub fn on_grasp_check(&mut self, verdict: &GraspVerdict, truth: &Truth) {
-        let held = truth.scene().world.held().is_some();
-        match (verdict.held, held) {
+    /// The check's verdict against whether the jaws hold a cube (from the events).
+    fn on_verdict(&mut self, said_held: bool) {
+        match (said_held, self.jaws.held().is_some()) {
             (true, false) => self.verify_false_positives += 1,
             (false, true) => self.verify_false_negatives += 1,
             _ => {}
         }
     }
 
-    /// Counts the jaws' closings on each true cube since the last call.
-    pub fn on_events(&mut self, truth: &Truth) {
-        let (events, next) = truth.events_since(self.events_cursor);
-        self.events_cursor = next;
-        for e in events {
-            let cube = match e {
-                RigEvent::Grasped { cube, .. } => Some(cube),
-                RigEvent::Missed { cube, .. } => cube,
-                _ => None,
-            };
-            if let Some(i) = cube {
-                if self.attempts.len() <= i {
-                    self.attempts.resize(i + 1, 0);
-                }
-                if let Some(a) = self.attempts.get_mut(i) {
-                    *a += 1;
-                }
-            }
-        }
-    }
-
-    /// The report at the end of the run.
+    /// The report at the end of the run. `not_started`: the fault that kept the run from
+    /// starting at all (the bus could not connect).
     pub fn report(
         mut self,
         engine: &Engine,
         truth: &Truth,
-        sim_time_s: f64,
-        firmware_limit_s: f64,
-        wall_time_s: f64,
+        times: RunTimes,
+        not_started: Option<String>,
     ) -> RunReport {
-        self.on_events(truth);
+        let (events, _) = truth.events_since(self.events_cursor);
+        self.jaws.on_events(self.aimed, &events);
         let scene = truth.scene();
-        let gave_up = engine
-            .cubes()
-            .all()
-            .iter()
-            .any(|r| matches!(r.status, CubeStatus::Skipped(_) | CubeStatus::Failed));
+        let records = engine.cubes().all();
+        // The true cube each of the engine's cubes stands for: the first one its closings
+        // touched, else the nearest of its colour to where the engine last saw it.
+        let link = |id: usize| {
+            self.jaws.touched_for(id).or_else(|| {
+                records
+                    .iter()
+                    .find(|r| r.id == id)
+                    .and_then(|r| self.nearest(r, truth))
+            })
+        };
+        let stop = left::Stop::of(engine.state(), not_started.is_some());
+        let mut faults = engine.faults.clone();
+        faults.extend(not_started);
         let cubes: Vec<CubeResult> = scene
             .world
             .cubes
             .iter()
             .enumerate()
-            .map(|(i, c)| CubeResult {
-                color: c.color.clone(),
-                attempts: self.attempts.get(i).copied().unwrap_or(0),
-                result: match &c.place {
+            .map(|(i, c)| {
+                let tally = self.jaws.tally(i, &link);
+                let mine: Vec<&CubeRecord> =
+                    records.iter().filter(|r| link(r.id) == Some(i)).collect();
+                let gave_up = mine.iter().find_map(|r| r.gave_up_reason());
+                let result = match &c.place {
                     CubePlace::Bin { correct: true, .. } => "sorted",
                     CubePlace::Bin { correct: false, .. } => "misplaced",
-                    // A cube still out there after the engine gave up on some was skipped.
-                    CubePlace::Table if gave_up && *engine.state() == EngineState::Finished => {
-                        "skipped"
-                    }
+                    CubePlace::Table if gave_up.is_some() => "skipped",
                     _ => "left",
-                },
-                reason: match c.place {
-                    CubePlace::Table => {
-                        let t = c.pose.translation.vector;
-                        gave_up_reason(engine, &c.color, [t.x, t.y])
-                    }
-                    _ => None,
-                },
+                };
+                let reason = match c.place {
+                    CubePlace::Bin { .. } => None,
+                    _ => Some(left::reason(&left::Left {
+                        held: c.place == CubePlace::Held,
+                        gave_up,
+                        stop,
+                        dropped: self.jaws.dropped_on_table(i),
+                        records: &mine,
+                        attempts: tally.attempts,
+                    })),
+                };
+                CubeResult {
+                    color: c.color.clone(),
+                    attempts: tally.attempts,
+                    result,
+                    reason,
+                }
             })
             .collect();
+        let first_try_successes = (0..scene.world.cubes.len())
+            .filter(|&i| self.jaws.tally(i, &link).first_try)
+            .count() as u32;
         let count = |r: &str| cubes.iter().filter(|c| c.result == r).count();
         let errors = &self.localization_errors_mm;
         let mean = if errors.is_empty() {
@@ -156,37 +230,72 @@ impl Audit {
         } else {
             errors.iter().sum::<f64>() / errors.len() as f64
         };
+        let grasp_attempts = self.jaws.closings().len() as u32;
+        let sorted = count("sorted");
+        let per = |n: usize| (n > 0).then(|| times.sim_s / n as f64);
         RunReport {
             cubes_total: cubes.len(),
-            cubes_sorted_correctly: count("sorted"),
+            cubes_sorted_correctly: sorted,
             cubes_misplaced: count("misplaced"),
             cubes_left: count("left") + count("skipped"),
-            grasp_attempts: engine.grasp_attempts,
-            first_try_successes: engine.first_try_successes,
+            grasp_attempts,
+            first_try_successes,
             verify_false_positives: self.verify_false_positives,
             verify_false_negatives: self.verify_false_negatives,
             localization_error_mm: ErrorStats {
                 mean,
                 max: errors.iter().copied().fold(0.0, f64::max),
             },
-            sim_time_s,
-            firmware_limit_s,
-            wall_time_s,
-            faults: engine.faults.clone(),
+            sim_time_s: times.sim_s,
+            firmware_limit_s: times.firmware_limit_s,
+            wall_time_s: times.wall_s,
+            time_per_pick_cycle_s: per(grasp_attempts as usize),
+            time_per_cube_sorted_s: per(sorted),
+            faults,
+            recording_error: None,
             cubes,
         }
     }
+
+    /// The true cube of `record`'s colour nearest to where the engine last saw it: on the
+    /// table where it is now, or where it stood at the start.
+    fn nearest(&self, record: &CubeRecord, truth: &Truth) -> Option<usize> {
+        let [x, y, _] = record.last_seen.top_mm;
+        let scene = truth.scene();
+        let distance = |i: usize, c: &super::world::Cube| {
+            let t = c.pose.translation.vector;
+            let now = (c.place == CubePlace::Table).then(|| (t.x - x).hypot(t.y - y));
+            let start = self.start_xy.get(i).map(|s| (s[0] - x).hypot(s[1] - y));
+            now.into_iter().chain(start).fold(f64::INFINITY, f64::min)
+        };
+        scene
+            .world
+            .cubes
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| c.color == record.last_seen.color)
+            .map(|(i, c)| (i, distance(i, c)))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(i, _)| i)
+    }
 }
 
-/// The reason the engine gave up on the cube of `color` whose last sighting is nearest to
-/// `at_mm` (xy), if it gave up on one.
-fn gave_up_reason(engine: &Engine, color: &str, at_mm: [f64; 2]) -> Option<String> {
-    let distance = |p: [f64; 3]| (p[0] - at_mm[0]).hypot(p[1] - at_mm[1]);
-    engine
-        .cubes()
-        .all()
-        .iter()
-        .filter(|r| r.last_seen.color == color)
-        .min_by(|a, b| distance(a.last_seen.top_mm).total_cmp(&distance(b.last_seen.top_mm)))
-        .and_then(CubeRecord::gave_up_reason)
+/// The engine's cube an action is for, if it names one.
+fn aimed(action: &Action) -> Option<usize> {
+    match action {
+        Action::CheckGrasp { cube } => Some(cube.id),
+        Action::Move { purpose, .. } => match purpose {
+            Purpose::AbovePick { cube }
+            | Purpose::Descend { cube }
+            | Purpose::CloseJaws { cube }
+            | Purpose::Lift { cube }
+            | Purpose::Relax { cube }
+            | Purpose::AboveBin { cube }
+            | Purpose::IntoBin { cube }
+            | Purpose::OpenJaws { cube }
+            | Purpose::LeaveBin { cube } => Some(cube.id),
+            Purpose::Survey | Purpose::Home | Purpose::Release | Purpose::Joint { .. } => None,
+        },
+        Action::Wait { .. } | Action::Look | Action::Finish => None,
+    }
 }
