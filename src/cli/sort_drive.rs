@@ -133,3 +133,45 @@ fn engine_start<T: Transport>(
     engine.set_pose(q, gripper);
     (q, gripper)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::backend::{SimOptions, SimRig};
+    use crate::sort::Purpose;
+
+    fn move_to(joints_deg: [f64; 5], gripper_deg: f64) -> Action {
+        Action::Move {
+            joints_deg,
+            gripper_deg,
+            purpose: Purpose::Release,
+            tool_mm: [0.0; 3],
+            candidate: None,
+        }
+    }
+
+    #[test]
+    fn only_a_move_that_sends_a_set_is_charged() {
+        let config = crate::config::shipped();
+        let sim = config.sim.as_ref().unwrap();
+        let rig = SimRig::new(&config, &SimOptions::from_sim(sim)).unwrap();
+        let bus = ServoBus::open(rig, crate::servo::BusSettings::from_config(&config)).unwrap();
+        let gate = Gate::from_config(&config);
+        let servo = bus.last_angles().unwrap();
+        let (q, g) = gate.map().joints_from_servos(&servo);
+        // Already there (a relax to the angle the jaws hold): no SET, no time.
+        assert_eq!(firmware_ms(&gate, &bus, &move_to(q, g), q, g), 0);
+        let mut there = q;
+        there[0] += 10.0;
+        let to = move_to(there, g);
+        let one_set = |from: [f64; 5]| {
+            let t = |joints_deg| Target {
+                joints_deg,
+                gripper_deg: Some(g),
+            };
+            gate.one_set_ms(&t(from), &t(there)).unwrap()
+        };
+        assert_eq!(firmware_ms(&gate, &bus, &to, q, g), one_set(q));
+        assert!(one_set(q) > 0);
+    }
+}

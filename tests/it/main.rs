@@ -15,6 +15,8 @@ mod support;
 #[cfg(test)]
 mod camera_feed;
 #[cfg(test)]
+mod cli_json_failures;
+#[cfg(test)]
 mod cli_kinematics;
 #[cfg(test)]
 mod cli_values;
@@ -53,6 +55,8 @@ mod servo_worker;
 #[cfg(test)]
 mod sim_arm;
 #[cfg(test)]
+mod sim_audit_truth;
+#[cfg(test)]
 mod sim_backend;
 #[cfg(test)]
 mod sim_clock;
@@ -78,6 +82,8 @@ mod sort_engine_sim;
 mod sort_live;
 #[cfg(test)]
 mod sort_plan;
+#[cfg(test)]
+mod sort_report_numbers;
 #[cfg(test)]
 mod vision_calibrate;
 #[cfg(test)]
