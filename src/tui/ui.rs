@@ -33,9 +33,12 @@ fn wide(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
         Layout::horizontal([Constraint::Percentage(50), Constraint::Percentage(50)]).areas(area);
     let [joints_area, ik_area] =
         Layout::vertical([Constraint::Length(joints::HEIGHT), Constraint::Min(0)]).areas(left);
+    // The detections get a row per cube (up to a third of the column), the log the rest.
+    let detections_height =
+        detections::height_for(app.engine.detections.len(), 5, right.height / 3);
     let [map_area, detections_area, log_area] = Layout::vertical([
         Constraint::Percentage(45),
-        Constraint::Length(8),
+        Constraint::Length(detections_height),
         Constraint::Min(0),
     ])
     .areas(right);

@@ -22,7 +22,7 @@ fn config() -> Config {
 }
 
 /// A console on the simulator, connected at the boot pose, the clock at 00:00:00.
-fn console() -> App {
+pub(crate) fn console() -> App {
     let mut app = App::new(
         config(),
         PathBuf::from("config/visarm.toml"),
@@ -48,7 +48,7 @@ fn press(app: &mut App, code: KeyCode) -> Vec<Effect> {
     update(app, Event::Key(KeyEvent::new(code, KeyModifiers::NONE)))
 }
 
-fn keys(app: &mut App, text: &str) -> Vec<Effect> {
+pub(crate) fn keys(app: &mut App, text: &str) -> Vec<Effect> {
     text.chars()
         .flat_map(|c| press(app, KeyCode::Char(c)))
         .collect()
@@ -58,7 +58,7 @@ fn keys(app: &mut App, text: &str) -> Vec<Effect> {
 /// the bus thread's is, before any tuning), as the bus thread would: started, each segment,
 /// done.
 /// Plays the bus thread: a retune replaces its gate, a move runs through it.
-fn run_moves(app: &mut App, effects: &[Effect]) {
+pub(crate) fn run_moves(app: &mut App, effects: &[Effect]) {
     let mut gate = Gate::from_config(&app.config);
     for e in effects {
         if let Effect::Retune = e {
@@ -98,7 +98,7 @@ fn run_moves(app: &mut App, effects: &[Effect]) {
     }
 }
 
-fn screen(app: &App, w: u16, h: u16) -> Terminal<TestBackend> {
+pub(crate) fn screen(app: &App, w: u16, h: u16) -> Terminal<TestBackend> {
     let mut t = Terminal::new(TestBackend::new(w, h)).unwrap();
     t.draw(|f| ui::render(f, app, &Theme::plain())).unwrap();
     t
@@ -125,7 +125,7 @@ fn truth_at_survey() -> TruthView {
     }
 }
 
-fn at_survey() -> App {
+pub(crate) fn at_survey() -> App {
     let mut app = console();
     let effects = keys(&mut app, "S");
     run_moves(&mut app, &effects);

@@ -31,6 +31,8 @@ mod console_e2e;
 #[cfg(test)]
 mod console_panels;
 #[cfg(test)]
+mod console_panels_fit;
+#[cfg(test)]
 mod ik_boundaries;
 #[cfg(test)]
 mod kinematics;

@@ -1,7 +1,10 @@
 //! Detections: each cube the vision pipeline sees — colour, pixel, robot-frame position, area,
-//! yaw — and where it is in the sort run.
+//! yaw — and where it is in the sort run. When there are more cubes than rows, the rows shown
+//! follow the run: the cube being picked (else the next queued one) stays in view, and the
+//! title says which rows are shown.
 
 use super::block;
+use crate::tui::engine::{CubeStatus, DetectionRow};
 use crate::tui::state::App;
 use crate::tui::theme::Theme;
 use ratatui::Frame;
@@ -23,11 +26,25 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
         );
         return;
     }
-    let title = format!("Detections · {}", engine.detections.len());
+    let all = &engine.detections;
+    // Inside the border, one row for the header.
+    let visible = usize::from(area.height.saturating_sub(3));
+    let shown = window(all, visible);
+    let title = if shown.len() < all.len() {
+        format!(
+            "Detections · {} · rows {}–{}",
+            all.len(),
+            shown.start + 1,
+            shown.end
+        )
+    } else {
+        format!("Detections · {}", all.len())
+    };
     let header =
         Row::new(["colour", "pixel", "robot mm", "area px", "yaw", "status"]).style(theme.dim());
-    let rows: Vec<Row> = engine
-        .detections
+    let rows: Vec<Row> = all
+        .get(shown)
+        .unwrap_or_default()
         .iter()
         .map(|d| {
             let robot = d.robot_mm.map_or_else(
@@ -58,4 +75,67 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
             .block(block(title, theme)),
         area,
     );
+}
+
+/// The rows that fit `visible`: all of them, or a window that keeps the run's focus (the cube
+/// being picked or checked, else the next queued one) in view with the row before it.
+pub fn window(rows: &[DetectionRow], visible: usize) -> std::ops::Range<usize> {
+    if rows.len() <= visible {
+        return 0..rows.len();
+    }
+    let busy = |d: &DetectionRow| matches!(d.status, CubeStatus::Picking | CubeStatus::Verified);
+    let focus = rows
+        .iter()
+        .position(busy)
+        .or_else(|| rows.iter().position(|d| d.status == CubeStatus::Queued))
+        .unwrap_or(0);
+    let start = focus.saturating_sub(1).min(rows.len() - visible);
+    start..start + visible
+}
+
+/// The panel's height for `rows` cubes: every row, the header and the border, at least
+/// `min` and at most `max`.
+pub fn height_for(rows: usize, min: u16, max: u16) -> u16 {
+    let wanted = u16::try_from(rows).unwrap_or(u16::MAX).saturating_add(3);
+    wanted.clamp(min, max.max(min))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rows(statuses: &[CubeStatus]) -> Vec<DetectionRow> {
+        statuses
+            .iter()
+            .map(|s| DetectionRow {
+                color: "red".into(),
+                pixel: [0.0, 0.0],
+                robot_mm: None,
+                area_px: 0.0,
+                yaw_deg: 0.0,
+                status: *s,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_window_follows_the_cube_being_picked() {
+        use CubeStatus::*;
+        let r = rows(&[Placed, Placed, Placed, Placed, Picking, Queued]);
+        assert_eq!(window(&r, 6), 0..6);
+        assert_eq!(window(&r, 3), 3..6);
+        let r = rows(&[Placed, Placed, Queued, Queued, Queued, Queued]);
+        assert_eq!(window(&r, 3), 1..4);
+        let r = rows(&[Queued; 6]);
+        assert_eq!(window(&r, 5), 0..5);
+        assert_eq!(window(&r, 0), 0..0);
+    }
+
+    #[test]
+    fn the_panel_grows_with_its_rows_within_bounds() {
+        assert_eq!(height_for(6, 5, 12), 9);
+        assert_eq!(height_for(0, 5, 12), 5);
+        assert_eq!(height_for(12, 5, 12), 12);
+        assert_eq!(height_for(12, 5, 3), 5);
+    }
 }

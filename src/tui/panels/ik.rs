@@ -1,6 +1,8 @@
 //! IK: every candidate for the last Cartesian target — the chosen one marked, the other
 //! branches at its pitch with their verdicts, the best other usable ones, and a summary of why
-//! the rest were rejected.
+//! the rest were rejected. The columns fit the panel's width ([`columns`]).
+
+mod columns;
 
 use super::block;
 use crate::kinematics::IkCandidate;
@@ -27,47 +29,26 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     let s = &ik.solution;
     let [x, y, z] = s.target_mm;
     let usable = s.candidates.iter().filter(|c| c.is_usable()).count();
-    let title = format!(
-        "IK · {} → ({x:.1}, {y:.1}, {z:.1}) mm · {} candidates, {usable} usable",
-        ik.label,
-        s.candidates.len()
-    );
+    let total = s.candidates.len();
+    // The title in the longest form that fits inside the border's corners and padding.
+    let room = usize::from(area.width.saturating_sub(4));
+    let title = [
+        format!(
+            "IK · {} → ({x:.1}, {y:.1}, {z:.1}) mm · {total} candidates, {usable} usable",
+            ik.label
+        ),
+        format!(
+            "IK · {} → ({x:.0}, {y:.0}, {z:.0}) · {usable}/{total} usable",
+            ik.label
+        ),
+        format!("IK · ({x:.0}, {y:.0}, {z:.0}) · {usable}/{total} usable"),
+    ]
+    .into_iter()
+    .find(|t| t.chars().count() <= room)
+    .unwrap_or_else(|| "IK".to_string());
     let block = block(title, theme);
     let inner = block.inner(area);
     frame.render_widget(block, area);
-    let rows_available = usize::from(inner.height).saturating_sub(2);
-    let order = shown(s, rows_available);
-    // The fixed columns take 65 cells; a narrow verdict column gets the reason's kind only.
-    let verdict_width = usize::from(inner.width).saturating_sub(65);
-    let rows: Vec<Row> = order
-        .iter()
-        .filter_map(|&i| s.candidates.get(i).map(|c| (i, c)))
-        .map(|(i, c)| row(i, c, Some(i) == s.chosen, verdict_width, theme))
-        .collect();
-    let header = Row::new([
-        "", "#", "branch", "pitch", "q1", "q2", "q3", "q4", "err mm", "verdict",
-    ])
-    .style(theme.dim());
-    let widths = [
-        Constraint::Length(1),
-        Constraint::Length(3),
-        Constraint::Length(16),
-        Constraint::Length(6),
-        Constraint::Length(6),
-        Constraint::Length(6),
-        Constraint::Length(6),
-        Constraint::Length(6),
-        Constraint::Length(6),
-        Constraint::Min(8),
-    ];
-    let table_area = Rect {
-        height: inner.height.saturating_sub(1),
-        ..inner
-    };
-    frame.render_widget(
-        Table::new(rows, widths).header(header).column_spacing(1),
-        table_area,
-    );
     let summary = match s.chosen_candidate() {
         Some(c) => format!(
             "* chosen: {} at pitch {:.2}; rejected: {}",
@@ -77,13 +58,43 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
         ),
         None => format!("unreachable; rejected: {}", rejection_summary(s)),
     };
+    // The summary wraps onto a second line rather than being cut.
+    let summary_rows = if summary.chars().count() > usize::from(inner.width) {
+        2
+    } else {
+        1
+    }
+    .min(inner.height);
+    let table_area = Rect {
+        height: inner.height.saturating_sub(summary_rows),
+        ..inner
+    };
+    let layout = columns::Layout::for_width(inner.width);
+    let rows_available = usize::from(table_area.height).saturating_sub(1);
+    let order = shown(s, rows_available);
+    let rows: Vec<Row> = order
+        .iter()
+        .filter_map(|&i| s.candidates.get(i).map(|c| (i, c)))
+        .map(|(i, c)| row(&layout, i, c, Some(i) == s.chosen, theme))
+        .collect();
+    let header = Row::new(layout.header()).style(theme.dim());
+    let widths: Vec<Constraint> = layout
+        .widths()
+        .into_iter()
+        .map(Constraint::Length)
+        .chain(std::iter::once(Constraint::Min(layout.verdict_width)))
+        .collect();
+    frame.render_widget(
+        Table::new(rows, widths).header(header).column_spacing(1),
+        table_area,
+    );
     let summary_area = Rect {
-        y: inner.y + inner.height.saturating_sub(1),
-        height: 1.min(inner.height),
+        y: table_area.y + table_area.height,
+        height: summary_rows,
         ..inner
     };
     frame.render_widget(
-        Paragraph::new(Line::styled(summary, theme.dim())),
+        Paragraph::new(Line::styled(summary, theme.dim())).wrap(Wrap { trim: true }),
         summary_area,
     );
 }
@@ -124,31 +135,12 @@ fn shown(s: &crate::kinematics::IkSolution, rows: usize) -> Vec<usize> {
 }
 
 fn row<'a>(
+    layout: &columns::Layout,
     index: usize,
     c: &IkCandidate,
     chosen: bool,
-    verdict_width: usize,
     theme: &Theme,
 ) -> Row<'a> {
-    let q = |k: usize| {
-        c.joints_deg
-            .and_then(|q| q.get(k).copied())
-            .map_or_else(|| "-".to_string(), |v| format!("{v:.1}"))
-    };
-    let err = c
-        .fk_error_mm
-        .map_or_else(|| "-".to_string(), |e| format!("{e:.3}"));
-    let verdict = match &c.rejected {
-        None => "ok".to_string(),
-        Some(r) => {
-            let full = r.to_string();
-            if full.chars().count() <= verdict_width {
-                full
-            } else {
-                r.kind()
-            }
-        }
-    };
     let style = if chosen {
         theme.ok().add_modifier(ratatui::style::Modifier::BOLD)
     } else if c.rejected.is_some() {
@@ -156,17 +148,7 @@ fn row<'a>(
     } else {
         ratatui::style::Style::default()
     };
-    Row::new(vec![
-        Cell::from(if chosen { "*" } else { " " }),
-        Cell::from(index.to_string()),
-        Cell::from(c.branch.to_string()),
-        Cell::from(format!("{:.2}", c.pitch_deg)),
-        Cell::from(q(0)),
-        Cell::from(q(1)),
-        Cell::from(q(2)),
-        Cell::from(q(3)),
-        Cell::from(err),
-        Cell::from(verdict),
-    ])
-    .style(style)
+    let marker = Cell::from(if chosen { "*" } else { " " });
+    let cells = layout.cells(index, c).into_iter().map(Cell::from);
+    Row::new(std::iter::once(marker).chain(cells).collect::<Vec<_>>()).style(style)
 }

@@ -1,0 +1,132 @@
+//! The IK and Detections panels fit the screen they are on, at 80x24 (tabs) and 120x40 (every
+//! panel at once): the IK table abbreviates and drops columns by width instead of cutting words,
+//! and the detections list every cube, or follow the one being picked when there are more.
+
+use crate::console_panels::{at_survey, console, keys, screen};
+use visarm::tui::engine::{CubeStatus, DetectionRow, EngineView};
+use visarm::tui::state::{App, Tab};
+
+/// Words the old IK panel cut at 120x40.
+const CUT: [&str; 3] = ["branc ", "out of r ", "err m "];
+
+fn assert_nothing_cut(text: &str) {
+    for cut in CUT {
+        assert!(!text.contains(cut), "'{cut}' cut in:\n{text}");
+    }
+}
+
+#[test]
+fn the_ik_panel_fits_120x40_and_80x24() {
+    let mut app = at_survey();
+    assert_eq!(keys(&mut app, "w").len(), 1, "one Cartesian jog");
+    let wide = screen(&app, 120, 40);
+    let text = wide.backend().to_string();
+    assert_nothing_cut(&text);
+    assert!(text.contains("br.") && text.contains("F/up"), "{text}");
+    assert!(
+        text.contains("q4 limit"),
+        "wrist_pitch limit abbreviated: {text}"
+    );
+    insta::assert_snapshot!("ik_fit_120x40", wide.backend());
+    app.tab = Tab::Ik;
+    let small = screen(&app, 80, 24);
+    let text = small.backend().to_string();
+    assert_nothing_cut(&text);
+    assert!(
+        text.contains("err mm") && text.contains("front/elbow-up"),
+        "{text}"
+    );
+    insta::assert_snapshot!("ik_fit_80x24", small.backend());
+}
+
+#[test]
+fn an_unreachable_target_fits_120x40() {
+    let mut app = console();
+    assert!(keys(&mut app, "+").is_empty(), "refused: no move");
+    let t = screen(&app, 120, 40);
+    let text = t.backend().to_string();
+    assert_nothing_cut(&text);
+    assert!(text.contains("unreachable"), "{text}");
+    insta::assert_snapshot!("ik_unreachable_fit_120x40", t.backend());
+}
+
+const COLOURS: [&str; 6] = ["red", "green", "blue", "yellow", "orange", "purple"];
+
+/// `n` cubes: the first `placed` placed, the next one being picked, the rest queued.
+fn with_cubes(mut app: App, n: usize, placed: usize) -> App {
+    let detections = (0..n)
+        .map(|i| DetectionRow {
+            color: COLOURS[i % COLOURS.len()].to_string(),
+            pixel: [400.0 + 40.0 * i as f64, 300.0 + 10.0 * i as f64],
+            robot_mm: Some([200.0 + 10.0 * i as f64, -60.0 + 20.0 * i as f64, 15.0]),
+            area_px: 2400.0 + i as f64,
+            yaw_deg: 5.0 * i as f64,
+            status: match i {
+                i if i < placed => CubeStatus::Placed,
+                i if i == placed => CubeStatus::Picking,
+                _ => CubeStatus::Queued,
+            },
+        })
+        .collect();
+    app.engine = EngineView {
+        available: true,
+        state: "running".into(),
+        next_action: Some(format!("pick cube #{}", placed + 1)),
+        next_ik: None,
+        detections,
+    };
+    app
+}
+
+/// The lines of the Detections panel: from its title to its bottom border.
+fn detections_panel(text: &str) -> Vec<String> {
+    let lines: Vec<&str> = text.lines().collect();
+    let top = lines
+        .iter()
+        .position(|l| l.contains("Detections ·"))
+        .unwrap_or_else(|| panic!("no Detections panel:\n{text}"));
+    let col = lines[top].find("┌ Detections").unwrap();
+    lines[top..]
+        .iter()
+        .map(|l| l.chars().skip(l[..col].chars().count()).collect::<String>())
+        .take_while(|l| !l.starts_with('└'))
+        .collect()
+}
+
+#[test]
+fn six_cubes_all_show_at_120x40() {
+    let app = with_cubes(at_survey(), 6, 2);
+    let t = screen(&app, 120, 40);
+    let panel = detections_panel(&t.backend().to_string());
+    for colour in COLOURS {
+        assert!(
+            panel.iter().any(|l| l.contains(colour)),
+            "{colour} missing:\n{}",
+            panel.join("\n")
+        );
+    }
+    assert!(!panel[0].contains("rows"), "no window needed: {}", panel[0]);
+    insta::assert_snapshot!("detections_fit_120x40", t.backend());
+}
+
+#[test]
+fn more_cubes_than_rows_follow_the_pick_at_80x24() {
+    let mut app = with_cubes(console(), 12, 9);
+    app.tab = Tab::Detections;
+    let t = screen(&app, 80, 24);
+    let panel = detections_panel(&t.backend().to_string());
+    // Title, header, then the rows that fit; the cube being picked is among them.
+    let shown = panel.len() - 2;
+    assert!(shown < 12, "{}", panel.join("\n"));
+    assert!(
+        panel[0].contains(&format!("rows {}–{}", 12 - shown + 1, 12)),
+        "{}",
+        panel.join("\n")
+    );
+    assert!(
+        panel.iter().any(|l| l.contains("picking")),
+        "{}",
+        panel.join("\n")
+    );
+    insta::assert_snapshot!("detections_scrolled_80x24", t.backend());
+}
