@@ -198,7 +198,9 @@ fn report(
                 color: r.last_seen.color.clone(),
                 attempts: r.attempts,
                 result,
-                reason: r.gave_up_reason(),
+                reason: r
+                    .gave_up_reason()
+                    .or_else(|| left_reason(&r.status, engine.state())),
             }
         })
         .collect();
@@ -217,6 +219,23 @@ fn report(
         recording_error: None,
         cubes,
     }
+}
+
+/// Why a cube the engine neither placed nor gave up on is still where it is: every cube left
+/// in the report has a reason.
+fn left_reason(status: &CubeStatus, state: &EngineState) -> Option<String> {
+    let why = match status {
+        CubeStatus::Placed | CubeStatus::Skipped(_) | CubeStatus::Failed => return None,
+        CubeStatus::Verified => "held in the jaws when the run stopped",
+        CubeStatus::Picking => "being picked when the run stopped",
+        CubeStatus::Unseen => "not seen in the last survey",
+        CubeStatus::Queued => match state {
+            EngineState::Faulted(_) => "not picked: a fault stopped the run",
+            EngineState::Aborted => "not picked: the run was aborted",
+            _ => "not picked before the run ended",
+        },
+    };
+    Some(why.to_string())
 }
 
 fn report_text(r: &RigReport, json: bool) -> Result<String, CommandError> {
@@ -247,4 +266,28 @@ fn report_text(r: &RigReport, json: bool) -> Result<String, CommandError> {
         s.push_str(&format!("recording stopped: {e}\n"));
     }
     Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_cube_left_on_a_real_rig_has_a_reason() {
+        let running = EngineState::Running;
+        for status in [
+            CubeStatus::Queued,
+            CubeStatus::Picking,
+            CubeStatus::Verified,
+            CubeStatus::Unseen,
+        ] {
+            assert!(left_reason(&status, &running).is_some(), "{status:?}");
+        }
+        let faulted = EngineState::Faulted("reset".into());
+        let why = left_reason(&CubeStatus::Queued, &faulted).unwrap();
+        assert!(why.contains("fault"), "{why}");
+        // Placed and given-up cubes speak for themselves.
+        assert_eq!(left_reason(&CubeStatus::Placed, &running), None);
+        assert_eq!(left_reason(&CubeStatus::Failed, &running), None);
+    }
 }
