@@ -174,14 +174,17 @@ impl Audit {
         let records = engine.cubes().all();
         // The true cube each of the engine's cubes stands for: the first one its closings
         // touched, else the nearest of its colour to where the engine last saw it.
-        let link = |id: usize| {
-            self.jaws.touched_for(id).or_else(|| {
-                records
-                    .iter()
-                    .find(|r| r.id == id)
-                    .and_then(|r| self.nearest(r, truth))
+        let links: std::collections::HashMap<usize, usize> = records
+            .iter()
+            .filter_map(|r| {
+                let cube = self
+                    .jaws
+                    .touched_for(r.id)
+                    .or_else(|| self.nearest(r, &scene));
+                cube.map(|c| (r.id, c))
             })
-        };
+            .collect();
+        let link = |id: usize| links.get(&id).copied();
         let stop = left::Stop::of(engine.state(), not_started.is_some());
         let mut faults = engine.faults.clone();
         faults.extend(not_started);
@@ -259,9 +262,8 @@ impl Audit {
 
     /// The true cube of `record`'s colour nearest to where the engine last saw it: on the
     /// table where it is now, or where it stood at the start.
-    fn nearest(&self, record: &CubeRecord, truth: &Truth) -> Option<usize> {
+    fn nearest(&self, record: &CubeRecord, scene: &super::camera::SimScene) -> Option<usize> {
         let [x, y, _] = record.last_seen.top_mm;
-        let scene = truth.scene();
         let distance = |i: usize, c: &super::world::Cube| {
             let t = c.pose.translation.vector;
             let now = (c.place == CubePlace::Table).then(|| (t.x - x).hypot(t.y - y));
