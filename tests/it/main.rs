@@ -15,6 +15,8 @@ mod support;
 #[cfg(test)]
 mod camera_feed;
 #[cfg(test)]
+mod cli_json_failures;
+#[cfg(test)]
 mod cli_kinematics;
 #[cfg(test)]
 mod cli_values;
@@ -30,6 +32,8 @@ mod console_e2e;
 mod console_live;
 #[cfg(test)]
 mod console_panels;
+#[cfg(test)]
+mod console_panels_fit;
 #[cfg(test)]
 mod ik_boundaries;
 #[cfg(test)]
@@ -54,6 +58,8 @@ mod servo_stale_input;
 mod servo_worker;
 #[cfg(test)]
 mod sim_arm;
+#[cfg(test)]
+mod sim_audit_truth;
 #[cfg(test)]
 mod sim_backend;
 #[cfg(test)]
@@ -82,6 +88,8 @@ mod sort_engine_sim;
 mod sort_live;
 #[cfg(test)]
 mod sort_plan;
+#[cfg(test)]
+mod sort_report_numbers;
 #[cfg(test)]
 mod sort_stop;
 #[cfg(test)]
