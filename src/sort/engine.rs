@@ -22,7 +22,8 @@ pub enum MotionStyle {
     /// Straight to each waypoint, no detours, a grasp check and retries.
     Planned,
     /// The paper's sequence: vertical home before every move, one joint at a time, fixed
-    /// pauses, every cube of one frame, no check, no retry (for comparing cycle times).
+    /// pauses, every cube of one frame, no grasp check; the round repeats for the cubes still
+    /// on the board, up to `max_attempts` rounds (for comparing cycle times).
     Original,
 }
 

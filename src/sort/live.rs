@@ -9,17 +9,15 @@
 use super::action::{Action, Outcome};
 use super::cubes::CubeRecord;
 use super::engine::{Engine, EngineState, LogLine};
+use super::interpret::{self, MoveResult};
 use super::observe::Perception;
 use crate::camera::Frame;
 use crate::joint::ArmJointsDeg;
-use crate::servo::{BusCommand, BusError, BusEvent, MoveId, Refusal, Target};
+use crate::servo::{BusCommand, BusError, BusEvent, MoveId, Target};
 
-/// Why the live run stopped acting, for the engine's fault line.
+/// Why the live run stopped acting other than by its own action, for the engine's fault.
 #[derive(Debug, Clone, thiserror::Error)]
 pub enum RunError {
-    /// The gate's own words ("refused by the safety gate: …").
-    #[error("{0}")]
-    Refused(Refusal),
     #[error("the bus halted while the run waited ({0}): the pose is unknown")]
     BusHalted(BusError),
 }
@@ -246,7 +244,7 @@ impl LiveRun {
         let outcome = match event {
             BusEvent::MoveDone { id: done, .. } if *done == id => {
                 self.commanded = joints_deg;
-                Outcome::Moved
+                interpret::moved(MoveResult::Done)
             }
             // Stopped by the operator, or replaced by a jog: pause; the same move goes out
             // again on the next step.
@@ -265,18 +263,20 @@ impl LiveRun {
                 );
                 return Vec::new();
             }
-            BusEvent::Refused { id: r, refusal } if *r == id => Outcome::Failed {
-                error: RunError::Refused(refusal.clone()).to_string(),
-                pose_known: true,
-            },
+            BusEvent::Refused { id: r, refusal } if *r == id => {
+                interpret::moved(MoveResult::Refused {
+                    refusal: refusal.clone(),
+                    pose_known: true,
+                })
+            }
             BusEvent::Fault {
                 id: Some(f),
                 error,
                 pose_known,
-            } if *f == id => Outcome::Failed {
-                error: error.to_string(),
+            } if *f == id => interpret::moved(MoveResult::Failed {
+                error: error.clone(),
                 pose_known: *pose_known,
-            },
+            }),
             _ => return Vec::new(),
         };
         self.finish_action(outcome, now_ms)
@@ -291,20 +291,10 @@ impl LiveRun {
             return Vec::new();
         }
         let outcome = match self.engine.next() {
-            Some(Action::Look) => match self.eyes.survey(frame, &self.commanded) {
-                Ok(survey) => Outcome::Looked(survey),
-                Err(why) => Outcome::LookFailed(why),
-            },
-            Some(Action::CheckGrasp { .. }) => match self.eyes.grasp(frame) {
-                Ok(verdict) => Outcome::Checked {
-                    verdict,
-                    board: self.eyes.survey(frame, &self.commanded).ok(),
-                },
-                Err(error) => Outcome::Failed {
-                    error: format!("grasp check: {error}"),
-                    pose_known: true,
-                },
-            },
+            Some(Action::Look) => interpret::looked(self.eyes.as_mut(), Ok(frame), &self.commanded),
+            Some(Action::CheckGrasp { .. }) => {
+                interpret::checked(self.eyes.as_mut(), Ok(frame), &self.commanded)
+            }
             _ => return Vec::new(),
         };
         self.finish_action(outcome, now_ms)

@@ -7,6 +7,7 @@ pub mod action;
 pub mod cubes;
 pub mod engine;
 pub mod eyes;
+pub mod interpret;
 pub mod live;
 pub mod observe;
 pub mod plan;

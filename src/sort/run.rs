@@ -4,6 +4,7 @@
 
 use super::action::{Action, Outcome};
 use super::engine::{Engine, EngineState};
+use super::interpret::{self, MoveResult};
 use super::observe::Perception;
 use crate::camera::Frame;
 use crate::servo::{Gate, ServoBus, Target, Transport};
@@ -37,54 +38,33 @@ pub fn execute<R: RunRig>(
                 gripper_deg: Some(*gripper_deg),
             };
             let bus = rig.bus();
-            let plan = match gate.plan(&target, bus.pose().as_ref()) {
-                Ok(p) => p,
-                Err(refusal) => {
-                    // The refusal names the gate itself.
-                    return Outcome::Failed {
-                        error: refusal.to_string(),
-                        pose_known: bus.pose().is_some(),
-                    };
-                }
+            let result = match gate.plan(&target, bus.pose().as_ref()) {
+                Err(refusal) => MoveResult::Refused {
+                    refusal,
+                    pose_known: bus.pose().is_some(),
+                },
+                Ok(plan) => match bus.move_to(&plan) {
+                    Ok(report) if report.completed => MoveResult::Done,
+                    Ok(_) => MoveResult::Stopped,
+                    Err(error) => MoveResult::Failed {
+                        pose_known: error.pose_known(),
+                        error,
+                    },
+                },
             };
-            match bus.move_to(&plan) {
-                Ok(report) if report.completed => Outcome::Moved,
-                Ok(_) => Outcome::Failed {
-                    error: "stopped before the end of the move".to_string(),
-                    pose_known: true,
-                },
-                Err(e) => Outcome::Failed {
-                    error: e.to_string(),
-                    pose_known: e.pose_known(),
-                },
-            }
+            interpret::moved(result)
         }
         Action::Wait { ms } => {
             rig.wait_ms(*ms);
             Outcome::Waited
         }
-        Action::Look => match rig.frame() {
-            Ok(frame) => match perception.survey(&frame, commanded) {
-                Ok(survey) => Outcome::Looked(survey),
-                Err(e) => Outcome::LookFailed(e),
-            },
-            Err(e) => Outcome::LookFailed(e),
-        },
+        Action::Look => {
+            let frame = rig.frame();
+            interpret::looked(perception, frame.as_ref().map_err(Clone::clone), commanded)
+        }
         Action::CheckGrasp { .. } => {
-            let checked = rig.frame().and_then(|frame| {
-                let verdict = perception.grasp(&frame)?;
-                // The board in the same frame; a frame the board cannot be read in still
-                // gives a verdict.
-                let board = perception.survey(&frame, commanded).ok();
-                Ok((verdict, board))
-            });
-            match checked {
-                Ok((verdict, board)) => Outcome::Checked { verdict, board },
-                Err(e) => Outcome::Failed {
-                    error: format!("grasp check: {e}"),
-                    pose_known: true,
-                },
-            }
+            let frame = rig.frame();
+            interpret::checked(perception, frame.as_ref().map_err(Clone::clone), commanded)
         }
         Action::Finish => Outcome::Waited,
     }
