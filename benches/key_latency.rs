@@ -102,9 +102,10 @@ fn latency(c: &mut Criterion) {
     group.bench_function("inline", |b| {
         b.iter_custom(|iters| {
             let mut total = Duration::ZERO;
-            for i in 0..iters {
-                let mut frame = frames[(i % 2) as usize].clone();
+            for _ in 0..iters {
                 stamp += 1000;
+                // Alternate scenes across calls too: the thread tells a view only when it changed.
+                let mut frame = frames[(stamp / 1000 % 2) as usize].clone();
                 frame.timestamp_ms = stamp;
                 let key_at = Instant::now();
                 let looked = live.on_frame(&frame);
@@ -137,9 +138,10 @@ fn latency(c: &mut Criterion) {
     group.bench_function("sort_thread", |b| {
         b.iter_custom(|iters| {
             let mut total = Duration::ZERO;
-            for i in 0..iters {
-                let mut frame = frames[(i % 2) as usize].clone();
+            for _ in 0..iters {
                 stamp += 1000;
+                // Alternate scenes across calls too: the thread tells a view only when it changed.
+                let mut frame = frames[(stamp / 1000 % 2) as usize].clone();
                 frame.timestamp_ms = stamp;
                 let key_at = Instant::now();
                 frame_tx.send(frame).expect("sort thread");

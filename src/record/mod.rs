@@ -11,6 +11,7 @@
 
 pub mod format;
 pub mod replay;
+pub mod replay_link;
 pub mod transcript;
 pub mod writer;
 
