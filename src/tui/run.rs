@@ -353,6 +353,12 @@ fn event_loop(
                     send_all(worker, commands);
                     None
                 }
+                // A recording starts with the pose read back, so that its transcript can be
+                // told again from where the arm stood.
+                Ok(news @ SortNews::Recording { on: true, result: Ok(_) }) => {
+                    send_all(worker, vec![BusCommand::Get]);
+                    Some(news_event(news))
+                }
                 Ok(news) => Some(news_event(news)),
                 Err(_) => None,
             },

@@ -1,0 +1,167 @@
+//! A recorded session told again: today's engine decides, today's vision looks at the
+//! recorded frames, today's driver talks to the recorded serial replies ([`ReplayLink`]). Its
+//! actions are checked against `events.jsonl` and its serial lines against
+//! `transcript.jsonl`; the first place it leaves the recording is reported.
+
+use super::format::{EventRecord, TranscriptLine};
+use super::replay::{Recording, ReplayError};
+use super::replay_link::ReplayLink;
+use crate::camera::Frame;
+use crate::servo::{BusSettings, Gate, ServoBus};
+use crate::sort::eyes::VisionEyes;
+use crate::sort::run::{RunRig, execute};
+use crate::sort::{Action, Engine, EngineState, MotionStyle, Perception};
+use std::collections::HashMap;
+
+/// Where today's run first left the recording.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Divergence {
+    /// `events.jsonl` or `transcript.jsonl`.
+    pub file: &'static str,
+    /// 1-based line of that file (its line count + 1: the recording ended there).
+    pub line: usize,
+    /// What the recording has there (`None`: nothing more).
+    pub recorded: Option<String>,
+    /// What today's run did there.
+    pub today: String,
+}
+
+/// How much of the session today's run reproduced.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Retold {
+    pub actions: usize,
+    pub actions_matching: usize,
+    pub lines: usize,
+    pub lines_matching: usize,
+    pub first_divergence: Option<Divergence>,
+}
+
+/// The recording as a rig: its transcript as the serial link, its frames as the camera (in
+/// the order they were looked at, each decoded once however many lines name it).
+struct ReplayRig<'a> {
+    bus: ServoBus<ReplayLink>,
+    recording: &'a Recording,
+    next_frame: usize,
+    decoded: HashMap<String, Frame>,
+}
+
+impl RunRig for ReplayRig<'_> {
+    type Link = ReplayLink;
+
+    fn bus(&mut self) -> &mut ServoBus<ReplayLink> {
+        &mut self.bus
+    }
+
+    /// The link's clock follows the recorded lines; a wait needs nothing of it.
+    fn wait_ms(&mut self, _ms: u64) {}
+
+    fn frame(&mut self) -> Result<Frame, String> {
+        let record = self
+            .recording
+            .frames
+            .get(self.next_frame)
+            .ok_or_else(|| "the recording has no more frames".to_string())?;
+        self.next_frame += 1;
+        let mut frame = match self.decoded.get(&record.frame) {
+            Some(f) => f.clone(),
+            None => {
+                let f = self.recording.frame(record).map_err(|e| e.to_string())?;
+                self.decoded.insert(record.frame.clone(), f.clone());
+                f
+            }
+        };
+        frame.timestamp_ms = record.timestamp_ms;
+        Ok(frame)
+    }
+}
+
+/// Runs today's engine through the recorded session, one action per recorded event.
+pub fn retell(
+    recording: &Recording,
+    events: &[EventRecord],
+    transcript: Vec<TranscriptLine>,
+) -> Result<Retold, ReplayError> {
+    let config = &recording.config;
+    let lines = transcript.len();
+    let mut bus = ServoBus::new(ReplayLink::new(transcript), BusSettings::from_config(config));
+    let connect = bus.connect();
+    let gate = Gate::from_config(config);
+    let mut eyes = VisionEyes::new(config).map_err(|e| ReplayError::Pipeline {
+        path: recording.dir().to_path_buf(),
+        message: e.to_string(),
+    })?;
+    let mut engine = Engine::new(config, MotionStyle::Planned, None);
+    let mut rig = ReplayRig {
+        bus,
+        recording,
+        next_frame: 0,
+        decoded: HashMap::new(),
+    };
+    let mut commanded = [0.0; 5];
+    if connect.is_ok()
+        && let Some(servo) = rig.bus.last_angles()
+    {
+        let (q, gripper) = gate.map().joints_from_servos(&servo);
+        engine.set_pose(q, gripper);
+        commanded = q;
+    }
+    let mut actions_matching = 0;
+    let mut action_divergence = None;
+    for (k, recorded) in events.iter().enumerate() {
+        let Some(action) = engine.next().cloned() else {
+            action_divergence = Some(ended(k, recorded, engine.state()));
+            break;
+        };
+        let outcome = execute(&mut rig, &gate, &mut eyes, &action, &commanded);
+        let _ = eyes.take_last_frame();
+        let (today_action, today_outcome) = (action.to_string(), outcome.to_string());
+        if today_action == recorded.action && today_outcome == recorded.outcome {
+            actions_matching += 1;
+        } else {
+            action_divergence = Some(Divergence {
+                file: "events.jsonl",
+                line: k + 1,
+                recorded: Some(format!("{} → {}", recorded.action, recorded.outcome)),
+                today: format!("{today_action} → {today_outcome}"),
+            });
+            break;
+        }
+        if let (Action::Move { joints_deg, .. }, crate::sort::Outcome::Moved) = (&action, &outcome)
+        {
+            commanded = *joints_deg;
+        }
+        engine.feed(outcome);
+    }
+    let link = rig.bus.transport();
+    let line_divergence = link.divergence().map(|d| Divergence {
+        file: "transcript.jsonl",
+        line: d.line,
+        recorded: d.recorded.clone(),
+        today: d.today.clone(),
+    });
+    Ok(Retold {
+        actions: events.len(),
+        actions_matching,
+        lines,
+        lines_matching: link.matching(),
+        // A serial line that differs silences the link, so the action it belongs to fails
+        // too: the line is where the run left the recording.
+        first_divergence: line_divergence.or(action_divergence),
+    })
+}
+
+/// The engine had nothing more to do where the recording goes on.
+fn ended(k: usize, recorded: &EventRecord, state: &EngineState) -> Divergence {
+    let state = match state {
+        EngineState::Running => "running".to_string(),
+        EngineState::Finished => "finished".to_string(),
+        EngineState::Aborted => "aborted".to_string(),
+        EngineState::Faulted(why) => format!("faulted: {why}"),
+    };
+    Divergence {
+        file: "events.jsonl",
+        line: k + 1,
+        recorded: Some(format!("{} → {}", recorded.action, recorded.outcome)),
+        today: format!("no action (the run is {state})"),
+    }
+}
