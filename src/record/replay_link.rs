@@ -118,9 +118,7 @@ impl Transport for ReplayLink {
 
     /// A recorded session cannot reset its board again.
     fn reopen(&mut self) -> Result<(), TransportError> {
-        Err(TransportError::Closed {
-            port: self.name(),
-        })
+        Err(TransportError::Closed { port: self.name() })
     }
 
     fn name(&self) -> String {

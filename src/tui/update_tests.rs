@@ -632,3 +632,135 @@ fn the_sort_runs_next_move_fills_the_ik_table_with_the_engines_candidate() {
         "marked by index"
     );
 }
+
+fn serial_app() -> App {
+    App::new(
+        crate::config::shipped(),
+        PathBuf::from("config/visarm.toml"),
+        BackendKind::Serial {
+            port: "/dev/serial/by-id/usb-Arduino_Uno".into(),
+        },
+        0,
+    )
+}
+
+#[test]
+fn the_connect_key_answers_its_own_question() {
+    let mut a = serial_app();
+    update(&mut a, key('C'));
+    assert!(matches!(a.prompt, Some(Prompt::Connect { .. })));
+    let effects = update(&mut a, key('C'));
+    assert!(
+        matches!(effects.as_slice(), [Effect::Connect]),
+        "{effects:?}"
+    );
+    assert_eq!(a.link, Link::Connecting);
+}
+
+#[test]
+fn a_dead_link_is_reopened_by_the_connect_key_after_the_reset_prompt() {
+    let mut a = serial_app();
+    update(&mut a, key('C'));
+    update(&mut a, key('y'));
+    connect(&mut a, [0; 6]);
+    // The device vanished mid-session: an I/O fault with the pose unknown.
+    update(
+        &mut a,
+        Event::Bus(BusEvent::Fault {
+            id: None,
+            error: crate::servo::BusError::Io(crate::servo::TransportError::Closed {
+                port: "/dev/ttyACM0".into(),
+            }),
+            pose_known: false,
+        }),
+    );
+    assert!(matches!(a.link, Link::Halted { .. }));
+    assert!(update(&mut a, key('C')).is_empty());
+    assert!(
+        matches!(&a.prompt, Some(Prompt::Connect { port }) if port.ends_with("Arduino_Uno")),
+        "the same path is opened again, after the reset warning"
+    );
+    let effects = update(&mut a, key('y'));
+    assert!(matches!(effects.as_slice(), [Effect::Connect]));
+    // The bus thread ending is a dead link too.
+    connect(&mut a, [0; 6]);
+    update(&mut a, Event::Bus(BusEvent::Closed));
+    update(&mut a, key('C'));
+    assert!(matches!(a.prompt, Some(Prompt::Connect { .. })));
+    // A live link is not reopened.
+    let mut b = serial_app();
+    update(&mut b, key('C'));
+    update(&mut b, key('y'));
+    connect(&mut b, [0; 6]);
+    update(&mut b, key('C'));
+    assert!(b.prompt.is_none());
+    assert_eq!(last_log(&b), "already connected");
+}
+
+#[test]
+fn a_resumed_bus_says_it_read_the_pose_back_without_a_reset() {
+    let mut a = connected([0; 6]);
+    update(
+        &mut a,
+        Event::Bus(BusEvent::Connected {
+            pose: [5, 0, 0, 0, 0, 0],
+            angles: [5.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            how: crate::servo::Synced::Resumed,
+        }),
+    );
+    let text = a
+        .log
+        .entries()
+        .iter()
+        .rev()
+        .find(|e| e.text.starts_with("connected"))
+        .map(|e| e.text.clone())
+        .unwrap_or_default();
+    assert!(text.contains("resumed, no reset"), "{text}");
+    assert!(!text.contains("boot banner"), "{text}");
+}
+
+#[test]
+fn space_pauses_the_sort_run_and_the_release_opens_the_bus_latch() {
+    let mut a = connected([0; 6]);
+    a.engine.available = true;
+    let effects = update(&mut a, code(KeyCode::Char(' ')));
+    assert!(
+        matches!(
+            effects.as_slice(),
+            [
+                Effect::SoftStop,
+                Effect::Engine(crate::tui::action::SortKey::Pause)
+            ]
+        ),
+        "{effects:?}"
+    );
+    let effects = update(&mut a, code(KeyCode::Char(' ')));
+    assert!(
+        matches!(effects.as_slice(), [Effect::Bus(BusCommand::Release)]),
+        "{effects:?}"
+    );
+    assert!(
+        last_log(&a).contains("goes on with n or r"),
+        "{}",
+        last_log(&a)
+    );
+}
+
+#[test]
+fn a_half_degree_offset_step_that_moves_no_servo_says_so() {
+    let mut a = connected([0; 6]);
+    update(&mut a, key('o'));
+    // 0.0 -> +0.5: the servo angle 0 rounds the same (0.5 rounds away from zero: 1).
+    update(&mut a, code(KeyCode::Right));
+    update(&mut a, code(KeyCode::Right));
+    let texts: Vec<String> = a.log.entries().iter().map(|e| e.text.clone()).collect();
+    let notes = texts
+        .iter()
+        .filter(|t| t.contains("rounds to the same whole-degree servo angle"))
+        .count();
+    assert_eq!(
+        notes, 1,
+        "one of the two half-degree steps moves nothing: {texts:?}"
+    );
+}

@@ -91,6 +91,8 @@ mod sort_plan;
 #[cfg(test)]
 mod sort_report_numbers;
 #[cfg(test)]
+mod sort_resume;
+#[cfg(test)]
 mod sort_stop;
 #[cfg(test)]
 mod vision_calibrate;
