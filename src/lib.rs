@@ -7,6 +7,7 @@ pub mod camera;
 pub mod cli;
 pub mod config;
 pub mod exit;
+pub mod files;
 pub mod joint;
 pub mod kinematics;
 pub mod record;

@@ -1,12 +1,15 @@
 //! Changes chosen values of a config file in place, keeping every comment and every other byte.
 //! Saving re-validates the result, keeps a `.bak` of the previous file and replaces the file
-//! atomically, so a failed save loses nothing.
+//! atomically (see [`super::save`] for links, hard links and read-only files), so a failed save
+//! loses nothing.
 
 use super::locate::{Segment, segments};
-use super::{Config, ConfigError, read_source};
+use super::save::{replace, target_of};
+use super::{Config, ConfigError, FileKind, read_source};
 use crate::joint::Joint;
-use std::io::Write;
 use std::path::{Path, PathBuf};
+
+pub use super::save::backup_path;
 use toml_edit::{DocumentMut, Item, Value};
 
 /// Set the number at `path` (`joints.base.offset_deg`, `camera.distortion[1]`) to `value`,
@@ -50,6 +53,28 @@ pub enum EditError {
     MissingKey { file: PathBuf, path: String },
     #[error("{path}: {value} is not a finite number; nothing was written")]
     NotANumber { path: String, value: f64 },
+    #[error(
+        "{}: read-only (mode {mode:04o}): nothing was written; make it writable (chmod u+w) to save into it",
+        .file.display()
+    )]
+    ReadOnly { file: PathBuf, mode: u32 },
+    #[error(
+        "{}: {kind}, not a regular file: the backup is written only over a regular file; nothing was written (move it away)",
+        .file.display()
+    )]
+    BackupNotRegular { file: PathBuf, kind: FileKind },
+    /// A hard-linked config is rewritten in place; this failed after the backup was written.
+    #[error(
+        "{}: cannot rewrite it in place ({links} hard links): {source}; the previous file is kept as {}",
+        .file.display(), .backup.display()
+    )]
+    InPlace {
+        file: PathBuf,
+        links: u64,
+        backup: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
     /// The edited file would no longer be a valid config: nothing was written.
     #[error("the change would make the config invalid, nothing was written:\n{0}")]
     Invalid(#[source] ConfigError),
@@ -110,50 +135,14 @@ fn value_value<'a>(value: &'a mut Value, path: &[Segment<'_>]) -> Option<&'a mut
     }
 }
 
-/// Edits the file, validates the result, backs the old file up as `<file>.bak` and renames the
-/// new text into place. Returns the path of the backup.
+/// Edits the file (the target of a link, when it is one), validates the result, backs the old
+/// text up as `<file>.bak` and puts the new text in place. Returns the path of the backup.
 pub fn save(file: &Path, edits: &[Edit]) -> Result<PathBuf, EditError> {
-    let io = |action: &'static str| {
-        move |source| EditError::Io {
-            file: file.to_path_buf(),
-            action,
-            source,
-        }
-    };
-    let source = read_source(file).map_err(EditError::Unreadable)?;
+    let target = target_of(file)?;
+    let source = read_source(&target).map_err(EditError::Unreadable)?;
     let updated = apply(&source, file, edits)?;
     Config::parse(&updated, file).map_err(EditError::Invalid)?;
-
-    let dir = file
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let mut tmp =
-        tempfile::NamedTempFile::new_in(dir).map_err(io("create a temporary file beside it"))?;
-    tmp.write_all(updated.as_bytes())
-        .map_err(io("write the temporary file"))?;
-    tmp.as_file()
-        .sync_all()
-        .map_err(io("flush the temporary file"))?;
-    if let Ok(meta) = std::fs::metadata(file) {
-        // Keep the file's permissions; a failure here only loses the mode, not data.
-        let _ = std::fs::set_permissions(tmp.path(), meta.permissions());
-    }
-    let backup = backup_path(file);
-    std::fs::copy(file, &backup).map_err(io("write the .bak backup"))?;
-    tmp.persist(file).map_err(|e| EditError::Io {
-        file: file.to_path_buf(),
-        action: "replace the config file",
-        source: e.error,
-    })?;
-    Ok(backup)
-}
-
-/// `config/visarm.toml` -> `config/visarm.toml.bak`.
-pub fn backup_path(file: &Path) -> PathBuf {
-    let mut name = file.as_os_str().to_owned();
-    name.push(".bak");
-    PathBuf::from(name)
+    replace(&target, &source, &updated)
 }
 
 /// Saves joint offsets (deg, two decimals) into `[joints.<name>].offset_deg`.

@@ -2,6 +2,7 @@
 //! with its cause kept (the `io::Error` itself, not its text).
 
 use super::Position;
+pub use crate::files::FileKind;
 use std::fmt;
 use std::path::PathBuf;
 
@@ -25,30 +26,6 @@ impl fmt::Display for ConfigIssue {
         } else {
             write!(f, ": {}: {}", self.key, self.message)
         }
-    }
-}
-
-/// What a path that is not a regular file turned out to be.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum FileKind {
-    Directory,
-    Fifo,
-    CharDevice,
-    BlockDevice,
-    Socket,
-    Other,
-}
-
-impl fmt::Display for FileKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            FileKind::Directory => "a directory",
-            FileKind::Fifo => "a named pipe",
-            FileKind::CharDevice => "a character device",
-            FileKind::BlockDevice => "a block device",
-            FileKind::Socket => "a socket",
-            FileKind::Other => "not a regular file",
-        })
     }
 }
 

@@ -12,6 +12,7 @@ mod workspace;
 mod error;
 mod find;
 mod read;
+mod save;
 
 pub use error::{ConfigError, ConfigIssue, FileKind};
 pub use find::{LOCAL_PATH, SearchEnv, candidates, find, find_with};

@@ -3,8 +3,9 @@
 
 use super::format::{EventRecord, FrameRecord, RecordedDetection, TranscriptLine};
 use crate::camera::Frame;
+use crate::files::{FileKind, create_dir_new, create_new};
 use serde::Serialize;
-use std::fs::{File, OpenOptions};
+use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
@@ -18,10 +19,26 @@ pub enum RecordError {
     },
     #[error("{} already holds a recording: choose a new directory", path.display())]
     Exists { path: PathBuf },
+    #[error(
+        "{} is not empty ({entries} entries): a recording goes into a new directory or an empty one",
+        path.display()
+    )]
+    NotEmpty { path: PathBuf, entries: usize },
+    #[error(
+        "{} is a symbolic link: a recording goes into a new directory or an empty one, never through a link",
+        path.display()
+    )]
+    Link { path: PathBuf },
+    #[error(
+        "{} is {what}, not a directory: a recording goes into a new directory or an empty one",
+        path.display()
+    )]
+    NotADirectory { path: PathBuf, what: String },
     #[error("cannot write frame {}: {message}", path.display())]
     Image { path: PathBuf, message: String },
 }
 
+#[derive(Debug)]
 pub struct Recorder {
     dir: PathBuf,
     detections: BufWriter<File>,
@@ -32,30 +49,26 @@ pub struct Recorder {
 }
 
 impl Recorder {
-    /// Starts a session in `dir` (created; refused if it already holds one) with the config
-    /// text the run uses.
+    /// Starts a session in `dir` with the config text the run uses. `dir` is created, or
+    /// must be an empty directory (not a link to one); every file in it is created new, so
+    /// nothing is ever appended to an old session or written through a planted link.
     pub fn create(dir: &Path, config_text: &str) -> Result<Recorder, RecordError> {
         let io = |path: &Path| {
             let path = path.to_path_buf();
             move |source| RecordError::Io { path, source }
         };
-        let config_path = dir.join("config.toml");
-        if config_path.exists() {
-            return Err(RecordError::Exists {
-                path: dir.to_path_buf(),
-            });
-        }
+        prepare_dir(dir)?;
         let frames = dir.join("frames");
-        std::fs::create_dir_all(&frames).map_err(io(&frames))?;
-        std::fs::write(&config_path, config_text).map_err(io(&config_path))?;
+        create_dir_new(&frames).map_err(io(&frames))?;
+        let config_path = dir.join("config.toml");
+        let mut config = create_new(&config_path).map_err(io(&config_path))?;
+        config
+            .write_all(config_text.as_bytes())
+            .and_then(|()| config.flush())
+            .map_err(io(&config_path))?;
         let open = |name: &str| {
             let path = dir.join(name);
-            OpenOptions::new()
-                .create(true)
-                .append(true)
-                .open(&path)
-                .map(BufWriter::new)
-                .map_err(io(&path))
+            create_new(&path).map(BufWriter::new).map_err(io(&path))
         };
         Ok(Recorder {
             dir: dir.to_path_buf(),
@@ -126,20 +139,81 @@ fn line<T: Serialize>(
     out.flush().map_err(io)
 }
 
+/// Encodes the frame as PNG in memory and writes it to a new file: OpenCV's own `imwrite`
+/// would follow a link planted at the name and truncate its target.
 fn write_png(frame: &Frame, path: &Path) -> Result<(), RecordError> {
     let image = |message: String| RecordError::Image {
         path: path.to_path_buf(),
         message,
     };
     let mat = frame.to_mat().map_err(|e| image(e.to_string()))?;
-    let name = path
-        .to_str()
-        .ok_or_else(|| image("the path is not UTF-8".into()))?;
-    let written = opencv::imgcodecs::imwrite(name, &mat, &opencv::core::Vector::new())
+    let mut png = opencv::core::Vector::<u8>::new();
+    let encoded = opencv::imgcodecs::imencode(".png", &mat, &mut png, &opencv::core::Vector::new())
         .map_err(|e| image(e.to_string()))?;
-    if written {
-        Ok(())
-    } else {
-        Err(image("OpenCV could not encode it".into()))
+    if !encoded {
+        return Err(image("OpenCV could not encode it".into()));
     }
+    let io = |source| RecordError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut file = create_new(path).map_err(io)?;
+    file.write_all(png.as_slice()).map_err(io)?;
+    file.flush().map_err(io)
+}
+
+/// `dir` made ready for a new session: created (its parents too), or an existing empty
+/// directory that is not a link.
+fn prepare_dir(dir: &Path) -> Result<(), RecordError> {
+    let io = |source| RecordError::Io {
+        path: dir.to_path_buf(),
+        source,
+    };
+    match std::fs::symlink_metadata(dir) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            if let Some(parent) = dir.parent().filter(|p| !p.as_os_str().is_empty()) {
+                std::fs::create_dir_all(parent).map_err(|source| RecordError::Io {
+                    path: parent.to_path_buf(),
+                    source,
+                })?;
+            }
+            // Fails if something took the name meanwhile: then it is looked at again.
+            match create_dir_new(dir) {
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => existing(dir),
+                other => other.map_err(io),
+            }
+        }
+        Err(e) => Err(io(e)),
+        Ok(_) => existing(dir),
+    }
+}
+
+/// An existing `dir` is used only when it is a directory, not a link, and empty.
+fn existing(dir: &Path) -> Result<(), RecordError> {
+    let path = dir.to_path_buf();
+    let meta = std::fs::symlink_metadata(dir).map_err(|source| RecordError::Io {
+        path: path.clone(),
+        source,
+    })?;
+    let file_type = meta.file_type();
+    if file_type.is_symlink() {
+        return Err(RecordError::Link { path });
+    }
+    if !file_type.is_dir() {
+        let what = FileKind::of(file_type).map_or_else(|| "a file".to_string(), |k| k.to_string());
+        return Err(RecordError::NotADirectory { path, what });
+    }
+    if dir.join("config.toml").symlink_metadata().is_ok() {
+        return Err(RecordError::Exists { path });
+    }
+    let entries = std::fs::read_dir(dir)
+        .map_err(|source| RecordError::Io {
+            path: path.clone(),
+            source,
+        })?
+        .count();
+    if entries > 0 {
+        return Err(RecordError::NotEmpty { path, entries });
+    }
+    Ok(())
 }

@@ -23,6 +23,8 @@ mod config_files;
 #[cfg(test)]
 mod config_invalid;
 #[cfg(test)]
+mod config_save_links;
+#[cfg(test)]
 mod config_writeback;
 #[cfg(test)]
 mod console_e2e;
@@ -32,6 +34,8 @@ mod console_panels;
 mod ik_boundaries;
 #[cfg(test)]
 mod kinematics;
+#[cfg(test)]
+mod record_links;
 #[cfg(test)]
 mod record_replay;
 #[cfg(test)]
