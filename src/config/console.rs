@@ -217,6 +217,11 @@ pub const INTERRUPT: KeyChord = KeyChord {
     alt: false,
 };
 
+/// The key that answers yes to the console's questions (save the offsets, quit while moving,
+/// connect the arm): the question takes it with or without Ctrl or Alt, so no action may be
+/// bound to it at all, or the `y` meant for a question that has not appeared yet would act.
+pub const CONFIRM: char = 'y';
+
 /// Everything wrong with `[console]`.
 pub fn problems(console: &Console) -> Vec<Problem> {
     let mut out = Vec::new();
@@ -311,6 +316,13 @@ pub fn problems(console: &Console) -> Vec<Problem> {
                 Ok(chord) if chord == INTERRUPT => fail(
                     path.clone(),
                     "Ctrl-c always stops the arm and quits; bind another key".into(),
+                ),
+                Ok(chord) if chord.key == NamedKey::Char(CONFIRM) => fail(
+                    path.clone(),
+                    format!(
+                        "key '{key}': {CONFIRM} answers yes to the console's questions (save, \
+                         quit, connect), with or without Ctrl or Alt; bind another key"
+                    ),
                 ),
                 Ok(_) => {}
                 Err(m) => fail(path.clone(), m),
