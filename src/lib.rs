@@ -10,6 +10,7 @@ pub mod exit;
 pub mod files;
 pub mod joint;
 pub mod kinematics;
+pub mod number_text;
 pub mod record;
 pub mod servo;
 pub mod sim;

@@ -1,13 +1,12 @@
 //! A folder of images as a frame source, in file-name order (replay and tests). Each call
 //! returns the next image; after the last one the source is closed, or starts over when it
-//! repeats (a still image or a recording as the console's camera).
+//! repeats (a still image or a recording as the console's camera). Every image is read through
+//! the guarded reader, its header's size checked before it is decoded.
 
+use super::image_file::{SizeRule, list_images};
 use super::{CameraError, Frame, FrameSource, read_image};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
-
-/// File name endings taken as images.
-const IMAGE_EXTENSIONS: [&str; 6] = ["png", "jpg", "jpeg", "bmp", "tif", "tiff"];
 
 pub struct FolderSource {
     files: Vec<PathBuf>,
@@ -15,25 +14,19 @@ pub struct FolderSource {
     /// Time between frames stamped on them, ms (the recording's frame period).
     period_ms: u64,
     repeat: bool,
+    /// What size an image may have.
+    size: SizeRule,
     /// Frames served so far (their sequence numbers go on when the folder starts over).
     served: u64,
 }
 
 impl FolderSource {
-    /// The images of `dir`; an error when it cannot be listed or holds none.
+    /// The images of `dir`, of any size up to the largest frame the config allows; an error
+    /// when it cannot be listed or holds none.
     pub fn open(dir: &Path, period_ms: u64) -> Result<Self, CameraError> {
-        let entries = std::fs::read_dir(dir).map_err(|e| {
+        let files = list_images(dir).map_err(|e| {
             CameraError::Device(format!("{}: cannot list the folder: {e}", dir.display()))
         })?;
-        let mut files: Vec<PathBuf> = entries
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| {
-                p.extension()
-                    .and_then(|x| x.to_str())
-                    .is_some_and(|x| IMAGE_EXTENSIONS.contains(&x.to_ascii_lowercase().as_str()))
-            })
-            .collect();
-        files.sort();
         if files.is_empty() {
             return Err(CameraError::Device(format!(
                 "{}: no images in the folder",
@@ -45,8 +38,15 @@ impl FolderSource {
             next: 0,
             period_ms,
             repeat: false,
+            size: SizeRule::at_most_max(),
             served: 0,
         })
+    }
+
+    /// Only images of this size (the camera's, for the sort engine's eyes).
+    pub fn sized(mut self, size: SizeRule) -> Self {
+        self.size = size;
+        self
     }
 
     /// After the last image, start over instead of closing.
@@ -72,7 +72,8 @@ impl FrameSource for FolderSource {
         let Some(path) = self.files.get(self.next) else {
             return Err(CameraError::Closed);
         };
-        let mut frame = read_image(path)?;
+        let mut frame =
+            read_image(path, self.size).map_err(|e| CameraError::Device(e.to_string()))?;
         frame.seq = self.served;
         frame.timestamp_ms = self.served * self.period_ms;
         self.next += 1;

@@ -5,6 +5,9 @@
 pub mod device;
 pub mod feed;
 pub mod folder;
+pub mod image_file;
+
+pub use image_file::{ImageError, SizeRule};
 
 use std::fmt;
 use std::path::Path;
@@ -101,18 +104,13 @@ impl fmt::Display for CameraError {
 
 impl std::error::Error for CameraError {}
 
-/// Reads one colour image file.
-pub fn read_image(path: &Path) -> Result<Frame, CameraError> {
-    let _ = opencv::core::set_log_level(opencv::core::LogLevel::LOG_LEVEL_ERROR);
-    let mat = opencv::imgcodecs::imread(path, opencv::imgcodecs::IMREAD_COLOR)
-        .map_err(|e| CameraError::Device(format!("{}: {e}", path.display())))?;
-    if opencv::prelude::MatTraitConst::empty(&mat) {
-        return Err(CameraError::Device(format!(
-            "{}: not a readable image",
-            path.display()
-        )));
-    }
-    Frame::from_mat(&mat, 0, 0)
+/// Reads one colour image file whose header's size `rule` allows (see [`image_file`]).
+pub fn read_image(path: &Path, rule: SizeRule) -> Result<Frame, ImageError> {
+    let mat = image_file::read_color(path, rule)?;
+    Frame::from_mat(&mat, 0, 0).map_err(|e| ImageError::Undecodable {
+        file: path.to_path_buf(),
+        message: e.to_string(),
+    })
 }
 
 /// Anything that yields frames.
@@ -137,7 +135,9 @@ pub fn open_spec(
             path.to_path_buf()
         };
         return Ok(Box::new(
-            folder::FolderSource::open(&dir, period_ms)?.repeating(),
+            folder::FolderSource::open(&dir, period_ms)?
+                .sized(SizeRule::camera(camera))
+                .repeating(),
         ));
     }
     let settings = device::DeviceSettings {

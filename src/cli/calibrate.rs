@@ -2,15 +2,21 @@
 //! chessboard photos, optionally written into the config's [camera] section.
 
 use super::write_out;
+use crate::camera::image_file::{IMAGE_EXTENSIONS, SizeRule, list_images, read_gray};
 use crate::config::Config;
 use crate::config::edit::{Edit, save};
 use crate::exit::{CommandError, ExitCode};
+use crate::number_text::number;
 use crate::vision::calibrate::{CalibrationResult, Pattern, View, calibrate};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// File name endings taken as images.
-const IMAGE_EXTENSIONS: [&str; 7] = ["png", "jpg", "jpeg", "bmp", "tif", "tiff", "ppm"];
+/// Inner corners per row or column: OpenCV's chessboard finder needs at least 3 (it asserts
+/// on fewer); more than 100 is no printable board.
+const PATTERN_CORNERS: std::ops::RangeInclusive<u32> = 3..=100;
+/// Side of one square: from a hundredth of a millimetre to a metre, so that the corner
+/// coordinates and their squares stay well inside what calibrateCamera computes with.
+const SQUARE_MM: (f64, f64) = (0.01, 1000.0);
 
 #[derive(Debug, clap::Args)]
 pub struct CalibrateArgs {
@@ -69,22 +75,25 @@ pub fn run(
     Ok(ExitCode::Ok)
 }
 
-/// `9x6` and a positive square size.
+/// `9x6` and a square size within [`SQUARE_MM`].
 fn parse_pattern(text: &str, square_mm: f64) -> Result<Pattern, CommandError> {
+    let (lo, hi) = (PATTERN_CORNERS.start(), PATTERN_CORNERS.end());
     let bad = || {
         CommandError::bad_input(format!(
-            "--pattern {text}: expected inner corners as COLSxROWS, e.g. 9x6 (each 2..100)"
+            "--pattern {text}: expected inner corners as COLSxROWS, e.g. 9x6 (each {lo}..{hi})"
         ))
     };
     let (c, r) = text.split_once(['x', 'X']).ok_or_else(bad)?;
     let cols: u32 = c.trim().parse().map_err(|_| bad())?;
     let rows: u32 = r.trim().parse().map_err(|_| bad())?;
-    if !(2..=100).contains(&cols) || !(2..=100).contains(&rows) {
+    if !PATTERN_CORNERS.contains(&cols) || !PATTERN_CORNERS.contains(&rows) {
         return Err(bad());
     }
-    if !square_mm.is_finite() || square_mm <= 0.0 {
+    let (lo, hi) = SQUARE_MM;
+    if !(square_mm.is_finite() && (lo..=hi).contains(&square_mm)) {
         return Err(CommandError::bad_input(format!(
-            "--square-mm {square_mm}: must be a number greater than 0"
+            "--square-mm {}: outside the allowed range {lo}..{hi} (the side of one square, mm)",
+            number(square_mm)
         )));
     }
     Ok(Pattern {
@@ -94,21 +103,13 @@ fn parse_pattern(text: &str, square_mm: f64) -> Result<Pattern, CommandError> {
     })
 }
 
-/// Every image file of `dir`, sorted by name, as grey images.
+/// Every image file of `dir`, sorted by name, as grey images of at most the largest frame
+/// the config allows (checked on each header before it is decoded).
 fn read_views(dir: &Path) -> Result<Vec<View>, CommandError> {
-    let _ = opencv::core::set_log_level(opencv::core::LogLevel::LOG_LEVEL_ERROR);
-    let entries = std::fs::read_dir(dir).map_err(|e| {
+    let files = list_images(dir).map_err(|e| {
         CommandError::bad_input(format!("{}: cannot list the folder: {e}", dir.display()))
+            .with_source(e)
     })?;
-    let mut files: Vec<PathBuf> = entries
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            p.extension()
-                .and_then(|x| x.to_str())
-                .is_some_and(|x| IMAGE_EXTENSIONS.contains(&x.to_ascii_lowercase().as_str()))
-        })
-        .collect();
-    files.sort();
     if files.is_empty() {
         return Err(CommandError::bad_input(format!(
             "{}: no image files ({}) in the folder",
@@ -118,14 +119,8 @@ fn read_views(dir: &Path) -> Result<Vec<View>, CommandError> {
     }
     let mut views = Vec::new();
     for f in files {
-        let gray = opencv::imgcodecs::imread(&f, opencv::imgcodecs::IMREAD_GRAYSCALE)
-            .map_err(|e| CommandError::bad_input(format!("{}: cannot read: {e}", f.display())))?;
-        if opencv::prelude::MatTraitConst::empty(&gray) {
-            return Err(CommandError::bad_input(format!(
-                "{}: not a readable image",
-                f.display()
-            )));
-        }
+        let gray = read_gray(&f, SizeRule::at_most_max())
+            .map_err(|e| CommandError::bad_input(e.to_string()).with_source(e))?;
         let name = f.file_name().map_or_else(
             || f.display().to_string(),
             |n| n.to_string_lossy().into_owned(),

@@ -2,6 +2,7 @@
 
 use crate::config::{Backend, Config};
 use crate::exit::{CommandError, ExitCode};
+use crate::tui::log_file::LogFile;
 use crate::tui::run::{BackendChoice, Options};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -11,7 +12,7 @@ pub struct ConsoleArgs {
     /// The simulator's time scale: F wall seconds per simulated second (0.1 runs ten times
     /// faster than real time); the time-scale key changes it while running. With --port only
     /// for a `visarm sim device --pty --time-scale F` (leave it at 1 for a real arm).
-    #[arg(long, default_value_t = 1.0, value_name = "F")]
+    #[arg(long, default_value_t = 1.0, value_name = "F", value_parser = crate::time_scale::parse_live)]
     pub time_scale: f64,
     /// Drive a real arm on this serial port (opening it resets the Uno: the console asks first).
     #[arg(long, value_name = "PATH")]
@@ -31,12 +32,12 @@ pub fn run(
     config_path: &Path,
     args: &ConsoleArgs,
 ) -> Result<ExitCode, CommandError> {
-    if !(args.time_scale.is_finite() && args.time_scale > 0.0 && args.time_scale <= 100.0) {
-        return Err(CommandError::bad_input(format!(
-            "--time-scale {} must be a number in (0, 100] (wall s per simulated s)",
-            args.time_scale
-        )));
-    }
+    let log_file = args
+        .log_file
+        .clone()
+        .unwrap_or_else(|| default_log_file(config_path));
+    // Before the terminal is looked at: a bad path is bad input wherever the console runs.
+    LogFile::check(&log_file).map_err(|e| CommandError::bad_input(e.to_string()))?;
     if !std::io::stdout().is_terminal() || !std::io::stdin().is_terminal() {
         return Err(CommandError::bad_input(
             "the console needs a terminal; for scripts use the subcommands (visarm --help)",
@@ -57,10 +58,6 @@ pub fn run(
     };
     // The simulated camera's renderer must not print OpenCV's warnings over the screen.
     let _ = opencv::core::set_log_level(opencv::core::LogLevel::LOG_LEVEL_ERROR);
-    let log_file = args
-        .log_file
-        .clone()
-        .unwrap_or_else(|| default_log_file(config_path));
     crate::tui::run::run(Options {
         config,
         config_path: config_path.to_path_buf(),

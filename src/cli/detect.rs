@@ -1,7 +1,7 @@
 //! `visarm detect --image FILE`: the vision pipeline on one photo of the survey view.
 
 use super::write_out;
-use crate::camera::read_image;
+use crate::camera::{ImageError, SizeRule, read_image};
 use crate::config::{Config, PositionMethod};
 use crate::exit::{CommandError, ExitCode};
 use crate::joint::JointList;
@@ -52,7 +52,20 @@ pub fn run(
     args: &DetectArgs,
     out: &mut dyn Write,
 ) -> Result<ExitCode, CommandError> {
-    let frame = read_image(&args.image).map_err(|e| CommandError::bad_input(e.to_string()))?;
+    // Pixel-only detection takes any size up to the largest frame; the board's needs the
+    // camera's, checked on the header before the image is decoded.
+    let rule = if args.whole_image {
+        SizeRule::at_most_max()
+    } else {
+        SizeRule::camera(&config.camera)
+    };
+    let frame = read_image(&args.image, rule).map_err(|e| {
+        let hint = match e {
+            ImageError::Size { .. } => " (use --whole-image for pixel-only detection)",
+            _ => "",
+        };
+        CommandError::bad_input(format!("{e}{hint}")).with_source(e)
+    })?;
     let [.., survey_roll_deg] = config.poses.survey_deg;
     let q = args.joints.map_or(config.poses.survey_deg, |list| {
         list.resolve(survey_roll_deg)
@@ -67,15 +80,6 @@ pub fn run(
     let report = if args.whole_image {
         pipeline.process_whole_image(&frame).map_err(fault)?
     } else {
-        let (w, h) = (config.camera.width_px, config.camera.height_px);
-        if (frame.width_px, frame.height_px) != (w, h) {
-            return Err(CommandError::bad_input(format!(
-                "{} is {}x{} px but the camera is calibrated at {w}x{h} px (use --whole-image for pixel-only detection)",
-                args.image.display(),
-                frame.width_px,
-                frame.height_px
-            )));
-        }
         pipeline.process(&frame, &q).map_err(fault)?
     };
     let text = if args.json {

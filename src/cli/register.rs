@@ -5,7 +5,7 @@
 
 use super::values::cube_count;
 use super::write_out;
-use crate::camera::{Frame, read_image};
+use crate::camera::{Frame, SizeRule, read_image};
 use crate::config::{Backend, Config};
 use crate::exit::{CommandError, ExitCode};
 use crate::servo::{BusError, BusSettings, Gate, ServoBus, Target, Transport};
@@ -102,18 +102,10 @@ fn report(fix: &SurveyFix, json: bool) -> Result<String, CommandError> {
     ))
 }
 
+/// The photo at `path`, of the camera's size (checked on its header, before decoding).
 fn photo(config: &Config, path: &std::path::Path) -> Result<Frame, CommandError> {
-    let frame = read_image(path).map_err(|e| CommandError::bad_input(e.to_string()))?;
-    let (w, h) = (config.camera.width_px, config.camera.height_px);
-    if (frame.width_px, frame.height_px) != (w, h) {
-        return Err(CommandError::bad_input(format!(
-            "{} is {}x{} px but the camera is calibrated at {w}x{h} px",
-            path.display(),
-            frame.width_px,
-            frame.height_px
-        )));
-    }
-    Ok(frame)
+    read_image(path, SizeRule::camera(&config.camera))
+        .map_err(|e| CommandError::bad_input(e.to_string()).with_source(e))
 }
 
 /// Moves the simulated arm to the survey pose through the bus and the gate, lets it settle

@@ -3,9 +3,16 @@
 use super::values::TimeScale;
 use crate::config::Config;
 use crate::exit::{CommandError, ExitCode};
+use crate::files::{Guard, read_text};
 use crate::sim::firmware::{Fault, Faults, FirmwareParams, Scenario, serve_pty};
 use std::io::Write;
 use std::path::PathBuf;
+
+/// `--script`: a few timed faults in TOML (the ones in tests/scenarios/ are under 1 KB).
+const SCRIPT: Guard = Guard {
+    wanted: "a fault script in TOML (see tests/scenarios/)",
+    limit_bytes: 256 * 1024,
+};
 
 #[derive(Debug, clap::Args)]
 pub struct DeviceArgs {
@@ -41,10 +48,8 @@ pub fn run(
     let scenario = match &args.script {
         None => Scenario::default(),
         Some(path) => {
-            let text = std::fs::read_to_string(path).map_err(|e| {
-                CommandError::bad_input(format!("cannot read {}: {e}", path.display()))
-                    .with_source(e)
-            })?;
+            let text = read_text(path, SCRIPT)
+                .map_err(|e| CommandError::bad_input(e.to_string()).with_source(e))?;
             Scenario::from_toml(&text).map_err(|e| {
                 CommandError::bad_input(format!("{}: {e}", path.display())).with_source(e)
             })?

@@ -3,6 +3,8 @@
 //! with its key path like every other config problem.
 
 use super::validate::Problem;
+use crate::number_text::number;
+use crate::time_scale;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt;
@@ -226,7 +228,7 @@ pub const CONFIRM: char = 'y';
 pub fn problems(console: &Console) -> Vec<Problem> {
     let mut out = Vec::new();
     let mut fail = |path: String, message: String| out.push(Problem { path, message });
-    let steps: [(&str, &[f64], f64, &str); 4] = [
+    let steps: [(&str, &[f64], f64, &str); 3] = [
         ("jog_steps_deg", &console.jog_steps_deg, 45.0, "deg"),
         (
             "cartesian_steps_mm",
@@ -235,12 +237,6 @@ pub fn problems(console: &Console) -> Vec<Problem> {
             "mm",
         ),
         ("offset_steps_deg", &console.offset_steps_deg, 10.0, "deg"),
-        (
-            "time_scales",
-            &console.time_scales,
-            100.0,
-            "wall s per simulated s",
-        ),
     ];
     for (key, list, max, unit) in steps {
         if list.is_empty() {
@@ -250,9 +246,26 @@ pub fn problems(console: &Console) -> Vec<Problem> {
             if !(v.is_finite() && *v > 0.0 && *v <= max) {
                 fail(
                     format!("console.{key}[{i}]"),
-                    format!("{v} is outside the allowed range (0, {max}] {unit}"),
+                    format!(
+                        "{} is outside the allowed range (0, {max}] {unit}",
+                        number(*v)
+                    ),
                 );
             }
+        }
+    }
+    if console.time_scales.is_empty() {
+        fail(
+            "console.time_scales".into(),
+            "give at least one value".into(),
+        );
+    }
+    for (i, v) in console.time_scales.iter().enumerate() {
+        if !time_scale::is_live(*v) {
+            fail(
+                format!("console.time_scales[{i}]"),
+                time_scale::live_range_text(*v),
+            );
         }
     }
     if console.jog_steps_deg.len() != console.cartesian_steps_mm.len() {

@@ -20,7 +20,9 @@ pub use locate::{Position, locate, path_at, position_of};
 pub use pick::Pick;
 pub use read::{MAX_FILE_BYTES, read_source};
 pub use schema::*;
-pub use validate::{Problem, SIM_BIAS_LIMIT_DEG, SIM_LIGHT_LEVEL_RANGE, SIM_MAX_CUBES, validate};
+pub use validate::{
+    MAX_IMAGE_PX, Problem, SIM_BIAS_LIMIT_DEG, SIM_LIGHT_LEVEL_RANGE, SIM_MAX_CUBES, validate,
+};
 pub use vision::{Calibration, GraspCheck, PositionMethod, Registration, Vision};
 pub use workspace::{Aruco, MarkerDictionary, MarkerPlace, RegistrationMethod, Workspace};
 

@@ -409,7 +409,7 @@ fn safety_and_serial(c: &mut Checker, config: &Config) {
 
 /// The largest image, px: 4K UHD. A frame is width x height x 3 bytes, and the renderer and
 /// the vision keep several, so the size is bounded like any other memory.
-const MAX_IMAGE_PX: (u32, u32) = (3840, 2160);
+pub const MAX_IMAGE_PX: (u32, u32) = (3840, 2160);
 
 fn camera(c: &mut Checker, cam: &Camera) {
     c.count(

@@ -5,12 +5,18 @@
 use super::format::{FrameRecord, RecordedDetection, detections_match};
 use crate::camera::Frame;
 use crate::config::Config;
-use opencv::prelude::*;
 use std::path::{Path, PathBuf};
 
 /// Detections of today's pipeline match the recorded ones within these.
 pub const MATCH_PIXEL_PX: f64 = 1.0;
 pub const MATCH_ROBOT_MM: f64 = 1.0;
+
+/// `detections.jsonl`, read through the guarded reader: a line is about 1 KB with a dozen
+/// cubes, so this holds some 60,000 survey frames, hours of sorting.
+const DETECTIONS_FILE: crate::files::Guard = crate::files::Guard {
+    wanted: "a recording's detections.jsonl (JSON lines)",
+    limit_bytes: 64 * 1024 * 1024,
+};
 
 #[derive(Debug, thiserror::Error)]
 pub enum ReplayError {
@@ -32,6 +38,10 @@ pub enum ReplayError {
     BadFrame { path: PathBuf, message: String },
     #[error("{0}")]
     Config(#[from] crate::config::ConfigError),
+    #[error("{0}")]
+    File(#[from] crate::files::FileError),
+    #[error("{0}")]
+    Image(#[from] crate::camera::ImageError),
     #[error("{}: the pipeline failed: {message}", path.display())]
     Pipeline { path: PathBuf, message: String },
 }
@@ -60,10 +70,7 @@ impl Recording {
         }
         let config = Config::load(&config_path)?;
         let path = dir.join("detections.jsonl");
-        let text = std::fs::read_to_string(&path).map_err(|source| ReplayError::Io {
-            path: path.clone(),
-            source,
-        })?;
+        let text = crate::files::read_text(&path, DETECTIONS_FILE)?;
         let mut frames = Vec::new();
         for (i, l) in text.lines().enumerate() {
             if l.trim().is_empty() {
@@ -117,30 +124,15 @@ impl Recording {
     }
 }
 
-/// A recorded PNG as a BGR frame.
+/// A recorded PNG as a BGR frame, read through the guarded image reader: its header's size
+/// is checked against the largest frame the config allows before it is decoded.
 pub fn read_png(path: &Path) -> Result<Frame, ReplayError> {
-    let bad = |message: String| ReplayError::BadFrame {
-        path: path.to_path_buf(),
-        message,
-    };
-    if !path.is_file() {
-        return Err(bad("the frame is missing".into()));
-    }
-    let name = path
-        .to_str()
-        .ok_or_else(|| bad("the path is not UTF-8".into()))?;
-    let mat = opencv::imgcodecs::imread(name, opencv::imgcodecs::IMREAD_COLOR)
-        .map_err(|e| bad(e.to_string()))?;
-    if mat.empty() {
-        return Err(bad("not a readable image".into()));
-    }
-    let (width, height) = (mat.cols(), mat.rows());
-    let bytes = mat.data_bytes().map_err(|e| bad(e.to_string()))?;
-    Ok(Frame {
-        width_px: u32::try_from(width).map_err(|e| bad(e.to_string()))?,
-        height_px: u32::try_from(height).map_err(|e| bad(e.to_string()))?,
-        bgr: bytes.to_vec(),
-        seq: 0,
-        timestamp_ms: 0,
+    use crate::camera::ImageError;
+    crate::camera::read_image(path, crate::camera::SizeRule::at_most_max()).map_err(|e| match e {
+        ImageError::File(crate::files::FileError::Missing { .. }) => ReplayError::BadFrame {
+            path: path.to_path_buf(),
+            message: "the frame is missing".into(),
+        },
+        other => ReplayError::Image(other),
     })
 }

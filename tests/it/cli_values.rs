@@ -14,8 +14,10 @@ fn visarm(args: &[&str]) -> std::process::Output {
 fn sim_device_refuses_a_bad_time_scale_and_unknown_faults() {
     for (args, reason) in [
         (&["--time-scale", "-1"][..], "'--time-scale <F>'"),
-        (&["--time-scale", "nan"], "finite number >= 0"),
-        (&["--time-scale", "inf"], "finite number >= 0"),
+        (&["--time-scale", "nan"], "from 0.01 to 10"),
+        (&["--time-scale", "inf"], "from 0.01 to 10"),
+        (&["--time-scale", "1e308"], "from 0.01 to 10"),
+        (&["--time-scale", "1e-300"], "give 0 (instant)"),
         (
             &["--faults", "silent,smoke"],
             "invalid value 'smoke' for '--faults <LIST>'",
