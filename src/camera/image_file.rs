@@ -101,7 +101,7 @@ pub enum ImageError {
         format: &'static str,
         message: String,
     },
-    #[error("{}: the header says {} px, {}", .file.display(), size_text(*.width, *.height), rule_text(.rule))]
+    #[error("{}: the header says {} px{}", .file.display(), size_text(*.width, *.height), rule_text(.rule))]
     Size {
         file: PathBuf,
         width: u64,
@@ -132,12 +132,12 @@ fn rule_text(rule: &SizeRule) -> String {
             width_px,
             height_px,
         } => format!(
-            "but the camera is calibrated at {width_px}x{height_px} px ([camera] width_px, height_px)"
+            " but the camera is calibrated at {width_px}x{height_px} px ([camera] width_px, height_px)"
         ),
         SizeRule::AtMost {
             width_px,
             height_px,
-        } => format!("larger than the {width_px}x{height_px} px allowed"),
+        } => format!(", larger than the {width_px}x{height_px} px allowed"),
     }
 }
 
@@ -169,7 +169,7 @@ fn decode(path: &Path, rule: SizeRule, flags: i32) -> Result<Mat, ImageError> {
         message,
     };
     let buffer = Vector::<u8>::from_slice(&bytes);
-    let mat = imdecode(&buffer, flags | IMREAD_IGNORE_ORIENTATION)
+    let mat = super::quiet::quietly(|| imdecode(&buffer, flags | IMREAD_IGNORE_ORIENTATION))
         .map_err(|e| undecodable(first_line(&e.message)))?;
     if mat.empty() {
         return Err(undecodable(String::new()));

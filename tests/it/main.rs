@@ -8,6 +8,8 @@
 #[cfg(test)]
 mod common;
 #[cfg(test)]
+mod hostile;
+#[cfg(test)]
 mod perfect_eyes;
 #[cfg(test)]
 mod support;
@@ -31,7 +33,11 @@ mod console_e2e;
 #[cfg(test)]
 mod console_panels;
 #[cfg(test)]
+mod guarded_inputs;
+#[cfg(test)]
 mod ik_boundaries;
+#[cfg(test)]
+mod image_headers;
 #[cfg(test)]
 mod kinematics;
 #[cfg(test)]
