@@ -3,13 +3,19 @@ use visarm::cli::{Cli, run};
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
-    let mut stdout = std::io::stdout().lock();
+    // Not locked for the whole run: the console's signal thread may have to restore the
+    // terminal through stdout while this thread waits.
+    let mut stdout = std::io::stdout();
     let code = match run(cli, &mut stdout) {
-        Ok(code) => code,
+        Ok(code) => code as u8,
         Err(e) => {
             eprintln!("visarm: {e}");
-            e.code
+            e.code as u8
         }
     };
-    std::process::ExitCode::from(code as u8)
+    // The console ended on a signal: exit as a shell reports a process it ended (128 + n).
+    match visarm::tui::signals::received() {
+        Some(signal) => std::process::ExitCode::from(visarm::tui::signals::exit_status(signal)),
+        None => std::process::ExitCode::from(code),
+    }
 }

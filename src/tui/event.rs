@@ -16,6 +16,8 @@ pub enum Signal {
     Terminate,
     /// SIGINT from outside (Ctrl-C itself is a key in raw mode).
     Interrupt,
+    /// Another terminating signal (SIGQUIT, SIGUSR1, SIGALRM, ...), by number.
+    Other(i32),
 }
 
 /// One line of a save's diff: line number in the file, the old and the new text.

@@ -70,6 +70,19 @@ impl LogFile {
         }
     }
 
+    /// The last line of a session: the terminal is back, and where the arm last said it stood
+    /// (the servo angles of the last `GET` read-back the console heard).
+    pub fn stopped(&mut self, app: &App) {
+        let at = match app.pose {
+            Some(pose) => format!(
+                "the arm stopped at servo angles {} deg",
+                pose.map(|d| d.to_string()).join(",")
+            ),
+            None => "the arm's pose was never read back".to_string(),
+        };
+        self.note(&format!("stopped; terminal restored; {at}"));
+    }
+
     pub fn note(&mut self, text: &str) {
         let _ = writeln!(self.file, "{} console {text}", clock_text(wall_ms()));
     }
@@ -87,5 +100,54 @@ fn regular(path: &Path, file_type: std::fs::FileType) -> Result<(), ConsoleError
                 ),
             ),
         }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tui::state::BackendKind;
+
+    #[test]
+    fn the_last_line_says_where_the_arm_stopped() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("console.log");
+        let mut app = App::new(
+            crate::config::shipped(),
+            "config/visarm.toml".into(),
+            BackendKind::Sim { time_scale: 1.0 },
+            0,
+        );
+        let mut log = LogFile::open(&path).unwrap();
+        log.stopped(&app);
+        app.pose = Some([-6, 29, 77, 90, -10, 40]);
+        log.stopped(&app);
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(
+            text.contains("the arm's pose was never read back"),
+            "{text}"
+        );
+        assert!(
+            text.contains(
+                "stopped; terminal restored; the arm stopped at servo angles -6,29,77,90,-10,40 deg"
+            ),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn a_fifo_is_refused_without_blocking() {
+        let dir = tempfile::tempdir().unwrap();
+        let fifo = dir.path().join("console.log");
+        let made = std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap();
+        assert!(made.success());
+        let err = LogFile::open(&fifo).err().expect("a FIFO is refused");
+        assert!(
+            err.to_string().contains("a named pipe, not a regular file"),
+            "{err}"
+        );
     }
 }

@@ -20,6 +20,7 @@ pub mod log_file;
 pub mod panels;
 pub mod recording;
 pub mod run;
+pub mod signals;
 pub mod sort_link;
 pub mod state;
 pub mod theme;

@@ -60,22 +60,24 @@ pub fn spawn_input(tx: Sender<Event>, stop: Arc<AtomicBool>) -> Result<(), Conso
         .map_err(ConsoleError::Thread)
 }
 
+/// Turns every terminating signal ([`super::signals::TERMINATING`]) into an event: the loop
+/// stops the arm at the next segment boundary, restores the terminal and quits. A second one
+/// means the operator will not wait (the bus may be in a long wait it cannot cut short): the
+/// terminal is restored here and the process ends at once, with the first signal's status.
 pub fn spawn_signals(tx: Sender<Event>) -> Result<(), ConsoleError> {
-    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
-    let mut signals = signal_hook::iterator::Signals::new([SIGHUP, SIGTERM, SIGINT])
+    let mut signals = signal_hook::iterator::Signals::new(super::signals::TERMINATING)
         .map_err(ConsoleError::Signals)?;
     std::thread::Builder::new()
         .name("console-signals".into())
         .spawn(move || {
-            for s in signals.forever() {
-                let signal = match s {
-                    SIGHUP => Signal::HangUp,
-                    SIGTERM => Signal::Terminate,
-                    _ => Signal::Interrupt,
-                };
-                if tx.send(Event::Signal(signal)).is_err() {
-                    return;
+            for number in signals.forever() {
+                if !super::signals::record(number) {
+                    let first = super::signals::received().unwrap_or(number);
+                    let _ = ratatui::try_restore();
+                    std::process::exit(i32::from(super::signals::exit_status(first)));
                 }
+                // After the loop has ended nobody reads this: the next signal ends it.
+                let _ = tx.send(Event::Signal(Signal::from_number(number)));
             }
         })
         .map(|_| ())

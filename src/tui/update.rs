@@ -2,7 +2,7 @@
 //! performs the effects and feeds what comes of them back in as events.
 
 use super::action::{Action, Axis, SortKey, axis_name};
-use super::event::{Effect, Event, Signal};
+use super::event::{Effect, Event};
 use super::log::Level;
 use super::state::{App, BackendKind, IkView, Link, Mode, Prompt, of, of_mut};
 use crate::joint::Joint;
@@ -32,14 +32,7 @@ pub fn update(app: &mut App, event: Event) -> Vec<Effect> {
             app.camera_fps = r;
             Vec::new()
         }
-        Event::Signal(s) => {
-            let why = match s {
-                Signal::HangUp => "SIGHUP (the terminal went away)",
-                Signal::Terminate => "SIGTERM",
-                Signal::Interrupt => "SIGINT",
-            };
-            interrupt(app, why)
-        }
+        Event::Signal(s) => interrupt(app, &s.describe()),
         Event::SaveDiff { offsets, diff } => {
             match diff {
                 Ok(diff) => app.prompt = Some(Prompt::Save { offsets, diff }),

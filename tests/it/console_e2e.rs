@@ -13,13 +13,18 @@ const POLL: Duration = Duration::from_millis(50);
 
 /// A private tmux server (its own socket) running the console in one 80x24 pane; killed on
 /// drop. After the console exits the pane prints its exit status and `stty -a`.
-struct Pane {
+pub(crate) struct Pane {
     socket: String,
     dir: tempfile::TempDir,
 }
 
 impl Pane {
-    fn start(extra: &str) -> Pane {
+    pub(crate) fn start(extra: &str) -> Pane {
+        Pane::start_at("0.05", extra)
+    }
+
+    /// The console at this `--time-scale`.
+    pub(crate) fn start_at(time_scale: &str, extra: &str) -> Pane {
         let dir = tempfile::tempdir().unwrap();
         let config = dir.path().join("visarm.toml");
         // The camera is off: nothing here looks at frames, and it saves the machine's CPU.
@@ -31,7 +36,7 @@ impl Pane {
         let log = dir.path().join("console.log");
         // In the temporary directory: recordings go under ./recordings.
         let script = format!(
-            "cd {} && {BIN} --config {} --log-file {} --time-scale 0.05 {extra}; \
+            "cd {} && {BIN} --config {} --log-file {} --time-scale {time_scale} {extra}; \
              echo \"[exited $?]\"; stty -a; echo \"[stty done]\"; sleep 600",
             dir.path().display(),
             config.display(),
@@ -54,7 +59,7 @@ impl Pane {
         pane
     }
 
-    fn tmux(&self, args: &[&str]) -> Output {
+    pub(crate) fn tmux(&self, args: &[&str]) -> Output {
         let out = Command::new("tmux")
             .arg("-L")
             .arg(&self.socket)
@@ -73,23 +78,23 @@ impl Pane {
         self.dir.path().join("visarm.toml")
     }
 
-    fn log(&self) -> String {
+    pub(crate) fn log(&self) -> String {
         std::fs::read_to_string(self.dir.path().join("console.log")).unwrap_or_default()
     }
 
-    fn keys(&self, keys: &[&str]) {
+    pub(crate) fn keys(&self, keys: &[&str]) {
         let mut args = vec!["send-keys", "-t", "e2e"];
         args.extend_from_slice(keys);
         self.tmux(&args);
     }
 
-    fn screen(&self) -> String {
+    pub(crate) fn screen(&self) -> String {
         String::from_utf8_lossy(&self.tmux(&["capture-pane", "-p", "-t", "e2e"]).stdout)
             .into_owned()
     }
 
     /// Polls the screen until `done` holds, or fails with the last screen and the log.
-    fn wait_for(&self, what: &str, done: impl Fn(&str) -> bool) -> String {
+    pub(crate) fn wait_for(&self, what: &str, done: impl Fn(&str) -> bool) -> String {
         let deadline = Instant::now() + PATIENCE;
         loop {
             let s = self.screen();
@@ -147,7 +152,7 @@ fn true_tool(screen: &str) -> Option<[f64; 3]> {
 }
 
 /// The status line: two above the key hints (the sort engine's line is between).
-fn status_line(screen: &str) -> String {
+pub(crate) fn status_line(screen: &str) -> String {
     let lines: Vec<&str> = screen.lines().collect();
     lines
         .iter()
@@ -157,12 +162,12 @@ fn status_line(screen: &str) -> String {
         .map_or_else(String::new, |l| l.to_string())
 }
 
-fn is_ready(screen: &str) -> bool {
+pub(crate) fn is_ready(screen: &str) -> bool {
     status_line(screen).contains("│ ready │")
 }
 
 /// After the console exited: the shell's `stty -a` shows a cooked terminal again.
-fn assert_restored(pane: &Pane, screen: &str) {
+pub(crate) fn assert_restored(pane: &Pane, screen: &str) {
     assert!(
         !pane.alternate_screen_on(),
         "still on the alternate screen:\n{screen}"

@@ -33,6 +33,8 @@ mod console_e2e;
 #[cfg(test)]
 mod console_panels;
 #[cfg(test)]
+mod console_signals;
+#[cfg(test)]
 mod guarded_inputs;
 #[cfg(test)]
 mod ik_boundaries;
