@@ -1,5 +1,6 @@
 //! `visarm detect --image FILE`: the vision pipeline on one photo of the survey view.
 
+use super::values::within_soft_limits;
 use super::write_out;
 use crate::camera::{ImageError, SizeRule, read_image};
 use crate::config::{Config, PositionMethod};
@@ -52,6 +53,11 @@ pub fn run(
     args: &DetectArgs,
     out: &mut dyn Write,
 ) -> Result<ExitCode, CommandError> {
+    let [.., survey_roll_deg] = config.poses.survey_deg;
+    let q = args.joints.map_or(config.poses.survey_deg, |list| {
+        list.resolve(survey_roll_deg)
+    });
+    within_soft_limits(config, "--joints", &q)?;
     // Pixel-only detection takes any size up to the largest frame; the board's needs the
     // camera's, checked on the header before the image is decoded.
     let rule = if args.whole_image {
@@ -66,10 +72,6 @@ pub fn run(
         };
         CommandError::bad_input(format!("{e}{hint}")).with_source(e)
     })?;
-    let [.., survey_roll_deg] = config.poses.survey_deg;
-    let q = args.joints.map_or(config.poses.survey_deg, |list| {
-        list.resolve(survey_roll_deg)
-    });
     let fault = |e: crate::vision::VisionError| CommandError::new(ExitCode::Fault, e.to_string());
     let mut config = config.clone();
     if let Some(p) = args.position {

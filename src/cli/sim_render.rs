@@ -58,6 +58,7 @@ pub fn run(
     let q = args
         .joints
         .map_or(config.poses.survey_deg, |list| list.resolve(survey_q5));
+    super::values::within_soft_limits(config, "--joints", &q)?;
     let bias = args
         .sim_bias
         .as_ref()

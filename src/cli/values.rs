@@ -1,7 +1,10 @@
 //! Command-line values as types, parsed by clap (`value_parser`): a malformed value is refused
 //! with its flag named and exit code 2 before any command runs.
 
-use crate::joint::{ListError, parse_numbers};
+use crate::config::Config;
+use crate::exit::CommandError;
+use crate::joint::{ArmJointsDeg, Joint, ListError, parse_numbers};
+use crate::number_text::number;
 use std::str::FromStr;
 
 pub use crate::joint::JointList;
@@ -43,7 +46,8 @@ pub fn light_level(text: &str) -> Result<f64, String> {
         Ok(v)
     } else {
         Err(format!(
-            "{v} is outside the allowed range {lo}..{hi} (1.0 nominal)"
+            "{} is outside the allowed range {lo}..{hi} (1.0 nominal)",
+            number(v)
         ))
     }
 }
@@ -56,6 +60,28 @@ pub fn cube_count(text: &str) -> Result<u32, String> {
         .ok()
         .filter(|n| *n <= max)
         .ok_or_else(|| format!("'{text}' is outside the allowed range 0..{max} cubes"))
+}
+
+/// Joint angles given with `flag` (`--joints`) must lie within the soft limits of
+/// `[joints.*]`: the arm cannot have stood anywhere else.
+pub fn within_soft_limits(
+    config: &Config,
+    flag: &str,
+    q: &ArmJointsDeg,
+) -> Result<(), CommandError> {
+    for (i, (joint, deg)) in Joint::ARM.iter().zip(q).enumerate() {
+        let limits = config.joints.get(*joint);
+        if !(limits.min_deg..=limits.max_deg).contains(deg) {
+            return Err(CommandError::bad_input(format!(
+                "{flag}: q{} = {} deg is outside the soft limits {}..{} deg of joints.{joint} in the config",
+                i + 1,
+                number(*deg),
+                number(limits.min_deg),
+                number(limits.max_deg)
+            )));
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -3,6 +3,7 @@
 
 use super::schema::*;
 use crate::joint::Joint;
+use crate::number_text::number;
 use crate::servo::codec::FIRMWARE_LIMIT_DEG;
 
 /// `sim.render.light_level` (and `visarm sim render --light`), 1.0 nominal.
@@ -45,14 +46,20 @@ impl Checker {
         if self.finite(path, value) && !(lo..=hi).contains(&value) {
             self.fail(
                 path,
-                format!("{value} is outside the allowed range {lo}..{hi} {unit}"),
+                format!(
+                    "{} is outside the allowed range {lo}..{hi} {unit}",
+                    number(value)
+                ),
             );
         }
     }
 
     fn positive(&mut self, path: &str, value: f64, unit: &str) {
         if self.finite(path, value) && value <= 0.0 {
-            self.fail(path, format!("{value} must be greater than 0 {unit}"));
+            self.fail(
+                path,
+                format!("{} must be greater than 0 {unit}", number(value)),
+            );
         }
     }
 
@@ -60,7 +67,7 @@ impl Checker {
         if self.finite(path, value) && value < 0.0 {
             self.fail(
                 path,
-                format!("{value} must not be negative (a length, {unit})"),
+                format!("{} must not be negative (a length, {unit})", number(value)),
             );
         }
     }
@@ -150,7 +157,11 @@ fn joints(c: &mut Checker, config: &Config) {
         if j.min_deg >= j.max_deg {
             c.fail(
                 path("min_deg"),
-                format!("min_deg {} must be below max_deg {}", j.min_deg, j.max_deg),
+                format!(
+                    "min_deg {} must be below max_deg {}",
+                    number(j.min_deg),
+                    number(j.max_deg)
+                ),
             );
         }
     }
@@ -180,14 +191,28 @@ fn gripper(c: &mut Checker, config: &Config) {
     joint_range(c, config, Joint::Gripper, "gripper.hold_deg", g.hold_deg);
 }
 
+/// The longest DH link length or offset, mm: a metre is several times any link of a desktop
+/// arm (the shipped ones are 96..155 mm), and it keeps FK's products far from overflow.
+const MAX_LINK_MM: f64 = 1000.0;
+
 /// The analytic IK assumes a base joint about the vertical, a planar shoulder-elbow-pitch chain
 /// and a wrist roll along the approach: the alphas and zero lengths below pin that structure.
 fn dh(c: &mut Checker, rows: &[DhRow; 5]) {
     const ALPHA_DEG: [f64; 5] = [90.0, 0.0, 0.0, 90.0, 0.0];
     for (i, (row, alpha_deg)) in rows.iter().zip(ALPHA_DEG).enumerate() {
         let p = |key: &str| format!("dh[{i}].{key}");
-        c.non_negative(&p("a_mm"), row.a_mm, "mm");
-        c.non_negative(&p("d_mm"), row.d_mm, "mm");
+        for (key, value) in [("a_mm", row.a_mm), ("d_mm", row.d_mm)] {
+            c.non_negative(&p(key), value, "mm");
+            if value > MAX_LINK_MM {
+                c.fail(
+                    p(key),
+                    format!(
+                        "{} is outside the allowed range 0..{MAX_LINK_MM} mm (a desktop arm's link)",
+                        number(value)
+                    ),
+                );
+            }
+        }
         c.sign(&p("theta_sign"), row.theta_sign);
         c.within(
             &p("theta_offset_deg"),
@@ -219,7 +244,10 @@ fn dh(c: &mut Checker, rows: &[DhRow; 5]) {
         if value != 0.0 {
             c.fail(
                 path,
-                format!("{value} is not supported: the analytic IK needs 0 here"),
+                format!(
+                    "{} is not supported: the analytic IK needs 0 here",
+                    number(value)
+                ),
             );
         }
     }

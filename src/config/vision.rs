@@ -165,7 +165,10 @@ impl Checker {
         } else if !(lo..=hi).contains(&value) {
             self.fail(
                 path,
-                format!("{value} is outside the allowed range {lo}..{hi} {unit}"),
+                format!(
+                    "{} is outside the allowed range {lo}..{hi} {unit}",
+                    crate::number_text::number(value)
+                ),
             );
         }
     }

@@ -17,6 +17,8 @@ mod support;
 #[cfg(test)]
 mod camera_feed;
 #[cfg(test)]
+mod cli_bounds;
+#[cfg(test)]
 mod cli_kinematics;
 #[cfg(test)]
 mod cli_values;
