@@ -4,6 +4,7 @@ use super::values::{BiasOverrides, JointList, cube_count, light_level};
 use super::write_out;
 use crate::config::Config;
 use crate::exit::{CommandError, ExitCode};
+use crate::files::write_replacing;
 use crate::sim::arm_model::{ArmModel, ArmPhysics, servo_command_deg};
 use crate::sim::render::{RenderOptions, Renderer};
 use crate::sim::truth::frame_truth;
@@ -87,18 +88,23 @@ pub fn run(
     let mat = frame
         .to_mat()
         .map_err(|e| fault("cannot convert the frame", &e))?;
-    let written = opencv::imgcodecs::imwrite(&png, &mat, &opencv::core::Vector::new())
-        .map_err(|e| fault(&format!("cannot write {}", png.display()), &e))?;
-    if !written {
+    // Encoded in memory and renamed into place: OpenCV's imwrite and fs::write would write
+    // through a link planted at the name.
+    let mut encoded = opencv::core::Vector::<u8>::new();
+    let ok = opencv::imgcodecs::imencode(".png", &mat, &mut encoded, &opencv::core::Vector::new())
+        .map_err(|e| fault(&format!("cannot encode {}", png.display()), &e))?;
+    if !ok {
         return Err(CommandError::new(
             ExitCode::Fault,
-            format!("cannot write {}", png.display()),
+            format!("cannot encode {}", png.display()),
         ));
     }
+    write_replacing(&png, encoded.as_slice())
+        .map_err(|e| fault(&format!("cannot write {}", png.display()), &e))?;
     let json_path = args.out.join("truth.json");
     let json =
         serde_json::to_string_pretty(&truth).map_err(|e| fault("cannot encode the truth", &e))?;
-    std::fs::write(&json_path, json + "\n")
+    write_replacing(&json_path, (json + "\n").as_bytes())
         .map_err(|e| fault(&format!("cannot write {}", json_path.display()), &e))?;
     write_out(
         out,

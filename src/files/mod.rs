@@ -6,14 +6,14 @@
 //! symbolic link that loops and a device each say so in one line.
 //!
 //! Creating ([`create_new`], [`create_dir_new`]): a new name only, never through a link
-//! planted where the file is to go.
+//! planted where the file is to go; rewriting an output ([`write_replacing`]): by rename.
 
 mod create;
 mod error;
 mod kind;
 mod read;
 
-pub use create::{create_dir_new, create_new};
+pub use create::{create_dir_new, create_new, write_replacing};
 pub use error::FileError;
 pub use kind::FileKind;
 pub use read::{Guard, open_regular, read_bytes, read_text};

@@ -51,6 +51,8 @@ mod record_replay;
 #[cfg(test)]
 mod record_shipped;
 #[cfg(test)]
+mod render_links;
+#[cfg(test)]
 mod servo_arm;
 #[cfg(test)]
 mod servo_config;
