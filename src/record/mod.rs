@@ -11,6 +11,7 @@
 
 pub mod format;
 pub mod replay;
+mod session_dir;
 pub mod transcript;
 pub mod writer;
 

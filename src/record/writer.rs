@@ -3,7 +3,7 @@
 
 use super::format::{EventRecord, FrameRecord, RecordedDetection, TranscriptLine};
 use crate::camera::Frame;
-use crate::files::{FileKind, create_dir_new, create_new};
+use crate::files::{create_dir_new, create_new};
 use serde::Serialize;
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -57,7 +57,7 @@ impl Recorder {
             let path = path.to_path_buf();
             move |source| RecordError::Io { path, source }
         };
-        prepare_dir(dir)?;
+        super::session_dir::prepare(dir)?;
         let frames = dir.join("frames");
         create_dir_new(&frames).map_err(io(&frames))?;
         let config_path = dir.join("config.toml");
@@ -160,60 +160,4 @@ fn write_png(frame: &Frame, path: &Path) -> Result<(), RecordError> {
     let mut file = create_new(path).map_err(io)?;
     file.write_all(png.as_slice()).map_err(io)?;
     file.flush().map_err(io)
-}
-
-/// `dir` made ready for a new session: created (its parents too), or an existing empty
-/// directory that is not a link.
-fn prepare_dir(dir: &Path) -> Result<(), RecordError> {
-    let io = |source| RecordError::Io {
-        path: dir.to_path_buf(),
-        source,
-    };
-    match std::fs::symlink_metadata(dir) {
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            if let Some(parent) = dir.parent().filter(|p| !p.as_os_str().is_empty()) {
-                std::fs::create_dir_all(parent).map_err(|source| RecordError::Io {
-                    path: parent.to_path_buf(),
-                    source,
-                })?;
-            }
-            // Fails if something took the name meanwhile: then it is looked at again.
-            match create_dir_new(dir) {
-                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => existing(dir),
-                other => other.map_err(io),
-            }
-        }
-        Err(e) => Err(io(e)),
-        Ok(_) => existing(dir),
-    }
-}
-
-/// An existing `dir` is used only when it is a directory, not a link, and empty.
-fn existing(dir: &Path) -> Result<(), RecordError> {
-    let path = dir.to_path_buf();
-    let meta = std::fs::symlink_metadata(dir).map_err(|source| RecordError::Io {
-        path: path.clone(),
-        source,
-    })?;
-    let file_type = meta.file_type();
-    if file_type.is_symlink() {
-        return Err(RecordError::Link { path });
-    }
-    if !file_type.is_dir() {
-        let what = FileKind::of(file_type).map_or_else(|| "a file".to_string(), |k| k.to_string());
-        return Err(RecordError::NotADirectory { path, what });
-    }
-    if dir.join("config.toml").symlink_metadata().is_ok() {
-        return Err(RecordError::Exists { path });
-    }
-    let entries = std::fs::read_dir(dir)
-        .map_err(|source| RecordError::Io {
-            path: path.clone(),
-            source,
-        })?
-        .count();
-    if entries > 0 {
-        return Err(RecordError::NotEmpty { path, entries });
-    }
-    Ok(())
 }
