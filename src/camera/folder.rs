@@ -24,9 +24,7 @@ impl FolderSource {
     /// The images of `dir`, of any size up to the largest frame the config allows; an error
     /// when it cannot be listed or holds none.
     pub fn open(dir: &Path, period_ms: u64) -> Result<Self, CameraError> {
-        let files = list_images(dir).map_err(|e| {
-            CameraError::Device(format!("{}: cannot list the folder: {e}", dir.display()))
-        })?;
+        let files = list_images(dir).map_err(|e| CameraError::Device(e.to_string()))?;
         if files.is_empty() {
             return Err(CameraError::Device(format!(
                 "{}: no images in the folder",

@@ -12,7 +12,7 @@
 //! Decoding ignores the EXIF orientation: the camera's calibration is in the sensor's own
 //! pixel grid, and the decoded image must then have exactly the header's size.
 
-use crate::files::{FileError, Guard, read_bytes};
+use crate::files::{FileError, Guard, listing_error, read_bytes};
 use opencv::core::{Mat, Vector};
 use opencv::imgcodecs::{IMREAD_COLOR, IMREAD_GRAYSCALE, IMREAD_IGNORE_ORIENTATION, imdecode};
 use opencv::prelude::*;
@@ -217,8 +217,9 @@ fn header_size(path: &Path, bytes: &[u8]) -> Result<(u64, u64), ImageError> {
 }
 
 /// The image files of `dir` (by their name's ending), sorted by name.
-pub fn list_images(dir: &Path) -> std::io::Result<Vec<PathBuf>> {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)?
+pub fn list_images(dir: &Path) -> Result<Vec<PathBuf>, FileError> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|e| listing_error(dir, "a folder of images", e))?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| {
             p.extension()

@@ -106,10 +106,8 @@ fn parse_pattern(text: &str, square_mm: f64) -> Result<Pattern, CommandError> {
 /// Every image file of `dir`, sorted by name, as grey images of at most the largest frame
 /// the config allows (checked on each header before it is decoded).
 fn read_views(dir: &Path) -> Result<Vec<View>, CommandError> {
-    let files = list_images(dir).map_err(|e| {
-        CommandError::bad_input(format!("{}: cannot list the folder: {e}", dir.display()))
-            .with_source(e)
-    })?;
+    let files =
+        list_images(dir).map_err(|e| CommandError::bad_input(e.to_string()).with_source(e))?;
     if files.is_empty() {
         return Err(CommandError::bad_input(format!(
             "{}: no image files ({}) in the folder",

@@ -36,5 +36,10 @@ pub fn read_source(path: &Path) -> Result<String, ConfigError> {
         FileError::Missing { file, source, .. }
         | FileError::SymlinkLoop { file, source, .. }
         | FileError::Io { file, source, .. } => ConfigError::Read { file, source },
+        // Only a folder's listing says this; kept as a read error all the same.
+        e @ FileError::NotAFolder { .. } => ConfigError::Read {
+            file: e.file().to_path_buf(),
+            source: std::io::Error::other(e.to_string()),
+        },
     })
 }

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 #[derive(Debug, thiserror::Error)]
 pub enum FileError {
-    #[error("{}: no such file: give {wanted}", .file.display())]
+    #[error("{}: no such file or folder: give {wanted}", .file.display())]
     Missing {
         file: PathBuf,
         wanted: &'static str,
@@ -23,6 +23,8 @@ pub enum FileError {
         #[source]
         source: std::io::Error,
     },
+    #[error("{}: not a folder: give {wanted}", .file.display())]
+    NotAFolder { file: PathBuf, wanted: &'static str },
     /// A FIFO would block forever and a device may never end: only regular files are read.
     #[error("{}: {kind}, not a regular file: give {wanted}", .file.display())]
     NotRegular {
@@ -67,6 +69,7 @@ impl FileError {
         match self {
             FileError::Missing { file, .. }
             | FileError::SymlinkLoop { file, .. }
+            | FileError::NotAFolder { file, .. }
             | FileError::NotRegular { file, .. }
             | FileError::TooLarge { file, .. }
             | FileError::NotUtf8 { file, .. }
@@ -105,6 +108,23 @@ impl FileError {
                 source,
             },
         }
+    }
+}
+
+/// An error listing the folder `dir`: a missing folder, a file in its place and a link that
+/// loops each say so.
+pub fn listing_error(
+    dir: &std::path::Path,
+    wanted: &'static str,
+    source: std::io::Error,
+) -> FileError {
+    if source.raw_os_error() == Some(nix::libc::ENOTDIR) {
+        FileError::NotAFolder {
+            file: dir.to_path_buf(),
+            wanted,
+        }
+    } else {
+        FileError::from_io(dir, wanted, "list the folder", source)
     }
 }
 

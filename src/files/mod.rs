@@ -14,6 +14,6 @@ mod kind;
 mod read;
 
 pub use create::{create_dir_new, create_new, write_replacing};
-pub use error::FileError;
+pub use error::{FileError, listing_error};
 pub use kind::FileKind;
 pub use read::{Guard, open_regular, read_bytes, read_text};

@@ -161,3 +161,36 @@ fn the_console_refuses_a_device_as_its_log_file() {
     let out = visarm(&[os("--log-file"), os("/dev/zero")]);
     refused(&out, "/dev/zero: a character device");
 }
+
+fn calibrate(images: &OsStr) -> std::process::Output {
+    visarm(&[
+        os("calibrate"),
+        os("--images"),
+        images,
+        os("--pattern"),
+        os("9x6"),
+        os("--square-mm"),
+        os("25"),
+    ])
+}
+
+#[test]
+fn calibrate_tells_a_missing_folder_from_a_file_and_a_link_loop() {
+    let tmp = tempfile::tempdir().unwrap();
+    let missing = tmp.path().join("missing");
+    refused(
+        &calibrate(missing.as_os_str()),
+        "missing: no such file or folder: give a folder of images",
+    );
+    let file = tmp.path().join("photo.png");
+    std::fs::write(&file, "x").unwrap();
+    refused(
+        &calibrate(file.as_os_str()),
+        "photo.png: not a folder: give a folder of images",
+    );
+    let looped = loop_link(tmp.path(), "loop");
+    refused(
+        &calibrate(looped.as_os_str()),
+        "loop: a symbolic link that loops",
+    );
+}
