@@ -78,13 +78,14 @@ fn a_second_signal_ends_a_console_stuck_in_its_quit_at_once() {
     });
     let pid = pid_of(&pane);
     let term = |signal: &str| {
-        let kill = Command::new("kill")
+        Command::new("kill")
             .args([signal, pid.as_str()])
             .output()
-            .unwrap();
-        assert!(kill.status.success());
+            .unwrap()
+            .status
+            .success()
     };
-    term("-TERM");
+    assert!(term("-TERM"));
     // The first one was taken: the loop has logged it (and now waits for the bus).
     let deadline = std::time::Instant::now() + crate::support::PATIENCE;
     while !pane.log().contains("SIGTERM: stopping") {
@@ -92,7 +93,8 @@ fn a_second_signal_ends_a_console_stuck_in_its_quit_at_once() {
         std::thread::sleep(std::time::Duration::from_millis(50));
     }
     let asked = std::time::Instant::now();
-    term("-TERM");
+    // Should quitting no longer wait for the connect, the console may be gone already.
+    let _ = term("-TERM");
     let s = pane.wait_for("the console to exit", |s| {
         s.contains("[exited") && s.contains("[stty done]")
     });
