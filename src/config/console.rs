@@ -3,6 +3,8 @@
 //! with its key path like every other config problem.
 
 use super::validate::Problem;
+use crate::number_text::number;
+use crate::time_scale;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt;
@@ -220,11 +222,16 @@ pub const INTERRUPT: KeyChord = KeyChord {
     alt: false,
 };
 
+/// The key that answers yes to the console's questions (save the offsets, quit while moving,
+/// connect the arm): the question takes it with or without Ctrl or Alt, so no action may be
+/// bound to it at all, or the `y` meant for a question that has not appeared yet would act.
+pub const CONFIRM: char = 'y';
+
 /// Everything wrong with `[console]`.
 pub fn problems(console: &Console) -> Vec<Problem> {
     let mut out = Vec::new();
     let mut fail = |path: String, message: String| out.push(Problem { path, message });
-    let steps: [(&str, &[f64], f64, &str); 4] = [
+    let steps: [(&str, &[f64], f64, &str); 3] = [
         ("jog_steps_deg", &console.jog_steps_deg, 45.0, "deg"),
         (
             "cartesian_steps_mm",
@@ -233,12 +240,6 @@ pub fn problems(console: &Console) -> Vec<Problem> {
             "mm",
         ),
         ("offset_steps_deg", &console.offset_steps_deg, 10.0, "deg"),
-        (
-            "time_scales",
-            &console.time_scales,
-            100.0,
-            "wall s per simulated s",
-        ),
     ];
     for (key, list, max, unit) in steps {
         if list.is_empty() {
@@ -248,9 +249,26 @@ pub fn problems(console: &Console) -> Vec<Problem> {
             if !(v.is_finite() && *v > 0.0 && *v <= max) {
                 fail(
                     format!("console.{key}[{i}]"),
-                    format!("{v} is outside the allowed range (0, {max}] {unit}"),
+                    format!(
+                        "{} is outside the allowed range (0, {max}] {unit}",
+                        number(*v)
+                    ),
                 );
             }
+        }
+    }
+    if console.time_scales.is_empty() {
+        fail(
+            "console.time_scales".into(),
+            "give at least one value".into(),
+        );
+    }
+    for (i, v) in console.time_scales.iter().enumerate() {
+        if !time_scale::is_live(*v) {
+            fail(
+                format!("console.time_scales[{i}]"),
+                time_scale::live_range_text(*v),
+            );
         }
     }
     if console.jog_steps_deg.len() != console.cartesian_steps_mm.len() {
@@ -323,6 +341,13 @@ pub fn problems(console: &Console) -> Vec<Problem> {
                 Ok(chord) if chord == INTERRUPT => fail(
                     path.clone(),
                     "Ctrl-c always stops the arm and quits; bind another key".into(),
+                ),
+                Ok(chord) if chord.key == NamedKey::Char(CONFIRM) => fail(
+                    path.clone(),
+                    format!(
+                        "key '{key}': {CONFIRM} answers yes to the console's questions (save, \
+                         quit, connect), with or without Ctrl or Alt; bind another key"
+                    ),
                 ),
                 Ok(_) => {}
                 Err(m) => fail(path.clone(), m),

@@ -12,6 +12,7 @@
 pub mod format;
 pub mod replay;
 pub mod replay_link;
+mod session_dir;
 pub mod transcript;
 pub mod writer;
 

@@ -22,6 +22,7 @@ pub mod log_file;
 pub mod panels;
 pub mod recording;
 pub mod run;
+pub mod signals;
 pub mod sort_link;
 pub mod sort_thread;
 pub mod state;

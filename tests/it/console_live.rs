@@ -34,7 +34,11 @@ fn a_standing_arm_lists_every_cube_the_camera_sees_in_robot_millimetres() {
     let truth: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("truth.json")).unwrap())
             .unwrap();
-    let mut frame = visarm::camera::read_image(&dir.path().join("frame.png")).unwrap();
+    let mut frame = visarm::camera::read_image(
+        &dir.path().join("frame.png"),
+        visarm::camera::SizeRule::camera(&c.camera),
+    )
+    .unwrap();
     let mut live = LiveDetector::new(&c).unwrap().expect("on by default");
 
     // Nothing is known of the arm yet: no detections.
@@ -105,7 +109,11 @@ fn the_sort_thread_tells_live_detections_between_looks() {
     use visarm::tui::sort_thread::{SortInput, SortNews, SortSetup, SortThread};
     let c = config();
     let dir = survey_frame(11, 4);
-    let mut frame = visarm::camera::read_image(&dir.path().join("frame.png")).unwrap();
+    let mut frame = visarm::camera::read_image(
+        &dir.path().join("frame.png"),
+        visarm::camera::SizeRule::camera(&c.camera),
+    )
+    .unwrap();
     frame.timestamp_ms = 1_000;
     let (frames, frame_rx) = unbounded();
     let count = Arc::new(AtomicU64::new(0));

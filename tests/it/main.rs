@@ -8,12 +8,16 @@
 #[cfg(test)]
 mod common;
 #[cfg(test)]
+mod hostile;
+#[cfg(test)]
 mod perfect_eyes;
 #[cfg(test)]
 mod support;
 
 #[cfg(test)]
 mod camera_feed;
+#[cfg(test)]
+mod cli_bounds;
 #[cfg(test)]
 mod cli_json_failures;
 #[cfg(test)]
@@ -25,6 +29,8 @@ mod config_files;
 #[cfg(test)]
 mod config_invalid;
 #[cfg(test)]
+mod config_save_links;
+#[cfg(test)]
 mod config_writeback;
 #[cfg(test)]
 mod console_e2e;
@@ -35,13 +41,23 @@ mod console_panels;
 #[cfg(test)]
 mod console_panels_fit;
 #[cfg(test)]
+mod console_signals;
+#[cfg(test)]
+mod guarded_inputs;
+#[cfg(test)]
 mod ik_boundaries;
 #[cfg(test)]
+mod image_headers;
+#[cfg(test)]
 mod kinematics;
+#[cfg(test)]
+mod record_links;
 #[cfg(test)]
 mod record_replay;
 #[cfg(test)]
 mod record_shipped;
+#[cfg(test)]
+mod render_links;
 #[cfg(test)]
 mod servo_arm;
 #[cfg(test)]
