@@ -119,5 +119,10 @@ pub fn run(
         t
     };
     write_out(out, &text)?;
+    // As `register` does: a board that is not there is an answer a script must not miss (the
+    // report still printed: the pixels are real).
+    if !args.whole_image && !report.workspace_found {
+        return Ok(ExitCode::NotFound);
+    }
     Ok(ExitCode::Ok)
 }

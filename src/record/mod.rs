@@ -12,6 +12,7 @@
 pub mod format;
 pub mod replay;
 pub mod replay_link;
+pub mod retell;
 mod session_dir;
 pub mod transcript;
 pub mod writer;

@@ -1,11 +1,17 @@
 //! Reads a recorded session back and plays its frames through today's pipeline: a frame matches
 //! when today's detections reproduce the recorded ones. A damaged or partial recording is a
-//! clear error naming the file (and line) and what is wrong, never a panic.
+//! clear error naming the file (and line) and what is wrong, never a panic: every file is
+//! read whole and checked before anything is replayed (a frame named outside the recording,
+//! joint angles the arm cannot take, a frame of another size than the recorded camera's).
 
-use super::format::{FrameRecord, RecordedDetection, detections_match};
+use super::format::{
+    EventRecord, FrameRecord, RecordedDetection, TranscriptLine, detections_match,
+};
 use crate::camera::Frame;
 use crate::config::Config;
-use std::path::{Path, PathBuf};
+use serde::de::DeserializeOwned;
+use std::collections::HashMap;
+use std::path::{Component, Path, PathBuf};
 
 /// Detections of today's pipeline match the recorded ones within these.
 pub const MATCH_PIXEL_PX: f64 = 1.0;
@@ -46,16 +52,92 @@ pub enum ReplayError {
     Pipeline { path: PathBuf, message: String },
 }
 
+/// `events.jsonl` and `transcript.jsonl`: an action or a serial line is well under 1 KB.
+const SESSION_FILE: crate::files::Guard = crate::files::Guard {
+    wanted: "a recording's JSON lines",
+    limit_bytes: 256 * 1024 * 1024,
+};
+
 pub struct Recording {
     dir: PathBuf,
     pub config: Config,
     pub frames: Vec<FrameRecord>,
+    pub events: Vec<EventRecord>,
+    pub transcript: Vec<TranscriptLine>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 pub struct ReplaySummary {
     pub frames: usize,
     pub frames_matching: usize,
+}
+
+/// One file of JSON lines, each parsed; a bad or cut-short line names its number.
+fn read_lines<T: DeserializeOwned>(
+    path: &Path,
+    guard: crate::files::Guard,
+) -> Result<Vec<(usize, T)>, ReplayError> {
+    let text = crate::files::read_text(path, guard)?;
+    let bad = |line: usize, message: String| ReplayError::BadLine {
+        path: path.to_path_buf(),
+        line,
+        message,
+    };
+    if !text.is_empty() && !text.ends_with('\n') {
+        return Err(bad(
+            text.lines().count(),
+            "the last line is cut short (the recording was interrupted)".into(),
+        ));
+    }
+    let mut records = Vec::new();
+    for (i, l) in text.lines().enumerate() {
+        if l.trim().is_empty() {
+            continue;
+        }
+        let record = serde_json::from_str(l).map_err(|e| bad(i + 1, e.to_string()))?;
+        records.push((i + 1, record));
+    }
+    Ok(records)
+}
+
+/// A frame's name must stay inside the recording: relative, no `..`, no link out of it.
+fn frame_name_problem(dir: &Path, name: &str) -> Option<String> {
+    let path = Path::new(name);
+    if name.is_empty() || path.is_absolute() {
+        return Some(format!("frame {name:?} is not a path inside the recording"));
+    }
+    if path
+        .components()
+        .any(|c| !matches!(c, Component::Normal(_)))
+    {
+        return Some(format!(
+            "frame {name:?} leaves the recording (only plain names under it, no ..)"
+        ));
+    }
+    let inside = dir.canonicalize().ok()?;
+    match dir.join(path).canonicalize() {
+        Ok(real) if !real.starts_with(&inside) => Some(format!(
+            "frame {name:?} is a link to {} outside the recording",
+            real.display()
+        )),
+        _ => None,
+    }
+}
+
+/// Joint angles the config's joints cannot take are not a recording of this arm.
+fn joints_problem(config: &Config, joints_deg: &[f64; 5]) -> Option<String> {
+    crate::joint::Joint::ARM
+        .into_iter()
+        .zip(joints_deg)
+        .find_map(|(joint, q)| {
+            let j = config.joints.get(joint);
+            (!q.is_finite() || *q < j.min_deg || *q > j.max_deg).then(|| {
+                format!(
+                    "{joint} at {q} deg is outside joints.{joint}'s {}..{} deg",
+                    j.min_deg, j.max_deg
+                )
+            })
+        })
 }
 
 impl Recording {
@@ -70,32 +152,77 @@ impl Recording {
         }
         let config = Config::load(&config_path)?;
         let path = dir.join("detections.jsonl");
-        let text = crate::files::read_text(&path, DETECTIONS_FILE)?;
         let mut frames = Vec::new();
-        for (i, l) in text.lines().enumerate() {
-            if l.trim().is_empty() {
-                continue;
+        for (line, record) in read_lines::<FrameRecord>(&path, DETECTIONS_FILE)? {
+            let problem = frame_name_problem(dir, &record.frame)
+                .or_else(|| joints_problem(&config, &record.joints_deg));
+            if let Some(message) = problem {
+                return Err(ReplayError::BadLine {
+                    path,
+                    line,
+                    message,
+                });
             }
-            let record: FrameRecord =
-                serde_json::from_str(l).map_err(|e| ReplayError::BadLine {
-                    path: path.clone(),
-                    line: i + 1,
-                    message: e.to_string(),
-                })?;
             frames.push(record);
         }
-        if !text.is_empty() && !text.ends_with('\n') {
+        let stored = stored_frames(&dir.join("frames"));
+        if frames.is_empty() && stored > 0 {
             return Err(ReplayError::BadLine {
                 path,
-                line: text.lines().count(),
-                message: "the last line is cut short (the recording was interrupted)".into(),
+                line: 1,
+                message: format!(
+                    "no detections recorded, but frames/ holds {stored} frame(s): the file was \
+                     emptied or cut"
+                ),
             });
+        }
+        let events = read_lines::<EventRecord>(&dir.join("events.jsonl"), SESSION_FILE)?
+            .into_iter()
+            .map(|(_, r)| r)
+            .collect();
+        let transcript_path = dir.join("transcript.jsonl");
+        let mut transcript = Vec::new();
+        for (line, record) in read_lines::<TranscriptLine>(&transcript_path, SESSION_FILE)? {
+            if record.dir != "tx" && record.dir != "rx" {
+                return Err(ReplayError::BadLine {
+                    path: transcript_path,
+                    line,
+                    message: format!("dir {:?} is neither \"tx\" nor \"rx\"", record.dir),
+                });
+            }
+            transcript.push(record);
         }
         Ok(Recording {
             dir: dir.to_path_buf(),
             config,
             frames,
+            events,
+            transcript,
         })
+    }
+
+    /// The session's directory.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// The recorded frame of `record`, at the recorded camera's size (a frame of another size
+    /// was not taken by that camera: refused, naming the file).
+    pub fn frame(&self, record: &FrameRecord) -> Result<Frame, ReplayError> {
+        let path = self.dir.join(&record.frame);
+        let mut frame = read_png(&path)?;
+        let camera = &self.config.camera;
+        if (frame.width_px, frame.height_px) != (camera.width_px, camera.height_px) {
+            return Err(ReplayError::BadFrame {
+                path,
+                message: format!(
+                    "the frame is {}x{} px but the recorded [camera] is {}x{} px",
+                    frame.width_px, frame.height_px, camera.width_px, camera.height_px
+                ),
+            });
+        }
+        frame.timestamp_ms = record.timestamp_ms;
+        Ok(frame)
     }
 
     /// Plays every frame through `detect` (today's pipeline) and counts the matches.
@@ -104,9 +231,18 @@ impl Recording {
         mut detect: impl FnMut(&Frame, &[f64; 5]) -> Result<Vec<RecordedDetection>, String>,
     ) -> Result<ReplaySummary, ReplayError> {
         let mut matching = 0;
+        // Many lines may name one frame: each is decoded once.
+        let mut decoded: HashMap<&str, Frame> = HashMap::new();
         for record in &self.frames {
             let path = self.dir.join(&record.frame);
-            let mut frame = read_png(&path)?;
+            let mut frame = match decoded.get(record.frame.as_str()) {
+                Some(f) => f.clone(),
+                None => {
+                    let f = self.frame(record)?;
+                    decoded.insert(&record.frame, f.clone());
+                    f
+                }
+            };
             frame.timestamp_ms = record.timestamp_ms;
             let today =
                 detect(&frame, &record.joints_deg).map_err(|message| ReplayError::Pipeline {
@@ -134,5 +270,15 @@ pub fn read_png(path: &Path) -> Result<Frame, ReplayError> {
             message: "the frame is missing".into(),
         },
         other => ReplayError::Image(other),
+    })
+}
+
+/// PNG files under `frames/` (none when there is no such folder).
+fn stored_frames(frames: &Path) -> usize {
+    std::fs::read_dir(frames).map_or(0, |entries| {
+        entries
+            .filter_map(Result::ok)
+            .filter(|e| e.path().extension().is_some_and(|x| x == "png"))
+            .count()
     })
 }

@@ -83,7 +83,10 @@ pub fn retell(
 ) -> Result<Retold, ReplayError> {
     let config = &recording.config;
     let lines = transcript.len();
-    let mut bus = ServoBus::new(ReplayLink::new(transcript), BusSettings::from_config(config));
+    let mut bus = ServoBus::new(
+        ReplayLink::new(transcript),
+        BusSettings::from_config(config),
+    );
     let connect = bus.connect();
     let gate = Gate::from_config(config);
     let mut eyes = VisionEyes::new(config).map_err(|e| ReplayError::Pipeline {

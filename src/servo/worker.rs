@@ -223,6 +223,30 @@ impl BusWorker {
     }
 }
 
+impl BusWorker {
+    /// Stops motion, asks the thread to end and waits at most `within` for it, returning the
+    /// events it sent meanwhile (where the arm stopped). Past `within` the thread is left to
+    /// end on its own: a connect waiting out the Uno's boot cannot be cut short, and the
+    /// process may exit without it (the firmware finishes the `SET` it has either way).
+    pub fn shutdown_within(mut self, within: Duration) -> Vec<BusEvent> {
+        self.stop.request_stop();
+        let _ = self.commands.send(BusCommand::Shutdown);
+        let deadline = std::time::Instant::now() + within;
+        let mut seen = Vec::new();
+        loop {
+            match self.events.recv_deadline(deadline) {
+                Ok(BusEvent::Closed) | Err(_) => break,
+                Ok(e) => seen.push(e),
+            }
+        }
+        // Joined by Drop when it has ended; otherwise detached, not waited for.
+        if self.thread.as_ref().is_some_and(|t| !t.is_finished()) {
+            self.thread.take();
+        }
+        seen
+    }
+}
+
 impl Drop for BusWorker {
     /// Stops motion at the next segment boundary and waits for the thread.
     fn drop(&mut self) {

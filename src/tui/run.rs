@@ -219,7 +219,16 @@ pub fn run(options: Options) -> Result<(), ConsoleError> {
         // The terminal may be gone (SSH dropped): nothing to print to, only the file.
         log_file.note(&format!("cannot restore the terminal: {e}"));
     }
-    drop(worker);
+    if let Some(w) = worker.take() {
+        // Only a move has a segment boundary to wait for; connecting or idle, nothing moves.
+        let wait = match app.link {
+            super::state::Link::Moving { .. } => quit_wait(&config, &options.backend),
+            _ => IDLE_QUIT_WAIT,
+        };
+        for e in w.shutdown_within(wait) {
+            update(&mut app, Event::Bus(e));
+        }
+    }
     if let Some(f) = eyes.feed.as_mut() {
         f.stop();
     }
@@ -227,9 +236,25 @@ pub fn run(options: Options) -> Result<(), ConsoleError> {
     // Panics print again as usual now that the screen is the shell's.
     drop(std::panic::take_hook());
     log_file.sync(&app);
-    log_file.note("stopped; terminal restored");
+    log_file.stopped(&app);
     result
 }
+
+/// How long quitting waits for the bus to reach a segment boundary: the longest segment and
+/// its reply margin at the time scale, at most [`QUIT_WAIT_MAX`].
+fn quit_wait(config: &Config, backend: &BackendChoice) -> Duration {
+    let scale = match backend {
+        BackendChoice::Sim { time_scale } | BackendChoice::Serial { time_scale, .. } => *time_scale,
+    };
+    let ms = (config.safety.max_segment_ms + config.serial.reply_margin_ms) as f64 * scale.max(0.0);
+    Duration::from_secs_f64(ms / 1000.0).min(QUIT_WAIT_MAX)
+}
+
+/// Idle or connecting, how long quitting gives the bus thread to end by itself.
+const IDLE_QUIT_WAIT: Duration = Duration::from_millis(250);
+
+/// Past this the console exits without the bus thread (the firmware ends its `SET` itself).
+const QUIT_WAIT_MAX: Duration = Duration::from_secs(5);
 
 fn start_sim(
     config: &Config,

@@ -25,12 +25,25 @@ impl Pane {
 
     /// The console at this `--time-scale`.
     pub(crate) fn start_at(time_scale: &str, extra: &str) -> Pane {
+        Pane::start_with(time_scale, extra, false)
+    }
+
+    /// With live detections on (the Live tab's test): they cost a vision pass a frame.
+    pub(crate) fn start_live(extra: &str) -> Pane {
+        Pane::start_with("0.05", extra, true)
+    }
+
+    fn start_with(time_scale: &str, extra: &str, live: bool) -> Pane {
         let dir = tempfile::tempdir().unwrap();
         let config = dir.path().join("visarm.toml");
-        // The camera is off: nothing here looks at frames, and it saves the machine's CPU.
-        let text = std::fs::read_to_string(CONFIG)
+        // The camera is off: nothing here looks at frames, and it saves the machine's CPU
+        // (the live simulator at 20x must keep up on a loaded machine).
+        let mut text = std::fs::read_to_string(CONFIG)
             .unwrap()
             .replace("camera_fps = 2 ", "camera_fps = 0 ");
+        if !live {
+            text = text.replace("live_detect_hz = 2 ", "live_detect_hz = 0 ");
+        }
         std::fs::write(&config, text).unwrap();
         let socket = format!("visarm-e2e-{}", std::process::id());
         let log = dir.path().join("console.log");
@@ -536,7 +549,7 @@ fn quiet(device: &Device) -> Vec<String> {
 #[test]
 fn the_live_tab_lists_what_the_camera_sees_while_the_arm_stands() {
     let frames = crate::support::survey_frame(7, 3);
-    let pane = Pane::start(&format!("--camera {}", frames.path().display()));
+    let pane = Pane::start_live(&format!("--camera {}", frames.path().display()));
     pane.wait_for("the bus to connect", is_ready);
     pane.keys(&["S"]);
     pane.wait_for("the survey pose", |_| pane.log().contains("move #1 done"));

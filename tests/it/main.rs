@@ -55,6 +55,8 @@ mod record_links;
 #[cfg(test)]
 mod record_replay;
 #[cfg(test)]
+mod record_retell;
+#[cfg(test)]
 mod record_shipped;
 #[cfg(test)]
 mod render_links;

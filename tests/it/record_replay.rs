@@ -7,8 +7,9 @@ use visarm::record::{RecordedDetection, Recorder, Recording, ReplayError};
 
 const CONFIG: &str = include_str!("../../config/visarm.toml");
 
+/// A frame at the shipped `[camera]` size (replay refuses frames of another size).
 fn frame(shade: u8) -> Frame {
-    let (w, h) = (64u32, 48u32);
+    let (w, h) = (1280u32, 720u32);
     let bgr = (0..w * h)
         .flat_map(|i| [shade, (i % 251) as u8, 255 - shade])
         .collect();

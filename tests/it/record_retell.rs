@@ -1,0 +1,236 @@
+//! `visarm replay` tells a recorded session again: today's engine, driver and vision against
+//! the recorded frames and serial replies; its actions are checked against `events.jsonl`, its
+//! serial lines against `transcript.jsonl`, and the first divergence is named. A recording
+//! damaged in any of its files is refused naming that file (exit 2).
+
+use crate::support::{BIN, CONFIG};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// A one-cube headless sort on the simulator, recorded into `dir/session`.
+fn recorded(dir: &Path) -> PathBuf {
+    let session = dir.join("session");
+    let out = Command::new(BIN)
+        .args(["--config", CONFIG, "sort", "--sim", "--headless", "--json"])
+        .args(["--seed", "3", "--cubes", "1", "--record"])
+        .arg(&session)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{out:?}");
+    session
+}
+
+fn replay(session: &Path) -> Output {
+    Command::new(BIN)
+        .args(["replay", "--headless", "--json"])
+        .arg(session)
+        .output()
+        .unwrap()
+}
+
+fn report(session: &Path) -> Value {
+    let out = replay(session);
+    assert!(out.status.success(), "{out:?}");
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn refused(session: &Path) -> String {
+    let out = replay(session);
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+fn edit(path: &Path, f: impl FnOnce(String) -> String) {
+    let text = std::fs::read_to_string(path).unwrap();
+    std::fs::write(path, f(text)).unwrap();
+}
+
+/// The session's files are shared by the tests below: each works on a copy.
+fn copy_of(session: &Path, into: &Path) -> PathBuf {
+    let to = into.join("copy");
+    std::fs::create_dir_all(to.join("frames")).unwrap();
+    for entry in walk(session) {
+        let rel = entry.strip_prefix(session).unwrap();
+        std::fs::copy(&entry, to.join(rel)).unwrap();
+    }
+    to
+}
+
+fn walk(dir: &Path) -> Vec<PathBuf> {
+    let mut files = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            files.extend(walk(&p));
+        } else {
+            files.push(p);
+        }
+    }
+    files
+}
+
+#[test]
+fn a_recorded_sort_is_told_again_action_for_action_and_line_for_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let session = recorded(dir.path());
+    let r = report(&session);
+    let events = std::fs::read_to_string(session.join("events.jsonl")).unwrap();
+    let transcript = std::fs::read_to_string(session.join("transcript.jsonl")).unwrap();
+    assert_eq!(r["actions"], events.lines().count(), "{r}");
+    assert_eq!(r["lines"], transcript.lines().count(), "{r}");
+    assert!(r["actions"].as_u64().unwrap() > 10, "{r}");
+    assert_eq!(r["actions_matching"], r["actions"], "{r}");
+    assert_eq!(r["lines_matching"], r["lines"], "{r}");
+    assert_eq!(r["frames_matching"], r["frames"], "{r}");
+    assert!(r["first_divergence"].is_null(), "{r}");
+}
+
+#[test]
+fn a_changed_serial_line_is_the_first_divergence() {
+    let dir = tempfile::tempdir().unwrap();
+    let session = copy_of(&recorded(dir.path()), dir.path());
+    let path = session.join("transcript.jsonl");
+    let text = std::fs::read_to_string(&path).unwrap();
+    // The first SET the host sent, with its base angle changed.
+    let (n, line) = text
+        .lines()
+        .enumerate()
+        .find(|(_, l)| l.contains("\"tx\"") && l.contains("SET "))
+        .unwrap();
+    let changed = line.replacen("SET ", "SET 1", 1);
+    edit(&path, |t| t.replacen(line, &changed, 1));
+    let r = report(&session);
+    let d = &r["first_divergence"];
+    assert_eq!(d["file"], "transcript.jsonl", "{r}");
+    assert_eq!(d["line"], n + 1, "{r}");
+    assert_eq!(
+        r["lines_matching"], n,
+        "the lines before it still match: {r}"
+    );
+    assert!(
+        r["actions_matching"].as_u64() < r["actions"].as_u64(),
+        "the run cannot go on against a transcript that answers something else: {r}"
+    );
+}
+
+#[test]
+fn a_changed_outcome_in_the_events_is_the_first_divergence() {
+    let dir = tempfile::tempdir().unwrap();
+    let session = copy_of(&recorded(dir.path()), dir.path());
+    edit(&session.join("events.jsonl"), |t| {
+        t.replacen("\"outcome\":\"waited\"", "\"outcome\":\"moved\"", 1)
+    });
+    let r = report(&session);
+    assert_eq!(r["first_divergence"]["file"], "events.jsonl", "{r}");
+    let line = r["first_divergence"]["line"].as_u64().unwrap();
+    assert_eq!(r["actions_matching"].as_u64().unwrap(), line - 1, "{r}");
+}
+
+#[test]
+fn a_recording_missing_any_of_its_files_is_refused_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let session = recorded(dir.path());
+    for file in ["events.jsonl", "transcript.jsonl", "detections.jsonl"] {
+        let copy = tempfile::tempdir().unwrap();
+        let s = copy_of(&session, copy.path());
+        std::fs::remove_file(s.join(file)).unwrap();
+        let err = refused(&s);
+        assert!(err.contains(file), "{file}: {err}");
+    }
+}
+
+#[test]
+fn a_damaged_line_in_any_file_is_refused_with_file_and_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let session = recorded(dir.path());
+    for file in ["events.jsonl", "transcript.jsonl", "detections.jsonl"] {
+        let copy = tempfile::tempdir().unwrap();
+        let s = copy_of(&session, copy.path());
+        edit(&s.join(file), |t| {
+            let mut lines: Vec<&str> = t.lines().collect();
+            lines[0] = "{\"not\": \"a record\"}";
+            lines.join("\n") + "\n"
+        });
+        let err = refused(&s);
+        assert!(err.contains(&format!("{file}:1:")), "{file}: {err}");
+    }
+}
+
+/// Puts something into a copied session before the test edits it.
+type Plant = Box<dyn Fn(&Path)>;
+
+#[test]
+fn a_frame_named_outside_the_recording_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let session = recorded(dir.path());
+    let outside = dir.path().join("victim.png");
+    std::fs::copy(session.join("frames/000001.png"), &outside).unwrap();
+    let cases: [(&str, Plant); 3] = [
+        ("..", Box::new(|_| {})),
+        ("/", Box::new(|_| {})),
+        (
+            "frames/link.png",
+            Box::new(move |s: &Path| {
+                std::os::unix::fs::symlink(&outside, s.join("frames/link.png")).unwrap()
+            }),
+        ),
+    ];
+    for (name, plant) in cases {
+        let copy = tempfile::tempdir().unwrap();
+        let s = copy_of(&session, copy.path());
+        plant(&s);
+        let to = match name {
+            ".." => "../victim.png".to_string(),
+            "/" => dir.path().join("victim.png").display().to_string(),
+            other => other.to_string(),
+        };
+        edit(&s.join("detections.jsonl"), |t| {
+            t.replacen("frames/000001.png", &to, 1)
+        });
+        let err = refused(&s);
+        assert!(err.contains("detections.jsonl:1:"), "{name}: {err}");
+    }
+}
+
+#[test]
+fn frames_without_detections_a_frame_of_another_size_and_impossible_joints_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let session = recorded(dir.path());
+
+    let copy = tempfile::tempdir().unwrap();
+    let s = copy_of(&session, copy.path());
+    std::fs::write(s.join("detections.jsonl"), "").unwrap();
+    let err = refused(&s);
+    assert!(
+        err.contains("detections.jsonl") && err.contains("frame(s)"),
+        "{err}"
+    );
+
+    let copy = tempfile::tempdir().unwrap();
+    let s = copy_of(&session, copy.path());
+    let small = opencv::core::Mat::new_rows_cols_with_default(
+        48,
+        64,
+        opencv::core::CV_8UC3,
+        opencv::core::Scalar::all(90.0),
+    )
+    .unwrap();
+    let png = s.join("frames/000001.png");
+    opencv::imgcodecs::imwrite_def(png.to_str().unwrap(), &small).unwrap();
+    let err = refused(&s);
+    assert!(err.contains("000001.png") && err.contains("64x48"), "{err}");
+
+    let copy = tempfile::tempdir().unwrap();
+    let s = copy_of(&session, copy.path());
+    edit(&s.join("detections.jsonl"), |t| {
+        let v: Value = serde_json::from_str(t.lines().next().unwrap()).unwrap();
+        let q = v["joints_deg"].to_string();
+        t.replacen(&q, "[500.0,0.0,0.0,0.0,0.0]", 1)
+    });
+    let err = refused(&s);
+    assert!(
+        err.contains("detections.jsonl:1:") && err.contains("base at 500"),
+        "{err}"
+    );
+}
