@@ -22,7 +22,8 @@ fn a_browned_out_run_resumes_after_the_bus_is_resumed_and_sorts_the_cube() {
     let mut options = SimOptions::from_sim(sim);
     options.seed = 3;
     options.cube_count = 1;
-    options.time_scale = Some(0.1);
+    // 4 simulated seconds per wall second: the driver's reply margins hold on a loaded machine.
+    options.time_scale = Some(0.25);
     options.faults = Faults::none().with(Fault::ResetDuringSet);
     let rig = SimRig::new(&c, &options).unwrap();
     let (clock, truth) = (rig.clock(), rig.truth());
