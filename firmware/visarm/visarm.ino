@@ -82,6 +82,12 @@ static void wait_until(uint32_t deadline) {
   while ((int32_t)(millis() - deadline) < 0) wdt_reset();
 }
 
+// The same against micros(): millis() lags real time by up to a millisecond, which would make
+// a SET up to that much shorter than the original's timing.
+static void wait_until_us(uint32_t deadline) {
+  while ((int32_t)(micros() - deadline) < 0) wdt_reset();
+}
+
 // The original SET: six integers like sscanf("%d"), clamped to +-90, channels moved one after
 // another in 1-deg steps of SET_STEP_MS, blocking, then READY.
 static void cmd_set(const char *args) {
@@ -94,7 +100,7 @@ static void cmd_set(const char *args) {
     reply("ERR BAD_FORMAT");
     return;
   }
-  uint32_t deadline = millis();
+  uint32_t deadline = micros();
   for (uint8_t ch = 0; ch < CHANNELS; ch++) {
     int target = constrain(a[ch], -90, 90);
     int cur = pos[ch] >= 0 ? (pos[ch] + 5) / 10 : -((-pos[ch] + 5) / 10);
@@ -102,8 +108,8 @@ static void cmd_set(const char *args) {
     for (;;) {
       pos[ch] = cur * 10;
       write_pwm();
-      deadline += SET_STEP_MS;
-      wait_until(deadline);
+      deadline += SET_STEP_MS * 1000UL;
+      wait_until_us(deadline);
       if (cur == target) break;
       cur += dir;
     }

@@ -31,6 +31,8 @@ mod console_live;
 #[cfg(test)]
 mod console_panels;
 #[cfg(test)]
+mod firmware_avr;
+#[cfg(test)]
 mod ik_boundaries;
 #[cfg(test)]
 mod kinematics;
