@@ -8,7 +8,8 @@
  * - a brownout on SIGUSR1: the AVR resets with BORF set;
  * - a PCA9685 on the TWI bus at 0x40 (unless --no-pca): registers, auto-increment, the 50 Hz
  *   prescaler; every update of the outputs (on the I2C stop) is logged with its AVR time;
- * - real-time pacing: simulated time follows the wall clock (times --time-scale) and never runs
+ * - real-time pacing: simulated time follows the wall clock (times --time-scale), at most
+ *   SLICE_US behind it while nothing comes from the host, and never runs
  *   ahead of it; when the harness falls behind (a loaded machine) by more than LAG_MS it drops
  *   the lag instead of racing to catch up, so the firmware never looks faster than it is.
  *
@@ -44,7 +45,7 @@
 #define BAUD 115200UL
 #define BYTE_CYCLES (F_CPU * 10UL / BAUD) /* one 8N1 byte on the wire, cycles */
 #define LAG_MS 10                         /* behind the wall clock by more: drop the lag, ms */
-#define SLICE_US 1000                     /* simulated between looks at the pty, us */
+#define SLICE_US 4000                     /* waited for host bytes between runs up to the wall clock, us */
 #define PCA_ADDR 0x40                     /* the PCA9685's 7-bit address */
 #define PCA_CHANNELS 6                    /* channels logged */
 
@@ -92,11 +93,17 @@ static void uart_out_hook(avr_irq_t *irq, uint32_t value, void *param) {
 	}
 }
 
+static int wire_busy; /* the byte timer runs (only while there are bytes to send) */
+
 /* One byte per byte-time from the queue onto the AVR's RX pin. */
 static avr_cycle_count_t wire_tick(avr_t *a, avr_cycle_count_t when, void *param) {
 	(void)a;
 	(void)param;
-	if (rxq_len > 0) {
+	if (rxq_len == 0) {
+		wire_busy = 0;
+		return 0;
+	}
+	{
 		uint8_t c = rxq[rxq_head];
 		rxq_head = (rxq_head + 1) % sizeof rxq;
 		rxq_len--;
@@ -115,6 +122,10 @@ static void queue_rx(const uint8_t *b, size_t n) {
 	for (size_t i = 0; i < n && rxq_len < sizeof rxq; i++) {
 		rxq[(rxq_head + rxq_len) % sizeof rxq] = b[i];
 		rxq_len++;
+	}
+	if (rxq_len > 0 && !wire_busy) {
+		wire_busy = 1;
+		avr_cycle_timer_register(avr, BYTE_CYCLES, wire_tick, NULL);
 	}
 }
 
@@ -233,7 +244,11 @@ static void reset_with(const char *cause) {
 	avr_regbit_setto(avr, avr->reset_flags.borf, strcmp(cause, "brown-out") == 0);
 	avr_regbit_setto(avr, avr->reset_flags.wdrf, 0);
 	/* avr_reset drops every cycle timer: the wire starts again */
-	avr_cycle_timer_register(avr, BYTE_CYCLES, wire_tick, NULL);
+	wire_busy = 0;
+	if (rxq_len > 0) {
+		wire_busy = 1;
+		avr_cycle_timer_register(avr, BYTE_CYCLES, wire_tick, NULL);
+	}
 	rx_line_len = 0;
 	tx_line_len = 0;
 	fprintf(stderr, "boot %.0f %s\n", now_us(), cause);
@@ -376,8 +391,6 @@ int main(int argc, char **argv) {
 			wall0 = wall;
 			target = cyc0;
 		}
-		uint64_t slice_end = now_cycles() + (uint64_t)SLICE_US * (F_CPU / 1000000);
-		if (target > slice_end) target = slice_end;
 		while (now_cycles() < target) {
 			int state = avr_run(avr);
 			if (state == cpu_Done || state == cpu_Crashed) {
@@ -387,18 +400,14 @@ int main(int argc, char **argv) {
 			}
 		}
 		flush_tx();
-		/* ahead of the wall clock (or level with it): wait for it, or for host bytes */
-		uint64_t ahead_cycles = now_cycles() - cyc0;
-		uint64_t due_ns = wall0 + (uint64_t)((double)ahead_cycles / cycles_per_ns);
-		uint64_t w = wall_ns();
-		if (due_ns > w) {
+		/* level with the wall clock: let it run ahead by a slice (or until host bytes come),
+		 * then follow it; the AVR never runs ahead of it */
+		if (connected) {
 			struct pollfd p = {.fd = master, .events = POLLIN};
-			int ms = (int)((due_ns - w + 999999) / 1000000);
-			if (connected) poll(&p, 1, ms > 1 ? 1 : ms);
-			else {
-				struct timespec ts = {0, (long)(due_ns - w)};
-				nanosleep(&ts, NULL);
-			}
+			poll(&p, 1, SLICE_US / 1000);
+		} else {
+			struct timespec ts = {0, SLICE_US * 1000L};
+			nanosleep(&ts, NULL);
 		}
 	}
 }

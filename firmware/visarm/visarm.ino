@@ -77,15 +77,20 @@ static void reply(const char *s) {
   Serial.print("\r\n");
 }
 
-// Waits until `deadline` (millis), feeding the watchdog; reads nothing (the original blocks).
-static void wait_until(uint32_t deadline) {
-  while ((int32_t)(millis() - deadline) < 0) wdt_reset();
-}
-
-// The same against micros(): millis() lags real time by up to a millisecond, which would make
-// a SET up to that much shorter than the original's timing.
+// Waits until `deadline` (micros), feeding the watchdog, asleep (idle: the timers and the
+// serial ring run on) while more than a timer tick is left, then busy to the microsecond. Reads
+// nothing (the original blocks). micros(), not millis(): millis() lags real time by up to a
+// millisecond, which would make a SET shorter than the original's timing.
 static void wait_until_us(uint32_t deadline) {
-  while ((int32_t)(micros() - deadline) < 0) wdt_reset();
+  for (;;) {
+    wdt_reset();
+    int32_t left = (int32_t)(deadline - micros());
+    if (left <= 0) return;
+    if (left > 1100) {
+      set_sleep_mode(SLEEP_MODE_IDLE);
+      sleep_mode();  // the 1.024 ms timer-0 tick wakes it at the latest
+    }
+  }
 }
 
 // The original SET: six integers like sscanf("%d"), clamped to +-90, channels moved one after
@@ -296,7 +301,7 @@ void setup() {
   pca_begin();
   for (uint8_t ch = 0; ch < CHANNELS; ch++) pos[ch] = 0;
   write_pwm();  // every channel jumps to 0 deg, as the original
-  wait_until(millis() + BOOT_BANNER_MS);
+  wait_until_us(micros() + BOOT_BANNER_MS * 1000UL);
   reply("READY");
   wdt_enable(WDTO_1S);
 }
