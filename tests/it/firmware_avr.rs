@@ -740,3 +740,28 @@ fn firmware_avr_the_dead_man_stops_a_move_when_the_host_goes_silent() {
     assert!(last.0 <= t_halt, "no PWM update after the halt");
     assert_eq!(last.1, q.map(counts));
 }
+
+#[test]
+fn firmware_avr_simulated_time_never_runs_ahead_of_the_wall_clock() {
+    let Some(avr) = Avr::spawn(&[]) else { return };
+    let mut c = avr.client();
+    // A SET of (11 + 5) x 49 ms: between the host's send and its reading READY, the AVR may
+    // live through no more time than the wall clock did (the harness may lag, by at most its
+    // LAG_MS of 10 ms before it drops the lag, but never leads), so the firmware can never
+    // look faster than it is, however loaded the machine.
+    let sent = Instant::now();
+    assert_eq!(c.ask("SET 10 0 0 0 0 0", 2), ["COUNT=6", "READY"]);
+    let wall_us = sent.elapsed().as_micros() as u64;
+    let (t_rx, _) = avr.event("rx", |l| l == "SET 10 0 0 0 0 0");
+    let (t_ready, _) = events(&avr.log(), "tx")
+        .into_iter()
+        .find(|(t, l)| *t > t_rx && l == "READY")
+        .unwrap();
+    let avr_us = t_ready - t_rx;
+    eprintln!("SET: {avr_us} us of AVR time within {wall_us} us of wall time");
+    assert!(avr_us >= 16 * 49_000, "never faster than the original");
+    assert!(
+        avr_us <= wall_us + 10_000,
+        "the AVR lived {avr_us} us while the wall clock moved {wall_us} us"
+    );
+}
