@@ -691,8 +691,9 @@ fn firmware_avr_stop_halts_within_one_frame_and_says_where() {
     let (t_reply, _) = avr.event("tx", |l| l.starts_with("STOPPED"));
     let latency = t_reply - t_stop;
     let after: Vec<_> = avr.pwm().into_iter().filter(|(t, _)| *t > t_stop).collect();
+    let halted_us = after.last().map(|(t, _)| t - t_stop).unwrap_or(0);
     eprintln!(
-        "STOP: reply {latency} us of AVR time after the command's last byte; PWM updates after it: {after:?}"
+        "STOP: halt written to the chip {halted_us} us and the STOPPED reply {latency} us of AVR time after the command's last byte; PWM updates after it: {after:?}"
     );
     // Within one frame and the reply line (RAW echo + STOPPED, 50 bytes) on the wire.
     assert!(
