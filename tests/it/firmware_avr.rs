@@ -766,3 +766,27 @@ fn firmware_avr_simulated_time_never_runs_ahead_of_the_wall_clock() {
         "the AVR lived {avr_us} us while the wall clock moved {wall_us} us"
     );
 }
+
+#[test]
+fn firmware_avr_a_set_reads_nothing_and_the_ring_keeps_63_bytes() {
+    let Some(avr) = Avr::spawn(&[]) else { return };
+    let mut c = avr.client();
+    // docs/firmware.md: 25 GETs (100 bytes) sent during a move give 15 replies: the receive
+    // ring holds 63 bytes, 15 whole "GET\n" and a "GET" still waiting for its newline.
+    c.send("SET 10 0 0 0 0 0");
+    assert_eq!(c.line(), "RAW: 'SET 10 0 0 0 0 0'");
+    assert_eq!(c.line(), "COUNT=6");
+    c.port.write_all(&b"GET\n".repeat(25)).unwrap();
+    c.port.flush().unwrap();
+    assert_eq!(c.line(), "READY", "nothing is answered during the SET");
+    for _ in 0..15 {
+        assert_eq!(c.line(), "RAW: 'GET'");
+        assert_eq!(c.line(), "ANGLES 10.0 0.0 0.0 0.0 0.0 0.0");
+    }
+    // The 16th GET waits for its newline; the other nine were lost.
+    c.send("");
+    assert_eq!(c.line(), "RAW: 'GET'");
+    assert_eq!(c.line(), "ANGLES 10.0 0.0 0.0 0.0 0.0 0.0");
+    c.send("HELLO");
+    assert_eq!(c.line(), "RAW: 'HELLO'", "nothing else was left over");
+}
