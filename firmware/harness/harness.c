@@ -20,6 +20,7 @@
  *   pwm <t_us> c0 c1 c2 c3 c4 c5   the PCA9685's pulse widths (counts of 4096) after an update
  *   pca <t_us> prescale <n> | pca <t_us> sleep <0|1>
  *   open <t_us> | close <t_us> | lag <t_us> <ms dropped>
+ *   mark <t_us>                 on SIGUSR2: everything before it is in the log
  */
 #define _GNU_SOURCE
 #include <errno.h>
@@ -51,6 +52,7 @@
 
 static avr_t *avr;
 static volatile sig_atomic_t brownout_requested;
+static volatile sig_atomic_t mark_requested;
 static uint64_t cycle_base; /* cycles before the last reset, so that time never goes back */
 
 static uint64_t now_cycles(void) { return cycle_base + avr->cycle; }
@@ -259,6 +261,11 @@ static void on_sigusr1(int sig) {
 	brownout_requested = 1;
 }
 
+static void on_sigusr2(int sig) {
+	(void)sig;
+	mark_requested = 1;
+}
+
 /* simavr's default sleep waits in real time; the pacing below does that instead */
 static void no_sleep(avr_t *a, avr_cycle_count_t how_long) {
 	(void)a;
@@ -350,6 +357,7 @@ int main(int argc, char **argv) {
 	fflush(stdout);
 	setvbuf(stderr, NULL, _IOLBF, 0);
 	signal(SIGUSR1, on_sigusr1);
+	signal(SIGUSR2, on_sigusr2);
 	signal(SIGPIPE, SIG_IGN);
 
 	reset_with("power-on");
@@ -369,6 +377,10 @@ int main(int argc, char **argv) {
 			connected = 0;
 			txq_len = 0;
 			fprintf(stderr, "close %.0f\n", now_us());
+		}
+		if (mark_requested) {
+			mark_requested = 0;
+			fprintf(stderr, "mark %.0f\n", now_us());
 		}
 		if (brownout_requested) {
 			brownout_requested = 0;

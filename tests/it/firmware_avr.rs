@@ -131,9 +131,18 @@ impl Avr {
 
     /// The AVR time (µs) of the first `kind` event whose text satisfies `pred`, waiting for it.
     fn event(&self, kind: &str, pred: impl Fn(&str) -> bool) -> (u64, String) {
+        self.event_after(kind, 0, pred)
+    }
+
+    /// [`Avr::event`] among the events later than `after` (AVR µs). The log reaches the test
+    /// through a pipe: an event can come after the reply it caused, so this waits for it.
+    fn event_after(&self, kind: &str, after: u64, pred: impl Fn(&str) -> bool) -> (u64, String) {
         let start = Instant::now();
         loop {
-            if let Some(e) = events(&self.log(), kind).into_iter().find(|(_, t)| pred(t)) {
+            if let Some(e) = events(&self.log(), kind)
+                .into_iter()
+                .find(|(at, t)| *at > after && pred(t))
+            {
                 return e;
             }
             assert!(
@@ -141,6 +150,18 @@ impl Avr {
                 "no {kind} event as wanted in {:#?}",
                 self.log()
             );
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+
+    /// Waits until the log holds everything the harness did up to now (it prints a mark on
+    /// SIGUSR2, after every earlier event).
+    fn flushed(&self) {
+        let marks = events(&self.log(), "mark").len();
+        self.signal("-USR2");
+        let start = Instant::now();
+        while events(&self.log(), "mark").len() <= marks {
+            assert!(start.elapsed() < PATIENCE, "no mark from the harness");
             std::thread::sleep(Duration::from_millis(5));
         }
     }
@@ -396,10 +417,7 @@ fn firmware_avr_original_commands_give_the_original_bytes() {
     // SET 10 0 0 0 0 0 from rest: channel 0 steps 0..10 deg, then each other channel once,
     // 49 ms a step: (11 + 5) x 49 ms, on the PWM the chip outputs.
     let (t_set, _) = avr.event("rx", |l| l == "SET 10 0 0 0 0 0");
-    let (t_ready, _) = events(&avr.log(), "tx")
-        .into_iter()
-        .find(|(t, l)| *t > t_set && l == "READY")
-        .unwrap();
+    let (t_ready, _) = avr.event_after("tx", t_set, |l| l == "READY");
     let took = t_ready - t_set;
     assert!(
         (16 * 49_000..16 * 49_000 + 10_000).contains(&took),
@@ -444,6 +462,7 @@ fn firmware_avr_the_driver_connects_and_moves_through_the_original_commands() {
     assert!(report.completed, "{report:?}");
     let pose = report.pose;
     assert_eq!(bus.get().unwrap(), pose.map(f64::from));
+    avr.flushed();
     // The chip outputs the pulses of the pose the driver read back.
     let last = avr.pwm().last().unwrap().1;
     assert_eq!(last, pose.map(|a| counts(f64::from(a))));
@@ -466,6 +485,7 @@ fn firmware_avr_hello_says_version_chip_and_reset_cause() {
         "opening the port: {hello}"
     );
     assert!(words.contains(&"proto=1"), "{hello}");
+    avr.flushed();
     // 50 Hz: prescale round(25 MHz / (4096 x 50)) - 1, set on the chip
     assert!(
         events(&avr.log(), "pca")
@@ -496,6 +516,7 @@ fn firmware_avr_without_a_pca9685_says_so_and_still_answers() {
     assert!(hello.contains(" pca9685=missing "), "{hello}");
     assert_eq!(c.ask("SET 1 0 0 0 0 0", 2), ["COUNT=6", "READY"]);
     assert_eq!(c.ask("GET", 1), ["ANGLES 1.0 0.0 0.0 0.0 0.0 0.0"]);
+    avr.flushed();
     assert!(avr.pwm().is_empty(), "no chip, no PWM");
 }
 
@@ -616,11 +637,13 @@ fn firmware_avr_limits_hold_when_the_host_asks_for_more() {
     let Some(avr) = Avr::spawn(&[]) else { return };
     let mut c = avr.client();
     let (v, a) = limits(&mut c);
+    avr.flushed();
     let boot_pwm = avr.pwm().len();
     // Out of the servo range: refused, nothing moves.
     assert_eq!(c.ask("MOVE 100 90.5 0 0 0 0 0", 1), ["ERR RANGE"]);
     assert_eq!(c.ask("MOVE 100 9.25 0 0 0 0 0", 1), ["ERR BAD_FORMAT"]);
     assert_eq!(c.ask("MOVE 100 9 0 0 0 0", 1), ["ERR BAD_FORMAT"]);
+    avr.flushed();
     assert_eq!(avr.pwm().len(), boot_pwm, "refused: nothing moved");
     // 90 deg of base in 100 ms: far faster than the base may go.
     let moving = c.ask("MOVE 100 90 0 0 0 0 0", 1).remove(0);
@@ -754,10 +777,7 @@ fn firmware_avr_simulated_time_never_runs_ahead_of_the_wall_clock() {
     assert_eq!(c.ask("SET 10 0 0 0 0 0", 2), ["COUNT=6", "READY"]);
     let wall_us = sent.elapsed().as_micros() as u64;
     let (t_rx, _) = avr.event("rx", |l| l == "SET 10 0 0 0 0 0");
-    let (t_ready, _) = events(&avr.log(), "tx")
-        .into_iter()
-        .find(|(t, l)| *t > t_rx && l == "READY")
-        .unwrap();
+    let (t_ready, _) = avr.event_after("tx", t_rx, |l| l == "READY");
     let avr_us = t_ready - t_rx;
     eprintln!("SET: {avr_us} us of AVR time within {wall_us} us of wall time");
     assert!(avr_us >= 16 * 49_000, "never faster than the original");
