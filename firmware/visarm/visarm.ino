@@ -63,18 +63,18 @@ static void print_tenths(int16_t t) {
   Serial.print(t % 10);
 }
 
-static void print_angles(const char *word) {
+static void print_angles(const __FlashStringHelper *word) {
   Serial.print(word);
   for (uint8_t ch = 0; ch < CHANNELS; ch++) {
     Serial.print(' ');
     print_tenths(pos[ch]);
   }
-  Serial.print("\r\n");
+  Serial.print(F("\r\n"));
 }
 
-static void reply(const char *s) {
+static void reply(const __FlashStringHelper *s) {
   Serial.print(s);
-  Serial.print("\r\n");
+  Serial.print(F("\r\n"));
 }
 
 // Waits until `deadline` (micros), feeding the watchdog, asleep (idle: the timers and the
@@ -98,11 +98,11 @@ static void wait_until_us(uint32_t deadline) {
 static void cmd_set(const char *args) {
   int a[CHANNELS];
   int n = sscanf(args, "%d %d %d %d %d %d", &a[0], &a[1], &a[2], &a[3], &a[4], &a[5]);
-  Serial.print("COUNT=");
+  Serial.print(F("COUNT="));
   Serial.print(n);
-  Serial.print("\r\n");
+  Serial.print(F("\r\n"));
   if (n != CHANNELS) {
-    reply("ERR BAD_FORMAT");
+    reply(F("ERR BAD_FORMAT"));
     return;
   }
   uint32_t deadline = micros();
@@ -119,7 +119,7 @@ static void cmd_set(const char *args) {
       cur += dir;
     }
   }
-  reply("READY");
+  reply(F("READY"));
 }
 
 // One number with at most one decimal, in tenths: "-12", "7.5". Advances `p`.
@@ -148,14 +148,14 @@ static bool parse_tenths(const char *&p, int32_t &out) {
 // channels' limits. Replies MOVING <planned ms> now and DONE <angles> on arrival.
 static void cmd_move(const char *args) {
   if (moving) {
-    reply("ERR BUSY");
+    reply(F("ERR BUSY"));
     return;
   }
   const char *p = args;
   int32_t ms10;
   int16_t to[CHANNELS];
   if (!parse_tenths(p, ms10) || ms10 < 0 || ms10 % 10 != 0) {
-    reply("ERR BAD_FORMAT");
+    reply(F("ERR BAD_FORMAT"));
     return;
   }
   uint32_t asked_ms = (uint32_t)(ms10 / 10);
@@ -163,7 +163,7 @@ static void cmd_move(const char *args) {
   for (uint8_t ch = 0; ch < CHANNELS; ch++) {
     int32_t t;
     if (!parse_tenths(p, t)) {
-      reply("ERR BAD_FORMAT");
+      reply(F("ERR BAD_FORMAT"));
       return;
     }
     if (t < -LIMIT_TENTHS || t > LIMIT_TENTHS) in_range = false;
@@ -171,24 +171,24 @@ static void cmd_move(const char *args) {
   }
   while (*p == ' ' || *p == '\t') p++;
   if (*p != '\0') {
-    reply("ERR BAD_FORMAT");
+    reply(F("ERR BAD_FORMAT"));
     return;
   }
   if (!in_range) {
-    reply("ERR RANGE");
+    reply(F("ERR RANGE"));
     return;
   }
   plan_move(mv, pos, to, asked_ms);
   move_t0_ms = millis();
   frame_index = 0;
   moving = true;
-  Serial.print("MOVING ");
+  Serial.print(F("MOVING "));
   Serial.print(mv.duration_ms);
-  Serial.print("\r\n");
+  Serial.print(F("\r\n"));
 }
 
 // Halts a MOVE where the interpolation is now and reports it with `word`.
-static void halt(const char *word) {
+static void halt(const __FlashStringHelper *word) {
   if (moving) {
     uint32_t t = millis() - move_t0_ms;
     for (uint8_t ch = 0; ch < CHANNELS; ch++) pos[ch] = move_at(mv, ch, t);
@@ -199,19 +199,19 @@ static void halt(const char *word) {
 }
 
 static void cmd_hello() {
-  Serial.print("HELLO visarm " VISARM_VERSION " proto=");
+  Serial.print(F("HELLO visarm " VISARM_VERSION " proto="));
   Serial.print(VISARM_PROTO);
-  Serial.print(pca_ok ? " pca9685=ok" : " pca9685=missing");
-  Serial.print(" reset=");
+  Serial.print(pca_ok ? F(" pca9685=ok") : F(" pca9685=missing"));
+  Serial.print(F(" reset="));
   Serial.print(reset_cause());
-  Serial.print(" frame_ms=");
+  Serial.print(F(" frame_ms="));
   Serial.print(FRAME_MS);
-  Serial.print(" deadman_ms=");
+  Serial.print(F(" deadman_ms="));
   Serial.print(DEADMAN_MS);
-  reply(" caps=MOVE,STOP,LIMITS,TENTHS,DEADMAN");
+  reply(F(" caps=MOVE,STOP,LIMITS,TENTHS,DEADMAN"));
 }
 
-static void print_list(const char *name, const uint16_t *v) {
+static void print_list(const __FlashStringHelper *name, const uint16_t *v) {
   Serial.print(name);
   for (uint8_t ch = 0; ch < CHANNELS; ch++) {
     Serial.print(ch ? ',' : '=');
@@ -220,14 +220,14 @@ static void print_list(const char *name, const uint16_t *v) {
 }
 
 static void cmd_limits() {
-  Serial.print("LIMITS");
-  print_list(" speed_dps", MAX_SPEED_DPS);
-  print_list(" accel_dps2", MAX_ACCEL_DPS2);
-  Serial.print(" min=");
+  Serial.print(F("LIMITS"));
+  print_list(F(" speed_dps"), MAX_SPEED_DPS);
+  print_list(F(" accel_dps2"), MAX_ACCEL_DPS2);
+  Serial.print(F(" min="));
   print_tenths(-LIMIT_TENTHS);
-  Serial.print(" max=");
+  Serial.print(F(" max="));
   print_tenths(LIMIT_TENTHS);
-  Serial.print("\r\n");
+  Serial.print(F("\r\n"));
 }
 
 // The word `w` and then the end of the line or a space.
@@ -241,17 +241,17 @@ static void handle_line(char *s) {
   while (*s == ' ' || (*s >= '\t' && *s <= '\r')) s++;
   size_t n = strlen(s);
   while (n > 0 && (s[n - 1] == ' ' || (s[n - 1] >= '\t' && s[n - 1] <= '\r'))) s[--n] = '\0';
-  Serial.print("RAW: '");
+  Serial.print(F("RAW: '"));
   Serial.print(s);
-  Serial.print("'\r\n");
+  Serial.print(F("'\r\n"));
   // the original matches SET and GET by prefix, case-sensitive
   if (strncmp(s, "SET", 3) == 0) {
-    if (moving) reply("ERR BUSY");
+    if (moving) reply(F("ERR BUSY"));
     else cmd_set(s + 3);
   } else if (strncmp(s, "GET", 3) == 0) {
-    print_angles("ANGLES");
+    print_angles(F("ANGLES"));
   } else if (is_word(s, "STOP")) {
-    halt("STOPPED");
+    halt(F("STOPPED"));
   } else if (is_word(s, "MOVE")) {
     cmd_move(s + 4);
   } else if (is_word(s, "HELLO")) {
@@ -259,7 +259,7 @@ static void handle_line(char *s) {
   } else if (is_word(s, "LIMITS")) {
     cmd_limits();
   } else {
-    reply("ERR UNKNOWN_CMD");
+    reply(F("ERR UNKNOWN_CMD"));
   }
 }
 
@@ -282,7 +282,7 @@ static void run_motion() {
   if (!moving) return;
   uint32_t now = millis();
   if (now - last_line_ms > DEADMAN_MS) {
-    halt("DEADMAN");
+    halt(F("DEADMAN"));
     return;
   }
   uint32_t t = (frame_index + 1) * FRAME_MS;
@@ -292,7 +292,7 @@ static void run_motion() {
   write_pwm();
   if (t >= mv.duration_ms) {
     moving = false;
-    print_angles("DONE");
+    print_angles(F("DONE"));
   }
 }
 
@@ -302,7 +302,7 @@ void setup() {
   for (uint8_t ch = 0; ch < CHANNELS; ch++) pos[ch] = 0;
   write_pwm();  // every channel jumps to 0 deg, as the original
   wait_until_us(micros() + BOOT_BANNER_MS * 1000UL);
-  reply("READY");
+  reply(F("READY"));
   wdt_enable(WDTO_1S);
 }
 
