@@ -43,6 +43,8 @@ mod console_panels_fit;
 #[cfg(test)]
 mod console_signals;
 #[cfg(test)]
+mod firmware_avr;
+#[cfg(test)]
 mod guarded_inputs;
 #[cfg(test)]
 mod ik_boundaries;
