@@ -599,8 +599,8 @@ fn connect_serial(
 
 /// The lines a save would change, old and new, from the file as it is now.
 pub fn save_diff(path: &Path, offsets: &[(Joint, f64)]) -> Result<Vec<DiffLine>, String> {
-    let source = std::fs::read_to_string(path)
-        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    // The guarded reader: a config swapped for a FIFO or a huge file is refused, not read.
+    let source = crate::config::read_source(path).map_err(|e| e.to_string())?;
     let edits: Vec<edit::Edit> = offsets
         .iter()
         .map(|(j, deg)| edit::Edit::new(format!("joints.{}.offset_deg", j.key()), *deg, 2))

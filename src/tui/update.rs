@@ -160,7 +160,7 @@ fn on_key(app: &mut App, key: &KeyEvent) -> Vec<Effect> {
     }
     if let Some(prompt) = app.prompt.take() {
         // The connect key answers its own question: pressing it means "connect".
-        let yes = key.code == KeyCode::Char('y')
+        let yes = key.code == KeyCode::Char(crate::config::console::CONFIRM)
             || (matches!(prompt, Prompt::Connect { .. }) && action == Some(Action::Connect));
         return answer(app, prompt, yes);
     }
