@@ -36,6 +36,12 @@ fn the_shipped_session_replays_frame_for_frame() {
     // A survey, the grasp check, the last survey.
     assert_eq!(r["frames"], 3, "{r}");
     assert_eq!(r["frames_matching"], 3, "{r}");
+    // Recorded in wave 1, told again by today's engine and driver: every action and every
+    // serial line of the session is reproduced.
+    assert_eq!(r["actions"], 19, "{r}");
+    assert_eq!(r["actions_matching"], r["actions"], "{r}");
+    assert_eq!(r["lines_matching"], r["lines"], "{r}");
+    assert!(r["first_divergence"].is_null(), "{r}");
     let events = std::fs::read_to_string(Path::new(SHIPPED).join("events.jsonl")).unwrap();
     assert!(events.contains("\"outcome\":\"held"), "{events}");
 }

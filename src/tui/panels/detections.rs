@@ -3,13 +3,12 @@
 //! follow the run: the cube being picked (else the next queued one) stays in view, and the
 //! title says which rows are shown.
 
-use super::block;
+use super::{block, cube_row};
 use crate::tui::engine::{CubeStatus, DetectionRow};
 use crate::tui::state::App;
 use crate::tui::theme::Theme;
 use ratatui::Frame;
 use ratatui::layout::{Constraint, Rect};
-use ratatui::style::Style;
 use ratatui::widgets::{Cell, Paragraph, Row, Table, Wrap};
 
 pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
@@ -40,35 +39,28 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     } else {
         format!("Detections · {}", all.len())
     };
-    let header =
-        Row::new(["colour", "pixel", "robot mm", "area px", "yaw", "status"]).style(theme.dim());
+    let header = Row::new(cube_row::HEADER.into_iter().chain(["status"])).style(theme.dim());
     let rows: Vec<Row> = all
         .get(shown)
         .unwrap_or_default()
         .iter()
         .map(|d| {
-            let robot = d.robot_mm.map_or_else(
-                || "-".to_string(),
-                |[x, y, z]| format!("{x:.0},{y:.0},{z:.0}"),
-            );
-            Row::new(vec![
-                Cell::from(d.color.clone()).style(Style::default().fg(theme.class(&d.color))),
-                Cell::from(format!("{:.0},{:.0}", d.pixel[0], d.pixel[1])),
-                Cell::from(robot),
-                Cell::from(format!("{:.0}", d.area_px)),
-                Cell::from(format!("{:.1}", d.yaw_deg)),
-                Cell::from(d.status.label()),
-            ])
+            let seen = cube_row::Seen {
+                color: &d.color,
+                pixel: d.pixel,
+                robot_mm: d.robot_mm,
+                area_px: d.area_px,
+                yaw_deg: d.yaw_deg,
+            };
+            let mut cells = cube_row::cells(&seen, theme);
+            cells.push(Cell::from(d.status.label()));
+            Row::new(cells)
         })
         .collect();
-    let widths = [
-        Constraint::Length(7),
-        Constraint::Length(10),
-        Constraint::Length(13),
-        Constraint::Length(8),
-        Constraint::Length(6),
-        Constraint::Min(8),
-    ];
+    let widths: Vec<Constraint> = cube_row::WIDTHS
+        .into_iter()
+        .chain([Constraint::Min(8)])
+        .collect();
     frame.render_widget(
         Table::new(rows, widths)
             .header(header)

@@ -2,13 +2,13 @@
 //! colour, pixel, robot-frame position, area, yaw — and whether the board pose that places
 //! them came from this very frame. Apart from the run's tracked cubes (the Detections panel).
 
-use super::block;
+use super::{block, cube_row};
 use crate::tui::state::App;
 use crate::tui::theme::Theme;
 use ratatui::Frame;
-use ratatui::layout::{Constraint, Rect};
+use ratatui::layout::Rect;
 use ratatui::style::Style;
-use ratatui::widgets::{Cell, Paragraph, Row, Table, Wrap};
+use ratatui::widgets::{Paragraph, Row, Table, Wrap};
 
 pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     let Some(live) = &app.live else {
@@ -37,38 +37,28 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
         live.rows.len(),
         live.frame_ms as f64 / 1000.0
     );
-    let header = Row::new(["colour", "pixel", "robot mm", "area px", "yaw"]).style(theme.dim());
+    let header = Row::new(cube_row::HEADER).style(theme.dim());
     let rows: Vec<Row> = live
         .rows
         .iter()
         .map(|d| {
-            let robot = d.robot_mm.map_or_else(
-                || "-".to_string(),
-                |[x, y, z]| format!("{x:.0},{y:.0},{z:.0}"),
-            );
-            Row::new(vec![
-                Cell::from(d.color.clone()).style(Style::default().fg(theme.class(&d.color))),
-                Cell::from(format!("{:.0},{:.0}", d.pixel[0], d.pixel[1])),
-                Cell::from(robot),
-                Cell::from(format!("{:.0}", d.area_px)),
-                Cell::from(format!("{:.1}", d.yaw_deg)),
-            ])
+            let seen = cube_row::Seen {
+                color: &d.color,
+                pixel: d.pixel,
+                robot_mm: d.robot_mm,
+                area_px: d.area_px,
+                yaw_deg: d.yaw_deg,
+            };
+            Row::new(cube_row::cells(&seen, theme))
         })
         .collect();
-    let widths = [
-        Constraint::Length(7),
-        Constraint::Length(10),
-        Constraint::Length(13),
-        Constraint::Length(8),
-        Constraint::Min(6),
-    ];
     let style = if live.pose_from_frame {
         Style::default()
     } else {
         theme.warn()
     };
     frame.render_widget(
-        Table::new(rows, widths)
+        Table::new(rows, cube_row::WIDTHS)
             .header(header)
             .style(style)
             .block(block(title, theme)),
