@@ -11,6 +11,11 @@ use std::time::{Duration, Instant};
 
 const POLL: Duration = Duration::from_millis(50);
 
+/// The simulated world's speed here, wall s per simulated s: 10x. At 20x a machine loaded by
+/// other suites starved the live simulator long enough for the driver's reply margin (about
+/// 80 ms of wall time at 20x) to pass at connect.
+const E2E_TIME_SCALE: &str = "0.1";
+
 /// A private tmux server (its own socket) running the console in one 80x24 pane; killed on
 /// drop. After the console exits the pane prints its exit status and `stty -a`.
 pub(crate) struct Pane {
@@ -20,7 +25,7 @@ pub(crate) struct Pane {
 
 impl Pane {
     pub(crate) fn start(extra: &str) -> Pane {
-        Pane::start_at("0.05", extra)
+        Pane::start_at(E2E_TIME_SCALE, extra)
     }
 
     /// The console at this `--time-scale`.
@@ -30,7 +35,7 @@ impl Pane {
 
     /// With live detections on (the Live tab's test): they cost a vision pass a frame.
     pub(crate) fn start_live(extra: &str) -> Pane {
-        Pane::start_with("0.05", extra, true)
+        Pane::start_with(E2E_TIME_SCALE, extra, true)
     }
 
     fn start_with(time_scale: &str, extra: &str, live: bool) -> Pane {
@@ -299,7 +304,7 @@ fn sighup_stops_and_restores_the_terminal() {
 #[test]
 fn a_real_arm_is_connected_only_after_the_operator_says_yes() {
     // The simulated firmware on a pseudo-terminal stands in for the Uno.
-    let device = Device::spawn(0.05, &[]);
+    let device = Device::spawn(E2E_TIME_SCALE.parse().unwrap(), &[]);
     let pane = Pane::start(&format!("--port {}", device.path));
     let s = pane.wait_for("the question", |s| s.contains("Connect the arm?"));
     assert!(s.contains("every servo jumps to 0 deg"), "{s}");
@@ -338,7 +343,7 @@ fn engine_line(screen: &str) -> String {
 fn a_folder_camera_gives_a_real_arm_the_sort_engine() {
     // A still survey frame as the camera, the simulated firmware on a pty as the Uno.
     let frames = crate::support::survey_frame(7, 3);
-    let device = Device::spawn(0.05, &[]);
+    let device = Device::spawn(E2E_TIME_SCALE.parse().unwrap(), &[]);
     let pane = Pane::start(&format!(
         "--port {} --camera {}",
         device.path,
@@ -457,7 +462,7 @@ fn the_register_key_registers_the_empty_board_at_the_survey_pose() {
 fn space_during_a_run_stops_every_byte_until_release() {
     // The simulated firmware on a pty as the Uno, a still survey frame as the camera.
     let frames = crate::support::survey_frame(7, 3);
-    let device = Device::spawn(0.05, &[]);
+    let device = Device::spawn(E2E_TIME_SCALE.parse().unwrap(), &[]);
     let pane = Pane::start(&format!(
         "--port {} --camera {}",
         device.path,

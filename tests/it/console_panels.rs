@@ -222,6 +222,21 @@ fn status_line_shows_backend_link_mode_file_and_latch() {
 }
 
 #[test]
+fn the_status_line_names_the_segment_in_flight() {
+    let mut app = console();
+    let start = BusEvent::Sending {
+        id: 1,
+        index: 2,
+        of: 3,
+        line: "SET 1 0 0 0 0 0".into(),
+    };
+    feed(&mut app, start);
+    let t = panel(80, 3, |f, a, th| panels::status::render(f, a, &app, th));
+    let text = format!("{:?}", t.backend());
+    assert!(text.contains("moving seg 2/3"), "{text}");
+}
+
+#[test]
 fn the_whole_screen_fits_80x24_and_grows() {
     let mut app = at_survey();
     insta::assert_snapshot!("screen_80x24_log", screen(&app, 80, 24).backend());

@@ -22,6 +22,10 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
         Link::NotConnected => ("not connected".to_string(), theme.warn()),
         Link::Connecting => ("connecting…".to_string(), theme.warn()),
         Link::Ready => ("ready".to_string(), theme.ok()),
+        // The segment in flight: the firmware is moving through it now.
+        Link::Moving { done, of, .. } if done < of => {
+            (format!("moving seg {}/{of}", done + 1), theme.warn())
+        }
         Link::Moving { done, of, .. } => (format!("moving {done}/{of}"), theme.warn()),
         Link::Halted { .. } => ("HALTED".to_string(), theme.error()),
         Link::Closed => ("closed".to_string(), theme.error()),
