@@ -463,12 +463,16 @@ impl Transport for SimRig {
     /// and camera go on meanwhile.
     fn read(&mut self, deadline_ms: u64) -> Result<Vec<u8>, TransportError> {
         loop {
+            // The clock is read before the model catches up to it: everything the firmware
+            // printed up to `now` is then in `bytes`. Read after, a thread starved in between
+            // saw the deadline pass while the echo due before it was not yet modelled, and
+            // called an answering device silent.
+            let now = self.clock.now_ms();
             let (bytes, next) = {
                 let mut core = lock(&self.core);
                 let next = core.catch_up();
                 (core.link.take_unread(), next)
             };
-            let now = self.clock.now_ms();
             if !bytes.is_empty() || now >= deadline_ms {
                 return Ok(bytes);
             }

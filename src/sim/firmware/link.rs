@@ -185,11 +185,13 @@ impl Transport for SimLink {
 
     fn read(&mut self, deadline_ms: u64) -> Result<Vec<u8>, TransportError> {
         loop {
+            // The clock first, then the model up to it: a thread starved between the two must
+            // not call the deadline passed before what was due by then has been modelled.
+            let now = self.clock.now_ms();
             let next = self.poll();
             if !self.unread.is_empty() {
                 return Ok(self.take_unread());
             }
-            let now = self.clock.now_ms();
             if now >= deadline_ms {
                 return Ok(Vec::new());
             }
