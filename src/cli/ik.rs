@@ -80,8 +80,14 @@ fn row(index: usize, c: &IkCandidate, mark: &str) -> String {
 
 /// A readable summary: the chosen candidate, the best usable ones and what rejected the rest.
 fn table(s: &IkSolution, rows: usize) -> String {
+    use crate::number_text::fixed;
     let [x, y, z] = s.target_mm;
-    let mut text = format!("target (mm): x {x:.2}  y {y:.2}  z {z:.2}\n");
+    let mut text = format!(
+        "target (mm): x {}  y {}  z {}\n",
+        fixed(x, 2),
+        fixed(y, 2),
+        fixed(z, 2)
+    );
     let usable: Vec<(usize, &IkCandidate)> = s
         .candidates
         .iter()

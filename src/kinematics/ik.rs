@@ -88,6 +88,8 @@ pub enum Rejection {
     },
 }
 
+use crate::number_text::fixed;
+
 impl fmt::Display for Rejection {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
@@ -97,7 +99,8 @@ impl fmt::Display for Rejection {
                 max_mm,
             } => write!(
                 f,
-                "out of reach: wrist centre {wrist_distance_mm:.1} mm from the shoulder, links span {min_mm:.1}..{max_mm:.1} mm"
+                "out of reach: wrist centre {} mm from the shoulder, links span {min_mm:.1}..{max_mm:.1} mm",
+                fixed(*wrist_distance_mm, 1)
             ),
             Rejection::JointLimit {
                 joint,
@@ -107,7 +110,8 @@ impl fmt::Display for Rejection {
             } => {
                 write!(
                     f,
-                    "{joint} {angle_deg:.1} deg outside its limits {min_deg}..{max_deg} deg"
+                    "{joint} {} deg outside its limits {min_deg}..{max_deg} deg",
+                    fixed(*angle_deg, 1)
                 )
             }
             Rejection::FkMismatch {

@@ -182,3 +182,21 @@ fn ik_at_full_stretch_answers_instead_of_panicking() {
     assert_eq!(down.status.code(), Some(3), "{down:?}");
     assert_eq!(json(&down)["candidates"].as_array().map(Vec::len), Some(4));
 }
+
+#[test]
+fn huge_numbers_are_printed_short_not_with_hundreds_of_digits() {
+    let fk = visarm(&["fk", "--joints", "1e308,0,0,0,0"]);
+    let text = String::from_utf8_lossy(&fk.stdout);
+    assert!(text.contains("base 1e308 deg outside its limits"), "{text}");
+    let ik = visarm(&["ik", "--target", "1e308,0,0"]);
+    let text = String::from_utf8_lossy(&ik.stdout);
+    assert!(text.contains("target (mm): x 1e308"), "{text}");
+    for out in [&fk, &ik] {
+        let longest = String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .map(str::len)
+            .max()
+            .unwrap_or(0);
+        assert!(longest < 200, "a line of {longest} characters");
+    }
+}
