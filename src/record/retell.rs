@@ -9,7 +9,7 @@ use super::replay_link::ReplayLink;
 use crate::camera::Frame;
 use crate::servo::{BusSettings, Gate, ServoBus};
 use crate::sort::eyes::VisionEyes;
-use crate::sort::run::{RunRig, execute};
+use crate::sort::run::{RunRig, engine_pose, execute};
 use crate::sort::{Action, Engine, EngineState, MotionStyle, Perception};
 use std::collections::HashMap;
 
@@ -87,7 +87,9 @@ pub fn retell(
         ReplayLink::new(transcript),
         BusSettings::from_config(config),
     );
-    let connect = bus.connect();
+    // A connect that fails leaves the bus halted: the run starts from zeros and fails at its
+    // first move, which the comparison reports.
+    let _ = bus.connect();
     let gate = Gate::from_config(config);
     let mut eyes = VisionEyes::new(config).map_err(|e| ReplayError::Pipeline {
         path: recording.dir().to_path_buf(),
@@ -100,14 +102,7 @@ pub fn retell(
         next_frame: 0,
         decoded: HashMap::new(),
     };
-    let mut commanded = [0.0; 5];
-    if connect.is_ok()
-        && let Some(servo) = rig.bus.last_angles()
-    {
-        let (q, gripper) = gate.map().joints_from_servos(&servo);
-        engine.set_pose(q, gripper);
-        commanded = q;
-    }
+    let mut commanded = engine_pose(&mut rig, &gate, &mut engine);
     let mut actions_matching = 0;
     let mut action_divergence = None;
     for (k, recorded) in events.iter().enumerate() {

@@ -97,8 +97,9 @@ pub fn run_to_end<R: RunRig>(
     }
 }
 
-/// The engine starts from the pose the bus reports (servo angles back to joint angles).
-fn engine_pose<R: RunRig>(
+/// The engine starts from the pose the bus reports (servo angles back to joint angles); the
+/// joints it is commanded to, or zeros when the bus never read a pose.
+pub fn engine_pose<R: RunRig>(
     rig: &mut R,
     gate: &Gate,
     engine: &mut Engine,
