@@ -112,7 +112,7 @@ impl Pane {
     }
 
     /// Polls the screen until `done` holds, or fails with the last screen and the log.
-    pub(crate) fn wait_for(&self, what: &str, done: impl Fn(&str) -> bool) -> String {
+    pub(crate) fn wait_for(&self, what: &str, mut done: impl FnMut(&str) -> bool) -> String {
         let deadline = Instant::now() + PATIENCE;
         loop {
             let s = self.screen();
@@ -126,6 +126,18 @@ impl Pane {
             );
             std::thread::sleep(POLL);
         }
+    }
+
+    /// As `wait_for`, for a screen that should stand still (a dialog): the
+    /// same capture twice in a row, so a frame tmux caught half drawn is
+    /// never the one checked.
+    pub(crate) fn wait_for_settled(&self, what: &str, done: impl Fn(&str) -> bool) -> String {
+        let mut last = String::new();
+        self.wait_for(what, |s| {
+            let settled = done(s) && s == last;
+            last = s.to_string();
+            settled
+        })
     }
 
     fn alternate_screen_on(&self) -> bool {
@@ -239,7 +251,7 @@ fn jog_tune_save_and_quit_on_the_simulator() {
 
     // Save: the diff first, then y.
     pane.keys(&["C-s"]);
-    let s = pane.wait_for("the save diff", |s| s.contains("Save offsets?"));
+    let s = pane.wait_for_settled("the save diff", |s| s.contains("Save offsets?"));
     assert!(s.contains("+ offset_deg = 2.00"), "{s}");
     pane.keys(&["y"]);
     pane.wait_for("the save", |s| !status_line(s).contains("visarm.toml*"));
@@ -306,7 +318,11 @@ fn a_real_arm_is_connected_only_after_the_operator_says_yes() {
     // The simulated firmware on a pseudo-terminal stands in for the Uno.
     let device = Device::spawn(E2E_TIME_SCALE.parse().unwrap(), &[]);
     let pane = Pane::start(&format!("--port {}", device.path));
-    let s = pane.wait_for("the question", |s| s.contains("Connect the arm?"));
+    // tmux may capture a frame half drawn: wait for the whole of it (the
+    // question and the status line below it), then check what it says.
+    let s = pane.wait_for("the question", |s| {
+        s.contains("Connect the arm?") && !status_line(s).is_empty()
+    });
     assert!(s.contains("every servo jumps to 0 deg"), "{s}");
     assert!(status_line(&s).contains("not connected"), "{s}");
     assert!(device.received().is_empty(), "nothing before the answer");
