@@ -1,8 +1,106 @@
 //! Colour classes: every pixel of one HSV image (V equalised) goes to at most one class, the
 //! first whose window holds it; red's two windows wrap around H = 0/179.
+//!
+//! [`ColorTable::label_region`] labels a region of a BGR frame straight away: OpenCV's own HSV
+//! conversion and CLAHE redone here bit for bit (tests compare), H and S only where a class
+//! is still possible, the equalised V only where H and S make one.
 
+use super::clahe::Clahe;
 use crate::config::{ColorClass, HsvRange};
 use std::collections::BTreeMap;
+
+/// OpenCV's fixed point for the HSV conversion of 8-bit images, bits.
+const HSV_SHIFT: u32 = 12;
+
+/// OpenCV's 8-bit BGR to HSV conversion (`COLOR_BGR2HSV`, H in 0..180), integer for integer.
+#[derive(Debug, Clone)]
+pub struct Hsv {
+    /// 255 / v and 180 / (6 diff), fixed point, as OpenCV rounds them.
+    sdiv: [i32; 256],
+    hdiv: [i32; 256],
+}
+
+impl Default for Hsv {
+    fn default() -> Self {
+        let mut sdiv = [0i32; 256];
+        let mut hdiv = [0i32; 256];
+        for (i, (s, h)) in sdiv.iter_mut().zip(hdiv.iter_mut()).enumerate().skip(1) {
+            *s = (f64::from(255u32 << HSV_SHIFT) / i as f64).round_ties_even() as i32;
+            *h = (f64::from(180u32 << HSV_SHIFT) / (6.0 * i as f64)).round_ties_even() as i32;
+        }
+        Hsv { sdiv, hdiv }
+    }
+}
+
+impl Hsv {
+    /// S of a pixel whose largest channel is `v` and smallest `v - diff`.
+    #[inline]
+    fn saturation(&self, v: u8, diff: u8) -> u8 {
+        let sdiv = self.sdiv.get(usize::from(v)).copied().unwrap_or(0);
+        ((i32::from(diff) * sdiv + (1 << (HSV_SHIFT - 1))) >> HSV_SHIFT) as u8
+    }
+
+    /// H of a pixel, `v` and `diff` as for `saturation`.
+    #[inline]
+    fn hue(&self, [b, g, r]: [u8; 3], v: u8, diff: u8) -> u8 {
+        let (b, g, r, d) = (i32::from(b), i32::from(g), i32::from(r), i32::from(diff));
+        let h = if i32::from(v) == r {
+            g - b
+        } else if i32::from(v) == g {
+            b - r + 2 * d
+        } else {
+            r - g + 4 * d
+        };
+        let hdiv = self.hdiv.get(usize::from(diff)).copied().unwrap_or(0);
+        let h = (h * hdiv + (1 << (HSV_SHIFT - 1))) >> HSV_SHIFT;
+        (if h < 0 { h + 180 } else { h }).clamp(0, 255) as u8
+    }
+
+    /// H, S and V of one BGR pixel.
+    #[inline]
+    pub fn convert(&self, bgr: [u8; 3]) -> [u8; 3] {
+        let [b, g, r] = bgr;
+        let v = b.max(g).max(r);
+        let diff = v - b.min(g).min(r);
+        [self.hue(bgr, v, diff), self.saturation(v, diff), v]
+    }
+}
+
+/// A region of a BGR frame (3 bytes a pixel): `width` x `height` px from `x`, `y` of an image
+/// whose rows are `stride` bytes apart in `data`.
+#[derive(Debug, Clone, Copy)]
+pub struct BgrRegion<'a> {
+    pub data: &'a [u8],
+    pub stride: usize,
+    pub x: usize,
+    pub y: usize,
+    pub width: usize,
+    pub height: usize,
+}
+
+impl BgrRegion<'_> {
+    /// Row `y` of the region (empty past the data).
+    pub fn row(&self, y: usize) -> &[u8] {
+        let start = (self.y + y) * self.stride + self.x * 3;
+        self.data.get(start..start + self.width * 3).unwrap_or(&[])
+    }
+}
+
+/// A pixel whose H and S make a class possible.
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    x: u32,
+    y: u32,
+    h: u8,
+    s: u8,
+}
+
+/// `label_region`'s buffers, kept between frames.
+#[derive(Debug, Default)]
+pub struct LabelScratch {
+    v: Vec<u8>,
+    candidates: Vec<Candidate>,
+}
 
 /// The class windows, looked up by hue first.
 #[derive(Debug, Clone)]
@@ -14,6 +112,11 @@ pub struct ColorTable {
     /// For each hue held by exactly one window: that window's label and S and V ranges, so
     /// the per-pixel test is one table look-up and two range checks.
     single: [HueEntry; 256],
+    /// For each hue, the lowest and highest S of the windows holding it ([255, 0]: none).
+    hue_s: [[u8; 2]; 256],
+    /// The lowest S of all windows.
+    min_s: u8,
+    hsv: Hsv,
 }
 
 /// One hue's class when a single window holds it (`label` 0: none or several).
@@ -55,12 +158,29 @@ impl ColorTable {
                 _ => HueEntry::default(),
             }
         });
+        let mut hue_s = [[u8::MAX, 0u8]; 256];
+        for (_, w) in &windows {
+            for h in w.h[0]..=w.h[1] {
+                if let Some(r) = hue_s.get_mut(usize::from(h)) {
+                    *r = [r[0].min(w.s[0]), r[1].max(w.s[1])];
+                }
+            }
+        }
+        let min_s = windows.iter().map(|(_, w)| w.s[0]).min().unwrap_or(u8::MAX);
         ColorTable {
             names,
             windows,
             by_hue,
             single,
+            hue_s,
+            min_s,
+            hsv: Hsv::default(),
         }
+    }
+
+    /// The HSV conversion the labels are made with.
+    pub fn hsv(&self) -> &Hsv {
+        &self.hsv
     }
 
     /// The windows of class `class` (index into `names`).
@@ -136,9 +256,183 @@ impl ColorTable {
     }
 }
 
+impl ColorTable {
+    /// The labels of `region` (`labels` row-major over it) inside `mask` (the region's size;
+    /// `None`: everywhere), its V equalised by `clahe` over the whole region: what
+    /// `label_image` gives on OpenCV's HSV and CLAHE of the region. `labelled` hears of every
+    /// labelled pixel (label, x, y).
+    pub fn label_region(
+        &self,
+        region: &BgrRegion<'_>,
+        mask: Option<&[u8]>,
+        clahe: &mut Clahe,
+        scratch: &mut LabelScratch,
+        labels: &mut [u8],
+        mut labelled: impl FnMut(u8, usize, usize),
+    ) {
+        let (w, h) = (region.width, region.height);
+        labels.fill(0);
+        scratch.v.clear();
+        scratch.v.resize(w * h, 0);
+        scratch.candidates.clear();
+        // S >= min_s needs diff * 255 >= (min_s - 1) * v at least (OpenCV's rounded 255 / v
+        // errs by under 1/16 of a level): the pixels below it are passed over without H and S.
+        let floor = u32::from(self.min_s.saturating_sub(1));
+        for (y, vrow) in scratch.v.chunks_exact_mut(w.max(1)).enumerate().take(h) {
+            let mrow = mask.map(|m| m.get(y * w..(y + 1) * w).unwrap_or(&[]));
+            for (x, (slot, p)) in vrow
+                .iter_mut()
+                .zip(region.row(y).chunks_exact(3))
+                .enumerate()
+            {
+                let &[b, g, r] = p else { continue };
+                let v = b.max(g).max(r);
+                *slot = v;
+                let diff = v - b.min(g).min(r);
+                if u32::from(diff) * 255 < floor * u32::from(v)
+                    || mrow.is_some_and(|m| m.get(x).is_none_or(|&m| m == 0))
+                {
+                    continue;
+                }
+                let s = self.hsv.saturation(v, diff);
+                let hue = self.hsv.hue([b, g, r], v, diff);
+                let range = self.hue_s.get(usize::from(hue)).copied();
+                if range.is_some_and(|[lo, hi]| s >= lo && s <= hi) {
+                    scratch.candidates.push(Candidate {
+                        x: x as u32,
+                        y: y as u32,
+                        h: hue,
+                        s,
+                    });
+                }
+            }
+        }
+        clahe.prepare(&scratch.v, w, h);
+        for c in &scratch.candidates {
+            let (x, y) = (c.x as usize, c.y as usize);
+            let at = y * w + x;
+            let v = scratch.v.get(at).copied().unwrap_or(0);
+            let label = self.label(c.h, c.s, clahe.at(x, y, v));
+            if label != 0
+                && let Some(slot) = labels.get_mut(at)
+            {
+                *slot = label;
+                labelled(label, x, y);
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use opencv::core::{Mat, Rect, Size, Vec3b};
+    use opencv::prelude::*;
+
+    #[test]
+    fn hsv_matches_opencv_for_every_bgr_value() {
+        let mut bgr = vec![0u8; 3 << 24];
+        for (i, p) in bgr.chunks_exact_mut(3).enumerate() {
+            p.copy_from_slice(&[(i >> 16) as u8, (i >> 8) as u8, i as u8]);
+        }
+        let m = Mat::new_rows_cols_with_bytes::<Vec3b>(4096, 4096, &bgr).unwrap();
+        let mut theirs = Mat::default();
+        opencv::imgproc::cvt_color_def(&m, &mut theirs, opencv::imgproc::COLOR_BGR2HSV).unwrap();
+        let hsv = Hsv::default();
+        for (p, t) in bgr
+            .chunks_exact_mut(3)
+            .zip(theirs.data_bytes().unwrap().chunks_exact(3))
+        {
+            let ours = hsv.convert([p[0], p[1], p[2]]);
+            assert!(ours == t, "BGR {p:?}: ours {ours:?}, OpenCV's {t:?}");
+        }
+    }
+
+    #[test]
+    fn label_region_matches_opencv_hsv_clahe_and_label_image() {
+        let config = crate::config::shipped();
+        let v = &config.vision;
+        let t = ColorTable::new(&config.colors);
+        let (fw, fh) = (160usize, 90usize);
+        let mut seed = 7u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 33) as u8
+        };
+        // Grey board with colour patches of every class and random speckle.
+        let mut frame = vec![0u8; fw * fh * 3];
+        for (i, p) in frame.chunks_exact_mut(3).enumerate() {
+            let (x, y) = (i % fw, i / fw);
+            let base = [
+                (x * 7 % 200) as u8,
+                (y * 5 % 180) as u8,
+                ((x + y) % 250) as u8,
+            ];
+            let patch = match (x / 20 + y / 15) % 5 {
+                0 => [30, 40, 200],
+                1 => [40, 190, 60],
+                2 => [200, 80, 30],
+                3 => [20, 200, 220],
+                _ => base,
+            };
+            let n = next();
+            for (c, (&a, &b)) in p.iter_mut().zip(patch.iter().zip(&base)) {
+                *c = if n % 3 == 0 {
+                    b
+                } else {
+                    a.saturating_add(n % 40)
+                };
+            }
+        }
+        let rect = Rect::new(13, 9, 131, 70);
+        let (w, h) = (rect.width as usize, rect.height as usize);
+        let mask: Vec<u8> = (0..w * h)
+            .map(|i| if (i % w) + (i / w) > 20 { 255 } else { 0 })
+            .collect();
+        // OpenCV's way.
+        let m = Mat::new_rows_cols_with_bytes::<Vec3b>(fh as i32, fw as i32, &frame).unwrap();
+        let roi = Mat::roi(&m, rect).unwrap();
+        let mut hsv = Mat::default();
+        opencv::imgproc::cvt_color_def(&roi, &mut hsv, opencv::imgproc::COLOR_BGR2HSV).unwrap();
+        let mut v_raw = Mat::default();
+        opencv::core::extract_channel(&hsv, &mut v_raw, 2).unwrap();
+        let tiles = v.clahe_tiles as i32;
+        let mut clahe =
+            opencv::imgproc::create_clahe(v.clahe_clip_limit, Size::new(tiles, tiles)).unwrap();
+        let mut v_eq = Mat::default();
+        clahe.apply(&v_raw, &mut v_eq).unwrap();
+        let mut theirs = vec![0u8; w * h];
+        t.label_image(
+            hsv.data_bytes().unwrap(),
+            v_eq.data_bytes().unwrap(),
+            Some(&mask),
+            &mut theirs,
+        );
+        // Ours.
+        let region = BgrRegion {
+            data: &frame,
+            stride: fw * 3,
+            x: rect.x as usize,
+            y: rect.y as usize,
+            width: w,
+            height: h,
+        };
+        let mut ours = vec![9u8; w * h];
+        let mut seen = 0;
+        t.label_region(
+            &region,
+            Some(&mask),
+            &mut Clahe::new(v.clahe_tiles as usize, v.clahe_clip_limit),
+            &mut LabelScratch::default(),
+            &mut ours,
+            |_, _, _| seen += 1,
+        );
+        assert!(theirs.iter().filter(|&&l| l != 0).count() > w * h / 10);
+        assert_eq!(ours, theirs);
+        assert_eq!(seen, ours.iter().filter(|&&l| l != 0).count());
+    }
 
     #[test]
     fn the_single_window_table_agrees_with_the_window_scan_and_overlaps_take_the_first() {

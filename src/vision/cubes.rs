@@ -8,6 +8,7 @@
 //! blob's centroid corrected by equation 16 (see [`eq16_positions`]), kept for comparison.
 
 use super::VisionError;
+use super::color::{BgrRegion, Hsv};
 use super::geometry::{BoardPose, Intrinsics, plane_above_board, ray_on_board_plane};
 use crate::config::{HsvRange, PositionMethod, Vision};
 use nalgebra::{Isometry3, Point3, Vector3};
@@ -49,12 +50,57 @@ pub struct Scene<'a> {
 pub struct ClassRegion<'a> {
     pub color: &'a str,
     pub windows: &'a [HsvRange],
-    /// The cleaned class mask of the region.
-    pub mask: &'a Mat,
-    /// The region's HSV (V before equalisation).
-    pub hsv: &'a Mat,
+    /// The cleaned class mask over `mask_rect` (0/255, row-major); the class has no pixel of
+    /// the region outside it.
+    pub mask: &'a [u8],
+    /// Where the mask lies in the region, px.
+    pub mask_rect: Rect,
+    /// The region of the frame processed.
+    pub region: BgrRegion<'a>,
+    pub hsv: &'a Hsv,
+}
+
+impl ClassRegion<'_> {
     /// Where the region starts in the frame, px.
-    pub offset: Point,
+    fn offset(&self) -> Point {
+        Point::new(self.region.x as i32, self.region.y as i32)
+    }
+
+    /// The cleaned mask over `rect` (region px), 0 outside `mask_rect`.
+    fn mask_over(&self, rect: Rect) -> Vec<u8> {
+        let m = self.mask_rect;
+        let mut out = vec![0u8; (rect.width * rect.height).max(0) as usize];
+        let (x0, x1) = (rect.x.max(m.x), (rect.x + rect.width).min(m.x + m.width));
+        if x0 >= x1 {
+            return out;
+        }
+        let span = (x1 - x0) as usize;
+        for y in rect.y.max(m.y)..(rect.y + rect.height).min(m.y + m.height) {
+            let src = ((y - m.y) * m.width + x0 - m.x) as usize;
+            let dst = ((y - rect.y) * rect.width + x0 - rect.x) as usize;
+            if let (Some(d), Some(s)) =
+                (out.get_mut(dst..dst + span), self.mask.get(src..src + span))
+            {
+                d.copy_from_slice(s);
+            }
+        }
+        out
+    }
+
+    /// The HSV of the frame over `rect` (region px, inside the region), 3 bytes a pixel.
+    fn hsv_over(&self, rect: Rect) -> Vec<u8> {
+        let mut out = Vec::with_capacity((rect.width * rect.height).max(0) as usize * 3);
+        for y in rect.y..rect.y + rect.height {
+            let row = self.region.row(y as usize);
+            let span = row.get(rect.x as usize * 3..(rect.x + rect.width) as usize * 3);
+            for p in span.unwrap_or(&[]).chunks_exact(3) {
+                if let &[b, g, r] = p {
+                    out.extend_from_slice(&self.hsv.convert([b, g, r]));
+                }
+            }
+        }
+        out
+    }
 }
 
 /// Measures the blobs of one class.
@@ -63,14 +109,16 @@ pub fn measure_class(
     class: &ClassRegion<'_>,
     out: &mut Vec<Detection>,
 ) -> Result<(), VisionError> {
-    let mask = class.mask;
+    let m = class.mask_rect;
+    let mask = Mat::new_rows_cols_with_data(m.height, m.width, class.mask)?;
+    // The contours in the region's pixels.
     let mut contours = Vector::<Vector<Point>>::new();
     opencv::imgproc::find_contours(
-        mask,
+        &mask,
         &mut contours,
         opencv::imgproc::RETR_EXTERNAL,
         opencv::imgproc::CHAIN_APPROX_NONE,
-        Point::new(0, 0),
+        Point::new(m.x, m.y),
     )?;
     for contour in contours.iter() {
         let area_px = opencv::imgproc::contour_area(&contour, false)?;
@@ -91,7 +139,7 @@ fn measure_blob(
     let dets = find_tops(scene, class, contour, rect, area_px)?;
     match (scene.settings.position_method, scene.pose) {
         (PositionMethod::Eq16, Some(pose)) if !dets.is_empty() => {
-            eq16_positions(scene, &pose, contour, class.offset, dets)
+            eq16_positions(scene, &pose, contour, class.offset(), dets)
         }
         _ => Ok(dets),
     }
@@ -201,7 +249,7 @@ fn find_tops(
     area_px: f64,
 ) -> Result<Vec<Detection>, VisionError> {
     let s = scene.settings;
-    let (color, mask, offset) = (class.color, class.mask, class.offset);
+    let (color, offset) = (class.color, class.offset());
     let min_part_px = match scene.pose {
         None => {
             if !(s.whole_image_area_px[0]..=s.whole_image_area_px[1]).contains(&area_px) {
@@ -228,17 +276,14 @@ fn find_tops(
     // The box around the blob, padded: glare may have washed a corner of the top out of
     // the class mask.
     let pad = ((f64::from(rect.width.max(rect.height)) * GLARE_PAD_FRACTION).ceil()) as i32;
-    let rect = pad_rect(rect, pad, mask.cols(), mask.rows());
+    let (rw, rh) = (class.region.width as i32, class.region.height as i32);
+    let rect = pad_rect(rect, pad, rw, rh);
     // The blob alone (other blobs may share its bounding box).
     let blob = fill_contour(contour, rect)?;
-    // Continuous copies of the box, scanned as byte slices.
-    let mask_roi = Mat::roi(mask, rect)?.try_clone()?;
-    let hsv_roi = Mat::roi(class.hsv, rect)?.try_clone()?;
-    let (blob_b, mask_b, hsv_b) = (
-        blob.data_bytes()?,
-        mask_roi.data_bytes()?,
-        hsv_roi.data_bytes()?,
-    );
+    // The box's mask and HSV, scanned as byte slices.
+    let mask_b = class.mask_over(rect);
+    let hsv_b = class.hsv_over(rect);
+    let blob_b = blob.data_bytes()?;
     let inside =
         |i: usize| blob_b.get(i).is_some_and(|&b| b != 0) && mask_b.get(i).is_some_and(|&b| b != 0);
     // Additive glare keeps the hue and lowers the saturation: such pixels may join a top.

@@ -6,11 +6,13 @@
 pub mod baseline;
 pub mod board;
 pub mod calibrate;
+pub mod clahe;
 pub mod color;
 pub mod cubes;
 pub mod geometry;
 pub mod grasp;
 pub mod markers;
+pub mod masks;
 pub mod pipeline;
 pub mod register;
 pub mod survey;

@@ -1,15 +1,16 @@
 //! The per-frame pipeline: register the board (tracked from the last good pose or FK; the
-//! whole-grid finder as a second try; the last good pose as a declared fallback), then one HSV
-//! conversion of the board region, CLAHE on V, one label per pixel, and per class a median,
-//! an opening, external contours and the cube measurements.
+//! whole-grid finder as a second try; the last good pose as a declared fallback), then the
+//! colour detection inside the board's outline (`detect.rs`; `reference.rs` the same the plain
+//! way, to compare against).
+
+mod detect;
+mod reference;
 
 use super::VisionError;
 use super::board::BoardModel;
 use super::color::ColorTable;
-use super::cubes::{ClassRegion, Detection, Scene, measure_class};
-use super::geometry::{
-    BoardPose, Intrinsics, board_to_robot, camera_to_robot_fk, plane_above_board,
-};
+use super::cubes::Detection;
+use super::geometry::{BoardPose, Intrinsics, board_to_robot, camera_to_robot_fk};
 use super::markers::MarkerLayout;
 use super::register::{BoardFix, PoseSource, Registrar, RegistrationMiss};
 use crate::camera::Frame;
@@ -17,12 +18,10 @@ use crate::config::{Config, RegistrationMethod, Vision};
 use crate::joint::ArmJointsDeg;
 use crate::kinematics::Arm;
 use nalgebra::Isometry3;
-use opencv::core::{Mat, Point, Ptr, Rect, Scalar, Size, Vector};
+use opencv::boxed_ref::BoxedRef;
+use opencv::core::{Mat, Point, Ptr, Size};
 use opencv::imgproc::CLAHE;
-use opencv::prelude::*;
-
-/// Samples per board outline edge when drawing the workspace mask (the lens bends them).
-const OUTLINE_SAMPLES_PER_EDGE: usize = 12;
+use opencv::prelude::MatTraitConst;
 
 /// What one frame gave: how the board was registered and the cubes found.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -56,123 +55,15 @@ pub struct VisionPipeline {
     markers: Option<MarkerLayout>,
     min_markers: usize,
     colors: ColorTable,
+    /// OpenCV's CLAHE and opening kernel, for `detect_full_region`.
     clahe: Ptr<CLAHE>,
     open_kernel: Mat,
     board_to_robot: Isometry3<f64>,
     config: Config,
     arm: Arm,
     last_good: Option<BoardPose>,
-    /// Images reused from frame to frame (no per-frame or per-class allocations).
-    work: Work,
-}
-
-/// The detection's intermediate images, kept between frames.
-#[derive(Default)]
-struct Work {
-    hsv: Mat,
-    v_raw: Mat,
-    v_eq: Mat,
-    labels: Mat,
-    class_mask: Mat,
-    smooth: Mat,
-    clean: Mat,
-}
-
-/// A blob's measurement pads its box by this share of its size (cubes.rs, glare): the
-/// candidate boxes leave that much room, and a little more.
-const CANDIDATE_PAD_SHARE: f64 = 0.2;
-/// Extra room around a candidate box beyond the filters' reach, px.
-const CANDIDATE_PAD_PX: i32 = 2;
-
-/// Side of the coarse cells the candidate boxes are found on, px.
-const CELL_PX: usize = 4;
-
-/// Per class, the coarse cells (`CELL_PX` square) holding at least one of its labels: one
-/// `cols` x `rows` byte image per class, 255 where occupied.
-fn occupied_cells(labels: &[u8], width: usize, classes: usize) -> (Vec<Vec<u8>>, usize, usize) {
-    let width = width.max(1);
-    let height = labels.len() / width;
-    let (cols, rows) = (width.div_ceil(CELL_PX), height.div_ceil(CELL_PX));
-    let mut cells = vec![vec![0u8; cols * rows]; classes];
-    for (y, row) in labels.chunks_exact(width).enumerate() {
-        let base = (y / CELL_PX) * cols;
-        for (x, &l) in row.iter().enumerate() {
-            if l != 0
-                && let Some(slot) = cells
-                    .get_mut(usize::from(l) - 1)
-                    .and_then(|c| c.get_mut(base + x / CELL_PX))
-            {
-                *slot = 255;
-            }
-        }
-    }
-    (cells, cols, rows)
-}
-
-/// Boxes (in the labels' coordinates, `width` x `height` px) around the connected groups of
-/// one class's occupied cells, each grown by the filters' reach (`filter_reach`, px), the blob
-/// measurement's glare pad and a margin, overlapping boxes merged: every pixel of the class
-/// lies in one box, with a ring free of it inside and outside the box's edge wider than the
-/// filters reach, so filtering a box gives what filtering the whole image would there.
-fn candidate_boxes(
-    cells: &[u8],
-    (cols, rows): (usize, usize),
-    (width, height): (i32, i32),
-    filter_reach: i32,
-) -> Result<Vec<Rect>, VisionError> {
-    let grid = Mat::new_rows_cols_with_data(rows as i32, cols as i32, cells)?;
-    let mut contours = Vector::<Vector<Point>>::new();
-    opencv::imgproc::find_contours(
-        &grid,
-        &mut contours,
-        opencv::imgproc::RETR_EXTERNAL,
-        opencv::imgproc::CHAIN_APPROX_SIMPLE,
-        Point::new(0, 0),
-    )?;
-    let cell = CELL_PX as i32;
-    let mut boxes: Vec<Rect> = Vec::new();
-    for c in contours.iter() {
-        let r = opencv::imgproc::bounding_rect(&c)?;
-        let r = Rect::new(r.x * cell, r.y * cell, r.width * cell, r.height * cell);
-        let glare = (f64::from(r.width.max(r.height)) * CANDIDATE_PAD_SHARE).ceil() as i32;
-        let pad = filter_reach + glare + CANDIDATE_PAD_PX;
-        boxes.push(grow_within(r, pad, width, height));
-    }
-    // Merge until no two boxes overlap (a handful of boxes: quadratic is fine).
-    let mut merged = true;
-    while merged {
-        merged = false;
-        'outer: for i in 0..boxes.len() {
-            for j in i + 1..boxes.len() {
-                if let (Some(&a), Some(&b)) = (boxes.get(i), boxes.get(j))
-                    && overlaps(a, b)
-                {
-                    let x0 = a.x.min(b.x);
-                    let y0 = a.y.min(b.y);
-                    let x1 = (a.x + a.width).max(b.x + b.width);
-                    let y1 = (a.y + a.height).max(b.y + b.height);
-                    if let Some(slot) = boxes.get_mut(i) {
-                        *slot = Rect::new(x0, y0, x1 - x0, y1 - y0);
-                    }
-                    boxes.swap_remove(j);
-                    merged = true;
-                    break 'outer;
-                }
-            }
-        }
-    }
-    boxes.sort_by_key(|r| (r.y, r.x));
-    Ok(boxes)
-}
-
-fn grow_within(r: Rect, pad: i32, w: i32, h: i32) -> Rect {
-    let (x0, y0) = ((r.x - pad).max(0), (r.y - pad).max(0));
-    let (x1, y1) = ((r.x + r.width + pad).min(w), (r.y + r.height + pad).min(h));
-    Rect::new(x0, y0, (x1 - x0).max(0), (y1 - y0).max(0))
-}
-
-fn overlaps(a: Rect, b: Rect) -> bool {
-    a.x < b.x + b.width && b.x < a.x + a.width && a.y < b.y + b.height && b.y < a.y + a.height
+    /// The detection's buffers, reused from frame to frame.
+    work: detect::Work,
 }
 
 impl VisionPipeline {
@@ -205,7 +96,7 @@ impl VisionPipeline {
             config: config.clone(),
             arm: Arm::from_config(config),
             last_good: None,
-            work: Work::default(),
+            work: detect::Work::new(v),
         })
     }
 
@@ -349,7 +240,7 @@ impl VisionPipeline {
 
     /// The whole pipeline on a survey frame taken with the arm commanded to `q`.
     pub fn process(&mut self, frame: &Frame, q: &ArmJointsDeg) -> Result<FrameReport, VisionError> {
-        let bgr = frame_mat(frame)?;
+        let bgr = frame_view(frame)?;
         let mut gray = Mat::default();
         opencv::imgproc::cvt_color_def(&bgr, &mut gray, opencv::imgproc::COLOR_BGR2GRAY)?;
         let reg = self.register(&gray, q)?;
@@ -366,7 +257,7 @@ impl VisionPipeline {
 
     /// Pixel-only detections on the whole image (no board, area limits from the config).
     pub fn process_whole_image(&mut self, frame: &Frame) -> Result<FrameReport, VisionError> {
-        let bgr = frame_mat(frame)?;
+        let bgr = frame_view(frame)?;
         Ok(FrameReport {
             workspace_found: false,
             corners_used: 0,
@@ -376,194 +267,15 @@ impl VisionPipeline {
             detections: self.detect(&bgr, None)?,
         })
     }
-
-    /// Colour detection: inside the board outline when `pose` is known, else everywhere.
-    ///
-    /// One HSV conversion and one CLAHE of the board's bounding rectangle, one label per
-    /// pixel; then the median, the opening and the contours of each class only inside the
-    /// boxes around the labelled pixels (padded so that the filters see exactly what they
-    /// would over the whole rectangle), never over the whole rectangle per class.
-    pub fn detect(
-        &mut self,
-        bgr: &Mat,
-        pose: Option<BoardPose>,
-    ) -> Result<Vec<Detection>, VisionError> {
-        let full = Rect::new(0, 0, bgr.cols(), bgr.rows());
-        let (rect, mask) = match &pose {
-            Some(p) => match self.board_region(p, full)? {
-                Some(r) => r,
-                None => return Ok(Vec::new()),
-            },
-            None => (full, None),
-        };
-        let w = &mut self.work;
-        let region = Mat::roi(bgr, rect)?;
-        opencv::imgproc::cvt_color_def(&region, &mut w.hsv, opencv::imgproc::COLOR_BGR2HSV)?;
-        opencv::core::extract_channel(&w.hsv, &mut w.v_raw, 2)?;
-        self.clahe.apply(&w.v_raw, &mut w.v_eq)?;
-        if w.labels.rows() != rect.height || w.labels.cols() != rect.width {
-            w.labels = Mat::zeros(rect.height, rect.width, opencv::core::CV_8UC1)?.to_mat()?;
-        }
-        {
-            let mask_bytes = match &mask {
-                Some(m) => Some(m.data_bytes()?),
-                None => None,
-            };
-            self.colors.label_image(
-                w.hsv.data_bytes()?,
-                w.v_eq.data_bytes()?,
-                mask_bytes,
-                w.labels.data_bytes_mut()?,
-            );
-        }
-        // How far a labelled pixel can influence the cleaned mask: the median's half
-        // window, then the opening's erosion and dilation.
-        let filter_reach = (self.settings.median_px / 2 + 2 * (self.settings.open_px / 2)) as i32;
-        let (cells, cols, rows) = occupied_cells(
-            w.labels.data_bytes()?,
-            rect.width as usize,
-            self.colors.names.len(),
-        );
-        let scene = Scene {
-            intrinsics: &self.intrinsics,
-            pose,
-            board_to_robot: self.board_to_robot,
-            settings: &self.settings,
-            // The checkerboard's squares: the workspace whose rows equation 16 normalises by.
-            workspace: self.board.outline(0.0),
-        };
-        let mut out = Vec::new();
-        for ((i, name), cells) in self.colors.names.iter().enumerate().zip(&cells) {
-            if !cells.iter().any(|&c| c != 0) {
-                continue;
-            }
-            let boxes =
-                candidate_boxes(cells, (cols, rows), (rect.width, rect.height), filter_reach)?;
-            let windows = self.colors.windows_of(i);
-            for b in &boxes {
-                let labels = Mat::roi(&w.labels, *b)?;
-                opencv::core::compare(
-                    &labels,
-                    &Scalar::all((i + 1) as f64),
-                    &mut w.class_mask,
-                    opencv::core::CMP_EQ,
-                )?;
-                if opencv::core::count_non_zero(&w.class_mask)? == 0 {
-                    continue;
-                }
-                opencv::imgproc::median_blur(
-                    &w.class_mask,
-                    &mut w.smooth,
-                    self.settings.median_px as i32,
-                )?;
-                opencv::imgproc::morphology_ex(
-                    &w.smooth,
-                    &mut w.clean,
-                    opencv::imgproc::MORPH_OPEN,
-                    &self.open_kernel,
-                    Point::new(-1, -1),
-                    1,
-                    opencv::core::BORDER_CONSTANT,
-                    opencv::imgproc::morphology_default_border_value()?,
-                )?;
-                let hsv = Mat::roi(&w.hsv, *b)?.try_clone()?;
-                let class = ClassRegion {
-                    color: name,
-                    windows: &windows,
-                    mask: &w.clean,
-                    hsv: &hsv,
-                    offset: Point::new(rect.x + b.x, rect.y + b.y),
-                };
-                measure_class(&scene, &class, &mut out)?;
-            }
-        }
-        Ok(out)
-    }
-
-    /// The workspace mask (board outline, lifted to the cube tops) as a full-frame image.
-    pub fn workspace_mask(
-        &self,
-        pose: &BoardPose,
-        width: i32,
-        height: i32,
-    ) -> Result<Mat, VisionError> {
-        let mut full = Mat::zeros(height, width, opencv::core::CV_8UC1)?.to_mat()?;
-        if let Some((rect, Some(mask))) = self.board_region(pose, Rect::new(0, 0, width, height))? {
-            let mut dst = Mat::roi_mut(&mut full, rect)?;
-            mask.copy_to(&mut dst)?;
-        }
-        Ok(full)
-    }
-
-    /// The board outline's bounding box in the image and the outline's mask inside it.
-    fn board_region(
-        &self,
-        pose: &BoardPose,
-        full: Rect,
-    ) -> Result<Option<(Rect, Option<Mat>)>, VisionError> {
-        // The outline on the board and lifted to the cube tops: seen obliquely, a top near
-        // the far edge lies beyond the board's own outline in the image.
-        let corners = self.board.outline(self.settings.board_margin_mm);
-        let lift = nalgebra::Vector3::new(
-            0.0,
-            0.0,
-            plane_above_board(pose, self.settings.cube_size_mm),
-        );
-        let mut points: Vec<[f64; 2]> = Vec::new();
-        for z in [nalgebra::Vector3::zeros(), lift] {
-            for (&a, &b) in corners.iter().zip(corners.iter().cycle().skip(1)) {
-                let (a, b) = (a + z, b + z);
-                for n in 0..OUTLINE_SAMPLES_PER_EDGE {
-                    let t = n as f64 / OUTLINE_SAMPLES_PER_EDGE as f64;
-                    if let Some(px) = self.intrinsics.project(&(pose * (a + (b - a) * t))) {
-                        points.push(px);
-                    }
-                }
-            }
-        }
-        let cloud: Vector<opencv::core::Point2f> = points
-            .iter()
-            .map(|p| opencv::core::Point2f::new(p[0] as f32, p[1] as f32))
-            .collect();
-        let mut hull = Vector::<opencv::core::Point2f>::new();
-        if cloud.len() >= 3 {
-            opencv::imgproc::convex_hull(&cloud, &mut hull, false, true)?;
-        }
-        let poly: Vec<[f64; 2]> = hull
-            .iter()
-            .map(|p| [f64::from(p.x), f64::from(p.y)])
-            .collect();
-        if poly.len() < 3 {
-            return Ok(None);
-        }
-        let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
-        for p in &poly {
-            x0 = x0.min(p[0]);
-            y0 = y0.min(p[1]);
-            x1 = x1.max(p[0]);
-            y1 = y1.max(p[1]);
-        }
-        let clamp = |v: f64, hi: i32| (v.floor().max(0.0) as i32).min(hi);
-        let (rx0, ry0) = (clamp(x0, full.width), clamp(y0, full.height));
-        let (rx1, ry1) = (clamp(x1 + 1.0, full.width), clamp(y1 + 1.0, full.height));
-        if rx1 - rx0 < 2 || ry1 - ry0 < 2 {
-            return Ok(None);
-        }
-        let rect = Rect::new(rx0, ry0, rx1 - rx0, ry1 - ry0);
-        let mut mask = Mat::zeros(rect.height, rect.width, opencv::core::CV_8UC1)?.to_mat()?;
-        let pts: Vector<Point> = poly
-            .iter()
-            .map(|p| Point::new(p[0].round() as i32 - rect.x, p[1].round() as i32 - rect.y))
-            .collect();
-        let mut polys = Vector::<Vector<Point>>::new();
-        polys.push(pts);
-        opencv::imgproc::fill_poly_def(&mut mask, &polys, Scalar::all(255.0))?;
-        Ok(Some((rect, Some(mask))))
-    }
 }
 
 /// A frame as a BGR matrix, checked for size.
 pub fn frame_mat(frame: &Frame) -> Result<Mat, VisionError> {
+    Ok(frame_view(frame)?.try_clone()?)
+}
+
+/// A frame's pixels as a BGR matrix without a copy, checked for size.
+pub fn frame_view(frame: &Frame) -> Result<BoxedRef<'_, Mat>, VisionError> {
     let expected = frame.width_px as usize * frame.height_px as usize * 3;
     if frame.bgr.len() != expected || frame.width_px == 0 || frame.height_px == 0 {
         return Err(VisionError::Frame(format!(
@@ -573,7 +285,11 @@ pub fn frame_mat(frame: &Frame) -> Result<Mat, VisionError> {
             frame.height_px
         )));
     }
-    Ok(frame.to_mat()?)
+    Ok(Mat::new_rows_cols_with_bytes::<opencv::core::Vec3b>(
+        frame.height_px as i32,
+        frame.width_px as i32,
+        &frame.bgr,
+    )?)
 }
 
 /// The cold start's base offsets to try, nearest first: +s, -s, +2s, -2s, .. up to the sweep.
@@ -585,49 +301,4 @@ fn base_sweep(r: &crate::config::Registration) -> Vec<f64> {
             [d, -d]
         })
         .collect()
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn candidate_boxes_cover_every_pixel_of_a_class_with_a_free_ring_and_never_overlap() {
-        let (w, h) = (200usize, 120usize);
-        let mut labels = vec![0u8; w * h];
-        // Class 1: two blobs close enough to merge and one far off; class 2: one blob.
-        for (x0, y0, l) in [(20, 20, 1u8), (52, 24, 1), (150, 80, 1), (100, 30, 2)] {
-            for y in y0..y0 + 12 {
-                for x in x0..x0 + 12 {
-                    labels[y * w + x] = l;
-                }
-            }
-        }
-        let (cells, cols, rows) = occupied_cells(&labels, w, 2);
-        let reach = 6;
-        let boxes = candidate_boxes(&cells[0], (cols, rows), (w as i32, h as i32), reach).unwrap();
-        assert_eq!(boxes.len(), 2, "{boxes:?}");
-        for (i, a) in boxes.iter().enumerate() {
-            for b in boxes.iter().skip(i + 1) {
-                assert!(!overlaps(*a, *b), "{a:?} {b:?}");
-            }
-        }
-        for y in 0..h as i32 {
-            for x in 0..w as i32 {
-                if labels[y as usize * w + x as usize] != 1 {
-                    continue;
-                }
-                // Inside a box, and at least `reach` from its edge unless the image ends there.
-                assert!(boxes.iter().any(|b| {
-                    x - b.x >= reach
-                        && y - b.y >= reach
-                        && b.x + b.width - 1 - x >= reach
-                        && b.y + b.height - 1 - y >= reach
-                }));
-            }
-        }
-        // Class 2's blob is in none of class 1's boxes' business: its own box only.
-        let other = candidate_boxes(&cells[1], (cols, rows), (w as i32, h as i32), reach).unwrap();
-        assert_eq!(other.len(), 1);
-    }
 }

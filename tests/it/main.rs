@@ -121,6 +121,8 @@ mod vision_cli;
 #[cfg(test)]
 mod vision_detect;
 #[cfg(test)]
+mod vision_detect_equal;
+#[cfg(test)]
 mod vision_eq16;
 #[cfg(test)]
 mod vision_grasp;

@@ -1,0 +1,250 @@
+//! CLAHE on an 8-bit image exactly as OpenCV 4.6's `cv::CLAHE` computes it (tests compare bit
+//! for bit), split in two: the tiles' look-up tables from the whole image, then the equalised
+//! value of any one pixel. The detection needs the equalised V only where a pixel's hue and
+//! saturation can make a colour class, a small part of the board.
+//!
+//! As in OpenCV: an image whose sides are not both multiples of the tile counts is extended
+//! (reflect-101) by `tiles - side % tiles` on the right and bottom for the tables, even a side
+//! that is a multiple; the tables clip each tile's histogram at `clip * tile area / 256` and
+//! spread the excess; a pixel blends the four nearest tiles' tables in single precision.
+
+/// Reflect-101 index into `0..len` (OpenCV's `borderInterpolate`).
+fn reflect101(mut p: i64, len: i64) -> usize {
+    if len <= 1 {
+        return 0;
+    }
+    while p < 0 || p >= len {
+        p = if p < 0 { -p } else { 2 * len - p - 2 };
+    }
+    p as usize
+}
+
+/// One axis' blend: the two tiles (their table offsets) and their weights.
+#[derive(Debug, Clone, Copy, Default)]
+struct Blend {
+    near: u32,
+    far: u32,
+    w_near: f32,
+    w_far: f32,
+}
+
+/// The per-pixel blend weights along one side of `len` px in tiles of `tile` px.
+fn blends(len: usize, tile: usize, tiles: usize, stride: u32, out: &mut Vec<Blend>) {
+    out.clear();
+    let inv = 1.0f32 / tile as f32;
+    let last = tiles.saturating_sub(1) as i64;
+    for i in 0..len {
+        let f = i as f32 * inv - 0.5;
+        let t1 = f.floor();
+        let w_far = f - t1;
+        let t1 = t1 as i64;
+        out.push(Blend {
+            near: t1.clamp(0, last) as u32 * stride,
+            far: (t1 + 1).min(last).max(0) as u32 * stride,
+            w_near: 1.0 - w_far,
+            w_far,
+        });
+    }
+}
+
+/// The tables of one image and what blends them; buffers kept from image to image.
+#[derive(Debug, Clone)]
+pub struct Clahe {
+    tiles_x: usize,
+    tiles_y: usize,
+    clip_limit: f64,
+    /// Per tile (row-major), 256 entries.
+    luts: Vec<u8>,
+    hist: Vec<u32>,
+    cols: Vec<Blend>,
+    rows: Vec<Blend>,
+}
+
+impl Clahe {
+    /// `tiles` per side (at least 1), OpenCV's clip limit (0 or less: no clipping).
+    pub fn new(tiles: usize, clip_limit: f64) -> Self {
+        let tiles = tiles.max(1);
+        Clahe {
+            tiles_x: tiles,
+            tiles_y: tiles,
+            clip_limit,
+            luts: Vec::new(),
+            hist: Vec::new(),
+            cols: Vec::new(),
+            rows: Vec::new(),
+        }
+    }
+
+    /// The tables of `src` (`width` x `height`, row-major; rows past its end are left out).
+    pub fn prepare(&mut self, src: &[u8], width: usize, height: usize) {
+        let (tx, ty) = (self.tiles_x, self.tiles_y);
+        let (ext_w, ext_h) = if width % tx == 0 && height % ty == 0 {
+            (width, height)
+        } else {
+            (width + tx - width % tx, height + ty - height % ty)
+        };
+        let (tw, th) = ((ext_w / tx).max(1), (ext_h / ty).max(1));
+        self.hist.clear();
+        self.hist.resize(tx * ty * 256, 0);
+        for r in 0..ext_h {
+            let y = reflect101(r as i64, height as i64);
+            let row = src.get(y * width..(y + 1) * width).unwrap_or(&[]);
+            let tile_row = (r / th).min(ty - 1) * tx;
+            for t in 0..tx {
+                let Some(h) = self
+                    .hist
+                    .get_mut((tile_row + t) * 256..(tile_row + t + 1) * 256)
+                else {
+                    continue;
+                };
+                let (c0, c1) = (t * tw, (t + 1) * tw);
+                let span = row.get(c0.min(row.len())..c1.min(row.len())).unwrap_or(&[]);
+                for &v in span {
+                    if let Some(n) = h.get_mut(usize::from(v)) {
+                        *n += 1;
+                    }
+                }
+                // The extension's columns of this tile read the row mirrored.
+                for c in c1.min(c0.max(width))..c1 {
+                    let v = row.get(reflect101(c as i64, width as i64)).copied();
+                    if let Some(n) = h.get_mut(usize::from(v.unwrap_or(0))) {
+                        *n += 1;
+                    }
+                }
+            }
+        }
+        let area = tw * th;
+        let clip = if self.clip_limit > 0.0 {
+            ((self.clip_limit * area as f64 / 256.0) as u32).max(1)
+        } else {
+            0
+        };
+        let scale = 255.0f32 / area as f32;
+        self.luts.clear();
+        self.luts.resize(tx * ty * 256, 0);
+        for (hist, lut) in self
+            .hist
+            .chunks_exact_mut(256)
+            .zip(self.luts.chunks_exact_mut(256))
+        {
+            if clip > 0 {
+                let mut clipped = 0u32;
+                for n in hist.iter_mut() {
+                    if *n > clip {
+                        clipped += *n - clip;
+                        *n = clip;
+                    }
+                }
+                let batch = clipped / 256;
+                let mut residual = clipped - batch * 256;
+                for n in hist.iter_mut() {
+                    *n += batch;
+                }
+                if residual != 0 {
+                    let step = (256 / residual as usize).max(1);
+                    for n in hist.iter_mut().step_by(step) {
+                        if residual == 0 {
+                            break;
+                        }
+                        *n += 1;
+                        residual -= 1;
+                    }
+                }
+            }
+            let mut sum = 0u32;
+            for (n, l) in hist.iter().zip(lut.iter_mut()) {
+                sum += n;
+                *l = (sum as f32 * scale).round_ties_even().clamp(0.0, 255.0) as u8;
+            }
+        }
+        blends(width, tw, tx, 256, &mut self.cols);
+        blends(height, th, ty, (tx * 256) as u32, &mut self.rows);
+    }
+
+    /// The equalised value of the pixel at (`x`, `y`) whose value is `v` (0 outside the
+    /// prepared image).
+    #[inline]
+    pub fn at(&self, x: usize, y: usize, v: u8) -> u8 {
+        let (Some(c), Some(r)) = (self.cols.get(x), self.rows.get(y)) else {
+            return 0;
+        };
+        let v = v as u32;
+        let lut = |row: u32, col: u32| {
+            f32::from(
+                self.luts
+                    .get((row + col + v) as usize)
+                    .copied()
+                    .unwrap_or(0),
+            )
+        };
+        let near = lut(r.near, c.near) * c.w_near + lut(r.near, c.far) * c.w_far;
+        let far = lut(r.far, c.near) * c.w_near + lut(r.far, c.far) * c.w_far;
+        (near * r.w_near + far * r.w_far)
+            .round_ties_even()
+            .clamp(0.0, 255.0) as u8
+    }
+
+    /// The whole image equalised (`out` as long as `src`): what `cv::CLAHE::apply` gives.
+    pub fn apply(&mut self, src: &[u8], width: usize, height: usize, out: &mut [u8]) {
+        self.prepare(src, width, height);
+        for (i, (o, &v)) in out.iter_mut().zip(src).enumerate() {
+            *o = self.at(i % width.max(1), i / width.max(1), v);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use opencv::core::{Mat, Size};
+    use opencv::prelude::*;
+
+    fn opencv_clahe(src: &[u8], w: usize, h: usize, tiles: i32, clip: f64) -> Vec<u8> {
+        let m = Mat::new_rows_cols_with_data(h as i32, w as i32, src).unwrap();
+        let mut c = opencv::imgproc::create_clahe(clip, Size::new(tiles, tiles)).unwrap();
+        let mut out = Mat::default();
+        c.apply(&m, &mut out).unwrap();
+        out.data_bytes().unwrap().to_vec()
+    }
+
+    #[test]
+    fn matches_opencv_bit_for_bit_on_every_size_rule() {
+        // Both sides multiples of the tiles, one of them, neither; small and large clips.
+        let mut seed = 12345u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 33) as u32
+        };
+        for &(w, h, tiles, clip) in &[
+            (64usize, 48usize, 8i32, 2.0f64),
+            (774, 541, 8, 2.0),
+            (776, 541, 8, 2.0),
+            (771, 544, 8, 2.0),
+            (100, 37, 3, 40.0),
+            (31, 17, 4, 0.0),
+            (9, 9, 8, 1.0),
+        ] {
+            // Smooth gradients with noise and flat patches: clipped and unclipped bins.
+            let src: Vec<u8> = (0..w * h)
+                .map(|i| {
+                    let (x, y) = (i % w, i / w);
+                    if (x / 7 + y / 5) % 4 == 0 {
+                        200
+                    } else {
+                        ((x * 3 + y * 2) % 256) as u8 ^ (next() % 16) as u8
+                    }
+                })
+                .collect();
+            let mut ours = vec![0u8; w * h];
+            Clahe::new(tiles as usize, clip).apply(&src, w, h, &mut ours);
+            let theirs = opencv_clahe(&src, w, h, tiles, clip);
+            let diff = ours.iter().zip(&theirs).filter(|(a, b)| a != b).count();
+            assert_eq!(
+                diff, 0,
+                "{w}x{h} tiles {tiles} clip {clip}: {diff} pixels differ"
+            );
+        }
+    }
+}
