@@ -19,6 +19,15 @@ fn reflect101(mut p: i64, len: i64) -> usize {
     p as usize
 }
 
+/// `x` rounded to the nearest integer, ties to even, as OpenCV's `cvRound` (for |x| < 2^22:
+/// adding 1.5 * 2^23 leaves no fraction bits, so the FPU rounds; `round_ties_even` is a libm
+/// call on baseline x86-64).
+#[inline]
+fn round_even(x: f32) -> f32 {
+    const MAGIC: f32 = 12_582_912.0;
+    (x + MAGIC) - MAGIC
+}
+
 /// One axis' blend: the two tiles (their table offsets) and their weights.
 #[derive(Debug, Clone, Copy, Default)]
 struct Blend {
@@ -154,34 +163,66 @@ impl Clahe {
             let mut sum = 0u32;
             for (n, l) in hist.iter().zip(lut.iter_mut()) {
                 sum += n;
-                *l = (sum as f32 * scale).round_ties_even().clamp(0.0, 255.0) as u8;
+                *l = round_even(sum as f32 * scale).clamp(0.0, 255.0) as u8;
             }
         }
         blends(width, tw, tx, 256, &mut self.cols);
         blends(height, th, ty, (tx * 256) as u32, &mut self.rows);
     }
 
+    /// The four tables' values that the pixel at (`x`, `y`) with value `v` blends, and the
+    /// weights (`None` outside the prepared image).
+    #[inline]
+    fn corners(&self, x: usize, y: usize, v: u8) -> Option<([u8; 4], Blend, Blend)> {
+        let (c, r) = (*self.cols.get(x)?, *self.rows.get(y)?);
+        let v = u32::from(v);
+        let lut = |row: u32, col: u32| self.luts.get((row + col + v) as usize).copied();
+        Some((
+            [
+                lut(r.near, c.near)?,
+                lut(r.near, c.far)?,
+                lut(r.far, c.near)?,
+                lut(r.far, c.far)?,
+            ],
+            c,
+            r,
+        ))
+    }
+
+    #[inline]
+    fn blend([a, b, c, d]: [u8; 4], col: Blend, row: Blend) -> u8 {
+        let near = f32::from(a) * col.w_near + f32::from(b) * col.w_far;
+        let far = f32::from(c) * col.w_near + f32::from(d) * col.w_far;
+        round_even(near * row.w_near + far * row.w_far).clamp(0.0, 255.0) as u8
+    }
+
     /// The equalised value of the pixel at (`x`, `y`) whose value is `v` (0 outside the
     /// prepared image).
     #[inline]
     pub fn at(&self, x: usize, y: usize, v: u8) -> u8 {
-        let (Some(c), Some(r)) = (self.cols.get(x), self.rows.get(y)) else {
-            return 0;
+        self.corners(x, y, v)
+            .map_or(0, |(l, c, r)| Self::blend(l, c, r))
+    }
+
+    /// Whether `at(x, y, v)` lies in `lo..=hi`. The blend stays within its four values (its
+    /// weights sum to 1 but for a rounding far below half a level), so only a pixel whose four
+    /// values straddle a bound needs the blend itself.
+    #[inline]
+    pub fn within(&self, x: usize, y: usize, v: u8, lo: u8, hi: u8) -> bool {
+        let Some((l, c, r)) = self.corners(x, y, v) else {
+            return lo == 0;
         };
-        let v = v as u32;
-        let lut = |row: u32, col: u32| {
-            f32::from(
-                self.luts
-                    .get((row + col + v) as usize)
-                    .copied()
-                    .unwrap_or(0),
-            )
-        };
-        let near = lut(r.near, c.near) * c.w_near + lut(r.near, c.far) * c.w_far;
-        let far = lut(r.far, c.near) * c.w_near + lut(r.far, c.far) * c.w_far;
-        (near * r.w_near + far * r.w_far)
-            .round_ties_even()
-            .clamp(0.0, 255.0) as u8
+        let (min, max) = (
+            l[0].min(l[1]).min(l[2]).min(l[3]),
+            l[0].max(l[1]).max(l[2]).max(l[3]),
+        );
+        if min >= lo && max <= hi {
+            true
+        } else if max < lo || min > hi {
+            false
+        } else {
+            (lo..=hi).contains(&Self::blend(l, c, r))
+        }
     }
 
     /// The whole image equalised (`out` as long as `src`): what `cv::CLAHE::apply` gives.

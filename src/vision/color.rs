@@ -35,14 +35,14 @@ impl Default for Hsv {
 impl Hsv {
     /// S of a pixel whose largest channel is `v` and smallest `v - diff`.
     #[inline]
-    fn saturation(&self, v: u8, diff: u8) -> u8 {
+    pub fn saturation(&self, v: u8, diff: u8) -> u8 {
         let sdiv = self.sdiv.get(usize::from(v)).copied().unwrap_or(0);
         ((i32::from(diff) * sdiv + (1 << (HSV_SHIFT - 1))) >> HSV_SHIFT) as u8
     }
 
     /// H of a pixel, `v` and `diff` as for `saturation`.
     #[inline]
-    fn hue(&self, [b, g, r]: [u8; 3], v: u8, diff: u8) -> u8 {
+    pub fn hue(&self, [b, g, r]: [u8; 3], v: u8, diff: u8) -> u8 {
         let (b, g, r, d) = (i32::from(b), i32::from(g), i32::from(r), i32::from(diff));
         let h = if i32::from(v) == r {
             g - b
@@ -98,7 +98,12 @@ struct Candidate {
 /// `label_region`'s buffers, kept between frames.
 #[derive(Debug, Default)]
 pub struct LabelScratch {
+    /// V of the whole region.
     v: Vec<u8>,
+    /// One row: the lowest channel, whether S may reach a class, the mask of no mask.
+    lo: Vec<u8>,
+    maybe: Vec<u8>,
+    everywhere: Vec<u8>,
     candidates: Vec<Candidate>,
 }
 
@@ -204,6 +209,27 @@ impl ColorTable {
         self.label_overlapping(h, s, v)
     }
 
+    /// `label` with V equalised known through `within(lo, hi)` (V in `lo..=hi`) and, where
+    /// that is not enough, `value()`.
+    #[inline]
+    fn label_with(
+        &self,
+        h: u8,
+        s: u8,
+        within: impl Fn(u8, u8) -> bool,
+        value: impl Fn() -> u8,
+    ) -> u8 {
+        let e = self.single.get(usize::from(h)).copied().unwrap_or_default();
+        if e.label != 0 {
+            let inside = s >= e.s[0] && s <= e.s[1] && within(e.v[0], e.v[1]);
+            return if inside { e.label } else { 0 };
+        }
+        if self.by_hue.get(usize::from(h)).is_none_or(|&b| b == 0) {
+            return 0;
+        }
+        self.label_overlapping(h, s, value())
+    }
+
     /// `label` for a hue that no window or several windows hold.
     fn label_overlapping(&self, h: u8, s: u8, v: u8) -> u8 {
         // A u8 always indexes a 256-entry table: the check compiles away.
@@ -277,28 +303,44 @@ impl ColorTable {
         scratch.candidates.clear();
         // S >= min_s needs diff * 255 >= (min_s - 1) * v at least (OpenCV's rounded 255 / v
         // errs by under 1/16 of a level): the pixels below it are passed over without H and S.
-        let floor = u32::from(self.min_s.saturating_sub(1));
-        for (y, vrow) in scratch.v.chunks_exact_mut(w.max(1)).enumerate().take(h) {
-            let mrow = mask.map(|m| m.get(y * w..(y + 1) * w).unwrap_or(&[]));
-            for (x, (slot, p)) in vrow
-                .iter_mut()
-                .zip(region.row(y).chunks_exact(3))
-                .enumerate()
+        let floor = u16::from(self.min_s.saturating_sub(1));
+        let LabelScratch {
+            v: v_all,
+            lo,
+            maybe,
+            everywhere,
+            candidates,
+        } = scratch;
+        lo.resize(w, 0);
+        maybe.resize(w, 0);
+        everywhere.clear();
+        everywhere.resize(w, 255);
+        for (y, vrow) in v_all.chunks_exact_mut(w.max(1)).enumerate().take(h) {
+            let mrow = match mask {
+                Some(m) => m.get(y * w..(y + 1) * w).unwrap_or(&[]),
+                None => everywhere.as_slice(),
+            };
+            // V and the lowest channel, then who may reach min_s inside the mask: plain loops
+            // over the row, which the compiler vectorises.
+            let (pixels, _) = region.row(y).as_chunks::<3>();
+            for ((v, l), &[b, g, r]) in vrow.iter_mut().zip(lo.iter_mut()).zip(pixels) {
+                *v = b.max(g).max(r);
+                *l = b.min(g).min(r);
+            }
+            for ((f, (&v, &l)), &m) in maybe.iter_mut().zip(vrow.iter().zip(lo.iter())).zip(mrow) {
+                *f = u8::from(u16::from(v - l) * 255 >= floor * u16::from(v) && m != 0);
+            }
+            for (x, ((&f, &v), &[b, g, r])) in maybe.iter().zip(vrow.iter()).zip(pixels).enumerate()
             {
-                let &[b, g, r] = p else { continue };
-                let v = b.max(g).max(r);
-                *slot = v;
-                let diff = v - b.min(g).min(r);
-                if u32::from(diff) * 255 < floor * u32::from(v)
-                    || mrow.is_some_and(|m| m.get(x).is_none_or(|&m| m == 0))
-                {
+                if f == 0 {
                     continue;
                 }
+                let diff = v - b.min(g).min(r);
                 let s = self.hsv.saturation(v, diff);
                 let hue = self.hsv.hue([b, g, r], v, diff);
                 let range = self.hue_s.get(usize::from(hue)).copied();
                 if range.is_some_and(|[lo, hi]| s >= lo && s <= hi) {
-                    scratch.candidates.push(Candidate {
+                    candidates.push(Candidate {
                         x: x as u32,
                         y: y as u32,
                         h: hue,
@@ -306,13 +348,20 @@ impl ColorTable {
                     });
                 }
             }
+            // A row past the mask's or the pixels' end: nothing there may be labelled.
+            maybe.fill(0);
         }
         clahe.prepare(&scratch.v, w, h);
         for c in &scratch.candidates {
             let (x, y) = (c.x as usize, c.y as usize);
             let at = y * w + x;
             let v = scratch.v.get(at).copied().unwrap_or(0);
-            let label = self.label(c.h, c.s, clahe.at(x, y, v));
+            let label = self.label_with(
+                c.h,
+                c.s,
+                |lo, hi| clahe.within(x, y, v, lo, hi),
+                || clahe.at(x, y, v),
+            );
             if label != 0
                 && let Some(slot) = labels.get_mut(at)
             {

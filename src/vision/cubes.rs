@@ -46,6 +46,14 @@ pub struct Scene<'a> {
     pub workspace: [Point3<f64>; 4],
 }
 
+/// The measurement's buffers, kept from blob to blob.
+#[derive(Debug, Default)]
+pub struct MeasureScratch {
+    mask: Vec<u8>,
+    level: Vec<u16>,
+    top: Vec<u8>,
+}
+
 /// One class in the processed region of the frame.
 pub struct ClassRegion<'a> {
     pub color: &'a str,
@@ -67,12 +75,13 @@ impl ClassRegion<'_> {
     }
 
     /// The cleaned mask over `rect` (region px), 0 outside `mask_rect`.
-    fn mask_over(&self, rect: Rect) -> Vec<u8> {
+    fn mask_over(&self, rect: Rect, out: &mut Vec<u8>) {
         let m = self.mask_rect;
-        let mut out = vec![0u8; (rect.width * rect.height).max(0) as usize];
+        out.clear();
+        out.resize((rect.width * rect.height).max(0) as usize, 0);
         let (x0, x1) = (rect.x.max(m.x), (rect.x + rect.width).min(m.x + m.width));
         if x0 >= x1 {
-            return out;
+            return;
         }
         let span = (x1 - x0) as usize;
         for y in rect.y.max(m.y)..(rect.y + rect.height).min(m.y + m.height) {
@@ -84,22 +93,6 @@ impl ClassRegion<'_> {
                 d.copy_from_slice(s);
             }
         }
-        out
-    }
-
-    /// The HSV of the frame over `rect` (region px, inside the region), 3 bytes a pixel.
-    fn hsv_over(&self, rect: Rect) -> Vec<u8> {
-        let mut out = Vec::with_capacity((rect.width * rect.height).max(0) as usize * 3);
-        for y in rect.y..rect.y + rect.height {
-            let row = self.region.row(y as usize);
-            let span = row.get(rect.x as usize * 3..(rect.x + rect.width) as usize * 3);
-            for p in span.unwrap_or(&[]).chunks_exact(3) {
-                if let &[b, g, r] = p {
-                    out.extend_from_slice(&self.hsv.convert([b, g, r]));
-                }
-            }
-        }
-        out
     }
 }
 
@@ -107,6 +100,7 @@ impl ClassRegion<'_> {
 pub fn measure_class(
     scene: &Scene<'_>,
     class: &ClassRegion<'_>,
+    scratch: &mut MeasureScratch,
     out: &mut Vec<Detection>,
 ) -> Result<(), VisionError> {
     let m = class.mask_rect;
@@ -123,7 +117,9 @@ pub fn measure_class(
     for contour in contours.iter() {
         let area_px = opencv::imgproc::contour_area(&contour, false)?;
         let rect = opencv::imgproc::bounding_rect(&contour)?;
-        out.extend(measure_blob(scene, class, &contour, rect, area_px)?);
+        out.extend(measure_blob(
+            scene, class, scratch, &contour, rect, area_px,
+        )?);
     }
     Ok(())
 }
@@ -132,11 +128,12 @@ pub fn measure_class(
 fn measure_blob(
     scene: &Scene<'_>,
     class: &ClassRegion<'_>,
+    scratch: &mut MeasureScratch,
     contour: &Vector<Point>,
     rect: Rect,
     area_px: f64,
 ) -> Result<Vec<Detection>, VisionError> {
-    let dets = find_tops(scene, class, contour, rect, area_px)?;
+    let dets = find_tops(scene, class, scratch, contour, rect, area_px)?;
     match (scene.settings.position_method, scene.pose) {
         (PositionMethod::Eq16, Some(pose)) if !dets.is_empty() => {
             eq16_positions(scene, &pose, contour, class.offset(), dets)
@@ -244,6 +241,7 @@ fn eq16_positions(
 fn find_tops(
     scene: &Scene<'_>,
     class: &ClassRegion<'_>,
+    scratch: &mut MeasureScratch,
     contour: &Vector<Point>,
     rect: Rect,
     area_px: f64,
@@ -280,35 +278,56 @@ fn find_tops(
     let rect = pad_rect(rect, pad, rw, rh);
     // The blob alone (other blobs may share its bounding box).
     let blob = fill_contour(contour, rect)?;
-    // The box's mask and HSV, scanned as byte slices.
-    let mask_b = class.mask_over(rect);
-    let hsv_b = class.hsv_over(rect);
+    let MeasureScratch {
+        mask: mask_b,
+        level,
+        top,
+    } = scratch;
+    class.mask_over(rect, mask_b);
     let blob_b = blob.data_bytes()?;
-    let inside =
-        |i: usize| blob_b.get(i).is_some_and(|&b| b != 0) && mask_b.get(i).is_some_and(|&b| b != 0);
-    // Additive glare keeps the hue and lowers the saturation: such pixels may join a top.
-    let washed = |i: usize| match hsv_b.get(3 * i..3 * i + 2) {
-        Some(&[h, sat]) => {
-            sat >= s.glare_min_saturation
-                && class.windows.iter().any(|w| (w.h[0]..=w.h[1]).contains(&h))
-        }
-        _ => false,
-    };
-    let n = (rect.width * rect.height) as usize;
+    // Per pixel of the box: 1 + its chroma where it may join a top (0: never), and the
+    // histogram of the blob's chroma levels (Otsu, the percentile and the deciles all read it).
     // The split uses chroma (max - min of B, G, R = S * V / 255): a face's shading scales it,
     // while additive glare leaves it unchanged (it lifts V and lowers S together).
-    let chroma = |i: usize| match hsv_b.get(3 * i + 1..3 * i + 3) {
-        Some(&[sat, v]) => (u16::from(sat) * u16::from(v) / 255) as u8,
-        _ => 0,
-    };
-    // The blob's chroma levels as a histogram: Otsu, the percentile and the deciles all read
-    // it (no sort of the pixels).
+    let n = (rect.width * rect.height) as usize;
+    level.clear();
+    level.resize(n, 0);
     let mut hist = [0u64; 256];
     let mut count = 0usize;
-    for i in (0..n).filter(|&i| inside(i)) {
-        if let Some(h) = hist.get_mut(usize::from(chroma(i))) {
-            *h += 1;
-            count += 1;
+    for y in 0..rect.height.max(0) as usize {
+        let row = class.region.row(rect.y as usize + y);
+        let row = row.get(rect.x as usize * 3..).unwrap_or(&[]);
+        let at = y * rect.width as usize;
+        let cells = level.get_mut(at..).unwrap_or(&mut []).iter_mut();
+        for (x, (slot, p)) in cells
+            .zip(row.chunks_exact(3))
+            .take(rect.width as usize)
+            .enumerate()
+        {
+            let &[b, g, r] = p else { continue };
+            let i = at + x;
+            let inside =
+                blob_b.get(i).is_some_and(|&b| b != 0) && mask_b.get(i).is_some_and(|&b| b != 0);
+            let v = b.max(g).max(r);
+            let diff = v - b.min(g).min(r);
+            let sat = class.hsv.saturation(v, diff);
+            // Additive glare keeps the hue and lowers the saturation: such pixels may join a top.
+            let washed = || {
+                sat >= s.glare_min_saturation && {
+                    let h = class.hsv.hue([b, g, r], v, diff);
+                    class.windows.iter().any(|w| (w.h[0]..=w.h[1]).contains(&h))
+                }
+            };
+            let chroma = (u16::from(sat) * u16::from(v) / 255) as u8;
+            if inside {
+                if let Some(h) = hist.get_mut(usize::from(chroma)) {
+                    *h += 1;
+                    count += 1;
+                }
+            }
+            if inside || washed() {
+                *slot = u16::from(chroma) + 1;
+            }
         }
     }
     if count == 0 {
@@ -327,14 +346,15 @@ fn find_tops(
     // Rank the splits by tops of the right size, then by valid tops, then by closeness.
     let mut best: Option<((usize, usize, f64), Vec<Detection>)> = None;
     let origin = Point::new(rect.x + offset.x, rect.y + offset.y);
+    top.resize(n, 0);
     for threshold in candidates {
-        let mut top = Mat::zeros(rect.height, rect.width, opencv::core::CV_8UC1)?.to_mat()?;
-        for (i, t) in top.data_bytes_mut()?.iter_mut().enumerate() {
-            if (inside(i) || washed(i)) && f64::from(chroma(i)) >= threshold {
-                *t = 255;
-            }
+        // chroma >= threshold, as a level (1 + chroma; 0 never joins).
+        let min_level = threshold.max(0.0).ceil().min(256.0) as u16 + 1;
+        for (t, &l) in top.iter_mut().zip(level.iter()) {
+            *t = if l >= min_level { 255 } else { 0 };
         }
-        let parts = bright_parts(&top, origin)?;
+        let top_mat = Mat::new_rows_cols_with_data(rect.height, rect.width, top.as_slice())?;
+        let parts = bright_parts(&top_mat, origin)?;
         let Some(pose) = scene.pose else {
             let largest = parts.into_iter().max_by(|a, b| a.0.total_cmp(&b.0));
             return match largest {
@@ -381,7 +401,10 @@ fn find_tops(
 }
 
 /// External contours of `mask` after a 3 x 3 opening, shifted by `offset`, with their areas.
-fn bright_parts(mask: &Mat, offset: Point) -> Result<Vec<(f64, Vector<Point>)>, VisionError> {
+fn bright_parts(
+    mask: &impl opencv::core::ToInputArray,
+    offset: Point,
+) -> Result<Vec<(f64, Vector<Point>)>, VisionError> {
     let kernel = opencv::imgproc::get_structuring_element(
         opencv::imgproc::MORPH_RECT,
         opencv::core::Size::new(3, 3),

@@ -7,7 +7,7 @@
 use super::super::VisionError;
 use super::super::clahe::Clahe;
 use super::super::color::{BgrRegion, LabelScratch};
-use super::super::cubes::{ClassRegion, Detection, Scene, measure_class};
+use super::super::cubes::{ClassRegion, Detection, MeasureScratch, Scene, measure_class};
 use super::super::geometry::{BoardPose, plane_above_board};
 use super::super::masks::{Cells, Filters, candidate_boxes};
 use super::VisionPipeline;
@@ -26,6 +26,7 @@ pub(super) struct Work {
     clahe: Clahe,
     scratch: LabelScratch,
     filters: Filters,
+    measure: MeasureScratch,
     cells: Cells,
     /// The board outline's mask over its bounding rectangle.
     mask: Mat,
@@ -41,6 +42,7 @@ impl Work {
             clahe: Clahe::new(v.clahe_tiles as usize, v.clahe_clip_limit),
             scratch: LabelScratch::default(),
             filters: Filters::default(),
+            measure: MeasureScratch::default(),
             cells: Cells::default(),
             mask: Mat::default(),
             labels: Vec::new(),
@@ -181,7 +183,7 @@ impl VisionPipeline {
                     region,
                     hsv: self.colors.hsv(),
                 };
-                measure_class(&scene, &class, &mut out)?;
+                measure_class(&scene, &class, &mut work.measure, &mut out)?;
             }
         }
         Ok(out)

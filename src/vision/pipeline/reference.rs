@@ -3,7 +3,7 @@
 //! detections (tests compare); this is what it is measured against, not a path the rig uses.
 
 use super::super::VisionError;
-use super::super::cubes::{ClassRegion, Detection, Scene, measure_class};
+use super::super::cubes::{ClassRegion, Detection, MeasureScratch, Scene, measure_class};
 use super::super::geometry::BoardPose;
 use super::VisionPipeline;
 use super::detect::{bgr_region, continuous_bgr, draw_mask};
@@ -57,6 +57,7 @@ impl VisionPipeline {
             workspace: self.board.outline(0.0),
         };
         let mut out = Vec::new();
+        let mut scratch = MeasureScratch::default();
         let (mut class, mut smooth, mut clean) = (Mat::default(), Mat::default(), Mat::default());
         for (i, name) in self.colors.names.iter().enumerate() {
             opencv::core::compare(
@@ -88,7 +89,7 @@ impl VisionPipeline {
                 region: bgr_region(&bgr, rect)?,
                 hsv: self.colors.hsv(),
             };
-            measure_class(&scene, &class, &mut out)?;
+            measure_class(&scene, &class, &mut scratch, &mut out)?;
         }
         Ok(out)
     }
