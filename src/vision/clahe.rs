@@ -170,46 +170,85 @@ impl Clahe {
         blends(height, th, ty, (tx * 256) as u32, &mut self.rows);
     }
 
-    /// The four tables' values that the pixel at (`x`, `y`) with value `v` blends, and the
-    /// weights (`None` outside the prepared image).
+    /// Row `y`'s view of the tables (`None` outside the prepared image).
     #[inline]
-    fn corners(&self, x: usize, y: usize, v: u8) -> Option<([u8; 4], Blend, Blend)> {
-        let (c, r) = (*self.cols.get(x)?, *self.rows.get(y)?);
-        let v = u32::from(v);
-        let lut = |row: u32, col: u32| self.luts.get((row + col + v) as usize).copied();
-        Some((
-            [
-                lut(r.near, c.near)?,
-                lut(r.near, c.far)?,
-                lut(r.far, c.near)?,
-                lut(r.far, c.far)?,
-            ],
-            c,
-            r,
-        ))
-    }
-
-    #[inline]
-    fn blend([a, b, c, d]: [u8; 4], col: Blend, row: Blend) -> u8 {
-        let near = f32::from(a) * col.w_near + f32::from(b) * col.w_far;
-        let far = f32::from(c) * col.w_near + f32::from(d) * col.w_far;
-        round_even(near * row.w_near + far * row.w_far).clamp(0.0, 255.0) as u8
+    pub fn row(&self, y: usize) -> Option<ClaheRow<'_>> {
+        let r = *self.rows.get(y)?;
+        let span = self.tiles_x * 256;
+        let table = |at: u32| self.luts.get(at as usize..at as usize + span);
+        Some(ClaheRow {
+            near: table(r.near)?,
+            far: table(r.far)?,
+            weights: r,
+            cols: &self.cols,
+        })
     }
 
     /// The equalised value of the pixel at (`x`, `y`) whose value is `v` (0 outside the
     /// prepared image).
     #[inline]
     pub fn at(&self, x: usize, y: usize, v: u8) -> u8 {
-        self.corners(x, y, v)
-            .map_or(0, |(l, c, r)| Self::blend(l, c, r))
+        self.row(y).map_or(0, |r| r.at(x, v))
     }
 
-    /// Whether `at(x, y, v)` lies in `lo..=hi`. The blend stays within its four values (its
+    /// The whole image equalised (`out` as long as `src`): what `cv::CLAHE::apply` gives.
+    pub fn apply(&mut self, src: &[u8], width: usize, height: usize, out: &mut [u8]) {
+        self.prepare(src, width, height);
+        for (i, (o, &v)) in out.iter_mut().zip(src).enumerate() {
+            *o = self.at(i % width.max(1), i / width.max(1), v);
+        }
+    }
+}
+
+/// The tables one row of pixels blends: the two tile rows nearest it and their weights.
+#[derive(Debug, Clone, Copy)]
+pub struct ClaheRow<'a> {
+    near: &'a [u8],
+    far: &'a [u8],
+    weights: Blend,
+    cols: &'a [Blend],
+}
+
+impl ClaheRow<'_> {
+    /// The four tables' values that pixel `x` of the row with value `v` blends, and its
+    /// column's weights.
+    #[inline]
+    fn corners(&self, x: usize, v: u8) -> Option<([u8; 4], Blend)> {
+        let c = *self.cols.get(x)?;
+        let v = usize::from(v);
+        let (a, b) = (c.near as usize + v, c.far as usize + v);
+        Some((
+            [
+                *self.near.get(a)?,
+                *self.near.get(b)?,
+                *self.far.get(a)?,
+                *self.far.get(b)?,
+            ],
+            c,
+        ))
+    }
+
+    /// OpenCV's blend, in its order of operations.
+    #[inline]
+    fn blend(&self, [a, b, c, d]: [u8; 4], col: Blend) -> u8 {
+        let row = self.weights;
+        let near = f32::from(a) * col.w_near + f32::from(b) * col.w_far;
+        let far = f32::from(c) * col.w_near + f32::from(d) * col.w_far;
+        round_even(near * row.w_near + far * row.w_far).clamp(0.0, 255.0) as u8
+    }
+
+    /// The equalised value of pixel `x` of the row whose value is `v` (0 past the row).
+    #[inline]
+    pub fn at(&self, x: usize, v: u8) -> u8 {
+        self.corners(x, v).map_or(0, |(l, c)| self.blend(l, c))
+    }
+
+    /// Whether `at(x, v)` lies in `lo..=hi`. The blend stays within its four values (its
     /// weights sum to 1 but for a rounding far below half a level), so only a pixel whose four
     /// values straddle a bound needs the blend itself.
     #[inline]
-    pub fn within(&self, x: usize, y: usize, v: u8, lo: u8, hi: u8) -> bool {
-        let Some((l, c, r)) = self.corners(x, y, v) else {
+    pub fn within(&self, x: usize, v: u8, lo: u8, hi: u8) -> bool {
+        let Some((l, c)) = self.corners(x, v) else {
             return lo == 0;
         };
         let (min, max) = (
@@ -221,15 +260,7 @@ impl Clahe {
         } else if max < lo || min > hi {
             false
         } else {
-            (lo..=hi).contains(&Self::blend(l, c, r))
-        }
-    }
-
-    /// The whole image equalised (`out` as long as `src`): what `cv::CLAHE::apply` gives.
-    pub fn apply(&mut self, src: &[u8], width: usize, height: usize, out: &mut [u8]) {
-        self.prepare(src, width, height);
-        for (i, (o, &v)) in out.iter_mut().zip(src).enumerate() {
-            *o = self.at(i % width.max(1), i / width.max(1), v);
+            (lo..=hi).contains(&self.blend(l, c))
         }
     }
 }

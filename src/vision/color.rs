@@ -294,7 +294,7 @@ impl ColorTable {
         clahe: &mut Clahe,
         scratch: &mut LabelScratch,
         labels: &mut [u8],
-        mut labelled: impl FnMut(u8, usize, usize),
+        labelled: impl FnMut(u8, usize, usize),
     ) {
         let (w, h) = (region.width, region.height);
         labels.fill(0);
@@ -320,24 +320,93 @@ impl ColorTable {
                 Some(m) => m.get(y * w..(y + 1) * w).unwrap_or(&[]),
                 None => everywhere.as_slice(),
             };
-            // V and the lowest channel, then who may reach min_s inside the mask: plain loops
-            // over the row, which the compiler vectorises.
             let (pixels, _) = region.row(y).as_chunks::<3>();
-            for ((v, l), &[b, g, r]) in vrow.iter_mut().zip(lo.iter_mut()).zip(pixels) {
-                *v = b.max(g).max(r);
-                *l = b.min(g).min(r);
+            value_and_low(pixels, vrow, lo);
+            may_reach(vrow, lo, mrow, floor, maybe);
+            self.hue_and_saturation(pixels, vrow, maybe, y, candidates);
+            // A row past the mask's or the pixels' end: nothing there may be labelled.
+            maybe.fill(0);
+        }
+        clahe.prepare(&scratch.v, w, h);
+        self.label_candidates(clahe, scratch, w, labels, labelled);
+    }
+
+    /// The labels of the candidates, V equalised by the prepared `clahe`.
+    #[inline(never)]
+    fn label_candidates(
+        &self,
+        clahe: &Clahe,
+        scratch: &LabelScratch,
+        w: usize,
+        labels: &mut [u8],
+        mut labelled: impl FnMut(u8, usize, usize),
+    ) {
+        let mut row = (usize::MAX, None);
+        for c in &scratch.candidates {
+            let (x, y) = (c.x as usize, c.y as usize);
+            if row.0 != y {
+                row = (y, clahe.row(y));
             }
-            for ((f, (&v, &l)), &m) in maybe.iter_mut().zip(vrow.iter().zip(lo.iter())).zip(mrow) {
-                *f = u8::from(u16::from(v - l) * 255 >= floor * u16::from(v) && m != 0);
-            }
-            for (x, ((&f, &v), &[b, g, r])) in maybe.iter().zip(vrow.iter()).zip(pixels).enumerate()
+            let Some(r) = row.1 else { continue };
+            let at = y * w + x;
+            let v = scratch.v.get(at).copied().unwrap_or(0);
+            let label = self.label_with(c.h, c.s, |lo, hi| r.within(x, v, lo, hi), || r.at(x, v));
+            if label != 0
+                && let Some(slot) = labels.get_mut(at)
             {
+                *slot = label;
+                labelled(label, x, y);
+            }
+        }
+    }
+}
+
+/// V and the lowest channel of a row of pixels (a plain loop, which the compiler vectorises).
+#[inline(never)]
+fn value_and_low(pixels: &[[u8; 3]], v: &mut [u8], lo: &mut [u8]) {
+    for ((v, l), &[b, g, r]) in v.iter_mut().zip(lo.iter_mut()).zip(pixels) {
+        *v = b.max(g).max(r);
+        *l = b.min(g).min(r);
+    }
+}
+
+/// 1 where a pixel of the row lies in the mask and its S may reach `floor + 1`
+/// (diff * 255 >= floor * v), else 0 (vectorised: no branch).
+#[inline(never)]
+fn may_reach(v: &[u8], lo: &[u8], mask: &[u8], floor: u16, out: &mut [u8]) {
+    for ((f, (&v, &l)), &m) in out.iter_mut().zip(v.iter().zip(lo)).zip(mask) {
+        *f = u8::from(u16::from(v - l) * 255 >= floor * u16::from(v)) & u8::from(m != 0);
+    }
+}
+
+impl ColorTable {
+    /// H and S of the row's pixels marked in `maybe`; those whose H and S some window holds
+    /// become candidates. Runs of 16 unmarked pixels are passed over at once.
+    #[inline(never)]
+    fn hue_and_saturation(
+        &self,
+        pixels: &[[u8; 3]],
+        v: &[u8],
+        maybe: &[u8],
+        y: usize,
+        candidates: &mut Vec<Candidate>,
+    ) {
+        const RUN: usize = 16;
+        for (run, flags) in maybe.chunks(RUN).enumerate() {
+            if flags.iter().fold(0, |a, &f| a | f) == 0 {
+                continue;
+            }
+            for (j, &f) in flags.iter().enumerate() {
+                let x = run * RUN + j;
+                let (Some(&v), Some(&p)) = (v.get(x), pixels.get(x)) else {
+                    continue;
+                };
                 if f == 0 {
                     continue;
                 }
-                let diff = v - b.min(g).min(r);
+                let diff = v - p[0].min(p[1]).min(p[2]);
                 let s = self.hsv.saturation(v, diff);
-                let hue = self.hsv.hue([b, g, r], v, diff);
+                let hue = self.hsv.hue(p, v, diff);
                 let range = self.hue_s.get(usize::from(hue)).copied();
                 if range.is_some_and(|[lo, hi]| s >= lo && s <= hi) {
                     candidates.push(Candidate {
@@ -347,26 +416,6 @@ impl ColorTable {
                         s,
                     });
                 }
-            }
-            // A row past the mask's or the pixels' end: nothing there may be labelled.
-            maybe.fill(0);
-        }
-        clahe.prepare(&scratch.v, w, h);
-        for c in &scratch.candidates {
-            let (x, y) = (c.x as usize, c.y as usize);
-            let at = y * w + x;
-            let v = scratch.v.get(at).copied().unwrap_or(0);
-            let label = self.label_with(
-                c.h,
-                c.s,
-                |lo, hi| clahe.within(x, y, v, lo, hi),
-                || clahe.at(x, y, v),
-            );
-            if label != 0
-                && let Some(slot) = labels.get_mut(at)
-            {
-                *slot = label;
-                labelled(label, x, y);
             }
         }
     }

@@ -10,6 +10,7 @@
 use super::VisionError;
 use super::color::{BgrRegion, Hsv};
 use super::geometry::{BoardPose, Intrinsics, plane_above_board, ray_on_board_plane};
+use super::masks::Filters;
 use crate::config::{HsvRange, PositionMethod, Vision};
 use nalgebra::{Isometry3, Point3, Vector3};
 use opencv::core::{Mat, Point, Point2f, Rect, Scalar, Vector};
@@ -52,6 +53,8 @@ pub struct MeasureScratch {
     mask: Vec<u8>,
     level: Vec<u16>,
     top: Vec<u8>,
+    opened: Vec<u8>,
+    filters: Filters,
 }
 
 /// One class in the processed region of the frame.
@@ -282,54 +285,12 @@ fn find_tops(
         mask: mask_b,
         level,
         top,
+        opened,
+        filters,
     } = scratch;
     class.mask_over(rect, mask_b);
     let blob_b = blob.data_bytes()?;
-    // Per pixel of the box: 1 + its chroma where it may join a top (0: never), and the
-    // histogram of the blob's chroma levels (Otsu, the percentile and the deciles all read it).
-    // The split uses chroma (max - min of B, G, R = S * V / 255): a face's shading scales it,
-    // while additive glare leaves it unchanged (it lifts V and lowers S together).
-    let n = (rect.width * rect.height) as usize;
-    level.clear();
-    level.resize(n, 0);
-    let mut hist = [0u64; 256];
-    let mut count = 0usize;
-    for y in 0..rect.height.max(0) as usize {
-        let row = class.region.row(rect.y as usize + y);
-        let row = row.get(rect.x as usize * 3..).unwrap_or(&[]);
-        let at = y * rect.width as usize;
-        let cells = level.get_mut(at..).unwrap_or(&mut []).iter_mut();
-        for (x, (slot, p)) in cells
-            .zip(row.chunks_exact(3))
-            .take(rect.width as usize)
-            .enumerate()
-        {
-            let &[b, g, r] = p else { continue };
-            let i = at + x;
-            let inside =
-                blob_b.get(i).is_some_and(|&b| b != 0) && mask_b.get(i).is_some_and(|&b| b != 0);
-            let v = b.max(g).max(r);
-            let diff = v - b.min(g).min(r);
-            let sat = class.hsv.saturation(v, diff);
-            // Additive glare keeps the hue and lowers the saturation: such pixels may join a top.
-            let washed = || {
-                sat >= s.glare_min_saturation && {
-                    let h = class.hsv.hue([b, g, r], v, diff);
-                    class.windows.iter().any(|w| (w.h[0]..=w.h[1]).contains(&h))
-                }
-            };
-            let chroma = (u16::from(sat) * u16::from(v) / 255) as u8;
-            if inside {
-                if let Some(h) = hist.get_mut(usize::from(chroma)) {
-                    *h += 1;
-                    count += 1;
-                }
-            }
-            if inside || washed() {
-                *slot = u16::from(chroma) + 1;
-            }
-        }
-    }
+    let (hist, count) = chroma_levels(class, s, rect, blob_b, mask_b, level);
     if count == 0 {
         return Ok(Vec::new());
     }
@@ -346,15 +307,15 @@ fn find_tops(
     // Rank the splits by tops of the right size, then by valid tops, then by closeness.
     let mut best: Option<((usize, usize, f64), Vec<Detection>)> = None;
     let origin = Point::new(rect.x + offset.x, rect.y + offset.y);
-    top.resize(n, 0);
+    top.resize(level.len(), 0);
     for threshold in candidates {
         // chroma >= threshold, as a level (1 + chroma; 0 never joins).
         let min_level = threshold.max(0.0).ceil().min(256.0) as u16 + 1;
         for (t, &l) in top.iter_mut().zip(level.iter()) {
             *t = if l >= min_level { 255 } else { 0 };
         }
-        let top_mat = Mat::new_rows_cols_with_data(rect.height, rect.width, top.as_slice())?;
-        let parts = bright_parts(&top_mat, origin)?;
+        let size = (rect.width as usize, rect.height as usize);
+        let parts = bright_parts(top, size, origin, filters, opened)?;
         let Some(pose) = scene.pose else {
             let largest = parts.into_iter().max_by(|a, b| a.0.total_cmp(&b.0));
             return match largest {
@@ -400,27 +361,75 @@ fn find_tops(
     Ok(best.map(|(_, d)| d).unwrap_or_default())
 }
 
-/// External contours of `mask` after a 3 x 3 opening, shifted by `offset`, with their areas.
+/// Per pixel of the box `rect` (region px): 1 + its chroma where it may join a top, 0 where
+/// it never does (`level`); and the histogram of the chroma of the blob's own pixels (`blob`
+/// and `mask` set), with their count. Otsu, the percentile and the deciles all read that.
+///
+/// The split uses chroma (max - min of B, G, R = S * V / 255): a face's shading scales it,
+/// while additive glare leaves it unchanged (it lifts V and lowers S together); glare's pixels,
+/// of the class's hue and at least `glare_min_saturation`, may join a top.
+fn chroma_levels(
+    class: &ClassRegion<'_>,
+    s: &Vision,
+    rect: Rect,
+    blob: &[u8],
+    mask: &[u8],
+    level: &mut Vec<u16>,
+) -> ([u64; 256], usize) {
+    let hues: [bool; 256] = std::array::from_fn(|h| {
+        class
+            .windows
+            .iter()
+            .any(|w| (usize::from(w.h[0])..=usize::from(w.h[1])).contains(&h))
+    });
+    let w = rect.width.max(1) as usize;
+    level.clear();
+    level.resize(w * rect.height.max(0) as usize, 0);
+    let (mut hist, mut count) = ([0u64; 256], 0usize);
+    let rows = level
+        .chunks_exact_mut(w)
+        .zip(blob.chunks_exact(w).zip(mask.chunks_exact(w)));
+    for (y, (lrow, (brow, mrow))) in rows.enumerate() {
+        let row = class.region.row(rect.y as usize + y);
+        let (pixels, _) = row
+            .get(rect.x as usize * 3..)
+            .unwrap_or(&[])
+            .as_chunks::<3>();
+        for ((l, (&inb, &inm)), &p) in lrow.iter_mut().zip(brow.iter().zip(mrow)).zip(pixels) {
+            let [b, g, r] = p;
+            let v = b.max(g).max(r);
+            let diff = v - b.min(g).min(r);
+            let sat = class.hsv.saturation(v, diff);
+            let chroma = (u16::from(sat) * u16::from(v) / 255) as u8;
+            if inb != 0 && inm != 0 {
+                if let Some(h) = hist.get_mut(usize::from(chroma)) {
+                    *h += 1;
+                }
+                count += 1;
+                *l = u16::from(chroma) + 1;
+            } else if sat >= s.glare_min_saturation
+                && hues
+                    .get(usize::from(class.hsv.hue(p, v, diff)))
+                    .is_some_and(|&h| h)
+            {
+                *l = u16::from(chroma) + 1;
+            }
+        }
+    }
+    (hist, count)
+}
+
+/// External contours of `mask` (`size` px) after a 3 x 3 opening, shifted by `offset`, with
+/// their areas.
 fn bright_parts(
-    mask: &impl opencv::core::ToInputArray,
+    mask: &[u8],
+    size: (usize, usize),
     offset: Point,
+    filters: &mut Filters,
+    open: &mut Vec<u8>,
 ) -> Result<Vec<(f64, Vector<Point>)>, VisionError> {
-    let kernel = opencv::imgproc::get_structuring_element(
-        opencv::imgproc::MORPH_RECT,
-        opencv::core::Size::new(3, 3),
-        Point::new(-1, -1),
-    )?;
-    let mut open = Mat::default();
-    opencv::imgproc::morphology_ex(
-        mask,
-        &mut open,
-        opencv::imgproc::MORPH_OPEN,
-        &kernel,
-        Point::new(-1, -1),
-        1,
-        opencv::core::BORDER_CONSTANT,
-        opencv::imgproc::morphology_default_border_value()?,
-    )?;
+    filters.open(mask, size, 3, open);
+    let open = Mat::new_rows_cols_with_data(size.1 as i32, size.0 as i32, open.as_slice())?;
     // The simple chain keeps every corner of the pixel outline (the same polygon, far fewer
     // points to undistort and carry onto the plane).
     let mut parts = Vector::<Vector<Point>>::new();

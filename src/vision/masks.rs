@@ -130,7 +130,7 @@ impl Filters {
         out.clear();
         out.resize(w * h, 0);
         let r = k / 2;
-        let half = (k * k / 2) as u32;
+        let half = (k * k / 2) as u8;
         let row = |y: usize| src.get(y * w..(y + 1) * w).unwrap_or(&[]);
         for (y, o) in out.chunks_exact_mut(w.max(1)).enumerate().take(h) {
             self.counts.clear();
@@ -141,19 +141,24 @@ impl Filters {
                     *c += v & 1;
                 }
             }
-            // The column counts with the border replicated, then summed along the row.
+            // The column counts with the border replicated, then summed along the row as k
+            // shifted copies (at most 15 x 15 = 225: bytes hold it).
             self.padded.clear();
             let first = self.counts.first().copied().unwrap_or(0);
             let last = self.counts.last().copied().unwrap_or(0);
             self.padded.extend(std::iter::repeat_n(first, r));
             self.padded.extend_from_slice(&self.counts);
             self.padded.extend(std::iter::repeat_n(last, r));
-            let mut sum: u32 = self.padded.iter().take(k).map(|&c| u32::from(c)).sum();
-            for (x, slot) in o.iter_mut().enumerate() {
+            self.tmp.clear();
+            self.tmp.resize(w, 0);
+            for j in 0..k {
+                let shifted = self.padded.get(j..j + w).unwrap_or(&[]);
+                for (s, &c) in self.tmp.iter_mut().zip(shifted) {
+                    *s = s.saturating_add(c);
+                }
+            }
+            for (slot, &sum) in o.iter_mut().zip(&self.tmp) {
                 *slot = if sum > half { 255 } else { 0 };
-                let leave = self.padded.get(x).copied().unwrap_or(0);
-                let enter = self.padded.get(x + k).copied().unwrap_or(0);
-                sum = sum + u32::from(enter) - u32::from(leave);
             }
         }
     }
