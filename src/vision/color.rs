@@ -5,9 +5,12 @@
 //! conversion and CLAHE redone here bit for bit (tests compare), H and S only where a class
 //! is still possible, the equalised V only where H and S make one.
 
-use super::clahe::Clahe;
 use crate::config::{ColorClass, HsvRange};
 use std::collections::BTreeMap;
+
+mod label;
+pub(crate) use label::value_and_low;
+pub use label::{BgrRegion, LabelScratch};
 
 /// OpenCV's fixed point for the HSV conversion of 8-bit images, bits.
 const HSV_SHIFT: u32 = 12;
@@ -66,47 +69,6 @@ impl Hsv {
     }
 }
 
-/// A region of a BGR frame (3 bytes a pixel): `width` x `height` px from `x`, `y` of an image
-/// whose rows are `stride` bytes apart in `data`.
-#[derive(Debug, Clone, Copy)]
-pub struct BgrRegion<'a> {
-    pub data: &'a [u8],
-    pub stride: usize,
-    pub x: usize,
-    pub y: usize,
-    pub width: usize,
-    pub height: usize,
-}
-
-impl BgrRegion<'_> {
-    /// Row `y` of the region (empty past the data).
-    pub fn row(&self, y: usize) -> &[u8] {
-        let start = (self.y + y) * self.stride + self.x * 3;
-        self.data.get(start..start + self.width * 3).unwrap_or(&[])
-    }
-}
-
-/// A pixel whose H and S make a class possible.
-#[derive(Debug, Clone, Copy)]
-struct Candidate {
-    x: u32,
-    y: u32,
-    h: u8,
-    s: u8,
-}
-
-/// `label_region`'s buffers, kept between frames.
-#[derive(Debug, Default)]
-pub struct LabelScratch {
-    /// V of the whole region.
-    v: Vec<u8>,
-    /// One row: the lowest channel, whether S may reach a class, the mask of no mask.
-    lo: Vec<u8>,
-    maybe: Vec<u8>,
-    everywhere: Vec<u8>,
-    candidates: Vec<Candidate>,
-}
-
 /// The class windows, looked up by hue first.
 #[derive(Debug, Clone)]
 pub struct ColorTable {
@@ -117,8 +79,6 @@ pub struct ColorTable {
     /// For each hue held by exactly one window: that window's label and S and V ranges, so
     /// the per-pixel test is one table look-up and two range checks.
     single: [HueEntry; 256],
-    /// For each hue, the lowest and highest S of the windows holding it ([255, 0]: none).
-    hue_s: [[u8; 2]; 256],
     /// The lowest S of all windows.
     min_s: u8,
     hsv: Hsv,
@@ -163,21 +123,12 @@ impl ColorTable {
                 _ => HueEntry::default(),
             }
         });
-        let mut hue_s = [[u8::MAX, 0u8]; 256];
-        for (_, w) in &windows {
-            for h in w.h[0]..=w.h[1] {
-                if let Some(r) = hue_s.get_mut(usize::from(h)) {
-                    *r = [r[0].min(w.s[0]), r[1].max(w.s[1])];
-                }
-            }
-        }
         let min_s = windows.iter().map(|(_, w)| w.s[0]).min().unwrap_or(u8::MAX);
         ColorTable {
             names,
             windows,
             by_hue,
             single,
-            hue_s,
             min_s,
             hsv: Hsv::default(),
         }
@@ -282,145 +233,6 @@ impl ColorTable {
     }
 }
 
-impl ColorTable {
-    /// The labels of `region` (`labels` row-major over it) inside `mask` (the region's size;
-    /// `None`: everywhere), its V equalised by `clahe` over the whole region: what
-    /// `label_image` gives on OpenCV's HSV and CLAHE of the region. `labelled` hears of every
-    /// labelled pixel (label, x, y).
-    pub fn label_region(
-        &self,
-        region: &BgrRegion<'_>,
-        mask: Option<&[u8]>,
-        clahe: &mut Clahe,
-        scratch: &mut LabelScratch,
-        labels: &mut [u8],
-        labelled: impl FnMut(u8, usize, usize),
-    ) {
-        let (w, h) = (region.width, region.height);
-        labels.fill(0);
-        scratch.v.clear();
-        scratch.v.resize(w * h, 0);
-        scratch.candidates.clear();
-        // S >= min_s needs diff * 255 >= (min_s - 1) * v at least (OpenCV's rounded 255 / v
-        // errs by under 1/16 of a level): the pixels below it are passed over without H and S.
-        let floor = u16::from(self.min_s.saturating_sub(1));
-        let LabelScratch {
-            v: v_all,
-            lo,
-            maybe,
-            everywhere,
-            candidates,
-        } = scratch;
-        lo.resize(w, 0);
-        maybe.resize(w, 0);
-        everywhere.clear();
-        everywhere.resize(w, 255);
-        for (y, vrow) in v_all.chunks_exact_mut(w.max(1)).enumerate().take(h) {
-            let mrow = match mask {
-                Some(m) => m.get(y * w..(y + 1) * w).unwrap_or(&[]),
-                None => everywhere.as_slice(),
-            };
-            let (pixels, _) = region.row(y).as_chunks::<3>();
-            value_and_low(pixels, vrow, lo);
-            may_reach(vrow, lo, mrow, floor, maybe);
-            self.hue_and_saturation(pixels, vrow, maybe, y, candidates);
-            // A row past the mask's or the pixels' end: nothing there may be labelled.
-            maybe.fill(0);
-        }
-        clahe.prepare(&scratch.v, w, h);
-        self.label_candidates(clahe, scratch, w, labels, labelled);
-    }
-
-    /// The labels of the candidates, V equalised by the prepared `clahe`.
-    #[inline(never)]
-    fn label_candidates(
-        &self,
-        clahe: &Clahe,
-        scratch: &LabelScratch,
-        w: usize,
-        labels: &mut [u8],
-        mut labelled: impl FnMut(u8, usize, usize),
-    ) {
-        let mut row = (usize::MAX, None);
-        for c in &scratch.candidates {
-            let (x, y) = (c.x as usize, c.y as usize);
-            if row.0 != y {
-                row = (y, clahe.row(y));
-            }
-            let Some(r) = row.1 else { continue };
-            let at = y * w + x;
-            let v = scratch.v.get(at).copied().unwrap_or(0);
-            let label = self.label_with(c.h, c.s, |lo, hi| r.within(x, v, lo, hi), || r.at(x, v));
-            if label != 0
-                && let Some(slot) = labels.get_mut(at)
-            {
-                *slot = label;
-                labelled(label, x, y);
-            }
-        }
-    }
-}
-
-/// V and the lowest channel of a row of pixels (a plain loop, which the compiler vectorises).
-#[inline(never)]
-fn value_and_low(pixels: &[[u8; 3]], v: &mut [u8], lo: &mut [u8]) {
-    for ((v, l), &[b, g, r]) in v.iter_mut().zip(lo.iter_mut()).zip(pixels) {
-        *v = b.max(g).max(r);
-        *l = b.min(g).min(r);
-    }
-}
-
-/// 1 where a pixel of the row lies in the mask and its S may reach `floor + 1`
-/// (diff * 255 >= floor * v), else 0 (vectorised: no branch).
-#[inline(never)]
-fn may_reach(v: &[u8], lo: &[u8], mask: &[u8], floor: u16, out: &mut [u8]) {
-    for ((f, (&v, &l)), &m) in out.iter_mut().zip(v.iter().zip(lo)).zip(mask) {
-        *f = u8::from(u16::from(v - l) * 255 >= floor * u16::from(v)) & u8::from(m != 0);
-    }
-}
-
-impl ColorTable {
-    /// H and S of the row's pixels marked in `maybe`; those whose H and S some window holds
-    /// become candidates. Runs of 16 unmarked pixels are passed over at once.
-    #[inline(never)]
-    fn hue_and_saturation(
-        &self,
-        pixels: &[[u8; 3]],
-        v: &[u8],
-        maybe: &[u8],
-        y: usize,
-        candidates: &mut Vec<Candidate>,
-    ) {
-        const RUN: usize = 16;
-        for (run, flags) in maybe.chunks(RUN).enumerate() {
-            if flags.iter().fold(0, |a, &f| a | f) == 0 {
-                continue;
-            }
-            for (j, &f) in flags.iter().enumerate() {
-                let x = run * RUN + j;
-                let (Some(&v), Some(&p)) = (v.get(x), pixels.get(x)) else {
-                    continue;
-                };
-                if f == 0 {
-                    continue;
-                }
-                let diff = v - p[0].min(p[1]).min(p[2]);
-                let s = self.hsv.saturation(v, diff);
-                let hue = self.hsv.hue(p, v, diff);
-                let range = self.hue_s.get(usize::from(hue)).copied();
-                if range.is_some_and(|[lo, hi]| s >= lo && s <= hi) {
-                    candidates.push(Candidate {
-                        x: x as u32,
-                        y: y as u32,
-                        h: hue,
-                        s,
-                    });
-                }
-            }
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -445,6 +257,8 @@ mod tests {
             assert!(ours == t, "BGR {p:?}: ours {ours:?}, OpenCV's {t:?}");
         }
     }
+
+    use super::super::clahe::Clahe;
 
     #[test]
     fn label_region_matches_opencv_hsv_clahe_and_label_image() {

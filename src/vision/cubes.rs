@@ -8,7 +8,7 @@
 //! blob's centroid corrected by equation 16 (see [`eq16_positions`]), kept for comparison.
 
 use super::VisionError;
-use super::color::{BgrRegion, Hsv};
+use super::color::{BgrRegion, Hsv, value_and_low};
 use super::geometry::{BoardPose, Intrinsics, plane_above_board, ray_on_board_plane};
 use super::masks::Filters;
 use crate::config::{HsvRange, PositionMethod, Vision};
@@ -55,6 +55,7 @@ pub struct MeasureScratch {
     top: Vec<u8>,
     opened: Vec<u8>,
     filters: Filters,
+    rows: RowScratch,
 }
 
 /// One class in the processed region of the frame.
@@ -287,10 +288,11 @@ fn find_tops(
         top,
         opened,
         filters,
+        rows,
     } = scratch;
     class.mask_over(rect, mask_b);
     let blob_b = blob.data_bytes()?;
-    let (hist, count) = chroma_levels(class, s, rect, blob_b, mask_b, level);
+    let (hist, count) = chroma_levels(class, s, rect, blob_b, mask_b, level, rows);
     if count == 0 {
         return Ok(Vec::new());
     }
@@ -375,6 +377,7 @@ fn chroma_levels(
     blob: &[u8],
     mask: &[u8],
     level: &mut Vec<u16>,
+    rows: &mut RowScratch,
 ) -> ([u64; 256], usize) {
     let hues: [bool; 256] = std::array::from_fn(|h| {
         class
@@ -385,23 +388,50 @@ fn chroma_levels(
     let w = rect.width.max(1) as usize;
     level.clear();
     level.resize(w * rect.height.max(0) as usize, 0);
+    for buf in [&mut rows.v, &mut rows.lo, &mut rows.flags] {
+        buf.clear();
+        buf.resize(w, 0);
+    }
+    // S >= glare_min_saturation needs diff * 255 >= (it - 1) * v at least.
+    let floor = u16::from(s.glare_min_saturation.saturating_sub(1));
     let (mut hist, mut count) = ([0u64; 256], 0usize);
-    let rows = level
+    let bands = level
         .chunks_exact_mut(w)
         .zip(blob.chunks_exact(w).zip(mask.chunks_exact(w)));
-    for (y, (lrow, (brow, mrow))) in rows.enumerate() {
+    for (y, (lrow, (brow, mrow))) in bands.enumerate() {
         let row = class.region.row(rect.y as usize + y);
-        let (pixels, _) = row
-            .get(rect.x as usize * 3..)
-            .unwrap_or(&[])
-            .as_chunks::<3>();
-        for ((l, (&inb, &inm)), &p) in lrow.iter_mut().zip(brow.iter().zip(mrow)).zip(pixels) {
-            let [b, g, r] = p;
-            let v = b.max(g).max(r);
-            let diff = v - b.min(g).min(r);
+        let bytes = row
+            .get(rect.x as usize * 3..(rect.x as usize + w) * 3)
+            .unwrap_or(&[]);
+        let RowScratch {
+            v,
+            lo,
+            flags,
+            max3,
+            min3,
+        } = rows;
+        value_and_low(bytes, v, lo, max3, min3);
+        // 1 inside the blob, 2 where glare may have washed the class's colour, else 0.
+        for ((f, (&b, &m)), (&v, &l)) in flags
+            .iter_mut()
+            .zip(brow.iter().zip(mrow))
+            .zip(v.iter().zip(lo.iter()))
+        {
+            *f = (u8::from(b != 0) & u8::from(m != 0))
+                | (u8::from(u16::from(v - l) * 255 >= floor * u16::from(v)) << 1);
+        }
+        let (pixels, _) = bytes.as_chunks::<3>();
+        let pixel_rows = lrow
+            .iter_mut()
+            .zip(flags.iter().zip(v.iter().zip(lo.iter())));
+        for ((l, (&f, (&v, &lo))), &p) in pixel_rows.zip(pixels) {
+            if f == 0 {
+                continue;
+            }
+            let diff = v - lo;
             let sat = class.hsv.saturation(v, diff);
             let chroma = (u16::from(sat) * u16::from(v) / 255) as u8;
-            if inb != 0 && inm != 0 {
+            if f & 1 != 0 {
                 if let Some(h) = hist.get_mut(usize::from(chroma)) {
                     *h += 1;
                 }
@@ -417,6 +447,16 @@ fn chroma_levels(
         }
     }
     (hist, count)
+}
+
+/// One row's buffers for `chroma_levels`.
+#[derive(Debug, Default)]
+pub struct RowScratch {
+    v: Vec<u8>,
+    lo: Vec<u8>,
+    flags: Vec<u8>,
+    max3: Vec<u8>,
+    min3: Vec<u8>,
 }
 
 /// External contours of `mask` (`size` px) after a 3 x 3 opening, shifted by `offset`, with

@@ -1,0 +1,195 @@
+//! The labels of a region of a BGR frame, straight from its pixels: what `label_image` gives on
+//! OpenCV's HSV conversion and CLAHE of the region, both redone here bit for bit.
+//!
+//! Two passes over the rows. The first takes V (for CLAHE's tables, which need every pixel)
+//! and the lowest channel. The second keeps the pixels whose S can reach a class (a branchless
+//! test over the row) and only for those computes H and S and, through the row's two tile
+//! tables, whether the equalised V lies in the window. Most of a board is black, white or
+//! grey: H, S and the blend are computed for about one pixel in seven.
+
+use super::ColorTable;
+use crate::vision::clahe::{Clahe, ClaheRow};
+
+/// A region of a BGR frame (3 bytes a pixel): `width` x `height` px from `x`, `y` of an image
+/// whose rows are `stride` bytes apart in `data`.
+#[derive(Debug, Clone, Copy)]
+pub struct BgrRegion<'a> {
+    pub data: &'a [u8],
+    pub stride: usize,
+    pub x: usize,
+    pub y: usize,
+    pub width: usize,
+    pub height: usize,
+}
+
+impl BgrRegion<'_> {
+    /// Row `y` of the region (empty past the data).
+    pub fn row(&self, y: usize) -> &[u8] {
+        let start = (self.y + y) * self.stride + self.x * 3;
+        self.data.get(start..start + self.width * 3).unwrap_or(&[])
+    }
+}
+
+/// `label_region`'s buffers, kept between frames.
+#[derive(Debug, Default)]
+pub struct LabelScratch {
+    /// V and the lowest channel of the whole region.
+    v: Vec<u8>,
+    lo: Vec<u8>,
+    /// One row: the running maximum and minimum of 3 bytes, and whether S may reach a class.
+    max3: Vec<u8>,
+    min3: Vec<u8>,
+    maybe: Vec<u8>,
+}
+
+/// Pixels passed over at once when none of them may reach a class.
+const RUN: usize = 16;
+
+impl ColorTable {
+    /// The labels of `region` (`labels` row-major over it) inside `mask` (the region's size;
+    /// `None`: everywhere), V equalised by `clahe` over the whole region. `labelled` hears of
+    /// every labelled pixel (label, x, y).
+    pub fn label_region(
+        &self,
+        region: &BgrRegion<'_>,
+        mask: Option<&[u8]>,
+        clahe: &mut Clahe,
+        scratch: &mut LabelScratch,
+        labels: &mut [u8],
+        mut labelled: impl FnMut(u8, usize, usize),
+    ) {
+        let (w, h) = (region.width, region.height);
+        labels.fill(0);
+        let LabelScratch {
+            v,
+            lo,
+            max3,
+            min3,
+            maybe,
+        } = scratch;
+        for buf in [&mut *v, &mut *lo] {
+            buf.clear();
+            buf.resize(w * h, 0);
+        }
+        let rows = v
+            .chunks_exact_mut(w.max(1))
+            .zip(lo.chunks_exact_mut(w.max(1)));
+        for (y, (v, lo)) in rows.enumerate().take(h) {
+            value_and_low(region.row(y), v, lo, max3, min3);
+        }
+        clahe.prepare(v, w, h);
+        // S >= min_s needs diff * 255 >= (min_s - 1) * v at least (OpenCV's rounded 255 / v
+        // errs by under 1/16 of a level).
+        let floor = u16::from(self.min_s.saturating_sub(1));
+        maybe.resize(w, 0);
+        let rows = v.chunks_exact(w.max(1)).zip(lo.chunks_exact(w.max(1)));
+        for (y, ((v, lo), out)) in rows.zip(labels.chunks_exact_mut(w.max(1))).enumerate() {
+            let m = mask.map(|m| m.get(y * w..(y + 1) * w).unwrap_or(&[]));
+            may_reach(v, lo, m, floor, maybe);
+            let Some(tables) = clahe.row(y) else { continue };
+            let row = Row {
+                pixels: region.row(y).as_chunks::<3>().0,
+                v,
+                lo,
+                tables,
+            };
+            self.label_row(&row, maybe, out, |l, x| labelled(l, x, y));
+        }
+    }
+
+    /// The labels of the row's pixels marked in `maybe`.
+    fn label_row(
+        &self,
+        row: &Row<'_>,
+        maybe: &[u8],
+        out: &mut [u8],
+        mut labelled: impl FnMut(u8, usize),
+    ) {
+        for (run, flags) in maybe.chunks(RUN).enumerate() {
+            if flags.iter().fold(0, |a, &f| a | f) == 0 {
+                continue;
+            }
+            for (j, _) in flags.iter().enumerate().filter(|(_, f)| **f != 0) {
+                let x = run * RUN + j;
+                let label = self.label_at(row, x);
+                if label != 0
+                    && let Some(slot) = out.get_mut(x)
+                {
+                    *slot = label;
+                    labelled(label, x);
+                }
+            }
+        }
+    }
+
+    /// The label of pixel `x` of the row.
+    #[inline]
+    fn label_at(&self, row: &Row<'_>, x: usize) -> u8 {
+        let (Some(&p), Some(&v), Some(&lo)) = (row.pixels.get(x), row.v.get(x), row.lo.get(x))
+        else {
+            return 0;
+        };
+        let diff = v - lo;
+        let s = self.hsv.saturation(v, diff);
+        let h = self.hsv.hue(p, v, diff);
+        let t = &row.tables;
+        self.label_with(h, s, |a, b| t.within(x, v, a, b), || t.at(x, v))
+    }
+}
+
+/// One row's pixels, their V and lowest channel, and its CLAHE tables.
+struct Row<'a> {
+    pixels: &'a [[u8; 3]],
+    v: &'a [u8],
+    lo: &'a [u8],
+    tables: ClaheRow<'a>,
+}
+
+/// V and the lowest channel of a row of BGR bytes: the maximum and minimum of every 3
+/// consecutive bytes (loops the compiler vectorises), read at each pixel's first byte.
+#[inline(never)]
+pub(crate) fn value_and_low(
+    bytes: &[u8],
+    v: &mut [u8],
+    lo: &mut [u8],
+    max3: &mut Vec<u8>,
+    min3: &mut Vec<u8>,
+) {
+    let n = bytes.len().saturating_sub(2);
+    let (b1, b2) = (bytes.get(1..).unwrap_or(&[]), bytes.get(2..).unwrap_or(&[]));
+    max3.clear();
+    max3.resize(n, 0);
+    for (o, ((&a, &b), &c)) in max3.iter_mut().zip(bytes.iter().zip(b1).zip(b2)) {
+        *o = a.max(b).max(c);
+    }
+    min3.clear();
+    min3.resize(n, 0);
+    for (o, ((&a, &b), &c)) in min3.iter_mut().zip(bytes.iter().zip(b1).zip(b2)) {
+        *o = a.min(b).min(c);
+    }
+    for (v, &m) in v.iter_mut().zip(max3.iter().step_by(3)) {
+        *v = m;
+    }
+    for (lo, &m) in lo.iter_mut().zip(min3.iter().step_by(3)) {
+        *lo = m;
+    }
+}
+
+/// 1 where a pixel of the row lies in the mask (`None`: everywhere) and its S may reach
+/// `floor + 1` (diff * 255 >= floor * v), else 0; without branches, so vectorised.
+fn may_reach(v: &[u8], lo: &[u8], mask: Option<&[u8]>, floor: u16, out: &mut [u8]) {
+    out.fill(0);
+    let pairs = out.iter_mut().zip(v.iter().zip(lo));
+    match mask {
+        Some(mask) => {
+            for ((f, (&v, &l)), &m) in pairs.zip(mask) {
+                *f = u8::from(u16::from(v - l) * 255 >= floor * u16::from(v)) & u8::from(m != 0);
+            }
+        }
+        None => {
+            for (f, (&v, &l)) in pairs {
+                *f = u8::from(u16::from(v - l) * 255 >= floor * u16::from(v));
+            }
+        }
+    }
+}
