@@ -56,12 +56,23 @@ fn blends(len: usize, tile: usize, tiles: usize, stride: u32, out: &mut Vec<Blen
     }
 }
 
+/// The image's size, its extension's height and the tiles' size, px.
+#[derive(Debug, Clone, Copy, Default)]
+struct Size {
+    width: usize,
+    height: usize,
+    ext_h: usize,
+    tile_w: usize,
+    tile_h: usize,
+}
+
 /// The tables of one image and what blends them; buffers kept from image to image.
 #[derive(Debug, Clone)]
 pub struct Clahe {
     tiles_x: usize,
     tiles_y: usize,
     clip_limit: f64,
+    size: Size,
     /// Per tile (row-major), 256 entries.
     luts: Vec<u8>,
     hist: Vec<u32>,
@@ -77,6 +88,7 @@ impl Clahe {
             tiles_x: tiles,
             tiles_y: tiles,
             clip_limit,
+            size: Size::default(),
             luts: Vec::new(),
             hist: Vec::new(),
             cols: Vec::new(),
@@ -86,42 +98,88 @@ impl Clahe {
 
     /// The tables of `src` (`width` x `height`, row-major; rows past its end are left out).
     pub fn prepare(&mut self, src: &[u8], width: usize, height: usize) {
+        let mut hist = Vec::new();
+        self.begin(width, height);
+        self.count_rows(src, 0, &mut hist);
+        self.finish(src, [hist.as_slice()]);
+    }
+
+    /// Sets up the tables of a `width` x `height` image: then `count_rows` (for any bands of
+    /// rows, in any order, on any thread) and `finish`.
+    pub fn begin(&mut self, width: usize, height: usize) {
         let (tx, ty) = (self.tiles_x, self.tiles_y);
         let (ext_w, ext_h) = if width % tx == 0 && height % ty == 0 {
             (width, height)
         } else {
             (width + tx - width % tx, height + ty - height % ty)
         };
-        let (tw, th) = ((ext_w / tx).max(1), (ext_h / ty).max(1));
-        self.hist.clear();
-        self.hist.resize(tx * ty * 256, 0);
-        for r in 0..ext_h {
-            let y = reflect101(r as i64, height as i64);
-            let row = src.get(y * width..(y + 1) * width).unwrap_or(&[]);
-            let tile_row = (r / th).min(ty - 1) * tx;
-            for t in 0..tx {
-                let Some(h) = self
-                    .hist
-                    .get_mut((tile_row + t) * 256..(tile_row + t + 1) * 256)
-                else {
-                    continue;
-                };
-                let (c0, c1) = (t * tw, (t + 1) * tw);
-                let span = row.get(c0.min(row.len())..c1.min(row.len())).unwrap_or(&[]);
-                for &v in span {
-                    if let Some(n) = h.get_mut(usize::from(v)) {
-                        *n += 1;
-                    }
+        self.size = Size {
+            width,
+            height,
+            ext_h,
+            tile_w: (ext_w / tx).max(1),
+            tile_h: (ext_h / ty).max(1),
+        };
+        let z = self.size;
+        blends(width, z.tile_w, tx, 256, &mut self.cols);
+        blends(height, z.tile_h, ty, (tx * 256) as u32, &mut self.rows);
+    }
+
+    /// Counts the rows `band` holds (`band.len() / width` rows of the image from `y0`) into
+    /// `hist` (cleared first): the tiles' histograms of those rows of the extended image.
+    pub fn count_rows(&self, band: &[u8], y0: usize, hist: &mut Vec<u32>) {
+        let z = self.size;
+        hist.clear();
+        hist.resize(self.tiles_x * self.tiles_y * 256, 0);
+        for (i, row) in band.chunks_exact(z.width.max(1)).enumerate() {
+            self.count_row(row, y0 + i, hist);
+        }
+    }
+
+    /// Row `r` of the extended image, which reads `row` of the image, into `hist`.
+    fn count_row(&self, row: &[u8], r: usize, hist: &mut [u32]) {
+        let (tx, z) = (self.tiles_x, self.size);
+        let tile_row = (r / z.tile_h).min(self.tiles_y - 1) * tx;
+        for t in 0..tx {
+            let Some(h) = hist.get_mut((tile_row + t) * 256..(tile_row + t + 1) * 256) else {
+                continue;
+            };
+            let (c0, c1) = (t * z.tile_w, (t + 1) * z.tile_w);
+            let span = row.get(c0.min(row.len())..c1.min(row.len())).unwrap_or(&[]);
+            for &v in span {
+                if let Some(n) = h.get_mut(usize::from(v)) {
+                    *n += 1;
                 }
-                // The extension's columns of this tile read the row mirrored.
-                for c in c1.min(c0.max(width))..c1 {
-                    let v = row.get(reflect101(c as i64, width as i64)).copied();
-                    if let Some(n) = h.get_mut(usize::from(v.unwrap_or(0))) {
-                        *n += 1;
-                    }
+            }
+            // The extension's columns of this tile read the row mirrored.
+            for c in c1.min(c0.max(z.width))..c1 {
+                let v = row.get(reflect101(c as i64, z.width as i64)).copied();
+                if let Some(n) = h.get_mut(usize::from(v.unwrap_or(0))) {
+                    *n += 1;
                 }
             }
         }
+    }
+
+    /// The tables from the counted bands (`parts`, covering every row of `src` once) and the
+    /// extension's rows below the image, which mirror `src`.
+    pub fn finish<'a>(&mut self, src: &[u8], parts: impl IntoIterator<Item = &'a [u32]>) {
+        let (tx, ty, z) = (self.tiles_x, self.tiles_y, self.size);
+        let mut hist = std::mem::take(&mut self.hist);
+        hist.clear();
+        hist.resize(tx * ty * 256, 0);
+        for part in parts {
+            for (n, &p) in hist.iter_mut().zip(part) {
+                *n += p;
+            }
+        }
+        for r in z.height..z.ext_h {
+            let y = reflect101(r as i64, z.height as i64);
+            let row = src.get(y * z.width..(y + 1) * z.width).unwrap_or(&[]);
+            self.count_row(row, r, &mut hist);
+        }
+        self.hist = hist;
+        let (tw, th) = (z.tile_w, z.tile_h);
         let area = tw * th;
         let clip = if self.clip_limit > 0.0 {
             ((self.clip_limit * area as f64 / 256.0) as u32).max(1)
@@ -166,8 +224,6 @@ impl Clahe {
                 *l = round_even(sum as f32 * scale).clamp(0.0, 255.0) as u8;
             }
         }
-        blends(width, tw, tx, 256, &mut self.cols);
-        blends(height, th, ty, (tx * 256) as u32, &mut self.rows);
     }
 
     /// Row `y`'s view of the tables (`None` outside the prepared image).

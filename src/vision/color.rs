@@ -9,8 +9,8 @@ use crate::config::{ColorClass, HsvRange};
 use std::collections::BTreeMap;
 
 mod label;
-pub(crate) use label::value_and_low;
-pub use label::{BgrRegion, LabelScratch};
+
+pub use label::{BgrRegion, LabelScratch, region_values};
 
 /// OpenCV's fixed point for the HSV conversion of 8-bit images, bits.
 const HSV_SHIFT: u32 = 12;

@@ -8,7 +8,7 @@
 //! blob's centroid corrected by equation 16 (see [`eq16_positions`]), kept for comparison.
 
 use super::VisionError;
-use super::color::{BgrRegion, Hsv, value_and_low};
+use super::color::{BgrRegion, Hsv};
 use super::geometry::{BoardPose, Intrinsics, plane_above_board, ray_on_board_plane};
 use super::masks::Filters;
 use crate::config::{HsvRange, PositionMethod, Vision};
@@ -67,8 +67,11 @@ pub struct ClassRegion<'a> {
     pub mask: &'a [u8],
     /// Where the mask lies in the region, px.
     pub mask_rect: Rect,
-    /// The region of the frame processed.
+    /// The region of the frame processed, and its pixels' V and lowest channel (row-major
+    /// over the region).
     pub region: BgrRegion<'a>,
+    pub v: &'a [u8],
+    pub lo: &'a [u8],
     pub hsv: &'a Hsv,
 }
 
@@ -388,10 +391,8 @@ fn chroma_levels(
     let w = rect.width.max(1) as usize;
     level.clear();
     level.resize(w * rect.height.max(0) as usize, 0);
-    for buf in [&mut rows.v, &mut rows.lo, &mut rows.flags] {
-        buf.clear();
-        buf.resize(w, 0);
-    }
+    rows.flags.clear();
+    rows.flags.resize(w, 0);
     // S >= glare_min_saturation needs diff * 255 >= (it - 1) * v at least.
     let floor = u16::from(s.glare_min_saturation.saturating_sub(1));
     let (mut hist, mut count) = ([0u64; 256], 0usize);
@@ -403,20 +404,13 @@ fn chroma_levels(
         let bytes = row
             .get(rect.x as usize * 3..(rect.x as usize + w) * 3)
             .unwrap_or(&[]);
-        let RowScratch {
-            v,
-            lo,
-            flags,
-            max3,
-            min3,
-        } = rows;
-        value_and_low(bytes, v, lo, max3, min3);
+        let at = (rect.y as usize + y) * class.region.width + rect.x as usize;
+        let v = class.v.get(at..at + w).unwrap_or(&[]);
+        let lo = class.lo.get(at..at + w).unwrap_or(&[]);
+        let flags = &mut rows.flags;
         // 1 inside the blob, 2 where glare may have washed the class's colour, else 0.
-        for ((f, (&b, &m)), (&v, &l)) in flags
-            .iter_mut()
-            .zip(brow.iter().zip(mrow))
-            .zip(v.iter().zip(lo.iter()))
-        {
+        let pixels = flags.iter_mut().zip(brow.iter().zip(mrow));
+        for ((f, (&b, &m)), (&v, &l)) in pixels.zip(v.iter().zip(lo)) {
             *f = (u8::from(b != 0) & u8::from(m != 0))
                 | (u8::from(u16::from(v - l) * 255 >= floor * u16::from(v)) << 1);
         }
@@ -449,14 +443,10 @@ fn chroma_levels(
     (hist, count)
 }
 
-/// One row's buffers for `chroma_levels`.
+/// One row's buffer for `chroma_levels`.
 #[derive(Debug, Default)]
 pub struct RowScratch {
-    v: Vec<u8>,
-    lo: Vec<u8>,
     flags: Vec<u8>,
-    max3: Vec<u8>,
-    min3: Vec<u8>,
 }
 
 /// External contours of `mask` (`size` px) after a 3 x 3 opening, shifted by `offset`, with

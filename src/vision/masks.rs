@@ -169,6 +169,7 @@ impl Filters {
         let mut eroded = std::mem::take(&mut self.tmp);
         window(src, (w, h), k / 2, &mut eroded, &mut self.counts, u8::min);
         window(&eroded, (w, h), k / 2, out, &mut self.counts, u8::max);
+
         self.tmp = eroded;
     }
 }
@@ -181,7 +182,7 @@ fn window(
     r: usize,
     out: &mut Vec<u8>,
     col: &mut Vec<u8>,
-    op: fn(u8, u8) -> u8,
+    op: impl Fn(u8, u8) -> u8 + Copy,
 ) {
     out.clear();
     out.resize(w * h, 0);
@@ -194,13 +195,15 @@ fn window(
                 *c = op(*c, v);
             }
         }
-        o.copy_from_slice(col);
+        for (a, &b) in o.iter_mut().zip(col.iter()) {
+            *a = b;
+        }
         for d in 1..=r.min(w.saturating_sub(1)) {
             let (head, tail) = (col.get(..w - d).unwrap_or(&[]), col.get(d..).unwrap_or(&[]));
             for (a, &b) in o.iter_mut().zip(tail) {
                 *a = op(*a, b);
             }
-            for (a, &b) in o.iter_mut().skip(d).zip(head) {
+            for (a, &b) in o.get_mut(d..).unwrap_or(&mut []).iter_mut().zip(head) {
                 *a = op(*a, b);
             }
         }

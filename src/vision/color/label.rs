@@ -42,6 +42,27 @@ pub struct LabelScratch {
     maybe: Vec<u8>,
 }
 
+impl LabelScratch {
+    /// V and the lowest channel of the region last labelled, row-major over it.
+    pub fn values(&self) -> (&[u8], &[u8]) {
+        (&self.v, &self.lo)
+    }
+}
+
+/// V and the lowest channel of every pixel of `region`, row-major over it.
+pub fn region_values(region: &BgrRegion<'_>) -> (Vec<u8>, Vec<u8>) {
+    let w = region.width;
+    let (mut v, mut lo) = (vec![0u8; w * region.height], vec![0u8; w * region.height]);
+    let (mut max3, mut min3) = (Vec::new(), Vec::new());
+    let rows = v
+        .chunks_exact_mut(w.max(1))
+        .zip(lo.chunks_exact_mut(w.max(1)));
+    for (y, (v, lo)) in rows.enumerate() {
+        value_and_low(region.row(y), v, lo, &mut max3, &mut min3);
+    }
+    (v, lo)
+}
+
 /// Pixels passed over at once when none of them may reach a class.
 const RUN: usize = 16;
 
@@ -147,8 +168,7 @@ struct Row<'a> {
 
 /// V and the lowest channel of a row of BGR bytes: the maximum and minimum of every 3
 /// consecutive bytes (loops the compiler vectorises), read at each pixel's first byte.
-#[inline(never)]
-pub(crate) fn value_and_low(
+fn value_and_low(
     bytes: &[u8],
     v: &mut [u8],
     lo: &mut [u8],

@@ -137,6 +137,7 @@ impl VisionPipeline {
             workspace: self.board.outline(0.0),
         };
         let mut out = Vec::new();
+        let values = work.scratch.values();
         for (i, name) in self.colors.names.iter().enumerate() {
             let class_cells = work.cells.of(i);
             if !class_cells.iter().any(|&c| c != 0) {
@@ -181,6 +182,8 @@ impl VisionPipeline {
                     mask: &work.clean,
                     mask_rect: *b,
                     region,
+                    v: values.0,
+                    lo: values.1,
                     hsv: self.colors.hsv(),
                 };
                 measure_class(&scene, &class, &mut work.measure, &mut out)?;

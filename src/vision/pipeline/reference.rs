@@ -3,6 +3,7 @@
 //! detections (tests compare); this is what it is measured against, not a path the rig uses.
 
 use super::super::VisionError;
+use super::super::color::region_values;
 use super::super::cubes::{ClassRegion, Detection, MeasureScratch, Scene, measure_class};
 use super::super::geometry::BoardPose;
 use super::VisionPipeline;
@@ -58,6 +59,8 @@ impl VisionPipeline {
         };
         let mut out = Vec::new();
         let mut scratch = MeasureScratch::default();
+        let region = bgr_region(&bgr, rect)?;
+        let (v, lo) = region_values(&region);
         let (mut class, mut smooth, mut clean) = (Mat::default(), Mat::default(), Mat::default());
         for (i, name) in self.colors.names.iter().enumerate() {
             opencv::core::compare(
@@ -86,7 +89,9 @@ impl VisionPipeline {
                 windows: &windows,
                 mask: clean.data_bytes()?,
                 mask_rect: Rect::new(0, 0, rect.width, rect.height),
-                region: bgr_region(&bgr, rect)?,
+                region,
+                v: &v,
+                lo: &lo,
                 hsv: self.colors.hsv(),
             };
             measure_class(&scene, &class, &mut scratch, &mut out)?;
