@@ -47,6 +47,10 @@ pub struct Vision {
     /// Absent: the paper's 10 mm (unused with `top_face`).
     #[serde(default = "default_eq16_max_err_mm")]
     pub eq16_max_err_mm: f64,
+    /// Threads the colour detection spreads its rows and blobs over (1: the caller's only).
+    /// Absent: 2.
+    #[serde(default = "default_detect_threads")]
+    pub detect_threads: u32,
     pub registration: Registration,
     pub grasp: GraspCheck,
     pub calibration: Calibration,
@@ -71,6 +75,10 @@ impl PositionMethod {
             PositionMethod::Eq16 => "eq16",
         }
     }
+}
+
+fn default_detect_threads() -> u32 {
+    2
 }
 
 /// The paper's max_err: "a max err of 1cm was found", mm.
@@ -212,6 +220,7 @@ pub fn validate(config: &Config) -> Vec<Problem> {
     c.count("vision.clahe_tiles", v.clahe_tiles, 1, 64, "tiles per side");
     c.odd("vision.median_px", v.median_px, 1, 15);
     c.odd("vision.open_px", v.open_px, 1, 31);
+    c.count("vision.detect_threads", v.detect_threads, 1, 16, "threads");
     c.within(
         "vision.board_margin_mm",
         v.board_margin_mm,

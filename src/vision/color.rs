@@ -331,19 +331,33 @@ mod tests {
             width: w,
             height: h,
         };
-        let mut ours = vec![9u8; w * h];
-        let mut seen = 0;
-        t.label_region(
-            &region,
-            Some(&mask),
-            &mut Clahe::new(v.clahe_tiles as usize, v.clahe_clip_limit),
-            &mut LabelScratch::default(),
-            &mut ours,
-            |_, _, _| seen += 1,
-        );
+        let mut ours = vec![9u8; 3];
+        let mut cells = crate::vision::masks::Cells::default();
+        for threads in [1, 2, 3] {
+            t.label_region(
+                &region,
+                Some(&mask),
+                &mut Clahe::new(v.clahe_tiles as usize, v.clahe_clip_limit),
+                &mut LabelScratch::default(),
+                &mut ours,
+                &mut cells,
+                threads,
+            )
+            .unwrap();
+            assert_eq!(ours, theirs, "{threads} threads");
+        }
         assert!(theirs.iter().filter(|&&l| l != 0).count() > w * h / 10);
-        assert_eq!(ours, theirs);
-        assert_eq!(seen, ours.iter().filter(|&&l| l != 0).count());
+        // Every labelled pixel's cell is marked for its class, and no other cell.
+        let cw = w.div_ceil(4);
+        for class in 0..t.names.len() {
+            let marked: Vec<usize> = (0..w * h)
+                .filter(|&i| usize::from(ours[i]) == class + 1)
+                .map(|i| (i / w / 4) * cw + (i % w) / 4)
+                .collect();
+            for (c, &m) in cells.of(class).iter().enumerate() {
+                assert_eq!(m != 0, marked.contains(&c), "class {class} cell {c}");
+            }
+        }
     }
 
     #[test]

@@ -46,6 +46,15 @@ impl Cells {
         }
     }
 
+    /// Adds the cells `other` (of the same size) holds.
+    pub fn merge(&mut self, other: &Cells) {
+        for (mine, theirs) in self.classes.iter_mut().zip(&other.classes) {
+            for (a, &b) in mine.iter_mut().zip(theirs) {
+                *a |= b;
+            }
+        }
+    }
+
     /// Class `class`'s cells (empty past the classes).
     pub fn of(&self, class: usize) -> &[u8] {
         self.classes.get(class).map_or(&[], |c| c.as_slice())

@@ -13,6 +13,7 @@ pub mod geometry;
 pub mod grasp;
 pub mod markers;
 pub mod masks;
+pub mod parallel;
 pub mod pipeline;
 pub mod register;
 pub mod survey;
@@ -27,4 +28,6 @@ pub enum VisionError {
     OpenCv(#[from] opencv::Error),
     #[error("frame: {0}")]
     Frame(String),
+    #[error("detection worker: {0}")]
+    Worker(String),
 }

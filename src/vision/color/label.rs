@@ -8,7 +8,10 @@
 //! grey: H, S and the blend are computed for about one pixel in seven.
 
 use super::ColorTable;
+use crate::vision::VisionError;
 use crate::vision::clahe::{Clahe, ClaheRow};
+use crate::vision::masks::{CELL_PX, Cells};
+use crate::vision::parallel::run_all;
 
 /// A region of a BGR frame (3 bytes a pixel): `width` x `height` px from `x`, `y` of an image
 /// whose rows are `stride` bytes apart in `data`.
@@ -36,10 +39,18 @@ pub struct LabelScratch {
     /// V and the lowest channel of the whole region.
     v: Vec<u8>,
     lo: Vec<u8>,
-    /// One row: the running maximum and minimum of 3 bytes, and whether S may reach a class.
+    bands: Vec<Band>,
+}
+
+/// One band of rows' buffers: a row's running maximum and minimum of 3 bytes and whether its
+/// pixels' S may reach a class, the band's CLAHE counts and the cells it labelled.
+#[derive(Debug, Default)]
+struct Band {
     max3: Vec<u8>,
     min3: Vec<u8>,
     maybe: Vec<u8>,
+    hist: Vec<u32>,
+    cells: Cells,
 }
 
 impl LabelScratch {
@@ -68,45 +79,108 @@ const RUN: usize = 16;
 
 impl ColorTable {
     /// The labels of `region` (`labels` row-major over it) inside `mask` (the region's size;
-    /// `None`: everywhere), V equalised by `clahe` over the whole region. `labelled` hears of
-    /// every labelled pixel (label, x, y).
+    /// `None`: everywhere), V equalised by `clahe` over the whole region, and the cells holding
+    /// each class (`cells`, reset first). Bands of rows go to `threads` threads.
+    #[allow(clippy::too_many_arguments)]
     pub fn label_region(
         &self,
         region: &BgrRegion<'_>,
         mask: Option<&[u8]>,
         clahe: &mut Clahe,
         scratch: &mut LabelScratch,
-        labels: &mut [u8],
-        mut labelled: impl FnMut(u8, usize, usize),
-    ) {
+        labels: &mut Vec<u8>,
+        cells: &mut Cells,
+        threads: usize,
+    ) -> Result<(), VisionError> {
         let (w, h) = (region.width, region.height);
-        labels.fill(0);
-        let LabelScratch {
-            v,
-            lo,
-            max3,
-            min3,
-            maybe,
-        } = scratch;
-        for buf in [&mut *v, &mut *lo] {
+        let classes = self.names.len();
+        cells.reset(w, h, classes);
+        let LabelScratch { v, lo, bands } = scratch;
+        for buf in [&mut *v, &mut *lo, labels] {
             buf.clear();
             buf.resize(w * h, 0);
         }
-        let rows = v
-            .chunks_exact_mut(w.max(1))
-            .zip(lo.chunks_exact_mut(w.max(1)));
-        for (y, (v, lo)) in rows.enumerate().take(h) {
-            value_and_low(region.row(y), v, lo, max3, min3);
+        // Bands of whole cells of rows, one a thread.
+        let band_h = h
+            .div_ceil(threads.max(1))
+            .next_multiple_of(CELL_PX)
+            .max(CELL_PX);
+        let band_px = (band_h * w).max(1);
+        bands.resize_with(h.div_ceil(band_h), Band::default);
+        clahe.begin(w, h);
+        {
+            let clahe = &*clahe;
+            let jobs = v
+                .chunks_mut(band_px)
+                .zip(lo.chunks_mut(band_px))
+                .zip(bands.iter_mut())
+                .enumerate()
+                .map(|(i, ((v, lo), band))| {
+                    move || {
+                        let rows = v
+                            .chunks_exact_mut(w.max(1))
+                            .zip(lo.chunks_exact_mut(w.max(1)));
+                        for (j, (v, lo)) in rows.enumerate() {
+                            let y = i * band_h + j;
+                            value_and_low(region.row(y), v, lo, &mut band.max3, &mut band.min3);
+                        }
+                        clahe.count_rows(v, i * band_h, &mut band.hist);
+                    }
+                })
+                .collect();
+            run_all(jobs)?;
         }
-        clahe.prepare(v, w, h);
+        clahe.finish(v, bands.iter().map(|b| b.hist.as_slice()));
+        {
+            let clahe = &*clahe;
+            let jobs = labels
+                .chunks_mut(band_px)
+                .zip(v.chunks(band_px).zip(lo.chunks(band_px)))
+                .zip(bands.iter_mut())
+                .enumerate()
+                .map(|(i, ((out, (v, lo)), band))| {
+                    move || {
+                        let y0 = i * band_h;
+                        band.cells.reset(w, h, classes);
+                        let mask = mask.map(|m| m.get(y0 * w..).unwrap_or(&[]));
+                        self.label_band(region, mask, clahe, (v, lo), out, y0, band);
+                    }
+                })
+                .collect();
+            run_all(jobs)?;
+        }
+        for band in bands.iter() {
+            cells.merge(&band.cells);
+        }
+        Ok(())
+    }
+
+    /// The labels of one band of rows from `y0` (`out`, `v` and `lo` over the band; `mask`
+    /// from the band's first row).
+    #[allow(clippy::too_many_arguments)]
+    fn label_band(
+        &self,
+        region: &BgrRegion<'_>,
+        mask: Option<&[u8]>,
+        clahe: &Clahe,
+        (v, lo): (&[u8], &[u8]),
+        out: &mut [u8],
+        y0: usize,
+        band: &mut Band,
+    ) {
+        let w = region.width.max(1);
         // S >= min_s needs diff * 255 >= (min_s - 1) * v at least (OpenCV's rounded 255 / v
         // errs by under 1/16 of a level).
         let floor = u16::from(self.min_s.saturating_sub(1));
-        maybe.resize(w, 0);
-        let rows = v.chunks_exact(w.max(1)).zip(lo.chunks_exact(w.max(1)));
-        for (y, ((v, lo), out)) in rows.zip(labels.chunks_exact_mut(w.max(1))).enumerate() {
-            let m = mask.map(|m| m.get(y * w..(y + 1) * w).unwrap_or(&[]));
-            may_reach(v, lo, m, floor, maybe);
+        band.maybe.resize(w, 0);
+        let rows = v
+            .chunks_exact(w)
+            .zip(lo.chunks_exact(w))
+            .zip(out.chunks_exact_mut(w));
+        for (j, ((v, lo), out)) in rows.enumerate() {
+            let y = y0 + j;
+            let m = mask.map(|m| m.get(j * w..(j + 1) * w).unwrap_or(&[]));
+            may_reach(v, lo, m, floor, &mut band.maybe);
             let Some(tables) = clahe.row(y) else { continue };
             let row = Row {
                 pixels: region.row(y).as_chunks::<3>().0,
@@ -114,7 +188,8 @@ impl ColorTable {
                 lo,
                 tables,
             };
-            self.label_row(&row, maybe, out, |l, x| labelled(l, x, y));
+            let cells = &mut band.cells;
+            self.label_row(&row, &band.maybe, out, |l, x| cells.mark(l, x, y));
         }
     }
 

@@ -10,6 +10,7 @@ use super::super::color::{BgrRegion, LabelScratch};
 use super::super::cubes::{ClassRegion, Detection, MeasureScratch, Scene, measure_class};
 use super::super::geometry::{BoardPose, plane_above_board};
 use super::super::masks::{Cells, Filters, candidate_boxes};
+use super::super::parallel::run_all;
 use super::VisionPipeline;
 use crate::config::Vision;
 use opencv::core::{Mat, Point, Rect, Scalar, Vector};
@@ -25,15 +26,52 @@ const CANDIDATE_PAD_PX: i32 = 2;
 pub(super) struct Work {
     clahe: Clahe,
     scratch: LabelScratch,
-    filters: Filters,
-    measure: MeasureScratch,
     cells: Cells,
     /// The board outline's mask over its bounding rectangle.
     mask: Mat,
     labels: Vec<u8>,
+    /// One a thread.
+    boxes: Vec<BoxWork>,
+}
+
+/// One thread's buffers for the boxes: a class's mask in a box, median-filtered, opened.
+#[derive(Default)]
+struct BoxWork {
+    filters: Filters,
+    measure: MeasureScratch,
     class: Vec<u8>,
     smooth: Vec<u8>,
     clean: Vec<u8>,
+}
+
+impl BoxWork {
+    /// Class `class`'s cleaned mask in box `b` of the labels (`w` px wide) into `clean`;
+    /// false when the box holds none of the class.
+    fn clean_mask(&mut self, labels: &[u8], w: usize, class: usize, b: Rect, s: &Vision) -> bool {
+        let (bw, bh) = (b.width as usize, b.height as usize);
+        let label = (class + 1) as u8;
+        self.class.clear();
+        for y in b.y as usize..b.y as usize + bh {
+            let row = labels.get(y * w + b.x as usize..y * w + b.x as usize + bw);
+            self.class.extend(
+                row.unwrap_or(&[])
+                    .iter()
+                    .map(|&l| if l == label { 255u8 } else { 0 }),
+            );
+        }
+        if !self.class.contains(&255) {
+            return false;
+        }
+        let f = &mut self.filters;
+        f.median(
+            &self.class,
+            (bw, bh),
+            s.median_px as usize,
+            &mut self.smooth,
+        );
+        f.open(&self.smooth, (bw, bh), s.open_px as usize, &mut self.clean);
+        true
+    }
 }
 
 impl Work {
@@ -41,14 +79,10 @@ impl Work {
         Work {
             clahe: Clahe::new(v.clahe_tiles as usize, v.clahe_clip_limit),
             scratch: LabelScratch::default(),
-            filters: Filters::default(),
-            measure: MeasureScratch::default(),
             cells: Cells::default(),
             mask: Mat::default(),
             labels: Vec::new(),
-            class: Vec::new(),
-            smooth: Vec::new(),
-            clean: Vec::new(),
+            boxes: Vec::new(),
         }
     }
 }
@@ -102,7 +136,7 @@ impl VisionPipeline {
             },
             None => (full, false),
         };
-        let (w, h) = (rect.width as usize, rect.height as usize);
+        let w = rect.width as usize;
         let work = &mut self.work;
         let region = match &copy {
             Some(m) => bgr_region(m, rect)?,
@@ -113,17 +147,15 @@ impl VisionPipeline {
         } else {
             None
         };
-        work.labels.resize(w * h, 0);
-        work.cells.reset(w, h, self.colors.names.len());
-        let cells = &mut work.cells;
         self.colors.label_region(
             &region,
             mask,
             &mut work.clahe,
             &mut work.scratch,
             &mut work.labels,
-            |label, x, y| cells.mark(label, x, y),
-        );
+            &mut work.cells,
+            self.settings.detect_threads as usize,
+        )?;
         let s = &self.settings;
         // How far a labelled pixel can influence the cleaned mask: the median's half
         // window, then the opening's erosion and dilation.
@@ -136,59 +168,73 @@ impl VisionPipeline {
             // The checkerboard's squares: the workspace whose rows equation 16 normalises by.
             workspace: self.board.outline(0.0),
         };
-        let mut out = Vec::new();
-        let values = work.scratch.values();
-        for (i, name) in self.colors.names.iter().enumerate() {
-            let class_cells = work.cells.of(i);
-            if !class_cells.iter().any(|&c| c != 0) {
-                continue;
-            }
-            let dims = (work.cells.cols, work.cells.rows);
-            let boxes = candidate_boxes(
-                class_cells,
-                dims,
-                (rect.width, rect.height),
-                reach + CANDIDATE_PAD_PX,
-            )?;
-            let windows = self.colors.windows_of(i);
-            let label = (i + 1) as u8;
-            for b in &boxes {
-                let (bw, bh) = (b.width as usize, b.height as usize);
-                work.class.clear();
-                for y in b.y as usize..b.y as usize + bh {
-                    let row = work
-                        .labels
-                        .get(y * w + b.x as usize..y * w + b.x as usize + bw);
-                    work.class.extend(
-                        row.unwrap_or(&[])
-                            .iter()
-                            .map(|&l| if l == label { 255u8 } else { 0 }),
-                    );
+        // Every class's boxes, then the boxes spread over the threads, the largest first to
+        // the least loaded; the detections in the order of the boxes.
+        let mut jobs = Vec::new();
+        for class in 0..self.colors.names.len() {
+            let cells = work.cells.of(class);
+            if cells.iter().any(|&c| c != 0) {
+                let dims = (work.cells.cols, work.cells.rows);
+                let size = (rect.width, rect.height);
+                for b in candidate_boxes(cells, dims, size, reach + CANDIDATE_PAD_PX)? {
+                    jobs.push((class, b));
                 }
-                if !work.class.contains(&255) {
-                    continue;
-                }
-                let f = &mut work.filters;
-                f.median(
-                    &work.class,
-                    (bw, bh),
-                    s.median_px as usize,
-                    &mut work.smooth,
-                );
-                f.open(&work.smooth, (bw, bh), s.open_px as usize, &mut work.clean);
-                let class = ClassRegion {
-                    color: name,
-                    windows: &windows,
-                    mask: &work.clean,
-                    mask_rect: *b,
-                    region,
-                    v: values.0,
-                    lo: values.1,
-                    hsv: self.colors.hsv(),
-                };
-                measure_class(&scene, &class, &mut work.measure, &mut out)?;
             }
         }
+        let threads = (s.detect_threads as usize).clamp(1, jobs.len().max(1));
+        let mut shares: Vec<(usize, Vec<usize>)> = vec![(0, Vec::new()); threads];
+        let mut by_size: Vec<usize> = (0..jobs.len()).collect();
+        by_size.sort_by_key(|&j| std::cmp::Reverse(jobs.get(j).map_or(0, |(_, b)| b.area())));
+        for j in by_size {
+            if let Some(share) = shares.iter_mut().min_by_key(|(load, _)| *load) {
+                share.0 += jobs.get(j).map_or(0, |(_, b)| b.area()).max(0) as usize;
+                share.1.push(j);
+            }
+        }
+        work.boxes.resize_with(threads, BoxWork::default);
+        let windows: Vec<_> = (0..self.colors.names.len())
+            .map(|c| self.colors.windows_of(c))
+            .collect();
+        let (values, labels) = (work.scratch.values(), &work.labels);
+        let (jobs, windows, scene) = (&jobs, &windows, &scene);
+        let colors = &self.colors;
+        let tasks = shares
+            .into_iter()
+            .zip(work.boxes.iter_mut())
+            .map(|((_, mine), bw)| {
+                move || -> Result<Vec<(usize, Vec<Detection>)>, VisionError> {
+                    let mut found = Vec::new();
+                    for j in mine {
+                        let Some(&(class, b)) = jobs.get(j) else {
+                            continue;
+                        };
+                        if !bw.clean_mask(labels, w, class, b, s) {
+                            continue;
+                        }
+                        let class_region = ClassRegion {
+                            color: colors.names.get(class).map_or("", |n| n.as_str()),
+                            windows: windows.get(class).map_or(&[], |w| w.as_slice()),
+                            mask: &bw.clean,
+                            mask_rect: b,
+                            region,
+                            v: values.0,
+                            lo: values.1,
+                            hsv: colors.hsv(),
+                        };
+                        let mut dets = Vec::new();
+                        measure_class(scene, &class_region, &mut bw.measure, &mut dets)?;
+                        found.push((j, dets));
+                    }
+                    Ok(found)
+                }
+            })
+            .collect();
+        let mut found = Vec::new();
+        for share in run_all(tasks)? {
+            found.extend(share?);
+        }
+        found.sort_by_key(|(j, _)| *j);
+        let out = found.into_iter().flat_map(|(_, d)| d).collect();
         Ok(out)
     }
 
