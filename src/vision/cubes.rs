@@ -16,6 +16,9 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use opencv::core::{Mat, Point, Point2f, Rect, Scalar, Vector};
 use opencv::prelude::*;
 
+/// Pixels passed over at once when none of them can join a top.
+const RUN: usize = 16;
+
 /// A blob's box is padded by this fraction of its size to catch glare-washed parts of its top.
 const GLARE_PAD_FRACTION: f64 = 0.15;
 
@@ -415,28 +418,37 @@ fn chroma_levels(
                 | (u8::from(u16::from(v - l) * 255 >= floor * u16::from(v)) << 1);
         }
         let (pixels, _) = bytes.as_chunks::<3>();
-        let pixel_rows = lrow
-            .iter_mut()
-            .zip(flags.iter().zip(v.iter().zip(lo.iter())));
-        for ((l, (&f, (&v, &lo))), &p) in pixel_rows.zip(pixels) {
-            if f == 0 {
+        // Runs of pixels neither inside nor washed are passed over at once.
+        for (run, fl) in flags.chunks(RUN).enumerate() {
+            if fl.iter().fold(0, |a, &f| a | f) == 0 {
                 continue;
             }
-            let diff = v - lo;
-            let sat = class.hsv.saturation(v, diff);
-            let chroma = (u16::from(sat) * u16::from(v) / 255) as u8;
-            if f & 1 != 0 {
-                if let Some(h) = hist.get_mut(usize::from(chroma)) {
-                    *h += 1;
+            for (j, &f) in fl.iter().enumerate() {
+                let x = run * RUN + j;
+                let (Some(l), Some(&v), Some(&lo), Some(&p)) =
+                    (lrow.get_mut(x), v.get(x), lo.get(x), pixels.get(x))
+                else {
+                    continue;
+                };
+                if f == 0 {
+                    continue;
                 }
-                count += 1;
-                *l = u16::from(chroma) + 1;
-            } else if sat >= s.glare_min_saturation
-                && hues
-                    .get(usize::from(class.hsv.hue(p, v, diff)))
-                    .is_some_and(|&h| h)
-            {
-                *l = u16::from(chroma) + 1;
+                let diff = v - lo;
+                let sat = class.hsv.saturation(v, diff);
+                let chroma = (u16::from(sat) * u16::from(v) / 255) as u8;
+                if f & 1 != 0 {
+                    if let Some(h) = hist.get_mut(usize::from(chroma)) {
+                        *h += 1;
+                    }
+                    count += 1;
+                    *l = u16::from(chroma) + 1;
+                } else if sat >= s.glare_min_saturation
+                    && hues
+                        .get(usize::from(class.hsv.hue(p, v, diff)))
+                        .is_some_and(|&h| h)
+                {
+                    *l = u16::from(chroma) + 1;
+                }
             }
         }
     }
