@@ -85,8 +85,8 @@ fn vision(
         .map_err(|e| fault(&e))?;
     let mut original = OriginalPipeline::new(config, mask).map_err(|e| fault(&e))?;
 
-    let (mut ours, mut theirs, mut register, mut detect) =
-        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut ours, mut theirs, mut register, mut detect, mut plain) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut found = 0;
     for frame in &frames {
         for _ in 0..args.repeats {
@@ -105,6 +105,12 @@ fn vision(
             let t = Instant::now();
             pipeline.detect(&bgr, reg.pose).map_err(|e| fault(&e))?;
             detect.push(ms(t));
+            // The same detections the plain way: every stage over the whole board rectangle.
+            let t = Instant::now();
+            pipeline
+                .detect_full_region(&bgr, reg.pose)
+                .map_err(|e| fault(&e))?;
+            plain.push(ms(t));
 
             let t = Instant::now();
             let bgr = frame.to_mat().map_err(|e| fault(&e))?;
@@ -113,7 +119,11 @@ fn vision(
         }
     }
     let (a, b) = (median(&mut ours), median(&mut theirs));
-    let (r, d) = (median(&mut register), median(&mut detect));
+    let (r, d, p) = (
+        median(&mut register),
+        median(&mut detect),
+        median(&mut plain),
+    );
     let runs = frames.len() * args.repeats as usize;
     let text = if args.json {
         format!(
@@ -124,6 +134,8 @@ fn vision(
                 "speedup": b / a,
                 "registration_ms_median": r,
                 "detection_ms_median": d,
+                "full_region_detection_ms_median": p,
+                "detect_threads": config.vision.detect_threads,
                 "frames": frames.len(),
                 "runs": runs,
             })
@@ -131,12 +143,14 @@ fn vision(
     } else {
         format!(
             "{} frames x {} runs, 1280x720, 6 cubes ({} detections per run on average)\n\
-             pipeline  {a:.2} ms median (registration {r:.2} ms, colour detection {d:.2} ms)\n\
+             pipeline  {a:.2} ms median (registration {r:.2} ms, colour detection {d:.2} ms on {} threads; \
+             the same over the whole board rectangle: {p:.2} ms)\n\
              baseline  {b:.2} ms median (the original: per colour undistort, CLAHE, mask, threshold, filter, contours)\n\
              speedup   {:.1}x\n",
             frames.len(),
             args.repeats,
             found as f64 / runs as f64,
+            config.vision.detect_threads,
             b / a
         )
     };

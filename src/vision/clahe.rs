@@ -108,7 +108,7 @@ impl Clahe {
     /// rows, in any order, on any thread) and `finish`.
     pub fn begin(&mut self, width: usize, height: usize) {
         let (tx, ty) = (self.tiles_x, self.tiles_y);
-        let (ext_w, ext_h) = if width % tx == 0 && height % ty == 0 {
+        let (ext_w, ext_h) = if width.is_multiple_of(tx) && height.is_multiple_of(ty) {
             (width, height)
         } else {
             (width + tx - width % tx, height + ty - height % ty)

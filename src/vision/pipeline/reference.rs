@@ -18,7 +18,8 @@ impl VisionPipeline {
         bgr: &Mat,
         pose: Option<BoardPose>,
     ) -> Result<Vec<Detection>, VisionError> {
-        let bgr = continuous_bgr(bgr)?.unwrap_or(bgr.try_clone()?);
+        let copy = continuous_bgr(bgr)?;
+        let bgr = copy.as_ref().unwrap_or(bgr);
         let full = Rect::new(0, 0, bgr.cols(), bgr.rows());
         let (rect, mask) = match &pose {
             Some(p) => match self.board_outline(p, full)? {
@@ -31,7 +32,7 @@ impl VisionPipeline {
             },
             None => (full, None),
         };
-        let region = Mat::roi(&bgr, rect)?;
+        let region = Mat::roi(bgr, rect)?;
         let mut hsv = Mat::default();
         opencv::imgproc::cvt_color_def(&region, &mut hsv, opencv::imgproc::COLOR_BGR2HSV)?;
         let mut v_raw = Mat::default();
@@ -59,7 +60,7 @@ impl VisionPipeline {
         };
         let mut out = Vec::new();
         let mut scratch = MeasureScratch::default();
-        let region = bgr_region(&bgr, rect)?;
+        let region = bgr_region(bgr, rect)?;
         let (v, lo) = region_values(&region);
         let (mut class, mut smooth, mut clean) = (Mat::default(), Mat::default(), Mat::default());
         for (i, name) in self.colors.names.iter().enumerate() {
