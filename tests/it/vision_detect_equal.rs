@@ -2,7 +2,8 @@
 //! filters run only in boxes around each class's pixels) gives exactly the detections of the
 //! plain path, every stage over the board's whole bounding rectangle with OpenCV's own HSV,
 //! CLAHE, median and opening: on simulated scenes with 1 to 12 cubes, light 0.5 to 1.5,
-//! distractors and joint biases, with the frame's own board pose, FK's and none.
+//! distractors and joint biases, with the frame's own board pose, FK's and none; and on one
+//! thread exactly what it gives on several.
 
 use crate::common::*;
 use crate::vision_detect::bias;
@@ -47,13 +48,24 @@ fn compare(
     let report = pipeline.process(&frame, &q).unwrap();
     let bgr = frame.to_mat().unwrap();
     let fk = pipeline.fk_pose(&q);
+    let mut one_thread = config.clone();
+    one_thread.vision.detect_threads = 1;
+    let mut single = VisionPipeline::new(&one_thread).unwrap();
     let mut found = 0;
     for (what, pose) in [
         ("frame's pose", pipeline.last_good()),
         ("FK's pose", Some(fk)),
         ("no pose", None),
     ] {
-        let fast = sorted(pipeline.detect(&bgr, pose).unwrap());
+        let fast = pipeline.detect(&bgr, pose).unwrap();
+        // Threads change nothing, not even the order.
+        let alone = single.detect(&bgr, pose).unwrap();
+        assert_eq!(
+            format!("{fast:?}"),
+            format!("{alone:?}"),
+            "seed {seed}, {what}: threads"
+        );
+        let fast = sorted(fast);
         let plain = sorted(pipeline.detect_full_region(&bgr, pose).unwrap());
         assert_eq!(
             fast, plain,

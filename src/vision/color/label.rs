@@ -96,10 +96,11 @@ impl ColorTable {
         let classes = self.names.len();
         cells.reset(w, h, classes);
         let LabelScratch { v, lo, bands } = scratch;
-        for buf in [&mut *v, &mut *lo, labels] {
-            buf.clear();
-            buf.resize(w * h, 0);
-        }
+        // V and the lowest channel are written whole below; the labels only where labelled.
+        v.resize(w * h, 0);
+        lo.resize(w * h, 0);
+        labels.clear();
+        labels.resize(w * h, 0);
         // Bands of whole cells of rows, one a thread.
         let band_h = h
             .div_ceil(threads.max(1))
@@ -250,6 +251,10 @@ fn value_and_low(
     max3: &mut Vec<u8>,
     min3: &mut Vec<u8>,
 ) {
+    if bytes.len() < 3 * v.len() {
+        v.fill(0);
+        lo.fill(0);
+    }
     let n = bytes.len().saturating_sub(2);
     let (b1, b2) = (bytes.get(1..).unwrap_or(&[]), bytes.get(2..).unwrap_or(&[]));
     max3.clear();
