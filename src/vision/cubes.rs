@@ -75,6 +75,7 @@ pub struct ClassRegion<'a> {
     pub region: BgrRegion<'a>,
     pub v: &'a [u8],
     pub lo: &'a [u8],
+    /// OpenCV's HSV conversion, for the saturation and hue of the blob's pixels.
     pub hsv: &'a Hsv,
 }
 
