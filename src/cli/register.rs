@@ -12,6 +12,7 @@ use crate::servo::{BusError, BusSettings, Gate, ServoBus, Target, Transport};
 use crate::sim::backend::{SimOptions, SimRig};
 use crate::sim::render::{RenderOptions, Renderer};
 use crate::vision::VisionPipeline;
+use crate::vision::register::PoseCheck;
 use crate::vision::survey::{SurveyFix, register_survey};
 use std::io::Write;
 use std::path::PathBuf;
@@ -81,6 +82,7 @@ fn report(fix: &SurveyFix, json: bool) -> Result<String, CommandError> {
             "reprojection_rms_px": fix.fix.rms_px,
             "board_outline_px": outline,
             "camera_in_board_mm": fix.camera_in_board_mm,
+            "pose_check": fix.fix.check,
         });
         return Ok(format!("{value}\n"));
     }
@@ -94,12 +96,25 @@ fn report(fix: &SurveyFix, json: bool) -> Result<String, CommandError> {
     Ok(format!(
         "board: found ({}, {} corners, reprojection RMS {:.2} px)\n\
          outline (px): {}\n\
-         camera in the board frame: ({x:.1}, {y:.1}, {z:.1}) mm\n",
+         camera in the board frame: ({x:.1}, {y:.1}, {z:.1}) mm\n{}",
         fix.method.name(),
         fix.fix.corners_used,
         fix.fix.rms_px,
-        corners.join(" ")
+        corners.join(" "),
+        fix.fix.check.as_ref().map_or_else(String::new, check_line)
     ))
+}
+
+/// How the pose was chosen, in one line.
+pub fn check_line(check: &PoseCheck) -> String {
+    let runner = check.runner_up.as_ref().map_or_else(
+        || "no other hypothesis".to_string(),
+        |r| format!("runner-up {}: {:.0}", r.hypothesis, r.score),
+    );
+    format!(
+        "pose chosen from {} hypotheses: score {:.0} of {} samples; {runner}\n",
+        check.hypotheses, check.score, check.samples
+    )
 }
 
 /// The photo at `path`, of the camera's size (checked on its header, before decoding).

@@ -100,6 +100,15 @@ pub struct Registration {
     pub ransac_threshold_px: f64,
     /// A pose whose reprojection RMS exceeds this is rejected, px.
     pub max_rms_px: f64,
+    /// The whole-board check samples the paper this far outside the squares, mm (inside the
+    /// printed paper margin).
+    pub paper_sample_mm: f64,
+    /// The check compares a pose with its twins shifted by up to this many squares, count.
+    pub twin_shift_squares: u32,
+    /// The chosen pose must score this many samples above its best twin, count.
+    pub min_score_lead: f64,
+    /// The chosen pose's score over the samples in view, at least (cubes cover some), ratio.
+    pub min_agreement: f64,
     /// With no earlier pose and FK's prediction off the board (a base bias turns the view
     /// about the base axis), predictions from FK with the base turned by up to this much,
     /// nearest first, deg; 0 = none (configs written before this key).
@@ -343,6 +352,34 @@ pub fn validate(config: &Config) -> Vec<Problem> {
         0.01,
         20.0,
         "px",
+    );
+    c.within(
+        "vision.registration.paper_sample_mm",
+        r.paper_sample_mm,
+        0.5,
+        100.0,
+        "mm",
+    );
+    c.count(
+        "vision.registration.twin_shift_squares",
+        r.twin_shift_squares,
+        1,
+        config.board.squares_x.max(config.board.squares_y).max(1),
+        "squares",
+    );
+    c.within(
+        "vision.registration.min_score_lead",
+        r.min_score_lead,
+        1.0,
+        1000.0,
+        "samples",
+    );
+    c.within(
+        "vision.registration.min_agreement",
+        r.min_agreement,
+        0.0,
+        1.0,
+        "(ratio)",
     );
     c.within(
         "vision.registration.cold_base_sweep_deg",

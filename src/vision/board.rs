@@ -5,6 +5,17 @@
 use crate::config::Board;
 use nalgebra::Point3;
 
+/// A point of the board the image shows as a corner: an inner corner (a saddle: two dark
+/// quadrants on one diagonal) or a corner of a dark square on the board's outer edge (an
+/// L: one dark quadrant, the others light squares or paper).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Feature {
+    /// Board frame, mm.
+    pub at: Point3<f64>,
+    /// Which quadrants around it are dark: (+x+y, -x-y, +x-y, -x+y).
+    pub dark: [bool; 4],
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct BoardModel {
     /// Inner corners per row (along x) and per column (along y): OpenCV's pattern size.
@@ -43,6 +54,45 @@ impl BoardModel {
     pub fn plus_diagonal_dark(&self, k: usize) -> bool {
         let cols = self.cols.max(1) as usize;
         (k % cols + k / cols).is_multiple_of(2)
+    }
+
+    /// Whether square (a, b) is dark; squares are numbered from 0 at the board's -x-y corner
+    /// (square (a, b) spans x in [(a - 1) s, a s], y in [(b - 1) s, b s]), and (0, 0) is dark.
+    /// Outside the board: paper, light.
+    pub fn square_dark(&self, a: i64, b: i64) -> bool {
+        let (nx, ny) = (i64::from(self.cols) + 1, i64::from(self.rows) + 1);
+        (0..nx).contains(&a) && (0..ny).contains(&b) && (a + b) % 2 == 0
+    }
+
+    /// Every corner the image can show: the inner corners first, in [`BoardModel::corner`]'s
+    /// order (so an inner corner's id is its feature id), then the corners of dark squares on
+    /// the outer edge, which a board crowded with cubes still shows at its rim.
+    pub fn features(&self) -> Vec<Feature> {
+        let s = self.square_mm;
+        // The corner at lattice point (i, j) (board point (i s, j s)) touches squares
+        // (i + 1, j + 1) (+x+y), (i, j) (-x-y), (i + 1, j) (+x-y) and (i, j + 1) (-x+y).
+        let at = |i: i64, j: i64| Feature {
+            at: Point3::new(i as f64 * s, j as f64 * s, 0.0),
+            dark: [
+                self.square_dark(i + 1, j + 1),
+                self.square_dark(i, j),
+                self.square_dark(i + 1, j),
+                self.square_dark(i, j + 1),
+            ],
+        };
+        let (c, r) = (i64::from(self.cols), i64::from(self.rows));
+        let mut out: Vec<Feature> = (0..r)
+            .flat_map(|j| (0..c).map(move |i| (i, j)))
+            .map(|(i, j)| at(i, j))
+            .collect();
+        let rim = (-1..=c)
+            .flat_map(|i| [(i, -1), (i, r)])
+            .chain((0..r).flat_map(|j| [(-1, j), (c, j)]));
+        out.extend(
+            rim.map(|(i, j)| at(i, j))
+                .filter(|f| f.dark.iter().filter(|d| **d).count() == 1),
+        );
+        out
     }
 
     /// Outline of the squares grown by `margin_mm`, corners in order, board frame.
@@ -87,5 +137,30 @@ mod tests {
         assert_eq!(o[1][0], 44);
         assert_eq!(o[2][0], 8);
         assert_eq!(o[3][0], 36);
+    }
+
+    #[test]
+    fn features_are_the_inner_corners_then_the_rim_corners_of_dark_squares() {
+        let b = BoardModel::from_config(&crate::config::shipped().board);
+        let f = b.features();
+        for (k, c) in b.corners().iter().enumerate() {
+            assert_eq!(f[k].at, *c);
+            let d = b.plus_diagonal_dark(k);
+            assert_eq!(f[k].dark, [d, d, !d, !d], "corner {k}");
+        }
+        let rim = &f[b.corner_count()..];
+        // 10 x 6 squares: 2 (10 + 6) - 2 = 30 rim points (the two outer corners of light
+        // corner squares show nothing), each with exactly one dark quadrant.
+        assert_eq!(rim.len(), 30);
+        assert!(
+            rim.iter()
+                .all(|r| r.dark.iter().filter(|d| **d).count() == 1)
+        );
+        // The board's -x-y outer corner is square (0, 0)'s, dark, to its +x+y.
+        let outer = rim
+            .iter()
+            .find(|r| r.at == Point3::new(-23.0, -23.0, 0.0))
+            .unwrap();
+        assert_eq!(outer.dark, [true, false, false, false]);
     }
 }

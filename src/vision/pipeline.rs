@@ -11,7 +11,7 @@ use super::geometry::{
     BoardPose, Intrinsics, board_to_robot, camera_to_robot_fk, plane_above_board,
 };
 use super::markers::MarkerLayout;
-use super::register::{BoardFix, PoseSource, Registrar, RegistrationMiss};
+use super::register::{BoardFix, PoseCheck, PoseSource, Registrar, RegistrationMiss};
 use crate::camera::Frame;
 use crate::config::{Config, RegistrationMethod, Vision};
 use crate::joint::ArmJointsDeg;
@@ -34,6 +34,9 @@ pub struct FrameReport {
     pub pose_source: String,
     /// Why the frame's own registration failed, when it did.
     pub registration_note: Option<String>,
+    /// How the pose was chosen: the hypotheses the whole board was judged against, the
+    /// chosen one's score and the runner-up's (checkerboard methods).
+    pub pose_check: Option<PoseCheck>,
     pub detections: Vec<Detection>,
 }
 
@@ -269,9 +272,7 @@ impl VisionPipeline {
                 }
             }
         }
-        if let Some(fix) = r.find_chessboard(gray, &self.last_good.unwrap_or(fk))?
-            && fix.rms_px <= self.registration.max_rms_px
-        {
+        if let Ok(fix) = r.find_chessboard(gray, &self.last_good.unwrap_or(fk), true)? {
             return Ok(self.accept(fix));
         }
         Ok(self.fall_back(note.unwrap_or_default()))
@@ -306,26 +307,7 @@ impl VisionPipeline {
         let r = self.registrar();
         let fix = match self.method {
             RegistrationMethod::Aruco => r.find_markers(gray, &prior)?,
-            RegistrationMethod::Checkerboard => match r.find_chessboard(gray, &prior)? {
-                Some(f) if f.rms_px <= self.registration.max_rms_px => Ok(f),
-                Some(f) => Err(RegistrationMiss {
-                    corners_found: f.corners_used,
-                    rms_px: Some(f.rms_px),
-                    reason: format!(
-                        "reprojection RMS {:.2} px is above vision.registration.max_rms_px {} px",
-                        f.rms_px, self.registration.max_rms_px
-                    ),
-                }),
-                None => Err(RegistrationMiss {
-                    corners_found: 0,
-                    rms_px: None,
-                    reason: format!(
-                        "OpenCV's chessboard finder did not find the {} x {} inner corners \
-                         (is the whole board in view and nothing on it?)",
-                        self.board.cols, self.board.rows
-                    ),
-                }),
-            },
+            RegistrationMethod::Checkerboard => r.find_chessboard(gray, &prior, false)?,
         };
         if let Ok(f) = &fix {
             self.last_good = Some(f.pose);
@@ -360,6 +342,7 @@ impl VisionPipeline {
             reprojection_rms_px: reg.fix.as_ref().map(|f| f.rms_px),
             pose_source: reg.source.to_string(),
             registration_note: reg.note,
+            pose_check: reg.fix.as_ref().and_then(|f| f.check.clone()),
             detections,
         })
     }
@@ -373,6 +356,7 @@ impl VisionPipeline {
             reprojection_rms_px: None,
             pose_source: "none".into(),
             registration_note: None,
+            pose_check: None,
             detections: self.detect(&bgr, None)?,
         })
     }

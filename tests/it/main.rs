@@ -115,6 +115,7 @@ mod sort_resume;
 #[cfg(test)]
 mod sort_stop;
 #[cfg(test)]
+mod vision_board_pose;
 mod vision_calibrate;
 #[cfg(test)]
 mod vision_cli;
@@ -124,6 +125,7 @@ mod vision_detect;
 mod vision_eq16;
 #[cfg(test)]
 mod vision_grasp;
+mod vision_photos;
 #[cfg(test)]
 mod vision_register;
 #[cfg(test)]

@@ -1,0 +1,298 @@
+//! The occlusion-tolerant method: every corner predicted from a prior pose, refined in a small
+//! window and kept when it still looks like a saddle of the right polarity; PnP on the
+//! survivors, in passes that narrow the window.
+
+use super::board_check::Judged;
+use super::gray_view::{GrayView, contrast_at};
+use super::solve::subpix_criteria;
+use super::{BoardFix, MIN_POSE_CORNERS, PoseSource, Registrar, RegistrationMiss};
+use crate::vision::VisionError;
+use crate::vision::geometry::BoardPose;
+use opencv::core::{Mat, Point2f, Size, Vector};
+use opencv::prelude::*;
+
+/// The grid search takes the centre of the positions scoring at least this share of the best.
+const PLATEAU_SHARE: f64 = 0.9;
+/// A refined corner closer than this to its start point was not refined at all, px.
+const GAVE_UP_PX: f64 = 1e-4;
+
+/// One refinement pass: the grid's image offset, the window, how far a corner may move, and
+/// the fewest corners the pass's pose may rest on.
+struct Pass {
+    offset: [f64; 2],
+    window: u32,
+    max_shift: f64,
+    needed: usize,
+}
+
+/// A corner in the grid search: predicted pixel, diagonal offsets, which quadrants are dark.
+type AlignCorner = ([f64; 2], [[f64; 2]; 4], [bool; 4]);
+
+impl Registrar<'_> {
+    /// The occlusion-tolerant method from a prior pose. `search` first shifts the predicted
+    /// grid to meet the image (for a prior from FK; a last good pose is close enough). The
+    /// pose is then judged against the whole board: when a twin shifted by whole squares fits
+    /// the squares and the paper better, the corners are refined again from the twin.
+    pub fn track(
+        &self,
+        gray: &Mat,
+        prior: &BoardPose,
+        search: bool,
+    ) -> Result<Result<BoardFix, RegistrationMiss>, VisionError> {
+        let s = self.settings;
+        let view = GrayView::new(gray)?;
+        let shift = if search {
+            self.align(&view, prior)
+        } else {
+            [0.0, 0.0]
+        };
+        let near = f64::from(s.fine_window_px) + s.ransac_threshold_px;
+        let mut pose = *prior;
+        for (pass, (window, max_shift)) in [
+            (s.coarse_window_px, s.max_shift_px),
+            (s.coarse_window_px, s.max_shift_px / 2.0),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let offset = if pass == 0 { shift } else { [0.0, 0.0] };
+            let step = Pass {
+                offset,
+                window,
+                max_shift,
+                needed: MIN_POSE_CORNERS,
+            };
+            match self.pass(gray, &view, &pose, &step)? {
+                Ok(fix) => pose = fix.pose,
+                Err(miss) => return Ok(Err(miss)),
+            }
+        }
+        let last = Pass {
+            offset: [0.0, 0.0],
+            window: s.fine_window_px,
+            max_shift: near,
+            needed: s.min_corners as usize,
+        };
+        let fix = match self.pass(gray, &view, &pose, &last)? {
+            Ok(fix) => fix,
+            Err(miss) => return Ok(Err(miss)),
+        };
+        let fix = match self.judge(&view, fix) {
+            Judged::Kept(fix) => fix,
+            Judged::Refused(miss) => return Ok(Err(miss)),
+            Judged::Shifted(twin) => {
+                let again = match self.pass(gray, &view, &twin, &last)? {
+                    Ok(fix) => fix,
+                    Err(miss) => return Ok(Err(miss)),
+                };
+                match self.judge(&view, again) {
+                    Judged::Kept(fix) => fix,
+                    Judged::Refused(miss) => return Ok(Err(miss)),
+                    Judged::Shifted(_) => {
+                        return Ok(Err(RegistrationMiss {
+                            corners_found: 0,
+                            rms_px: None,
+                            reason: "the board model keeps moving the grid by whole squares: \
+                                     no pose agrees with the squares and the paper around them"
+                                .into(),
+                        }));
+                    }
+                }
+            }
+        };
+        if fix.rms_px > s.max_rms_px {
+            return Ok(Err(RegistrationMiss {
+                corners_found: fix.corners_used,
+                rms_px: Some(fix.rms_px),
+                reason: format!(
+                    "reprojection RMS {:.2} px is above vision.registration.max_rms_px {} px",
+                    fix.rms_px, s.max_rms_px
+                ),
+            }));
+        }
+        Ok(Ok(fix))
+    }
+
+    /// One refinement pass from `pose`: the corners refined, PnP on the survivors; a miss
+    /// when fewer than `step.needed` survive or agree.
+    fn pass(
+        &self,
+        gray: &Mat,
+        view: &GrayView<'_>,
+        pose: &BoardPose,
+        step: &Pass,
+    ) -> Result<Result<BoardFix, RegistrationMiss>, VisionError> {
+        let (ids, image) =
+            self.refine_corners(gray, view, pose, step.offset, step.window, step.max_shift)?;
+        if ids.len() < step.needed {
+            return Ok(Err(RegistrationMiss {
+                corners_found: ids.len(),
+                rms_px: None,
+                reason: format!(
+                    "only {} of {} board corners (inner and rim) look like chessboard corners (at least {} needed)",
+                    ids.len(),
+                    self.board.features().len(),
+                    step.needed.max(self.settings.min_corners as usize)
+                ),
+            }));
+        }
+        match self.solve(&ids, &image, pose)? {
+            Some((pose, inliers, rms)) if inliers.len() >= step.needed => Ok(Ok(BoardFix {
+                pose,
+                corners_used: inliers.len(),
+                rms_px: rms,
+                source: PoseSource::Tracked,
+                corners_px: inliers
+                    .iter()
+                    .filter_map(|&k| image.get(k).copied())
+                    .collect(),
+                check: None,
+            })),
+            other => Ok(Err(RegistrationMiss {
+                corners_found: ids.len(),
+                rms_px: other.map(|o| o.2),
+                reason: "the corners do not agree on one board pose (too few RANSAC inliers)"
+                    .into(),
+            })),
+        }
+    }
+
+    /// Predicted features (inner corners and the rim's) refined in a window; returns the ids
+    /// that pass the checks and, per feature id, the refined pixel.
+    fn refine_corners(
+        &self,
+        gray: &Mat,
+        view: &GrayView<'_>,
+        pose: &BoardPose,
+        offset: [f64; 2],
+        window: u32,
+        max_shift_px: f64,
+    ) -> Result<(Vec<usize>, Vec<[f64; 2]>), VisionError> {
+        let (w, h) = (f64::from(gray.cols()), f64::from(gray.rows()));
+        let margin = f64::from(window) + 2.0;
+        let features = self.board.features();
+        let predicted: Vec<[f64; 2]> = self
+            .predict_features(pose, &features)
+            .into_iter()
+            .map(|p| [p[0] + offset[0], p[1] + offset[1]])
+            .collect();
+        let inside: Vec<(usize, [f64; 2])> = predicted
+            .iter()
+            .copied()
+            .enumerate()
+            .filter(|&(_, [u, v])| {
+                u.is_finite()
+                    && v.is_finite()
+                    && (margin..w - margin).contains(&u)
+                    && (margin..h - margin).contains(&v)
+            })
+            .collect();
+        let mut pts: Vector<Point2f> = inside
+            .iter()
+            .map(|&(_, [u, v])| Point2f::new(u as f32, v as f32))
+            .collect();
+        let mut image = predicted.clone();
+        if pts.is_empty() {
+            return Ok((Vec::new(), image));
+        }
+        let win = window as i32;
+        opencv::imgproc::corner_sub_pix(
+            gray,
+            &mut pts,
+            Size::new(win, win),
+            Size::new(-1, -1),
+            subpix_criteria()?,
+        )?;
+        let diagonals = self.diagonals(pose, &features, self.settings.saddle_offset_squares);
+        let mut ids = Vec::new();
+        for (n, &(k, [pu, pv])) in inside.iter().enumerate() {
+            let p = pts.get(n)?;
+            let refined = [f64::from(p.x), f64::from(p.y)];
+            let shift = (refined[0] - pu).hypot(refined[1] - pv);
+            let contrast = match (diagonals.get(k), features.get(k)) {
+                (Some(Some(d)), Some(f)) => contrast_at(view, d, &f.dark, refined),
+                _ => f64::NEG_INFINITY,
+            };
+            // cornerSubPix hands back its start point when it runs off its window: that is a
+            // failed refinement, not a perfect prediction.
+            let gave_up = shift < GAVE_UP_PX;
+            if !gave_up
+                && shift <= max_shift_px
+                && contrast >= self.settings.saddle_min_contrast
+                && let Some(slot) = image.get_mut(k)
+            {
+                *slot = refined;
+                ids.push(k);
+            }
+        }
+        Ok((ids, image))
+    }
+
+    /// The image shift of the predicted grid that best matches saddles of the right polarity:
+    /// widens the capture range beyond the refinement window when the prior is off (bias,
+    /// sag). A coarse grid over `search_radius_px`, then single pixels around the best.
+    fn align(&self, view: &GrayView<'_>, pose: &BoardPose) -> [f64; 2] {
+        // The inner corners only: the grid search needs the saddles' pattern, not the rim.
+        let features: Vec<_> = self
+            .board
+            .features()
+            .into_iter()
+            .take(self.board.corner_count())
+            .collect();
+        let predicted = self.predict_features(pose, &features);
+        let share = self.settings.saddle_offset_squares;
+        let corners = |squares: f64| -> Vec<AlignCorner> {
+            let diagonals = self.diagonals(pose, &features, squares);
+            (0..predicted.len())
+                .filter_map(|k| {
+                    let d = (*diagonals.get(k)?)?;
+                    Some((*predicted.get(k)?, d, features.get(k)?.dark))
+                })
+                .collect()
+        };
+        let clip = 2.0 * self.settings.saddle_min_contrast;
+        let score = |set: &[AlignCorner], du: f64, dv: f64| -> f64 {
+            set.iter()
+                .map(|(p, d, dark)| {
+                    let c = contrast_at(view, d, dark, [p[0] + du, p[1] + dv]);
+                    if c.is_finite() {
+                        c.clamp(-clip, clip)
+                    } else {
+                        0.0
+                    }
+                })
+                .sum()
+        };
+        // Coarse: the saddle check's samples, whose score stays high over a wide plateau
+        // (every sample inside its square), so a coarse step cannot jump over it.
+        let wide = corners(share);
+        let step = self.settings.search_step_px.max(1.0);
+        let n = (self.settings.search_radius_px / step).ceil() as i64;
+        let mut grid = Vec::new();
+        for i in -n..=n {
+            for j in -n..=n {
+                let (du, dv) = (i as f64 * step, j as f64 * step);
+                grid.push((score(&wide, du, dv), du, dv));
+            }
+        }
+        let Some(&(top, bu, bv)) = grid.iter().max_by(|a, b| a.0.total_cmp(&b.0)) else {
+            return [0.0, 0.0];
+        };
+        // The score is flat while every sample stays inside its square: take the centre of
+        // the near-best positions around the best (within the plateau's reach), not an edge.
+        let reach = predicted
+            .get(1)
+            .zip(predicted.first())
+            .map_or(step, |(a, b)| (a[0] - b[0]).hypot(a[1] - b[1]) * share)
+            + step;
+        let plateau: Vec<&(f64, f64, f64)> = grid
+            .iter()
+            .filter(|g| g.0 >= PLATEAU_SHARE * top && (g.1 - bu).hypot(g.2 - bv) <= reach)
+            .collect();
+        let count = plateau.len().max(1) as f64;
+        [
+            plateau.iter().map(|g| g.1).sum::<f64>() / count,
+            plateau.iter().map(|g| g.2).sum::<f64>() / count,
+        ]
+    }
+}

@@ -1,0 +1,143 @@
+//! The board pose is right or refused, never confidently wrong: simulated survey frames of an
+//! uncompensated arm (joint biases up to 8 deg and no offset), 0-12 cubes, dim to bright light,
+//! distractors; every registered pose is checked against the renderer's truth.
+
+use crate::common::*;
+use nalgebra::Point3;
+use visarm::config::{Config, JointBiasDeg};
+use visarm::sim::arm_model::{ArmModel, ArmPhysics, servo_command_deg};
+use visarm::sim::render::{RenderOptions, Renderer};
+use visarm::sim::world::World;
+use visarm::vision::VisionPipeline;
+use visarm::vision::geometry::{BoardPose, board_to_robot};
+
+/// A registered pose this far from the truth at any board corner is wrong, mm.
+const WRONG_MM: f64 = 3.0;
+
+pub struct Scene {
+    pub seed: u64,
+    pub cubes: usize,
+    pub light: f64,
+    pub distractors: bool,
+    pub bias: JointBiasDeg,
+}
+
+/// What registration made of one scene.
+#[derive(Debug)]
+pub enum Verdict {
+    /// Registered in this frame, this far from the truth at the worst board corner, mm.
+    Registered { error_mm: f64, source: String },
+    /// No pose, with the reason.
+    Refused(String),
+}
+
+/// Renders `scene` at the survey pose, registers it with a fresh pipeline (no earlier pose),
+/// and compares the pose with the truth at the board's four outer corners.
+pub fn register_scene(config: &Config, scene: &Scene) -> Verdict {
+    let sim = sim(config);
+    let world = World::generate(config, &sim, scene.cubes, scene.seed).unwrap();
+    let q = config.poses.survey_deg;
+    let servo = servo_command_deg(config, &q, config.gripper.open_deg);
+    let model = ArmModel::from_config(config, &sim).with_bias(scene.bias);
+    let state = ArmPhysics::new(model, servo, scene.seed).settle(servo, false);
+    let renderer = Renderer::new(config).unwrap();
+    let mut options = RenderOptions::from_config(&sim.render);
+    options.light_level = scene.light;
+    options.distractors = scene.distractors;
+    let frame = renderer.render(&world, &state, &options, scene.seed);
+    let truth: BoardPose =
+        renderer.camera_pose(&state.joints_deg).inverse() * board_to_robot(config);
+    let mut pipeline = VisionPipeline::new(config).unwrap();
+    let report = pipeline.process(&frame, &q).unwrap();
+    let Some(pose) = pipeline.last_good() else {
+        return Verdict::Refused(report.registration_note.unwrap_or_default());
+    };
+    let error_mm = pipeline
+        .board
+        .outline(0.0)
+        .iter()
+        .map(|c: &Point3<f64>| ((pose * c) - (truth * c)).norm())
+        .fold(0.0, f64::max);
+    Verdict::Registered {
+        error_mm,
+        source: report.pose_source,
+    }
+}
+
+fn bias(base: f64, shoulder: f64, elbow: f64, wrist_pitch: f64) -> JointBiasDeg {
+    JointBiasDeg {
+        base,
+        shoulder,
+        elbow,
+        wrist_pitch,
+        ..Default::default()
+    }
+}
+
+/// Biases of a newly assembled arm: 4-8 deg on one or more joints, both signs.
+fn new_arm_biases() -> Vec<JointBiasDeg> {
+    vec![
+        bias(6.0, 0.0, 0.0, 0.0),
+        bias(-6.0, 0.0, 0.0, 0.0),
+        bias(0.0, 6.0, 0.0, 0.0),
+        bias(0.0, -8.0, 0.0, 0.0),
+        bias(0.0, 0.0, 8.0, 0.0),
+        bias(0.0, 0.0, -6.0, 0.0),
+        bias(0.0, 0.0, 0.0, 8.0),
+        bias(0.0, 0.0, 0.0, -8.0),
+        bias(4.0, -4.0, 4.0, 0.0),
+        bias(-5.0, 5.0, 0.0, -5.0),
+        bias(8.0, 0.0, -4.0, 4.0),
+        bias(-4.0, -6.0, 6.0, 6.0),
+    ]
+}
+
+/// Scenes over seeds, biases, cube counts and light: the hard cases of registration.
+fn scenes(seeds: std::ops::RangeInclusive<u64>) -> Vec<Scene> {
+    let biases = new_arm_biases();
+    let mut out = Vec::new();
+    for seed in seeds {
+        for (n, b) in biases.iter().enumerate() {
+            let k = seed as usize + n;
+            out.push(Scene {
+                seed: seed * 100 + n as u64,
+                cubes: [0, 1, 3, 6, 9, 12][k % 6],
+                light: [0.5, 0.8, 1.0, 1.2, 1.5][k % 5],
+                distractors: k % 3 == 0,
+                bias: *b,
+            });
+        }
+    }
+    out
+}
+
+fn describe(s: &Scene) -> String {
+    format!(
+        "seed {} cubes {} light {} distractors {} bias {:?}",
+        s.seed, s.cubes, s.light, s.distractors, s.bias
+    )
+}
+
+#[test]
+fn a_biased_arm_s_board_pose_is_right_or_refused_never_wrong() {
+    let config = config();
+    let (mut right, mut refused, mut wrong) = (0, Vec::new(), Vec::new());
+    for scene in scenes(1..=3) {
+        match register_scene(&config, &scene) {
+            Verdict::Registered { error_mm, source } if error_mm > WRONG_MM => wrong.push(format!(
+                "{}: {source} {error_mm:.1} mm off",
+                describe(&scene)
+            )),
+            Verdict::Registered { .. } => right += 1,
+            Verdict::Refused(why) => refused.push(format!("{}: {why}", describe(&scene))),
+        }
+    }
+    eprintln!(
+        "{right} right, {} refused, {} wrong\nrefused:\n{}\nwrong:\n{}",
+        refused.len(),
+        wrong.len(),
+        refused.join("\n"),
+        wrong.join("\n")
+    );
+    assert!(wrong.is_empty(), "confidently wrong:\n{}", wrong.join("\n"));
+}
