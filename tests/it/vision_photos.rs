@@ -36,7 +36,10 @@ fn photo_config(dir: &Path) -> PathBuf {
     let text = text
         .replace("squares_x = 10\n", "squares_x = 10\n")
         .replace("squares_y = 6\n", "squares_y = 7\n")
-        .replace("square_mm = 23.0\n", &format!("square_mm = {SQUARE_MM}\n"));
+        .replace("square_mm = 23.0\n", &format!("square_mm = {SQUARE_MM}\n"))
+        // The markers' strips move out with the larger board (they are not used here).
+        .replace("-30.5] }", "-38.0] }")
+        .replace("122.5] }", "164.0] }");
     let path = dir.join("photos.toml");
     std::fs::write(&path, text).unwrap();
     let out = visarm()

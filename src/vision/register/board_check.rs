@@ -65,8 +65,8 @@ pub(super) enum Judged {
 /// A board-frame point and its printed shade.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Sample {
-    at: Point3<f64>,
-    dark: bool,
+    pub(super) at: Point3<f64>,
+    pub(super) dark: bool,
 }
 
 /// The grey level between the board's dark and light squares, and half the gap between them.

@@ -11,8 +11,11 @@ use crate::vision::geometry::BoardPose;
 use opencv::core::{Mat, Point2f, Size, Vector};
 use opencv::prelude::*;
 
-/// The grid search takes the centre of the positions scoring at least this share of the best.
+/// The grid search takes the centre of the positions scoring at least this share of the best,
+/// within this many squares of it (the board model's samples sit a quarter square inside
+/// their squares, so its score is flat that far).
 const PLATEAU_SHARE: f64 = 0.9;
+const PLATEAU_REACH_SQUARES: f64 = 0.25;
 /// A refined corner closer than this to its start point was not refined at all, px.
 const GAVE_UP_PX: f64 = 1e-4;
 
@@ -24,9 +27,6 @@ struct Pass {
     max_shift: f64,
     needed: usize,
 }
-
-/// A corner in the grid search: predicted pixel, diagonal offsets, which quadrants are dark.
-type AlignCorner = ([f64; 2], [[f64; 2]; 4], [bool; 4]);
 
 impl Registrar<'_> {
     /// The occlusion-tolerant method from a prior pose. `search` first shifts the predicted
@@ -228,62 +228,58 @@ impl Registrar<'_> {
         Ok((ids, image))
     }
 
-    /// The image shift of the predicted grid that best matches saddles of the right polarity:
-    /// widens the capture range beyond the refinement window when the prior is off (bias,
-    /// sag). A coarse grid over `search_radius_px`, then single pixels around the best.
+    /// The image shift of the predicted board that best matches the image: widens the
+    /// capture range beyond the refinement window when the prior is off (bias, sag). Judged
+    /// by the whole board model (every square's shade and the paper around them: a crowded
+    /// board still shows most of it), over a coarse grid of `search_step_px` within
+    /// `search_radius_px`.
     fn align(&self, view: &GrayView<'_>, pose: &BoardPose) -> [f64; 2] {
-        // The inner corners only: the grid search needs the saddles' pattern, not the rim.
-        let features: Vec<_> = self
-            .board
-            .features()
-            .into_iter()
-            .take(self.board.corner_count())
+        let samples: Vec<([f64; 2], bool)> = self
+            .samples()
+            .iter()
+            .filter_map(|s| Some((self.intrinsics.project(&(pose * s.at))?, s.dark)))
             .collect();
-        let predicted = self.predict_features(pose, &features);
-        let share = self.settings.saddle_offset_squares;
-        let corners = |squares: f64| -> Vec<AlignCorner> {
-            let diagonals = self.diagonals(pose, &features, squares);
-            (0..predicted.len())
-                .filter_map(|k| {
-                    let d = (*diagonals.get(k)?)?;
-                    Some((*predicted.get(k)?, d, features.get(k)?.dark))
-                })
-                .collect()
-        };
-        let clip = 2.0 * self.settings.saddle_min_contrast;
-        let score = |set: &[AlignCorner], du: f64, dv: f64| -> f64 {
-            set.iter()
-                .map(|(p, d, dark)| {
-                    let c = contrast_at(view, d, dark, [p[0] + du, p[1] + dv]);
-                    if c.is_finite() {
-                        c.clamp(-clip, clip)
+        // Light minus dark mean: high where the squares meet their printed shades, negative a
+        // square off (the polarity flips), and flat while every sample stays in its square.
+        let score = |du: f64, dv: f64| -> f64 {
+            let (mut light, mut nl, mut dark, mut nd) = (0.0, 0u32, 0.0, 0u32);
+            for ([u, v], is_dark) in &samples {
+                if let Some(g) = view.mean3(u + du, v + dv) {
+                    if *is_dark {
+                        dark += g;
+                        nd += 1;
                     } else {
-                        0.0
+                        light += g;
+                        nl += 1;
                     }
-                })
-                .sum()
+                }
+            }
+            if nl == 0 || nd == 0 {
+                return f64::NEG_INFINITY;
+            }
+            light / f64::from(nl) - dark / f64::from(nd)
         };
-        // Coarse: the saddle check's samples, whose score stays high over a wide plateau
-        // (every sample inside its square), so a coarse step cannot jump over it.
-        let wide = corners(share);
         let step = self.settings.search_step_px.max(1.0);
         let n = (self.settings.search_radius_px / step).ceil() as i64;
         let mut grid = Vec::new();
         for i in -n..=n {
             for j in -n..=n {
                 let (du, dv) = (i as f64 * step, j as f64 * step);
-                grid.push((score(&wide, du, dv), du, dv));
+                grid.push((score(du, dv), du, dv));
             }
         }
         let Some(&(top, bu, bv)) = grid.iter().max_by(|a, b| a.0.total_cmp(&b.0)) else {
             return [0.0, 0.0];
         };
         // The score is flat while every sample stays inside its square: take the centre of
-        // the near-best positions around the best (within the plateau's reach), not an edge.
+        // the near-best positions around the best (within a quarter square), not an edge.
+        let predicted = self.predict(pose);
         let reach = predicted
             .get(1)
             .zip(predicted.first())
-            .map_or(step, |(a, b)| (a[0] - b[0]).hypot(a[1] - b[1]) * share)
+            .map_or(step, |(a, b)| {
+                (a[0] - b[0]).hypot(a[1] - b[1]) * PLATEAU_REACH_SQUARES
+            })
             + step;
         let plateau: Vec<&(f64, f64, f64)> = grid
             .iter()
