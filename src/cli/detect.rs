@@ -84,8 +84,26 @@ pub fn run(
     } else {
         pipeline.process(&frame, &q).map_err(fault)?
     };
+    let prior = Prior {
+        joints_deg: q,
+        from: if args.joints.is_some() {
+            "--joints"
+        } else {
+            "the survey pose (no --joints)"
+        },
+        board_offset_px: pipeline.last_good().and_then(|seen| {
+            (!args.whole_image).then(|| prior_offset_px(&pipeline, &pipeline.fk_pose(&q), &seen))
+        }),
+    };
+    let far = prior
+        .board_offset_px
+        .filter(|d| *d > config.vision.registration.search_radius_px);
     let text = if args.json {
-        let json = serde_json::to_string(&report).map_err(|e| {
+        let json = serde_json::to_string(&DetectReport {
+            report: &report,
+            prior: &prior,
+        })
+        .map_err(|e| {
             CommandError::new(ExitCode::Fault, format!("cannot encode the report: {e}"))
         })?;
         format!("{json}\n")
@@ -102,6 +120,17 @@ pub fn run(
         if let Some(note) = &report.registration_note {
             t.push_str(&format!("  {note}\n"));
         }
+        if let Some(check) = &report.pose_check {
+            t.push_str(&format!("  {}", super::register::check_line(check)));
+        }
+        t.push_str(&format!(
+            "prior: {} at ({})\n",
+            prior.from,
+            q.iter()
+                .map(|a| format!("{a:.1}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
         if report.workspace_found && config.vision.position_method == PositionMethod::Eq16 {
             t.push_str("positions: eq16 (the paper's equation 16 on each whole blob's centroid)\n");
         }
@@ -119,10 +148,57 @@ pub fn run(
         t
     };
     write_out(out, &text)?;
+    if let Some(d) = far {
+        // On stderr, so a script reading the JSON sees it too without parsing prose.
+        eprintln!(
+            "visarm: warning: the board sits {d:.0} px from where {} predicts it \
+             (more than vision.registration.search_radius_px): was the frame taken there? \
+             Pass the frame's joints with --joints",
+            prior.from
+        );
+    }
     // As `register` does: a board that is not there is an answer a script must not miss (the
     // report still printed: the pixels are real).
     if !args.whole_image && !report.workspace_found {
         return Ok(ExitCode::NotFound);
     }
     Ok(ExitCode::Ok)
+}
+
+/// What the board was predicted from: the joints the frame is taken to be from.
+#[derive(Debug, serde::Serialize)]
+struct Prior {
+    joints_deg: [f64; 5],
+    from: &'static str,
+    /// How far the registered board sits from the prediction: the inner corners' mean
+    /// distance, px.
+    board_offset_px: Option<f64>,
+}
+
+#[derive(Debug, serde::Serialize)]
+struct DetectReport<'a> {
+    #[serde(flatten)]
+    report: &'a crate::vision::FrameReport,
+    prior: &'a Prior,
+}
+
+/// Mean image distance between the inner corners under the predicted and the seen pose, px.
+fn prior_offset_px(
+    pipeline: &VisionPipeline,
+    predicted: &crate::vision::geometry::BoardPose,
+    seen: &crate::vision::geometry::BoardPose,
+) -> f64 {
+    let r = pipeline.registrar();
+    let (a, b) = (r.predict(predicted), r.predict(seen));
+    let d: Vec<f64> = a
+        .iter()
+        .zip(&b)
+        .map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]))
+        .filter(|d| d.is_finite())
+        .collect();
+    if d.is_empty() {
+        f64::INFINITY
+    } else {
+        d.iter().sum::<f64>() / d.len() as f64
+    }
 }

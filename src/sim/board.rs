@@ -3,8 +3,8 @@
 use crate::config::Board;
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion};
 
-/// Board frame: origin at the first inner corner, x along the long side, z out of the board
-/// (so robot z = -board z for the shipped placement, and the board lies in the table plane).
+/// Board frame: origin at the first inner corner, x along the long side, z = x cross y into
+/// the table (so robot z = -board z for the shipped placement; the camera is at negative z).
 #[derive(Debug, Clone, PartialEq)]
 pub struct BoardGeometry {
     pub squares_x: u32,

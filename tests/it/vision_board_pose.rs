@@ -141,3 +141,66 @@ fn a_biased_arm_s_board_pose_is_right_or_refused_never_wrong() {
     );
     assert!(wrong.is_empty(), "confidently wrong:\n{}", wrong.join("\n"));
 }
+
+/// `visarm detect --json` on `image`, with `--joints` when given: exit code, JSON, stderr.
+fn detect(image: &std::path::Path, joints: Option<&str>) -> (i32, serde_json::Value, String) {
+    let mut cmd = assert_cmd::Command::cargo_bin("visarm").unwrap();
+    cmd.args(["detect", "--json", "--image"]).arg(image);
+    if let Some(j) = joints {
+        cmd.args(["--joints", j]);
+    }
+    let out = cmd.output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    let json =
+        serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("no JSON ({e}): {stderr}"));
+    (out.status.code().unwrap(), json, stderr)
+}
+
+#[test]
+fn detect_says_which_prior_it_used_and_warns_when_the_board_is_far_from_it() {
+    let dir = tempfile::tempdir().unwrap();
+    // A frame taken with the base turned 12 deg away from the survey pose.
+    let joints = "6,29,77,90,-10";
+    assert_cmd::Command::cargo_bin("visarm")
+        .unwrap()
+        .args([
+            "sim", "render", "--seed", "3", "--cubes", "4", "--joints", joints, "--out",
+        ])
+        .arg(dir.path())
+        .assert()
+        .success();
+    let image = dir.path().join("frame.png");
+
+    let (code, told, stderr) = detect(&image, Some(joints));
+    assert_eq!(code, 0, "{stderr}");
+    assert_eq!(told["prior"]["from"], "--joints", "{told}");
+    assert_eq!(told["workspace_found"], true, "{told}");
+    let near = told["prior"]["board_offset_px"].as_f64().unwrap();
+    assert!(
+        near < 40.0,
+        "with the right joints the board is near its prediction: {near}"
+    );
+    assert!(!stderr.contains("warning"), "{stderr}");
+    assert!(
+        told["pose_check"]["hypotheses"].as_u64().unwrap() > 1,
+        "{told}"
+    );
+
+    let (code, guessed, stderr) = detect(&image, None);
+    assert_eq!(
+        guessed["prior"]["from"], "the survey pose (no --joints)",
+        "{guessed}"
+    );
+    let radius = config().vision.registration.search_radius_px;
+    match code {
+        // Found anyway: then far from the survey pose's prediction, and said so.
+        0 => {
+            let far = guessed["prior"]["board_offset_px"].as_f64().unwrap();
+            assert!(far > radius, "{far} px");
+            assert!(stderr.contains("warning: the board sits"), "{stderr}");
+        }
+        // Or refused with the reason, never a wrong board.
+        6 => assert_eq!(guessed["workspace_found"], false, "{guessed}"),
+        other => panic!("exit {other}: {stderr}"),
+    }
+}

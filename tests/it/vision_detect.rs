@@ -242,9 +242,19 @@ fn an_empty_board_is_registered_and_gives_no_detections() {
         },
     );
     assert!(o.report.workspace_found);
-    assert_eq!(o.report.corners_used, 45, "{:?}", o.report);
+    // Every one of the 45 inner corners and the rim's dark-square corners (30; the jaws may
+    // hide a few of the near rim's).
+    assert!(o.report.corners_used >= 45 + 25, "{:?}", o.report);
     assert!(o.report.reprojection_rms_px.unwrap() < 0.5);
     assert!(o.report.detections.is_empty(), "{:?}", o.report.detections);
+    // Chosen with a clear lead over every twin shifted by whole squares.
+    let check = o.report.pose_check.as_ref().unwrap();
+    assert_eq!(check.shift_squares, [0, 0]);
+    let lead = check.score - check.runner_up.as_ref().unwrap().score;
+    assert!(
+        lead >= config.vision.registration.min_score_lead,
+        "{check:?}"
+    );
 }
 
 #[test]
