@@ -45,6 +45,8 @@ pub struct FrameReport {
 pub struct Registered {
     pub pose: Option<BoardPose>,
     pub fix: Option<BoardFix>,
+    /// How the whole board judged the pose (a fresh one's, or a fallback's re-check).
+    pub check: Option<PoseCheck>,
     pub source: &'static str,
     pub note: Option<String>,
 }
@@ -245,7 +247,7 @@ impl VisionPipeline {
         if self.method == RegistrationMethod::Aruco {
             match r.find_markers(gray, &self.last_good.unwrap_or(fk))? {
                 Ok(fix) => return Ok(self.accept(fix)),
-                Err(miss) => return Ok(self.fall_back(miss.reason)),
+                Err(miss) => return self.fall_back(gray, miss.reason),
             }
         }
         // From the last good pose first (cheap: no search), then from FK with the search.
@@ -275,25 +277,38 @@ impl VisionPipeline {
         if let Ok(fix) = r.find_chessboard(gray, &self.last_good.unwrap_or(fk), true)? {
             return Ok(self.accept(fix));
         }
-        Ok(self.fall_back(note.unwrap_or_default()))
+        self.fall_back(gray, note.unwrap_or_default())
     }
 
-    /// No pose from this frame: the last good one, declared, or none.
-    fn fall_back(&self, note: String) -> Registered {
-        match self.last_good {
-            Some(pose) => Registered {
+    /// No pose from this frame: the last good one if the whole board model still fits it
+    /// (declared as a fallback), or none.
+    fn fall_back(&self, gray: &Mat, note: String) -> Result<Registered, VisionError> {
+        let none = |why: String| Registered {
+            pose: None,
+            fix: None,
+            check: None,
+            source: "none",
+            note: Some(why),
+        };
+        let Some(pose) = self.last_good else {
+            return Ok(none(format!(
+                "{note}; no earlier board pose to fall back on"
+            )));
+        };
+        Ok(match self.registrar().verify(gray, &pose)? {
+            Ok(check) => Registered {
                 pose: Some(pose),
                 fix: None,
+                check: Some(check),
                 source: "fallback",
-                note: Some(format!("{note}; using the last good board pose")),
+                note: Some(format!(
+                    "{note}; using the last good board pose (the board model still fits it)"
+                )),
             },
-            None => Registered {
-                pose: None,
-                fix: None,
-                source: "none",
-                note: Some(format!("{note}; no earlier board pose to fall back on")),
-            },
-        }
+            Err(why) => none(format!(
+                "{note}; the last good board pose no longer fits this frame ({why})"
+            )),
+        })
     }
 
     /// Empty-board registration (seeds the tracking): the whole-grid finder, or the markers
@@ -324,6 +339,7 @@ impl VisionPipeline {
                 PoseSource::Tracked => "tracked",
                 PoseSource::Aruco => "aruco",
             },
+            check: fix.check.clone(),
             fix: Some(fix),
             note: None,
         }
@@ -342,7 +358,7 @@ impl VisionPipeline {
             reprojection_rms_px: reg.fix.as_ref().map(|f| f.rms_px),
             pose_source: reg.source.to_string(),
             registration_note: reg.note,
-            pose_check: reg.fix.as_ref().and_then(|f| f.check.clone()),
+            pose_check: reg.check,
             detections,
         })
     }

@@ -204,3 +204,31 @@ fn detect_says_which_prior_it_used_and_warns_when_the_board_is_far_from_it() {
         other => panic!("exit {other}: {stderr}"),
     }
 }
+
+#[test]
+fn the_last_good_pose_is_used_only_while_the_board_model_still_fits_the_frame() {
+    let config = config();
+    let q = config.poses.survey_deg;
+    let (_, _, _, empty) = survey_frame(&config, 0, 4);
+    let mut pipeline = VisionPipeline::new(&config).unwrap();
+    visarm::vision::survey::register_survey(&mut pipeline, &empty, &q)
+        .unwrap()
+        .expect("the empty board registers");
+    // The same view: tracked from the last good pose and judged afresh.
+    let again = pipeline.process(&empty, &q).unwrap();
+    assert!(again.workspace_found, "{again:?}");
+    // A frame with no board in it (the camera covered): the last good pose does not fit it,
+    // and is not handed on as the board's.
+    let blank = visarm::camera::Frame {
+        width_px: config.camera.width_px,
+        height_px: config.camera.height_px,
+        bgr: vec![90; (config.camera.width_px * config.camera.height_px * 3) as usize],
+        seq: 1,
+        timestamp_ms: 0,
+    };
+    let report = pipeline.process(&blank, &q).unwrap();
+    assert!(!report.workspace_found, "{report:?}");
+    assert_eq!(report.pose_source, "none");
+    let note = report.registration_note.unwrap();
+    assert!(note.contains("no longer fits"), "{note}");
+}

@@ -9,8 +9,10 @@
 use super::chessboard::camera_in_front;
 use super::gray_view::GrayView;
 use super::{BoardFix, Registrar, RegistrationMiss};
+use crate::vision::VisionError;
 use crate::vision::geometry::BoardPose;
 use nalgebra::{Point3, Translation3};
+use opencv::core::Mat;
 
 /// Where a square is sampled, in squares from its centre: the centre and four points towards
 /// its corners (several votes per square, so one speck of noise or a cube's edge decides
@@ -77,6 +79,66 @@ pub(super) struct Shade {
 }
 
 impl Registrar<'_> {
+    /// Whether an earlier pose still fits this frame (the arm back where it was, the board
+    /// not moved): the board model must agree with the image as much as a fresh pose's must,
+    /// and no twin shifted by whole squares may score better. A check, not a choice: a
+    /// crowded board may hide the rim that would tell the twins apart, and the earlier pose
+    /// was chosen when it did not. The reason when it does not fit.
+    pub fn verify(
+        &self,
+        gray: &Mat,
+        pose: &BoardPose,
+    ) -> Result<Result<PoseCheck, String>, VisionError> {
+        let view = GrayView::new(gray)?;
+        let samples = self.samples();
+        let Some(shade) = self.shade(&view, pose, &samples) else {
+            return Ok(Err(
+                "its squares are not dark and light in this frame".into()
+            ));
+        };
+        let (score, seen) = self.score(&view, pose, &shade, &samples);
+        let reach = self.settings.twin_shift_squares as i32;
+        let mut best_twin: Option<RunnerUp> = None;
+        for i in -reach..=reach {
+            for j in -reach..=reach {
+                if [i, j] == [0, 0] {
+                    continue;
+                }
+                let (twin, _) = self.score(&view, &self.twin(pose, [i, j]), &shade, &samples);
+                if best_twin.as_ref().is_none_or(|b| twin > b.score) {
+                    best_twin = Some(RunnerUp {
+                        hypothesis: format!("the grid shifted by {i} x {j} squares"),
+                        score: twin,
+                    });
+                }
+            }
+        }
+        let agreement = score / seen.max(1) as f64;
+        if agreement < self.settings.min_agreement {
+            return Ok(Err(format!(
+                "the board model agrees with the image on {:.0} % of {seen} samples",
+                100.0 * agreement
+            )));
+        }
+        if let Some(b) = &best_twin
+            && b.score > score
+        {
+            return Ok(Err(format!(
+                "{} scores better ({:.0} against {score:.0})",
+                b.hypothesis, b.score
+            )));
+        }
+        Ok(Ok(PoseCheck {
+            hypotheses: 1 + best_twin
+                .as_ref()
+                .map_or(0, |_| (2 * reach + 1).pow(2) as usize - 1),
+            shift_squares: [0, 0],
+            score,
+            samples: seen,
+            runner_up: best_twin,
+        }))
+    }
+
     /// Judges `fix` against its twins shifted by up to `vision.registration.twin_shift_squares`
     /// in each direction.
     pub(super) fn judge(&self, view: &GrayView<'_>, fix: BoardFix) -> Judged {
