@@ -8,6 +8,7 @@ pub mod cli;
 pub mod config;
 pub mod exit;
 pub mod files;
+pub mod firmware_limit;
 pub mod joint;
 pub mod kinematics;
 pub mod number_text;

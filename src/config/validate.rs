@@ -2,9 +2,9 @@
 //! structure the analytic IK relies on. Each problem names its key path and what is allowed.
 
 use super::schema::*;
+use crate::firmware_limit::FIRMWARE_LIMIT_DEG;
 use crate::joint::Joint;
 use crate::number_text::number;
-use crate::servo::codec::FIRMWARE_LIMIT_DEG;
 
 /// `sim.render.light_level` (and `visarm sim render --light`), 1.0 nominal.
 pub const SIM_LIGHT_LEVEL_RANGE: (f64, f64) = (0.05, 4.0);

@@ -5,10 +5,6 @@
 /// Servo channels of the PCA9685 that the firmware drives.
 pub const CHANNELS: usize = 6;
 
-/// The firmware's servo range, ±deg: it clamps every channel to it silently (docs/firmware.md),
-/// so nothing beyond it may be sent and config limits must lie within it.
-pub const FIRMWARE_LIMIT_DEG: i32 = 90;
-
 /// Integer servo degrees, one per channel, as the firmware accepts them.
 pub type ServoDeg = [i32; CHANNELS];
 

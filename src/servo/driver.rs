@@ -15,7 +15,7 @@ use super::gate::Plan;
 use super::protocol::{Exchange, Step};
 use super::timing::TimingModel;
 use super::transport::Transport;
-use crate::{config::Config, servo::codec::FIRMWARE_LIMIT_DEG};
+use crate::{config::Config, firmware_limit::FIRMWARE_LIMIT_DEG};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 

@@ -6,11 +6,11 @@
 //! Because the firmware cannot be interrupted mid-`SET`, the longest segment bounds how late an
 //! operator's stop takes effect; the plan reports it.
 
-use super::codec::FIRMWARE_LIMIT_DEG;
 use super::codec::{CHANNELS, Channel, ServoDeg, SetCommand};
 use super::mapping::ServoMap;
 use super::timing::set_steps;
 use crate::config::Config;
+use crate::firmware_limit::FIRMWARE_LIMIT_DEG;
 use crate::joint::{ArmJointsDeg, Joint};
 use std::fmt;
 

@@ -230,7 +230,7 @@ impl ArmPhysics {
 /// and clamped to its -90..90 range.
 pub fn servo_command_deg(config: &Config, q: &ArmJointsDeg, gripper_deg: f64) -> [f64; 6] {
     let map = ServoMap::from_config(config);
-    let limit = f64::from(crate::servo::codec::FIRMWARE_LIMIT_DEG);
+    let limit = f64::from(crate::firmware_limit::FIRMWARE_LIMIT_DEG);
     let mut servo = [0.0; CHANNELS];
     let angles = Joint::ARM
         .into_iter()

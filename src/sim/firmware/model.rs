@@ -13,7 +13,7 @@
 use super::faults::{Fault, Faults, Scenario, ScenarioEvent, Trigger};
 use super::scan::{is_c_space, scan_set};
 use crate::config::Serial;
-use crate::servo::codec::FIRMWARE_LIMIT_DEG;
+use crate::firmware_limit::FIRMWARE_LIMIT_DEG;
 use crate::servo::codec::{CHANNELS, ServoDeg};
 use std::collections::VecDeque;
 
