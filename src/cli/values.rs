@@ -1,10 +1,14 @@
-//! Command-line values as types, parsed by clap (`value_parser`): a malformed value is refused
-//! with its flag named and exit code 2 before any command runs.
+//! Command-line values as types, parsed by clap (`value_parser`, `value_enum`): a malformed
+//! value is refused with its flag named and exit code 2 before any command runs. Clap stays
+//! here: the core types it lists ([`Fault`], [`MotionStyle`]) are described to it below.
 
 use crate::config::Config;
 use crate::exit::CommandError;
 use crate::joint::{ArmJointsDeg, Joint, ListError, parse_numbers};
 use crate::number_text::number;
+use crate::sim::firmware::Fault;
+use crate::sort::MotionStyle;
+use clap::builder::PossibleValue;
 use std::str::FromStr;
 
 pub use crate::joint::JointList;
@@ -60,6 +64,43 @@ pub fn cube_count(text: &str) -> Result<u32, String> {
         .ok()
         .filter(|n| *n <= max)
         .ok_or_else(|| format!("'{text}' is outside the allowed range 0..{max} cubes"))
+}
+
+/// `--faults` and `--sim-faults`: each fault by its name, with what it does.
+impl clap::ValueEnum for Fault {
+    fn value_variants<'a>() -> &'a [Self] {
+        &Fault::ALL
+    }
+
+    fn to_possible_value(&self) -> Option<PossibleValue> {
+        let help = match self {
+            Fault::Silent => {
+                "Stops answering after boot: input is ignored, nothing but boot banners is printed"
+            }
+            Fault::ResetDuringSet => {
+                "The next SET browns the Uno out with its first step (a stalled servo's current): \
+                 motion stops, the sketch restarts (channels to 0) and prints its `READY` banner"
+            }
+            Fault::DropReady => "The next SET moves but never reports `READY`",
+            Fault::Garble => "Every reply line has a byte corrupted",
+            Fault::Stall => "Motion ten times slower than the timing model",
+        };
+        Some(PossibleValue::new(self.name()).help(help))
+    }
+}
+
+/// `--motion planned|original`.
+impl clap::ValueEnum for MotionStyle {
+    fn value_variants<'a>() -> &'a [Self] {
+        &[MotionStyle::Planned, MotionStyle::Original]
+    }
+
+    fn to_possible_value(&self) -> Option<PossibleValue> {
+        Some(PossibleValue::new(match self {
+            MotionStyle::Planned => "planned",
+            MotionStyle::Original => "original",
+        }))
+    }
 }
 
 /// Joint angles given with `flag` (`--joints`) must lie within the soft limits of

@@ -17,7 +17,7 @@ use crate::joint::ArmJointsDeg;
 use std::collections::VecDeque;
 
 /// How the arm moves between the places a pick needs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MotionStyle {
     /// Straight to each waypoint, no detours, a grasp check and retries.
     Planned,

@@ -16,7 +16,7 @@ use std::fmt;
 use std::str::FromStr;
 
 /// Named on the command line as `silent`, `reset-during-set`, `drop-ready`, `garble`, `stall`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Fault {
     /// Stops answering after boot: input is ignored, nothing but boot banners is printed.
     Silent,
