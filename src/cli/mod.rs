@@ -117,7 +117,11 @@ fn dispatch(cli: Cli, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
         Some(Command::Sim(args)) => sim::run(&load()?, args, out),
         Some(Command::Detect(args)) => detect::run(&load()?, args, out),
         Some(Command::Register(args)) => register::run(&load()?, args, out),
-        Some(Command::Sort(args)) => sort::run(&load()?, args, out),
+        Some(Command::Sort(args)) => match &args.port {
+            // `--port`: the same run on a real arm.
+            Some(port) => sort_rig::run(&load()?, args, port, out),
+            None => sort::run(&load()?, args, out),
+        },
         // A recording carries the config it ran with.
         Some(Command::Replay(args)) => replay::run(args, out),
         Some(Command::Calibrate(args)) => {

@@ -116,32 +116,25 @@ impl RunRig for SimRunRig {
     }
 }
 
-pub fn run(
-    config: &Config,
-    args: &SortArgs,
-    out: &mut dyn Write,
-) -> Result<ExitCode, CommandError> {
+/// Refuses a run without `--headless` and quiets OpenCV's own log: the first thing either run
+/// (this one, [`super::sort_rig::run`]) does.
+pub(super) fn headless_only(args: &SortArgs) -> Result<(), CommandError> {
     if !args.headless {
         return Err(CommandError::bad_input(
             "give --headless; to step through a sort run interactively open the console (`visarm`) and press n",
         ));
     }
     let _ = opencv::core::set_log_level(opencv::core::LogLevel::LOG_LEVEL_ERROR);
-    if let Some(port) = &args.port {
-        let sim_only = [
-            ("--seed", args.seed.is_some()),
-            ("--cubes", args.cubes.is_some()),
-            ("--light", args.light.is_some()),
-            ("--sim-bias", args.sim_bias.is_some()),
-            ("--sim-faults", !args.sim_faults.is_empty()),
-        ];
-        if let Some((flag, _)) = sim_only.iter().find(|(_, given)| *given) {
-            return Err(CommandError::bad_input(format!(
-                "{flag} describes the simulator; a real rig (--port) has its own scene"
-            )));
-        }
-        return super::sort_rig::run(config, args, port, out);
-    }
+    Ok(())
+}
+
+/// The run on the simulator (`--port` goes to [`super::sort_rig::run`] instead).
+pub fn run(
+    config: &Config,
+    args: &SortArgs,
+    out: &mut dyn Write,
+) -> Result<ExitCode, CommandError> {
+    headless_only(args)?;
     if !args.sim {
         return Err(CommandError::bad_input(
             "say where to sort: --sim (the built-in simulator) or --port PATH --camera DEVICE|DIR",

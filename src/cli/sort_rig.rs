@@ -3,7 +3,7 @@
 //! banner), looks take the first camera frame from after the arm settled, and the report says
 //! what the engine saw and did: there is no truth to compare with on a real rig.
 
-use super::sort::{SortArgs, config_text, cube_lines, recording_stopped};
+use super::sort::{SortArgs, config_text, cube_lines, headless_only, recording_stopped};
 use super::sort_drive::drive;
 use super::write_out;
 use crate::camera::feed::{CameraFeed, Clock};
@@ -101,6 +101,19 @@ pub fn run(
     port: &str,
     out: &mut dyn Write,
 ) -> Result<ExitCode, CommandError> {
+    headless_only(args)?;
+    let sim_only = [
+        ("--seed", args.seed.is_some()),
+        ("--cubes", args.cubes.is_some()),
+        ("--light", args.light.is_some()),
+        ("--sim-bias", args.sim_bias.is_some()),
+        ("--sim-faults", !args.sim_faults.is_empty()),
+    ];
+    if let Some((flag, _)) = sim_only.iter().find(|(_, given)| *given) {
+        return Err(CommandError::bad_input(format!(
+            "{flag} describes the simulator; a real rig (--port) has its own scene"
+        )));
+    }
     let camera_spec = args.camera.as_deref().ok_or_else(|| {
         CommandError::bad_input("--port needs --camera DEVICE|DIR: the engine needs its eyes")
     })?;

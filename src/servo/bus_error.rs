@@ -2,7 +2,6 @@
 //! halted, and whether the arm's pose is still known afterwards.
 
 use super::codec::{CHANNELS, ServoDeg};
-use super::protocol::Failure;
 use super::transport::TransportError;
 
 /// Why the firmware most likely reset. Nothing on the wire says so for certain: the boot banner
@@ -109,22 +108,6 @@ pub enum BusError {
 }
 
 impl BusError {
-    pub(crate) fn from_failure(f: Failure) -> BusError {
-        match f {
-            Failure::TimedOut {
-                waiting_for,
-                after_ms,
-            } => BusError::TimedOut {
-                waiting_for,
-                after_ms,
-            },
-            Failure::ResetSuspected(evidence) => BusError::Reset(evidence),
-            Failure::Device(m) => BusError::Device(DeviceFault::Refused(m)),
-            Failure::Garbled(l) => BusError::Device(DeviceFault::Garbled(l)),
-            Failure::Unexpected(m) => BusError::Device(DeviceFault::Unexpected(m)),
-        }
-    }
-
     /// Whether the arm's pose is still what the bus last knew. False after anything whose
     /// outcome on the arm is unknown (time-out, reset, a device that went, a wrong reply).
     pub fn pose_known(&self) -> bool {

@@ -459,20 +459,20 @@ impl<T: Transport> ServoBus<T> {
             let now = self.transport.now_ms();
             if bytes.is_empty() {
                 match exchange.check_deadline(now) {
-                    Step::Failed(f) => return Err(BusError::from_failure(f)),
+                    Step::Failed(f) => return Err(BusError::from(f)),
                     _ => continue,
                 }
             }
             for line in self.framer.push(&bytes) {
                 match exchange.feed(now, &parse_line(&line)) {
                     Step::Waiting => {}
-                    Step::Failed(f) => return Err(BusError::from_failure(f)),
+                    Step::Failed(f) => return Err(BusError::from(f)),
                     done => return Ok(done),
                 }
             }
             // A stream of bytes that never completes the request must not outlast the deadline.
             if let Step::Failed(f) = exchange.check_deadline(now) {
-                return Err(BusError::from_failure(f));
+                return Err(BusError::from(f));
             }
         }
     }

@@ -4,7 +4,7 @@
 //! own echo and `COUNT=6`; a `READY` anywhere else, or sooner than the motion allows, is the
 //! boot banner of a controller that reset.
 
-use super::bus_error::ResetEvidence;
+use super::bus_error::{BusError, DeviceFault, ResetEvidence};
 use super::codec::{CHANNELS, GET_LINE, Reply, SetCommand};
 use super::timing::TimingModel;
 use std::fmt;
@@ -61,6 +61,25 @@ impl fmt::Display for Failure {
             Failure::Device(m) => write!(f, "device error: {m}"),
             Failure::Garbled(l) => write!(f, "garbled reply from the device: {l:?}"),
             Failure::Unexpected(m) => write!(f, "unexpected reply from the device: {m}"),
+        }
+    }
+}
+
+/// A failed request as the bus reports it.
+impl From<Failure> for BusError {
+    fn from(f: Failure) -> BusError {
+        match f {
+            Failure::TimedOut {
+                waiting_for,
+                after_ms,
+            } => BusError::TimedOut {
+                waiting_for,
+                after_ms,
+            },
+            Failure::ResetSuspected(evidence) => BusError::Reset(evidence),
+            Failure::Device(m) => BusError::Device(DeviceFault::Refused(m)),
+            Failure::Garbled(l) => BusError::Device(DeviceFault::Garbled(l)),
+            Failure::Unexpected(m) => BusError::Device(DeviceFault::Unexpected(m)),
         }
     }
 }

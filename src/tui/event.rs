@@ -2,6 +2,7 @@
 
 use super::action::SortKey;
 use super::engine::EngineView;
+use super::save_diff::DiffLine;
 use super::state::TruthView;
 use crate::joint::Joint;
 use crate::servo::{BusCommand, BusEvent};
@@ -18,16 +19,6 @@ pub enum Signal {
     Interrupt,
     /// Another terminating signal (SIGQUIT, SIGUSR1, SIGALRM, ...), by number.
     Other(i32),
-}
-
-/// One line of a save's diff: line number in the file, the old and the new text.
-#[derive(Debug, Clone, PartialEq)]
-pub struct DiffLine {
-    pub line: usize,
-    /// The TOML table the line is in (`[joints.shoulder]`): `offset_deg` alone says little.
-    pub table: Option<String>,
-    pub old: String,
-    pub new: String,
 }
 
 #[derive(Debug, Clone)]

@@ -2,6 +2,7 @@
 //! entry through a cursor.
 
 use std::collections::VecDeque;
+use std::time::{SystemTime, UNIX_EPOCH};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Level {
@@ -96,6 +97,14 @@ pub fn clock_text(at_ms: u64) -> String {
     let (h, m) = (day_ms / 3_600_000, (day_ms / 60_000) % 60);
     let (s, tenth) = ((day_ms / 1000) % 60, (day_ms / 100) % 10);
     format!("{h:02}:{m:02}:{s:02}.{tenth}")
+}
+
+/// Wall clock, ms since the epoch: the time of every entry and of every event the loop
+/// handles.
+pub fn wall_ms() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| u64::try_from(d.as_millis()).unwrap_or(u64::MAX))
 }
 
 #[cfg(test)]

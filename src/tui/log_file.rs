@@ -1,8 +1,8 @@
 //! The console's log file: every log entry appended as it happens, and the loop's own notes
 //! (start, stop, a terminal that could not be restored). The screen never gets them.
 
-use super::log::clock_text;
-use super::run::{ConsoleError, wall_ms};
+use super::error::ConsoleError;
+use super::log::{clock_text, wall_ms};
 use super::state::App;
 use crate::files::FileKind;
 use std::fs::File;

@@ -14,6 +14,7 @@
 
 pub mod action;
 pub mod engine;
+pub mod error;
 pub mod event;
 pub mod keymap;
 pub mod live_detect;
@@ -22,6 +23,7 @@ pub mod log_file;
 pub mod panels;
 pub mod recording;
 pub mod run;
+pub mod save_diff;
 pub mod signals;
 pub mod sort_link;
 pub mod sort_thread;

@@ -2,11 +2,13 @@
 //! servo bus, the simulator's truth and the camera arrive over channels into one `select!`.
 //! It never waits on the bus: a 2.5 s segment runs on the bus thread while keys keep coming.
 
-use super::event::{DiffLine, Effect, Event};
+use super::error::ConsoleError;
+use super::event::{Effect, Event};
 use super::live_detect::LiveDetector;
-use super::log::Level;
+use super::log::{Level, wall_ms};
 use super::log_file::LogFile;
 use super::recording::session_name;
+use super::save_diff::save_diff;
 use super::sort_link::SortLink;
 use super::sort_thread::{SortInput, SortNews, SortSetup, SortThread};
 use super::state::{App, BackendKind};
@@ -18,7 +20,6 @@ use super::watch::{CameraRate, TruthAverage, camera_rate, on_tick};
 use crate::camera::Frame as CameraFrame;
 use crate::camera::feed::{CameraFeed, Clock};
 use crate::config::{Config, edit};
-use crate::joint::Joint;
 use crate::record::RecordingTransport;
 use crate::record::transcript::TranscriptSink;
 use crate::servo::{BusCommand, BusEvent, BusSettings, BusWorker, Gate, SerialTransport};
@@ -29,10 +30,10 @@ use crate::sim::render::{RenderOptions, Renderer};
 use crossbeam_channel::{Receiver, never, select, tick, unbounded};
 use ratatui::crossterm::terminal::{BeginSynchronizedUpdate, EndSynchronizedUpdate};
 use ratatui::crossterm::{execute, queue};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum BackendChoice {
@@ -53,39 +54,6 @@ pub struct Options {
     /// `--camera DEVICE|DIR`: a real camera or a folder/recording instead of the simulated one.
     pub camera: Option<String>,
     pub log_file: PathBuf,
-}
-
-#[derive(Debug, thiserror::Error)]
-pub enum ConsoleError {
-    #[error("cannot open the log file {path}: {source}")]
-    LogFile {
-        path: PathBuf,
-        source: std::io::Error,
-    },
-    #[error("cannot start the simulator: {0}")]
-    Sim(#[from] crate::sim::backend::SimError),
-    #[error("cannot start the simulated camera: {0}")]
-    SimCamera(#[from] crate::sim::render::RenderError),
-    #[error("cannot start the servo bus thread: {0}")]
-    Bus(std::io::Error),
-    #[error("cannot start a console thread: {0}")]
-    Thread(std::io::Error),
-    #[error("cannot listen for signals: {0}")]
-    Signals(std::io::Error),
-    #[error("terminal: {0}")]
-    Terminal(std::io::Error),
-    #[error("cannot open the camera {spec}: {source}")]
-    Camera {
-        spec: String,
-        source: crate::camera::CameraError,
-    },
-}
-
-/// Wall clock, ms since the epoch.
-pub fn wall_ms() -> u64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0, |d| u64::try_from(d.as_millis()).unwrap_or(u64::MAX))
 }
 
 /// The simulator's handles the loop keeps after the rig moved into the bus thread.
@@ -595,43 +563,4 @@ fn connect_serial(
         Gate::from_config(config),
     )
     .map_err(|e| e.to_string())
-}
-
-/// The lines a save would change, old and new, from the file as it is now.
-pub fn save_diff(path: &Path, offsets: &[(Joint, f64)]) -> Result<Vec<DiffLine>, String> {
-    // The guarded reader: a config swapped for a FIFO or a huge file is refused, not read.
-    let source = crate::config::read_source(path).map_err(|e| e.to_string())?;
-    let edits: Vec<edit::Edit> = offsets
-        .iter()
-        .map(|(j, deg)| edit::Edit::new(format!("joints.{}.offset_deg", j.key()), *deg, 2))
-        .collect();
-    let updated = edit::apply(&source, path, &edits).map_err(|e| e.to_string())?;
-    Ok(line_diff(&source, &updated))
-}
-
-/// Changed lines of two texts with the same line structure (an edit changes values only),
-/// each with the table header above it.
-pub fn line_diff(old: &str, new: &str) -> Vec<DiffLine> {
-    let mut table = None;
-    let mut changed = Vec::new();
-    for (i, (a, b)) in old.lines().zip(new.lines()).enumerate() {
-        if let Some(header) = table_header(a) {
-            table = Some(header);
-        }
-        if a != b {
-            changed.push(DiffLine {
-                line: i + 1,
-                table: table.clone(),
-                old: a.to_string(),
-                new: b.to_string(),
-            });
-        }
-    }
-    changed
-}
-
-/// `[joints.shoulder]` (comment dropped) when the line opens a TOML table.
-fn table_header(line: &str) -> Option<String> {
-    let code = line.split('#').next().unwrap_or("").trim();
-    (code.starts_with('[') && code.ends_with(']')).then(|| code.to_string())
 }

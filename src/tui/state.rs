@@ -2,9 +2,9 @@
 //! [`super::update::update`].
 
 use super::engine::EngineView;
-use super::event::DiffLine;
 use super::keymap::KeyMap;
 use super::log::{Level, Log};
+use super::save_diff::DiffLine;
 use crate::config::Config;
 use crate::joint::{ArmJointsDeg, Joint};
 use crate::kinematics::{Arm, IkSolution, ToolPose};

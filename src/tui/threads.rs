@@ -1,8 +1,8 @@
 //! The console's helper threads that feed the event queue: keys (and resizes) from the
 //! terminal, the operating system's signals, and panics of other threads turned into events.
 
+use super::error::ConsoleError;
 use super::event::{Event, Signal};
-use super::run::ConsoleError;
 use crossbeam_channel::Sender;
 use ratatui::crossterm::event as term_event;
 use std::sync::Arc;

@@ -1,6 +1,7 @@
 //! Unit tests of `update`: keys and bus events in, state and effects out, no I/O.
 
-use super::event::{DiffLine, Effect, Event, Signal};
+use super::event::{Effect, Event, Signal};
+use super::save_diff::DiffLine;
 use super::state::{App, BackendKind, Link, Mode, Prompt};
 use super::update::update;
 use crate::config::Config;

@@ -301,7 +301,7 @@ fn flow_save_shows_the_diff_of_the_real_file() {
     let [Effect::PrepareSave(offsets)] = effects.as_slice() else {
         panic!("{effects:?}")
     };
-    let diff = visarm::tui::run::save_diff(&path, offsets);
+    let diff = visarm::tui::save_diff::save_diff(&path, offsets);
     update(
         &mut app,
         Event::SaveDiff {
