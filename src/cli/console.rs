@@ -3,7 +3,7 @@
 use crate::config::{Backend, Config};
 use crate::exit::{CommandError, ExitCode};
 use crate::tui::log_file::LogFile;
-use crate::tui::run::{BackendChoice, Options};
+use crate::tui::options::{BackendChoice, Options};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 

@@ -3,9 +3,11 @@
 //! - [`state::App`] holds everything shown; [`update::update`] changes it for one event and
 //!   returns [`event::Effect`]s, without I/O.
 //! - [`ui::render`] draws it, one file per panel under [`panels`].
-//! - [`run`] owns the terminal and the threads: keys, signals, the bus, the simulator's truth
-//!   and the camera feed one `select!`; it redraws only after a change, at most
-//!   `console.max_fps` times a second, in synchronized updates.
+//! - [`run`] wires the console up from its [`options`] and takes it down; `event_loop` owns
+//!   the terminal: keys, signals, the bus, the simulator's truth and the camera feed one
+//!   `select!`; it redraws only after a change, at most `console.max_fps` times a second, in
+//!   synchronized updates, and hands `update`'s effects to `effects` (`connect` opens a real
+//!   arm, [`save_diff`] shows what a save would change).
 //!   [`threads`] feeds it keys, signals and other threads' panics; [`watch`] turns the clock
 //!   tick into truth and camera-rate events; [`log_file`] keeps the log off the screen.
 //! - [`sort_link`] attaches the sort engine wherever there is a camera; [`sort_thread`] runs
@@ -13,13 +15,18 @@
 //! - [`recording`] writes a session (the record key) that `visarm replay` reads.
 
 pub mod action;
+mod connect;
+mod console;
+mod effects;
 pub mod engine;
 pub mod error;
 pub mod event;
+mod event_loop;
 pub mod keymap;
 pub mod live_detect;
 pub mod log;
 pub mod log_file;
+pub mod options;
 pub mod panels;
 pub mod recording;
 pub mod run;
