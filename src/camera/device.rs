@@ -1,16 +1,14 @@
 //! A real camera: OpenCV `VideoCapture` on a V4L2 device (the D435i's colour stream is a UVC
-//! device) on its own thread, newest frame wins (bounded(1) channel). A missing device or one
+//! device) on its own thread, newest frame wins ([`super::newest`]). A missing device or one
 //! that delivers another size than the calibration is a clear error.
 
+use super::newest::{NewestThread, Running, Turn};
 use super::{CameraError, Frame, FrameSource};
-use crossbeam_channel::{Receiver, RecvTimeoutError, TrySendError, bounded};
+use crossbeam_channel::RecvTimeoutError;
 use opencv::prelude::*;
 use opencv::videoio::{
     CAP_PROP_FPS, CAP_PROP_FRAME_HEIGHT, CAP_PROP_FRAME_WIDTH, CAP_V4L2, VideoCapture,
 };
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 /// What to open and what it must deliver (from `[camera]`).
@@ -24,9 +22,7 @@ pub struct DeviceSettings {
 }
 
 pub struct DeviceSource {
-    frames: Receiver<Result<Frame, CameraError>>,
-    stop: Arc<AtomicBool>,
-    worker: Option<JoinHandle<()>>,
+    thread: NewestThread<Result<Frame, CameraError>>,
 }
 
 impl DeviceSource {
@@ -51,74 +47,44 @@ impl DeviceSource {
             )));
         }
         check_size(&mat, settings)?;
-        let (tx, rx) = bounded(1);
-        let drain = rx.clone();
-        let stop = Arc::new(AtomicBool::new(false));
-        let stop_flag = Arc::clone(&stop);
         let wanted = settings.clone();
-        let worker = std::thread::Builder::new()
-            .name("camera".into())
-            .spawn(move || {
-                let start = Instant::now();
-                let mut seq = 0u64;
-                let mut mat = mat;
-                loop {
-                    let item = check_size(&mat, &wanted).and_then(|()| {
-                        Frame::from_mat(&mat, seq, start.elapsed().as_millis() as u64)
-                    });
-                    let failed = item.is_err();
-                    match tx.try_send(item) {
-                        Ok(()) => {}
-                        Err(TrySendError::Full(item)) => {
-                            // Newest wins: drop the frame nobody took yet.
-                            let _ = drain.try_recv();
-                            let _ = tx.try_send(item);
-                        }
-                        Err(TrySendError::Disconnected(_)) => break,
-                    }
-                    if failed || stop_flag.load(Ordering::Relaxed) {
-                        break;
-                    }
-                    seq += 1;
-                    match cap.read(&mut mat) {
-                        Ok(true) if !mat.empty() => {}
-                        _ => {
-                            let _ = tx.try_send(Err(CameraError::Device(
-                                "the camera stopped delivering frames".into(),
-                            )));
-                            break;
-                        }
+        let start = Instant::now();
+        let mut seq = 0u64;
+        let mut first = true;
+        let thread = NewestThread::spawn("camera", move |_: &Running| {
+            if !first {
+                seq += 1;
+                match cap.read(&mut mat) {
+                    Ok(true) if !mat.empty() => {}
+                    _ => {
+                        return Turn::Last(Err(CameraError::Device(
+                            "the camera stopped delivering frames".into(),
+                        )));
                     }
                 }
-            })
-            .map_err(|e| CameraError::Device(format!("cannot start the camera thread: {e}")))?;
-        Ok(DeviceSource {
-            frames: rx,
-            stop,
-            worker: Some(worker),
+            }
+            first = false;
+            let item = check_size(&mat, &wanted)
+                .and_then(|()| Frame::from_mat(&mat, seq, start.elapsed().as_millis() as u64));
+            if item.is_err() {
+                Turn::Last(item)
+            } else {
+                Turn::Item(item)
+            }
         })
+        .map_err(|e| CameraError::Device(format!("cannot start the camera thread: {e}")))?;
+        Ok(DeviceSource { thread })
     }
 
     /// Stops the thread and waits for it (at most one frame period).
     pub fn stop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        // Unblock a pending send.
-        let _ = self.frames.try_recv();
-        if let Some(w) = self.worker.take() {
-            let _ = w.join();
-        }
-    }
-}
-
-impl Drop for DeviceSource {
-    fn drop(&mut self) {
-        self.stop();
+        self.thread.stop();
     }
 }
 
 impl FrameSource for DeviceSource {
     fn next_frame(&mut self, timeout: Duration) -> Result<Frame, CameraError> {
-        match self.frames.recv_timeout(timeout) {
+        match self.thread.items().recv_timeout(timeout) {
             Ok(item) => item,
             Err(RecvTimeoutError::Timeout) => Err(CameraError::Timeout),
             Err(RecvTimeoutError::Disconnected) => Err(CameraError::Closed),

@@ -6,6 +6,7 @@ pub mod device;
 pub mod feed;
 pub mod folder;
 pub mod image_file;
+pub mod newest;
 mod quiet;
 
 pub use image_file::{ImageError, SizeRule};

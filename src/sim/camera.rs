@@ -1,19 +1,15 @@
 //! A camera source that renders the simulated scene at the configured rate on its own thread
-//! and hands frames over a bounded(1) channel, newest wins.
+//! and hands the frames on, newest wins ([`crate::camera::newest`]).
 
 use super::arm_model::TrueArmState;
 use super::render::{RenderOptions, Renderer};
 use super::rng::mix64;
 use super::world::World;
+use crate::camera::newest::{NewestThread, Running, Turn};
 use crate::camera::{CameraError, Frame, FrameSource};
-use crossbeam_channel::{Receiver, RecvTimeoutError, TrySendError, bounded};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use crossbeam_channel::{Receiver, RecvTimeoutError};
 use std::sync::{Arc, Mutex};
-use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
-
-/// Longest sleep between checks of the stop flag.
-const STOP_POLL: Duration = Duration::from_millis(20);
 
 /// What the simulated camera looks at; the simulator backend updates it as the arm moves.
 #[derive(Debug, Clone)]
@@ -25,10 +21,7 @@ pub struct SimScene {
 }
 
 pub struct SimSource {
-    frames: Receiver<Frame>,
-    stop: Arc<AtomicBool>,
-    rendered: Arc<AtomicU64>,
-    worker: Option<JoinHandle<()>>,
+    thread: NewestThread<Frame>,
 }
 
 impl SimSource {
@@ -41,89 +34,47 @@ impl SimSource {
         fps: u32,
         seed: u64,
     ) -> Result<SimSource, CameraError> {
-        let (tx, rx) = bounded::<Frame>(1);
-        let drain = rx.clone();
-        let stop = Arc::new(AtomicBool::new(false));
-        let stop_flag = Arc::clone(&stop);
-        let rendered = Arc::new(AtomicU64::new(0));
-        let rendered_count = Arc::clone(&rendered);
         let period = Duration::from_secs_f64(1.0 / f64::from(fps.max(1)));
-        let worker = std::thread::Builder::new()
-            .name("sim-camera".into())
-            .spawn(move || {
-                let start = Instant::now();
-                let mut seq = 0u64;
-                while !stop_flag.load(Ordering::Relaxed) {
-                    let snapshot = match scene.lock() {
-                        Ok(s) => s.clone(),
-                        Err(_) => break,
-                    };
-                    let mut frame = renderer.render(
-                        &snapshot.world,
-                        &snapshot.arm,
-                        &options,
-                        mix64(seed ^ seq),
-                    );
-                    frame.seq = seq;
-                    frame.timestamp_ms = snapshot.time_ms;
-                    match tx.try_send(frame) {
-                        Ok(()) => {}
-                        Err(TrySendError::Full(frame)) => {
-                            // Newest wins: drop the frame nobody took yet.
-                            let _ = drain.try_recv();
-                            let _ = tx.try_send(frame);
-                        }
-                        Err(TrySendError::Disconnected(_)) => break,
-                    }
-                    seq += 1;
-                    rendered_count.store(seq, Ordering::Relaxed);
-                    let due = start + period.mul_f64(seq as f64);
-                    loop {
-                        let now = Instant::now();
-                        if now >= due || stop_flag.load(Ordering::Relaxed) {
-                            break;
-                        }
-                        std::thread::sleep((due - now).min(STOP_POLL));
-                    }
-                }
-            })
-            .map_err(|e| CameraError::Device(format!("cannot start the camera thread: {e}")))?;
-        Ok(SimSource {
-            frames: rx,
-            stop,
-            rendered,
-            worker: Some(worker),
+        let start = Instant::now();
+        let mut seq = 0u64;
+        let thread = NewestThread::spawn("sim-camera", move |running: &Running| {
+            if !running.sleep_until(start + period.mul_f64(seq as f64)) {
+                return Turn::Done;
+            }
+            let snapshot = match scene.lock() {
+                Ok(s) => s.clone(),
+                Err(_) => return Turn::Done,
+            };
+            let mut frame =
+                renderer.render(&snapshot.world, &snapshot.arm, &options, mix64(seed ^ seq));
+            frame.seq = seq;
+            frame.timestamp_ms = snapshot.time_ms;
+            seq += 1;
+            Turn::Item(frame)
         })
+        .map_err(|e| CameraError::Device(format!("cannot start the camera thread: {e}")))?;
+        Ok(SimSource { thread })
     }
 
     /// The channel frames arrive on (for `crossbeam_channel::select!`).
     pub fn frames(&self) -> &Receiver<Frame> {
-        &self.frames
+        self.thread.items()
     }
 
     /// Frames rendered so far (taken or dropped).
     pub fn rendered(&self) -> u64 {
-        self.rendered.load(Ordering::Relaxed)
+        self.thread.handed_on()
     }
 
     /// Stops the thread and waits for it.
     pub fn stop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        if let Some(w) = self.worker.take() {
-            let _ = w.join();
-        }
-    }
-}
-
-impl Drop for SimSource {
-    fn drop(&mut self) {
-        self.stop();
+        self.thread.stop();
     }
 }
 
 impl FrameSource for SimSource {
     fn next_frame(&mut self, timeout: Duration) -> Result<Frame, CameraError> {
-        match self.frames.recv_timeout(timeout) {
+        match self.frames().recv_timeout(timeout) {
             Ok(f) => Ok(f),
             Err(RecvTimeoutError::Timeout) => Err(CameraError::Timeout),
             Err(RecvTimeoutError::Disconnected) => Err(CameraError::Closed),
