@@ -232,3 +232,28 @@ fn the_last_good_pose_is_used_only_while_the_board_model_still_fits_the_frame() 
     let note = report.registration_note.unwrap();
     assert!(note.contains("no longer fits"), "{note}");
 }
+
+#[test]
+fn a_board_crowded_with_twelve_cubes_is_registered_and_right() {
+    let config = config();
+    let mut failures = Vec::new();
+    for seed in 1..=8u64 {
+        let scene = Scene {
+            seed: 40 + seed,
+            cubes: 12,
+            light: [0.6, 1.0, 1.4][seed as usize % 3],
+            distractors: seed % 2 == 0,
+            bias: bias(
+                [0.0, 1.5, -1.5][seed as usize % 3],
+                [0.0, -1.0, 1.0][seed as usize % 3],
+                0.0,
+                0.0,
+            ),
+        };
+        match register_scene(&config, &scene) {
+            Verdict::Registered { error_mm, .. } if error_mm <= WRONG_MM => {}
+            other => failures.push(format!("{}: {other:?}", describe(&scene))),
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
