@@ -78,7 +78,7 @@ impl Clahe {
     /// The tables of `src` (`width` x `height`, row-major; rows past its end are left out).
     pub fn prepare(&mut self, src: &[u8], width: usize, height: usize) {
         let (tx, ty) = (self.tiles_x, self.tiles_y);
-        let (ext_w, ext_h) = if width % tx == 0 && height % ty == 0 {
+        let (ext_w, ext_h) = if width.is_multiple_of(tx) && height.is_multiple_of(ty) {
             (width, height)
         } else {
             (width + tx - width % tx, height + ty - height % ty)
