@@ -121,7 +121,7 @@ pub fn run(
             t.push_str(&format!("  {note}\n"));
         }
         if let Some(check) = &report.pose_check {
-            t.push_str(&format!("  {}", super::register::check_line(check)));
+            t.push_str(&format!("  {check}\n"));
         }
         t.push_str(&format!(
             "prior: {} at ({})\n",

@@ -12,7 +12,6 @@ use crate::servo::{BusError, BusSettings, Gate, ServoBus, Target, Transport};
 use crate::sim::backend::{SimOptions, SimRig};
 use crate::sim::render::{RenderOptions, Renderer};
 use crate::vision::VisionPipeline;
-use crate::vision::register::PoseCheck;
 use crate::vision::survey::{SurveyFix, register_survey};
 use std::io::Write;
 use std::path::PathBuf;
@@ -101,20 +100,11 @@ fn report(fix: &SurveyFix, json: bool) -> Result<String, CommandError> {
         fix.fix.corners_used,
         fix.fix.rms_px,
         corners.join(" "),
-        fix.fix.check.as_ref().map_or_else(String::new, check_line)
+        fix.fix
+            .check
+            .as_ref()
+            .map_or_else(String::new, |c| format!("{c}\n"))
     ))
-}
-
-/// How the pose was chosen, in one line.
-pub fn check_line(check: &PoseCheck) -> String {
-    let runner = check.runner_up.as_ref().map_or_else(
-        || "no other hypothesis".to_string(),
-        |r| format!("runner-up {}: {:.0}", r.hypothesis, r.score),
-    );
-    format!(
-        "pose chosen from {} hypotheses: score {:.0} of {} samples; {runner}\n",
-        check.hypotheses, check.score, check.samples
-    )
 }
 
 /// The photo at `path`, of the camera's size (checked on its header, before decoding).

@@ -101,13 +101,18 @@ pub struct Registration {
     /// A pose whose reprojection RMS exceeds this is rejected, px.
     pub max_rms_px: f64,
     /// The whole-board check samples the paper this far outside the squares, mm (inside the
-    /// printed paper margin).
+    /// printed paper margin). The check's keys default to the shipped values, so a config
+    /// written before them (a recording's) is judged the same way.
+    #[serde(default = "default_paper_sample_mm")]
     pub paper_sample_mm: f64,
     /// The check compares a pose with its twins shifted by up to this many squares, count.
+    #[serde(default = "default_twin_shift_squares")]
     pub twin_shift_squares: u32,
     /// The chosen pose must score this many samples above its best twin, count.
+    #[serde(default = "default_min_score_lead")]
     pub min_score_lead: f64,
     /// The chosen pose's score over the samples in view, at least (cubes cover some), ratio.
+    #[serde(default = "default_min_agreement")]
     pub min_agreement: f64,
     /// With no earlier pose and FK's prediction off the board (a base bias turns the view
     /// about the base axis), predictions from FK with the base turned by up to this much,
@@ -117,6 +122,22 @@ pub struct Registration {
     /// Step of that sweep, deg.
     #[serde(default = "default_cold_base_step_deg")]
     pub cold_base_step_deg: f64,
+}
+
+fn default_paper_sample_mm() -> f64 {
+    7.0
+}
+
+fn default_twin_shift_squares() -> u32 {
+    2
+}
+
+fn default_min_score_lead() -> f64 {
+    8.0
+}
+
+fn default_min_agreement() -> f64 {
+    0.3
 }
 
 /// A config without the sweep has no sweep; its step only needs to be valid.
@@ -479,6 +500,28 @@ mod tests {
             problems[0].message.contains("odd"),
             "{}",
             problems[0].message
+        );
+    }
+
+    #[test]
+    fn a_config_written_before_the_board_check_gets_the_shipped_check() {
+        let text = include_str!("../../config/visarm.toml");
+        let keys = [
+            "paper_sample_mm",
+            "twin_shift_squares",
+            "min_score_lead",
+            "min_agreement",
+        ];
+        let old: String = text
+            .lines()
+            .filter(|l| !keys.iter().any(|k| l.starts_with(&format!("{k} ="))))
+            .map(|l| format!("{l}\n"))
+            .collect();
+        assert!(old.len() < text.len(), "the keys are in the shipped config");
+        let old = crate::config::Config::parse(&old, std::path::Path::new("old.toml")).unwrap();
+        assert_eq!(
+            old.vision.registration,
+            crate::config::shipped().vision.registration
         );
     }
 }

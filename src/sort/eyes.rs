@@ -70,13 +70,16 @@ impl Perception for VisionEyes {
                 .registration_note
                 .unwrap_or_else(|| "the board was not found".to_string()));
         }
-        let registration = match report.reprojection_rms_px {
+        let mut registration = match report.reprojection_rms_px {
             Some(rms) => format!(
                 "{}: {} corners, {rms:.2} px",
                 report.pose_source, report.corners_used
             ),
             None => format!("{}: {} corners", report.pose_source, report.corners_used),
         };
+        if let Some(check) = &report.pose_check {
+            registration.push_str(&format!("; {check}"));
+        }
         let sightings = report
             .detections
             .iter()

@@ -54,6 +54,21 @@ pub struct PoseCheck {
     pub runner_up: Option<RunnerUp>,
 }
 
+impl std::fmt::Display for PoseCheck {
+    /// One line: how many hypotheses, the chosen one's score and the runner-up's.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "pose chosen from {} hypotheses: score {:.0} of {} samples; ",
+            self.hypotheses, self.score, self.samples
+        )?;
+        match &self.runner_up {
+            Some(r) => write!(f, "runner-up {}: {:.0}", r.hypothesis, r.score),
+            None => write!(f, "no other hypothesis"),
+        }
+    }
+}
+
 /// What the judgement makes of a solved pose.
 pub(super) enum Judged {
     /// The pose leads its twins: kept, with the check.
