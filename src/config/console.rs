@@ -2,7 +2,7 @@
 //! can be overridden; a binding that does not parse, or a key bound to two actions, is refused
 //! with its key path like every other config problem.
 
-use super::validate::Problem;
+use super::check::{Checker, Problem};
 use crate::number_text::number;
 use crate::time_scale;
 use serde::{Deserialize, Serialize};
@@ -229,8 +229,7 @@ pub const CONFIRM: char = 'y';
 
 /// Everything wrong with `[console]`.
 pub fn problems(console: &Console) -> Vec<Problem> {
-    let mut out = Vec::new();
-    let mut fail = |path: String, message: String| out.push(Problem { path, message });
+    let mut c = Checker::default();
     let steps: [(&str, &[f64], f64, &str); 3] = [
         ("jog_steps_deg", &console.jog_steps_deg, 45.0, "deg"),
         (
@@ -243,11 +242,11 @@ pub fn problems(console: &Console) -> Vec<Problem> {
     ];
     for (key, list, max, unit) in steps {
         if list.is_empty() {
-            fail(format!("console.{key}"), "give at least one value".into());
+            c.fail(format!("console.{key}"), "give at least one value");
         }
         for (i, v) in list.iter().enumerate() {
             if !(v.is_finite() && *v > 0.0 && *v <= max) {
-                fail(
+                c.fail(
                     format!("console.{key}[{i}]"),
                     format!(
                         "{} is outside the allowed range (0, {max}] {unit}",
@@ -258,22 +257,19 @@ pub fn problems(console: &Console) -> Vec<Problem> {
         }
     }
     if console.time_scales.is_empty() {
-        fail(
-            "console.time_scales".into(),
-            "give at least one value".into(),
-        );
+        c.fail("console.time_scales", "give at least one value");
     }
     for (i, v) in console.time_scales.iter().enumerate() {
         if !time_scale::is_live(*v) {
-            fail(
+            c.fail(
                 format!("console.time_scales[{i}]"),
                 time_scale::live_range_text(*v),
             );
         }
     }
     if console.jog_steps_deg.len() != console.cartesian_steps_mm.len() {
-        fail(
-            "console.cartesian_steps_mm".into(),
+        c.fail(
+            "console.cartesian_steps_mm",
             format!(
                 "{} steps given but jog_steps_deg has {}: `[`/`]` step through both together",
                 console.cartesian_steps_mm.len(),
@@ -281,56 +277,28 @@ pub fn problems(console: &Console) -> Vec<Problem> {
             ),
         );
     }
-    if !(1..=60).contains(&console.max_fps) {
-        fail(
-            "console.max_fps".into(),
-            format!(
-                "{} is outside the allowed range 1..60 frames/s",
-                console.max_fps
-            ),
-        );
-    }
-    if !(10..=1000).contains(&console.tick_ms) {
-        fail(
-            "console.tick_ms".into(),
-            format!(
-                "{} is outside the allowed range 10..1000 ms",
-                console.tick_ms
-            ),
-        );
-    }
-    if !(10..=100_000).contains(&console.log_entries) {
-        fail(
-            "console.log_entries".into(),
-            format!(
-                "{} is outside the allowed range 10..100000 entries",
-                console.log_entries
-            ),
-        );
-    }
-    if console.camera_fps > 30 {
-        fail(
-            "console.camera_fps".into(),
-            format!(
-                "{} is outside the allowed range 0..30 frames/s",
-                console.camera_fps
-            ),
-        );
-    }
-    if console.live_detect_hz > 10 {
-        fail(
-            "console.live_detect_hz".into(),
-            format!(
-                "{} is outside the allowed range 0..10 detections/s",
-                console.live_detect_hz
-            ),
-        );
-    }
+    c.count("console.max_fps", console.max_fps, 1, 60, "frames/s");
+    c.count("console.tick_ms", console.tick_ms, 10, 1000, "ms");
+    c.count(
+        "console.log_entries",
+        console.log_entries as u64,
+        10,
+        100_000,
+        "entries",
+    );
+    c.count("console.camera_fps", console.camera_fps, 0, 30, "frames/s");
+    c.count(
+        "console.live_detect_hz",
+        console.live_detect_hz,
+        0,
+        10,
+        "detections/s",
+    );
     for (action, keys) in &console.keys.bindings {
         let path = format!("console.keys.{action}");
         if !DEFAULT_KEYS.iter().any(|(a, _)| a == action) {
             let known: Vec<&str> = DEFAULT_KEYS.iter().map(|(a, _)| *a).collect();
-            fail(
+            c.fail(
                 path,
                 format!("no such action; known actions: {}", known.join(", ")),
             );
@@ -338,11 +306,11 @@ pub fn problems(console: &Console) -> Vec<Problem> {
         }
         for key in keys {
             match KeyChord::parse(key) {
-                Ok(chord) if chord == INTERRUPT => fail(
+                Ok(chord) if chord == INTERRUPT => c.fail(
                     path.clone(),
-                    "Ctrl-c always stops the arm and quits; bind another key".into(),
+                    "Ctrl-c always stops the arm and quits; bind another key",
                 ),
-                Ok(chord) if chord.key == NamedKey::Char(CONFIRM) => fail(
+                Ok(chord) if chord.key == NamedKey::Char(CONFIRM) => c.fail(
                     path.clone(),
                     format!(
                         "key '{key}': {CONFIRM} answers yes to the console's questions (save, \
@@ -350,7 +318,7 @@ pub fn problems(console: &Console) -> Vec<Problem> {
                     ),
                 ),
                 Ok(_) => {}
-                Err(m) => fail(path.clone(), m),
+                Err(m) => c.fail(path.clone(), m),
             }
         }
     }
@@ -359,14 +327,14 @@ pub fn problems(console: &Console) -> Vec<Problem> {
     for (action, chords) in effective_bindings(&console.keys) {
         for chord in chords {
             if let Some(other) = used.insert(chord, action) {
-                fail(
+                c.fail(
                     format!("console.keys.{action}"),
                     format!("key '{chord}' is already bound to console.keys.{other}"),
                 );
             }
         }
     }
-    out
+    c.into_problems()
 }
 
 /// The bindings in force: the defaults, with the config's entries replacing whole actions.

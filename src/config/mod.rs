@@ -1,5 +1,6 @@
 //! The rig description: loading with located errors, validation and comment-preserving edits.
 
+mod check;
 pub mod console;
 pub mod edit;
 mod locate;
@@ -14,6 +15,7 @@ mod find;
 mod read;
 mod save;
 
+pub use check::Problem;
 pub use error::{ConfigError, ConfigIssue, FileKind};
 pub use find::{LOCAL_PATH, SearchEnv, candidates, find, find_with};
 pub use locate::{Position, locate, path_at, position_of};
@@ -21,7 +23,7 @@ pub use pick::Pick;
 pub use read::{MAX_FILE_BYTES, read_source};
 pub use schema::*;
 pub use validate::{
-    MAX_IMAGE_PX, Problem, SIM_BIAS_LIMIT_DEG, SIM_LIGHT_LEVEL_RANGE, SIM_MAX_CUBES, validate,
+    MAX_IMAGE_PX, SIM_BIAS_LIMIT_DEG, SIM_LIGHT_LEVEL_RANGE, SIM_MAX_CUBES, validate,
 };
 pub use vision::{Calibration, GraspCheck, PositionMethod, Registration, Vision};
 pub use workspace::{Aruco, MarkerDictionary, MarkerPlace, RegistrationMethod, Workspace};

@@ -1,7 +1,7 @@
 //! `[pick]`: what the sort engine needs to know about the cubes and the gripper to plan a pick,
 //! and how long it lets the arm settle before it looks.
 
-use super::validate::Checker;
+use super::check::{Checker, Problem};
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
@@ -29,7 +29,9 @@ pub struct Pick {
     pub bin_drop_radius_mm: f64,
 }
 
-pub(super) fn validate(c: &mut Checker, p: &Pick) {
+/// Problems of the `[pick]` section.
+pub(super) fn validate(p: &Pick) -> Vec<Problem> {
+    let mut c = Checker::default();
     c.within("pick.pad_depth_mm", p.pad_depth_mm, 0.0, 150.0, "mm");
     c.within("pick.approach_mm", p.approach_mm, 10.0, 200.0, "mm");
     c.within("pick.match_radius_mm", p.match_radius_mm, 1.0, 100.0, "mm");
@@ -56,4 +58,5 @@ pub(super) fn validate(c: &mut Checker, p: &Pick) {
             format!("{} is outside the allowed range 0..10000 ms", p.settle_ms),
         );
     }
+    c.into_problems()
 }

@@ -1,6 +1,7 @@
 //! Semantic checks that serde cannot express: ranges, orderings, cross-references and the
 //! structure the analytic IK relies on. Each problem names its key path and what is allowed.
 
+use super::check::Checker;
 use super::schema::*;
 use crate::firmware_limit::FIRMWARE_LIMIT_DEG;
 use crate::joint::Joint;
@@ -13,84 +14,8 @@ pub const SIM_MAX_CUBES: u32 = 12;
 /// `sim.arm.bias_deg.*` (and `--sim-bias`): largest assembly bias modelled, deg either way.
 pub const SIM_BIAS_LIMIT_DEG: f64 = 15.0;
 
-/// One thing wrong with a config, before it is located in the source.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Problem {
-    pub path: String,
-    pub message: String,
-}
-
-#[derive(Default)]
-pub(super) struct Checker {
-    problems: Vec<Problem>,
-}
-
-impl Checker {
-    pub(super) fn fail(&mut self, path: impl Into<String>, message: impl Into<String>) {
-        self.problems.push(Problem {
-            path: path.into(),
-            message: message.into(),
-        });
-    }
-
-    fn finite(&mut self, path: &str, value: f64) -> bool {
-        if value.is_finite() {
-            true
-        } else {
-            self.fail(path, format!("{value} is not a finite number"));
-            false
-        }
-    }
-
-    pub(super) fn within(&mut self, path: &str, value: f64, lo: f64, hi: f64, unit: &str) {
-        if self.finite(path, value) && !(lo..=hi).contains(&value) {
-            self.fail(
-                path,
-                format!(
-                    "{} is outside the allowed range {lo}..{hi} {unit}",
-                    number(value)
-                ),
-            );
-        }
-    }
-
-    fn positive(&mut self, path: &str, value: f64, unit: &str) {
-        if self.finite(path, value) && value <= 0.0 {
-            self.fail(
-                path,
-                format!("{} must be greater than 0 {unit}", number(value)),
-            );
-        }
-    }
-
-    fn non_negative(&mut self, path: &str, value: f64, unit: &str) {
-        if self.finite(path, value) && value < 0.0 {
-            self.fail(
-                path,
-                format!("{} must not be negative (a length, {unit})", number(value)),
-            );
-        }
-    }
-
-    /// An integer setting that sizes memory or time: bounded above as well as below.
-    fn count(&mut self, path: &str, value: u64, lo: u64, hi: u64, unit: &str) {
-        if !(lo..=hi).contains(&value) {
-            self.fail(
-                path,
-                format!("{value} is outside the allowed range {lo}..{hi} {unit}"),
-            );
-        }
-    }
-
-    fn sign(&mut self, path: &str, value: i8) {
-        if value != 1 && value != -1 {
-            self.fail(path, format!("{value} is not allowed: use 1 or -1"));
-        }
-    }
-}
-
 /// All problems of a parsed config; empty when it is usable.
-pub fn validate(config: &Config) -> Vec<Problem> {
+pub fn validate(config: &Config) -> Vec<super::check::Problem> {
     let mut c = Checker::default();
     if config.backend == Backend::Sim && config.sim.is_none() {
         c.fail(
@@ -109,17 +34,17 @@ pub fn validate(config: &Config) -> Vec<Problem> {
     board(&mut c, &config.board);
     colors(&mut c, config);
     motion_and_sort(&mut c, config);
-    super::pick::validate(&mut c, &config.pick);
-    c.problems.extend(super::vision::validate(config));
-    c.problems.extend(super::workspace::validate(config));
+    c.extend(super::pick::validate(&config.pick));
+    c.extend(super::vision::validate(config));
+    c.extend(super::workspace::validate(config));
     if let Some(sim) = &config.sim {
         sim_world(&mut c, sim);
         sim_arm(&mut c, &sim.arm);
         sim_gripper(&mut c, sim);
         sim_render(&mut c, &sim.render);
     }
-    c.problems.extend(super::console::problems(&config.console));
-    c.problems
+    c.extend(super::console::problems(&config.console));
+    c.into_problems()
 }
 
 fn joints(c: &mut Checker, config: &Config) {

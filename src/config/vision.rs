@@ -2,7 +2,7 @@
 //! camera calibration, with their validation (kept apart from `schema.rs`/`validate.rs`).
 
 use super::Config;
-use super::validate::Problem;
+use super::check::{Checker, Problem};
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
@@ -149,64 +149,10 @@ pub struct Calibration {
     pub min_views: u32,
 }
 
-struct Checker(Vec<Problem>);
-
-impl Checker {
-    fn fail(&mut self, path: &str, message: String) {
-        self.0.push(Problem {
-            path: path.to_string(),
-            message,
-        });
-    }
-
-    fn within(&mut self, path: &str, value: f64, lo: f64, hi: f64, unit: &str) {
-        if !value.is_finite() {
-            self.fail(path, format!("{value} is not a finite number"));
-        } else if !(lo..=hi).contains(&value) {
-            self.fail(
-                path,
-                format!(
-                    "{} is outside the allowed range {lo}..{hi} {unit}",
-                    crate::number_text::number(value)
-                ),
-            );
-        }
-    }
-
-    fn range(&mut self, path: &str, r: [f64; 2], lo: f64, hi: f64, unit: &str) {
-        self.within(&format!("{path}[0]"), r[0], lo, hi, unit);
-        self.within(&format!("{path}[1]"), r[1], lo, hi, unit);
-        if r[0].is_finite() && r[1].is_finite() && r[0] >= r[1] {
-            self.fail(
-                path,
-                format!("[{}, {}] must be increasing (low, high)", r[0], r[1]),
-            );
-        }
-    }
-
-    fn odd(&mut self, path: &str, v: u32, lo: u32, hi: u32) {
-        if v.is_multiple_of(2) || !(lo..=hi).contains(&v) {
-            self.fail(
-                path,
-                format!("{v} must be an odd number in {lo}..{hi} px (a kernel size)"),
-            );
-        }
-    }
-
-    fn count(&mut self, path: &str, v: u32, lo: u32, hi: u32, unit: &str) {
-        if !(lo..=hi).contains(&v) {
-            self.fail(
-                path,
-                format!("{v} is outside the allowed range {lo}..{hi} {unit}"),
-            );
-        }
-    }
-}
-
 /// Problems of the `[vision]` section.
 pub fn validate(config: &Config) -> Vec<Problem> {
     let v = &config.vision;
-    let mut c = Checker(Vec::new());
+    let mut c = Checker::default();
     c.within("vision.cube_size_mm", v.cube_size_mm, 5.0, 100.0, "mm");
     c.within("vision.clahe_clip_limit", v.clahe_clip_limit, 0.5, 40.0, "");
     c.count("vision.clahe_tiles", v.clahe_tiles, 1, 64, "tiles per side");
@@ -252,7 +198,7 @@ pub fn validate(config: &Config) -> Vec<Problem> {
     if v.glare_min_saturation == 0 {
         c.fail(
             "vision.glare_min_saturation",
-            "0 would let grey pixels join a top face: use 1..255".into(),
+            "0 would let grey pixels join a top face: use 1..255",
         );
     }
     c.within(
@@ -327,7 +273,7 @@ pub fn validate(config: &Config) -> Vec<Problem> {
         "vision.registration.min_corners",
         r.min_corners,
         6,
-        corners.max(6),
+        u64::from(corners.max(6)),
         "corners",
     );
     c.within(
@@ -422,7 +368,7 @@ pub fn validate(config: &Config) -> Vec<Problem> {
         1000,
         "views",
     );
-    c.0
+    c.into_problems()
 }
 
 #[cfg(test)]

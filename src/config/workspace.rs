@@ -2,7 +2,7 @@
 //! ArUco markers printed on the paper margin) and where the markers are, with validation.
 
 use super::Config;
-use super::validate::Problem;
+use super::check::{Checker, Problem};
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
@@ -156,19 +156,18 @@ fn overlap(a: (f64, f64, f64, f64), b: (f64, f64, f64, f64)) -> bool {
 pub fn validate(config: &Config) -> Vec<Problem> {
     let w = &config.workspace;
     let a = &w.aruco;
-    let mut out = Vec::new();
-    let mut fail = |path: String, message: String| out.push(Problem { path, message });
+    let mut c = Checker::default();
     let size = a.marker_size_mm;
     let size_ok = size.is_finite() && (3.0..=300.0).contains(&size);
     if !size_ok {
-        fail(
-            "workspace.aruco.marker_size_mm".into(),
+        c.fail(
+            "workspace.aruco.marker_size_mm",
             format!("{size} is outside the allowed range 3..300 mm"),
         );
     }
     if !(1..=15).contains(&a.subpix_window_px) {
-        fail(
-            "workspace.aruco.subpix_window_px".into(),
+        c.fail(
+            "workspace.aruco.subpix_window_px",
             format!(
                 "{} is outside the allowed range 1..15 px",
                 a.subpix_window_px
@@ -177,8 +176,8 @@ pub fn validate(config: &Config) -> Vec<Problem> {
     }
     let n = a.markers.len() as u32;
     if a.min_markers < 1 || a.min_markers > n.max(1) {
-        fail(
-            "workspace.aruco.min_markers".into(),
+        c.fail(
+            "workspace.aruco.min_markers",
             format!(
                 "{} is outside the allowed range 1..{} markers (the markers listed)",
                 a.min_markers,
@@ -187,9 +186,9 @@ pub fn validate(config: &Config) -> Vec<Problem> {
         );
     }
     if w.method == RegistrationMethod::Aruco && a.markers.is_empty() {
-        fail(
-            "workspace.aruco.markers".into(),
-            "method = \"aruco\" needs at least one marker in workspace.aruco.markers".into(),
+        c.fail(
+            "workspace.aruco.markers",
+            "method = \"aruco\" needs at least one marker in workspace.aruco.markers",
         );
     }
     // One cell of white around each marker keeps its border a closed dark quad.
@@ -206,7 +205,7 @@ pub fn validate(config: &Config) -> Vec<Problem> {
     for (i, m) in a.markers.iter().enumerate() {
         let path = format!("workspace.aruco.markers[{i}]");
         if m.id >= a.dictionary.count() {
-            fail(
+            c.fail(
                 format!("{path}.id"),
                 format!(
                     "{} is not in the dictionary: use 0..{}",
@@ -216,7 +215,7 @@ pub fn validate(config: &Config) -> Vec<Problem> {
             );
         }
         if let Some(j) = a.markers.iter().take(i).position(|o| o.id == m.id) {
-            fail(
+            c.fail(
                 format!("{path}.id"),
                 format!("{} is already used by workspace.aruco.markers[{j}]", m.id),
             );
@@ -226,9 +225,9 @@ pub fn validate(config: &Config) -> Vec<Problem> {
             .iter()
             .all(|v| v.is_finite() && v.abs() <= 2000.0)
         {
-            fail(
+            c.fail(
                 format!("{path}.centre_mm"),
-                "must be finite board coordinates within 2000 mm".into(),
+                "must be finite board coordinates within 2000 mm",
             );
             continue;
         }
@@ -236,7 +235,7 @@ pub fn validate(config: &Config) -> Vec<Problem> {
             continue;
         }
         if overlap(extent(m, size, quiet), squares) {
-            fail(
+            c.fail(
                 format!("{path}.centre_mm"),
                 format!(
                     "the marker and its {quiet:.1} mm white border reach onto the squares: \
@@ -251,7 +250,7 @@ pub fn validate(config: &Config) -> Vec<Problem> {
             .take(i)
             .position(|o| overlap(extent(m, size, quiet), extent(o, size, 0.0)))
         {
-            fail(
+            c.fail(
                 format!("{path}.centre_mm"),
                 format!("the marker and its white border overlap workspace.aruco.markers[{j}]"),
             );
@@ -261,7 +260,7 @@ pub fn validate(config: &Config) -> Vec<Problem> {
             let (x0, x1, y0, y1) = extent(m, size, quiet);
             if x0 < squares.0 - p || x1 > squares.1 + p || y0 < squares.2 - p || y1 > squares.3 + p
             {
-                fail(
+                c.fail(
                     format!("{path}.centre_mm"),
                     format!(
                         "sim.render.markers prints it, but the marker and its {quiet:.1} mm \
@@ -275,13 +274,12 @@ pub fn validate(config: &Config) -> Vec<Problem> {
         && config.backend == super::Backend::Sim
         && printed.is_none()
     {
-        fail(
-            "workspace.method".into(),
-            "\"aruco\" on the simulator needs the markers printed: set sim.render.markers = true"
-                .into(),
+        c.fail(
+            "workspace.method",
+            "\"aruco\" on the simulator needs the markers printed: set sim.render.markers = true",
         );
     }
-    out
+    c.into_problems()
 }
 
 #[cfg(test)]
