@@ -25,12 +25,6 @@ impl FolderSource {
     /// when it cannot be listed or holds none.
     pub fn open(dir: &Path, period_ms: u64) -> Result<Self, CameraError> {
         let files = list_images(dir).map_err(|e| CameraError::Device(e.to_string()))?;
-        if files.is_empty() {
-            return Err(CameraError::Device(format!(
-                "{}: no images in the folder",
-                dir.display()
-            )));
-        }
         Ok(FolderSource {
             files,
             next: 0,

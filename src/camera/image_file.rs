@@ -90,6 +90,8 @@ impl SizeRule {
 pub enum ImageError {
     #[error("{0}")]
     File(#[from] FileError),
+    #[error("{}: no image files ({}) in the folder", .dir.display(), IMAGE_EXTENSIONS.join(", "))]
+    NoImages { dir: PathBuf },
     #[error(
         "{}: not a readable image: its first bytes are not those of a PNG, JPEG, BMP, TIFF or PNM image",
         .file.display()
@@ -216,8 +218,9 @@ fn header_size(path: &Path, bytes: &[u8]) -> Result<(u64, u64), ImageError> {
     Ok((size.width as u64, size.height as u64))
 }
 
-/// The image files of `dir` (by their name's ending), sorted by name.
-pub fn list_images(dir: &Path) -> Result<Vec<PathBuf>, FileError> {
+/// The image files of `dir` (by their name's ending), sorted by name; a folder without any is
+/// refused.
+pub fn list_images(dir: &Path) -> Result<Vec<PathBuf>, ImageError> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
         .map_err(|e| listing_error(dir, "a folder of images", e))?
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -227,6 +230,11 @@ pub fn list_images(dir: &Path) -> Result<Vec<PathBuf>, FileError> {
                 .is_some_and(|x| IMAGE_EXTENSIONS.contains(&x.to_ascii_lowercase().as_str()))
         })
         .collect();
+    if files.is_empty() {
+        return Err(ImageError::NoImages {
+            dir: dir.to_path_buf(),
+        });
+    }
     files.sort();
     Ok(files)
 }

@@ -2,7 +2,7 @@
 //! chessboard photos, optionally written into the config's [camera] section.
 
 use super::write_out;
-use crate::camera::image_file::{IMAGE_EXTENSIONS, SizeRule, list_images, read_gray};
+use crate::camera::image_file::{SizeRule, list_images, read_gray};
 use crate::config::Config;
 use crate::config::edit::{Edit, save};
 use crate::exit::{CommandError, ExitCode};
@@ -108,13 +108,6 @@ fn parse_pattern(text: &str, square_mm: f64) -> Result<Pattern, CommandError> {
 fn read_views(dir: &Path) -> Result<Vec<View>, CommandError> {
     let files =
         list_images(dir).map_err(|e| CommandError::bad_input(e.to_string()).with_source(e))?;
-    if files.is_empty() {
-        return Err(CommandError::bad_input(format!(
-            "{}: no image files ({}) in the folder",
-            dir.display(),
-            IMAGE_EXTENSIONS.join(", ")
-        )));
-    }
     let mut views = Vec::new();
     for f in files {
         let gray = read_gray(&f, SizeRule::at_most_max())
