@@ -119,7 +119,7 @@ fn a_simulated_firmware_that_never_answers_still_gets_a_sort_report() {
 
 #[test]
 fn a_real_rig_that_never_answers_still_gets_a_sort_report() {
-    let frames = crate::support::survey_frame(7, 2);
+    let frames = crate::support::survey_frame_dir(7, 2);
     let dev = Device::spawn(0.05, &["--faults", "silent"]);
     let o = Command::new(BIN)
         .args(["--config", CONFIG, "sort", "--headless", "--json"])

@@ -358,7 +358,7 @@ fn engine_line(screen: &str) -> String {
 #[test]
 fn a_folder_camera_gives_a_real_arm_the_sort_engine() {
     // A still survey frame as the camera, the simulated firmware on a pty as the Uno.
-    let frames = crate::support::survey_frame(7, 3);
+    let frames = crate::support::survey_frame_dir(7, 3);
     let device = Device::spawn(E2E_TIME_SCALE.parse().unwrap(), &[]);
     let pane = Pane::start(&format!(
         "--port {} --camera {}",
@@ -402,7 +402,7 @@ fn a_folder_camera_gives_a_real_arm_the_sort_engine() {
 
 #[test]
 fn a_recorded_console_session_replays() {
-    let frames = crate::support::survey_frame(7, 3);
+    let frames = crate::support::survey_frame_dir(7, 3);
     let pane = Pane::start(&format!("--camera {}", frames.path().display()));
     pane.wait_for("the bus to connect", is_ready);
     pane.keys(&["v"]);
@@ -453,7 +453,7 @@ fn a_recorded_console_session_replays() {
 
 #[test]
 fn the_register_key_registers_the_empty_board_at_the_survey_pose() {
-    let frames = crate::support::survey_frame(7, 0);
+    let frames = crate::support::survey_frame_dir(7, 0);
     let pane = Pane::start(&format!("--camera {}", frames.path().display()));
     pane.wait_for("the bus to connect", is_ready);
     pane.keys(&["R"]);
@@ -477,7 +477,7 @@ fn the_register_key_registers_the_empty_board_at_the_survey_pose() {
 #[test]
 fn space_during_a_run_stops_every_byte_until_release() {
     // The simulated firmware on a pty as the Uno, a still survey frame as the camera.
-    let frames = crate::support::survey_frame(7, 3);
+    let frames = crate::support::survey_frame_dir(7, 3);
     let device = Device::spawn(E2E_TIME_SCALE.parse().unwrap(), &[]);
     let pane = Pane::start(&format!(
         "--port {} --camera {}",
@@ -569,7 +569,7 @@ fn quiet(device: &Device) -> Vec<String> {
 
 #[test]
 fn the_live_tab_lists_what_the_camera_sees_while_the_arm_stands() {
-    let frames = crate::support::survey_frame(7, 3);
+    let frames = crate::support::survey_frame_dir(7, 3);
     let pane = Pane::start_live(&format!("--camera {}", frames.path().display()));
     pane.wait_for("the bus to connect", is_ready);
     pane.keys(&["S"]);

@@ -2,7 +2,7 @@
 //! are detected on a pipeline of their own and listed with robot millimetres; a frame from a
 //! moving arm, or one that comes sooner than the rate allows, is not used.
 
-use crate::support::{config, survey_frame};
+use crate::support::{config, survey_frame_dir};
 use serde_json::Value;
 use visarm::servo::{BusEvent, Synced};
 use visarm::tui::live_detect::LiveDetector;
@@ -30,7 +30,7 @@ fn standing_at(pose: [i32; 6]) -> BusEvent {
 #[test]
 fn a_standing_arm_lists_every_cube_the_camera_sees_in_robot_millimetres() {
     let c = config();
-    let dir = survey_frame(11, 4);
+    let dir = survey_frame_dir(11, 4);
     let truth: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("truth.json")).unwrap())
             .unwrap();
@@ -108,7 +108,7 @@ fn the_sort_thread_tells_live_detections_between_looks() {
     use std::sync::atomic::AtomicU64;
     use visarm::tui::sort_thread::{SortInput, SortNews, SortSetup, SortThread};
     let c = config();
-    let dir = survey_frame(11, 4);
+    let dir = survey_frame_dir(11, 4);
     let mut frame = visarm::camera::read_image(
         &dir.path().join("frame.png"),
         visarm::camera::SizeRule::camera(&c.camera),

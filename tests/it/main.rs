@@ -6,8 +6,6 @@
 //! helpers as test code too: the lint policy allows unwrap, expect, panic and indexing in tests.
 
 #[cfg(test)]
-mod common;
-#[cfg(test)]
 mod hostile;
 #[cfg(test)]
 mod perfect_eyes;

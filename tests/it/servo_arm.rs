@@ -255,8 +255,16 @@ fn a_reset_on_a_long_segment_is_reported_as_a_reset() {
     let dev = Device::spawn(0.05, &["--faults", "reset-during-set"]);
     let o = dev.arm(&["set", "--joints", "25,25,0,0,0", "--gripper", "0"]);
     assert_fault(&o, &["reset"]);
-    dev.wait_log("the SET", |l| l.iter().any(|s| s.starts_with("rx: SET")));
-    std::thread::sleep(std::time::Duration::from_millis(100));
+    // `visarm arm` has exited: once the device saw each of its opens closed again, it has read
+    // every line that was sent.
+    dev.wait_log("the port closed after the run", |l| {
+        let opened = l.iter().filter(|s| s.contains("port opened")).count();
+        let closed = l
+            .iter()
+            .filter(|s| *s == "event: port closed by the host")
+            .count();
+        opened > 0 && closed >= opened
+    });
     let sets = dev
         .received()
         .into_iter()

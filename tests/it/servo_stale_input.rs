@@ -6,8 +6,9 @@ use std::io::{Read, Write};
 use std::time::{Duration, Instant};
 use visarm::servo::{BusSettings, SerialTransport, ServoBus};
 
-/// Answers one `GET` on the master side, like a board that did not reset on open.
-fn answer_get(mut master: TTYPort) -> std::thread::JoinHandle<Vec<u8>> {
+/// Answers one `GET` on the master side, like a board that did not reset on open; hands the
+/// master back open, so that the host can read the reply until the test drops it.
+fn answer_get(mut master: TTYPort) -> std::thread::JoinHandle<(Vec<u8>, TTYPort)> {
     std::thread::spawn(move || {
         let give_up = Instant::now() + Duration::from_secs(30);
         let mut got = Vec::new();
@@ -21,9 +22,7 @@ fn answer_get(mut master: TTYPort) -> std::thread::JoinHandle<Vec<u8>> {
         master
             .write_all(b"RAW: 'GET'\r\nANGLES 0.0 0.0 0.0 0.0 0.0 0.0\r\n")
             .unwrap();
-        // Keep the master open until the host has read the reply.
-        std::thread::sleep(Duration::from_millis(500));
-        got
+        (got, master)
     })
 }
 
@@ -31,10 +30,14 @@ fn answer_get(mut master: TTYPort) -> std::thread::JoinHandle<Vec<u8>> {
 fn a_ready_left_in_the_port_is_not_taken_for_the_banner() {
     let (mut master, slave) = TTYPort::pair().unwrap();
     let path = slave.name().unwrap();
-    // Printed before this connection opened: stale.
+    // Printed before this connection opened: stale, and waiting in the port when it opens.
     master.write_all(b"READY\r\n").unwrap();
     master.flush().unwrap();
-    std::thread::sleep(Duration::from_millis(50));
+    let give_up = Instant::now() + Duration::from_secs(30);
+    while slave.bytes_to_read().unwrap() < 7 {
+        assert!(Instant::now() < give_up, "the stale READY never arrived");
+        std::thread::sleep(Duration::from_millis(1));
+    }
     let config = crate::support::config();
     let mut settings = BusSettings::from_config(&config);
     settings.boot_timeout_ms = 300; // no banner will come: this board does not reset
@@ -46,6 +49,7 @@ fn a_ready_left_in_the_port_is_not_taken_for_the_banner() {
         "the stale READY was taken for the boot banner"
     );
     assert_eq!(bus.pose(), Some([0; 6]));
-    assert_eq!(device.join().unwrap(), b"GET\n");
-    drop(slave);
+    let (got, master) = device.join().unwrap();
+    assert_eq!(got, b"GET\n");
+    drop((master, slave));
 }

@@ -1,6 +1,6 @@
 //! The arm's error model: bias against offset, shoulder sag, backlash, deadband, slew, noise.
 
-use crate::common::*;
+use crate::support::*;
 use visarm::config::{Config, Sim};
 use visarm::joint::Joint;
 use visarm::kinematics::Arm;

@@ -1,7 +1,7 @@
 //! Grasp physics: tolerances across, along and in height, yaw mod 90, pushes, carrying,
 //! dropping into bins, the stalled gripper servo, and an end-to-end pick through the IK.
 
-use crate::common::*;
+use crate::support::*;
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use visarm::config::{Config, Sim};
 use visarm::sim::arm_model::{ArmModel, ArmPhysics, servo_command_deg};

@@ -2,7 +2,7 @@
 //! a margin, and the jaws (and a held cube) project into the grasp check's ROI at the bottom
 //! centre, below the board.
 
-use crate::common::*;
+use crate::support::*;
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion};
 use visarm::kinematics::Arm;
 use visarm::sim::render::Renderer;

@@ -1,6 +1,6 @@
 //! The camera renderer against OpenCV: corners, projection, distortion, determinism, light.
 
-use crate::common::*;
+use crate::support::*;
 use nalgebra::Point3;
 use opencv::core::{Mat, Point2d, Point3d, Vector};
 use opencv::prelude::*;

@@ -1,7 +1,7 @@
 //! `visarm sim render`: writes frame.png (1280x720) and truth.json with the contract's keys; every
 //! cube's pixel lies on that cube's colour in the image.
 
-use crate::common::*;
+use crate::support::*;
 use assert_cmd::Command;
 use opencv::prelude::*;
 

@@ -1,6 +1,6 @@
 //! The simulated camera source: frames at the configured rate, newest wins, stoppable.
 
-use crate::common::*;
+use crate::support::*;
 use opencv::prelude::*;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;

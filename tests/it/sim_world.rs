@@ -1,6 +1,6 @@
 //! Scene generation: cubes fully on the board, apart, coloured from the config, seeded.
 
-use crate::common::*;
+use crate::support::*;
 use nalgebra::Point3;
 use visarm::sim::world::{CubePlace, World};
 

@@ -198,7 +198,7 @@ fn a_real_rig_run_uses_the_port_and_the_camera_and_reports_what_the_engine_saw()
     // The simulated firmware on a pty stands in for the Uno; a still survey frame for the
     // camera. Nothing physical moves, so every grasp check sees empty jaws: each cube is tried
     // the configured number of times and reported as failed, with the reason.
-    let frames = crate::support::survey_frame(7, 2);
+    let frames = crate::support::survey_frame_dir(7, 2);
     let device = crate::support::Device::spawn(0.02, &[]);
     let out = Command::new(BIN)
         .args(["--config", CONFIG, "sort", "--headless", "--json"])

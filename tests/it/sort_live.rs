@@ -18,6 +18,8 @@ struct Setup {
     clock: SimClock,
     truth: Truth,
     run: LiveRun,
+    /// `pick.settle_ms`: the pause before a look, simulated ms.
+    settle_ms: u64,
 }
 
 fn setup(cubes: usize) -> Setup {
@@ -47,6 +49,7 @@ fn setup(cubes: usize) -> Setup {
         clock,
         truth,
         run,
+        settle_ms: c.pick.settle_ms,
     }
 }
 
@@ -62,23 +65,42 @@ impl Setup {
         let give_up = Instant::now() + Duration::from_secs(120);
         while !done(&self.run) {
             assert!(Instant::now() < give_up, "{}", self.run.state_label());
-            let now = self.clock.now_ms();
-            let mut commands = match self.worker.events().recv_timeout(Duration::from_millis(2)) {
-                Ok(e) => self.run.on_bus_event(&e, now),
-                Err(RecvTimeoutError::Timeout) => Vec::new(),
-                Err(RecvTimeoutError::Disconnected) => panic!("bus gone"),
-            };
-            let frame = Frame {
-                width_px: 1,
-                height_px: 1,
-                bgr: vec![0; 3],
-                seq: 0,
-                timestamp_ms: now,
-            };
-            commands.extend(self.run.on_frame(&frame, now));
-            commands.extend(self.run.tick(now));
+            let commands = self.feed_once();
             self.send(commands);
         }
+    }
+
+    /// Feeds the run as [`Setup::pump`] does for `span_ms` of simulated time, sending nothing;
+    /// returns every command it asked for.
+    fn idle_for(&mut self, span_ms: u64) -> Vec<BusCommand> {
+        let end = self.clock.now_ms() + span_ms;
+        let give_up = Instant::now() + Duration::from_secs(120);
+        let mut asked = Vec::new();
+        while self.clock.now_ms() < end {
+            assert!(Instant::now() < give_up, "the simulated clock stands still");
+            asked.extend(self.feed_once());
+        }
+        asked
+    }
+
+    /// One bus event (if one comes within 2 ms), one frame and one tick; what the run asks.
+    fn feed_once(&mut self) -> Vec<BusCommand> {
+        let now = self.clock.now_ms();
+        let mut commands = match self.worker.events().recv_timeout(Duration::from_millis(2)) {
+            Ok(e) => self.run.on_bus_event(&e, now),
+            Err(RecvTimeoutError::Timeout) => Vec::new(),
+            Err(RecvTimeoutError::Disconnected) => panic!("bus gone"),
+        };
+        let frame = Frame {
+            width_px: 1,
+            height_px: 1,
+            bgr: vec![0; 3],
+            seq: 0,
+            timestamp_ms: now,
+        };
+        commands.extend(self.run.on_frame(&frame, now));
+        commands.extend(self.run.tick(now));
+        commands
     }
 }
 
@@ -98,10 +120,13 @@ fn one_step_is_one_action() {
     // The first action is done, the next one is waiting for a step.
     assert_ne!(s.run.next_action(), Some(&first));
     assert_eq!(s.run.state_label(), "waiting for a step");
-    let t = s.clock.now_ms();
-    std::thread::sleep(Duration::from_millis(20));
-    assert!(!s.run.busy(), "nothing starts without a step");
-    assert!(s.clock.now_ms() > t);
+    // Fed events, frames and ticks for longer than the settle before a look, it asks for
+    // nothing and starts nothing.
+    let span_ms = 2 * s.settle_ms + 1000;
+    let asked = s.idle_for(span_ms);
+    assert!(asked.is_empty(), "nothing starts without a step: {asked:?}");
+    assert!(!s.run.busy());
+    assert_eq!(s.run.state_label(), "waiting for a step");
 }
 
 #[test]

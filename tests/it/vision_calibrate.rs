@@ -2,7 +2,7 @@
 //! views recover the renderer's intrinsics within 1 %, bad folders are refused (exit 2) and
 //! `--write` stores the result with the config's comments kept.
 
-use crate::common::*;
+use crate::support::*;
 use assert_cmd::Command;
 use opencv::prelude::*;
 use serde_json::Value;

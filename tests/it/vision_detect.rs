@@ -3,7 +3,7 @@
 //! the bounds (mean <= 2 mm, max <= 5 mm), in dim and bright light, with distractors,
 //! 6 and 8 cubes, and an assembly bias the model does not know about.
 
-use crate::common::*;
+use crate::support::*;
 use visarm::config::{Config, JointBiasDeg, RegistrationMethod};
 use visarm::sim::arm_model::{ArmModel, ArmPhysics, servo_command_deg};
 use visarm::sim::render::{RenderOptions, Renderer};

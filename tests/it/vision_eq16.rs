@@ -4,7 +4,7 @@
 //! <= 5 mm) and equation 16 is measurably worse (the point of keeping it: the comparison).
 //! `--no-capture` shows both methods' figures.
 
-use crate::common::*;
+use crate::support::*;
 use crate::vision_cli::detect_json;
 use crate::vision_detect::{Case, Outcome, nominal_six_cubes, run_case};
 use assert_cmd::Command;

@@ -1,7 +1,7 @@
 //! The grasp check on simulated survey frames: a held cube is seen as held and empty jaws as
 //! empty, in dim and bright light, with the measured numbers in the reading.
 
-use crate::common::*;
+use crate::support::*;
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use visarm::sim::arm_model::{ArmModel, ArmPhysics, servo_command_deg};
 use visarm::sim::render::{RenderOptions, Renderer};

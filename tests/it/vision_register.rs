@@ -3,7 +3,7 @@
 //! methods; the camera position it reports against the simulator's truth; exit 6 and a reason
 //! when the board is not found, exit 2 for bad input.
 
-use crate::common::*;
+use crate::support::*;
 use assert_cmd::Command;
 use nalgebra::Point3;
 use serde_json::Value;

@@ -1,18 +1,16 @@
-//! Helpers shared by the simulator's integration tests.
-#![allow(dead_code)]
+//! Scenes of the simulator for the sim and vision tests: the arm settled at a pose, a rendered
+//! survey frame (in-process, or as a folder camera through `visarm sim render`), and OpenCV's
+//! view of a frame (grey, HSV, the chessboard's corners).
 
+use super::{BIN, CONFIG};
 use opencv::core::{Mat, Point2f, Size, TermCriteria, Vector};
 use opencv::prelude::*;
-use std::path::Path;
+use std::process::Command;
 use visarm::camera::Frame;
 use visarm::config::{Config, Sim};
 use visarm::sim::arm_model::{ArmModel, ArmPhysics, TrueArmState, servo_command_deg};
 use visarm::sim::render::{RenderOptions, Renderer};
 use visarm::sim::world::World;
-
-pub fn config() -> Config {
-    Config::load(Path::new("config/visarm.toml")).expect("the shipped config loads")
-}
 
 pub fn sim(config: &Config) -> Sim {
     config.sim.clone().expect("the shipped config has [sim]")
@@ -112,4 +110,19 @@ pub fn in_class(config: &Config, name: &str, hsv: [u8; 3]) -> bool {
 pub fn hsv_at(hsv: &Mat, u: i32, v: i32) -> [u8; 3] {
     let p = hsv.at_2d::<opencv::core::Vec3b>(v, u).unwrap();
     [p[0], p[1], p[2]]
+}
+
+/// A folder holding one simulated survey frame (`visarm sim render`: `frame.png` and
+/// `truth.json`) of the scene `seed` with `cubes` cubes, for a folder camera.
+pub fn survey_frame_dir(seed: u64, cubes: u32) -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    let out = Command::new(BIN)
+        .args(["--config", CONFIG, "sim", "render"])
+        .args(["--seed", &seed.to_string(), "--cubes", &cubes.to_string()])
+        .arg("--out")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{out:?}");
+    dir
 }

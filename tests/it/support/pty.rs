@@ -1,0 +1,218 @@
+//! The simulated device on a pseudo-terminal: spawn `visarm sim device --pty`, talk to it raw,
+//! run `visarm arm` against it, read what reached the firmware.
+
+use super::{BIN, CONFIG, PATIENCE, stderr};
+use serialport::TTYPort;
+use std::io::{BufRead, BufReader, Read, Write};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// A running `visarm sim device --pty`, killed on drop.
+pub struct Device {
+    child: Child,
+    pub path: String,
+    stderr: Arc<Mutex<Vec<String>>>,
+    pub time_scale: f64,
+}
+
+impl Device {
+    pub fn spawn(time_scale: f64, extra: &[&str]) -> Device {
+        let scale = time_scale.to_string();
+        let mut child = Command::new(BIN)
+            .args([
+                "--config",
+                CONFIG,
+                "sim",
+                "device",
+                "--pty",
+                "--time-scale",
+                &scale,
+            ])
+            .args(extra)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("spawn visarm sim device");
+        let mut first = String::new();
+        BufReader::new(child.stdout.take().unwrap())
+            .read_line(&mut first)
+            .expect("read the pty path");
+        let path = first.trim().to_string();
+        assert!(
+            path.starts_with("/dev/"),
+            "first stdout line should be the pty path, got {first:?}"
+        );
+        let stderr = Arc::new(Mutex::new(Vec::new()));
+        let sink = stderr.clone();
+        let err = child.stderr.take().unwrap();
+        std::thread::spawn(move || {
+            for line in BufReader::new(err).lines().map_while(Result::ok) {
+                sink.lock().unwrap().push(line);
+            }
+        });
+        Device {
+            child,
+            path,
+            stderr,
+            time_scale,
+        }
+    }
+
+    /// The command exited 0; otherwise fail with its stderr and the device's log.
+    #[allow(dead_code)]
+    pub fn assert_success(&self, o: &Output) {
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}\ndevice log:\n{}",
+            stderr(o),
+            self.log().join("\n")
+        );
+    }
+
+    /// Everything the device logged so far.
+    pub fn log(&self) -> Vec<String> {
+        self.stderr.lock().unwrap().clone()
+    }
+
+    /// The lines that reached the firmware, in order.
+    pub fn received(&self) -> Vec<String> {
+        self.log()
+            .iter()
+            .filter_map(|l| l.strip_prefix("rx: ").map(str::to_string))
+            .collect()
+    }
+
+    /// Waits until exactly `expected` has reached the firmware (the log is read by a thread and
+    /// may lag), then checks that nothing more follows.
+    pub fn assert_received(&self, expected: &[&str]) {
+        let start = Instant::now();
+        while self.received() != expected && start.elapsed() < PATIENCE {
+            if self.received().len() > expected.len() {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        std::thread::sleep(Duration::from_millis(100));
+        assert_eq!(self.received(), expected, "lines that reached the firmware");
+    }
+
+    /// Waits until the log satisfies `pred` (panics after PATIENCE).
+    pub fn wait_log(&self, what: &str, pred: impl Fn(&[String]) -> bool) -> Vec<String> {
+        let start = Instant::now();
+        loop {
+            let log = self.log();
+            if pred(&log) {
+                return log;
+            }
+            assert!(
+                start.elapsed() < PATIENCE,
+                "device log never showed {what}: {log:#?}"
+            );
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+
+    pub fn open_raw(&self) -> Raw {
+        let port = serialport::new(&self.path, 115_200)
+            .timeout(Duration::from_millis(50))
+            .open_native()
+            .expect("open the pty");
+        Raw {
+            port,
+            buf: Vec::new(),
+        }
+    }
+
+    /// Runs `visarm arm --port <pty> --time-scale <scale> ARGS`.
+    pub fn arm(&self, args: &[&str]) -> Output {
+        let scale = self.time_scale.to_string();
+        Command::new(BIN)
+            .args([
+                "--config",
+                CONFIG,
+                "arm",
+                "--port",
+                &self.path,
+                "--time-scale",
+                &scale,
+            ])
+            .args(args)
+            .output()
+            .expect("run visarm arm")
+    }
+}
+
+impl Device {
+    /// Ends the device process (as when the cable is pulled) and waits for it.
+    pub fn kill(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+impl Drop for Device {
+    fn drop(&mut self) {
+        self.kill();
+    }
+}
+
+/// A raw client of the pty, holding unread bytes.
+pub struct Raw {
+    pub port: TTYPort,
+    buf: Vec<u8>,
+}
+
+impl Raw {
+    pub fn send(&mut self, bytes: &[u8]) {
+        self.port.write_all(bytes).unwrap();
+        self.port.flush().unwrap();
+    }
+
+    /// Reads until `expected.len()` bytes are there (or PATIENCE), returns exactly those bytes.
+    pub fn read_exact_len(&mut self, len: usize) -> Vec<u8> {
+        let start = Instant::now();
+        while self.buf.len() < len && start.elapsed() < PATIENCE {
+            self.fill();
+        }
+        let n = len.min(self.buf.len());
+        self.buf.drain(..n).collect()
+    }
+
+    /// Reads until the buffer contains `needle`; returns everything up to and including it.
+    pub fn read_until(&mut self, needle: &[u8]) -> Vec<u8> {
+        let start = Instant::now();
+        loop {
+            if let Some(i) = self.buf.windows(needle.len()).position(|w| w == needle) {
+                return self.buf.drain(..i + needle.len()).collect();
+            }
+            assert!(
+                start.elapsed() < PATIENCE,
+                "never got {:?}; have {:?}",
+                String::from_utf8_lossy(needle),
+                String::from_utf8_lossy(&self.buf)
+            );
+            self.fill();
+        }
+    }
+
+    /// Reads whatever arrives within `window`.
+    pub fn read_for(&mut self, window: Duration) -> Vec<u8> {
+        let start = Instant::now();
+        while start.elapsed() < window {
+            self.fill();
+        }
+        std::mem::take(&mut self.buf)
+    }
+
+    fn fill(&mut self) {
+        let mut chunk = [0u8; 512];
+        match self.port.read(&mut chunk) {
+            Ok(n) => self.buf.extend_from_slice(&chunk[..n]),
+            Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {}
+            Err(e) => panic!("read from the pty: {e}"),
+        }
+    }
+}
