@@ -3,6 +3,7 @@
 mod check;
 pub mod console;
 pub mod edit;
+mod edit_error;
 mod locate;
 mod pick;
 mod schema;

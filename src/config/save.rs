@@ -11,7 +11,7 @@
 //!   same file: a rename would leave the other names with the old values. The `.bak` is on
 //!   disk before the first byte changes, so a crash midway loses nothing.
 
-use super::edit::EditError;
+use super::edit_error::EditError;
 use super::{ConfigError, FileKind};
 use std::fs::{File, Metadata, Permissions};
 use std::io::{Seek, Write};

@@ -9,6 +9,7 @@
 //! - `transcript.jsonl`: one [`TranscriptLine`] per line on the serial link
 //! - `events.jsonl`: one [`EventRecord`] per engine action
 
+mod error;
 pub mod format;
 pub mod replay;
 pub mod replay_link;
@@ -17,7 +18,8 @@ mod session_dir;
 pub mod transcript;
 pub mod writer;
 
+pub use error::RecordError;
 pub use format::{EventRecord, FrameRecord, RecordedDetection, TranscriptLine};
 pub use replay::{Recording, ReplayError, ReplaySummary};
 pub use transcript::RecordingTransport;
-pub use writer::{RecordError, Recorder};
+pub use writer::Recorder;

@@ -3,7 +3,7 @@
 //! to a folder, a file) is refused with the reason, so that no two sessions mix and nothing is
 //! written outside the folder.
 
-use super::writer::RecordError;
+use super::error::RecordError;
 use crate::files::{FileKind, create_dir_new};
 use std::path::Path;
 

@@ -1,6 +1,7 @@
 //! Writes a session as it happens. Every record is a whole line, flushed at once, so that a run
 //! that dies leaves a recording that is complete up to its last record.
 
+use super::error::RecordError;
 use super::format::{EventRecord, FrameRecord, RecordedDetection, TranscriptLine};
 use crate::camera::Frame;
 use crate::files::{create_dir_new, create_new};
@@ -8,35 +9,6 @@ use serde::Serialize;
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
-
-#[derive(Debug, thiserror::Error)]
-pub enum RecordError {
-    #[error("{}: {source}", path.display())]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
-    #[error("{} already holds a recording: choose a new directory", path.display())]
-    Exists { path: PathBuf },
-    #[error(
-        "{} is not empty ({entries} entries): a recording goes into a new directory or an empty one",
-        path.display()
-    )]
-    NotEmpty { path: PathBuf, entries: usize },
-    #[error(
-        "{} is a symbolic link: a recording goes into a new directory or an empty one, never through a link",
-        path.display()
-    )]
-    Link { path: PathBuf },
-    #[error(
-        "{} is {what}, not a directory: a recording goes into a new directory or an empty one",
-        path.display()
-    )]
-    NotADirectory { path: PathBuf, what: String },
-    #[error("cannot write frame {}: {message}", path.display())]
-    Image { path: PathBuf, message: String },
-}
 
 #[derive(Debug)]
 pub struct Recorder {
