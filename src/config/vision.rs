@@ -331,7 +331,7 @@ pub fn validate(config: &Config) -> Vec<Problem> {
         "vision.registration.twin_shift_squares",
         r.twin_shift_squares,
         1,
-        config.board.squares_x.max(config.board.squares_y).max(1),
+        u64::from(config.board.squares_x.max(config.board.squares_y).max(1)),
         "squares",
     );
     c.within(

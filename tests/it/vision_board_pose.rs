@@ -2,7 +2,7 @@
 //! uncompensated arm (joint biases up to 8 deg and no offset), 0-12 cubes, dim to bright light,
 //! distractors; every registered pose is checked against the renderer's truth.
 
-use crate::common::*;
+use crate::support::*;
 use nalgebra::Point3;
 use visarm::config::{Config, JointBiasDeg};
 use visarm::sim::arm_model::{ArmModel, ArmPhysics, servo_command_deg};
@@ -118,11 +118,12 @@ fn describe(s: &Scene) -> String {
     )
 }
 
-#[test]
-fn a_biased_arm_s_board_pose_is_right_or_refused_never_wrong() {
+/// Registers every scene of `seeds`: never a pose more than `WRONG_MM` off; the counts and
+/// the refusals' reasons printed.
+fn right_or_refused(seeds: std::ops::RangeInclusive<u64>) {
     let config = config();
     let (mut right, mut refused, mut wrong) = (0, Vec::new(), Vec::new());
-    for scene in scenes(1..=3) {
+    for scene in scenes(seeds) {
         match register_scene(&config, &scene) {
             Verdict::Registered { error_mm, source } if error_mm > WRONG_MM => wrong.push(format!(
                 "{}: {source} {error_mm:.1} mm off",
@@ -133,13 +134,34 @@ fn a_biased_arm_s_board_pose_is_right_or_refused_never_wrong() {
         }
     }
     eprintln!(
-        "{right} right, {} refused, {} wrong\nrefused:\n{}\nwrong:\n{}",
+        "{right} right, {} refused, {} wrong\nrefused:\n{}",
         refused.len(),
         wrong.len(),
         refused.join("\n"),
-        wrong.join("\n")
     );
     assert!(wrong.is_empty(), "confidently wrong:\n{}", wrong.join("\n"));
+    // Refusing everything would pass the line above: most of these views do show the board.
+    assert!(
+        right >= 2 * refused.len(),
+        "{right} right, {} refused",
+        refused.len()
+    );
+}
+
+// One test per seed, so the scenes render in parallel and each test stays short.
+#[test]
+fn a_biased_arm_s_board_pose_is_right_or_refused_never_wrong_seed_1() {
+    right_or_refused(1..=1);
+}
+
+#[test]
+fn a_biased_arm_s_board_pose_is_right_or_refused_never_wrong_seed_2() {
+    right_or_refused(2..=2);
+}
+
+#[test]
+fn a_biased_arm_s_board_pose_is_right_or_refused_never_wrong_seed_3() {
+    right_or_refused(3..=3);
 }
 
 /// `visarm detect --json` on `image`, with `--joints` when given: exit code, JSON, stderr.

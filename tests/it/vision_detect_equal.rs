@@ -4,7 +4,7 @@
 //! CLAHE, median and opening: on simulated scenes with 1 to 12 cubes, light 0.5 to 1.5,
 //! distractors and joint biases, with the frame's own board pose, FK's and none.
 
-use crate::common::*;
+use crate::support::*;
 use crate::vision_detect::bias;
 use visarm::config::{Config, JointBiasDeg, PositionMethod};
 use visarm::sim::arm_model::{ArmModel, ArmPhysics, servo_command_deg};
