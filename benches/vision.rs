@@ -14,7 +14,7 @@ use visarm::sim::render::{RenderOptions, Renderer};
 use visarm::sim::world::World;
 use visarm::vision::VisionPipeline;
 use visarm::vision::baseline::OriginalPipeline;
-use visarm::vision::grasp::check_grasp;
+use visarm::vision::grasp::{Expected, GraspChecker};
 
 fn vision(c: &mut Criterion) {
     let config = Config::load(Path::new("config/visarm.toml")).unwrap();
@@ -55,8 +55,14 @@ fn vision(c: &mut Criterion) {
     group.bench_function("colour_detection", |b| {
         b.iter(|| black_box(pipeline.detect(&bgr, Some(pose)).unwrap()))
     });
+    let mut grasp = GraspChecker::new(&config).unwrap();
+    let expected = Expected {
+        color: "red",
+        joints_deg: q,
+        board: &[],
+    };
     group.bench_function("grasp_check", |b| {
-        b.iter(|| black_box(check_grasp(&bgr, &config.vision.grasp).unwrap()))
+        b.iter(|| black_box(grasp.check(&bgr, &expected).unwrap()))
     });
     group.finish();
 }

@@ -2,6 +2,7 @@
 
 pub mod console;
 pub mod edit;
+mod grasp;
 mod locate;
 mod pick;
 mod schema;
@@ -16,6 +17,7 @@ mod save;
 
 pub use error::{ConfigError, ConfigIssue, FileKind};
 pub use find::{LOCAL_PATH, SearchEnv, candidates, find, find_with};
+pub use grasp::GraspCheck;
 pub use locate::{Position, locate, path_at, position_of};
 pub use pick::Pick;
 pub use read::{MAX_FILE_BYTES, read_source};
@@ -23,7 +25,7 @@ pub use schema::*;
 pub use validate::{
     MAX_IMAGE_PX, Problem, SIM_BIAS_LIMIT_DEG, SIM_LIGHT_LEVEL_RANGE, SIM_MAX_CUBES, validate,
 };
-pub use vision::{Calibration, GraspCheck, PositionMethod, Registration, Vision};
+pub use vision::{Calibration, PositionMethod, Registration, Vision};
 pub use workspace::{Aruco, MarkerDictionary, MarkerPlace, RegistrationMethod, Workspace};
 
 use std::path::Path;

@@ -13,6 +13,9 @@ pub struct Pick {
     pub approach_mm: f64,
     /// A sighting this close to a known cube of the same colour is that cube, mm.
     pub match_radius_mm: f64,
+    /// A cube of another colour caught instead of the one aimed at is the nearest known cube
+    /// of its colour within this of the aim (the jaws closed beside the target), mm.
+    pub caught_radius_mm: f64,
     /// Pause at the survey pose before a frame is taken, ms (the arm stops swinging).
     pub settle_ms: u64,
     /// Step of the wrist-roll search that turns the jaws to the cube's faces, deg.
@@ -33,6 +36,13 @@ pub(super) fn validate(c: &mut Checker, p: &Pick) {
     c.within("pick.pad_depth_mm", p.pad_depth_mm, 0.0, 150.0, "mm");
     c.within("pick.approach_mm", p.approach_mm, 10.0, 200.0, "mm");
     c.within("pick.match_radius_mm", p.match_radius_mm, 1.0, 100.0, "mm");
+    c.within(
+        "pick.caught_radius_mm",
+        p.caught_radius_mm,
+        1.0,
+        200.0,
+        "mm",
+    );
     c.within("pick.roll_step_deg", p.roll_step_deg, 0.05, 10.0, "deg");
     c.within(
         "pick.shoulder_compliance_deg_per_kg_m",

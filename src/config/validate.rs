@@ -110,6 +110,7 @@ pub fn validate(config: &Config) -> Vec<Problem> {
     colors(&mut c, config);
     motion_and_sort(&mut c, config);
     super::pick::validate(&mut c, &config.pick);
+    super::grasp::validate(&mut c, &config.vision.grasp);
     c.problems.extend(super::vision::validate(config));
     c.problems.extend(super::workspace::validate(config));
     if let Some(sim) = &config.sim {

@@ -2,6 +2,7 @@
 //! camera calibration, with their validation (kept apart from `schema.rs`/`validate.rs`).
 
 use super::Config;
+use super::grasp::GraspCheck;
 use super::validate::Problem;
 use serde::{Deserialize, Serialize};
 
@@ -113,26 +114,6 @@ pub struct Registration {
 /// A config without the sweep has no sweep; its step only needs to be valid.
 fn default_cold_base_step_deg() -> f64 {
     1.0
-}
-
-#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct GraspCheck {
-    /// Region where the jaws appear at the survey pose, fractions of the image height/width.
-    pub roi_rows: [f64; 2],
-    pub roi_cols: [f64; 2],
-    /// Saturation threshold, 0..255.
-    pub saturation_min: u32,
-    /// Median filter of the saturation mask, px (odd).
-    pub median_px: u32,
-    /// Largest contour must cover at least this many px.
-    pub min_area_px: f64,
-    /// Bounding box width over height: accepted range.
-    pub aspect_range: [f64; 2],
-    /// Bounding box bottom below this fraction of the ROI height.
-    pub bottom_min_fraction: f64,
-    /// Bounding box centre within this fraction of the ROI width of the ROI centre.
-    pub centre_tolerance_fraction: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
@@ -359,40 +340,6 @@ pub fn validate(config: &Config) -> Vec<Problem> {
         "deg",
     );
 
-    let g = &v.grasp;
-    c.range(
-        "vision.grasp.roi_rows",
-        g.roi_rows,
-        0.0,
-        1.0,
-        "(fraction of the height)",
-    );
-    c.range(
-        "vision.grasp.roi_cols",
-        g.roi_cols,
-        0.0,
-        1.0,
-        "(fraction of the width)",
-    );
-    c.count("vision.grasp.saturation_min", g.saturation_min, 0, 255, "");
-    c.odd("vision.grasp.median_px", g.median_px, 1, 15);
-    c.within("vision.grasp.min_area_px", g.min_area_px, 1.0, 1e7, "px");
-    c.range("vision.grasp.aspect_range", g.aspect_range, 0.01, 100.0, "");
-    c.within(
-        "vision.grasp.bottom_min_fraction",
-        g.bottom_min_fraction,
-        0.0,
-        1.0,
-        "(fraction of the ROI height)",
-    );
-    c.within(
-        "vision.grasp.centre_tolerance_fraction",
-        g.centre_tolerance_fraction,
-        0.0,
-        0.5,
-        "(fraction of the ROI width)",
-    );
-
     let k = &v.calibration;
     c.count(
         "vision.calibration.subpix_window_px",
@@ -434,10 +381,13 @@ mod tests {
         let mut config = crate::config::shipped();
         assert!(validate(&config).is_empty());
         config.vision.median_px = 4;
-        config.vision.grasp.roi_rows = [0.9, 0.6];
+        config.vision.registration.max_rms_px = 0.0;
         let problems = validate(&config);
         let paths: Vec<&str> = problems.iter().map(|p| p.path.as_str()).collect();
-        assert_eq!(paths, ["vision.median_px", "vision.grasp.roi_rows"]);
+        assert_eq!(
+            paths,
+            ["vision.median_px", "vision.registration.max_rms_px"]
+        );
         assert!(
             problems[0].message.contains("odd"),
             "{}",

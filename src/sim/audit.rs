@@ -1,15 +1,16 @@
 //! The run report of a simulated sort: what the engine did, held against the simulator's truth
 //! (where every cube really is, what the jaws really closed on and held). Only the report sees
-//! the truth; the engine decided without it. Grasp attempts and first-try successes are the
-//! jaws' own (the simulator's events), never the engine's verdicts.
+//! the truth; the engine decided without it. Grasp attempts, first-try successes and catches of
+//! the wrong colour are the jaws' own (the simulator's events), never the engine's verdicts; a
+//! grasp check is right only when it names the colour the jaws truly hold (or none).
 
 mod jaws;
 mod left;
 
 use super::backend::Truth;
 use super::world::CubePlace;
-use crate::sort::{Action, CubeRecord, Engine, Outcome, Purpose, Survey};
-use jaws::Jaws;
+use crate::sort::{Action, CubeRecord, CubeTag, Engine, GraspVerdict, Outcome, Purpose, Survey};
+use jaws::{Aim, Jaws};
 use serde::Serialize;
 
 /// Collects the honest figures while a run goes.
@@ -21,7 +22,7 @@ pub struct Audit {
     events_cursor: u64,
     jaws: Jaws,
     /// The engine's cube the last action that named one was for.
-    aimed: Option<usize>,
+    aimed: Aim,
     /// Where each true cube stood when the run began, xy mm.
     start_xy: Vec<[f64; 2]>,
 }
@@ -63,9 +64,17 @@ pub struct RunReport {
     pub grasp_attempts: u32,
     /// Cubes the jaws truly held on the first closing charged to them.
     pub first_try_successes: u32,
-    /// Grasp checks that said "held" with empty jaws, and "not held" with a cube in them.
+    /// Grasp checks that named a cube the jaws do not hold (empty jaws, or a cube of another
+    /// colour than the one named: "held" for the target with a wrong catch in the jaws), and
+    /// checks that said "not held" with a cube in them.
     pub verify_false_positives: u32,
     pub verify_false_negatives: u32,
+    /// Closings that took a cube of another colour than the one aimed at.
+    pub wrong_color_catches: u32,
+    /// Closings aimed at a cube a missed grasp had shoved since the last survey look, and how
+    /// many of them came up empty (what skipping the survey between picks could hide).
+    pub closings_after_unseen_nudge: u32,
+    pub misses_after_unseen_nudge: u32,
     pub localization_error_mm: ErrorStats,
     pub sim_time_s: f64,
     /// The firmware's own limit for the moves the plan sent: each as one `SET`
@@ -104,7 +113,7 @@ impl Audit {
             verify_false_negatives: 0,
             events_cursor,
             jaws: Jaws::default(),
-            aimed: None,
+            aimed: Aim::default(),
             start_xy,
         }
     }
@@ -112,16 +121,22 @@ impl Audit {
     /// One action of the run and what it gave: the jaws' events while it ran (charged to the
     /// cube it was for), the survey against the true cubes, the grasp check against the jaws.
     pub fn on_step(&mut self, action: &Action, outcome: &Outcome, truth: &Truth, cube_mm: f64) {
-        if let Some(id) = aimed(action) {
-            self.aimed = Some(id);
+        if let Some(tag) = aimed(action) {
+            self.aimed = Aim {
+                record: Some(tag.id),
+                color: Some(tag.color.clone()),
+            };
         }
         let (events, next) = truth.events_since(self.events_cursor);
         self.events_cursor = next;
-        self.jaws.on_events(self.aimed, &events);
-        match outcome {
-            Outcome::Looked(survey) => self.on_survey(survey, truth, cube_mm),
-            Outcome::Checked { verdict, board } => {
-                self.on_verdict(verdict.held);
+        self.jaws.on_events(&self.aimed, &events);
+        match (action, outcome) {
+            (_, Outcome::Looked(survey)) => {
+                self.jaws.on_look();
+                self.on_survey(survey, truth, cube_mm)
+            }
+            (Action::CheckGrasp { cube, .. }, Outcome::Checked { verdict, board }) => {
+                self.on_verdict(cube, verdict);
                 if let Some(survey) = board {
                     self.on_survey(survey, truth, cube_mm);
                 }
@@ -150,12 +165,18 @@ impl Audit {
         }
     }
 
-    /// The check's verdict against whether the jaws hold a cube (from the events).
-    fn on_verdict(&mut self, said_held: bool) {
-        match (said_held, self.jaws.held().is_some()) {
-            (true, false) => self.verify_false_positives += 1,
-            (false, true) => self.verify_false_negatives += 1,
-            _ => {}
+    /// The check's verdict on `cube` against the colour the jaws truly hold (from the events).
+    fn on_verdict(&mut self, cube: &CubeTag, verdict: &GraspVerdict) {
+        let named = if verdict.held {
+            Some(cube.color.as_str())
+        } else {
+            verdict.wrong_color.as_deref()
+        };
+        match (named, self.jaws.held_color()) {
+            (Some(said), Some(truly)) if said == truly => {}
+            (Some(_), _) => self.verify_false_positives += 1,
+            (None, Some(_)) => self.verify_false_negatives += 1,
+            (None, None) => {}
         }
     }
 
@@ -169,7 +190,7 @@ impl Audit {
         not_started: Option<String>,
     ) -> RunReport {
         let (events, _) = truth.events_since(self.events_cursor);
-        self.jaws.on_events(self.aimed, &events);
+        self.jaws.on_events(&self.aimed, &events);
         let scene = truth.scene();
         let records = engine.cubes().all();
         // The true cube each of the engine's cubes stands for: the first one its closings
@@ -234,6 +255,13 @@ impl Audit {
             errors.iter().sum::<f64>() / errors.len() as f64
         };
         let grasp_attempts = self.jaws.closings().len() as u32;
+        let unseen = |missed: bool| {
+            self.jaws
+                .closings()
+                .iter()
+                .filter(|c| c.after_unseen_nudge && (!missed || !c.grasped))
+                .count() as u32
+        };
         let sorted = count("sorted");
         let per = |n: usize| (n > 0).then(|| times.sim_s / n as f64);
         RunReport {
@@ -245,6 +273,9 @@ impl Audit {
             first_try_successes,
             verify_false_positives: self.verify_false_positives,
             verify_false_negatives: self.verify_false_negatives,
+            wrong_color_catches: self.jaws.wrong_color_catches(),
+            closings_after_unseen_nudge: unseen(false),
+            misses_after_unseen_nudge: unseen(true),
             localization_error_mm: ErrorStats {
                 mean,
                 max: errors.iter().copied().fold(0.0, f64::max),
@@ -283,9 +314,9 @@ impl Audit {
 }
 
 /// The engine's cube an action is for, if it names one.
-fn aimed(action: &Action) -> Option<usize> {
+fn aimed(action: &Action) -> Option<&CubeTag> {
     match action {
-        Action::CheckGrasp { cube } => Some(cube.id),
+        Action::CheckGrasp { cube, .. } => Some(cube),
         Action::Move { purpose, .. } => match purpose {
             Purpose::AbovePick { cube }
             | Purpose::Descend { cube }
@@ -295,7 +326,8 @@ fn aimed(action: &Action) -> Option<usize> {
             | Purpose::AboveBin { cube }
             | Purpose::IntoBin { cube }
             | Purpose::OpenJaws { cube }
-            | Purpose::LeaveBin { cube } => Some(cube.id),
+            | Purpose::LeaveBin { cube }
+            | Purpose::PutBack { cube } => Some(cube),
             Purpose::Survey | Purpose::Home | Purpose::Release | Purpose::Joint { .. } => None,
         },
         Action::Wait { .. } | Action::Look | Action::Finish => None,

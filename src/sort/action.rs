@@ -1,6 +1,6 @@
 //! What the engine asks for next, and what happened when it was done.
 
-use super::observe::{GraspVerdict, Survey};
+use super::observe::{GraspExpectation, GraspVerdict, Survey};
 use crate::joint::ArmJointsDeg;
 use std::fmt;
 
@@ -50,6 +50,11 @@ pub enum Purpose {
     LeaveBin {
         cube: CubeTag,
     },
+    /// Lower a cube caught instead of the one aimed at back where it was taken (a colour
+    /// without a bin).
+    PutBack {
+        cube: CubeTag,
+    },
     /// Open the jaws after a failed grasp before looking again.
     Release,
     /// One joint of a joint-by-joint move (`--motion original`).
@@ -75,8 +80,12 @@ pub enum Action {
     Wait { ms: u64 },
     /// Take a frame at the survey pose: register the board, detect the cubes.
     Look,
-    /// Take a frame at the survey pose and judge whether the jaws hold the cube.
-    CheckGrasp { cube: CubeTag },
+    /// Take a frame where the arm stands (the lift pose) and judge whether the jaws hold the
+    /// cube aimed at.
+    CheckGrasp {
+        cube: CubeTag,
+        expected: GraspExpectation,
+    },
     /// Every cube is sorted or given up.
     Finish,
 }
@@ -112,12 +121,15 @@ impl fmt::Display for Outcome {
                 write!(f, "{} cube(s); board {}", s.sightings.len(), s.registration)
             }
             Outcome::LookFailed(why) => write!(f, "survey failed: {why}"),
-            Outcome::Checked { verdict: v, .. } => write!(
-                f,
-                "{} ({})",
-                if v.held { "held" } else { "not held" },
-                v.detail
-            ),
+            Outcome::Checked { verdict: v, .. } => match &v.wrong_color {
+                Some(c) => write!(f, "caught a {c} cube ({})", v.detail),
+                None => write!(
+                    f,
+                    "{} ({})",
+                    if v.held { "held" } else { "not held" },
+                    v.detail
+                ),
+            },
             Outcome::Failed { error, .. } => write!(f, "failed: {error}"),
         }
     }
@@ -137,6 +149,7 @@ impl fmt::Display for Purpose {
             Purpose::IntoBin { cube } => write!(f, "lower {cube} into its bin"),
             Purpose::OpenJaws { cube } => write!(f, "drop {cube}"),
             Purpose::LeaveBin { cube } => write!(f, "leave the bin of {cube}"),
+            Purpose::PutBack { cube } => write!(f, "put {cube} back"),
             Purpose::Release => write!(f, "open the jaws"),
             Purpose::Joint { joint } => write!(f, "move the {joint}"),
         }
@@ -160,7 +173,7 @@ impl fmt::Display for Action {
             }
             Action::Wait { ms } => write!(f, "wait {ms} ms"),
             Action::Look => write!(f, "look at the board"),
-            Action::CheckGrasp { cube } => write!(f, "check the grasp of {cube}"),
+            Action::CheckGrasp { cube, .. } => write!(f, "check the grasp of {cube}"),
             Action::Finish => write!(f, "finish"),
         }
     }

@@ -152,6 +152,46 @@ impl Cubes {
         matched
     }
 
+    /// Where the cubes still on the board were last seen (queued, unseen or given up: not in
+    /// the jaws or a bin).
+    pub fn on_board(&self) -> Vec<Sighting> {
+        self.records
+            .iter()
+            .filter(|r| r.status.on_board())
+            .map(|r| r.last_seen.clone())
+            .collect()
+    }
+
+    /// The cube of `color` on the board nearest to `at_mm` (xy) within `radius_mm`, other than
+    /// `except`.
+    pub fn nearest_on_board(
+        &self,
+        color: &str,
+        at_mm: [f64; 3],
+        radius_mm: f64,
+        except: usize,
+    ) -> Option<usize> {
+        self.records
+            .iter()
+            .filter(|r| r.id != except && r.status.on_board() && r.last_seen.color == color)
+            .map(|r| (r.id, distance_xy(&r.last_seen.top_mm, &at_mm)))
+            .filter(|(_, d)| *d <= radius_mm)
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(id, _)| id)
+    }
+
+    /// A cube no survey told apart (caught in the jaws instead of another): queued, its id.
+    pub fn add(&mut self, seen: Sighting) -> usize {
+        let id = self.records.len() + 1;
+        self.records.push(CubeRecord {
+            id,
+            last_seen: seen,
+            attempts: 0,
+            status: CubeStatus::Queued,
+        });
+        id
+    }
+
     /// The next cube to pick: `prefer` (the one just tried) while it is queued, else the first
     /// queued one.
     pub fn next_queued(&self, prefer: Option<usize>) -> Option<usize> {

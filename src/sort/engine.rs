@@ -3,14 +3,17 @@
 //! bus and the camera and hands the result to [`Engine::feed`], which plans what follows. The
 //! engine never blocks, never does I/O and never sees the simulator's truth.
 //!
-//! A cycle: survey (move, settle, look) → choose a cube → above it, descend, close, lift → back
-//! to the survey pose and check the grasp → held: relax the jaws, carry it to its bin, drop it;
-//! not held: open, look again and retry, up to `sort.max_attempts` → look again → … → finish
-//! when no cube is left. A bus fault stops everything until [`Engine::resume`].
+//! A cycle: survey (move, settle, look) → choose a cube → above it, descend, close, lift → check
+//! the grasp right there, at the lift pose → held: relax the jaws, carry it to its bin, drop
+//! it; a cube of another colour: into its own bin (or back where it was); not held: open, look
+//! again and retry, up to `sort.max_attempts`. From the bin straight on to the next cube when
+//! the check's frame showed the board; a look at the survey pose before the first pick, after
+//! a grasp that failed and before the run ends. A bus fault stops everything until
+//! [`Engine::resume`].
 
 use super::action::{Action, CubeTag, Outcome, Purpose};
 use super::cubes::{CubeStatus, Cubes};
-use super::observe::Survey;
+use super::observe::{GraspExpectation, GraspVerdict, Sighting, Survey};
 use super::plan::{PickPlan, Planner, Waypoint};
 use crate::config::Config;
 use crate::joint::ArmJointsDeg;
@@ -79,13 +82,17 @@ pub struct Engine {
     hold_deg: f64,
     settle_ms: u64,
     match_radius_mm: f64,
+    caught_radius_mm: f64,
     pick_z_mm: f64,
     max_attempts: u32,
     verify_grasp: bool,
     cubes: Cubes,
     queue: VecDeque<Action>,
-    /// The cube being picked, if any.
+    /// The cube being picked, if any, and the plan of its pick.
     current: Option<usize>,
+    pick: Option<PickPlan>,
+    /// A grasp failed since the last look: look again before the next pick.
+    look_before_next: bool,
     /// The pose and gripper the last finished move commanded.
     pose_deg: ArmJointsDeg,
     gripper_deg: f64,
@@ -120,12 +127,15 @@ impl Engine {
             hold_deg: config.gripper.hold_deg,
             settle_ms: config.pick.settle_ms,
             match_radius_mm: config.pick.match_radius_mm,
+            caught_radius_mm: config.pick.caught_radius_mm,
             pick_z_mm: config.motion.pick_z_mm,
             max_attempts: max_attempts.unwrap_or(config.sort.max_attempts).max(1),
             verify_grasp: config.sort.verify_grasp,
             cubes: Cubes::default(),
             queue: VecDeque::new(),
             current: None,
+            pick: None,
+            look_before_next: false,
             pose_deg: config.poses.home_deg,
             gripper_deg: config.gripper.open_deg,
             state: EngineState::Running,
@@ -208,7 +218,9 @@ impl Engine {
                             r.status = CubeStatus::Placed;
                         }
                         self.say(LogKind::Info, format!("{cube} dropped in its bin"));
-                        self.current = None;
+                        if self.current == Some(cube.id) {
+                            self.current = None;
+                        }
                     }
                     Purpose::LeaveBin { .. } => self.after_place(),
                     _ => {}
@@ -232,14 +244,13 @@ impl Engine {
                     self.queue.push_front(Action::Wait { ms: self.settle_ms });
                 }
             }
-            (Action::CheckGrasp { cube }, Outcome::Checked { verdict, board }) => {
+            (Action::CheckGrasp { cube, .. }, Outcome::Checked { verdict, board }) => {
                 self.fresh_board = board.is_some();
+                let in_jaws = self.checked(&cube, &verdict);
                 if let Some(survey) = &board {
-                    let held = verdict.held.then_some(cube.id);
                     self.cubes
-                        .update_except(&survey.sightings, self.match_radius_mm, held);
+                        .update_except(&survey.sightings, self.match_radius_mm, in_jaws);
                 }
-                self.checked(&cube, verdict.held, &verdict.detail)
             }
             (Action::Finish, _) => self.state = EngineState::Finished,
             (action, outcome) => {
@@ -261,6 +272,8 @@ impl Engine {
                 r.status = CubeStatus::Queued;
             }
             self.current = None;
+            self.pick = None;
+            self.look_before_next = false;
             self.queue.clear();
             self.failed_looks = 0;
             self.say(LogKind::Info, "resumed: surveying again".to_string());
@@ -310,6 +323,7 @@ impl Engine {
     fn looked(&mut self, survey: &Survey) {
         self.failed_looks = 0;
         self.fresh_board = false;
+        self.look_before_next = false;
         self.cubes.update(&survey.sightings, self.match_radius_mm);
         self.say(
             LogKind::Info,
@@ -381,15 +395,26 @@ impl Engine {
         self.push_move(&p.grasp, closed, Purpose::CloseJaws { cube: c() });
         self.push_move(&p.lift, closed, Purpose::Lift { cube: c() });
         if self.verify_grasp {
-            self.push_survey(closed);
+            // Checked where the jaws lifted it: no trip back to the survey pose.
             self.queue.push_back(Action::Wait { ms: self.settle_ms });
-            self.queue.push_back(Action::CheckGrasp { cube: c() });
+            self.queue.push_back(Action::CheckGrasp {
+                cube: c(),
+                expected: GraspExpectation {
+                    color: cube.color.clone(),
+                    joints_deg: p.lift.joints_deg,
+                    board: self.cubes.on_board(),
+                },
+            });
         }
+        self.pick = Some(p.clone());
     }
 
-    fn checked(&mut self, cube: &CubeTag, held: bool, detail: &str) {
+    /// Takes the grasp check's verdict in and plans what follows; the engine's cube now in the
+    /// jaws, if any (it is not on the board).
+    fn checked(&mut self, cube: &CubeTag, verdict: &GraspVerdict) -> Option<usize> {
         let attempts = self.cubes.get(cube.id).map_or(0, |r| r.attempts);
-        if held {
+        let detail = &verdict.detail;
+        if verdict.held {
             self.say(
                 LogKind::Grasp,
                 format!("{cube}: held on attempt {attempts} ({detail})"),
@@ -400,30 +425,22 @@ impl Engine {
             if let Some(r) = self.cubes.get_mut(cube.id) {
                 r.status = CubeStatus::Verified;
             }
-            let place = self
-                .planner
-                .place(&cube.color, &self.survey_deg)
-                .map_err(|e| e.to_string());
-            match place {
-                Ok(place) => {
-                    // Relax the jaws to the hold angle so the servo does not stall on the cube.
-                    let survey = self.waypoint_at_survey();
-                    self.push_move(
-                        &survey,
-                        self.hold_deg,
-                        Purpose::Relax { cube: cube.clone() },
-                    );
-                    self.queue_place(cube, &place.above, &place.into, self.hold_deg);
-                }
-                Err(e) => self.fault(format!("{cube} is held but cannot be placed: {e}")),
-            }
-            return;
+            self.queue_carry(cube);
+            return Some(cube.id);
         }
+        let caught = verdict
+            .wrong_color
+            .as_deref()
+            .map(|color| self.caught_instead(cube, color));
+        let what = match &caught {
+            Some(other) => format!("caught {other} instead"),
+            None => "not held".to_string(),
+        };
         if attempts < self.max_attempts {
             self.say(
                 LogKind::Retry,
                 format!(
-                    "{cube}: not held on attempt {attempts} of {} ({detail}); looking again",
+                    "{cube}: {what} on attempt {attempts} of {} ({detail}); looking again",
                     self.max_attempts
                 ),
             );
@@ -433,14 +450,110 @@ impl Engine {
         } else {
             self.say(
                 LogKind::Skip,
-                format!("{cube}: not held after {attempts} attempts ({detail}); giving up"),
+                format!("{cube}: {what} after {attempts} attempts ({detail}); giving up"),
             );
             if let Some(r) = self.cubes.get_mut(cube.id) {
                 r.status = CubeStatus::Failed;
             }
             self.current = None;
         }
-        self.queue_release_and_look();
+        match caught {
+            Some(other) => {
+                self.look_before_next = true;
+                self.queue_caught(&other);
+                Some(other.id)
+            }
+            None => {
+                self.queue_release_and_look();
+                None
+            }
+        }
+    }
+
+    /// The cube held at the lift pose: relax the jaws there, carry it to its bin.
+    fn queue_carry(&mut self, cube: &CubeTag) {
+        let place = self
+            .planner
+            .place(&cube.color, &self.pose_deg)
+            .map_err(|e| e.to_string());
+        match place {
+            Ok(place) => {
+                // Relax the jaws to the hold angle so the servo does not stall on the cube.
+                let here = self.waypoint_here();
+                self.push_move(&here, self.hold_deg, Purpose::Relax { cube: cube.clone() });
+                self.queue_place(cube, &place.above, &place.into, self.hold_deg);
+            }
+            Err(e) => self.fault(format!("{cube} is held but cannot be placed: {e}")),
+        }
+    }
+
+    /// The engine's cube of `color` the jaws caught while aiming at `aimed`: the nearest
+    /// known one on the board within `pick.caught_radius_mm` of the aim, else a new one there.
+    fn caught_instead(&mut self, aimed: &CubeTag, color: &str) -> CubeTag {
+        let aim = self.cubes.get(aimed.id).map(|r| r.last_seen.clone());
+        let known = aim.as_ref().and_then(|s| {
+            self.cubes
+                .nearest_on_board(color, s.top_mm, self.caught_radius_mm, aimed.id)
+        });
+        let id = match (known, aim) {
+            (Some(id), _) => id,
+            (None, Some(s)) => self.cubes.add(Sighting {
+                color: color.to_string(),
+                ..s
+            }),
+            (None, None) => self.cubes.add(Sighting {
+                color: color.to_string(),
+                top_mm: self
+                    .planner
+                    .arm()
+                    .chain
+                    .tool(&self.pose_deg)
+                    .position_mm
+                    .into(),
+                yaw_deg: 0.0,
+                pixel: [0.0, 0.0],
+                area_px: 0.0,
+            }),
+        };
+        let Some(r) = self.cubes.get_mut(id) else {
+            return CubeTag {
+                id,
+                color: color.to_string(),
+            };
+        };
+        r.status = CubeStatus::Verified;
+        r.tag()
+    }
+
+    /// A cube caught instead of the one aimed at: into its own colour's bin, never the
+    /// target's; a colour without a bin goes back where it was taken. Then the run looks again.
+    fn queue_caught(&mut self, cube: &CubeTag) {
+        match self.planner.place(&cube.color, &self.pose_deg) {
+            Ok(place) => {
+                let here = self.waypoint_here();
+                self.push_move(&here, self.hold_deg, Purpose::Relax { cube: cube.clone() });
+                self.queue_place(cube, &place.above, &place.into, self.hold_deg);
+            }
+            Err(e) => {
+                self.say(
+                    LogKind::Skip,
+                    format!("{cube} cannot go to a bin ({e}): putting it back"),
+                );
+                if let Some(r) = self.cubes.get_mut(cube.id) {
+                    r.status = CubeStatus::Skipped(e.to_string());
+                }
+                if let Some(p) = self.pick.clone() {
+                    self.push_move(
+                        &p.grasp,
+                        self.hold_deg,
+                        Purpose::PutBack { cube: cube.clone() },
+                    );
+                    self.push_move(&p.grasp, self.open_deg, Purpose::Release);
+                    self.push_move(&p.above, self.open_deg, Purpose::Release);
+                }
+                self.queue_release_and_look();
+            }
+        }
     }
 
     fn queue_place(&mut self, cube: &CubeTag, above: &Waypoint, into: &Waypoint, grip: f64) {
@@ -452,11 +565,13 @@ impl Engine {
     }
 
     /// Out of the bin: straight on to the next cube when the grasp check's frame showed the
-    /// board (fresh positions), else back to the survey pose to look.
+    /// board (fresh positions near the pick) and no grasp failed since the last look, else
+    /// back to the survey pose to look (before the run ends, too).
     fn after_place(&mut self) {
         if self.style == MotionStyle::Planned
             && self.verify_grasp
             && self.fresh_board
+            && !self.look_before_next
             && self.cubes.next_queued(None).is_some()
         {
             self.fresh_board = false;
@@ -494,6 +609,17 @@ impl Engine {
     fn push_survey(&mut self, gripper_deg: f64) {
         let survey = self.waypoint_at_survey();
         self.push_move(&survey, gripper_deg, Purpose::Survey);
+    }
+
+    /// Where the last finished move left the arm, as a waypoint.
+    fn waypoint_here(&self) -> Waypoint {
+        let tool = self.planner.arm().chain.tool(&self.pose_deg).position_mm;
+        Waypoint {
+            joints_deg: self.pose_deg,
+            tool_mm: tool.into(),
+            candidate: None,
+            pitch_deg: 0.0,
+        }
     }
 
     fn waypoint_at_survey(&self) -> Waypoint {

@@ -1,18 +1,23 @@
 //! The rig's eyes for the sort engine: the vision pipeline (board registration at every survey,
 //! colour detection) and the grasp check, in the engine's terms.
 
-use super::observe::{GraspVerdict, Perception, Sighting, Survey};
+use super::observe::{GraspExpectation, GraspVerdict, Perception, Sighting, Survey};
 use crate::camera::Frame;
-use crate::config::{Config, GraspCheck};
+use crate::config::Config;
 use crate::joint::ArmJointsDeg;
 use crate::record::RecordedDetection;
-use crate::vision::grasp::check_grasp;
+use crate::vision::grasp::{BoardCube, Expected, GraspChecker};
+use crate::vision::jaw_view::contains;
 use crate::vision::pipeline::frame_mat;
 use crate::vision::{VisionError, VisionPipeline};
 
+/// Board poses a grasp check's frame may rest on: found in that very frame (a pose carried
+/// over from another frame was taken at another pose of the arm).
+const OWN_POSE_SOURCES: [&str; 3] = ["tracked", "chessboard", "aruco"];
+
 pub struct VisionEyes {
     pipeline: VisionPipeline,
-    grasp: GraspCheck,
+    grasp: GraspChecker,
     /// The last survey frame and what was found in it (for recordings).
     last: Option<(Frame, Vec<RecordedDetection>)>,
 }
@@ -21,7 +26,7 @@ impl VisionEyes {
     pub fn new(config: &Config) -> Result<VisionEyes, VisionError> {
         Ok(VisionEyes {
             pipeline: VisionPipeline::new(config)?,
-            grasp: config.vision.grasp.clone(),
+            grasp: GraspChecker::new(config)?,
             last: None,
         })
     }
@@ -70,46 +75,118 @@ impl Perception for VisionEyes {
                 .registration_note
                 .unwrap_or_else(|| "the board was not found".to_string()));
         }
-        let registration = match report.reprojection_rms_px {
-            Some(rms) => format!(
-                "{}: {} corners, {rms:.2} px",
-                report.pose_source, report.corners_used
-            ),
-            None => format!("{}: {} corners", report.pose_source, report.corners_used),
-        };
-        let sightings = report
-            .detections
-            .iter()
-            .filter_map(|d| {
-                d.robot_mm.map(|top_mm| Sighting {
-                    color: d.color.clone(),
-                    top_mm,
-                    yaw_deg: d.yaw_deg,
-                    pixel: d.pixel,
-                    area_px: d.area_px,
-                })
-            })
-            .collect();
-        Ok(Survey {
-            sightings,
-            registration,
-        })
+        Ok(survey_of(&report))
     }
 
-    fn grasp(&mut self, frame: &Frame) -> Result<GraspVerdict, String> {
-        let mat = frame_mat(frame).map_err(|e| e.to_string())?;
-        let r = check_grasp(&mat, &self.grasp).map_err(|e| e.to_string())?;
-        let mut detail = format!(
-            "area {:.0} px, aspect {:.2}, bottom {:.2}, off-centre {:.2}",
-            r.area_px, r.aspect, r.bottom_fraction, r.centre_offset_fraction
+    /// The board seen from the lift pose: only with a pose found in this frame, without the
+    /// cube in the jaws and the fingers (they are no cubes on the board), and without moving
+    /// the tracking's prior away from the survey pose.
+    fn board_in_check(
+        &mut self,
+        frame: &Frame,
+        joints_deg: &ArmJointsDeg,
+        _expected: &GraspExpectation,
+    ) -> Option<Survey> {
+        let prior = self.pipeline.last_good();
+        let report = self.pipeline.process(frame, joints_deg);
+        self.pipeline.set_last_good(prior);
+        let report = report.ok()?;
+        self.last = Some((
+            frame.clone(),
+            report.detections.iter().map(recorded).collect(),
+        ));
+        if !OWN_POSE_SOURCES.contains(&report.pose_source.as_str()) {
+            return None;
+        }
+        let view = self.grasp.view();
+        let mut hands = view.fingers(joints_deg);
+        hands.extend(
+            view.offsets_mm()
+                .into_iter()
+                .filter_map(|(a, h)| view.held_cube(joints_deg, a, h)),
         );
+        let mut survey = survey_of(&report);
+        survey
+            .sightings
+            .retain(|s| !hands.iter().any(|o| contains(o, s.pixel)));
+        Some(survey)
+    }
+
+    fn grasp(
+        &mut self,
+        frame: &Frame,
+        expected: &GraspExpectation,
+    ) -> Result<GraspVerdict, String> {
+        let mat = frame_mat(frame).map_err(|e| e.to_string())?;
+        let board: Vec<BoardCube> = expected
+            .board
+            .iter()
+            .map(|s| BoardCube {
+                top_mm: s.top_mm,
+                yaw_deg: s.yaw_deg,
+            })
+            .collect();
+        let r = self
+            .grasp
+            .check(
+                &mat,
+                &Expected {
+                    color: &expected.color,
+                    joints_deg: expected.joints_deg,
+                    board: &board,
+                },
+            )
+            .map_err(|e| e.to_string())?;
+        let mut detail = match &r.best_color {
+            Some(c) => format!(
+                "{c} fills {:.0} % of {:.0} px, offset ({:.0}, {:.0}) mm",
+                100.0 * r.coverage,
+                r.visible_px,
+                r.offset_mm[0],
+                r.offset_mm[1]
+            ),
+            None => "nothing measured".to_string(),
+        };
+        if r.kept_out > 0 {
+            detail.push_str(&format!("; {} board cube(s) kept out", r.kept_out));
+        }
         if let Some(why) = &r.reason {
             detail.push_str(&format!(": {why}"));
         }
+        let wrong_color = r.caught.filter(|c| *c != expected.color);
         Ok(GraspVerdict {
             held: r.held,
             detail,
+            wrong_color,
         })
+    }
+}
+
+/// A frame's report in the engine's terms.
+fn survey_of(report: &crate::vision::FrameReport) -> Survey {
+    let registration = match report.reprojection_rms_px {
+        Some(rms) => format!(
+            "{}: {} corners, {rms:.2} px",
+            report.pose_source, report.corners_used
+        ),
+        None => format!("{}: {} corners", report.pose_source, report.corners_used),
+    };
+    let sightings = report
+        .detections
+        .iter()
+        .filter_map(|d| {
+            d.robot_mm.map(|top_mm| Sighting {
+                color: d.color.clone(),
+                top_mm,
+                yaw_deg: d.yaw_deg,
+                pixel: d.pixel,
+                area_px: d.area_px,
+            })
+        })
+        .collect();
+    Survey {
+        sightings,
+        registration,
     }
 }
 

@@ -4,7 +4,7 @@
 //! a [`MoveResult`] or a frame; these functions turn that into the engine's [`Outcome`].
 
 use super::action::Outcome;
-use super::observe::Perception;
+use super::observe::{GraspExpectation, Perception};
 use crate::camera::Frame;
 use crate::joint::ArmJointsDeg;
 use crate::servo::{BusError, Refusal};
@@ -64,10 +64,11 @@ pub fn checked(
     eyes: &mut dyn Perception,
     frame: Result<&Frame, String>,
     commanded: &ArmJointsDeg,
+    expected: &GraspExpectation,
 ) -> Outcome {
     let result = frame.and_then(|f| {
-        let verdict = eyes.grasp(f)?;
-        Ok((verdict, eyes.survey(f, commanded).ok()))
+        let verdict = eyes.grasp(f, expected)?;
+        Ok((verdict, eyes.board_in_check(f, commanded, expected)))
     });
     match result {
         Ok((verdict, board)) => Outcome::Checked { verdict, board },

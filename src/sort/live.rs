@@ -292,8 +292,9 @@ impl LiveRun {
         }
         let outcome = match self.engine.next() {
             Some(Action::Look) => interpret::looked(self.eyes.as_mut(), Ok(frame), &self.commanded),
-            Some(Action::CheckGrasp { .. }) => {
-                interpret::checked(self.eyes.as_mut(), Ok(frame), &self.commanded)
+            Some(Action::CheckGrasp { expected, .. }) => {
+                let expected = expected.clone();
+                interpret::checked(self.eyes.as_mut(), Ok(frame), &self.commanded, &expected)
             }
             _ => return Vec::new(),
         };

@@ -23,12 +23,27 @@ pub struct Survey {
     pub registration: String,
 }
 
-/// The grasp check from the survey pose, with the numbers it measured.
+/// What the grasp check expects to see between the jaws.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GraspExpectation {
+    /// The colour of the cube aimed at.
+    pub color: String,
+    /// The joints the arm is commanded to for the check (the lift pose).
+    pub joints_deg: crate::joint::ArmJointsDeg,
+    /// The cubes on the board where the engine last saw them (the one aimed at among them:
+    /// missed, it still lies there), to be kept out of the check.
+    pub board: Vec<Sighting>,
+}
+
+/// The grasp check, with the numbers it measured.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GraspVerdict {
+    /// The cube aimed at is between the jaws.
     pub held: bool,
-    /// What was measured, for the log ("area 4210 px, aspect 0.9, centred").
+    /// What was measured, for the log ("blue fills 93 % of 9120 px").
     pub detail: String,
+    /// A cube of another colour is between the jaws instead (a wrong catch): its colour.
+    pub wrong_color: Option<String>,
 }
 
 /// Turns frames into what the engine needs: the vision pipeline on a rig, anything else in
@@ -40,7 +55,22 @@ pub trait Perception {
         frame: &crate::camera::Frame,
         joints_deg: &crate::joint::ArmJointsDeg,
     ) -> Result<Survey, String>;
-    fn grasp(&mut self, frame: &crate::camera::Frame) -> Result<GraspVerdict, String>;
+    fn grasp(
+        &mut self,
+        frame: &crate::camera::Frame,
+        expected: &GraspExpectation,
+    ) -> Result<GraspVerdict, String>;
+
+    /// What a grasp check's frame (taken at `joints_deg`, away from the survey pose) shows of
+    /// the board, when it can be read there: the cubes near the pick seen afresh.
+    fn board_in_check(
+        &mut self,
+        frame: &crate::camera::Frame,
+        joints_deg: &crate::joint::ArmJointsDeg,
+        _expected: &GraspExpectation,
+    ) -> Option<Survey> {
+        self.survey(frame, joints_deg).ok()
+    }
 
     /// Registers the empty board in `frame` (taken at `joints_deg`) and seeds the tracking;
     /// what was found, for the log.

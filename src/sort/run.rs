@@ -62,9 +62,14 @@ pub fn execute<R: RunRig>(
             let frame = rig.frame();
             interpret::looked(perception, frame.as_ref().map_err(Clone::clone), commanded)
         }
-        Action::CheckGrasp { .. } => {
+        Action::CheckGrasp { expected, .. } => {
             let frame = rig.frame();
-            interpret::checked(perception, frame.as_ref().map_err(Clone::clone), commanded)
+            interpret::checked(
+                perception,
+                frame.as_ref().map_err(Clone::clone),
+                commanded,
+                expected,
+            )
         }
         Action::Finish => Outcome::Waited,
     }

@@ -10,6 +10,7 @@ pub mod color;
 pub mod cubes;
 pub mod geometry;
 pub mod grasp;
+pub mod jaw_view;
 pub mod markers;
 pub mod pipeline;
 pub mod register;

@@ -6,7 +6,7 @@ use visarm::camera::Frame;
 use visarm::joint::ArmJointsDeg;
 use visarm::sim::backend::Truth;
 use visarm::sim::world::CubePlace;
-use visarm::sort::{GraspVerdict, Perception, Sighting, Survey};
+use visarm::sort::{GraspExpectation, GraspVerdict, Perception, Sighting, Survey};
 
 /// Sees exactly what is on the board.
 pub struct PerfectEyes {
@@ -38,10 +38,18 @@ impl Perception for PerfectEyes {
             registration: "perfect".into(),
         })
     }
-    fn grasp(&mut self, _: &Frame) -> Result<GraspVerdict, String> {
+    /// The colour truly in the jaws: the one aimed at is held, another is a wrong catch.
+    fn grasp(&mut self, _: &Frame, expected: &GraspExpectation) -> Result<GraspVerdict, String> {
+        let scene = self.truth.scene();
+        let color = scene
+            .world
+            .held()
+            .and_then(|i| scene.world.cubes.get(i))
+            .map(|c| c.color.clone());
         Ok(GraspVerdict {
-            held: self.truth.scene().world.held().is_some(),
+            held: color.as_deref() == Some(expected.color.as_str()),
             detail: "truth".into(),
+            wrong_color: color.filter(|c| *c != expected.color),
         })
     }
 }

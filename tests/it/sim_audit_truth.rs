@@ -11,7 +11,8 @@ use visarm::sim::audit::{Audit, RunTimes};
 use visarm::sim::backend::{SimOptions, SimRig};
 use visarm::sort::run::{RunRig, run_to_end};
 use visarm::sort::{
-    Action, Engine, GraspVerdict, MotionStyle, Outcome, Perception, Purpose, Survey,
+    Action, Engine, GraspExpectation, GraspVerdict, MotionStyle, Outcome, Perception, Purpose,
+    Survey,
 };
 
 struct Rig {
@@ -46,10 +47,11 @@ impl Perception for HopefulEyes {
     fn survey(&mut self, frame: &Frame, q: &ArmJointsDeg) -> Result<Survey, String> {
         self.0.survey(frame, q)
     }
-    fn grasp(&mut self, _: &Frame) -> Result<GraspVerdict, String> {
+    fn grasp(&mut self, _: &Frame, _: &GraspExpectation) -> Result<GraspVerdict, String> {
         Ok(GraspVerdict {
             held: true,
             detail: "hopeful".into(),
+            wrong_color: None,
         })
     }
 }

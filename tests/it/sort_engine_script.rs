@@ -173,6 +173,7 @@ impl Driver {
                         } else {
                             "largest blob 120 px".to_string()
                         },
+                        wrong_color: None,
                     },
                     board: board.map(survey),
                 },
@@ -963,6 +964,7 @@ fn an_outcome_that_does_not_answer_the_action_faults_with_both_named() {
                 verdict: GraspVerdict {
                     held: true,
                     detail: "area 4210 px".into(),
+                    wrong_color: None,
                 },
                 board: None,
             },

@@ -1,7 +1,8 @@
 //! What the jaws truly did, from the simulator's events (Grasped, Missed, Released): every
-//! closing with the true cube it closed on or struck and the engine's cube it was aimed at,
-//! whether they hold a cube now, and where released cubes went. The run report's attempts and
-//! first-try successes come from here, never from the engine's verdicts.
+//! closing with the true cube it closed on or struck and the engine's cube (and colour) it was
+//! aimed at, whether they hold a cube now and of which colour, where released cubes went, and
+//! which cubes a miss shoved since the last survey look. The run report's attempts, first-try
+//! successes and wrong-colour catches come from here, never from the engine's verdicts.
 
 use crate::sim::backend::RigEvent;
 use crate::sim::world::DropOutcome;
@@ -11,9 +12,22 @@ use crate::sim::world::DropOutcome;
 pub struct Closing {
     /// The engine's cube (its record id) the action that closed them was for.
     pub aimed: Option<usize>,
+    /// The colour the engine aimed at.
+    pub aimed_color: Option<String>,
     /// The true cube (the simulator's index) they closed on or struck; none: empty air.
     pub touched: Option<usize>,
+    /// The colour of the cube they closed on, when they hold it.
+    pub grasped_color: Option<String>,
     pub grasped: bool,
+    /// Aimed at a cube a miss had shoved since the last survey look (its position stale).
+    pub after_unseen_nudge: bool,
+}
+
+/// What the engine aimed the action at: its cube and that cube's colour.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Aim {
+    pub record: Option<usize>,
+    pub color: Option<String>,
 }
 
 /// A true cube's share of the closings.
@@ -27,29 +41,32 @@ pub struct Tally {
 #[derive(Debug, Clone, Default)]
 pub struct Jaws {
     closings: Vec<Closing>,
-    held: Option<usize>,
+    /// The true cube in the jaws and its colour.
+    held: Option<(usize, String)>,
     /// Cubes released where no bin took them.
     dropped_on_table: Vec<usize>,
+    /// Shoved by a miss since the last survey look: the true cube and the engine's cube the
+    /// miss was aimed at.
+    nudged: Vec<(usize, Option<usize>)>,
 }
 
 impl Jaws {
-    /// Folds in the events that happened while the engine's action for cube `aimed` ran.
-    pub fn on_events(&mut self, aimed: Option<usize>, events: &[RigEvent]) {
+    /// Folds in the events that happened while the engine's action aimed at `aim` ran.
+    pub fn on_events(&mut self, aim: &Aim, events: &[RigEvent]) {
         for e in events {
             match e {
-                RigEvent::Grasped { cube, .. } => {
-                    self.held = Some(*cube);
-                    self.closings.push(Closing {
-                        aimed,
-                        touched: Some(*cube),
-                        grasped: true,
-                    });
+                RigEvent::Grasped { cube, color, .. } => {
+                    self.held = Some((*cube, color.clone()));
+                    let closing = self.closing(aim, Some(*cube), Some(color.clone()));
+                    self.closings.push(closing);
                 }
-                RigEvent::Missed { cube, .. } => self.closings.push(Closing {
-                    aimed,
-                    touched: *cube,
-                    grasped: false,
-                }),
+                RigEvent::Missed { cube, .. } => {
+                    let closing = self.closing(aim, *cube, None);
+                    self.closings.push(closing);
+                    if let Some(c) = cube {
+                        self.nudged.push((*c, aim.record));
+                    }
+                }
                 RigEvent::Released { outcome, .. } => {
                     self.held = None;
                     if let DropOutcome::OnTable { cube, .. } = outcome {
@@ -61,9 +78,39 @@ impl Jaws {
         }
     }
 
-    /// The true cube in the jaws now.
-    pub fn held(&self) -> Option<usize> {
-        self.held
+    fn closing(&self, aim: &Aim, touched: Option<usize>, grasped_color: Option<String>) -> Closing {
+        let after_unseen_nudge = self.nudged.iter().any(|(cube, record)| {
+            touched == Some(*cube) || (record.is_some() && *record == aim.record)
+        });
+        Closing {
+            aimed: aim.record,
+            aimed_color: aim.color.clone(),
+            touched,
+            grasped: grasped_color.is_some(),
+            grasped_color,
+            after_unseen_nudge,
+        }
+    }
+
+    /// A survey look: the engine has seen where every shoved cube lies now.
+    pub fn on_look(&mut self) {
+        self.nudged.clear();
+    }
+
+    /// The colour of the cube in the jaws now.
+    pub fn held_color(&self) -> Option<&str> {
+        self.held.as_ref().map(|(_, c)| c.as_str())
+    }
+
+    /// Closings that took a cube of another colour than the one aimed at.
+    pub fn wrong_color_catches(&self) -> u32 {
+        self.closings
+            .iter()
+            .filter(|c| match (&c.grasped_color, &c.aimed_color) {
+                (Some(got), Some(aimed)) => got != aimed,
+                _ => false,
+            })
+            .count() as u32
     }
 
     pub fn closings(&self) -> &[Closing] {
@@ -112,6 +159,13 @@ mod tests {
         }
     }
 
+    fn at(record: usize) -> Aim {
+        Aim {
+            record: Some(record),
+            color: Some("red".into()),
+        }
+    }
+
     fn missed(cube: Option<usize>) -> RigEvent {
         RigEvent::Missed {
             at_ms: 0,
@@ -124,10 +178,10 @@ mod tests {
     fn closings_on_empty_air_are_charged_to_the_cube_aimed_at() {
         let mut jaws = Jaws::default();
         // Engine cube 1 is true cube 0: two misses in the air, then the grasp.
-        jaws.on_events(Some(1), &[missed(None)]);
-        jaws.on_events(Some(1), &[missed(None)]);
-        jaws.on_events(Some(1), &[grasped(0)]);
-        assert_eq!(jaws.held(), Some(0));
+        jaws.on_events(&at(1), &[missed(None)]);
+        jaws.on_events(&at(1), &[missed(None)]);
+        jaws.on_events(&at(1), &[grasped(0)]);
+        assert_eq!(jaws.held_color(), Some("red"));
         assert_eq!(jaws.touched_for(1), Some(0));
         let link = |r: usize| jaws.touched_for(r);
         let t = jaws.tally(0, &link);
@@ -139,7 +193,7 @@ mod tests {
     #[test]
     fn a_first_closing_that_holds_is_a_first_try_success() {
         let mut jaws = Jaws::default();
-        jaws.on_events(Some(2), &[grasped(1)]);
+        jaws.on_events(&at(2), &[grasped(1)]);
         let t = jaws.tally(1, &|_| None);
         assert_eq!((t.attempts, t.first_try), (1, true));
         let dropped = RigEvent::Released {
@@ -149,19 +203,38 @@ mod tests {
                 position_mm: nalgebra::Vector3::zeros(),
             },
         };
-        jaws.on_events(Some(2), &[dropped]);
-        assert_eq!(jaws.held(), None);
+        jaws.on_events(&at(2), &[dropped]);
+        assert_eq!(jaws.held_color(), None);
         assert!(jaws.dropped_on_table(1));
     }
 
     #[test]
     fn a_closing_that_struck_another_cube_is_that_cube_s_attempt() {
         let mut jaws = Jaws::default();
-        jaws.on_events(Some(1), &[missed(Some(3))]);
-        jaws.on_events(Some(1), &[grasped(0)]);
+        jaws.on_events(&at(1), &[missed(Some(3))]);
+        jaws.on_events(&at(1), &[grasped(0)]);
         let t = jaws.tally(3, &|_| Some(0));
         assert_eq!((t.attempts, t.first_try), (1, false));
         let t = jaws.tally(0, &|_| Some(0));
         assert_eq!((t.attempts, t.first_try), (1, true));
+    }
+
+    #[test]
+    fn a_catch_of_another_colour_and_a_pick_after_an_unseen_nudge_are_counted() {
+        let mut jaws = Jaws::default();
+        let yellow = Aim {
+            record: Some(1),
+            color: Some("yellow".into()),
+        };
+        // The miss shoves true cube 0; the next closing aimed at the same cube, no look between.
+        jaws.on_events(&yellow, &[missed(Some(0))]);
+        jaws.on_events(&yellow, &[grasped(0)]);
+        assert!(jaws.closings()[1].after_unseen_nudge);
+        assert_eq!(jaws.wrong_color_catches(), 1, "a red cube for a yellow aim");
+        assert_eq!(jaws.held_color(), Some("red"));
+        jaws.on_look();
+        jaws.on_events(&at(2), &[grasped(3)]);
+        assert!(!jaws.closings()[2].after_unseen_nudge, "looked since");
+        assert_eq!(jaws.wrong_color_catches(), 1);
     }
 }

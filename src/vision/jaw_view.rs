@@ -1,0 +1,315 @@
+//! Where the jaws, a cube held between them and the board's cubes appear in the wrist camera's
+//! image for given joint angles: FK, the camera mount and the lens, no image. The grasp check
+//! measures the frame against these outlines.
+//!
+//! The camera rides on frame 4 and the jaws on frame 5, so where a held cube appears depends on
+//! the wrist roll alone: biases and sag of the other joints move camera and jaws together.
+
+use crate::config::{Camera, Config};
+use crate::joint::ArmJointsDeg;
+use crate::kinematics::DhChain;
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+
+/// A convex outline in the image, distorted pixels, counter-clockwise or clockwise.
+pub type Outline = Vec<[f64; 2]>;
+
+/// The lens: pinhole with OpenCV's radial and tangential distortion.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Lens {
+    pub width_px: f64,
+    pub height_px: f64,
+    fx_px: f64,
+    fy_px: f64,
+    cx_px: f64,
+    cy_px: f64,
+    dist: [f64; 5],
+}
+
+impl Lens {
+    pub fn from_config(c: &Camera) -> Lens {
+        Lens {
+            width_px: f64::from(c.width_px),
+            height_px: f64::from(c.height_px),
+            fx_px: c.fx_px,
+            fy_px: c.fy_px,
+            cx_px: c.cx_px,
+            cy_px: c.cy_px,
+            dist: c.distortion,
+        }
+    }
+
+    /// Distorted pixel of a point in the camera's optical frame; `None` behind the camera.
+    pub fn project(&self, p: &Point3<f64>) -> Option<[f64; 2]> {
+        if p.z <= 1e-9 {
+            return None;
+        }
+        let (x, y) = (p.x / p.z, p.y / p.z);
+        let [k1, k2, p1, p2, k3] = self.dist;
+        let r2 = x * x + y * y;
+        let radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
+        let xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
+        let yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
+        Some([self.fx_px * xd + self.cx_px, self.fy_px * yd + self.cy_px])
+    }
+}
+
+/// The geometry the grasp check predicts the image from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JawView {
+    pub lens: Lens,
+    chain: DhChain,
+    /// The camera's optical frame in DH frame `mount_frame`.
+    mount_frame: usize,
+    mount: Isometry3<f64>,
+    /// The jaw centre beyond the tool point along the approach, mm.
+    pad_depth_mm: f64,
+    cube_mm: f64,
+    finger_width_mm: f64,
+    finger_thickness_mm: f64,
+    finger_length_mm: f64,
+    along_tolerance_mm: f64,
+    height_tolerance_mm: f64,
+    offset_step_mm: f64,
+}
+
+impl JawView {
+    pub fn from_config(config: &Config) -> JawView {
+        let m = &config.camera.mount;
+        let [tx, ty, tz] = m.translation_mm;
+        let [r, p, y] = m.rotation_rpy_deg.map(f64::to_radians);
+        let g = &config.vision.grasp;
+        JawView {
+            lens: Lens::from_config(&config.camera),
+            chain: DhChain { rows: config.dh },
+            mount_frame: m.frame,
+            mount: Isometry3::from_parts(
+                Translation3::new(tx, ty, tz),
+                UnitQuaternion::from_euler_angles(r, p, y),
+            ),
+            pad_depth_mm: config.pick.pad_depth_mm,
+            cube_mm: config.vision.cube_size_mm,
+            finger_width_mm: g.finger_width_mm,
+            finger_thickness_mm: g.finger_thickness_mm,
+            finger_length_mm: g.finger_length_mm,
+            along_tolerance_mm: g.along_tolerance_mm,
+            height_tolerance_mm: g.height_tolerance_mm,
+            offset_step_mm: g.offset_step_mm,
+        }
+    }
+
+    /// Robot frame to the camera's optical frame, for joints `q`.
+    fn camera_from_robot(&self, q: &ArmJointsDeg) -> Isometry3<f64> {
+        let frames = self.chain.frames(q);
+        let frame = frames
+            .get(self.mount_frame.saturating_sub(1))
+            .copied()
+            .unwrap_or_else(Isometry3::identity);
+        (frame * self.mount).inverse()
+    }
+
+    /// The jaw frame (the pads' centre; y closes, x along the faces, z the approach).
+    fn jaws(&self, q: &ArmJointsDeg) -> Isometry3<f64> {
+        self.chain.frames(q)[4] * Translation3::new(0.0, 0.0, self.pad_depth_mm)
+    }
+
+    /// Outline of a box (`pose`: its centre in the robot frame, `half_mm`: half its sides),
+    /// `None` when a corner is behind the camera.
+    fn box_outline(
+        &self,
+        camera: &Isometry3<f64>,
+        pose: &Isometry3<f64>,
+        half_mm: Vector3<f64>,
+    ) -> Option<Outline> {
+        let mut px = Vec::with_capacity(8);
+        for sx in [-1.0, 1.0] {
+            for sy in [-1.0, 1.0] {
+                for sz in [-1.0, 1.0] {
+                    let corner = Point3::new(sx * half_mm.x, sy * half_mm.y, sz * half_mm.z);
+                    px.push(self.lens.project(&(camera * (pose * corner)))?);
+                }
+            }
+        }
+        Some(convex_hull(px))
+    }
+
+    /// A cube held between the jaws at `q`, its centre `along_mm` along the jaw faces and
+    /// `height_mm` along the approach from the jaw centre (the jaws centre it across and
+    /// square it to their faces).
+    pub fn held_cube(&self, q: &ArmJointsDeg, along_mm: f64, height_mm: f64) -> Option<Outline> {
+        let pose = self.jaws(q) * Translation3::new(along_mm, 0.0, height_mm);
+        let half = Vector3::repeat(self.cube_mm / 2.0);
+        self.box_outline(&self.camera_from_robot(q), &pose, half)
+    }
+
+    /// The offsets of a held cube the check tries, mm (along, height): the nominal first.
+    pub fn offsets_mm(&self) -> Vec<(f64, f64)> {
+        let steps = |tol: f64| {
+            let n = (tol / self.offset_step_mm).floor() as i32;
+            (-n..=n)
+                .map(|k| f64::from(k) * self.offset_step_mm)
+                .collect::<Vec<f64>>()
+        };
+        let mut out = vec![(0.0, 0.0)];
+        for a in steps(self.along_tolerance_mm) {
+            for h in steps(self.height_tolerance_mm) {
+                if (a, h) != (0.0, 0.0) {
+                    out.push((a, h));
+                }
+            }
+        }
+        out
+    }
+
+    /// The two fingers closed on a cube, as outlines (either may be behind the camera).
+    pub fn fingers(&self, q: &ArmJointsDeg) -> Vec<Outline> {
+        let camera = self.camera_from_robot(q);
+        let tool = self.chain.frames(q)[4];
+        let half = Vector3::new(
+            self.finger_width_mm / 2.0,
+            self.finger_thickness_mm / 2.0,
+            self.finger_length_mm / 2.0,
+        );
+        [-1.0, 1.0]
+            .into_iter()
+            .filter_map(|side| {
+                let across = side * (self.cube_mm + self.finger_thickness_mm) / 2.0;
+                let pose = tool * Translation3::new(0.0, across, self.finger_length_mm / 2.0);
+                self.box_outline(&camera, &pose, half)
+            })
+            .collect()
+    }
+
+    /// A cube resting on the board with its top face centred at `top_mm` (robot frame), turned
+    /// `yaw_deg` about the vertical.
+    pub fn board_cube(&self, q: &ArmJointsDeg, top_mm: [f64; 3], yaw_deg: f64) -> Option<Outline> {
+        let half = self.cube_mm / 2.0;
+        let pose = Isometry3::from_parts(
+            Translation3::new(top_mm[0], top_mm[1], top_mm[2] - half),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw_deg.to_radians()),
+        );
+        self.box_outline(&self.camera_from_robot(q), &pose, Vector3::repeat(half))
+    }
+}
+
+/// The bounding box of an outline: x0, y0, x1, y1.
+pub fn bounds(outline: &Outline) -> (f64, f64, f64, f64) {
+    outline.iter().fold(
+        (
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        ),
+        |(x0, y0, x1, y1), p| (x0.min(p[0]), y0.min(p[1]), x1.max(p[0]), y1.max(p[1])),
+    )
+}
+
+/// Whether `p` lies inside the convex outline (on its edge counts).
+pub fn contains(outline: &Outline, p: [f64; 2]) -> bool {
+    if outline.len() < 3 {
+        return false;
+    }
+    let mut sign = 0.0f64;
+    for (a, b) in outline.iter().zip(outline.iter().cycle().skip(1)) {
+        let cross = (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
+        if cross != 0.0 {
+            if sign != 0.0 && cross.signum() != sign {
+                return false;
+            }
+            sign = cross.signum();
+        }
+    }
+    true
+}
+
+/// The convex hull of `points` (Andrew's monotone chain), counter-clockwise in image axes.
+pub fn convex_hull(mut points: Vec<[f64; 2]>) -> Outline {
+    points.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+    points.dedup();
+    if points.len() < 3 {
+        return points;
+    }
+    let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| {
+        (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+    };
+    let mut hull: Vec<[f64; 2]> = Vec::with_capacity(points.len() * 2);
+    for pass in 0..2 {
+        let start = hull.len();
+        let ordered: Box<dyn Iterator<Item = &[f64; 2]>> = if pass == 0 {
+            Box::new(points.iter())
+        } else {
+            Box::new(points.iter().rev())
+        };
+        for &p in ordered {
+            while hull.len() >= start + 2
+                && hull
+                    .get(hull.len() - 2)
+                    .zip(hull.last())
+                    .is_some_and(|(&o, &a)| cross(o, a, p) <= 0.0)
+            {
+                hull.pop();
+            }
+            hull.push(p);
+        }
+        hull.pop();
+    }
+    hull
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_lens_projects_as_the_vision_intrinsics_do() {
+        let config = crate::config::shipped();
+        let lens = Lens::from_config(&config.camera);
+        let intr = crate::vision::geometry::Intrinsics::from_config(&config.camera).unwrap();
+        for p in [
+            Point3::new(-0.6, -0.4, 1.0),
+            Point3::new(0.3, 0.2, 2.0),
+            Point3::new(0.0, 0.5, 0.3),
+        ] {
+            let (a, b) = (lens.project(&p).unwrap(), intr.project(&p).unwrap());
+            assert!((a[0] - b[0]).abs() < 1e-9 && (a[1] - b[1]).abs() < 1e-9);
+        }
+        assert!(lens.project(&Point3::new(0.0, 0.0, -1.0)).is_none());
+    }
+
+    #[test]
+    fn a_hull_keeps_the_corners_and_contains_its_inside() {
+        let hull = convex_hull(vec![
+            [0.0, 0.0],
+            [10.0, 0.0],
+            [5.0, 5.0],
+            [10.0, 10.0],
+            [0.0, 10.0],
+        ]);
+        assert_eq!(hull.len(), 4, "{hull:?}");
+        assert!(contains(&hull, [5.0, 5.0]) && contains(&hull, [10.0, 5.0]));
+        assert!(!contains(&hull, [10.5, 5.0]) && !contains(&hull, [-0.1, 0.0]));
+    }
+
+    #[test]
+    fn where_a_held_cube_appears_depends_on_the_wrist_roll_only() {
+        let config = crate::config::shipped();
+        let view = JawView::from_config(&config);
+        let a = view
+            .held_cube(&[0.0, 10.0, 40.0, 80.0, 20.0], 0.0, 0.0)
+            .unwrap();
+        let b = view
+            .held_cube(&[30.0, -20.0, 60.0, 50.0, 20.0], 0.0, 0.0)
+            .unwrap();
+        let c = view
+            .held_cube(&[0.0, 10.0, 40.0, 80.0, 50.0], 0.0, 0.0)
+            .unwrap();
+        let same = |x: &Outline, y: &Outline| {
+            x.len() == y.len()
+                && x.iter()
+                    .zip(y)
+                    .all(|(p, r)| (p[0] - r[0]).abs() < 1e-6 && (p[1] - r[1]).abs() < 1e-6)
+        };
+        assert!(same(&a, &b), "{a:?} vs {b:?}");
+        assert!(!same(&a, &c), "the roll turns the cube in the image");
+    }
+}
