@@ -106,6 +106,34 @@ impl Cubes {
         self.fold(sightings, radius_mm, held);
     }
 
+    /// Whether every sighting is a known cube on the board (its colour within `radius_mm` of
+    /// where it was last seen, each cube at most once, `except` not among them): nothing new,
+    /// nothing moved far. The records are left as they are.
+    pub fn confirm(&self, sightings: &[Sighting], radius_mm: f64, except: Option<usize>) -> bool {
+        let mut taken: Vec<bool> = self.records.iter().map(|r| Some(r.id) == except).collect();
+        sightings.iter().all(|s| {
+            let nearest = self
+                .records
+                .iter()
+                .enumerate()
+                .filter(|(i, r)| {
+                    !taken.get(*i).copied().unwrap_or(true)
+                        && r.status.on_board()
+                        && r.last_seen.color == s.color
+                })
+                .map(|(i, r)| (i, distance_xy(&r.last_seen.top_mm, &s.top_mm)))
+                .filter(|(_, d)| *d <= radius_mm)
+                .min_by(|a, b| a.1.total_cmp(&b.1));
+            match nearest.and_then(|(i, _)| taken.get_mut(i)) {
+                Some(flag) => {
+                    *flag = true;
+                    true
+                }
+                None => false,
+            }
+        })
+    }
+
     /// Matches each sighting to a known cube or adds it; which records were seen.
     fn fold(&mut self, sightings: &[Sighting], radius_mm: f64, except: Option<usize>) -> Vec<bool> {
         let mut matched: Vec<bool> = self.records.iter().map(|r| Some(r.id) == except).collect();
@@ -275,6 +303,29 @@ mod tests {
             cubes.get(2).unwrap().status,
             CubeStatus::Queued,
             "hidden, not gone"
+        );
+    }
+
+    #[test]
+    fn a_check_frame_confirms_the_board_only_when_nothing_is_new_or_moved_far() {
+        let mut cubes = Cubes::default();
+        cubes.update(&[seen("red", 200.0, 0.0), seen("blue", 250.0, 50.0)], 20.0);
+        assert!(cubes.confirm(&[seen("blue", 255.0, 50.0)], 20.0, Some(1)));
+        assert!(cubes.confirm(&[], 20.0, Some(1)), "nothing in view");
+        assert!(
+            !cubes.confirm(&[seen("blue", 280.0, 50.0)], 20.0, Some(1)),
+            "moved far"
+        );
+        assert!(
+            !cubes.confirm(&[seen("red", 200.0, 0.0)], 20.0, Some(1)),
+            "red is in the jaws: this is another red cube"
+        );
+        let twice = [seen("blue", 250.0, 50.0), seen("blue", 251.0, 50.0)];
+        assert!(!cubes.confirm(&twice, 20.0, None), "one cube seen twice");
+        assert_eq!(
+            cubes.get(2).unwrap().last_seen.top_mm[0],
+            250.0,
+            "positions kept"
         );
     }
 }

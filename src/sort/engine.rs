@@ -245,12 +245,32 @@ impl Engine {
                 }
             }
             (Action::CheckGrasp { cube, .. }, Outcome::Checked { verdict, board }) => {
-                self.fresh_board = board.is_some();
                 let in_jaws = self.checked(&cube, &verdict);
-                if let Some(survey) = &board {
-                    self.cubes
-                        .update_except(&survey.sightings, self.match_radius_mm, in_jaws);
-                }
+                self.fresh_board = match &board {
+                    // Held: the frame from the lift pose confirms the board near the pick as
+                    // the survey saw it (whose positions, from the survey pose, are kept).
+                    Some(survey) if verdict.held => {
+                        let same =
+                            self.cubes
+                                .confirm(&survey.sightings, self.match_radius_mm, in_jaws);
+                        if !same {
+                            self.say(
+                                LogKind::Info,
+                                "the check's frame shows the board changed near the pick: \
+                                 looking again before the next pick"
+                                    .to_string(),
+                            );
+                        }
+                        same
+                    }
+                    // Not held: a look follows; the frame tells where a missed cube went.
+                    Some(survey) => {
+                        self.cubes
+                            .update_except(&survey.sightings, self.match_radius_mm, in_jaws);
+                        true
+                    }
+                    None => false,
+                };
             }
             (Action::Finish, _) => self.state = EngineState::Finished,
             (action, outcome) => {

@@ -3,17 +3,13 @@
 
 use super::observe::{GraspExpectation, GraspVerdict, Perception, Sighting, Survey};
 use crate::camera::Frame;
-use crate::config::Config;
+use crate::config::{Config, RegistrationMethod};
 use crate::joint::ArmJointsDeg;
 use crate::record::RecordedDetection;
 use crate::vision::grasp::{BoardCube, Expected, GraspChecker};
 use crate::vision::jaw_view::contains;
 use crate::vision::pipeline::frame_mat;
 use crate::vision::{VisionError, VisionPipeline};
-
-/// Board poses a grasp check's frame may rest on: found in that very frame (a pose carried
-/// over from another frame was taken at another pose of the arm).
-const OWN_POSE_SOURCES: [&str; 3] = ["tracked", "chessboard", "aruco"];
 
 pub struct VisionEyes {
     pipeline: VisionPipeline,
@@ -28,6 +24,46 @@ impl VisionEyes {
             pipeline: VisionPipeline::new(config)?,
             grasp: GraspChecker::new(config)?,
             last: None,
+        })
+    }
+}
+
+impl VisionEyes {
+    /// Registration from FK alone (tracked with the search, or the markers) and the cubes.
+    fn board_from_fk(
+        &mut self,
+        frame: &Frame,
+        joints_deg: &ArmJointsDeg,
+    ) -> Result<crate::vision::FrameReport, VisionError> {
+        let bgr = frame_mat(frame)?;
+        let mut gray = opencv::core::Mat::default();
+        opencv::imgproc::cvt_color_def(&bgr, &mut gray, opencv::imgproc::COLOR_BGR2GRAY)?;
+        let fk = self.pipeline.fk_pose(joints_deg);
+        let registrar = self.pipeline.registrar();
+        let fix = match self.pipeline.method {
+            RegistrationMethod::Aruco => registrar.find_markers(&gray, &fk)?,
+            RegistrationMethod::Checkerboard => registrar.track(&gray, &fk, true)?,
+        };
+        let (fix, note) = match fix {
+            Ok(f) => (Some(f), None),
+            Err(miss) => (None, Some(miss.reason)),
+        };
+        let detections = match &fix {
+            Some(f) => self.pipeline.detect(&bgr, Some(f.pose))?,
+            None => Vec::new(),
+        };
+        Ok(crate::vision::FrameReport {
+            workspace_found: fix.is_some(),
+            corners_used: fix.as_ref().map_or(0, |f| f.corners_used),
+            reprojection_rms_px: fix.as_ref().map(|f| f.rms_px),
+            pose_source: if fix.is_some() {
+                "tracked from FK"
+            } else {
+                "none"
+            }
+            .to_string(),
+            registration_note: note,
+            detections,
         })
     }
 }
@@ -78,24 +114,22 @@ impl Perception for VisionEyes {
         Ok(survey_of(&report))
     }
 
-    /// The board seen from the lift pose: only with a pose found in this frame, without the
-    /// cube in the jaws and the fingers (they are no cubes on the board), and without moving
-    /// the tracking's prior away from the survey pose.
+    /// The board seen from the lift pose: only with a pose found in this very frame from the
+    /// FK prediction (a pose carried over from another frame was taken at another pose of the
+    /// arm), without the cube in the jaws and the fingers (they are no cubes on the board).
+    /// The tracking's prior for the surveys stays as it was.
     fn board_in_check(
         &mut self,
         frame: &Frame,
         joints_deg: &ArmJointsDeg,
         _expected: &GraspExpectation,
     ) -> Option<Survey> {
-        let prior = self.pipeline.last_good();
-        let report = self.pipeline.process(frame, joints_deg);
-        self.pipeline.set_last_good(prior);
-        let report = report.ok()?;
+        let report = self.board_from_fk(frame, joints_deg).ok()?;
         self.last = Some((
             frame.clone(),
             report.detections.iter().map(recorded).collect(),
         ));
-        if !OWN_POSE_SOURCES.contains(&report.pose_source.as_str()) {
+        if !report.workspace_found {
             return None;
         }
         let view = self.grasp.view();

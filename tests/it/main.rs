@@ -79,6 +79,8 @@ mod servo_worker;
 #[cfg(test)]
 mod sim_arm;
 #[cfg(test)]
+mod sim_audit_colors;
+#[cfg(test)]
 mod sim_audit_truth;
 #[cfg(test)]
 mod sim_backend;

@@ -58,9 +58,11 @@ enum Answer {
         held: bool,
         board: Option<Vec<Sighting>>,
     },
+    /// The check sees a cube of this colour between the jaws instead of the one aimed at.
+    Caught(&'static str),
 }
 
-use Answer::{Blind, Grasp, See};
+use Answer::{Blind, Caught, Grasp, See};
 
 fn held() -> Answer {
     Grasp {
@@ -176,6 +178,14 @@ impl Driver {
                         wrong_color: None,
                     },
                     board: board.map(survey),
+                },
+                (Action::CheckGrasp { .. }, Caught(color)) => Outcome::Checked {
+                    verdict: GraspVerdict {
+                        held: false,
+                        detail: format!("{color} fills 96 % of 9000 px"),
+                        wrong_color: Some(color.to_string()),
+                    },
+                    board: None,
                 },
                 (q, a) => panic!("script out of step: {a:?} for '{q}'"),
             };
@@ -529,6 +539,219 @@ fn a_miss_that_pushes_the_cube_away_never_blames_the_new_sighting() {
     assert_eq!(d.record(1).status, CubeStatus::Failed);
     assert_eq!(d.record(2).status, CubeStatus::Placed);
     assert_eq!((d.record(1).attempts, d.record(2).attempts), (1, 1));
+    assert_reasons_honest(&d.engine);
+}
+
+// ---------------------------------------------------------------------------------------------
+// The grasp check at the lift pose
+// ---------------------------------------------------------------------------------------------
+
+/// The moves answered so far whose purpose `pick` accepts, in order.
+fn moves_where(d: &Driver, pick: impl Fn(&Purpose) -> bool) -> Vec<Action> {
+    d.done
+        .iter()
+        .filter(|a| matches!(a, Action::Move { purpose, .. } if pick(purpose)))
+        .cloned()
+        .collect()
+}
+
+#[test]
+fn the_grasp_is_checked_at_the_lift_pose_with_what_it_expects() {
+    let mut d = Driver::planned(config());
+    let settle = d.config.pick.settle_ms;
+    let hold = d.config.gripper.hold_deg;
+    d.play([See(vec![cube("red", RED_XY), cube("blue", BLUE_XY)])]);
+    let Some(Action::CheckGrasp {
+        cube: tag,
+        expected,
+    }) = d.answer_until_question()
+    else {
+        panic!("no check: {:?}", d.done);
+    };
+    // Lift, settle, check: no trip to the survey pose between.
+    let n = d.done.len();
+    let Some(Action::Move {
+        purpose: Purpose::Lift { .. },
+        joints_deg: lift,
+        ..
+    }) = d.done.get(n - 2).cloned()
+    else {
+        panic!("{:?}", &d.done[n - 2..]);
+    };
+    assert_eq!(d.done[n - 1], Action::Wait { ms: settle });
+    assert_eq!(
+        moves_where(&d, |p| *p == Purpose::Survey).len(),
+        1,
+        "{:?}",
+        d.done
+    );
+    // It expects the red cube, at the lift's joints, with the board's cubes to keep out.
+    assert_eq!((tag.id, expected.color.as_str()), (1, "red"));
+    assert_eq!(expected.joints_deg, lift);
+    let board: Vec<[f64; 3]> = expected.board.iter().map(|s| s.top_mm).collect();
+    assert_eq!(
+        board,
+        vec![[RED_XY[0], RED_XY[1], 30.0], [BLUE_XY[0], BLUE_XY[1], 30.0]]
+    );
+    // Held: the jaws relax right there, at the lift pose.
+    d.play([held()]);
+    let relax = d.answer_until_move(|p| matches!(p, Purpose::Relax { .. }));
+    assert!(
+        matches!(relax, Action::Move { joints_deg, gripper_deg, .. } if joints_deg == lift && gripper_deg == hold),
+        "{relax:?}"
+    );
+}
+
+#[test]
+fn with_the_board_confirmed_from_the_lift_the_run_goes_from_bin_to_cube_and_looks_before_the_end() {
+    let mut d = Driver::planned(config());
+    let board = || {
+        vec![
+            cube("red", RED_XY),
+            cube("blue", BLUE_XY),
+            cube("green", GREEN_XY),
+        ]
+    };
+    d.play([See(board())]);
+    // Red is held; the lift's frame shows blue and green where the survey saw them (green
+    // 4 mm off: still the same cube).
+    let green_nudged = cube("green", [GREEN_XY[0] + 4.0, GREEN_XY[1]]);
+    d.play([Grasp {
+        held: true,
+        board: Some(vec![cube("blue", BLUE_XY), green_nudged]),
+    }]);
+    // From red's bin straight to the next cube: no look between.
+    d.answer_until_move(|p| matches!(p, Purpose::AbovePick { cube } if cube.id == 2));
+    assert_eq!(moves_where(&d, |p| *p == Purpose::Survey).len(), 1);
+    assert_eq!(
+        d.record(3).last_seen.top_mm[0],
+        GREEN_XY[0],
+        "the survey's position is kept"
+    );
+    // Blue is held, and its lift's frame shows a red cube where none was known: the board
+    // changed, so the run looks before the next pick.
+    d.play([Grasp {
+        held: true,
+        board: Some(vec![cube("red", [300.0, 100.0])]),
+    }]);
+    let log = d.engine.take_log();
+    assert!(
+        log.iter().any(|l| l.text.contains("board changed")),
+        "{log:?}"
+    );
+    d.play([See(vec![
+        cube("green", GREEN_XY),
+        cube("red", [300.0, 100.0]),
+    ])]);
+    assert_eq!(moves_where(&d, |p| *p == Purpose::Survey).len(), 2);
+    d.play([held(), held()]);
+    // Nothing left as far as the engine knows: it looks once more before it ends.
+    d.play([See(vec![])]);
+    d.finish();
+    assert_eq!(moves_where(&d, |p| *p == Purpose::Survey).len(), 3);
+    for id in 1..=4 {
+        assert_eq!(d.record(id).status, CubeStatus::Placed, "#{id}");
+    }
+    assert_eq!(d.engine.first_try_successes, 4);
+    assert_reasons_honest(&d.engine);
+}
+
+#[test]
+fn a_cube_of_another_colour_caught_goes_to_its_own_bin_never_the_targets() {
+    let mut d = Driver::planned(config());
+    let (yellow_bin, green_bin) = (d.config.bins["yellow"], d.config.bins["green"]);
+    // Green lies 30 mm beside the yellow cube aimed at: the jaws take it instead.
+    let green_xy = [RED_XY[0], RED_XY[1] + 30.0];
+    d.play([
+        See(vec![cube("yellow", RED_XY), cube("green", green_xy)]),
+        Caught("green"),
+    ]);
+    let log = d.engine.take_log();
+    let retry = lines(&log, LogKind::Retry);
+    assert!(
+        retry.len() == 1 && retry[0].contains("caught green cube #2 instead"),
+        "{log:?}"
+    );
+    assert_eq!(
+        d.record(1).status,
+        CubeStatus::Queued,
+        "yellow is tried again"
+    );
+    assert_eq!(
+        d.record(2).status,
+        CubeStatus::Verified,
+        "green is in the jaws"
+    );
+    // Green goes to the green bin; then the run looks again before the next pick.
+    let drop = d.answer_until_move(|p| matches!(p, Purpose::OpenJaws { .. }));
+    let Action::Move {
+        purpose: Purpose::OpenJaws { cube: dropped },
+        tool_mm,
+        ..
+    } = &drop
+    else {
+        panic!("{drop:?}")
+    };
+    assert_eq!(dropped.id, 2);
+    let off = |bin: [f64; 3]| (tool_mm[0] - bin[0]).hypot(tool_mm[1] - bin[1]);
+    assert!(
+        off(green_bin) < 1.0 && off(yellow_bin) > 100.0,
+        "{tool_mm:?}"
+    );
+    d.play([See(vec![cube("yellow", RED_XY)]), held(), See(vec![])]);
+    d.finish();
+    assert_eq!(d.record(1).status, CubeStatus::Placed);
+    assert_eq!(d.record(2).status, CubeStatus::Placed);
+    assert_eq!((d.record(1).attempts, d.record(2).attempts), (2, 0));
+    assert_eq!((d.drops(1), d.drops(2)), (1, 1));
+    assert_eq!(
+        d.engine.first_try_successes, 0,
+        "yellow on its second closing"
+    );
+    // Every drop of the yellow cube was over the yellow bin.
+    for a in moves_where(
+        &d,
+        |p| matches!(p, Purpose::OpenJaws { cube } if cube.id == 1),
+    ) {
+        let Action::Move { tool_mm, .. } = a else {
+            unreachable!()
+        };
+        assert!((tool_mm[0] - yellow_bin[0]).hypot(tool_mm[1] - yellow_bin[1]) < 1.0);
+    }
+    assert_reasons_honest(&d.engine);
+}
+
+#[test]
+fn a_caught_cube_of_a_colour_without_a_bin_is_put_back_where_it_was_taken() {
+    let mut d = Driver::planned(config());
+    let open = d.config.gripper.open_deg;
+    d.play([See(vec![cube("yellow", RED_XY)])]);
+    let grasp = d.answer_until_move(|p| matches!(p, Purpose::Descend { .. }));
+    let Action::Move {
+        joints_deg: grasp_deg,
+        ..
+    } = grasp
+    else {
+        unreachable!()
+    };
+    d.play([Caught("purple")]);
+    // A purple cube no survey had told apart: a new cube, lowered back and let go there.
+    assert_eq!(d.record(2).last_seen.color, "purple");
+    let back = d.answer_until_move(|p| matches!(p, Purpose::PutBack { .. }));
+    assert!(matches!(back, Action::Move { joints_deg, .. } if joints_deg == grasp_deg));
+    d.feed(Outcome::Moved);
+    assert!(
+        matches!(d.engine.next(), Some(Action::Move { purpose: Purpose::Release, joints_deg, gripper_deg, .. }) if *joints_deg == grasp_deg && *gripper_deg == open),
+        "{:?}",
+        d.engine.next()
+    );
+    d.play([See(vec![cube("yellow", RED_XY), cube("purple", RED_XY)])]);
+    d.play([held(), See(vec![cube("purple", RED_XY)])]);
+    d.finish();
+    assert_eq!(d.record(1).status, CubeStatus::Placed);
+    let why = d.record(2).gave_up_reason().unwrap_or_default();
+    assert!(why.contains("no bin for colour purple"), "{why}");
+    assert_eq!(d.drops(2), 0, "never into a bin");
     assert_reasons_honest(&d.engine);
 }
 
