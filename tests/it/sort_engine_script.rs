@@ -644,9 +644,15 @@ fn with_the_board_confirmed_from_the_lift_the_run_goes_from_bin_to_cube_and_look
         cube("red", [300.0, 100.0]),
     ])]);
     assert_eq!(moves_where(&d, |p| *p == Purpose::Survey).len(), 2);
-    d.play([held(), held()]);
-    // Nothing left as far as the engine knows: it looks once more before it ends.
-    d.play([See(vec![])]);
+    d.play([
+        Grasp {
+            held: true,
+            board: Some(vec![cube("red", [300.0, 100.0])]),
+        },
+        // The last lift's frame shows no board: it looks once more before it ends anyway.
+        held(),
+        See(vec![]),
+    ]);
     d.finish();
     assert_eq!(moves_where(&d, |p| *p == Purpose::Survey).len(), 3);
     for id in 1..=4 {
