@@ -67,7 +67,7 @@ pub struct SortArgs {
     )]
     pub sim_faults: Vec<Fault>,
     /// How the arm moves: `planned` (straight to each waypoint; after each pick a grasp check
-    /// from the survey pose, and a cube not held is tried again, up to --max-retries grasps)
+    /// at the lift pose, and a cube not held is tried again, up to --max-retries grasps)
     /// or `original` (the paper's sequence: the vertical home pose before every move, one joint
     /// at a time, fixed pauses, every cube of one frame with no grasp check; then it looks
     /// again and repeats the round for the cubes still on the board, up to --max-retries

@@ -631,8 +631,17 @@ impl Engine {
         self.push_move(&survey, gripper_deg, Purpose::Survey);
     }
 
-    /// Where the last finished move left the arm, as a waypoint.
+    /// Where the last finished move left the arm, as a waypoint: the pick's lift when it is
+    /// there (with its target and candidate), else its FK.
     fn waypoint_here(&self) -> Waypoint {
+        if let Some(lift) = self
+            .pick
+            .as_ref()
+            .map(|p| &p.lift)
+            .filter(|w| w.joints_deg == self.pose_deg)
+        {
+            return lift.clone();
+        }
         let tool = self.planner.arm().chain.tool(&self.pose_deg).position_mm;
         Waypoint {
             joints_deg: self.pose_deg,

@@ -33,12 +33,13 @@ fn the_shipped_session_replays_frame_for_frame() {
         .unwrap();
     assert!(out.status.success(), "{out:?}");
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    // A survey, the grasp check, the last survey.
+    // A survey, the grasp check at the lift pose, the last survey.
     assert_eq!(r["frames"], 3, "{r}");
     assert_eq!(r["frames_matching"], 3, "{r}");
-    // Recorded in wave 1, told again by today's engine and driver: every action and every
+    // Recorded when the grasp check moved to the lift pose (one move fewer than the trip back
+    // to the survey pose), told again by today's engine and driver: every action and every
     // serial line of the session is reproduced.
-    assert_eq!(r["actions"], 19, "{r}");
+    assert_eq!(r["actions"], 18, "{r}");
     assert_eq!(r["actions_matching"], r["actions"], "{r}");
     assert_eq!(r["lines_matching"], r["lines"], "{r}");
     assert!(r["first_divergence"].is_null(), "{r}");
