@@ -720,7 +720,7 @@ fn a_cube_of_another_colour_caught_goes_to_its_own_bin_never_the_targets() {
         |p| matches!(p, Purpose::OpenJaws { cube } if cube.id == 1),
     ) {
         let Action::Move { tool_mm, .. } = a else {
-            unreachable!()
+            panic!("not a move: {a:?}")
         };
         assert!((tool_mm[0] - yellow_bin[0]).hypot(tool_mm[1] - yellow_bin[1]) < 1.0);
     }
@@ -738,7 +738,7 @@ fn a_caught_cube_of_a_colour_without_a_bin_is_put_back_where_it_was_taken() {
         ..
     } = grasp
     else {
-        unreachable!()
+        panic!("not a move: {grasp:?}")
     };
     d.play([Caught("purple")]);
     // A purple cube no survey had told apart: a new cube, lowered back and let go there.
