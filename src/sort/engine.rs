@@ -6,18 +6,20 @@
 //! A cycle: survey (move, settle, look) → choose a cube → above it, descend, close, lift → check
 //! the grasp right there, at the lift pose → held: relax the jaws, carry it to its bin, drop
 //! it; a cube of another colour: into its own bin (or back where it was); not held: open, look
-//! again and retry, up to `sort.max_attempts`. From the bin straight on to the next cube when
-//! the check's frame showed the board; a look at the survey pose before the first pick, after
-//! a grasp that failed and before the run ends. A bus fault stops everything until
-//! [`Engine::resume`].
+//! again and retry, up to `sort.max_attempts` (`engine/check.rs`). From the bin straight on to the next
+//! cube when the check's frame confirmed the board near the pick; a look at the survey pose
+//! before the first pick, after a grasp that failed, when the board changed, and before the run
+//! ends. A bus fault stops everything until [`Engine::resume`].
 
 use super::action::{Action, CubeTag, Outcome, Purpose};
 use super::cubes::{CubeStatus, Cubes};
-use super::observe::{GraspExpectation, GraspVerdict, Sighting, Survey};
+use super::observe::{GraspExpectation, Survey};
 use super::plan::{PickPlan, Planner, Waypoint};
 use crate::config::Config;
 use crate::joint::ArmJointsDeg;
 use std::collections::VecDeque;
+
+mod check;
 
 /// How the arm moves between the places a pick needs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -246,31 +248,7 @@ impl Engine {
             }
             (Action::CheckGrasp { cube, .. }, Outcome::Checked { verdict, board }) => {
                 let in_jaws = self.checked(&cube, &verdict);
-                self.fresh_board = match &board {
-                    // Held: the frame from the lift pose confirms the board near the pick as
-                    // the survey saw it (whose positions, from the survey pose, are kept).
-                    Some(survey) if verdict.held => {
-                        let same =
-                            self.cubes
-                                .confirm(&survey.sightings, self.match_radius_mm, in_jaws);
-                        if !same {
-                            self.say(
-                                LogKind::Info,
-                                "the check's frame shows the board changed near the pick: \
-                                 looking again before the next pick"
-                                    .to_string(),
-                            );
-                        }
-                        same
-                    }
-                    // Not held: a look follows; the frame tells where a missed cube went.
-                    Some(survey) => {
-                        self.cubes
-                            .update_except(&survey.sightings, self.match_radius_mm, in_jaws);
-                        true
-                    }
-                    None => false,
-                };
+                self.fresh_board = self.check_board(&verdict, board.as_ref(), in_jaws);
             }
             (Action::Finish, _) => self.state = EngineState::Finished,
             (action, outcome) => {
@@ -427,153 +405,6 @@ impl Engine {
             });
         }
         self.pick = Some(p.clone());
-    }
-
-    /// Takes the grasp check's verdict in and plans what follows; the engine's cube now in the
-    /// jaws, if any (it is not on the board).
-    fn checked(&mut self, cube: &CubeTag, verdict: &GraspVerdict) -> Option<usize> {
-        let attempts = self.cubes.get(cube.id).map_or(0, |r| r.attempts);
-        let detail = &verdict.detail;
-        if verdict.held {
-            self.say(
-                LogKind::Grasp,
-                format!("{cube}: held on attempt {attempts} ({detail})"),
-            );
-            if attempts == 1 {
-                self.first_try_successes += 1;
-            }
-            if let Some(r) = self.cubes.get_mut(cube.id) {
-                r.status = CubeStatus::Verified;
-            }
-            self.queue_carry(cube);
-            return Some(cube.id);
-        }
-        let caught = verdict
-            .wrong_color
-            .as_deref()
-            .map(|color| self.caught_instead(cube, color));
-        let what = match &caught {
-            Some(other) => format!("caught {other} instead"),
-            None => "not held".to_string(),
-        };
-        if attempts < self.max_attempts {
-            self.say(
-                LogKind::Retry,
-                format!(
-                    "{cube}: {what} on attempt {attempts} of {} ({detail}); looking again",
-                    self.max_attempts
-                ),
-            );
-            if let Some(r) = self.cubes.get_mut(cube.id) {
-                r.status = CubeStatus::Queued;
-            }
-        } else {
-            self.say(
-                LogKind::Skip,
-                format!("{cube}: {what} after {attempts} attempts ({detail}); giving up"),
-            );
-            if let Some(r) = self.cubes.get_mut(cube.id) {
-                r.status = CubeStatus::Failed;
-            }
-            self.current = None;
-        }
-        match caught {
-            Some(other) => {
-                self.look_before_next = true;
-                self.queue_caught(&other);
-                Some(other.id)
-            }
-            None => {
-                self.queue_release_and_look();
-                None
-            }
-        }
-    }
-
-    /// The cube held at the lift pose: relax the jaws there, carry it to its bin.
-    fn queue_carry(&mut self, cube: &CubeTag) {
-        let place = self
-            .planner
-            .place(&cube.color, &self.pose_deg)
-            .map_err(|e| e.to_string());
-        match place {
-            Ok(place) => {
-                // Relax the jaws to the hold angle so the servo does not stall on the cube.
-                let here = self.waypoint_here();
-                self.push_move(&here, self.hold_deg, Purpose::Relax { cube: cube.clone() });
-                self.queue_place(cube, &place.above, &place.into, self.hold_deg);
-            }
-            Err(e) => self.fault(format!("{cube} is held but cannot be placed: {e}")),
-        }
-    }
-
-    /// The engine's cube of `color` the jaws caught while aiming at `aimed`: the nearest
-    /// known one on the board within `pick.caught_radius_mm` of the aim, else a new one there.
-    fn caught_instead(&mut self, aimed: &CubeTag, color: &str) -> CubeTag {
-        let aim = self.cubes.get(aimed.id).map(|r| r.last_seen.clone());
-        let known = aim.as_ref().and_then(|s| {
-            self.cubes
-                .nearest_on_board(color, s.top_mm, self.caught_radius_mm, aimed.id)
-        });
-        let id = match (known, aim) {
-            (Some(id), _) => id,
-            (None, Some(s)) => self.cubes.add(Sighting {
-                color: color.to_string(),
-                ..s
-            }),
-            (None, None) => self.cubes.add(Sighting {
-                color: color.to_string(),
-                top_mm: self
-                    .planner
-                    .arm()
-                    .chain
-                    .tool(&self.pose_deg)
-                    .position_mm
-                    .into(),
-                yaw_deg: 0.0,
-                pixel: [0.0, 0.0],
-                area_px: 0.0,
-            }),
-        };
-        let Some(r) = self.cubes.get_mut(id) else {
-            return CubeTag {
-                id,
-                color: color.to_string(),
-            };
-        };
-        r.status = CubeStatus::Verified;
-        r.tag()
-    }
-
-    /// A cube caught instead of the one aimed at: into its own colour's bin, never the
-    /// target's; a colour without a bin goes back where it was taken. Then the run looks again.
-    fn queue_caught(&mut self, cube: &CubeTag) {
-        match self.planner.place(&cube.color, &self.pose_deg) {
-            Ok(place) => {
-                let here = self.waypoint_here();
-                self.push_move(&here, self.hold_deg, Purpose::Relax { cube: cube.clone() });
-                self.queue_place(cube, &place.above, &place.into, self.hold_deg);
-            }
-            Err(e) => {
-                self.say(
-                    LogKind::Skip,
-                    format!("{cube} cannot go to a bin ({e}): putting it back"),
-                );
-                if let Some(r) = self.cubes.get_mut(cube.id) {
-                    r.status = CubeStatus::Skipped(e.to_string());
-                }
-                if let Some(p) = self.pick.clone() {
-                    self.push_move(
-                        &p.grasp,
-                        self.hold_deg,
-                        Purpose::PutBack { cube: cube.clone() },
-                    );
-                    self.push_move(&p.grasp, self.open_deg, Purpose::Release);
-                    self.push_move(&p.above, self.open_deg, Purpose::Release);
-                }
-                self.queue_release_and_look();
-            }
-        }
     }
 
     fn queue_place(&mut self, cube: &CubeTag, above: &Waypoint, into: &Waypoint, grip: f64) {
