@@ -2,11 +2,12 @@
 //!
 //! It knows what to expect ([`JawView`]): where a held cube of `vision.cube_size_mm` appears
 //! between the jaws for the commanded joints (the wrist roll turns it), within the offsets the
-//! jaws allow, and what of it the fingers hide. The board's own cubes, where the last survey
-//! placed them, are kept out. Inside what is left of the outline one colour class must fill at
-//! least `min_coverage`: the target's colour is a cube held, another colour a wrong catch. A
-//! cube lying on the board behind empty jaws is further from the camera, so it looks smaller and
-//! sits elsewhere in the image: it cannot fill a held cube's outline.
+//! jaws allow, and what of it the fingers hide. One colour class must fill at least
+//! `min_coverage` of that outline, and of what of it is also clear of the board's own cubes
+//! where the last survey placed them: the target's colour is a cube held, another colour a wrong
+//! catch. A cube lying on the board behind empty jaws is further from the camera, so it looks
+//! smaller and sits elsewhere in the image: it cannot fill a held cube's outline, and where it
+//! overlaps it, it is kept out (the whole outline still judges when FK misplaces it).
 
 use super::VisionError;
 use super::color::ColorTable;
@@ -48,11 +49,19 @@ pub struct GraspReading {
     /// The colour that fills the outline best, when one fills it at least `min_coverage`
     /// (the target's when held; another: a wrong catch).
     pub caught: Option<String>,
-    /// The best-filling colour and its share of the visible outline.
+    /// The best-filling colour and its share of the expected outline: the lesser of its share
+    /// of all the outline in view (clear of the fingers), which a cube held in front of the
+    /// board fills and a cube on the board behind empty jaws, smaller and elsewhere, does not
+    /// (whatever FK's error), and its share of what is also clear of the board's cubes where
+    /// the last survey placed them (judged only when enough is left).
     pub best_color: Option<String>,
     pub coverage: f64,
-    /// Pixels of the expected outline in view, clear of the fingers and the board's cubes.
+    pub whole_coverage: f64,
+    pub clear_coverage: Option<f64>,
+    /// Pixels of the expected outline in view and clear of the fingers, and of those also clear
+    /// of the board's cubes.
     pub visible_px: f64,
+    pub clear_px: f64,
     /// The held cube's offset that fits best: along the jaw faces, along the approach, mm.
     pub offset_mm: [f64; 2],
     /// Board cubes whose outlines were kept out of the count.
@@ -101,10 +110,10 @@ impl GraspChecker {
         };
         let labels = self.labels(bgr, region)?;
         let origin = [f64::from(region.x), f64::from(region.y)];
-        let mut keep_out =
+        let mut fingers =
             Mat::zeros(region.height, region.width, opencv::core::CV_8UC1)?.to_mat()?;
         for finger in self.view.fingers(q) {
-            fill(&mut keep_out, &finger, origin)?;
+            fill(&mut fingers, &finger, origin)?;
         }
         let mut board = Mat::zeros(region.height, region.width, opencv::core::CV_8UC1)?.to_mat()?;
         let mut kept_out = 0;
@@ -133,9 +142,6 @@ impl GraspChecker {
             opencv::imgproc::dilate_def(&board, &mut grown, &kernel)?;
             board = grown;
         }
-        let mut both = Mat::default();
-        opencv::core::bitwise_or_def(&keep_out, &board, &mut both)?;
-        let keep_out = both;
         let classes = self.colors.names.len();
         let mut best: Option<Fit> = None;
         let mut most_visible = 0.0f64;
@@ -143,21 +149,37 @@ impl GraspChecker {
         for ((along, height), outline) in &outlines {
             shape.set_to_def(&Scalar::all(0.0))?;
             fill(&mut shape, outline, origin)?;
-            let (visible, counts) = count(
-                shape.data_bytes()?,
-                keep_out.data_bytes()?,
-                labels.data_bytes()?,
+            let t = count(
+                [
+                    shape.data_bytes()?,
+                    fingers.data_bytes()?,
+                    board.data_bytes()?,
+                    labels.data_bytes()?,
+                ],
                 classes,
             );
-            most_visible = most_visible.max(visible as f64);
-            if (visible as f64) < self.settings.min_visible_px {
+            let (visible, clear) = (t.visible_px as f64, t.clear_px as f64);
+            most_visible = most_visible.max(visible);
+            if visible < self.settings.min_visible_px {
                 continue;
             }
-            for (class, &k) in counts.iter().enumerate() {
+            // Where too little is left clear of the board's cubes, the whole outline judges.
+            let clear_counts = clear >= self.settings.min_visible_px;
+            for class in 0..classes {
+                let share = |v: &[usize], n: f64| v.get(class).map_or(0.0, |&k| k as f64 / n);
+                let whole = share(&t.visible, visible);
+                let apart = if clear_counts {
+                    share(&t.clear, clear)
+                } else {
+                    whole
+                };
                 let fit = Fit {
                     class,
-                    coverage: k as f64 / visible as f64,
-                    visible_px: visible as f64,
+                    coverage: whole.min(apart),
+                    whole_coverage: whole,
+                    clear_coverage: clear_counts.then_some(apart),
+                    visible_px: visible,
+                    clear_px: clear,
                     offset_mm: [*along, *height],
                 };
                 if best.as_ref().is_none_or(|b| fit.better_than(b)) {
@@ -169,7 +191,7 @@ impl GraspChecker {
             return Ok(not_judged(
                 &format!(
                     "at most {most_visible:.0} px of the expected cube are in view and clear of \
-                     the fingers and the board's cubes (at least {} px needed)",
+                     the fingers (at least {} px needed)",
                     self.settings.min_visible_px
                 ),
                 kept_out,
@@ -197,7 +219,10 @@ impl GraspChecker {
             caught,
             best_color: name,
             coverage: fit.coverage,
+            whole_coverage: fit.whole_coverage,
+            clear_coverage: fit.clear_coverage,
             visible_px: fit.visible_px,
+            clear_px: fit.clear_px,
             offset_mm: fit.offset_mm,
             kept_out,
             reason,
@@ -229,7 +254,10 @@ impl GraspChecker {
 struct Fit {
     class: usize,
     coverage: f64,
+    whole_coverage: f64,
+    clear_coverage: Option<f64>,
     visible_px: f64,
+    clear_px: f64,
     offset_mm: [f64; 2],
 }
 
@@ -240,22 +268,41 @@ impl Fit {
     }
 }
 
-/// Pixels inside `shape` and outside `keep_out`, and how many of them each class labels.
-fn count(shape: &[u8], keep_out: &[u8], labels: &[u8], classes: usize) -> (usize, Vec<usize>) {
-    let mut visible = 0;
-    let mut counts = vec![0usize; classes];
-    for ((&s, &k), &l) in shape.iter().zip(keep_out).zip(labels) {
-        if s != 0 && k == 0 {
-            visible += 1;
-            if let Some(slot) = usize::from(l)
-                .checked_sub(1)
-                .and_then(|c| counts.get_mut(c))
-            {
+/// What one outline holds: its pixels in view and clear of the fingers, and of those the ones
+/// also clear of the board's cubes, each with the count per colour class.
+struct Tally {
+    visible_px: usize,
+    visible: Vec<usize>,
+    clear_px: usize,
+    clear: Vec<usize>,
+}
+
+/// Counts the `[shape, fingers, board, labels]` masks of one region, pixel by pixel.
+fn count([shape, fingers, board, labels]: [&[u8]; 4], classes: usize) -> Tally {
+    let mut t = Tally {
+        visible_px: 0,
+        visible: vec![0; classes],
+        clear_px: 0,
+        clear: vec![0; classes],
+    };
+    let pixels = shape.iter().zip(fingers).zip(board).zip(labels);
+    for (((&s, &f), &b), &l) in pixels {
+        if s == 0 || f != 0 {
+            continue;
+        }
+        let class = usize::from(l).checked_sub(1);
+        t.visible_px += 1;
+        if let Some(slot) = class.and_then(|c| t.visible.get_mut(c)) {
+            *slot += 1;
+        }
+        if b == 0 {
+            t.clear_px += 1;
+            if let Some(slot) = class.and_then(|c| t.clear.get_mut(c)) {
                 *slot += 1;
             }
         }
     }
-    (visible, counts)
+    t
 }
 
 /// The part of a `width` x `height` frame the expected outlines cover.
@@ -300,7 +347,10 @@ fn not_judged(why: &str, kept_out: usize) -> GraspReading {
         caught: None,
         best_color: None,
         coverage: 0.0,
+        whole_coverage: 0.0,
+        clear_coverage: None,
         visible_px: 0.0,
+        clear_px: 0.0,
         offset_mm: [0.0, 0.0],
         kept_out,
         reason: Some(why.to_string()),

@@ -25,6 +25,8 @@ struct Shot {
     believed: Vec<Cube>,
     light: f64,
     seed: u64,
+    /// The true arm's uncompensated assembly bias: base and shoulder, deg.
+    bias_deg: [f64; 2],
 }
 
 /// What the check said, what the jaws truly hold, and the wrist roll of the check.
@@ -61,8 +63,10 @@ fn shoot(shot: &Shot) -> Seen {
         .unwrap();
     let servo = |q: &[f64; 5], g: f64| servo_command_deg(&config, q, g);
     let (open, closed) = (config.gripper.open_deg, config.gripper.closed_deg);
+    let mut bias = sim.arm.bias_deg;
+    (bias.base, bias.shoulder) = (shot.bias_deg[0], shot.bias_deg[1]);
     let mut arm = ArmPhysics::new(
-        ArmModel::from_config(&config, &sim),
+        ArmModel::from_config(&config, &sim).with_bias(bias),
         servo(&config.poses.survey_deg, open),
         shot.seed,
     );
@@ -123,6 +127,7 @@ fn shot(aim: Cube, truth: Vec<Cube>, believed: Vec<Cube>, light: f64, seed: u64)
         believed,
         light,
         seed,
+        bias_deg: [0.0, 0.0],
     })
 }
 
@@ -211,4 +216,40 @@ fn a_held_cube_beside_a_board_cube_of_its_colour_is_still_held() {
         assert!(r.held, "{cube:?}: {r:?}");
         assert!(r.kept_out >= 1, "the board's cubes are kept out: {r:?}");
     }
+}
+
+#[test]
+fn empty_jaws_over_a_crowded_board_of_a_biased_arm_are_empty() {
+    // An uncompensated bias turns the arm away from where FK puts it: the jaws close beside
+    // the cube aimed at, and the board's cubes appear where FK does not expect them.
+    let board = vec![
+        ("blue", [250.0, -20.0], 10.0),
+        ("yellow", [285.0, -25.0], 0.0),
+        ("green", [250.0, 20.0], -15.0),
+        ("blue", [215.0, -15.0], 30.0),
+        ("red", [250.0, -60.0], 0.0),
+    ];
+    let mut empty = 0;
+    for (i, &aim) in board.iter().enumerate() {
+        for bias_deg in [[3.0, -2.0], [-3.0, 2.0]] {
+            let seen = shoot(&Shot {
+                aim,
+                truth: board.clone(),
+                believed: board.clone(),
+                light: 1.0,
+                seed: 41 + i as u64,
+                bias_deg,
+            });
+            let r = &seen.reading;
+            // Never a cube the jaws do not hold, whatever they hold.
+            match &seen.truly_held {
+                None => {
+                    empty += 1;
+                    assert!(!r.held && r.caught.is_none(), "{aim:?} {bias_deg:?}: {r:?}");
+                }
+                Some(c) => assert_eq!(r.caught.as_ref(), Some(c), "{aim:?} {bias_deg:?}: {r:?}"),
+            }
+        }
+    }
+    assert!(empty >= 5, "the bias empties most closings: {empty} of 10");
 }
