@@ -19,6 +19,7 @@ pub struct Audit {
     localization_errors_mm: Vec<f64>,
     verify_false_positives: u32,
     verify_false_negatives: u32,
+    verify_undecided: u32,
     events_cursor: u64,
     jaws: Jaws,
     /// The engine's cube the last action that named one was for.
@@ -69,6 +70,8 @@ pub struct RunReport {
     /// checks that said "not held" with a cube in them.
     pub verify_false_positives: u32,
     pub verify_false_negatives: u32,
+    /// Checks whose view could not tell (they claim nothing; the engine looks again).
+    pub verify_undecided: u32,
     /// Closings that took a cube of another colour than the one aimed at.
     pub wrong_color_catches: u32,
     /// Closings aimed at a cube a missed grasp had shoved since the last survey look, and how
@@ -111,6 +114,7 @@ impl Audit {
             localization_errors_mm: Vec::new(),
             verify_false_positives: 0,
             verify_false_negatives: 0,
+            verify_undecided: 0,
             events_cursor,
             jaws: Jaws::default(),
             aimed: Aim::default(),
@@ -167,6 +171,10 @@ impl Audit {
 
     /// The check's verdict on `cube` against the colour the jaws truly hold (from the events).
     fn on_verdict(&mut self, cube: &CubeTag, verdict: &GraspVerdict) {
+        if verdict.undecided {
+            self.verify_undecided += 1;
+            return;
+        }
         let named = if verdict.held {
             Some(cube.color.as_str())
         } else {
@@ -273,6 +281,7 @@ impl Audit {
             first_try_successes,
             verify_false_positives: self.verify_false_positives,
             verify_false_negatives: self.verify_false_negatives,
+            verify_undecided: self.verify_undecided,
             wrong_color_catches: self.jaws.wrong_color_catches(),
             closings_after_unseen_nudge: unseen(false),
             misses_after_unseen_nudge: unseen(true),

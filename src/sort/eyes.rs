@@ -173,14 +173,12 @@ impl Perception for VisionEyes {
             .map_err(|e| e.to_string())?;
         let mut detail = match &r.best_color {
             Some(c) => format!(
-                "{c} fills {:.0} % of {:.0} px{}, offset ({:.0}, {:.0}) mm",
+                "{c} fills {:.0} % of {:.0} px and {:.0} % of the {:.0} px clear of the \
+                 board's cubes, offset ({:.0}, {:.0}) mm",
                 100.0 * r.whole_coverage,
                 r.visible_px,
-                r.clear_coverage.map_or(String::new(), |k| format!(
-                    " and {:.0} % of the {:.0} px clear of the board's cubes",
-                    100.0 * k,
-                    r.clear_px
-                )),
+                100.0 * r.clear_coverage,
+                r.clear_px,
                 r.offset_mm[0],
                 r.offset_mm[1]
             ),
@@ -197,6 +195,7 @@ impl Perception for VisionEyes {
             held: r.held,
             detail,
             wrong_color,
+            undecided: !r.judged,
         })
     }
 }

@@ -44,6 +44,9 @@ pub struct GraspVerdict {
     pub detail: String,
     /// A cube of another colour is between the jaws instead (a wrong catch): its colour.
     pub wrong_color: Option<String>,
+    /// The view could not tell (the board's cubes behind all of the jaws' contents in view):
+    /// not held for want of a view; the engine looks again from the survey pose.
+    pub undecided: bool,
 }
 
 /// Turns frames into what the engine needs: the vision pipeline on a rig, anything else in

@@ -7,7 +7,8 @@
 //! where the last survey placed them: the target's colour is a cube held, another colour a wrong
 //! catch. A cube lying on the board behind empty jaws is further from the camera, so it looks
 //! smaller and sits elsewhere in the image: it cannot fill a held cube's outline, and where it
-//! overlaps it, it is kept out (the whole outline still judges when FK misplaces it).
+//! overlaps it, it is kept out (the whole outline still judges when FK misplaces it). When the
+//! board's cubes lie behind all of the outline in view, this view cannot tell.
 
 use super::VisionError;
 use super::color::ColorTable;
@@ -46,6 +47,9 @@ pub struct Expected<'a> {
 pub struct GraspReading {
     /// The target's colour fills the outline: the cube aimed at is held.
     pub held: bool,
+    /// This view could tell (enough of the expected cube in view and clear of the board's
+    /// cubes); when not, `held` is false for want of a view, not because the jaws are empty.
+    pub judged: bool,
     /// The colour that fills the outline best, when one fills it at least `min_coverage`
     /// (the target's when held; another: a wrong catch).
     pub caught: Option<String>,
@@ -53,11 +57,11 @@ pub struct GraspReading {
     /// of all the outline in view (clear of the fingers), which a cube held in front of the
     /// board fills and a cube on the board behind empty jaws, smaller and elsewhere, does not
     /// (whatever FK's error), and its share of what is also clear of the board's cubes where
-    /// the last survey placed them (judged only when enough is left).
+    /// the last survey placed them.
     pub best_color: Option<String>,
     pub coverage: f64,
     pub whole_coverage: f64,
-    pub clear_coverage: Option<f64>,
+    pub clear_coverage: f64,
     /// Pixels of the expected outline in view and clear of the fingers, and of those also clear
     /// of the board's cubes.
     pub visible_px: f64,
@@ -145,6 +149,7 @@ impl GraspChecker {
         let classes = self.colors.names.len();
         let mut best: Option<Fit> = None;
         let mut most_visible = 0.0f64;
+        let mut hidden_by_board = false;
         let mut shape = Mat::zeros(region.height, region.width, opencv::core::CV_8UC1)?.to_mat()?;
         for ((along, height), outline) in &outlines {
             shape.set_to_def(&Scalar::all(0.0))?;
@@ -163,21 +168,19 @@ impl GraspChecker {
             if visible < self.settings.min_visible_px {
                 continue;
             }
-            // Where too little is left clear of the board's cubes, the whole outline judges.
-            let clear_counts = clear >= self.settings.min_visible_px;
+            // The board's cubes cover what is in view: a cube there could be theirs.
+            if clear < self.settings.min_visible_px {
+                hidden_by_board = true;
+                continue;
+            }
             for class in 0..classes {
                 let share = |v: &[usize], n: f64| v.get(class).map_or(0.0, |&k| k as f64 / n);
-                let whole = share(&t.visible, visible);
-                let apart = if clear_counts {
-                    share(&t.clear, clear)
-                } else {
-                    whole
-                };
+                let (whole, apart) = (share(&t.visible, visible), share(&t.clear, clear));
                 let fit = Fit {
                     class,
                     coverage: whole.min(apart),
                     whole_coverage: whole,
-                    clear_coverage: clear_counts.then_some(apart),
+                    clear_coverage: apart,
                     visible_px: visible,
                     clear_px: clear,
                     offset_mm: [*along, *height],
@@ -188,14 +191,20 @@ impl GraspChecker {
             }
         }
         let Some(fit) = best else {
-            return Ok(not_judged(
-                &format!(
+            let why = if hidden_by_board {
+                format!(
+                    "the board's cubes lie behind all of the expected cube in view (fewer than \
+                     {} px clear of them): this view cannot tell",
+                    self.settings.min_visible_px
+                )
+            } else {
+                format!(
                     "at most {most_visible:.0} px of the expected cube are in view and clear of \
                      the fingers (at least {} px needed)",
                     self.settings.min_visible_px
-                ),
-                kept_out,
-            ));
+                )
+            };
+            return Ok(not_judged(&why, kept_out));
         };
         let name = self.colors.names.get(fit.class).cloned();
         let fills = fit.coverage >= self.settings.min_coverage;
@@ -216,6 +225,7 @@ impl GraspChecker {
         };
         Ok(GraspReading {
             held,
+            judged: true,
             caught,
             best_color: name,
             coverage: fit.coverage,
@@ -255,7 +265,7 @@ struct Fit {
     class: usize,
     coverage: f64,
     whole_coverage: f64,
-    clear_coverage: Option<f64>,
+    clear_coverage: f64,
     visible_px: f64,
     clear_px: f64,
     offset_mm: [f64; 2],
@@ -344,11 +354,12 @@ fn fill(mask: &mut Mat, outline: &Outline, origin: [f64; 2]) -> Result<(), Visio
 fn not_judged(why: &str, kept_out: usize) -> GraspReading {
     GraspReading {
         held: false,
+        judged: false,
         caught: None,
         best_color: None,
         coverage: 0.0,
         whole_coverage: 0.0,
-        clear_coverage: None,
+        clear_coverage: 0.0,
         visible_px: 0.0,
         clear_px: 0.0,
         offset_mm: [0.0, 0.0],

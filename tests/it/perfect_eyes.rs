@@ -50,6 +50,7 @@ impl Perception for PerfectEyes {
             held: color.as_deref() == Some(expected.color.as_str()),
             detail: "truth".into(),
             wrong_color: color.filter(|c| *c != expected.color),
+            undecided: false,
         })
     }
 }

@@ -70,6 +70,7 @@ impl Perception for MislabelEyes {
                 held: true,
                 detail: "hopeful".into(),
                 wrong_color: None,
+                undecided: false,
             });
         }
         self.inner.grasp(frame, expected)

@@ -52,6 +52,7 @@ impl Perception for HopefulEyes {
             held: true,
             detail: "hopeful".into(),
             wrong_color: None,
+            undecided: false,
         })
     }
 }

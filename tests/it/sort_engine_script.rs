@@ -60,9 +60,11 @@ enum Answer {
     },
     /// The check sees a cube of this colour between the jaws instead of the one aimed at.
     Caught(&'static str),
+    /// The check's view cannot tell (the board's cubes behind the jaws).
+    Undecided,
 }
 
-use Answer::{Blind, Caught, Grasp, See};
+use Answer::{Blind, Caught, Grasp, See, Undecided};
 
 fn held() -> Answer {
     Grasp {
@@ -176,6 +178,7 @@ impl Driver {
                             "largest blob 120 px".to_string()
                         },
                         wrong_color: None,
+                        undecided: false,
                     },
                     board: board.map(survey),
                 },
@@ -184,6 +187,16 @@ impl Driver {
                         held: false,
                         detail: format!("{color} fills 96 % of 9000 px"),
                         wrong_color: Some(color.to_string()),
+                        undecided: false,
+                    },
+                    board: None,
+                },
+                (Action::CheckGrasp { .. }, Undecided) => Outcome::Checked {
+                    verdict: GraspVerdict {
+                        held: false,
+                        detail: "the board's cubes lie behind all of it".to_string(),
+                        wrong_color: None,
+                        undecided: true,
                     },
                     board: None,
                 },
@@ -728,6 +741,51 @@ fn a_cube_of_another_colour_caught_goes_to_its_own_bin_never_the_targets() {
 }
 
 #[test]
+fn a_lift_view_that_cannot_tell_is_checked_again_from_the_survey_pose() {
+    let mut d = Driver::planned(config());
+    let (closed, open) = (d.config.gripper.closed_deg, d.config.gripper.open_deg);
+    let survey_deg = d.config.poses.survey_deg;
+    d.play([
+        See(vec![cube("red", RED_XY), cube("blue", BLUE_XY)]),
+        Undecided,
+    ]);
+    // To the survey pose with the jaws still closed, and the same check there.
+    let Some(Action::CheckGrasp {
+        cube: tag,
+        expected,
+    }) = d.answer_until_question()
+    else {
+        panic!("{:?}", d.engine.next());
+    };
+    assert_eq!((tag.id, expected.joints_deg), (1, survey_deg));
+    let back = moves_where(&d, |p| *p == Purpose::Survey);
+    assert!(
+        matches!(back.last(), Some(Action::Move { gripper_deg, .. }) if *gripper_deg == closed),
+        "{back:?}"
+    );
+    assert_eq!(
+        (d.record(1).attempts, d.closings(1)),
+        (1, 1),
+        "no new closing"
+    );
+    d.play([held()]);
+    assert_eq!(d.record(1).status, CubeStatus::Verified);
+    // Blue: undecided at the lift and at the survey pose too: not held, tried again.
+    d.play([See(vec![cube("blue", BLUE_XY)]), Undecided, Undecided]);
+    assert!(
+        matches!(d.engine.next(), Some(Action::Move { purpose: Purpose::Release, gripper_deg, .. }) if *gripper_deg == open),
+        "{:?}",
+        d.engine.next()
+    );
+    assert_eq!(d.record(2).status, CubeStatus::Queued);
+    d.play([See(vec![cube("blue", BLUE_XY)]), held(), See(vec![])]);
+    d.finish();
+    assert_eq!((d.record(1).attempts, d.record(2).attempts), (1, 2));
+    assert_eq!(d.engine.first_try_successes, 1);
+    assert_reasons_honest(&d.engine);
+}
+
+#[test]
 fn a_caught_cube_of_a_colour_without_a_bin_is_put_back_where_it_was_taken() {
     let mut d = Driver::planned(config());
     let open = d.config.gripper.open_deg;
@@ -1194,6 +1252,7 @@ fn an_outcome_that_does_not_answer_the_action_faults_with_both_named() {
                     held: true,
                     detail: "area 4210 px".into(),
                     wrong_color: None,
+                    undecided: false,
                 },
                 board: None,
             },

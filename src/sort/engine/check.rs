@@ -4,9 +4,9 @@
 //! grasp that came up empty is tried again after a look, up to `sort.max_attempts`.
 
 use super::{Engine, LogKind};
-use crate::sort::action::{CubeTag, Purpose};
+use crate::sort::action::{Action, CubeTag, Purpose};
 use crate::sort::cubes::CubeStatus;
-use crate::sort::observe::{GraspVerdict, Sighting, Survey};
+use crate::sort::observe::{GraspExpectation, GraspVerdict, Sighting, Survey};
 
 impl Engine {
     /// Takes the grasp check's verdict in and plans what follows; the engine's cube now in the
@@ -14,6 +14,16 @@ impl Engine {
     pub(super) fn checked(&mut self, cube: &CubeTag, verdict: &GraspVerdict) -> Option<usize> {
         let attempts = self.cubes.get(cube.id).map_or(0, |r| r.attempts);
         let detail = &verdict.detail;
+        if verdict.undecided && self.pose_deg != self.survey_deg {
+            self.say(
+                LogKind::Retry,
+                format!(
+                    "{cube}: the lift's view cannot tell ({detail}); checking from the survey pose"
+                ),
+            );
+            self.queue_check_from_survey(cube);
+            return None;
+        }
         if verdict.held {
             self.say(
                 LogKind::Grasp,
@@ -68,6 +78,21 @@ impl Engine {
                 None
             }
         }
+    }
+
+    /// The jaws closed as they are to the survey pose, where they appear below the board's
+    /// near edge, clear of its cubes, and the check again there.
+    fn queue_check_from_survey(&mut self, cube: &CubeTag) {
+        self.push_survey(self.gripper_deg);
+        self.queue.push_back(Action::Wait { ms: self.settle_ms });
+        self.queue.push_back(Action::CheckGrasp {
+            cube: cube.clone(),
+            expected: GraspExpectation {
+                color: cube.color.clone(),
+                joints_deg: self.survey_deg,
+                board: self.cubes.on_board(),
+            },
+        });
     }
 
     /// The cube held at the lift pose: relax the jaws there, carry it to its bin.
