@@ -119,33 +119,7 @@ impl GraspChecker {
         for finger in self.view.fingers(q) {
             fill(&mut fingers, &finger, origin)?;
         }
-        let mut board = Mat::zeros(region.height, region.width, opencv::core::CV_8UC1)?.to_mat()?;
-        let mut kept_out = 0;
-        for c in expected.board {
-            if let Some(o) = self.view.board_cube(q, c.top_mm, c.yaw_deg) {
-                let (x0, y0, x1, y1) = bounds(&o);
-                let (rx0, ry0) = (origin[0], origin[1]);
-                let (rx1, ry1) = (
-                    rx0 + f64::from(region.width),
-                    ry0 + f64::from(region.height),
-                );
-                if x1 >= rx0 && x0 <= rx1 && y1 >= ry0 && y0 <= ry1 {
-                    fill(&mut board, &o, origin)?;
-                    kept_out += 1;
-                }
-            }
-        }
-        if kept_out > 0 && self.settings.board_margin_px >= 0.5 {
-            let k = 2 * self.settings.board_margin_px.round() as i32 + 1;
-            let kernel = opencv::imgproc::get_structuring_element(
-                opencv::imgproc::MORPH_ELLIPSE,
-                Size::new(k, k),
-                Point::new(-1, -1),
-            )?;
-            let mut grown = Mat::default();
-            opencv::imgproc::dilate_def(&board, &mut grown, &kernel)?;
-            board = grown;
-        }
+        let (board, kept_out) = self.board_mask(expected, region)?;
         let classes = self.colors.names.len();
         let mut best: Option<Fit> = None;
         let mut most_visible = 0.0f64;
@@ -237,6 +211,41 @@ impl GraspChecker {
             kept_out,
             reason,
         })
+    }
+
+    /// The board's cubes, as the last survey placed them, seen from `expected.joints_deg`
+    /// inside `region` and grown by `board_margin_px`; how many of them reach into it.
+    fn board_mask(&self, expected: &Expected, region: Rect) -> Result<(Mat, usize), VisionError> {
+        let q = &expected.joints_deg;
+        let origin = [f64::from(region.x), f64::from(region.y)];
+        let mut board = Mat::zeros(region.height, region.width, opencv::core::CV_8UC1)?.to_mat()?;
+        let mut kept_out = 0;
+        for c in expected.board {
+            if let Some(o) = self.view.board_cube(q, c.top_mm, c.yaw_deg) {
+                let (x0, y0, x1, y1) = bounds(&o);
+                let (rx0, ry0) = (origin[0], origin[1]);
+                let (rx1, ry1) = (
+                    rx0 + f64::from(region.width),
+                    ry0 + f64::from(region.height),
+                );
+                if x1 >= rx0 && x0 <= rx1 && y1 >= ry0 && y0 <= ry1 {
+                    fill(&mut board, &o, origin)?;
+                    kept_out += 1;
+                }
+            }
+        }
+        if kept_out > 0 && self.settings.board_margin_px >= 0.5 {
+            let k = 2 * self.settings.board_margin_px.round() as i32 + 1;
+            let kernel = opencv::imgproc::get_structuring_element(
+                opencv::imgproc::MORPH_ELLIPSE,
+                Size::new(k, k),
+                Point::new(-1, -1),
+            )?;
+            let mut grown = Mat::default();
+            opencv::imgproc::dilate_def(&board, &mut grown, &kernel)?;
+            board = grown;
+        }
+        Ok((board, kept_out))
     }
 
     /// One colour label per pixel of `region` (V equalised as the survey's detection does).
