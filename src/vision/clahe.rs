@@ -19,6 +19,15 @@ fn reflect101(mut p: i64, len: i64) -> usize {
     p as usize
 }
 
+/// `x` rounded to the nearest integer, ties to even, as OpenCV's `cvRound` (for |x| < 2^22:
+/// adding 1.5 * 2^23 leaves no fraction bits, so the FPU rounds; `round_ties_even` is a libm
+/// call on baseline x86-64).
+#[inline]
+fn round_even(x: f32) -> f32 {
+    const MAGIC: f32 = 12_582_912.0;
+    (x + MAGIC) - MAGIC
+}
+
 /// One axis' blend: the two tiles (their table offsets) and their weights.
 #[derive(Debug, Clone, Copy, Default)]
 struct Blend {
@@ -154,34 +163,32 @@ impl Clahe {
             let mut sum = 0u32;
             for (n, l) in hist.iter().zip(lut.iter_mut()) {
                 sum += n;
-                *l = (sum as f32 * scale).round_ties_even().clamp(0.0, 255.0) as u8;
+                *l = round_even(sum as f32 * scale).clamp(0.0, 255.0) as u8;
             }
         }
         blends(width, tw, tx, 256, &mut self.cols);
         blends(height, th, ty, (tx * 256) as u32, &mut self.rows);
     }
 
+    /// Row `y`'s view of the tables (`None` outside the prepared image).
+    #[inline]
+    pub fn row(&self, y: usize) -> Option<ClaheRow<'_>> {
+        let r = *self.rows.get(y)?;
+        let span = self.tiles_x * 256;
+        let table = |at: u32| self.luts.get(at as usize..at as usize + span);
+        Some(ClaheRow {
+            near: table(r.near)?,
+            far: table(r.far)?,
+            weights: r,
+            cols: &self.cols,
+        })
+    }
+
     /// The equalised value of the pixel at (`x`, `y`) whose value is `v` (0 outside the
     /// prepared image).
     #[inline]
     pub fn at(&self, x: usize, y: usize, v: u8) -> u8 {
-        let (Some(c), Some(r)) = (self.cols.get(x), self.rows.get(y)) else {
-            return 0;
-        };
-        let v = v as u32;
-        let lut = |row: u32, col: u32| {
-            f32::from(
-                self.luts
-                    .get((row + col + v) as usize)
-                    .copied()
-                    .unwrap_or(0),
-            )
-        };
-        let near = lut(r.near, c.near) * c.w_near + lut(r.near, c.far) * c.w_far;
-        let far = lut(r.far, c.near) * c.w_near + lut(r.far, c.far) * c.w_far;
-        (near * r.w_near + far * r.w_far)
-            .round_ties_even()
-            .clamp(0.0, 255.0) as u8
+        self.row(y).map_or(0, |r| r.at(x, v))
     }
 
     /// The whole image equalised (`out` as long as `src`): what `cv::CLAHE::apply` gives.
@@ -189,6 +196,71 @@ impl Clahe {
         self.prepare(src, width, height);
         for (i, (o, &v)) in out.iter_mut().zip(src).enumerate() {
             *o = self.at(i % width.max(1), i / width.max(1), v);
+        }
+    }
+}
+
+/// The tables one row of pixels blends: the two tile rows nearest it and their weights.
+#[derive(Debug, Clone, Copy)]
+pub struct ClaheRow<'a> {
+    near: &'a [u8],
+    far: &'a [u8],
+    weights: Blend,
+    cols: &'a [Blend],
+}
+
+impl ClaheRow<'_> {
+    /// The four tables' values that pixel `x` of the row with value `v` blends, and its
+    /// column's weights.
+    #[inline]
+    fn corners(&self, x: usize, v: u8) -> Option<([u8; 4], Blend)> {
+        let c = *self.cols.get(x)?;
+        let v = usize::from(v);
+        let (a, b) = (c.near as usize + v, c.far as usize + v);
+        Some((
+            [
+                *self.near.get(a)?,
+                *self.near.get(b)?,
+                *self.far.get(a)?,
+                *self.far.get(b)?,
+            ],
+            c,
+        ))
+    }
+
+    /// OpenCV's blend, in its order of operations.
+    #[inline]
+    fn blend(&self, [a, b, c, d]: [u8; 4], col: Blend) -> u8 {
+        let row = self.weights;
+        let near = f32::from(a) * col.w_near + f32::from(b) * col.w_far;
+        let far = f32::from(c) * col.w_near + f32::from(d) * col.w_far;
+        round_even(near * row.w_near + far * row.w_far).clamp(0.0, 255.0) as u8
+    }
+
+    /// The equalised value of pixel `x` of the row whose value is `v` (0 past the row).
+    #[inline]
+    pub fn at(&self, x: usize, v: u8) -> u8 {
+        self.corners(x, v).map_or(0, |(l, c)| self.blend(l, c))
+    }
+
+    /// Whether `at(x, v)` lies in `lo..=hi`. The blend stays within its four values (its
+    /// weights sum to 1 but for a rounding far below half a level), so only a pixel whose four
+    /// values straddle a bound needs the blend itself.
+    #[inline]
+    pub fn within(&self, x: usize, v: u8, lo: u8, hi: u8) -> bool {
+        let Some((l, c)) = self.corners(x, v) else {
+            return lo == 0;
+        };
+        let (min, max) = (
+            l[0].min(l[1]).min(l[2]).min(l[3]),
+            l[0].max(l[1]).max(l[2]).max(l[3]),
+        );
+        if min >= lo && max <= hi {
+            true
+        } else if max < lo || min > hi {
+            false
+        } else {
+            (lo..=hi).contains(&self.blend(l, c))
         }
     }
 }
