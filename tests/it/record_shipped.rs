@@ -37,8 +37,8 @@ fn the_shipped_session_replays_frame_for_frame() {
     assert_eq!(r["frames"], 3, "{r}");
     assert_eq!(r["frames_matching"], 3, "{r}");
     // Recorded when the grasp check moved to the lift pose (one move fewer than the trip back
-    // to the survey pose), told again by today's engine and driver: every action and every
-    // serial line of the session is reproduced.
+    // to the survey pose) and poses were judged by the whole board; told again by today's
+    // engine and driver: every action and every serial line of the session is reproduced.
     assert_eq!(r["actions"], 18, "{r}");
     assert_eq!(r["actions_matching"], r["actions"], "{r}");
     assert_eq!(r["lines_matching"], r["lines"], "{r}");
