@@ -116,6 +116,7 @@ mod sort_resume;
 mod sort_stop;
 #[cfg(test)]
 mod vision_board_pose;
+#[cfg(test)]
 mod vision_calibrate;
 #[cfg(test)]
 mod vision_cli;
@@ -127,6 +128,7 @@ mod vision_detect_equal;
 mod vision_eq16;
 #[cfg(test)]
 mod vision_grasp;
+#[cfg(test)]
 mod vision_photos;
 #[cfg(test)]
 mod vision_register;

@@ -103,7 +103,7 @@ fn scenes(seeds: std::ops::RangeInclusive<u64>) -> Vec<Scene> {
                 seed: seed * 100 + n as u64,
                 cubes: [0, 1, 3, 6, 9, 12][k % 6],
                 light: [0.5, 0.8, 1.0, 1.2, 1.5][k % 5],
-                distractors: k % 3 == 0,
+                distractors: k.is_multiple_of(3),
                 bias: *b,
             });
         }

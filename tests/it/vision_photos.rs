@@ -33,8 +33,8 @@ fn photos() -> Vec<PathBuf> {
 /// The shipped config with OpenCV's board and the photos' intrinsics, as a file in `dir`.
 fn photo_config(dir: &Path) -> PathBuf {
     let text = std::fs::read_to_string("config/visarm.toml").unwrap();
+    // OpenCV's board has 10 squares along x, as ours: only y and the square change.
     let text = text
-        .replace("squares_x = 10\n", "squares_x = 10\n")
         .replace("squares_y = 6\n", "squares_y = 7\n")
         .replace("square_mm = 23.0\n", &format!("square_mm = {SQUARE_MM}\n"))
         // The markers' strips move out with the larger board (they are not used here).
