@@ -95,16 +95,11 @@ impl Intrinsics {
 
     /// Distorted pixel of a point in the camera's optical frame, `None` behind the camera.
     pub fn project(&self, p_cam: &Point3<f64>) -> Option<[f64; 2]> {
-        if p_cam.z <= 1e-9 {
-            return None;
-        }
-        let (x, y) = (p_cam.x / p_cam.z, p_cam.y / p_cam.z);
-        let [k1, k2, p1, p2, k3] = self.dist;
-        let r2 = x * x + y * y;
-        let radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
-        let xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
-        let yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
-        Some([self.fx_px * xd + self.cx_px, self.fy_px * yd + self.cy_px])
+        project_distorted(
+            [self.fx_px, self.fy_px, self.cx_px, self.cy_px],
+            self.dist,
+            p_cam,
+        )
     }
 
     /// Ray direction (camera frame, z = 1) of an ideal pixel.
@@ -209,6 +204,23 @@ pub fn ray_on_board_plane(
 pub fn plane_above_board(pose: &BoardPose, height_mm: f64) -> f64 {
     let camera_z = (pose.inverse() * Point3::origin()).z;
     height_mm.copysign(camera_z)
+}
+
+/// Distorted pixel of a point in a camera's optical frame: the pinhole `[fx, fy, cx, cy]` (px)
+/// with OpenCV's radial and tangential distortion `[k1, k2, p1, p2, k3]`; `None` behind the
+/// camera.
+pub fn project_distorted(k: [f64; 4], dist: [f64; 5], p_cam: &Point3<f64>) -> Option<[f64; 2]> {
+    if p_cam.z <= 1e-9 {
+        return None;
+    }
+    let [fx, fy, cx, cy] = k;
+    let (x, y) = (p_cam.x / p_cam.z, p_cam.y / p_cam.z);
+    let [k1, k2, p1, p2, k3] = dist;
+    let r2 = x * x + y * y;
+    let radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
+    let xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
+    let yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
+    Some([fx * xd + cx, fy * yd + cy])
 }
 
 #[cfg(test)]

@@ -40,16 +40,11 @@ impl Lens {
 
     /// Distorted pixel of a point in the camera's optical frame; `None` behind the camera.
     pub fn project(&self, p: &Point3<f64>) -> Option<[f64; 2]> {
-        if p.z <= 1e-9 {
-            return None;
-        }
-        let (x, y) = (p.x / p.z, p.y / p.z);
-        let [k1, k2, p1, p2, k3] = self.dist;
-        let r2 = x * x + y * y;
-        let radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
-        let xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
-        let yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
-        Some([self.fx_px * xd + self.cx_px, self.fy_px * yd + self.cy_px])
+        super::geometry::project_distorted(
+            [self.fx_px, self.fy_px, self.cx_px, self.cy_px],
+            self.dist,
+            p,
+        )
     }
 }
 
