@@ -81,6 +81,7 @@ fn report(fix: &SurveyFix, json: bool) -> Result<String, CommandError> {
             "reprojection_rms_px": fix.fix.rms_px,
             "board_outline_px": outline,
             "camera_in_board_mm": fix.camera_in_board_mm,
+            "pose_check": fix.fix.check,
         });
         return Ok(format!("{value}\n"));
     }
@@ -94,11 +95,15 @@ fn report(fix: &SurveyFix, json: bool) -> Result<String, CommandError> {
     Ok(format!(
         "board: found ({}, {} corners, reprojection RMS {:.2} px)\n\
          outline (px): {}\n\
-         camera in the board frame: ({x:.1}, {y:.1}, {z:.1}) mm\n",
+         camera in the board frame: ({x:.1}, {y:.1}, {z:.1}) mm\n{}",
         fix.method.name(),
         fix.fix.corners_used,
         fix.fix.rms_px,
-        corners.join(" ")
+        corners.join(" "),
+        fix.fix
+            .check
+            .as_ref()
+            .map_or_else(String::new, |c| format!("{c}\n"))
     ))
 }
 

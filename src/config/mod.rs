@@ -1,7 +1,10 @@
 //! The rig description: loading with located errors, validation and comment-preserving edits.
 
+mod check;
 pub mod console;
 pub mod edit;
+mod edit_error;
+mod grasp;
 mod locate;
 mod pick;
 mod schema;
@@ -14,16 +17,18 @@ mod find;
 mod read;
 mod save;
 
+pub use check::Problem;
 pub use error::{ConfigError, ConfigIssue, FileKind};
 pub use find::{LOCAL_PATH, SearchEnv, candidates, find, find_with};
+pub use grasp::GraspCheck;
 pub use locate::{Position, locate, path_at, position_of};
 pub use pick::Pick;
 pub use read::{MAX_FILE_BYTES, read_source};
 pub use schema::*;
 pub use validate::{
-    MAX_IMAGE_PX, Problem, SIM_BIAS_LIMIT_DEG, SIM_LIGHT_LEVEL_RANGE, SIM_MAX_CUBES, validate,
+    MAX_IMAGE_PX, SIM_BIAS_LIMIT_DEG, SIM_LIGHT_LEVEL_RANGE, SIM_MAX_CUBES, validate,
 };
-pub use vision::{Calibration, GraspCheck, PositionMethod, Registration, Vision};
+pub use vision::{Calibration, PositionMethod, Registration, Vision};
 pub use workspace::{Aruco, MarkerDictionary, MarkerPlace, RegistrationMethod, Workspace};
 
 use std::path::Path;

@@ -2,7 +2,8 @@
 //! camera calibration, with their validation (kept apart from `schema.rs`/`validate.rs`).
 
 use super::Config;
-use super::validate::Problem;
+use super::check::{Checker, Problem};
+use super::grasp::GraspCheck;
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
@@ -108,6 +109,20 @@ pub struct Registration {
     pub ransac_threshold_px: f64,
     /// A pose whose reprojection RMS exceeds this is rejected, px.
     pub max_rms_px: f64,
+    /// The whole-board check samples the paper this far outside the squares, mm (inside the
+    /// printed paper margin). The check's keys default to the shipped values, so a config
+    /// written before them (a recording's) is judged the same way.
+    #[serde(default = "default_paper_sample_mm")]
+    pub paper_sample_mm: f64,
+    /// The check compares a pose with its twins shifted by up to this many squares, count.
+    #[serde(default = "default_twin_shift_squares")]
+    pub twin_shift_squares: u32,
+    /// The chosen pose must score this many samples above its best twin, count.
+    #[serde(default = "default_min_score_lead")]
+    pub min_score_lead: f64,
+    /// The chosen pose's score over the samples in view, at least (cubes cover some), ratio.
+    #[serde(default = "default_min_agreement")]
+    pub min_agreement: f64,
     /// With no earlier pose and FK's prediction off the board (a base bias turns the view
     /// about the base axis), predictions from FK with the base turned by up to this much,
     /// nearest first, deg; 0 = none (configs written before this key).
@@ -118,29 +133,25 @@ pub struct Registration {
     pub cold_base_step_deg: f64,
 }
 
+fn default_paper_sample_mm() -> f64 {
+    7.0
+}
+
+fn default_twin_shift_squares() -> u32 {
+    2
+}
+
+fn default_min_score_lead() -> f64 {
+    8.0
+}
+
+fn default_min_agreement() -> f64 {
+    0.3
+}
+
 /// A config without the sweep has no sweep; its step only needs to be valid.
 fn default_cold_base_step_deg() -> f64 {
     1.0
-}
-
-#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct GraspCheck {
-    /// Region where the jaws appear at the survey pose, fractions of the image height/width.
-    pub roi_rows: [f64; 2],
-    pub roi_cols: [f64; 2],
-    /// Saturation threshold, 0..255.
-    pub saturation_min: u32,
-    /// Median filter of the saturation mask, px (odd).
-    pub median_px: u32,
-    /// Largest contour must cover at least this many px.
-    pub min_area_px: f64,
-    /// Bounding box width over height: accepted range.
-    pub aspect_range: [f64; 2],
-    /// Bounding box bottom below this fraction of the ROI height.
-    pub bottom_min_fraction: f64,
-    /// Bounding box centre within this fraction of the ROI width of the ROI centre.
-    pub centre_tolerance_fraction: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
@@ -157,64 +168,10 @@ pub struct Calibration {
     pub min_views: u32,
 }
 
-struct Checker(Vec<Problem>);
-
-impl Checker {
-    fn fail(&mut self, path: &str, message: String) {
-        self.0.push(Problem {
-            path: path.to_string(),
-            message,
-        });
-    }
-
-    fn within(&mut self, path: &str, value: f64, lo: f64, hi: f64, unit: &str) {
-        if !value.is_finite() {
-            self.fail(path, format!("{value} is not a finite number"));
-        } else if !(lo..=hi).contains(&value) {
-            self.fail(
-                path,
-                format!(
-                    "{} is outside the allowed range {lo}..{hi} {unit}",
-                    crate::number_text::number(value)
-                ),
-            );
-        }
-    }
-
-    fn range(&mut self, path: &str, r: [f64; 2], lo: f64, hi: f64, unit: &str) {
-        self.within(&format!("{path}[0]"), r[0], lo, hi, unit);
-        self.within(&format!("{path}[1]"), r[1], lo, hi, unit);
-        if r[0].is_finite() && r[1].is_finite() && r[0] >= r[1] {
-            self.fail(
-                path,
-                format!("[{}, {}] must be increasing (low, high)", r[0], r[1]),
-            );
-        }
-    }
-
-    fn odd(&mut self, path: &str, v: u32, lo: u32, hi: u32) {
-        if v.is_multiple_of(2) || !(lo..=hi).contains(&v) {
-            self.fail(
-                path,
-                format!("{v} must be an odd number in {lo}..{hi} px (a kernel size)"),
-            );
-        }
-    }
-
-    fn count(&mut self, path: &str, v: u32, lo: u32, hi: u32, unit: &str) {
-        if !(lo..=hi).contains(&v) {
-            self.fail(
-                path,
-                format!("{v} is outside the allowed range {lo}..{hi} {unit}"),
-            );
-        }
-    }
-}
-
 /// Problems of the `[vision]` section.
 pub fn validate(config: &Config) -> Vec<Problem> {
     let v = &config.vision;
-    let mut c = Checker(Vec::new());
+    let mut c = Checker::default();
     c.within("vision.cube_size_mm", v.cube_size_mm, 5.0, 100.0, "mm");
     c.within("vision.clahe_clip_limit", v.clahe_clip_limit, 0.5, 40.0, "");
     c.count("vision.clahe_tiles", v.clahe_tiles, 1, 64, "tiles per side");
@@ -261,7 +218,7 @@ pub fn validate(config: &Config) -> Vec<Problem> {
     if v.glare_min_saturation == 0 {
         c.fail(
             "vision.glare_min_saturation",
-            "0 would let grey pixels join a top face: use 1..255".into(),
+            "0 would let grey pixels join a top face: use 1..255",
         );
     }
     c.within(
@@ -336,7 +293,7 @@ pub fn validate(config: &Config) -> Vec<Problem> {
         "vision.registration.min_corners",
         r.min_corners,
         6,
-        corners.max(6),
+        u64::from(corners.max(6)),
         "corners",
     );
     c.within(
@@ -354,6 +311,34 @@ pub fn validate(config: &Config) -> Vec<Problem> {
         "px",
     );
     c.within(
+        "vision.registration.paper_sample_mm",
+        r.paper_sample_mm,
+        0.5,
+        100.0,
+        "mm",
+    );
+    c.count(
+        "vision.registration.twin_shift_squares",
+        r.twin_shift_squares,
+        1,
+        u64::from(config.board.squares_x.max(config.board.squares_y).max(1)),
+        "squares",
+    );
+    c.within(
+        "vision.registration.min_score_lead",
+        r.min_score_lead,
+        1.0,
+        1000.0,
+        "samples",
+    );
+    c.within(
+        "vision.registration.min_agreement",
+        r.min_agreement,
+        0.0,
+        1.0,
+        "(ratio)",
+    );
+    c.within(
         "vision.registration.cold_base_sweep_deg",
         r.cold_base_sweep_deg,
         0.0,
@@ -366,40 +351,6 @@ pub fn validate(config: &Config) -> Vec<Problem> {
         0.1,
         10.0,
         "deg",
-    );
-
-    let g = &v.grasp;
-    c.range(
-        "vision.grasp.roi_rows",
-        g.roi_rows,
-        0.0,
-        1.0,
-        "(fraction of the height)",
-    );
-    c.range(
-        "vision.grasp.roi_cols",
-        g.roi_cols,
-        0.0,
-        1.0,
-        "(fraction of the width)",
-    );
-    c.count("vision.grasp.saturation_min", g.saturation_min, 0, 255, "");
-    c.odd("vision.grasp.median_px", g.median_px, 1, 15);
-    c.within("vision.grasp.min_area_px", g.min_area_px, 1.0, 1e7, "px");
-    c.range("vision.grasp.aspect_range", g.aspect_range, 0.01, 100.0, "");
-    c.within(
-        "vision.grasp.bottom_min_fraction",
-        g.bottom_min_fraction,
-        0.0,
-        1.0,
-        "(fraction of the ROI height)",
-    );
-    c.within(
-        "vision.grasp.centre_tolerance_fraction",
-        g.centre_tolerance_fraction,
-        0.0,
-        0.5,
-        "(fraction of the ROI width)",
     );
 
     let k = &v.calibration;
@@ -431,7 +382,7 @@ pub fn validate(config: &Config) -> Vec<Problem> {
         1000,
         "views",
     );
-    c.0
+    c.into_problems()
 }
 
 #[cfg(test)]
@@ -443,14 +394,39 @@ mod tests {
         let mut config = crate::config::shipped();
         assert!(validate(&config).is_empty());
         config.vision.median_px = 4;
-        config.vision.grasp.roi_rows = [0.9, 0.6];
+        config.vision.registration.max_rms_px = 0.0;
         let problems = validate(&config);
         let paths: Vec<&str> = problems.iter().map(|p| p.path.as_str()).collect();
-        assert_eq!(paths, ["vision.median_px", "vision.grasp.roi_rows"]);
+        assert_eq!(
+            paths,
+            ["vision.median_px", "vision.registration.max_rms_px"]
+        );
         assert!(
             problems[0].message.contains("odd"),
             "{}",
             problems[0].message
+        );
+    }
+
+    #[test]
+    fn a_config_written_before_the_board_check_gets_the_shipped_check() {
+        let text = include_str!("../../config/visarm.toml");
+        let keys = [
+            "paper_sample_mm",
+            "twin_shift_squares",
+            "min_score_lead",
+            "min_agreement",
+        ];
+        let old: String = text
+            .lines()
+            .filter(|l| !keys.iter().any(|k| l.starts_with(&format!("{k} ="))))
+            .map(|l| format!("{l}\n"))
+            .collect();
+        assert!(old.len() < text.len(), "the keys are in the shipped config");
+        let old = crate::config::Config::parse(&old, std::path::Path::new("old.toml")).unwrap();
+        assert_eq!(
+            old.vision.registration,
+            crate::config::shipped().vision.registration
         );
     }
 }

@@ -3,21 +3,26 @@
 //! bus and the camera and hands the result to [`Engine::feed`], which plans what follows. The
 //! engine never blocks, never does I/O and never sees the simulator's truth.
 //!
-//! A cycle: survey (move, settle, look) → choose a cube → above it, descend, close, lift → back
-//! to the survey pose and check the grasp → held: relax the jaws, carry it to its bin, drop it;
-//! not held: open, look again and retry, up to `sort.max_attempts` → look again → … → finish
-//! when no cube is left. A bus fault stops everything until [`Engine::resume`].
+//! A cycle: survey (move, settle, look) → choose a cube → above it, descend, close, lift → check
+//! the grasp right there, at the lift pose → held: relax the jaws, carry it to its bin, drop
+//! it; a cube of another colour: into its own bin (or back where it was); not held: open, look
+//! again and retry, up to `sort.max_attempts` (`engine/check.rs`). From the bin straight on to the next
+//! cube when the check's frame confirmed the board near the pick; a look at the survey pose
+//! before the first pick, after a grasp that failed, when the board changed, and before the run
+//! ends. A bus fault stops everything until [`Engine::resume`].
 
 use super::action::{Action, CubeTag, Outcome, Purpose};
 use super::cubes::{CubeStatus, Cubes};
-use super::observe::Survey;
+use super::observe::{GraspExpectation, Survey};
 use super::plan::{PickPlan, Planner, Waypoint};
 use crate::config::Config;
 use crate::joint::ArmJointsDeg;
 use std::collections::VecDeque;
 
+mod check;
+
 /// How the arm moves between the places a pick needs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MotionStyle {
     /// Straight to each waypoint, no detours, a grasp check and retries.
     Planned,
@@ -79,13 +84,17 @@ pub struct Engine {
     hold_deg: f64,
     settle_ms: u64,
     match_radius_mm: f64,
+    caught_radius_mm: f64,
     pick_z_mm: f64,
     max_attempts: u32,
     verify_grasp: bool,
     cubes: Cubes,
     queue: VecDeque<Action>,
-    /// The cube being picked, if any.
+    /// The cube being picked, if any, and the plan of its pick.
     current: Option<usize>,
+    pick: Option<PickPlan>,
+    /// A grasp failed since the last look: look again before the next pick.
+    look_before_next: bool,
     /// The pose and gripper the last finished move commanded.
     pose_deg: ArmJointsDeg,
     gripper_deg: f64,
@@ -120,12 +129,15 @@ impl Engine {
             hold_deg: config.gripper.hold_deg,
             settle_ms: config.pick.settle_ms,
             match_radius_mm: config.pick.match_radius_mm,
+            caught_radius_mm: config.pick.caught_radius_mm,
             pick_z_mm: config.motion.pick_z_mm,
             max_attempts: max_attempts.unwrap_or(config.sort.max_attempts).max(1),
             verify_grasp: config.sort.verify_grasp,
             cubes: Cubes::default(),
             queue: VecDeque::new(),
             current: None,
+            pick: None,
+            look_before_next: false,
             pose_deg: config.poses.home_deg,
             gripper_deg: config.gripper.open_deg,
             state: EngineState::Running,
@@ -208,7 +220,9 @@ impl Engine {
                             r.status = CubeStatus::Placed;
                         }
                         self.say(LogKind::Info, format!("{cube} dropped in its bin"));
-                        self.current = None;
+                        if self.current == Some(cube.id) {
+                            self.current = None;
+                        }
                     }
                     Purpose::LeaveBin { .. } => self.after_place(),
                     _ => {}
@@ -232,14 +246,9 @@ impl Engine {
                     self.queue.push_front(Action::Wait { ms: self.settle_ms });
                 }
             }
-            (Action::CheckGrasp { cube }, Outcome::Checked { verdict, board }) => {
-                self.fresh_board = board.is_some();
-                if let Some(survey) = &board {
-                    let held = verdict.held.then_some(cube.id);
-                    self.cubes
-                        .update_except(&survey.sightings, self.match_radius_mm, held);
-                }
-                self.checked(&cube, verdict.held, &verdict.detail)
+            (Action::CheckGrasp { cube, .. }, Outcome::Checked { verdict, board }) => {
+                let in_jaws = self.checked(&cube, &verdict);
+                self.fresh_board = self.check_board(&verdict, board.as_ref(), in_jaws);
             }
             (Action::Finish, _) => self.state = EngineState::Finished,
             (action, outcome) => {
@@ -261,6 +270,8 @@ impl Engine {
                 r.status = CubeStatus::Queued;
             }
             self.current = None;
+            self.pick = None;
+            self.look_before_next = false;
             self.queue.clear();
             self.failed_looks = 0;
             self.say(LogKind::Info, "resumed: surveying again".to_string());
@@ -310,6 +321,7 @@ impl Engine {
     fn looked(&mut self, survey: &Survey) {
         self.failed_looks = 0;
         self.fresh_board = false;
+        self.look_before_next = false;
         self.cubes.update(&survey.sightings, self.match_radius_mm);
         self.say(
             LogKind::Info,
@@ -381,66 +393,18 @@ impl Engine {
         self.push_move(&p.grasp, closed, Purpose::CloseJaws { cube: c() });
         self.push_move(&p.lift, closed, Purpose::Lift { cube: c() });
         if self.verify_grasp {
-            self.push_survey(closed);
+            // Checked where the jaws lifted it: no trip back to the survey pose.
             self.queue.push_back(Action::Wait { ms: self.settle_ms });
-            self.queue.push_back(Action::CheckGrasp { cube: c() });
+            self.queue.push_back(Action::CheckGrasp {
+                cube: c(),
+                expected: GraspExpectation {
+                    color: cube.color.clone(),
+                    joints_deg: p.lift.joints_deg,
+                    board: self.cubes.on_board(),
+                },
+            });
         }
-    }
-
-    fn checked(&mut self, cube: &CubeTag, held: bool, detail: &str) {
-        let attempts = self.cubes.get(cube.id).map_or(0, |r| r.attempts);
-        if held {
-            self.say(
-                LogKind::Grasp,
-                format!("{cube}: held on attempt {attempts} ({detail})"),
-            );
-            if attempts == 1 {
-                self.first_try_successes += 1;
-            }
-            if let Some(r) = self.cubes.get_mut(cube.id) {
-                r.status = CubeStatus::Verified;
-            }
-            let place = self
-                .planner
-                .place(&cube.color, &self.survey_deg)
-                .map_err(|e| e.to_string());
-            match place {
-                Ok(place) => {
-                    // Relax the jaws to the hold angle so the servo does not stall on the cube.
-                    let survey = self.waypoint_at_survey();
-                    self.push_move(
-                        &survey,
-                        self.hold_deg,
-                        Purpose::Relax { cube: cube.clone() },
-                    );
-                    self.queue_place(cube, &place.above, &place.into, self.hold_deg);
-                }
-                Err(e) => self.fault(format!("{cube} is held but cannot be placed: {e}")),
-            }
-            return;
-        }
-        if attempts < self.max_attempts {
-            self.say(
-                LogKind::Retry,
-                format!(
-                    "{cube}: not held on attempt {attempts} of {} ({detail}); looking again",
-                    self.max_attempts
-                ),
-            );
-            if let Some(r) = self.cubes.get_mut(cube.id) {
-                r.status = CubeStatus::Queued;
-            }
-        } else {
-            self.say(
-                LogKind::Skip,
-                format!("{cube}: not held after {attempts} attempts ({detail}); giving up"),
-            );
-            if let Some(r) = self.cubes.get_mut(cube.id) {
-                r.status = CubeStatus::Failed;
-            }
-            self.current = None;
-        }
-        self.queue_release_and_look();
+        self.pick = Some(p.clone());
     }
 
     fn queue_place(&mut self, cube: &CubeTag, above: &Waypoint, into: &Waypoint, grip: f64) {
@@ -452,11 +416,13 @@ impl Engine {
     }
 
     /// Out of the bin: straight on to the next cube when the grasp check's frame showed the
-    /// board (fresh positions), else back to the survey pose to look.
+    /// board (fresh positions near the pick) and no grasp failed since the last look, else
+    /// back to the survey pose to look (before the run ends, too).
     fn after_place(&mut self) {
         if self.style == MotionStyle::Planned
             && self.verify_grasp
             && self.fresh_board
+            && !self.look_before_next
             && self.cubes.next_queued(None).is_some()
         {
             self.fresh_board = false;
@@ -494,6 +460,26 @@ impl Engine {
     fn push_survey(&mut self, gripper_deg: f64) {
         let survey = self.waypoint_at_survey();
         self.push_move(&survey, gripper_deg, Purpose::Survey);
+    }
+
+    /// Where the last finished move left the arm, as a waypoint: the pick's lift when it is
+    /// there (with its target and candidate), else its FK.
+    fn waypoint_here(&self) -> Waypoint {
+        if let Some(lift) = self
+            .pick
+            .as_ref()
+            .map(|p| &p.lift)
+            .filter(|w| w.joints_deg == self.pose_deg)
+        {
+            return lift.clone();
+        }
+        let tool = self.planner.arm().chain.tool(&self.pose_deg).position_mm;
+        Waypoint {
+            joints_deg: self.pose_deg,
+            tool_mm: tool.into(),
+            candidate: None,
+            pitch_deg: 0.0,
+        }
     }
 
     fn waypoint_at_survey(&self) -> Waypoint {

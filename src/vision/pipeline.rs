@@ -12,7 +12,7 @@ use super::color::ColorTable;
 use super::cubes::Detection;
 use super::geometry::{BoardPose, Intrinsics, board_to_robot, camera_to_robot_fk};
 use super::markers::MarkerLayout;
-use super::register::{BoardFix, PoseSource, Registrar, RegistrationMiss};
+use super::register::{BoardFix, PoseCheck, PoseSource, Registrar, RegistrationMiss};
 use crate::camera::Frame;
 use crate::config::{Config, RegistrationMethod, Vision};
 use crate::joint::ArmJointsDeg;
@@ -33,6 +33,9 @@ pub struct FrameReport {
     pub pose_source: String,
     /// Why the frame's own registration failed, when it did.
     pub registration_note: Option<String>,
+    /// How the pose was chosen: the hypotheses the whole board was judged against, the
+    /// chosen one's score and the runner-up's (checkerboard methods).
+    pub pose_check: Option<PoseCheck>,
     pub detections: Vec<Detection>,
 }
 
@@ -41,6 +44,8 @@ pub struct FrameReport {
 pub struct Registered {
     pub pose: Option<BoardPose>,
     pub fix: Option<BoardFix>,
+    /// How the whole board judged the pose (a fresh one's, or a fallback's re-check).
+    pub check: Option<PoseCheck>,
     pub source: &'static str,
     pub note: Option<String>,
 }
@@ -133,7 +138,7 @@ impl VisionPipeline {
         if self.method == RegistrationMethod::Aruco {
             match r.find_markers(gray, &self.last_good.unwrap_or(fk))? {
                 Ok(fix) => return Ok(self.accept(fix)),
-                Err(miss) => return Ok(self.fall_back(miss.reason)),
+                Err(miss) => return self.fall_back(gray, miss.reason),
             }
         }
         // From the last good pose first (cheap: no search), then from FK with the search.
@@ -160,30 +165,41 @@ impl VisionPipeline {
                 }
             }
         }
-        if let Some(fix) = r.find_chessboard(gray, &self.last_good.unwrap_or(fk))?
-            && fix.rms_px <= self.registration.max_rms_px
-        {
+        if let Ok(fix) = r.find_chessboard(gray, &self.last_good.unwrap_or(fk), true)? {
             return Ok(self.accept(fix));
         }
-        Ok(self.fall_back(note.unwrap_or_default()))
+        self.fall_back(gray, note.unwrap_or_default())
     }
 
-    /// No pose from this frame: the last good one, declared, or none.
-    fn fall_back(&self, note: String) -> Registered {
-        match self.last_good {
-            Some(pose) => Registered {
+    /// No pose from this frame: the last good one if the whole board model still fits it
+    /// (declared as a fallback), or none.
+    fn fall_back(&self, gray: &Mat, note: String) -> Result<Registered, VisionError> {
+        let none = |why: String| Registered {
+            pose: None,
+            fix: None,
+            check: None,
+            source: "none",
+            note: Some(why),
+        };
+        let Some(pose) = self.last_good else {
+            return Ok(none(format!(
+                "{note}; no earlier board pose to fall back on"
+            )));
+        };
+        Ok(match self.registrar().verify(gray, &pose)? {
+            Ok(check) => Registered {
                 pose: Some(pose),
                 fix: None,
+                check: Some(check),
                 source: "fallback",
-                note: Some(format!("{note}; using the last good board pose")),
+                note: Some(format!(
+                    "{note}; using the last good board pose (the board model still fits it)"
+                )),
             },
-            None => Registered {
-                pose: None,
-                fix: None,
-                source: "none",
-                note: Some(format!("{note}; no earlier board pose to fall back on")),
-            },
-        }
+            Err(why) => none(format!(
+                "{note}; the last good board pose no longer fits this frame ({why})"
+            )),
+        })
     }
 
     /// Empty-board registration (seeds the tracking): the whole-grid finder, or the markers
@@ -197,26 +213,7 @@ impl VisionPipeline {
         let r = self.registrar();
         let fix = match self.method {
             RegistrationMethod::Aruco => r.find_markers(gray, &prior)?,
-            RegistrationMethod::Checkerboard => match r.find_chessboard(gray, &prior)? {
-                Some(f) if f.rms_px <= self.registration.max_rms_px => Ok(f),
-                Some(f) => Err(RegistrationMiss {
-                    corners_found: f.corners_used,
-                    rms_px: Some(f.rms_px),
-                    reason: format!(
-                        "reprojection RMS {:.2} px is above vision.registration.max_rms_px {} px",
-                        f.rms_px, self.registration.max_rms_px
-                    ),
-                }),
-                None => Err(RegistrationMiss {
-                    corners_found: 0,
-                    rms_px: None,
-                    reason: format!(
-                        "OpenCV's chessboard finder did not find the {} x {} inner corners \
-                         (is the whole board in view and nothing on it?)",
-                        self.board.cols, self.board.rows
-                    ),
-                }),
-            },
+            RegistrationMethod::Checkerboard => r.find_chessboard(gray, &prior, false)?,
         };
         if let Ok(f) = &fix {
             self.last_good = Some(f.pose);
@@ -233,6 +230,7 @@ impl VisionPipeline {
                 PoseSource::Tracked => "tracked",
                 PoseSource::Aruco => "aruco",
             },
+            check: fix.check.clone(),
             fix: Some(fix),
             note: None,
         }
@@ -251,6 +249,7 @@ impl VisionPipeline {
             reprojection_rms_px: reg.fix.as_ref().map(|f| f.rms_px),
             pose_source: reg.source.to_string(),
             registration_note: reg.note,
+            pose_check: reg.check,
             detections,
         })
     }
@@ -264,6 +263,7 @@ impl VisionPipeline {
             reprojection_rms_px: None,
             pose_source: "none".into(),
             registration_note: None,
+            pose_check: None,
             detections: self.detect(&bgr, None)?,
         })
     }

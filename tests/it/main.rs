@@ -6,8 +6,6 @@
 //! helpers as test code too: the lint policy allows unwrap, expect, panic and indexing in tests.
 
 #[cfg(test)]
-mod common;
-#[cfg(test)]
 mod hostile;
 #[cfg(test)]
 mod perfect_eyes;
@@ -79,6 +77,8 @@ mod servo_worker;
 #[cfg(test)]
 mod sim_arm;
 #[cfg(test)]
+mod sim_audit_colors;
+#[cfg(test)]
 mod sim_audit_truth;
 #[cfg(test)]
 mod sim_backend;
@@ -115,6 +115,8 @@ mod sort_resume;
 #[cfg(test)]
 mod sort_stop;
 #[cfg(test)]
+mod vision_board_pose;
+#[cfg(test)]
 mod vision_calibrate;
 #[cfg(test)]
 mod vision_cli;
@@ -126,6 +128,8 @@ mod vision_detect_equal;
 mod vision_eq16;
 #[cfg(test)]
 mod vision_grasp;
+#[cfg(test)]
+mod vision_photos;
 #[cfg(test)]
 mod vision_register;
 #[cfg(test)]

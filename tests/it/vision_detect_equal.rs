@@ -5,7 +5,7 @@
 //! distractors and joint biases, with the frame's own board pose, FK's and none; and on one
 //! thread exactly what it gives on several.
 
-use crate::common::*;
+use crate::support::*;
 use crate::vision_detect::bias;
 use visarm::config::{Config, JointBiasDeg, PositionMethod};
 use visarm::sim::arm_model::{ArmModel, ArmPhysics, servo_command_deg};
