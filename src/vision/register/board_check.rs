@@ -84,6 +84,29 @@ pub(super) enum Judged {
 pub(super) struct Sample {
     pub(super) at: Point3<f64>,
     pub(super) dark: bool,
+    /// For a point inside a square: the square and which of `SQUARE_SAMPLES` it is. A twin
+    /// shifted by whole squares sees the same image point as the pose's own sample of the
+    /// square that far along, so the twins' squares are read once, on a lattice.
+    cell: Option<([i64; 2], usize)>,
+}
+
+/// The grey levels under a pose at every square sample of the board grown by `reach` squares
+/// on each side: every twin's square samples, each read from the image once.
+struct Lattice {
+    reach: i64,
+    rows: i64,
+    greys: Vec<Option<f64>>,
+}
+
+impl Lattice {
+    fn grey(&self, square: [i64; 2], spot: usize) -> Option<f64> {
+        let (a, b) = (square[0] + self.reach, square[1] + self.reach);
+        if a < 0 || b < 0 || b >= self.rows {
+            return None;
+        }
+        let at = (a * self.rows + b) as usize * SQUARE_SAMPLES.len() + spot;
+        self.greys.get(at).copied().flatten()
+    }
 }
 
 /// The grey level between the board's dark and light squares, and half the gap between them.
@@ -111,23 +134,20 @@ impl Registrar<'_> {
                 "its squares are not dark and light in this frame".into()
             ));
         };
-        let (score, seen) = self.score(&view, pose, &shade, &samples);
         let reach = self.settings.twin_shift_squares as i32;
-        let mut best_twin: Option<RunnerUp> = None;
-        for i in -reach..=reach {
-            for j in -reach..=reach {
-                if [i, j] == [0, 0] {
-                    continue;
-                }
-                let (twin, _) = self.score(&view, &self.twin(pose, [i, j]), &shade, &samples);
-                if best_twin.as_ref().is_none_or(|b| twin > b.score) {
-                    best_twin = Some(RunnerUp {
-                        hypothesis: format!("the grid shifted by {i} x {j} squares"),
-                        score: twin,
-                    });
-                }
-            }
-        }
+        let scored = self.twin_scores(&view, pose, &shade, &samples, reach);
+        let (score, seen) = scored
+            .iter()
+            .find(|t| t.0 == [0, 0])
+            .map_or((0.0, 0), |t| (t.1, t.2));
+        let best_twin = scored
+            .iter()
+            .filter(|t| t.0 != [0, 0])
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|&([i, j], twin, _)| RunnerUp {
+                hypothesis: format!("the grid shifted by {i} x {j} squares"),
+                score: twin,
+            });
         let agreement = score / seen.max(1) as f64;
         if agreement < self.settings.min_agreement {
             return Ok(Err(format!(
@@ -177,14 +197,7 @@ impl Registrar<'_> {
             ));
         };
         let reach = s.twin_shift_squares as i32;
-        let mut scored = Vec::new();
-        for i in -reach..=reach {
-            for j in -reach..=reach {
-                let twin = self.twin(&fix.pose, [i, j]);
-                let (score, seen) = self.score(view, &twin, &shade, &samples);
-                scored.push(([i, j], score, seen));
-            }
-        }
+        let mut scored = self.twin_scores(view, &fix.pose, &shade, &samples, reach);
         scored.sort_by(|a, b| b.1.total_cmp(&a.1));
         let Some(&(best, score, samples)) = scored.first() else {
             return refuse("no hypothesis to judge".into());
@@ -274,18 +287,70 @@ impl Registrar<'_> {
                 continue;
             };
             seen += 1;
-            let lean = if sample.dark {
-                shade.threshold - g
-            } else {
-                g - shade.threshold
-            };
-            if lean >= shade.band {
-                score += 1.0;
-            } else if lean <= -shade.band {
-                score -= 1.0;
-            }
+            score += shade.vote(sample.dark, g);
         }
         (score, seen)
+    }
+
+    /// `score` of the pose and of each twin shifted by up to `reach` squares each way, as
+    /// (shift, score, samples in view). The twins' square samples come from one lattice read
+    /// under `pose`; only their paper samples are projected per twin.
+    fn twin_scores(
+        &self,
+        view: &GrayView<'_>,
+        pose: &BoardPose,
+        shade: &Shade,
+        samples: &[Sample],
+        reach: i32,
+    ) -> Vec<([i32; 2], f64, usize)> {
+        let r = i64::from(reach.max(0));
+        let (nx, ny) = (i64::from(self.board.cols) + 1, i64::from(self.board.rows) + 1);
+        let mut greys = Vec::new();
+        for a in -r..nx + r {
+            for b in -r..ny + r {
+                for spot in 0..SQUARE_SAMPLES.len() {
+                    let at = self.square_sample_at(a, b, spot);
+                    greys.push(at.and_then(|at| self.grey(view, pose, &at)));
+                }
+            }
+        }
+        let lattice = Lattice {
+            reach: r,
+            rows: ny + 2 * r,
+            greys,
+        };
+        let mut out = Vec::new();
+        for i in -reach..=reach {
+            for j in -reach..=reach {
+                let twin = self.twin(pose, [i, j]);
+                let (mut score, mut seen) = (0.0, 0);
+                for sample in samples {
+                    let g = match sample.cell {
+                        Some((square, spot)) => lattice
+                            .grey([square[0] + i64::from(i), square[1] + i64::from(j)], spot),
+                        None => self.grey(view, &twin, &sample.at),
+                    };
+                    if let Some(g) = g {
+                        seen += 1;
+                        score += shade.vote(sample.dark, g);
+                    }
+                }
+                out.push(([i, j], score, seen));
+            }
+        }
+        out
+    }
+
+    /// Sample `spot` of `SQUARE_SAMPLES` in square (a, b), board frame. Square (a, b) spans
+    /// [(a - 1) s, a s] x [(b - 1) s, b s]; (0, 0) is dark.
+    fn square_sample_at(&self, a: i64, b: i64, spot: usize) -> Option<Point3<f64>> {
+        let s = self.board.square_mm;
+        let (dx, dy) = SQUARE_SAMPLES.get(spot)?;
+        Some(Point3::new(
+            (a as f64 - 0.5 + dx) * s,
+            (b as f64 - 0.5 + dy) * s,
+            0.0,
+        ))
     }
 
     /// `pose` with the board moved by whole squares along its own x and y.
@@ -319,10 +384,12 @@ impl Registrar<'_> {
         let mut out = Vec::new();
         for a in 0..nx {
             for b in 0..ny {
-                let (cx, cy) = centre(a, b);
-                out.extend(SQUARE_SAMPLES.iter().map(|(dx, dy)| Sample {
-                    at: Point3::new(cx + dx * s, cy + dy * s, 0.0),
-                    dark: (a + b) % 2 == 0,
+                out.extend((0..SQUARE_SAMPLES.len()).filter_map(|spot| {
+                    Some(Sample {
+                        at: self.square_sample_at(a, b, spot)?,
+                        dark: (a + b) % 2 == 0,
+                        cell: Some(([a, b], spot)),
+                    })
                 }));
             }
         }
@@ -330,6 +397,7 @@ impl Registrar<'_> {
         let paper = |x: f64, y: f64| Sample {
             at: Point3::new(x, y, 0.0),
             dark: false,
+            cell: None,
         };
         for a in 0..nx {
             let (cx, _) = centre(a, 0);
@@ -353,8 +421,87 @@ impl Registrar<'_> {
     }
 }
 
+impl Shade {
+    /// +1 when grey `g` is clearly the printed shade, -1 when clearly the other, else 0.
+    fn vote(&self, dark: bool, g: f64) -> f64 {
+        let lean = if dark {
+            self.threshold - g
+        } else {
+            g - self.threshold
+        };
+        if lean >= self.band {
+            1.0
+        } else if lean <= -self.band {
+            -1.0
+        } else {
+            0.0
+        }
+    }
+}
+
 /// The median of `values` (reordered); `None` when empty.
 fn median(values: &mut [f64]) -> Option<f64> {
     values.sort_by(f64::total_cmp);
     values.get(values.len() / 2).copied()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::arm_model::{ArmModel, ArmPhysics, servo_command_deg};
+    use crate::sim::render::{RenderOptions, Renderer};
+    use crate::sim::world::World;
+    use crate::vision::VisionPipeline;
+    use nalgebra::{Isometry3, Vector3};
+
+    /// A survey frame with a few cubes, as grey, and its pipeline.
+    fn scene(seed: u64) -> (Mat, VisionPipeline) {
+        let config = crate::config::shipped();
+        let sim = config.sim.clone().unwrap();
+        let q = config.poses.survey_deg;
+        let servo = servo_command_deg(&config, &q, config.gripper.open_deg);
+        let state =
+            ArmPhysics::new(ArmModel::from_config(&config, &sim), servo, seed).settle(servo, false);
+        let world = World::generate(&config, &sim, 6, seed).unwrap();
+        let frame = Renderer::new(&config).unwrap().render(
+            &world,
+            &state,
+            &RenderOptions::from_config(&sim.render),
+            seed,
+        );
+        let mut gray = Mat::default();
+        opencv::imgproc::cvt_color_def(
+            &frame.to_mat().unwrap(),
+            &mut gray,
+            opencv::imgproc::COLOR_BGR2GRAY,
+        )
+        .unwrap();
+        (gray, VisionPipeline::new(&config).unwrap())
+    }
+
+    #[test]
+    fn the_lattice_scores_every_twin_as_projecting_it_does() {
+        for seed in [1, 2] {
+            let (gray, mut pipeline) = scene(seed);
+            let q = crate::config::shipped().poses.survey_deg;
+            let fk = pipeline.fk_pose(&q);
+            let found = pipeline.register_empty(&gray, &q).unwrap();
+            let r = pipeline.registrar();
+            let view = GrayView::new(&gray).unwrap();
+            let samples = r.samples();
+            // The true pose, the FK prediction and one a few mm off: not only the best case.
+            let off = found.map(|f| f.pose).unwrap_or(fk)
+                * Isometry3::translation(7.0, -4.0, 0.0)
+                * Isometry3::rotation(Vector3::new(0.0, 0.0, 0.02));
+            for pose in [fk, off] {
+                let shade = r.shade(&view, &pose, &samples).unwrap();
+                let cached = r.twin_scores(&view, &pose, &shade, &samples, 2);
+                assert_eq!(cached.len(), 25);
+                for (shift, score, seen) in cached {
+                    let direct = r.score(&view, &r.twin(&pose, shift), &shade, &samples);
+                    assert_eq!((score, seen), direct, "seed {seed}, twin {shift:?}");
+                }
+            }
+        }
+    }
 }

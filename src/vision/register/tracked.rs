@@ -41,12 +41,27 @@ impl Registrar<'_> {
     ) -> Result<Result<BoardFix, RegistrationMiss>, VisionError> {
         let s = self.settings;
         let view = GrayView::new(gray)?;
+        let near = f64::from(s.fine_window_px) + s.ransac_threshold_px;
+        let last = Pass {
+            offset: [0.0, 0.0],
+            window: s.fine_window_px,
+            max_shift: near,
+            needed: s.min_corners as usize,
+        };
+        // A last good pose with the arm back where it was is within a pixel or two: the fine
+        // pass alone refines it (a quarter of the coarse passes' cost). Anything it cannot
+        // settle (corners lost, a poor RMS, a refused judgement) gets the coarse passes.
+        if !search
+            && let Ok(fix) = self.pass(gray, &view, prior, &last)?
+            && let Ok(fix) = self.finish(gray, &view, fix, &last)?
+        {
+            return Ok(Ok(fix));
+        }
         let shift = if search {
             self.align(&view, prior)
         } else {
             [0.0, 0.0]
         };
-        let near = f64::from(s.fine_window_px) + s.ransac_threshold_px;
         let mut pose = *prior;
         for (pass, (window, max_shift)) in [
             (s.coarse_window_px, s.max_shift_px),
@@ -67,25 +82,31 @@ impl Registrar<'_> {
                 Err(miss) => return Ok(Err(miss)),
             }
         }
-        let last = Pass {
-            offset: [0.0, 0.0],
-            window: s.fine_window_px,
-            max_shift: near,
-            needed: s.min_corners as usize,
-        };
-        let fix = match self.pass(gray, &view, &pose, &last)? {
-            Ok(fix) => fix,
-            Err(miss) => return Ok(Err(miss)),
-        };
-        let fix = match self.judge(&view, fix) {
+        match self.pass(gray, &view, &pose, &last)? {
+            Ok(fix) => self.finish(gray, &view, fix, &last),
+            Err(miss) => Ok(Err(miss)),
+        }
+    }
+
+    /// A fine pass's pose judged against the whole board (refined again from a twin that
+    /// leads), and its RMS checked.
+    fn finish(
+        &self,
+        gray: &Mat,
+        view: &GrayView<'_>,
+        fix: BoardFix,
+        last: &Pass,
+    ) -> Result<Result<BoardFix, RegistrationMiss>, VisionError> {
+        let s = self.settings;
+        let fix = match self.judge(view, fix) {
             Judged::Kept(fix) => fix,
             Judged::Refused(miss) => return Ok(Err(miss)),
             Judged::Shifted(twin) => {
-                let again = match self.pass(gray, &view, &twin, &last)? {
+                let again = match self.pass(gray, view, &twin, last)? {
                     Ok(fix) => fix,
                     Err(miss) => return Ok(Err(miss)),
                 };
-                match self.judge(&view, again) {
+                match self.judge(view, again) {
                     Judged::Kept(fix) => fix,
                     Judged::Refused(miss) => return Ok(Err(miss)),
                     Judged::Shifted(_) => {
