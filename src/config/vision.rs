@@ -123,6 +123,10 @@ pub struct Registration {
     /// The chosen pose's score over the samples in view, at least (cubes cover some), ratio.
     #[serde(default = "default_min_agreement")]
     pub min_agreement: f64,
+    /// A last good pose is refined by the fine pass alone when that keeps at least this share
+    /// of the corners the pose rested on; otherwise the coarse passes run first, ratio.
+    #[serde(default = "default_fine_first_min_share")]
+    pub fine_first_min_share: f64,
     /// With no earlier pose and FK's prediction off the board (a base bias turns the view
     /// about the base axis), predictions from FK with the base turned by up to this much,
     /// nearest first, deg; 0 = none (configs written before this key).
@@ -147,6 +151,10 @@ fn default_min_score_lead() -> f64 {
 
 fn default_min_agreement() -> f64 {
     0.3
+}
+
+fn default_fine_first_min_share() -> f64 {
+    0.9
 }
 
 /// A config without the sweep has no sweep; its step only needs to be valid.
@@ -339,6 +347,13 @@ pub fn validate(config: &Config) -> Vec<Problem> {
         "(ratio)",
     );
     c.within(
+        "vision.registration.fine_first_min_share",
+        r.fine_first_min_share,
+        0.0,
+        1.0,
+        "(ratio; 1 keeps every corner)",
+    );
+    c.within(
         "vision.registration.cold_base_sweep_deg",
         r.cold_base_sweep_deg,
         0.0,
@@ -416,6 +431,7 @@ mod tests {
             "twin_shift_squares",
             "min_score_lead",
             "min_agreement",
+            "fine_first_min_share",
         ];
         let old: String = text
             .lines()

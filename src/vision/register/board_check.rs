@@ -304,7 +304,10 @@ impl Registrar<'_> {
         reach: i32,
     ) -> Vec<([i32; 2], f64, usize)> {
         let r = i64::from(reach.max(0));
-        let (nx, ny) = (i64::from(self.board.cols) + 1, i64::from(self.board.rows) + 1);
+        let (nx, ny) = (
+            i64::from(self.board.cols) + 1,
+            i64::from(self.board.rows) + 1,
+        );
         let mut greys = Vec::new();
         for a in -r..nx + r {
             for b in -r..ny + r {
@@ -326,8 +329,9 @@ impl Registrar<'_> {
                 let (mut score, mut seen) = (0.0, 0);
                 for sample in samples {
                     let g = match sample.cell {
-                        Some((square, spot)) => lattice
-                            .grey([square[0] + i64::from(i), square[1] + i64::from(j)], spot),
+                        Some((square, spot)) => {
+                            lattice.grey([square[0] + i64::from(i), square[1] + i64::from(j)], spot)
+                        }
                         None => self.grey(view, &twin, &sample.at),
                     };
                     if let Some(g) = g {

@@ -41,22 +41,7 @@ impl Registrar<'_> {
     ) -> Result<Result<BoardFix, RegistrationMiss>, VisionError> {
         let s = self.settings;
         let view = GrayView::new(gray)?;
-        let near = f64::from(s.fine_window_px) + s.ransac_threshold_px;
-        let last = Pass {
-            offset: [0.0, 0.0],
-            window: s.fine_window_px,
-            max_shift: near,
-            needed: s.min_corners as usize,
-        };
-        // A last good pose with the arm back where it was is within a pixel or two: the fine
-        // pass alone refines it (a quarter of the coarse passes' cost). Anything it cannot
-        // settle (corners lost, a poor RMS, a refused judgement) gets the coarse passes.
-        if !search
-            && let Ok(fix) = self.pass(gray, &view, prior, &last)?
-            && let Ok(fix) = self.finish(gray, &view, fix, &last)?
-        {
-            return Ok(Ok(fix));
-        }
+        let last = self.fine_pass();
         let shift = if search {
             self.align(&view, prior)
         } else {
@@ -85,6 +70,41 @@ impl Registrar<'_> {
         match self.pass(gray, &view, &pose, &last)? {
             Ok(fix) => self.finish(gray, &view, fix, &last),
             Err(miss) => Ok(Err(miss)),
+        }
+    }
+
+    /// A last good pose refined by the fine pass alone (a quarter of the coarse passes' cost):
+    /// with the arm back where it was the pose is within a pixel or two. `None` when the pass
+    /// cannot settle it (a poor RMS, a refused judgement) or keeps fewer than
+    /// `fine_first_min_share` of the `corners_before` the pose rested on: a prior a few pixels
+    /// off loses corners out of the fine window, and `track` does better from it.
+    pub fn refine_close(
+        &self,
+        gray: &Mat,
+        prior: &BoardPose,
+        corners_before: usize,
+    ) -> Result<Option<BoardFix>, VisionError> {
+        let view = GrayView::new(gray)?;
+        let last = self.fine_pass();
+        let Ok(fix) = self.pass(gray, &view, prior, &last)? else {
+            return Ok(None);
+        };
+        let Ok(fix) = self.finish(gray, &view, fix, &last)? else {
+            return Ok(None);
+        };
+        let kept =
+            fix.corners_used as f64 >= self.settings.fine_first_min_share * corners_before as f64;
+        Ok(kept.then_some(fix))
+    }
+
+    /// The last pass: the fine window, corners near their prediction, `min_corners` needed.
+    fn fine_pass(&self) -> Pass {
+        let s = self.settings;
+        Pass {
+            offset: [0.0, 0.0],
+            window: s.fine_window_px,
+            max_shift: f64::from(s.fine_window_px) + s.ransac_threshold_px,
+            needed: s.min_corners as usize,
         }
     }
 
