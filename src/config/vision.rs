@@ -123,10 +123,11 @@ pub struct Registration {
     /// The chosen pose's score over the samples in view, at least (cubes cover some), ratio.
     #[serde(default = "default_min_agreement")]
     pub min_agreement: f64,
-    /// A last good pose is refined by the fine pass alone when that keeps at least this share
-    /// of the corners the pose rested on; otherwise the coarse passes run first, ratio.
-    #[serde(default = "default_fine_first_min_share")]
-    pub fine_first_min_share: f64,
+    /// A last good pose is refined by the fine pass alone when the refined pose moves no
+    /// board feature more than this from where the last pose put it; otherwise the coarse
+    /// passes run first, px.
+    #[serde(default = "default_fine_first_max_move_px")]
+    pub fine_first_max_move_px: f64,
     /// With no earlier pose and FK's prediction off the board (a base bias turns the view
     /// about the base axis), predictions from FK with the base turned by up to this much,
     /// nearest first, deg; 0 = none (configs written before this key).
@@ -153,8 +154,8 @@ fn default_min_agreement() -> f64 {
     0.3
 }
 
-fn default_fine_first_min_share() -> f64 {
-    0.9
+fn default_fine_first_max_move_px() -> f64 {
+    1.5
 }
 
 /// A config without the sweep has no sweep; its step only needs to be valid.
@@ -347,11 +348,11 @@ pub fn validate(config: &Config) -> Vec<Problem> {
         "(ratio)",
     );
     c.within(
-        "vision.registration.fine_first_min_share",
-        r.fine_first_min_share,
+        "vision.registration.fine_first_max_move_px",
+        r.fine_first_max_move_px,
         0.0,
-        1.0,
-        "(ratio; 1 keeps every corner)",
+        f64::from(r.fine_window_px),
+        "px (at most vision.registration.fine_window_px; 0 turns the fine-first pass off)",
     );
     c.within(
         "vision.registration.cold_base_sweep_deg",
@@ -431,7 +432,7 @@ mod tests {
             "twin_shift_squares",
             "min_score_lead",
             "min_agreement",
-            "fine_first_min_share",
+            "fine_first_max_move_px",
         ];
         let old: String = text
             .lines()

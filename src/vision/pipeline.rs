@@ -67,8 +67,6 @@ pub struct VisionPipeline {
     config: Config,
     arm: Arm,
     last_good: Option<BoardPose>,
-    /// The corners the last good pose rested on (0: not known, e.g. a pose handed in).
-    last_corners: usize,
     /// The detection's buffers, reused from frame to frame.
     work: detect::Work,
 }
@@ -103,7 +101,6 @@ impl VisionPipeline {
             config: config.clone(),
             arm: Arm::from_config(config),
             last_good: None,
-            last_corners: 0,
             work: detect::Work::new(v),
         })
     }
@@ -117,7 +114,6 @@ impl VisionPipeline {
     /// Seeds the tracking with a pose (e.g. from an empty-board registration).
     pub fn set_last_good(&mut self, pose: Option<BoardPose>) {
         self.last_good = pose;
-        self.last_corners = 0;
     }
 
     pub fn last_good(&self) -> Option<BoardPose> {
@@ -148,9 +144,7 @@ impl VisionPipeline {
         // From the last good pose first (cheapest: the fine pass alone; then no search), then
         // from FK with the search.
         if let Some(last) = self.last_good {
-            if self.last_corners > 0
-                && let Some(fix) = r.refine_close(gray, &last, self.last_corners)?
-            {
+            if let Some(fix) = r.refine_close(gray, &last)? {
                 return Ok(self.accept(fix));
             }
             match r.track(gray, &last, false)? {
@@ -227,14 +221,12 @@ impl VisionPipeline {
         };
         if let Ok(f) = &fix {
             self.last_good = Some(f.pose);
-            self.last_corners = f.corners_used;
         }
         Ok(fix)
     }
 
     fn accept(&mut self, fix: BoardFix) -> Registered {
         self.last_good = Some(fix.pose);
-        self.last_corners = fix.corners_used;
         Registered {
             pose: Some(fix.pose),
             source: match fix.source {

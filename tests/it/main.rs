@@ -127,6 +127,8 @@ mod vision_detect_equal;
 #[cfg(test)]
 mod vision_eq16;
 #[cfg(test)]
+mod vision_fine_first;
+#[cfg(test)]
 mod vision_grasp;
 #[cfg(test)]
 mod vision_photos;

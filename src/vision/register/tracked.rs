@@ -75,14 +75,13 @@ impl Registrar<'_> {
 
     /// A last good pose refined by the fine pass alone (a quarter of the coarse passes' cost):
     /// with the arm back where it was the pose is within a pixel or two. `None` when the pass
-    /// cannot settle it (a poor RMS, a refused judgement) or keeps fewer than
-    /// `fine_first_min_share` of the `corners_before` the pose rested on: a prior a few pixels
-    /// off loses corners out of the fine window, and `track` does better from it.
+    /// cannot settle it (a poor RMS, a refused judgement) or when the refined pose moves a
+    /// board feature more than `fine_first_max_move_px` from where the prior put it: the
+    /// prior was off by more than the fine window captures well, and `track` does better.
     pub fn refine_close(
         &self,
         gray: &Mat,
         prior: &BoardPose,
-        corners_before: usize,
     ) -> Result<Option<BoardFix>, VisionError> {
         let view = GrayView::new(gray)?;
         let last = self.fine_pass();
@@ -92,9 +91,15 @@ impl Registrar<'_> {
         let Ok(fix) = self.finish(gray, &view, fix, &last)? else {
             return Ok(None);
         };
-        let kept =
-            fix.corners_used as f64 >= self.settings.fine_first_min_share * corners_before as f64;
-        Ok(kept.then_some(fix))
+        let features = self.board.features();
+        let moved = self
+            .predict_features(prior, &features)
+            .iter()
+            .zip(self.predict_features(&fix.pose, &features))
+            .map(|(a, b)| (a[0] - b[0]).hypot(a[1] - b[1]))
+            .filter(|d| d.is_finite())
+            .fold(0.0, f64::max);
+        Ok((moved <= self.settings.fine_first_max_move_px).then_some(fix))
     }
 
     /// The last pass: the fine window, corners near their prediction, `min_corners` needed.
