@@ -98,8 +98,7 @@ fn vision(
             let bgr = frame_mat(frame).map_err(|e| fault(&e))?;
             let t = Instant::now();
             let mut gray = opencv::core::Mat::default();
-            opencv::imgproc::cvt_color_def(&bgr, &mut gray, opencv::imgproc::COLOR_BGR2GRAY)
-                .map_err(|e| fault(&e))?;
+            crate::vision::gray::gray_into(&frame.bgr, w, h, &mut gray).map_err(|e| fault(&e))?;
             let reg = pipeline.register(&gray, &q).map_err(|e| fault(&e))?;
             register.push(ms(t));
             let t = Instant::now();

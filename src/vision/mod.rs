@@ -11,6 +11,7 @@ pub mod color;
 pub mod cubes;
 pub mod geometry;
 pub mod grasp;
+pub mod gray;
 pub mod jaw_view;
 pub mod markers;
 pub mod masks;

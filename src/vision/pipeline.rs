@@ -11,6 +11,7 @@ use super::board::BoardModel;
 use super::color::ColorTable;
 use super::cubes::Detection;
 use super::geometry::{BoardPose, Intrinsics, board_to_robot, camera_to_robot_fk};
+use super::gray::gray_into;
 use super::markers::MarkerLayout;
 use super::register::{BoardFix, PoseCheck, PoseSource, Registrar, RegistrationMiss};
 use crate::camera::Frame;
@@ -69,6 +70,8 @@ pub struct VisionPipeline {
     last_good: Option<BoardPose>,
     /// The detection's buffers, reused from frame to frame.
     work: detect::Work,
+    /// The grey image registration reads, reused from frame to frame.
+    gray: Mat,
 }
 
 impl VisionPipeline {
@@ -102,6 +105,7 @@ impl VisionPipeline {
             arm: Arm::from_config(config),
             last_good: None,
             work: detect::Work::new(v),
+            gray: Mat::default(),
         })
     }
 
@@ -243,9 +247,11 @@ impl VisionPipeline {
     /// The whole pipeline on a survey frame taken with the arm commanded to `q`.
     pub fn process(&mut self, frame: &Frame, q: &ArmJointsDeg) -> Result<FrameReport, VisionError> {
         let bgr = frame_view(frame)?;
-        let mut gray = Mat::default();
-        opencv::imgproc::cvt_color_def(&bgr, &mut gray, opencv::imgproc::COLOR_BGR2GRAY)?;
-        let reg = self.register(&gray, q)?;
+        let mut gray = std::mem::take(&mut self.gray);
+        let (w, h) = (frame.width_px as i32, frame.height_px as i32);
+        let reg = gray_into(&frame.bgr, w, h, &mut gray).and_then(|()| self.register(&gray, q));
+        self.gray = gray;
+        let reg = reg?;
         let detections = self.detect(&bgr, reg.pose)?;
         Ok(FrameReport {
             workspace_found: reg.pose.is_some(),

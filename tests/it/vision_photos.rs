@@ -248,3 +248,28 @@ fn shades_disagree(photo: &Path, report: &Value) -> Option<String> {
         )
     })
 }
+
+#[test]
+fn the_pipelines_grey_of_every_photo_is_opencvs() {
+    for photo in photos() {
+        let bgr =
+            opencv::imgcodecs::imread(photo.to_str().unwrap(), opencv::imgcodecs::IMREAD_COLOR)
+                .unwrap();
+        let mut theirs = Mat::default();
+        opencv::imgproc::cvt_color_def(&bgr, &mut theirs, opencv::imgproc::COLOR_BGR2GRAY).unwrap();
+        let mut ours = Mat::default();
+        visarm::vision::gray::gray_into(
+            bgr.data_bytes().unwrap(),
+            bgr.cols(),
+            bgr.rows(),
+            &mut ours,
+        )
+        .unwrap();
+        assert_eq!(
+            ours.data_bytes().unwrap(),
+            theirs.data_bytes().unwrap(),
+            "{}",
+            photo.display()
+        );
+    }
+}
