@@ -16,6 +16,9 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use opencv::core::{Mat, Point, Point2f, Rect, Scalar, Vector};
 use opencv::prelude::*;
 
+/// Pixels passed over at once when none of them can join a top.
+const RUN: usize = 16;
+
 /// A blob's box is padded by this fraction of its size to catch glare-washed parts of its top.
 const GLARE_PAD_FRACTION: f64 = 0.15;
 
@@ -55,6 +58,7 @@ pub struct MeasureScratch {
     top: Vec<u8>,
     opened: Vec<u8>,
     filters: Filters,
+    rows: RowScratch,
 }
 
 /// One class in the processed region of the frame.
@@ -66,8 +70,12 @@ pub struct ClassRegion<'a> {
     pub mask: &'a [u8],
     /// Where the mask lies in the region, px.
     pub mask_rect: Rect,
-    /// The region of the frame processed.
+    /// The region of the frame processed, and its pixels' V and lowest channel (row-major
+    /// over the region).
     pub region: BgrRegion<'a>,
+    pub v: &'a [u8],
+    pub lo: &'a [u8],
+    /// OpenCV's HSV conversion, for the saturation and hue of the blob's pixels.
     pub hsv: &'a Hsv,
 }
 
@@ -287,10 +295,11 @@ fn find_tops(
         top,
         opened,
         filters,
+        rows,
     } = scratch;
     class.mask_over(rect, mask_b);
     let blob_b = blob.data_bytes()?;
-    let (hist, count) = chroma_levels(class, s, rect, blob_b, mask_b, level);
+    let (hist, count) = chroma_levels(class, s, rect, blob_b, mask_b, level, rows);
     if count == 0 {
         return Ok(Vec::new());
     }
@@ -375,6 +384,7 @@ fn chroma_levels(
     blob: &[u8],
     mask: &[u8],
     level: &mut Vec<u16>,
+    rows: &mut RowScratch,
 ) -> ([u64; 256], usize) {
     let hues: [bool; 256] = std::array::from_fn(|h| {
         class
@@ -385,38 +395,71 @@ fn chroma_levels(
     let w = rect.width.max(1) as usize;
     level.clear();
     level.resize(w * rect.height.max(0) as usize, 0);
+    rows.flags.clear();
+    rows.flags.resize(w, 0);
+    // S >= glare_min_saturation needs diff * 255 >= (it - 1) * v at least.
+    let floor = u16::from(s.glare_min_saturation.saturating_sub(1));
     let (mut hist, mut count) = ([0u64; 256], 0usize);
-    let rows = level
+    let bands = level
         .chunks_exact_mut(w)
         .zip(blob.chunks_exact(w).zip(mask.chunks_exact(w)));
-    for (y, (lrow, (brow, mrow))) in rows.enumerate() {
+    for (y, (lrow, (brow, mrow))) in bands.enumerate() {
         let row = class.region.row(rect.y as usize + y);
-        let (pixels, _) = row
-            .get(rect.x as usize * 3..)
-            .unwrap_or(&[])
-            .as_chunks::<3>();
-        for ((l, (&inb, &inm)), &p) in lrow.iter_mut().zip(brow.iter().zip(mrow)).zip(pixels) {
-            let [b, g, r] = p;
-            let v = b.max(g).max(r);
-            let diff = v - b.min(g).min(r);
-            let sat = class.hsv.saturation(v, diff);
-            let chroma = (u16::from(sat) * u16::from(v) / 255) as u8;
-            if inb != 0 && inm != 0 {
-                if let Some(h) = hist.get_mut(usize::from(chroma)) {
-                    *h += 1;
+        let bytes = row
+            .get(rect.x as usize * 3..(rect.x as usize + w) * 3)
+            .unwrap_or(&[]);
+        let at = (rect.y as usize + y) * class.region.width + rect.x as usize;
+        let v = class.v.get(at..at + w).unwrap_or(&[]);
+        let lo = class.lo.get(at..at + w).unwrap_or(&[]);
+        let flags = &mut rows.flags;
+        // 1 inside the blob, 2 where glare may have washed the class's colour, else 0.
+        let pixels = flags.iter_mut().zip(brow.iter().zip(mrow));
+        for ((f, (&b, &m)), (&v, &l)) in pixels.zip(v.iter().zip(lo)) {
+            *f = (u8::from(b != 0) & u8::from(m != 0))
+                | (u8::from(u16::from(v - l) * 255 >= floor * u16::from(v)) << 1);
+        }
+        let (pixels, _) = bytes.as_chunks::<3>();
+        // Runs of pixels neither inside nor washed are passed over at once.
+        for (run, fl) in flags.chunks(RUN).enumerate() {
+            if fl.iter().fold(0, |a, &f| a | f) == 0 {
+                continue;
+            }
+            for (j, &f) in fl.iter().enumerate() {
+                let x = run * RUN + j;
+                let (Some(l), Some(&v), Some(&lo), Some(&p)) =
+                    (lrow.get_mut(x), v.get(x), lo.get(x), pixels.get(x))
+                else {
+                    continue;
+                };
+                if f == 0 {
+                    continue;
                 }
-                count += 1;
-                *l = u16::from(chroma) + 1;
-            } else if sat >= s.glare_min_saturation
-                && hues
-                    .get(usize::from(class.hsv.hue(p, v, diff)))
-                    .is_some_and(|&h| h)
-            {
-                *l = u16::from(chroma) + 1;
+                let diff = v - lo;
+                let sat = class.hsv.saturation(v, diff);
+                let chroma = (u16::from(sat) * u16::from(v) / 255) as u8;
+                if f & 1 != 0 {
+                    if let Some(h) = hist.get_mut(usize::from(chroma)) {
+                        *h += 1;
+                    }
+                    count += 1;
+                    *l = u16::from(chroma) + 1;
+                } else if sat >= s.glare_min_saturation
+                    && hues
+                        .get(usize::from(class.hsv.hue(p, v, diff)))
+                        .is_some_and(|&h| h)
+                {
+                    *l = u16::from(chroma) + 1;
+                }
             }
         }
     }
     (hist, count)
+}
+
+/// One row's buffer for `chroma_levels`.
+#[derive(Debug, Default)]
+pub struct RowScratch {
+    flags: Vec<u8>,
 }
 
 /// External contours of `mask` (`size` px) after a 3 x 3 opening, shifted by `offset`, with
