@@ -19,3 +19,4 @@ pub mod sort;
 pub mod time_scale;
 pub mod tui;
 pub mod vision;
+pub mod workspace;

@@ -7,7 +7,6 @@ pub mod arm_model;
 pub mod audit;
 pub mod backend;
 pub mod bias;
-pub mod board;
 pub mod camera;
 pub mod clock;
 pub mod firmware;

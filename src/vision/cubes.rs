@@ -175,7 +175,7 @@ fn eq16_positions(
         .iter()
         .map(|p| pose * p)
         .filter(|p| p.z > 1e-9)
-        .map(|p| intr.fy_px * p.y / p.z + intr.cy_px)
+        .map(|p| intr.lens.fy_px * p.y / p.z + intr.lens.cy_px)
         .collect();
     let y_top = rows.iter().copied().fold(f64::INFINITY, f64::min);
     let span = rows.iter().copied().fold(f64::NEG_INFINITY, f64::max) - y_top;

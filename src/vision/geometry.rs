@@ -1,11 +1,11 @@
-//! Camera geometry: intrinsics as OpenCV matrices, iterative point undistortion, poses from
-//! rvec/tvec, projection with distortion, and rays meeting planes.
+//! Camera geometry as the vision needs it on top of the shared lens (`workspace::Lens`): the
+//! intrinsics as OpenCV matrices, iterative point undistortion, poses from rvec/tvec, and rays
+//! meeting planes.
 
 use super::VisionError;
-use crate::config::{Camera, Config};
-use crate::joint::ArmJointsDeg;
-use crate::kinematics::DhChain;
-use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use crate::config::Camera;
+use crate::workspace::Lens;
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use opencv::core::{Mat, Point2f, Point3f, TermCriteria, Vector};
 use opencv::prelude::*;
 
@@ -13,16 +13,10 @@ use opencv::prelude::*;
 const UNDISTORT_MAX_ITERATIONS: i32 = 40;
 const UNDISTORT_EPS: f64 = 1e-10;
 
-/// The camera's intrinsics and distortion (OpenCV k1, k2, p1, p2, k3).
+/// The lens with its camera matrix and distortion as OpenCV takes them.
 #[derive(Debug, Clone)]
 pub struct Intrinsics {
-    pub width_px: u32,
-    pub height_px: u32,
-    pub fx_px: f64,
-    pub fy_px: f64,
-    pub cx_px: f64,
-    pub cy_px: f64,
-    pub dist: [f64; 5],
+    pub lens: Lens,
     k: Mat,
     d: Mat,
     no_dist: Mat,
@@ -38,13 +32,7 @@ impl Intrinsics {
         let d = Mat::from_slice(&c.distortion)?.try_clone()?;
         let no_dist = Mat::from_slice(&[0.0f64; 5])?.try_clone()?;
         Ok(Intrinsics {
-            width_px: c.width_px,
-            height_px: c.height_px,
-            fx_px: c.fx_px,
-            fy_px: c.fy_px,
-            cx_px: c.cx_px,
-            cy_px: c.cy_px,
-            dist: c.distortion,
+            lens: Lens::from_config(c),
             k,
             d,
             no_dist,
@@ -95,18 +83,15 @@ impl Intrinsics {
 
     /// Distorted pixel of a point in the camera's optical frame, `None` behind the camera.
     pub fn project(&self, p_cam: &Point3<f64>) -> Option<[f64; 2]> {
-        project_distorted(
-            [self.fx_px, self.fy_px, self.cx_px, self.cy_px],
-            self.dist,
-            p_cam,
-        )
+        self.lens.project(p_cam)
     }
 
     /// Ray direction (camera frame, z = 1) of an ideal pixel.
     pub fn ray(&self, ideal: [f64; 2]) -> Vector3<f64> {
+        let l = &self.lens;
         Vector3::new(
-            (ideal[0] - self.cx_px) / self.fx_px,
-            (ideal[1] - self.cy_px) / self.fy_px,
+            (ideal[0] - l.cx_px) / l.fx_px,
+            (ideal[1] - l.cy_px) / l.fy_px,
             1.0,
         )
     }
@@ -114,36 +99,6 @@ impl Intrinsics {
 
 /// Where the camera looks from, as `camera_from_board` (board point to camera frame).
 pub type BoardPose = Isometry3<f64>;
-
-/// Camera-to-robot transform from the joint angles through FK and `[camera.mount]`.
-pub fn camera_to_robot_fk(config: &Config, chain: &DhChain, q: &ArmJointsDeg) -> Isometry3<f64> {
-    let m = &config.camera.mount;
-    let [tx, ty, tz] = m.translation_mm;
-    let [r, p, y] = m.rotation_rpy_deg.map(f64::to_radians);
-    let mount = Isometry3::from_parts(
-        Translation3::new(tx, ty, tz),
-        UnitQuaternion::from_euler_angles(r, p, y),
-    );
-    let frames = chain.frames(q);
-    let frame = frames
-        .get(m.frame.saturating_sub(1))
-        .copied()
-        .unwrap_or_else(Isometry3::identity);
-    frame * mount
-}
-
-/// `[board.to_robot]` as an isometry: robot = to_robot * board.
-pub fn board_to_robot(config: &Config) -> Isometry3<f64> {
-    let [r0, r1, r2] = config.board.to_robot.rotation;
-    let r = Matrix3::new(
-        r0[0], r0[1], r0[2], r1[0], r1[1], r1[2], r2[0], r2[1], r2[2],
-    );
-    let t = config.board.to_robot.translation_mm;
-    Isometry3::from_parts(
-        Translation3::new(t[0], t[1], t[2]),
-        UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r)),
-    )
-}
 
 /// rvec/tvec (OpenCV, board to camera) to an isometry.
 pub fn pose_from_rt(rvec: &Mat, tvec: &Mat) -> Result<BoardPose, VisionError> {
@@ -206,23 +161,6 @@ pub fn plane_above_board(pose: &BoardPose, height_mm: f64) -> f64 {
     height_mm.copysign(camera_z)
 }
 
-/// Distorted pixel of a point in a camera's optical frame: the pinhole `[fx, fy, cx, cy]` (px)
-/// with OpenCV's radial and tangential distortion `[k1, k2, p1, p2, k3]`; `None` behind the
-/// camera.
-pub fn project_distorted(k: [f64; 4], dist: [f64; 5], p_cam: &Point3<f64>) -> Option<[f64; 2]> {
-    if p_cam.z <= 1e-9 {
-        return None;
-    }
-    let [fx, fy, cx, cy] = k;
-    let (x, y) = (p_cam.x / p_cam.z, p_cam.y / p_cam.z);
-    let [k1, k2, p1, p2, k3] = dist;
-    let r2 = x * x + y * y;
-    let radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
-    let xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
-    let yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
-    Some([fx * xd + cx, fy * yd + cy])
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -236,7 +174,8 @@ mod tests {
         let d = intr.project(&p).unwrap();
         assert!(d[0] < 40.0 && d[1] < 40.0, "{d:?}");
         let ideal = intr.undistort_px(&[d]).unwrap()[0];
-        let want = [intr.fx_px * p.x + intr.cx_px, intr.fy_px * p.y + intr.cy_px];
+        let l = &intr.lens;
+        let want = [l.fx_px * p.x + l.cx_px, l.fy_px * p.y + l.cy_px];
         assert!(
             (ideal[0] - want[0]).abs() < 0.05 && (ideal[1] - want[1]).abs() < 0.05,
             "{ideal:?} vs {want:?}"

@@ -5,57 +5,21 @@
 //! The camera rides on frame 4 and the jaws on frame 5, so where a held cube appears depends on
 //! the wrist roll alone: biases and sag of the other joints move camera and jaws together.
 
-use crate::config::{Camera, Config};
+use crate::config::Config;
 use crate::joint::ArmJointsDeg;
 use crate::kinematics::DhChain;
+use crate::workspace::{CameraMount, Lens};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
 /// A convex outline in the image, distorted pixels, counter-clockwise or clockwise.
 pub type Outline = Vec<[f64; 2]>;
-
-/// The lens: pinhole with OpenCV's radial and tangential distortion.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Lens {
-    pub width_px: f64,
-    pub height_px: f64,
-    fx_px: f64,
-    fy_px: f64,
-    cx_px: f64,
-    cy_px: f64,
-    dist: [f64; 5],
-}
-
-impl Lens {
-    pub fn from_config(c: &Camera) -> Lens {
-        Lens {
-            width_px: f64::from(c.width_px),
-            height_px: f64::from(c.height_px),
-            fx_px: c.fx_px,
-            fy_px: c.fy_px,
-            cx_px: c.cx_px,
-            cy_px: c.cy_px,
-            dist: c.distortion,
-        }
-    }
-
-    /// Distorted pixel of a point in the camera's optical frame; `None` behind the camera.
-    pub fn project(&self, p: &Point3<f64>) -> Option<[f64; 2]> {
-        super::geometry::project_distorted(
-            [self.fx_px, self.fy_px, self.cx_px, self.cy_px],
-            self.dist,
-            p,
-        )
-    }
-}
 
 /// The geometry the grasp check predicts the image from.
 #[derive(Debug, Clone, PartialEq)]
 pub struct JawView {
     pub lens: Lens,
     chain: DhChain,
-    /// The camera's optical frame in DH frame `mount_frame`.
-    mount_frame: usize,
-    mount: Isometry3<f64>,
+    mount: CameraMount,
     /// The jaw centre beyond the tool point along the approach, mm.
     pad_depth_mm: f64,
     cube_mm: f64,
@@ -69,18 +33,11 @@ pub struct JawView {
 
 impl JawView {
     pub fn from_config(config: &Config) -> JawView {
-        let m = &config.camera.mount;
-        let [tx, ty, tz] = m.translation_mm;
-        let [r, p, y] = m.rotation_rpy_deg.map(f64::to_radians);
         let g = &config.vision.grasp;
         JawView {
             lens: Lens::from_config(&config.camera),
             chain: DhChain { rows: config.dh },
-            mount_frame: m.frame,
-            mount: Isometry3::from_parts(
-                Translation3::new(tx, ty, tz),
-                UnitQuaternion::from_euler_angles(r, p, y),
-            ),
+            mount: CameraMount::from_config(&config.camera.mount),
             pad_depth_mm: config.pick.pad_depth_mm,
             cube_mm: config.vision.cube_size_mm,
             finger_width_mm: g.finger_width_mm,
@@ -94,12 +51,7 @@ impl JawView {
 
     /// Robot frame to the camera's optical frame, for joints `q`.
     fn camera_from_robot(&self, q: &ArmJointsDeg) -> Isometry3<f64> {
-        let frames = self.chain.frames(q);
-        let frame = frames
-            .get(self.mount_frame.saturating_sub(1))
-            .copied()
-            .unwrap_or_else(Isometry3::identity);
-        (frame * self.mount).inverse()
+        self.mount.camera_to_robot(&self.chain, q).inverse()
     }
 
     /// The jaw frame (the pads' centre; y closes, x along the faces, z the approach).
@@ -254,22 +206,6 @@ pub fn convex_hull(mut points: Vec<[f64; 2]>) -> Outline {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn the_lens_projects_as_the_vision_intrinsics_do() {
-        let config = crate::config::shipped();
-        let lens = Lens::from_config(&config.camera);
-        let intr = crate::vision::geometry::Intrinsics::from_config(&config.camera).unwrap();
-        for p in [
-            Point3::new(-0.6, -0.4, 1.0),
-            Point3::new(0.3, 0.2, 2.0),
-            Point3::new(0.0, 0.5, 0.3),
-        ] {
-            let (a, b) = (lens.project(&p).unwrap(), intr.project(&p).unwrap());
-            assert!((a[0] - b[0]).abs() < 1e-9 && (a[1] - b[1]).abs() < 1e-9);
-        }
-        assert!(lens.project(&Point3::new(0.0, 0.0, -1.0)).is_none());
-    }
 
     #[test]
     fn a_hull_keeps_the_corners_and_contains_its_inside() {

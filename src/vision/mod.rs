@@ -4,7 +4,6 @@
 //! a benchmark baseline.
 
 pub mod baseline;
-pub mod board;
 pub mod calibrate;
 pub mod clahe;
 pub mod color;

@@ -7,17 +7,16 @@ mod detect;
 mod reference;
 
 use super::VisionError;
-use super::board::BoardModel;
 use super::color::ColorTable;
 use super::cubes::Detection;
-use super::geometry::{BoardPose, Intrinsics, board_to_robot, camera_to_robot_fk};
+use super::geometry::{BoardPose, Intrinsics};
 use super::markers::MarkerLayout;
 use super::register::{BoardFix, PoseCheck, PoseSource, Registrar, RegistrationMiss};
 use crate::camera::Frame;
 use crate::config::{Config, RegistrationMethod, Vision};
 use crate::joint::ArmJointsDeg;
-use crate::kinematics::Arm;
-use nalgebra::Isometry3;
+use crate::kinematics::DhChain;
+use crate::workspace::{BoardGeometry, CameraMount};
 use opencv::boxed_ref::BoxedRef;
 use opencv::core::{Mat, Point, Ptr, Size};
 use opencv::imgproc::CLAHE;
@@ -52,7 +51,7 @@ pub struct Registered {
 
 pub struct VisionPipeline {
     pub intrinsics: Intrinsics,
-    pub board: BoardModel,
+    pub board: BoardGeometry,
     pub settings: Vision,
     registration: crate::config::Registration,
     /// `[workspace] method`.
@@ -63,9 +62,8 @@ pub struct VisionPipeline {
     /// OpenCV's CLAHE and opening kernel, for `detect_full_region`.
     clahe: Ptr<CLAHE>,
     open_kernel: Mat,
-    board_to_robot: Isometry3<f64>,
-    config: Config,
-    arm: Arm,
+    mount: CameraMount,
+    chain: DhChain,
     last_good: Option<BoardPose>,
     /// The detection's buffers, reused from frame to frame.
     work: detect::Work,
@@ -85,7 +83,7 @@ impl VisionPipeline {
         )?;
         Ok(VisionPipeline {
             intrinsics: Intrinsics::from_config(&config.camera)?,
-            board: BoardModel::from_config(&config.board),
+            board: BoardGeometry::from_config(&config.board),
             settings: v.clone(),
             registration: v.registration.clone(),
             method: config.workspace.method,
@@ -97,9 +95,8 @@ impl VisionPipeline {
             colors: ColorTable::new(&config.colors),
             clahe,
             open_kernel,
-            board_to_robot: board_to_robot(config),
-            config: config.clone(),
-            arm: Arm::from_config(config),
+            mount: CameraMount::from_config(&config.camera.mount),
+            chain: DhChain { rows: config.dh },
             last_good: None,
             work: detect::Work::new(v),
         })
@@ -107,8 +104,8 @@ impl VisionPipeline {
 
     /// The board pose the model expects with the arm at `q` (FK and the camera mount).
     pub fn fk_pose(&self, q: &ArmJointsDeg) -> BoardPose {
-        let cam = camera_to_robot_fk(&self.config, &self.arm.chain, q);
-        cam.inverse() * self.board_to_robot
+        let cam = self.mount.camera_to_robot(&self.chain, q);
+        cam.inverse() * self.board.to_robot
     }
 
     /// Seeds the tracking with a pose (e.g. from an empty-board registration).

@@ -9,7 +9,8 @@ use visarm::sim::arm_model::{ArmModel, ArmPhysics, servo_command_deg};
 use visarm::sim::render::{RenderOptions, Renderer};
 use visarm::sim::world::World;
 use visarm::vision::VisionPipeline;
-use visarm::vision::geometry::{BoardPose, board_to_robot};
+use visarm::vision::geometry::BoardPose;
+use visarm::workspace::BoardGeometry;
 
 /// A registered pose this far from the truth at any board corner is wrong, mm.
 const WRONG_MM: f64 = 3.0;
@@ -45,8 +46,8 @@ pub fn register_scene(config: &Config, scene: &Scene) -> Verdict {
     options.light_level = scene.light;
     options.distractors = scene.distractors;
     let frame = renderer.render(&world, &state, &options, scene.seed);
-    let truth: BoardPose =
-        renderer.camera_pose(&state.joints_deg).inverse() * board_to_robot(config);
+    let truth: BoardPose = renderer.camera_pose(&state.joints_deg).inverse()
+        * BoardGeometry::from_config(&config.board).to_robot;
     let mut pipeline = VisionPipeline::new(config).unwrap();
     let report = pipeline.process(&frame, &q).unwrap();
     let Some(pose) = pipeline.last_good() else {

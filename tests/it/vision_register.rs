@@ -111,7 +111,7 @@ fn aruco_on_the_simulator_finds_every_marker_even_with_cubes_on_the_board() {
 fn true_camera_in_board(config: &Config, truth: &Value) -> Point3<f64> {
     let q: [f64; 5] = serde_json::from_value(truth["true_joints_deg"].clone()).unwrap();
     let cam_to_robot = Renderer::new(config).unwrap().camera_pose(&q);
-    let board_to_robot = visarm::vision::geometry::board_to_robot(config);
+    let board_to_robot = visarm::workspace::BoardGeometry::from_config(&config.board).to_robot;
     board_to_robot.inverse() * cam_to_robot * Point3::origin()
 }
 

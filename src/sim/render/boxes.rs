@@ -1,8 +1,9 @@
 //! Solid boxes (cubes, jaw fingers) ray-cast against the depth buffer, only inside each box's
 //! projected bounding rectangle. Each face is lit once per frame: tops and sides differ.
 
-use super::camera_model::{CameraModel, RayTable};
+use super::rays::RayTable;
 use super::shading::Shading;
+use crate::workspace::Lens;
 use nalgebra::{Isometry3, Point3, Vector3};
 
 /// Pixels added around a projected bounding rectangle (distortion between the corners).
@@ -19,7 +20,7 @@ pub struct SolidBox {
 /// Draws `solid` into `bgr` where it is nearer than `depth`, updating `depth`.
 pub fn draw_box(
     solid: &SolidBox,
-    camera: &CameraModel,
+    camera: &Lens,
     rays: &RayTable,
     camera_to_robot: &Isometry3<f64>,
     shading: &Shading,
@@ -100,7 +101,7 @@ pub fn draw_box(
 /// The pixel rectangle (inclusive) the box can cover, or `None` when it is off the image.
 fn bounds(
     solid: &SolidBox,
-    camera: &CameraModel,
+    camera: &Lens,
     rays: &RayTable,
     camera_to_robot: &Isometry3<f64>,
 ) -> Option<(usize, usize, usize, usize)> {

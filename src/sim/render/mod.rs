@@ -7,16 +7,16 @@
 //! distractors, a binomial blur and sensor noise.
 
 mod boxes;
-mod camera_model;
 mod distractors;
 mod markers;
 mod post;
+mod rays;
 mod shading;
 mod table;
 
 pub use boxes::SolidBox;
-pub use camera_model::{CameraModel, CameraMount, RayTable};
 pub use markers::{MarkerSheet, PrintedMarker};
+pub use rays::RayTable;
 pub use shading::{Shading, temperature_tint_bgr};
 
 use super::arm_model::TrueArmState;
@@ -27,6 +27,7 @@ use crate::camera::Frame;
 use crate::config::{Config, SimRender};
 use crate::joint::ArmJointsDeg;
 use crate::kinematics::DhChain;
+use crate::workspace::{CameraMount, Lens};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
 /// Random-stream tags of the per-frame effects.
@@ -56,7 +57,7 @@ impl SimRender {
 /// Everything fixed between frames: intrinsics, the ray table, the mount and the chain.
 #[derive(Debug, Clone)]
 pub struct Renderer {
-    pub camera: CameraModel,
+    pub camera: Lens,
     pub mount: CameraMount,
     pub chain: DhChain,
     /// The ArUco markers on the paper margin (none unless `sim.render.markers`).
@@ -75,10 +76,10 @@ pub enum RenderError {
 
 impl Renderer {
     pub fn new(config: &Config) -> Result<Renderer, RenderError> {
-        let camera = CameraModel::from_config(&config.camera);
+        let camera = Lens::from_config(&config.camera);
         let rays = RayTable::new(&camera);
         Ok(Renderer {
-            mount: CameraMount::from_config(&config.camera),
+            mount: CameraMount::from_config(&config.camera.mount),
             chain: crate::kinematics::Arm::from_config(config).chain,
             markers: MarkerSheet::from_config(config)?,
             camera,
@@ -86,7 +87,8 @@ impl Renderer {
         })
     }
 
-    /// Camera-to-robot transform at joint angles `q` (deg).
+    /// Camera-to-robot transform at joint angles `q` (deg): the one place the simulator
+    /// composes where its camera truly is (the arm's true joints through the shared mount).
     pub fn camera_pose(&self, q: &ArmJointsDeg) -> Isometry3<f64> {
         self.mount.camera_to_robot(&self.chain, q)
     }

@@ -3,11 +3,11 @@
 //! corners land where the model says) or the wood-textured table.
 
 use super::RenderOptions;
-use super::camera_model::RayTable;
 use super::markers::MarkerSheet;
+use super::rays::RayTable;
 use super::shading::{Shading, zip3};
-use crate::sim::board::BoardGeometry;
 use crate::sim::rng::mix64;
+use crate::workspace::BoardGeometry;
 use nalgebra::{Isometry3, Vector3};
 
 /// Length of the table grain's streaks along board x and side of a texture cell, mm, and the

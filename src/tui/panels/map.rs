@@ -28,7 +28,7 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     if inner.width < 4 || inner.height < 3 {
         return;
     }
-    let board = crate::sim::board::BoardGeometry::from_config(&app.config.board);
+    let board = crate::workspace::BoardGeometry::from_config(&app.config.board);
     let corners = board.outer_corners_robot();
     let view = view_of(app, &corners);
     // Canvas coordinates: (-y, x). A cell is about twice as tall as wide: keep mm square.

@@ -131,7 +131,7 @@ impl VisionPipeline {
         let scene = Scene {
             intrinsics: &self.intrinsics,
             pose,
-            board_to_robot: self.board_to_robot,
+            board_to_robot: self.board.to_robot,
             settings: s,
             // The checkerboard's squares: the workspace whose rows equation 16 normalises by.
             workspace: self.board.outline(0.0),

@@ -52,7 +52,7 @@ impl VisionPipeline {
         let scene = Scene {
             intrinsics: &self.intrinsics,
             pose,
-            board_to_robot: self.board_to_robot,
+            board_to_robot: self.board.to_robot,
             settings: &self.settings,
             workspace: self.board.outline(0.0),
         };

@@ -301,20 +301,18 @@ impl Registrar<'_> {
     }
 
     fn on_squares(&self, sample: &Sample) -> bool {
-        let s = self.board.square_mm;
-        let (x1, y1) = (
-            f64::from(self.board.cols) * s,
-            f64::from(self.board.rows) * s,
-        );
-        (-s..=x1).contains(&sample.at.x) && (-s..=y1).contains(&sample.at.y)
+        self.board.contains_board_xy(sample.at.x, sample.at.y)
     }
 
     /// Every sample of the board model: points in every square with its printed shade, and
     /// points on the paper `paper_sample_mm` outside each edge square (light).
     pub(super) fn samples(&self) -> Vec<Sample> {
         let s = self.board.square_mm;
-        let (nx, ny) = (self.board.cols as i64 + 1, self.board.rows as i64 + 1);
-        // Square (a, b) spans [(a - 1) s, a s] x [(b - 1) s, b s]; (0, 0) is dark.
+        let (nx, ny) = (
+            i64::from(self.board.squares_x),
+            i64::from(self.board.squares_y),
+        );
+        // Square (a, b) spans [(a - 1) s, a s] x [(b - 1) s, b s] (`BoardGeometry`'s numbering).
         let centre = |a: i64, b: i64| ((a as f64 - 0.5) * s, (b as f64 - 0.5) * s);
         let mut out = Vec::new();
         for a in 0..nx {
@@ -322,7 +320,7 @@ impl Registrar<'_> {
                 let (cx, cy) = centre(a, b);
                 out.extend(SQUARE_SAMPLES.iter().map(|(dx, dy)| Sample {
                     at: Point3::new(cx + dx * s, cy + dy * s, 0.0),
-                    dark: (a + b) % 2 == 0,
+                    dark: self.board.square_dark(a, b),
                 }));
             }
         }

@@ -9,7 +9,7 @@ use crate::vision::geometry::BoardPose;
 use nalgebra::Point3;
 use opencv::core::{Mat, Point2f, Size, Vector};
 
-/// The grid's orderings as [`BoardModel::orderings`](crate::vision::board::BoardModel::orderings)
+/// The grid's orderings as [`BoardGeometry::orderings`](crate::workspace::BoardGeometry::orderings)
 /// lists them, for the report.
 const ORDERINGS: [&str; 4] = [
     "as found",
@@ -38,7 +38,7 @@ impl Registrar<'_> {
                 reason,
             }))
         };
-        let size = Size::new(self.board.cols as i32, self.board.rows as i32);
+        let size = Size::new(self.board.cols() as i32, self.board.rows() as i32);
         let mut found = Vector::<Point2f>::new();
         let mut flags =
             opencv::calib3d::CALIB_CB_ADAPTIVE_THRESH | opencv::calib3d::CALIB_CB_NORMALIZE_IMAGE;
@@ -52,7 +52,8 @@ impl Registrar<'_> {
                 format!(
                     "OpenCV's chessboard finder did not find the {} x {} inner corners \
                      (is the whole board in view and nothing on it?)",
-                    self.board.cols, self.board.rows
+                    self.board.cols(),
+                    self.board.rows()
                 ),
             );
         }

@@ -16,10 +16,10 @@ mod tracked;
 
 pub use board_check::{PoseCheck, RunnerUp};
 
-use super::board::{BoardModel, Feature};
 use super::geometry::{BoardPose, Intrinsics};
 use super::markers::MarkerLayout;
 use crate::config::Registration;
+use crate::workspace::{BoardGeometry, Feature};
 use nalgebra::Vector3;
 
 /// The fewest corners an intermediate pose of the tracked method may rest on (a planar pose
@@ -61,7 +61,7 @@ pub struct RegistrationMiss {
 
 pub struct Registrar<'a> {
     pub intrinsics: &'a Intrinsics,
-    pub board: &'a BoardModel,
+    pub board: &'a BoardGeometry,
     pub settings: &'a Registration,
     /// The ArUco layout (`[workspace.aruco]`), for the marker method.
     pub markers: Option<&'a MarkerLayout>,

@@ -105,8 +105,9 @@ impl Registrar<'_> {
                 continue;
             };
             let c = pose * o;
-            let u = self.intrinsics.fx_px * c.x / c.z + self.intrinsics.cx_px;
-            let v = self.intrinsics.fy_px * c.y / c.z + self.intrinsics.cy_px;
+            let l = &self.intrinsics.lens;
+            let u = l.fx_px * c.x / c.z + l.cx_px;
+            let v = l.fy_px * c.y / c.z + l.cy_px;
             sq += (u - p[0]).powi(2) + (v - p[1]).powi(2);
         }
         let rms = (sq / keep.len().max(1) as f64).sqrt();

@@ -1,8 +1,8 @@
-//! The workspace board as the vision sees it: inner corners in the board frame (origin at the
-//! first inner corner, x along the long side), which diagonal of each corner is dark, and the
-//! outline used for the workspace mask.
+//! The board's corners in the order everything counts them: the inner corners row-major
+//! (along board x within a row, rows along y), which diagonal of each is dark, the corners of
+//! dark squares on the rim, and the four orderings OpenCV may return the grid in.
 
-use crate::config::Board;
+use super::board::BoardGeometry;
 use nalgebra::Point3;
 
 /// A point of the board the image shows as a corner: an inner corner (a saddle: two dark
@@ -16,57 +16,38 @@ pub struct Feature {
     pub dark: [bool; 4],
 }
 
-#[derive(Debug, Clone, PartialEq)]
-pub struct BoardModel {
-    /// Inner corners per row (along x) and per column (along y): OpenCV's pattern size.
-    pub cols: u32,
-    pub rows: u32,
-    pub square_mm: f64,
-}
-
-impl BoardModel {
-    pub fn from_config(board: &Board) -> Self {
-        BoardModel {
-            cols: board.squares_x.saturating_sub(1),
-            rows: board.squares_y.saturating_sub(1),
-            square_mm: board.square_mm,
-        }
-    }
-
+impl BoardGeometry {
     pub fn corner_count(&self) -> usize {
-        (self.cols * self.rows) as usize
+        (self.cols() * self.rows()) as usize
     }
 
-    /// Inner corner `k` (row-major: along x within a row, rows along y) in the board frame.
+    /// Inner corner `k` in the board frame.
     pub fn corner(&self, k: usize) -> Point3<f64> {
-        let cols = self.cols.max(1) as usize;
+        let cols = self.cols().max(1) as usize;
         let (i, j) = (k % cols, k / cols);
         Point3::new(i as f64 * self.square_mm, j as f64 * self.square_mm, 0.0)
     }
 
+    /// Every inner corner in the board frame.
     pub fn corners(&self) -> Vec<Point3<f64>> {
         (0..self.corner_count()).map(|k| self.corner(k)).collect()
     }
 
+    /// Every inner corner in the robot frame.
+    pub fn inner_corners_robot(&self) -> Vec<Point3<f64>> {
+        self.corners().iter().map(|c| self.to_robot * c).collect()
+    }
+
     /// Whether the square on the (+x, +y) diagonal of corner `k` is dark (then so is the
-    /// (-x, -y) one; the other diagonal is light). The square with indices (i, j) is dark when
-    /// i + j is even, as printed (and as the simulator draws it).
+    /// (-x, -y) one; the other diagonal is light).
     pub fn plus_diagonal_dark(&self, k: usize) -> bool {
-        let cols = self.cols.max(1) as usize;
+        let cols = self.cols().max(1) as usize;
         (k % cols + k / cols).is_multiple_of(2)
     }
 
-    /// Whether square (a, b) is dark; squares are numbered from 0 at the board's -x-y corner
-    /// (square (a, b) spans x in [(a - 1) s, a s], y in [(b - 1) s, b s]), and (0, 0) is dark.
-    /// Outside the board: paper, light.
-    pub fn square_dark(&self, a: i64, b: i64) -> bool {
-        let (nx, ny) = (i64::from(self.cols) + 1, i64::from(self.rows) + 1);
-        (0..nx).contains(&a) && (0..ny).contains(&b) && (a + b) % 2 == 0
-    }
-
-    /// Every corner the image can show: the inner corners first, in [`BoardModel::corner`]'s
-    /// order (so an inner corner's id is its feature id), then the corners of dark squares on
-    /// the outer edge, which a board crowded with cubes still shows at its rim.
+    /// Every corner the image can show: the inner corners first, in [`Self::corner`]'s order
+    /// (so an inner corner's id is its feature id), then the corners of dark squares on the
+    /// outer edge, which a board crowded with cubes still shows at its rim.
     pub fn features(&self) -> Vec<Feature> {
         let s = self.square_mm;
         // The corner at lattice point (i, j) (board point (i s, j s)) touches squares
@@ -80,7 +61,7 @@ impl BoardModel {
                 self.square_dark(i, j + 1),
             ],
         };
-        let (c, r) = (i64::from(self.cols), i64::from(self.rows));
+        let (c, r) = (i64::from(self.cols()), i64::from(self.rows()));
         let mut out: Vec<Feature> = (0..r)
             .flat_map(|j| (0..c).map(move |i| (i, j)))
             .map(|(i, j)| at(i, j))
@@ -95,18 +76,10 @@ impl BoardModel {
         out
     }
 
-    /// Outline of the squares grown by `margin_mm`, corners in order, board frame.
-    pub fn outline(&self, margin_mm: f64) -> [Point3<f64>; 4] {
-        let s = self.square_mm;
-        let (x0, x1) = (-s - margin_mm, f64::from(self.cols) * s + margin_mm);
-        let (y0, y1) = (-s - margin_mm, f64::from(self.rows) * s + margin_mm);
-        [(x0, y0), (x1, y0), (x1, y1), (x0, y1)].map(|(x, y)| Point3::new(x, y, 0.0))
-    }
-
     /// The four orderings OpenCV may return the grid in, as index maps into
-    /// [`BoardModel::corners`]: as is, reversed, mirrored along x, mirrored along y.
+    /// [`Self::corners`]: as is, reversed, mirrored along x, mirrored along y.
     pub fn orderings(&self) -> [Vec<usize>; 4] {
-        let (c, r) = (self.cols as usize, self.rows as usize);
+        let (c, r) = (self.cols() as usize, self.rows() as usize);
         let idx = move |i: usize, j: usize| j * c + i;
         let all = move |f: &dyn Fn(usize, usize) -> usize| -> Vec<usize> {
             (0..r)
@@ -127,21 +100,27 @@ impl BoardModel {
 mod tests {
     use super::*;
 
+    fn shipped() -> BoardGeometry {
+        BoardGeometry::from_config(&crate::config::shipped().board)
+    }
+
     #[test]
     fn corners_run_along_x_then_y_and_polarity_alternates() {
-        let b = BoardModel::from_config(&crate::config::shipped().board);
-        assert_eq!((b.cols, b.rows, b.corner_count()), (9, 5, 45));
+        let b = shipped();
+        assert_eq!((b.cols(), b.rows(), b.corner_count()), (9, 5, 45));
         assert_eq!(b.corner(10), Point3::new(23.0, 23.0, 0.0));
         assert!(b.plus_diagonal_dark(0) && !b.plus_diagonal_dark(1) && b.plus_diagonal_dark(10));
         let o = b.orderings();
         assert_eq!(o[1][0], 44);
         assert_eq!(o[2][0], 8);
         assert_eq!(o[3][0], 36);
+        let robot = b.inner_corners_robot();
+        assert_eq!(robot[10], b.to_robot * b.corner(10));
     }
 
     #[test]
     fn features_are_the_inner_corners_then_the_rim_corners_of_dark_squares() {
-        let b = BoardModel::from_config(&crate::config::shipped().board);
+        let b = shipped();
         let f = b.features();
         for (k, c) in b.corners().iter().enumerate() {
             assert_eq!(f[k].at, *c);
