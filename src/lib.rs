@@ -13,6 +13,7 @@ pub mod joint;
 pub mod kinematics;
 pub mod number_text;
 pub mod record;
+pub mod report;
 pub mod servo;
 pub mod sim;
 pub mod sort;

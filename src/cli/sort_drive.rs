@@ -21,7 +21,7 @@ pub(super) struct Driven {
 }
 
 /// Carries out the engine's actions on `rig` until it finishes, faults or is stopped; each
-/// action with its outcome goes to `observe` (the simulator's audit), the recording gets every
+/// action with its outcome goes to `observe` (the run report's audit), the recording gets every
 /// step while it works.
 pub(super) fn drive<R, L>(
     engine: &mut Engine,

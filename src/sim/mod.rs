@@ -4,7 +4,6 @@
 //! protocol, as it sees the real one.
 
 pub mod arm_model;
-pub mod audit;
 pub mod backend;
 pub mod bias;
 pub mod camera;

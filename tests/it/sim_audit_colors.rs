@@ -7,8 +7,8 @@ use crate::perfect_eyes::PerfectEyes;
 use crate::support::config;
 use visarm::camera::Frame;
 use visarm::joint::ArmJointsDeg;
+use visarm::report::{Audit, RunReport, RunTimes};
 use visarm::servo::{BusSettings, Gate, ServoBus};
-use visarm::sim::audit::{Audit, RunReport, RunTimes};
 use visarm::sim::backend::{SimOptions, SimRig};
 use visarm::sort::run::{RunRig, run_to_end};
 use visarm::sort::{

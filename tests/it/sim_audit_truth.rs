@@ -6,8 +6,8 @@ use crate::perfect_eyes::PerfectEyes;
 use crate::support::config;
 use visarm::camera::Frame;
 use visarm::joint::ArmJointsDeg;
+use visarm::report::{Audit, RunTimes};
 use visarm::servo::{BusSettings, Gate, ServoBus};
-use visarm::sim::audit::{Audit, RunTimes};
 use visarm::sim::backend::{SimOptions, SimRig};
 use visarm::sort::run::{RunRig, run_to_end};
 use visarm::sort::{

@@ -1,14 +1,17 @@
-//! The run report of a simulated sort: what the engine did, held against the simulator's truth
+//! The run report of a simulated sort, the run's judge: what the engine did, held against the simulator's truth
 //! (where every cube really is, what the jaws really closed on and held). Only the report sees
 //! the truth; the engine decided without it. Grasp attempts, first-try successes and catches of
 //! the wrong colour are the jaws' own (the simulator's events), never the engine's verdicts; a
 //! grasp check is right only when it names the colour the jaws truly hold (or none).
+//!
+//! It stands above both the sort engine and the simulator, which know nothing of it: the
+//! world the engine acts in does not judge it.
 
 mod jaws;
 mod left;
 
-use super::backend::Truth;
-use super::world::CubePlace;
+use crate::sim::backend::Truth;
+use crate::sim::world::CubePlace;
 use crate::sort::{Action, CubeRecord, CubeTag, Engine, GraspVerdict, Outcome, Purpose, Survey};
 use jaws::{Aim, Jaws};
 use serde::Serialize;
@@ -302,9 +305,9 @@ impl Audit {
 
     /// The true cube of `record`'s colour nearest to where the engine last saw it: on the
     /// table where it is now, or where it stood at the start.
-    fn nearest(&self, record: &CubeRecord, scene: &super::camera::SimScene) -> Option<usize> {
+    fn nearest(&self, record: &CubeRecord, scene: &crate::sim::camera::SimScene) -> Option<usize> {
         let [x, y, _] = record.last_seen.top_mm;
-        let distance = |i: usize, c: &super::world::Cube| {
+        let distance = |i: usize, c: &crate::sim::world::Cube| {
             let t = c.pose.translation.vector;
             let now = (c.place == CubePlace::Table).then(|| (t.x - x).hypot(t.y - y));
             let start = self.start_xy.get(i).map(|s| (s[0] - x).hypot(s[1] - y));
