@@ -6,7 +6,6 @@
 use super::write_out;
 use crate::exit::{CommandError, ExitCode};
 use crate::record::Recording;
-use crate::sort::eyes::recorded;
 use crate::vision::VisionPipeline;
 use std::io::Write;
 use std::path::PathBuf;
@@ -39,7 +38,7 @@ pub fn run(args: &ReplayArgs, out: &mut dyn Write) -> Result<ExitCode, CommandEr
         .replay(|frame, joints| {
             pipeline
                 .process(frame, joints)
-                .map(|r| r.detections.iter().map(recorded).collect())
+                .map(|r| r.detections)
                 .map_err(|e| e.to_string())
         })
         .map_err(|e| CommandError::bad_input(e.to_string()))?;

@@ -2,16 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
-/// One cube as the pipeline reported it.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RecordedDetection {
-    pub color: String,
-    pub pixel: [f64; 2],
-    pub area_px: f64,
-    pub yaw_deg: f64,
-    pub robot_mm: Option<[f64; 3]>,
-}
+/// One cube as the pipeline reported it: a recording keeps the pipeline's own detection.
+pub type RecordedDetection = crate::vision::Detection;
 
 /// One survey frame and what the pipeline found in it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -5,17 +5,16 @@ use super::observe::{GraspExpectation, GraspVerdict, Perception, Sighting, Surve
 use crate::camera::Frame;
 use crate::config::{Config, RegistrationMethod};
 use crate::joint::ArmJointsDeg;
-use crate::record::RecordedDetection;
 use crate::vision::grasp::{BoardCube, Expected, GraspChecker};
 use crate::vision::jaw_view::contains;
 use crate::vision::pipeline::frame_mat;
-use crate::vision::{VisionError, VisionPipeline};
+use crate::vision::{Detection, VisionError, VisionPipeline};
 
 pub struct VisionEyes {
     pipeline: VisionPipeline,
     grasp: GraspChecker,
     /// The last survey frame and what was found in it (for recordings).
-    last: Option<(Frame, Vec<RecordedDetection>)>,
+    last: Option<(Frame, Vec<Detection>)>,
 }
 
 impl VisionEyes {
@@ -94,7 +93,7 @@ impl Perception for VisionEyes {
         }
     }
 
-    fn take_last_frame(&mut self) -> Option<(Frame, Vec<RecordedDetection>)> {
+    fn take_last_frame(&mut self) -> Option<(Frame, Vec<Detection>)> {
         self.last.take()
     }
 
@@ -103,10 +102,7 @@ impl Perception for VisionEyes {
             .pipeline
             .process(frame, joints_deg)
             .map_err(|e| e.to_string())?;
-        self.last = Some((
-            frame.clone(),
-            report.detections.iter().map(recorded).collect(),
-        ));
+        self.last = Some((frame.clone(), report.detections.clone()));
         if !report.workspace_found {
             return Err(report
                 .registration_note
@@ -126,10 +122,7 @@ impl Perception for VisionEyes {
         _expected: &GraspExpectation,
     ) -> Option<Survey> {
         let report = self.board_from_fk(frame, joints_deg).ok()?;
-        self.last = Some((
-            frame.clone(),
-            report.detections.iter().map(recorded).collect(),
-        ));
+        self.last = Some((frame.clone(), report.detections.clone()));
         if !report.workspace_found {
             return None;
         }
@@ -229,16 +222,5 @@ fn survey_of(report: &crate::vision::FrameReport) -> Survey {
     Survey {
         sightings,
         registration,
-    }
-}
-
-/// A detection as a recording keeps it.
-pub fn recorded(d: &crate::vision::Detection) -> RecordedDetection {
-    RecordedDetection {
-        color: d.color.clone(),
-        pixel: d.pixel,
-        area_px: d.area_px,
-        yaw_deg: d.yaw_deg,
-        robot_mm: d.robot_mm,
     }
 }

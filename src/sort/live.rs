@@ -152,9 +152,7 @@ impl LiveRun {
     }
 
     /// The frame the last look used, the joints it was taken at, and its detections, once.
-    pub fn take_frame(
-        &mut self,
-    ) -> Option<(Frame, ArmJointsDeg, Vec<crate::record::RecordedDetection>)> {
+    pub fn take_frame(&mut self) -> Option<(Frame, ArmJointsDeg, Vec<crate::vision::Detection>)> {
         let (frame, detections) = self.eyes.take_last_frame()?;
         Some((frame, self.commanded, detections))
     }

@@ -86,9 +86,7 @@ pub trait Perception {
     }
 
     /// The frame the last survey looked at and what was found in it, once (for recordings).
-    fn take_last_frame(
-        &mut self,
-    ) -> Option<(crate::camera::Frame, Vec<crate::record::RecordedDetection>)> {
+    fn take_last_frame(&mut self) -> Option<(crate::camera::Frame, Vec<crate::vision::Detection>)> {
         None
     }
 }

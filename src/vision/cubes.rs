@@ -19,8 +19,9 @@ use opencv::prelude::*;
 /// A blob's box is padded by this fraction of its size to catch glare-washed parts of its top.
 const GLARE_PAD_FRACTION: f64 = 0.15;
 
-/// One cube seen in a frame.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+/// One cube seen in a frame (and as a recording keeps it: `frames.jsonl`'s detections).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Detection {
     pub color: String,
     /// The measured centre in the (distorted) image, px: the top face's, or with `eq16` where
