@@ -30,7 +30,7 @@ use visarm::camera::Frame;
 use visarm::config::Config;
 use visarm::servo::{BusEvent, Synced};
 use visarm::sim::arm_model::{ArmModel, ArmPhysics, servo_command_deg};
-use visarm::sim::render::{RenderOptions, Renderer};
+use visarm::sim::render::Renderer;
 use visarm::sim::world::World;
 use visarm::tui::live_detect::LiveDetector;
 use visarm::tui::sort_thread::{SortInput, SortNews, SortSetup, SortThread};
@@ -43,7 +43,7 @@ use visarm::tui::{Event, ui, update};
 fn survey_frames(config: &Config) -> [Frame; 2] {
     let sim = config.sim.as_ref().expect("[sim]");
     let renderer = Renderer::new(config).expect("renderer");
-    let options = RenderOptions::from_config(&sim.render);
+    let options = sim.render.clone();
     [3u64, 4].map(|seed| {
         let world = World::generate(config, sim, 6, seed).expect("scene");
         let servo = servo_command_deg(config, &config.poses.survey_deg, config.gripper.open_deg);

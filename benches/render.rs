@@ -21,7 +21,7 @@ fn render(c: &mut Criterion) {
     let state =
         ArmPhysics::new(ArmModel::from_config(&config, &sim), servo, 1).settle(servo, false);
     let renderer = Renderer::new(&config).unwrap();
-    let options = RenderOptions::from_config(&sim.render);
+    let options = sim.render.clone();
     let with_distractors = RenderOptions {
         distractors: true,
         ..options.clone()

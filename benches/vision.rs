@@ -10,7 +10,7 @@ use std::hint::black_box;
 use std::path::Path;
 use visarm::config::Config;
 use visarm::sim::arm_model::{ArmModel, ArmPhysics, servo_command_deg};
-use visarm::sim::render::{RenderOptions, Renderer};
+use visarm::sim::render::Renderer;
 use visarm::sim::world::World;
 use visarm::vision::VisionPipeline;
 use visarm::vision::baseline::OriginalPipeline;
@@ -25,7 +25,7 @@ fn vision(c: &mut Criterion) {
     let state =
         ArmPhysics::new(ArmModel::from_config(&config, &sim), servo, 1).settle(servo, false);
     let renderer = Renderer::new(&config).unwrap();
-    let frame = renderer.render(&world, &state, &RenderOptions::from_config(&sim.render), 1);
+    let frame = renderer.render(&world, &state, &sim.render, 1);
     let bgr = frame.to_mat().unwrap();
     let mut gray = opencv::core::Mat::default();
     opencv::imgproc::cvt_color_def(&bgr, &mut gray, opencv::imgproc::COLOR_BGR2GRAY).unwrap();

@@ -64,12 +64,12 @@ pub fn run(config: &Config, args: &ArmArgs, out: &mut dyn Write) -> Result<ExitC
     let settings = BusSettings::from_config(config).with_time_scale(args.time_scale.factor());
     // An explicit port is always the serial line; without one the config's backend decides.
     let link = match (&args.port, config.backend) {
-        (Some(port), _) => Link::Serial(port.clone()),
-        (None, Backend::Serial) => Link::Serial(config.serial.port.clone()),
-        (None, Backend::Sim) => Link::Sim,
+        (Some(port), _) => ArmTarget::Serial(port.clone()),
+        (None, Backend::Serial) => ArmTarget::Serial(config.serial.port.clone()),
+        (None, Backend::Sim) => ArmTarget::Sim,
     };
     match link {
-        Link::Serial(port) => {
+        ArmTarget::Serial(port) => {
             let open = || {
                 let t =
                     SerialTransport::from_config(&port, &config.serial).map_err(BusError::from)?;
@@ -77,7 +77,7 @@ pub fn run(config: &Config, args: &ArmArgs, out: &mut dyn Write) -> Result<ExitC
             };
             command(config, args, open, out)
         }
-        Link::Sim => {
+        ArmTarget::Sim => {
             let open = || {
                 let sim = config.sim.as_ref().ok_or_else(|| {
                     ArmFailure::Input(CommandError::bad_input(
@@ -94,7 +94,7 @@ pub fn run(config: &Config, args: &ArmArgs, out: &mut dyn Write) -> Result<ExitC
 }
 
 /// Where the one-shot command goes.
-enum Link {
+enum ArmTarget {
     Serial(String),
     /// The built-in simulator, in-process: a fresh rig each call, on a simulated clock.
     Sim,

@@ -6,7 +6,7 @@ use crate::camera::Frame;
 use crate::config::Config;
 use crate::exit::{CommandError, ExitCode};
 use crate::sim::arm_model::{ArmModel, ArmPhysics, servo_command_deg};
-use crate::sim::render::{RenderOptions, Renderer};
+use crate::sim::render::Renderer;
 use crate::sim::world::World;
 use crate::vision::VisionPipeline;
 use crate::vision::baseline::OriginalPipeline;
@@ -66,7 +66,7 @@ fn vision(
     }
     let q = config.poses.survey_deg;
     let renderer = Renderer::new(config).map_err(|e| fault(&e))?;
-    let options = RenderOptions::from_config(&sim.render);
+    let options = sim.render.clone();
     let servo = servo_command_deg(config, &q, config.gripper.open_deg);
     let mut frames: Vec<Frame> = Vec::new();
     for seed in 1..=u64::from(args.frames) {

@@ -10,7 +10,7 @@ use crate::config::{Backend, Config};
 use crate::exit::{CommandError, ExitCode};
 use crate::servo::{BusError, BusSettings, Gate, ServoBus, Target, Transport};
 use crate::sim::backend::{SimOptions, SimRig};
-use crate::sim::render::{RenderOptions, Renderer};
+use crate::sim::render::Renderer;
 use crate::vision::VisionPipeline;
 use crate::vision::survey::{SurveyFix, register_survey};
 use std::io::Write;
@@ -154,11 +154,7 @@ fn survey_frame_on_sim(config: &Config, cubes: u32) -> Result<Frame, CommandErro
     rig.idle_until(now + config.pick.settle_ms);
     let renderer =
         Renderer::new(config).map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()))?;
-    Ok(bus.transport().snapshot(
-        &renderer,
-        &RenderOptions::from_config(&sim.render),
-        sim.seed,
-    ))
+    Ok(bus.transport().snapshot(&renderer, &sim.render, sim.seed))
 }
 
 fn bus_fault(e: BusError) -> CommandError {

@@ -6,7 +6,7 @@ use crate::config::Config;
 use crate::exit::{CommandError, ExitCode};
 use crate::files::write_replacing;
 use crate::sim::arm_model::{ArmModel, ArmPhysics, servo_command_deg};
-use crate::sim::render::{RenderOptions, Renderer};
+use crate::sim::render::Renderer;
 use crate::sim::truth::frame_truth;
 use crate::sim::world::World;
 use std::io::Write;
@@ -51,7 +51,7 @@ pub fn run(
     })?;
     let seed = args.seed.unwrap_or(sim.seed);
     let cubes = args.cubes.unwrap_or(sim.cube_count);
-    let mut options = RenderOptions::from_config(&sim.render);
+    let mut options = sim.render.clone();
     if let Some(light) = args.light {
         options.light_level = light;
     }

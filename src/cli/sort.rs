@@ -152,7 +152,7 @@ pub fn run(
         .sim_faults
         .iter()
         .fold(Faults::none(), |f, fault| f.with(*fault));
-    let mut render = RenderOptions::from_config(&sim.render);
+    let mut render = sim.render.clone();
     if let Some(light) = args.light {
         render.light_level = light;
     }

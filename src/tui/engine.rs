@@ -1,15 +1,14 @@
 //! What the console shows of the sort engine and the detections, as plain snapshots.
 //!
-//! The vision pipeline and the sort engine are built elsewhere; the console only ever sees an
-//! [`EngineView`] (sent by whoever runs the engine, as `Event::Engine`) and answers the sort
-//! keys with `Effect::Engine`. Until an engine is attached, `available` is false and the keys
-//! only log that the engine is not there yet.
-
-use super::action::SortKey;
+//! The sort engine runs on the sort thread (`console_run.rs`, `sort_thread.rs`); the console
+//! only ever sees an [`EngineView`] (the thread's `SortNews::View`, as `Event::Engine`) and
+//! answers the sort keys with `Effect::Engine`. Until an engine is attached (there is no
+//! camera, or its vision could not start), `available` is false and the keys only log that the
+//! engine is not there.
 
 /// Where a cube is in the sort run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum CubeStatus {
+pub enum RowStatus {
     Queued,
     Picking,
     Verified,
@@ -17,14 +16,14 @@ pub enum CubeStatus {
     Failed,
 }
 
-impl CubeStatus {
+impl RowStatus {
     pub fn label(self) -> &'static str {
         match self {
-            CubeStatus::Queued => "queued",
-            CubeStatus::Picking => "picking",
-            CubeStatus::Verified => "verified",
-            CubeStatus::Placed => "placed",
-            CubeStatus::Failed => "failed",
+            RowStatus::Queued => "queued",
+            RowStatus::Picking => "picking",
+            RowStatus::Verified => "verified",
+            RowStatus::Placed => "placed",
+            RowStatus::Failed => "failed",
         }
     }
 }
@@ -38,7 +37,7 @@ pub struct DetectionRow {
     pub robot_mm: Option<[f64; 3]>,
     pub area_px: f64,
     pub yaw_deg: f64,
-    pub status: CubeStatus,
+    pub status: RowStatus,
 }
 
 /// A snapshot of the engine for the status line, the detections panel and the map.
@@ -76,6 +75,3 @@ impl EngineView {
         }
     }
 }
-
-/// What the sort keys ask of an attached engine.
-pub type EngineCommand = SortKey;

@@ -25,8 +25,6 @@ pub enum Signal {
 pub enum Event {
     Key(KeyEvent),
     Bus(BusEvent),
-    /// The clock moved on (the status line's age of things, nothing else).
-    Tick,
     /// Where the simulated arm truly is (only on the simulator).
     Truth(TruthView),
     /// Frames per second the camera delivered lately; `None`: no camera.

@@ -4,12 +4,12 @@
 //! keep coming. It redraws only after a change, at most `console.max_fps` times a second.
 
 use super::console::Console;
+use super::console_run::ConsoleRun;
 use super::effects::{apply, send_all};
 use super::error::ConsoleError;
 use super::event::Event;
 use super::live_detect::LiveDetector;
 use super::log::{Level, wall_ms};
-use super::sort_link::SortLink;
 use super::sort_thread::{SortInput, SortNews, SortSetup, SortThread};
 use super::state::App;
 use super::theme::Theme;
@@ -85,9 +85,9 @@ pub(super) fn run(
                 // told again from where the arm stood.
                 Ok(news @ SortNews::Recording { on: true, result: Ok(_) }) => {
                     send_all(&console.worker, vec![BusCommand::Get]);
-                    Some(news_event(news))
+                    news_event(news)
                 }
-                Ok(news) => Some(news_event(news)),
+                Ok(news) => news_event(news),
                 Err(_) => None,
             },
             recv(camera_end) -> e => {
@@ -139,7 +139,7 @@ fn start_sort(
         (None, None) => &no_frames,
     };
     let link = if has_camera {
-        match SortLink::new(config, console.clock.clone()) {
+        match ConsoleRun::new(config, console.clock.clone()) {
             Ok(link) => Some(link),
             Err(e) => {
                 app.log(Level::Warn, format!("sort engine unavailable: {e}"));
@@ -188,7 +188,9 @@ fn close_recording(app: &mut App, sort: &SortThread) {
     let deadline = Instant::now() + RECORDING_CLOSE_WAIT;
     while let Ok(news) = sort.news().recv_deadline(deadline) {
         if let SortNews::Recording { .. } = news {
-            update(app, news_event(news));
+            if let Some(event) = news_event(news) {
+                update(app, event);
+            }
             return;
         }
     }
@@ -198,14 +200,14 @@ fn close_recording(app: &mut App, sort: &SortThread) {
     );
 }
 
-/// The sort thread's news (other than bus commands) as a console event.
-fn news_event(news: SortNews) -> Event {
+/// The sort thread's news as a console event; bus commands are none (they go to the bus).
+fn news_event(news: SortNews) -> Option<Event> {
     match news {
-        SortNews::Log(lines) => Event::SortLog(lines),
-        SortNews::View(view) => Event::Engine(view),
-        SortNews::Recording { on, result } => Event::Recording { on, result },
-        SortNews::Live(live) => Event::Live(live),
-        SortNews::Bus(_) => Event::Tick,
+        SortNews::Log(lines) => Some(Event::SortLog(lines)),
+        SortNews::View(view) => Some(Event::Engine(view)),
+        SortNews::Recording { on, result } => Some(Event::Recording { on, result }),
+        SortNews::Live(live) => Some(Event::Live(live)),
+        SortNews::Bus(_) => None,
     }
 }
 

@@ -1,15 +1,15 @@
 //! Key presses to actions, from `[console.keys]` (validated when the config loads).
 
-use super::action::Action;
+use super::action::KeyAction;
 use crate::config::console::{Console, INTERRUPT, KeyChord, NamedKey, effective_bindings};
 use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
 use std::collections::HashMap;
 
 #[derive(Debug, Clone)]
 pub struct KeyMap {
-    by_key: HashMap<KeyChord, Action>,
+    by_key: HashMap<KeyChord, KeyAction>,
     /// Every action with its keys, in the help's order.
-    listing: Vec<(Action, Vec<KeyChord>)>,
+    listing: Vec<(KeyAction, Vec<KeyChord>)>,
 }
 
 impl KeyMap {
@@ -17,7 +17,7 @@ impl KeyMap {
         let mut by_key = HashMap::new();
         let mut listing = Vec::new();
         for (name, chords) in effective_bindings(&console.keys) {
-            let Some(action) = Action::from_name(name) else {
+            let Some(action) = KeyAction::from_name(name) else {
                 continue;
             };
             for chord in &chords {
@@ -25,25 +25,25 @@ impl KeyMap {
             }
             listing.push((action, chords));
         }
-        by_key.insert(INTERRUPT, Action::Interrupt);
-        listing.push((Action::Interrupt, vec![INTERRUPT]));
+        by_key.insert(INTERRUPT, KeyAction::Interrupt);
+        listing.push((KeyAction::Interrupt, vec![INTERRUPT]));
         KeyMap { by_key, listing }
     }
 
     /// The action for a key press; releases and repeats of other kinds are not steps.
-    pub fn action(&self, key: &KeyEvent) -> Option<Action> {
+    pub fn action(&self, key: &KeyEvent) -> Option<KeyAction> {
         if key.kind == KeyEventKind::Release {
             return None;
         }
         self.by_key.get(&chord_of(key)?).copied()
     }
 
-    pub fn listing(&self) -> &[(Action, Vec<KeyChord>)] {
+    pub fn listing(&self) -> &[(KeyAction, Vec<KeyChord>)] {
         &self.listing
     }
 
     /// The first key of an action, for hints (`?` for help).
-    pub fn key_for(&self, action: Action) -> String {
+    pub fn key_for(&self, action: KeyAction) -> String {
         self.listing
             .iter()
             .find(|(a, _)| *a == action)
@@ -97,36 +97,36 @@ mod tests {
         let a = |c, m2| m.action(&press(c, m2));
         assert_eq!(
             a(KeyCode::Char('3'), KeyModifiers::NONE),
-            Some(Action::SelectJoint(Joint::Elbow))
+            Some(KeyAction::SelectJoint(Joint::Elbow))
         );
-        assert_eq!(a(KeyCode::Left, KeyModifiers::NONE), Some(Action::Minus));
+        assert_eq!(a(KeyCode::Left, KeyModifiers::NONE), Some(KeyAction::Minus));
         assert_eq!(
             a(KeyCode::Char('l'), KeyModifiers::NONE),
-            Some(Action::Plus)
+            Some(KeyAction::Plus)
         );
         assert_eq!(
             a(KeyCode::Char('H'), KeyModifiers::SHIFT),
-            Some(Action::Home)
+            Some(KeyAction::Home)
         );
         assert_eq!(
             a(KeyCode::Char('h'), KeyModifiers::NONE),
-            Some(Action::Minus)
+            Some(KeyAction::Minus)
         );
         assert_eq!(
             a(KeyCode::Char('s'), KeyModifiers::CONTROL),
-            Some(Action::SaveOffsets)
+            Some(KeyAction::SaveOffsets)
         );
         assert_eq!(
             a(KeyCode::Char('s'), KeyModifiers::NONE),
-            Some(Action::Cartesian(super::super::action::Axis::X, -1))
+            Some(KeyAction::Cartesian(super::super::action::Axis::X, -1))
         );
         assert_eq!(
             a(KeyCode::Char('c'), KeyModifiers::CONTROL),
-            Some(Action::Interrupt)
+            Some(KeyAction::Interrupt)
         );
         assert_eq!(
             a(KeyCode::Char(' '), KeyModifiers::NONE),
-            Some(Action::SoftStop)
+            Some(KeyAction::SoftStop)
         );
         assert_eq!(a(KeyCode::Char('Z'), KeyModifiers::SHIFT), None);
     }
@@ -138,7 +138,7 @@ mod tests {
         let m = KeyMap::from_config(&c);
         assert_eq!(
             m.action(&press(KeyCode::F(5), KeyModifiers::NONE)),
-            Some(Action::Home)
+            Some(KeyAction::Home)
         );
         assert_eq!(
             m.action(&press(KeyCode::Char('H'), KeyModifiers::SHIFT)),

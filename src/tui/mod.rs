@@ -10,13 +10,14 @@
 //!   arm, [`save_diff`] shows what a save would change).
 //!   [`threads`] feeds it keys, signals and other threads' panics; [`watch`] turns the clock
 //!   tick into truth and camera-rate events; [`log_file`] keeps the log off the screen.
-//! - [`sort_link`] attaches the sort engine wherever there is a camera; [`sort_thread`] runs
+//! - [`console_run`] attaches the sort engine wherever there is a camera; [`sort_thread`] runs
 //!   it, its vision and the session recording beside the bus thread, off the UI thread.
 //! - [`recording`] writes a session (the record key) that `visarm replay` reads.
 
 pub mod action;
 mod connect;
 mod console;
+pub mod console_run;
 mod effects;
 pub mod engine;
 pub mod error;
@@ -32,7 +33,6 @@ pub mod recording;
 pub mod run;
 pub mod save_diff;
 pub mod signals;
-pub mod sort_link;
 pub mod sort_thread;
 pub mod state;
 pub mod theme;

@@ -2,7 +2,7 @@
 //! with their detections, the serial transcript, the engine's steps and the config in force,
 //! in the format `visarm replay` reads. Each session gets a new directory named by its start.
 
-use super::sort_link::Steps;
+use super::console_run::Steps;
 use crate::config::Config;
 use crate::record::transcript::TranscriptSink;
 use crate::record::{RecordError, Recorder};

@@ -20,7 +20,7 @@ use crate::record::RecordingTransport;
 use crate::record::transcript::TranscriptSink;
 use crate::servo::{BusSettings, BusWorker, Gate};
 use crate::sim::backend::{SimOptions, SimRig};
-use crate::sim::render::{RenderOptions, Renderer};
+use crate::sim::render::Renderer;
 use crossbeam_channel::unbounded;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -116,7 +116,7 @@ fn shut_down(mut console: Console, input_stop: &AtomicBool) {
     if let Some(w) = console.worker.take() {
         // Only a move has a segment boundary to wait for; connecting or idle, nothing moves.
         let wait = match console.app.link {
-            super::state::Link::Moving { .. } => quit_wait(&console.config, &console.backend),
+            super::state::LinkStatus::Moving { .. } => quit_wait(&console.config, &console.backend),
             _ => IDLE_QUIT_WAIT,
         };
         for e in w.shutdown_within(wait) {
@@ -200,8 +200,7 @@ fn start_sim(
     let camera = match (&config.sim, config.console.camera_fps) {
         (Some(sim), fps) if fps > 0 && with_camera => {
             let renderer = Arc::new(Renderer::new(config)?);
-            rig.camera(renderer, RenderOptions::from_config(&sim.render), fps)
-                .ok()
+            rig.camera(renderer, sim.render.clone(), fps).ok()
         }
         _ => None,
     };

@@ -6,11 +6,11 @@
 //! that the console's state changes only in `update`.
 
 use super::action::SortKey;
+use super::console_run::{ConsoleRun, Steps};
 use super::engine::EngineView;
 use super::live_detect::{LiveDetections, LiveDetector};
 use super::log::Level;
 use super::recording::ConsoleRecording;
-use super::sort_link::{SortLink, Steps};
 use crate::camera::Frame;
 use crate::config::Config;
 use crate::record::transcript::TranscriptSink;
@@ -87,7 +87,7 @@ pub struct SortSetup {
 impl SortThread {
     /// Starts the thread with `link` (no sort engine: `None`; recordings still take the serial
     /// transcript).
-    pub fn spawn(link: Option<SortLink>, setup: SortSetup) -> std::io::Result<SortThread> {
+    pub fn spawn(link: Option<ConsoleRun>, setup: SortSetup) -> std::io::Result<SortThread> {
         let (inputs, input_rx) = unbounded();
         let (news_tx, news) = unbounded();
         let thread = std::thread::Builder::new()
@@ -130,7 +130,7 @@ impl Drop for SortThread {
 }
 
 struct Worker {
-    link: Option<SortLink>,
+    link: Option<ConsoleRun>,
     setup: SortSetup,
     news: Sender<SortNews>,
     recording: Option<ConsoleRecording>,
@@ -161,7 +161,7 @@ impl Worker {
     fn serve(&mut self, inputs: &Receiver<SortInput>) {
         let ticker = tick(Duration::from_millis(self.setup.tick_ms.max(1)));
         let frames = self.setup.frames.clone();
-        if let Some(view) = self.link.as_mut().and_then(SortLink::view) {
+        if let Some(view) = self.link.as_mut().and_then(ConsoleRun::view) {
             self.tell(SortNews::View(view));
         }
         loop {
@@ -201,7 +201,7 @@ impl Worker {
 
     /// The run's look takes the frame when it waits for one; otherwise live detection may.
     fn on_frame(&mut self, frame: &Frame) {
-        let looking = self.link.as_ref().is_some_and(SortLink::looking);
+        let looking = self.link.as_ref().is_some_and(ConsoleRun::looking);
         if let Some(link) = self.link.as_mut() {
             let commands = link.on_frame(frame);
             self.bus(commands);
@@ -331,7 +331,7 @@ impl Worker {
                 let last = self
                     .link
                     .as_mut()
-                    .map_or_else(Steps::none, SortLink::take_record);
+                    .map_or_else(Steps::none, ConsoleRun::take_record);
                 r.stop(last)
                     .map(|d| d.display().to_string())
                     .map_err(|e| e.to_string())

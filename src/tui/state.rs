@@ -22,7 +22,7 @@ pub enum BackendKind {
 
 /// The servo bus as the console last heard of it.
 #[derive(Debug, Clone, PartialEq)]
-pub enum Link {
+pub enum LinkStatus {
     /// A real arm's port is not open yet (the operator has not said yes).
     NotConnected,
     /// The bus thread is waiting for the banner and the first `GET`.
@@ -121,7 +121,7 @@ pub struct App {
     pub arm: Arm,
     pub keymap: KeyMap,
     pub backend: BackendKind,
-    pub link: Link,
+    pub link: LinkStatus,
     /// The servo angles the firmware last reported, per channel.
     pub pose: Option<ServoDeg>,
     /// The joint angles the operator asked for (q1..q5, then the gripper), deg.
@@ -169,8 +169,8 @@ impl App {
             BackendKind::Serial { .. } => 0,
         };
         let link = match backend {
-            BackendKind::Sim { .. } => Link::Connecting,
-            BackendKind::Serial { .. } => Link::NotConnected,
+            BackendKind::Sim { .. } => LinkStatus::Connecting,
+            BackendKind::Serial { .. } => LinkStatus::NotConnected,
         };
         let jog_step = config
             .console
@@ -239,7 +239,7 @@ impl App {
 
     /// A move is running or on its way to the bus.
     pub fn is_moving(&self) -> bool {
-        matches!(self.link, Link::Moving { .. }) || self.in_flight.is_some()
+        matches!(self.link, LinkStatus::Moving { .. }) || self.in_flight.is_some()
     }
 
     pub fn jog_step_deg(&self) -> f64 {

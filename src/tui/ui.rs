@@ -57,7 +57,7 @@ fn compact(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     ])
     .areas(area);
     joints::render(frame, joints_area, app, theme);
-    let key = app.keymap.key_for(super::action::Action::NextTab);
+    let key = app.keymap.key_for(super::action::KeyAction::NextTab);
     let mut spans = vec![Span::styled(format!(" {key} ▸ "), theme.dim())];
     for (i, tab) in Tab::ALL.iter().enumerate() {
         if i > 0 {

@@ -1,10 +1,10 @@
 //! `update(state, event) -> effects`: every decision of the console, without I/O. The loop
 //! performs the effects and feeds what comes of them back in as events.
 
-use super::action::{Action, Axis, SortKey, axis_name};
+use super::action::{Axis, KeyAction, SortKey, axis_name};
 use super::event::{Effect, Event};
 use super::log::Level;
-use super::state::{App, BackendKind, IkView, Link, Mode, Prompt, of, of_mut};
+use super::state::{App, BackendKind, IkView, LinkStatus, Mode, Prompt, of, of_mut};
 use crate::joint::Joint;
 use crate::kinematics::IkSolution;
 use crate::servo::{BusCommand, BusEvent, ServoDeg};
@@ -23,7 +23,7 @@ pub fn update(app: &mut App, event: Event) -> Vec<Effect> {
             on_bus(app, e);
             Vec::new()
         }
-        Event::Tick | Event::Resize => Vec::new(),
+        Event::Resize => Vec::new(),
         Event::Truth(t) => {
             app.truth = Some(t);
             Vec::new()
@@ -62,7 +62,7 @@ pub fn update(app: &mut App, event: Event) -> Vec<Effect> {
             Vec::new()
         }
         Event::ConnectFailed(e) => {
-            app.link = Link::NotConnected;
+            app.link = LinkStatus::NotConnected;
             app.log(Level::Error, format!("cannot connect: {e}"));
             Vec::new()
         }
@@ -155,13 +155,13 @@ fn on_key(app: &mut App, key: &KeyEvent) -> Vec<Effect> {
         return Vec::new();
     }
     let action = app.keymap.action(key);
-    if action == Some(Action::Interrupt) {
+    if action == Some(KeyAction::Interrupt) {
         return interrupt(app, "Ctrl-C");
     }
     if let Some(prompt) = app.prompt.take() {
         // The connect key answers its own question: pressing it means "connect".
         let yes = key.code == KeyCode::Char(crate::config::console::CONFIRM)
-            || (matches!(prompt, Prompt::Connect { .. }) && action == Some(Action::Connect));
+            || (matches!(prompt, Prompt::Connect { .. }) && action == Some(KeyAction::Connect));
         return answer(app, prompt, yes);
     }
     if app.help {
@@ -191,7 +191,7 @@ fn answer(app: &mut App, prompt: Prompt, yes: bool) -> Vec<Effect> {
         }
         (Prompt::Save { offsets, .. }, true) => vec![Effect::Save(offsets)],
         (Prompt::Connect { port }, true) => {
-            app.link = Link::Connecting;
+            app.link = LinkStatus::Connecting;
             app.log(
                 Level::Warn,
                 format!("opening {port}: the Uno resets and every servo jumps to 0 deg"),
@@ -207,7 +207,7 @@ fn answer(app: &mut App, prompt: Prompt, yes: bool) -> Vec<Effect> {
             Vec::new()
         }
         (Prompt::Connect { .. }, false) => {
-            let key = app.keymap.key_for(Action::Connect);
+            let key = app.keymap.key_for(KeyAction::Connect);
             app.log(
                 Level::Info,
                 format!("not connected; press {key} to connect later"),
@@ -217,22 +217,22 @@ fn answer(app: &mut App, prompt: Prompt, yes: bool) -> Vec<Effect> {
     }
 }
 
-fn on_action(app: &mut App, action: Action) -> Vec<Effect> {
+fn on_action(app: &mut App, action: KeyAction) -> Vec<Effect> {
     match action {
-        Action::Help => {
+        KeyAction::Help => {
             app.help = true;
             Vec::new()
         }
-        Action::Quit => quit(app),
-        Action::Interrupt => interrupt(app, "Ctrl-C"),
-        Action::SelectJoint(j) => {
+        KeyAction::Quit => quit(app),
+        KeyAction::Interrupt => interrupt(app, "Ctrl-C"),
+        KeyAction::SelectJoint(j) => {
             app.selected = j;
             Vec::new()
         }
-        Action::PreviousJoint | Action::NextJoint => {
+        KeyAction::PreviousJoint | KeyAction::NextJoint => {
             let i = app.selected.index();
             let n = Joint::ALL.len();
-            let next = if action == Action::NextJoint {
+            let next = if action == KeyAction::NextJoint {
                 (i + 1) % n
             } else {
                 (i + n - 1) % n
@@ -240,14 +240,14 @@ fn on_action(app: &mut App, action: Action) -> Vec<Effect> {
             app.selected = Joint::ALL.get(next).copied().unwrap_or(Joint::Base);
             Vec::new()
         }
-        Action::Minus => nudge(app, -1.0),
-        Action::Plus => nudge(app, 1.0),
-        Action::SmallerStep | Action::LargerStep => {
-            change_step(app, action == Action::LargerStep);
+        KeyAction::Minus => nudge(app, -1.0),
+        KeyAction::Plus => nudge(app, 1.0),
+        KeyAction::SmallerStep | KeyAction::LargerStep => {
+            change_step(app, action == KeyAction::LargerStep);
             Vec::new()
         }
-        Action::Cartesian(axis, sign) => cartesian(app, axis, sign),
-        Action::Gripper => {
+        KeyAction::Cartesian(axis, sign) => cartesian(app, axis, sign),
+        KeyAction::Gripper => {
             let g = &app.config.gripper;
             let mid = 0.5 * (g.open_deg + g.closed_deg);
             let closing = (app.commanded_deg[5] - g.open_deg).abs() < (mid - g.open_deg).abs();
@@ -260,8 +260,8 @@ fn on_action(app: &mut App, action: Action) -> Vec<Effect> {
             };
             send_move(app, q, what)
         }
-        Action::Home | Action::Survey => {
-            let (pose, name) = if action == Action::Home {
+        KeyAction::Home | KeyAction::Survey => {
+            let (pose, name) = if action == KeyAction::Home {
                 (app.config.poses.home_deg, "home")
             } else {
                 (app.config.poses.survey_deg, "survey")
@@ -270,8 +270,8 @@ fn on_action(app: &mut App, action: Action) -> Vec<Effect> {
             q[..5].copy_from_slice(&pose);
             send_move(app, q, &format!("{name} pose"))
         }
-        Action::SoftStop => soft_stop(app),
-        Action::TuneOffsets => {
+        KeyAction::SoftStop => soft_stop(app),
+        KeyAction::TuneOffsets => {
             app.mode = match app.mode {
                 Mode::Jog => Mode::Tune,
                 Mode::Tune => Mode::Jog,
@@ -286,7 +286,7 @@ fn on_action(app: &mut App, action: Action) -> Vec<Effect> {
             app.log(Level::Info, text);
             Vec::new()
         }
-        Action::SaveOffsets => {
+        KeyAction::SaveOffsets => {
             let offsets = app.unsaved_offsets();
             if offsets.is_empty() {
                 app.log(
@@ -298,12 +298,12 @@ fn on_action(app: &mut App, action: Action) -> Vec<Effect> {
                 vec![Effect::PrepareSave(offsets)]
             }
         }
-        Action::Sort(key) => sort(app, key),
-        Action::Record => vec![Effect::Record(!app.recording)],
-        Action::Register => register(app),
-        Action::TimeScale => time_scale(app),
-        Action::ResumeBus => {
-            if matches!(app.link, Link::Halted { .. }) {
+        KeyAction::Sort(key) => sort(app, key),
+        KeyAction::Record => vec![Effect::Record(!app.recording)],
+        KeyAction::Register => register(app),
+        KeyAction::TimeScale => time_scale(app),
+        KeyAction::ResumeBus => {
+            if matches!(app.link, LinkStatus::Halted { .. }) {
                 app.log(Level::Info, "resuming the bus: reading the pose back");
                 vec![Effect::Bus(BusCommand::Resume)]
             } else {
@@ -311,20 +311,20 @@ fn on_action(app: &mut App, action: Action) -> Vec<Effect> {
                 Vec::new()
             }
         }
-        Action::Connect => connect(app),
-        Action::NextTab => {
+        KeyAction::Connect => connect(app),
+        KeyAction::NextTab => {
             app.tab = app.tab.next();
             Vec::new()
         }
-        Action::LogOlder => {
+        KeyAction::LogOlder => {
             app.log.scroll_by(LOG_PAGE);
             Vec::new()
         }
-        Action::LogNewer => {
+        KeyAction::LogNewer => {
             app.log.scroll_by(-LOG_PAGE);
             Vec::new()
         }
-        Action::LogLatest => {
+        KeyAction::LogLatest => {
             app.log.scroll = 0;
             Vec::new()
         }
@@ -335,7 +335,7 @@ fn on_action(app: &mut App, action: Action) -> Vec<Effect> {
 /// vanished, or the bus is halted on a handle that no longer answers). The reset prompt first.
 fn connect(app: &mut App) -> Vec<Effect> {
     let BackendKind::Serial { port } = &app.backend else {
-        let key = app.keymap.key_for(Action::ResumeBus);
+        let key = app.keymap.key_for(KeyAction::ResumeBus);
         app.log(
             Level::Info,
             format!("the simulator is always connected; {key} resumes a halted bus"),
@@ -343,11 +343,11 @@ fn connect(app: &mut App) -> Vec<Effect> {
         return Vec::new();
     };
     match &app.link {
-        Link::NotConnected | Link::Halted { .. } | Link::Closed => {
+        LinkStatus::NotConnected | LinkStatus::Halted { .. } | LinkStatus::Closed => {
             app.prompt = Some(Prompt::Connect { port: port.clone() });
         }
-        Link::Connecting => app.log(Level::Info, "still connecting"),
-        Link::Ready | Link::Moving { .. } => app.log(Level::Info, "already connected"),
+        LinkStatus::Connecting => app.log(Level::Info, "still connecting"),
+        LinkStatus::Ready | LinkStatus::Moving { .. } => app.log(Level::Info, "already connected"),
     }
     Vec::new()
 }
@@ -359,7 +359,7 @@ fn quit(app: &mut App) -> Vec<Effect> {
     }
     let unsaved = app.unsaved_offsets();
     if !unsaved.is_empty() {
-        let key = app.keymap.key_for(Action::SaveOffsets);
+        let key = app.keymap.key_for(KeyAction::SaveOffsets);
         reasons.push(format!(
             "{} offset(s) are not saved ({key} saves)",
             unsaved.len()
@@ -463,9 +463,9 @@ fn round2(v: f64) -> f64 {
 /// Sends a move to joint angles `q` (q1..q5, gripper), after the console's own checks.
 fn send_move(app: &mut App, q: [f64; 6], what: &str) -> Vec<Effect> {
     match &app.link {
-        Link::Ready | Link::Moving { .. } => {}
-        Link::Halted { .. } => {
-            let key = app.keymap.key_for(Action::ResumeBus);
+        LinkStatus::Ready | LinkStatus::Moving { .. } => {}
+        LinkStatus::Halted { .. } => {
+            let key = app.keymap.key_for(KeyAction::ResumeBus);
             app.log(
                 Level::Warn,
                 format!("{what}: not sent, the bus is halted (the pose is unknown); press {key} to resume"),
@@ -474,8 +474,8 @@ fn send_move(app: &mut App, q: [f64; 6], what: &str) -> Vec<Effect> {
         }
         other => {
             let state = match other {
-                Link::NotConnected => "not connected",
-                Link::Connecting => "still connecting",
+                LinkStatus::NotConnected => "not connected",
+                LinkStatus::Connecting => "still connecting",
                 _ => "closed",
             };
             app.log(Level::Warn, format!("{what}: not sent, the bus is {state}"));
@@ -483,7 +483,7 @@ fn send_move(app: &mut App, q: [f64; 6], what: &str) -> Vec<Effect> {
         }
     }
     if app.stop_latched {
-        let key = app.keymap.key_for(Action::SoftStop);
+        let key = app.keymap.key_for(KeyAction::SoftStop);
         app.log(
             Level::Warn,
             format!("{what}: not sent, the soft stop is latched ({key} releases it)"),
@@ -517,12 +517,12 @@ fn send_move(app: &mut App, q: [f64; 6], what: &str) -> Vec<Effect> {
 /// Space: latch the soft stop (the bus thread holds every move, whoever sends it, and the
 /// sort run pauses), or release it. After the release the run goes on only on a step or run.
 fn soft_stop(app: &mut App) -> Vec<Effect> {
-    let key = app.keymap.key_for(Action::SoftStop);
+    let key = app.keymap.key_for(KeyAction::SoftStop);
     if app.stop_latched {
         app.stop_latched = false;
         let text = if app.engine.available {
-            let step = app.keymap.key_for(Action::Sort(SortKey::Step));
-            let run = app.keymap.key_for(Action::Sort(SortKey::Run));
+            let step = app.keymap.key_for(KeyAction::Sort(SortKey::Step));
+            let run = app.keymap.key_for(KeyAction::Sort(SortKey::Run));
             format!(
                 "soft stop released: moves are sent again; the sort run goes on with {step} or {run}"
             )
@@ -685,7 +685,7 @@ fn fmt_pose(pose: &ServoDeg) -> String {
 fn on_bus(app: &mut App, event: BusEvent) {
     match event {
         BusEvent::Connected { pose, how, .. } => {
-            app.link = Link::Ready;
+            app.link = LinkStatus::Ready;
             app.pose = Some(pose);
             app.commanded_deg = app.joints_from_pose(&pose);
             app.in_flight = None;
@@ -708,7 +708,7 @@ fn on_bus(app: &mut App, event: BusEvent) {
         BusEvent::Held { id } => {
             end_move(app, id);
             resync_commanded(app);
-            let key = app.keymap.key_for(Action::SoftStop);
+            let key = app.keymap.key_for(KeyAction::SoftStop);
             app.log(
                 Level::Warn,
                 format!(
@@ -723,7 +723,7 @@ fn on_bus(app: &mut App, event: BusEvent) {
             of,
             line,
         } => {
-            app.link = Link::Moving {
+            app.link = LinkStatus::Moving {
                 id,
                 done: index.saturating_sub(1),
                 of,
@@ -740,7 +740,7 @@ fn on_bus(app: &mut App, event: BusEvent) {
             );
         }
         BusEvent::MoveStarted { id, plan } => {
-            app.link = Link::Moving {
+            app.link = LinkStatus::Moving {
                 id,
                 done: 0,
                 of: plan.segments().len(),
@@ -771,7 +771,7 @@ fn on_bus(app: &mut App, event: BusEvent) {
             ..
         } => {
             app.pose = Some(pose);
-            app.link = Link::Moving {
+            app.link = LinkStatus::Moving {
                 id,
                 done: index,
                 of,
@@ -779,13 +779,13 @@ fn on_bus(app: &mut App, event: BusEvent) {
         }
         BusEvent::MoveDone { id, pose } => {
             app.pose = Some(pose);
-            app.link = Link::Ready;
+            app.link = LinkStatus::Ready;
             end_move(app, id);
             app.log(Level::Detail, format!("{} done", move_name(id)));
         }
         BusEvent::Stopped { id, pose } => {
             app.pose = Some(pose);
-            app.link = Link::Ready;
+            app.link = LinkStatus::Ready;
             app.in_flight = None;
             app.commanded_deg = app.joints_from_pose(&pose);
             app.log(
@@ -814,16 +814,16 @@ fn on_bus(app: &mut App, event: BusEvent) {
                 format!("{which}bus fault [{}]: {error}", error.kind()),
             );
             if pose_known {
-                if matches!(app.link, Link::Moving { .. }) {
-                    app.link = Link::Ready;
+                if matches!(app.link, LinkStatus::Moving { .. }) {
+                    app.link = LinkStatus::Ready;
                 }
                 resync_commanded(app);
             } else {
                 app.pose = None;
-                app.link = Link::Halted {
+                app.link = LinkStatus::Halted {
                     reason: error.to_string(),
                 };
-                let key = app.keymap.key_for(Action::ResumeBus);
+                let key = app.keymap.key_for(KeyAction::ResumeBus);
                 app.log(
                     Level::Warn,
                     format!("the pose is unknown: nothing is sent until {key} resumes the bus"),
@@ -831,7 +831,7 @@ fn on_bus(app: &mut App, event: BusEvent) {
             }
         }
         BusEvent::Closed => {
-            app.link = Link::Closed;
+            app.link = LinkStatus::Closed;
             app.in_flight = None;
             app.log(Level::Warn, "the servo bus thread ended");
         }
@@ -843,8 +843,8 @@ fn end_move(app: &mut App, id: u64) {
     if app.in_flight == Some(id) {
         app.in_flight = None;
     }
-    if matches!(app.link, Link::Moving { id: m, .. } if m == id) {
-        app.link = Link::Ready;
+    if matches!(app.link, LinkStatus::Moving { id: m, .. } if m == id) {
+        app.link = LinkStatus::Ready;
     }
 }
 
@@ -881,7 +881,7 @@ fn register(app: &mut App) -> Vec<Effect> {
         .zip(&app.config.poses.survey_deg)
         .all(|(a, b)| (a - b).abs() < SURVEY_TOLERANCE_DEG);
     if !at_survey || app.is_moving() {
-        let key = app.keymap.key_for(Action::Survey);
+        let key = app.keymap.key_for(KeyAction::Survey);
         app.log(
             Level::Warn,
             format!(

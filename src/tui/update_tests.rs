@@ -2,7 +2,7 @@
 
 use super::event::{Effect, Event, Signal};
 use super::save_diff::DiffLine;
-use super::state::{App, BackendKind, Link, Mode, Prompt};
+use super::state::{App, BackendKind, LinkStatus, Mode, Prompt};
 use super::update::update;
 use crate::config::Config;
 use crate::joint::Joint;
@@ -77,7 +77,7 @@ fn has_quit(effects: &[Effect]) -> bool {
 #[test]
 fn nothing_is_sent_before_the_bus_is_connected() {
     let mut a = app();
-    assert_eq!(a.link, Link::Connecting);
+    assert_eq!(a.link, LinkStatus::Connecting);
     assert!(update(&mut a, key('l')).is_empty());
     assert!(
         last_log(&a).contains("still connecting"),
@@ -90,7 +90,7 @@ fn nothing_is_sent_before_the_bus_is_connected() {
 #[test]
 fn connect_takes_the_commanded_angles_from_the_pose() {
     let a = connected([10, -5, 0, 0, 0, 20]);
-    assert_eq!(a.link, Link::Ready);
+    assert_eq!(a.link, LinkStatus::Ready);
     assert_eq!(a.commanded_deg, [10.0, -5.0, 0.0, 0.0, 0.0, 20.0]);
 }
 
@@ -392,7 +392,7 @@ fn a_fault_with_the_pose_unknown_halts_until_resumed() {
             pose_known: false,
         }),
     );
-    assert!(matches!(a.link, Link::Halted { .. }));
+    assert!(matches!(a.link, LinkStatus::Halted { .. }));
     let log: Vec<String> = a.log.entries().iter().map(|e| e.text.clone()).collect();
     assert!(
         log.iter().any(|l| l.contains("bus fault [timed_out]")),
@@ -486,14 +486,14 @@ fn a_real_arm_asks_before_connecting() {
         },
         0,
     );
-    assert_eq!(a.link, Link::NotConnected);
+    assert_eq!(a.link, LinkStatus::NotConnected);
     update(&mut a, key('C'));
     assert!(matches!(&a.prompt, Some(Prompt::Connect { port }) if port == "/dev/ttyACM0"));
     assert!(update(&mut a, key('n')).is_empty());
     update(&mut a, key('C'));
     let effects = update(&mut a, key('y'));
     assert!(matches!(effects.as_slice(), [Effect::Connect]));
-    assert_eq!(a.link, Link::Connecting);
+    assert_eq!(a.link, LinkStatus::Connecting);
 }
 
 #[test]
@@ -655,7 +655,7 @@ fn the_connect_key_answers_its_own_question() {
         matches!(effects.as_slice(), [Effect::Connect]),
         "{effects:?}"
     );
-    assert_eq!(a.link, Link::Connecting);
+    assert_eq!(a.link, LinkStatus::Connecting);
 }
 
 #[test]
@@ -675,7 +675,7 @@ fn a_dead_link_is_reopened_by_the_connect_key_after_the_reset_prompt() {
             pose_known: false,
         }),
     );
-    assert!(matches!(a.link, Link::Halted { .. }));
+    assert!(matches!(a.link, LinkStatus::Halted { .. }));
     assert!(update(&mut a, key('C')).is_empty());
     assert!(
         matches!(&a.prompt, Some(Prompt::Connect { port }) if port.ends_with("Arduino_Uno")),

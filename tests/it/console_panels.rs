@@ -9,7 +9,7 @@ use ratatui::layout::Rect;
 use std::path::{Path, PathBuf};
 use visarm::config::Config;
 use visarm::servo::{BusCommand, BusEvent, Gate, Target};
-use visarm::tui::engine::{CubeStatus, DetectionRow, EngineView};
+use visarm::tui::engine::{DetectionRow, EngineView, RowStatus};
 use visarm::tui::panels;
 use visarm::tui::state::{App, BackendKind, Tab, TruthView};
 use visarm::tui::theme::Theme;
@@ -195,7 +195,7 @@ fn detections_panel_placeholder_and_with_an_engine() {
             robot_mm: Some([250.0, 10.0, 15.0]),
             area_px: 2500.0,
             yaw_deg: 12.5,
-            status: CubeStatus::Picking,
+            status: RowStatus::Picking,
         }],
     };
     let t = panel(80, 6, |f, a, th| panels::detections::render(f, a, &app, th));

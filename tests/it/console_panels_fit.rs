@@ -3,7 +3,7 @@
 //! and the detections list every cube, or follow the one being picked when there are more.
 
 use crate::console_panels::{at_survey, console, keys, screen};
-use visarm::tui::engine::{CubeStatus, DetectionRow, EngineView};
+use visarm::tui::engine::{DetectionRow, EngineView, RowStatus};
 use visarm::tui::state::{App, Tab};
 
 /// Words the old IK panel cut at 120x40.
@@ -62,9 +62,9 @@ fn with_cubes(mut app: App, n: usize, placed: usize) -> App {
             area_px: 2400.0 + i as f64,
             yaw_deg: 5.0 * i as f64,
             status: match i {
-                i if i < placed => CubeStatus::Placed,
-                i if i == placed => CubeStatus::Picking,
-                _ => CubeStatus::Queued,
+                i if i < placed => RowStatus::Placed,
+                i if i == placed => RowStatus::Picking,
+                _ => RowStatus::Queued,
             },
         })
         .collect();

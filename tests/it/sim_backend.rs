@@ -10,7 +10,7 @@ use visarm::kinematics::Arm;
 use visarm::servo::{BusError, BusSettings, Gate, ServoBus, Target};
 use visarm::sim::backend::{RigEvent, SimOptions, SimRig, Truth};
 use visarm::sim::firmware::{Fault, Faults};
-use visarm::sim::render::{RenderOptions, Renderer};
+use visarm::sim::render::Renderer;
 use visarm::sim::world::{CubePlace, DropOutcome, table_pose};
 
 fn config() -> Config {
@@ -101,7 +101,7 @@ fn the_true_arm_follows_the_bias_not_the_command() {
     let (mut plain_bus, plain_truth) = rig(&config, |_| {});
     move_to(&mut plain_bus, &config, survey, config.gripper.open_deg);
     let renderer = Renderer::new(&config).unwrap();
-    let options = RenderOptions::from_config(&config.sim.as_ref().unwrap().render);
+    let options = config.sim.as_ref().unwrap().render.clone();
     let a = bus.transport().snapshot(&renderer, &options, 7);
     let b = plain_bus.transport().snapshot(&renderer, &options, 7);
     let differing = a
@@ -292,7 +292,7 @@ fn a_paced_rig_moves_in_wall_time_while_its_camera_streams() {
     let config = config();
     let (bus, truth) = rig(&config, |o| o.time_scale = Some(0.2));
     let renderer = std::sync::Arc::new(Renderer::new(&config).unwrap());
-    let options = RenderOptions::from_config(&config.sim.as_ref().unwrap().render);
+    let options = config.sim.as_ref().unwrap().render.clone();
     let mut camera = bus.transport().camera(renderer, options, 5).unwrap();
     let thread_config = config.clone();
     let mover = std::thread::spawn(move || {

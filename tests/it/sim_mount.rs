@@ -116,13 +116,13 @@ fn g_point(tool: &Isometry3<f64>, x: f64, y: f64, z: f64) -> Point3<f64> {
 fn a_held_cube_fills_the_grasp_check_roi_and_empty_jaws_do_not() {
     use nalgebra::Vector3;
     use visarm::sim::arm_model::{ArmModel, ArmPhysics, servo_command_deg};
-    use visarm::sim::render::RenderOptions;
+
     use visarm::sim::world::GraspOutcome;
 
     let config = config();
     let sim = sim(&config);
     let renderer = Renderer::new(&config).unwrap();
-    let options = RenderOptions::from_config(&sim.render);
+    let options = sim.render.clone();
     let q = config.poses.survey_deg;
     let saturated_blob = |holding: bool| {
         let mut world = World::empty(&config, &sim);

@@ -162,7 +162,7 @@ fn noise_changes_with_the_frame_seed_only() {
     let world = World::generate(&config, &sim, 3, 5).unwrap();
     let state = settled(&config, &sim, &config.poses.survey_deg, 5);
     let renderer = Renderer::new(&config).unwrap();
-    let options = RenderOptions::from_config(&sim.render);
+    let options = sim.render.clone();
     let a = renderer.render(&world, &state, &options, 1);
     let b = renderer.render(&world, &state, &options, 2);
     let differing = a.bgr.iter().zip(&b.bgr).filter(|(x, y)| x != y).count();
@@ -197,7 +197,7 @@ fn light_level_scales_brightness_and_colour_temperature_tints() {
     let renderer = Renderer::new(&config).unwrap();
     let base = RenderOptions {
         pixel_noise_sigma: 0.0,
-        ..RenderOptions::from_config(&sim.render)
+        ..sim.render.clone()
     };
     let mean = |o: &RenderOptions, c: usize| {
         let f = renderer.render(&world, &state, o, 1);
@@ -235,7 +235,7 @@ fn distractors_add_a_skin_tone_blob() {
     let renderer = Renderer::new(&config).unwrap();
     let plain = RenderOptions {
         distractors: false,
-        ..RenderOptions::from_config(&sim.render)
+        ..sim.render.clone()
     };
     let busy = RenderOptions {
         distractors: true,
@@ -314,7 +314,7 @@ fn opencv_still_finds_the_board_in_dim_and_bright_light_and_with_distractors() {
         let options = RenderOptions {
             light_level: light,
             distractors,
-            ..RenderOptions::from_config(&sim.render)
+            ..sim.render.clone()
         };
         let frame = renderer.render(&world, &state, &options, 4);
         assert!(

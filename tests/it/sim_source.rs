@@ -6,7 +6,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 use visarm::camera::{CameraError, FrameSource};
 use visarm::sim::camera::{SimScene, SimSource};
-use visarm::sim::render::{RenderOptions, Renderer};
+use visarm::sim::render::Renderer;
 use visarm::sim::world::World;
 
 #[test]
@@ -21,14 +21,7 @@ fn streams_numbered_frames_of_the_current_scene_and_stops() {
         time_ms: 1234,
     }));
     let renderer = Arc::new(Renderer::new(&config).unwrap());
-    let mut source = SimSource::spawn(
-        renderer,
-        scene.clone(),
-        RenderOptions::from_config(&sim.render),
-        200,
-        5,
-    )
-    .unwrap();
+    let mut source = SimSource::spawn(renderer, scene.clone(), sim.render.clone(), 200, 5).unwrap();
     let first = source.next_frame(Duration::from_secs(30)).unwrap();
     assert_eq!((first.width_px, first.height_px), (1280, 720));
     assert_eq!(first.timestamp_ms, 1234);

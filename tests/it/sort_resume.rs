@@ -11,9 +11,9 @@ use std::time::{Duration, Instant};
 use visarm::servo::{BusCommand, BusEvent, BusSettings, BusWorker, Gate, Synced};
 use visarm::sim::backend::{SimOptions, SimRig};
 use visarm::sim::firmware::{Fault, Faults};
-use visarm::sim::render::{RenderOptions, Renderer};
+use visarm::sim::render::Renderer;
 use visarm::tui::action::SortKey;
-use visarm::tui::sort_link::SortLink;
+use visarm::tui::console_run::ConsoleRun;
 
 #[test]
 fn a_browned_out_run_resumes_after_the_bus_is_resumed_and_sorts_the_cube() {
@@ -28,23 +28,19 @@ fn a_browned_out_run_resumes_after_the_bus_is_resumed_and_sorts_the_cube() {
     let rig = SimRig::new(&c, &options).unwrap();
     let (clock, truth) = (rig.clock(), rig.truth());
     let camera = rig
-        .camera(
-            Arc::new(Renderer::new(&c).unwrap()),
-            RenderOptions::from_config(&sim.render),
-            10,
-        )
+        .camera(Arc::new(Renderer::new(&c).unwrap()), sim.render.clone(), 10)
         .unwrap();
     let worker =
         BusWorker::spawn(rig, BusSettings::from_config(&c), Gate::from_config(&c)).unwrap();
     let now = clock.clone();
-    let mut link = SortLink::new(&c, Arc::new(move || now.now_ms())).unwrap();
+    let mut link = ConsoleRun::new(&c, Arc::new(move || now.now_ms())).unwrap();
     let mut seen: Vec<BusEvent> = Vec::new();
 
     // One round of the console's loop; false once `done` holds.
-    let pump = |link: &mut SortLink,
+    let pump = |link: &mut ConsoleRun,
                 seen: &mut Vec<BusEvent>,
                 what: &str,
-                done: &dyn Fn(&SortLink, &[BusEvent]) -> bool| {
+                done: &dyn Fn(&ConsoleRun, &[BusEvent]) -> bool| {
         let give_up = Instant::now() + Duration::from_secs(180);
         while !done(link, seen) {
             assert!(
@@ -66,14 +62,14 @@ fn a_browned_out_run_resumes_after_the_bus_is_resumed_and_sorts_the_cube() {
             }
         }
     };
-    let connected = |_: &SortLink, seen: &[BusEvent]| {
+    let connected = |_: &ConsoleRun, seen: &[BusEvent]| {
         seen.iter().any(|e| matches!(e, BusEvent::Connected { .. }))
     };
     pump(&mut link, &mut seen, "the connect", &connected);
     for command in link.command(SortKey::Run) {
         assert!(worker.send(command));
     }
-    let halted = |_: &SortLink, seen: &[BusEvent]| {
+    let halted = |_: &ConsoleRun, seen: &[BusEvent]| {
         seen.iter().any(|e| {
             matches!(
                 e,
@@ -90,7 +86,7 @@ fn a_browned_out_run_resumes_after_the_bus_is_resumed_and_sorts_the_cube() {
 
     // u: the bus drains and reads the pose back; the run takes it and waits for the operator.
     assert!(worker.send(BusCommand::Resume));
-    let resumed = |_: &SortLink, seen: &[BusEvent]| {
+    let resumed = |_: &ConsoleRun, seen: &[BusEvent]| {
         seen.iter().any(|e| {
             matches!(
                 e,
@@ -122,6 +118,6 @@ fn a_browned_out_run_resumes_after_the_bus_is_resumed_and_sorts_the_cube() {
     for command in link.command(SortKey::Run) {
         assert!(worker.send(command));
     }
-    let sorted = |_: &SortLink, _: &[BusEvent]| truth.scene().world.score().correct == 1;
+    let sorted = |_: &ConsoleRun, _: &[BusEvent]| truth.scene().world.score().correct == 1;
     pump(&mut link, &mut seen, "the cube in its bin", &sorted);
 }

@@ -6,7 +6,7 @@ use crate::support::*;
 use nalgebra::Point3;
 use visarm::config::{Config, JointBiasDeg};
 use visarm::sim::arm_model::{ArmModel, ArmPhysics, servo_command_deg};
-use visarm::sim::render::{RenderOptions, Renderer};
+use visarm::sim::render::Renderer;
 use visarm::sim::world::World;
 use visarm::vision::VisionPipeline;
 use visarm::vision::geometry::BoardPose;
@@ -42,7 +42,7 @@ pub fn register_scene(config: &Config, scene: &Scene) -> Verdict {
     let model = ArmModel::from_config(config, &sim).with_bias(scene.bias);
     let state = ArmPhysics::new(model, servo, scene.seed).settle(servo, false);
     let renderer = Renderer::new(config).unwrap();
-    let mut options = RenderOptions::from_config(&sim.render);
+    let mut options = sim.render.clone();
     options.light_level = scene.light;
     options.distractors = scene.distractors;
     let frame = renderer.render(&world, &state, &options, scene.seed);

@@ -7,7 +7,7 @@ use assert_cmd::Command;
 use opencv::prelude::*;
 use serde_json::Value;
 use std::path::PathBuf;
-use visarm::sim::render::{RenderOptions, Renderer};
+use visarm::sim::render::Renderer;
 use visarm::sim::world::World;
 use visarm::vision::calibrate::{Pattern, View, calibrate};
 
@@ -76,7 +76,7 @@ fn simulated_views_recover_the_renderers_intrinsics_within_one_percent() {
     let sim = sim(&config);
     let world = World::empty(&config, &sim);
     let renderer = Renderer::new(&config).unwrap();
-    let options = RenderOptions::from_config(&sim.render);
+    let options = sim.render.clone();
     let s = config.poses.survey_deg;
     // The survey pose tilted and turned so the board is seen from several directions.
     let offsets: [[f64; 5]; 10] = [

@@ -6,7 +6,7 @@
 use crate::support::*;
 use visarm::config::{Config, JointBiasDeg, RegistrationMethod};
 use visarm::sim::arm_model::{ArmModel, ArmPhysics, servo_command_deg};
-use visarm::sim::render::{RenderOptions, Renderer};
+use visarm::sim::render::Renderer;
 use visarm::sim::truth::frame_truth;
 use visarm::sim::world::World;
 use visarm::vision::{FrameReport, VisionPipeline};
@@ -45,7 +45,7 @@ pub fn run_case(config: &Config, case: &Case) -> Outcome {
     let model = ArmModel::from_config(config, &sim).with_bias(case.bias);
     let state = ArmPhysics::new(model, servo, case.seed).settle(servo, false);
     let renderer = Renderer::new(config).unwrap();
-    let mut options = RenderOptions::from_config(&sim.render);
+    let mut options = sim.render.clone();
     options.light_level = case.light;
     options.distractors = case.distractors;
     let frame = renderer.render(&world, &state, &options, case.seed);

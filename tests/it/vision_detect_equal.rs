@@ -8,7 +8,7 @@ use crate::support::*;
 use crate::vision_detect::bias;
 use visarm::config::{Config, JointBiasDeg, PositionMethod};
 use visarm::sim::arm_model::{ArmModel, ArmPhysics, servo_command_deg};
-use visarm::sim::render::{RenderOptions, Renderer};
+use visarm::sim::render::Renderer;
 use visarm::sim::world::World;
 use visarm::vision::{Detection, VisionPipeline};
 
@@ -37,7 +37,7 @@ fn compare(
     let servo = servo_command_deg(config, &q, config.gripper.open_deg);
     let model = ArmModel::from_config(config, &sim).with_bias(b);
     let state = ArmPhysics::new(model, servo, seed).settle(servo, false);
-    let mut options = RenderOptions::from_config(&sim.render);
+    let mut options = sim.render.clone();
     options.light_level = light;
     options.distractors = distractors;
     let frame = Renderer::new(config)

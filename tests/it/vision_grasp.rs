@@ -7,7 +7,7 @@ use crate::support::*;
 use visarm::config::Config;
 use visarm::sim::arm_model::{ArmModel, ArmPhysics, servo_command_deg};
 use visarm::sim::paint::paint_for;
-use visarm::sim::render::{RenderOptions, Renderer};
+use visarm::sim::render::Renderer;
 use visarm::sim::rng::SimRng;
 use visarm::sim::world::World;
 use visarm::sort::Sighting;
@@ -75,7 +75,7 @@ fn shoot(shot: &Shot) -> Seen {
     let holding = world.held().is_some();
     let at_lift = arm.settle(servo(&plan.lift.joints_deg, closed), holding);
     world.carry(&at_lift.tool_pose(&renderer.chain));
-    let mut options = RenderOptions::from_config(&sim.render);
+    let mut options = sim.render.clone();
     options.light_level = shot.light;
     let frame = renderer.render(&world, &at_lift, &options, shot.seed);
     // The last survey placed every cube where the engine believes it: the aim among them.

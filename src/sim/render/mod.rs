@@ -39,11 +39,6 @@ const DISTRACTOR_STREAM: u64 = 4;
 pub type RenderOptions = SimRender;
 
 impl SimRender {
-    /// The options of a `[sim.render]` section.
-    pub fn from_config(r: &SimRender) -> Self {
-        r.clone()
-    }
-
     fn shading(&self) -> Shading {
         Shading::new(
             self.light_level,

@@ -4,7 +4,7 @@
 //! title says which rows are shown.
 
 use super::{block, cube_row};
-use crate::tui::engine::{CubeStatus, DetectionRow};
+use crate::tui::engine::{DetectionRow, RowStatus};
 use crate::tui::state::App;
 use crate::tui::theme::Theme;
 use ratatui::Frame;
@@ -75,11 +75,11 @@ pub fn window(rows: &[DetectionRow], visible: usize) -> std::ops::Range<usize> {
     if rows.len() <= visible {
         return 0..rows.len();
     }
-    let busy = |d: &DetectionRow| matches!(d.status, CubeStatus::Picking | CubeStatus::Verified);
+    let busy = |d: &DetectionRow| matches!(d.status, RowStatus::Picking | RowStatus::Verified);
     let focus = rows
         .iter()
         .position(busy)
-        .or_else(|| rows.iter().position(|d| d.status == CubeStatus::Queued))
+        .or_else(|| rows.iter().position(|d| d.status == RowStatus::Queued))
         .unwrap_or(0);
     let start = focus.saturating_sub(1).min(rows.len() - visible);
     start..start + visible
@@ -96,7 +96,7 @@ pub fn height_for(rows: usize, min: u16, max: u16) -> u16 {
 mod tests {
     use super::*;
 
-    fn rows(statuses: &[CubeStatus]) -> Vec<DetectionRow> {
+    fn rows(statuses: &[RowStatus]) -> Vec<DetectionRow> {
         statuses
             .iter()
             .map(|s| DetectionRow {
@@ -112,7 +112,7 @@ mod tests {
 
     #[test]
     fn the_window_follows_the_cube_being_picked() {
-        use CubeStatus::*;
+        use RowStatus::*;
         let r = rows(&[Placed, Placed, Placed, Placed, Picking, Queued]);
         assert_eq!(window(&r, 6), 0..6);
         assert_eq!(window(&r, 3), 3..6);

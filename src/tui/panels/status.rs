@@ -2,8 +2,8 @@
 //! mark, stop latch, recording), the sort engine's state and next action on a line of its own
 //! (it is long, and what an operator stepping a run reads), and a line of key hints.
 
-use crate::tui::action::Action;
-use crate::tui::state::{App, BackendKind, Link, Mode};
+use crate::tui::action::KeyAction;
+use crate::tui::state::{App, BackendKind, LinkStatus, Mode};
 use crate::tui::theme::Theme;
 use ratatui::Frame;
 use ratatui::layout::Rect;
@@ -19,16 +19,16 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
         BackendKind::Serial { port } => port.clone(),
     };
     let (link, link_style) = match &app.link {
-        Link::NotConnected => ("not connected".to_string(), theme.warn()),
-        Link::Connecting => ("connecting…".to_string(), theme.warn()),
-        Link::Ready => ("ready".to_string(), theme.ok()),
+        LinkStatus::NotConnected => ("not connected".to_string(), theme.warn()),
+        LinkStatus::Connecting => ("connecting…".to_string(), theme.warn()),
+        LinkStatus::Ready => ("ready".to_string(), theme.ok()),
         // The segment in flight: the firmware is moving through it now.
-        Link::Moving { done, of, .. } if done < of => {
+        LinkStatus::Moving { done, of, .. } if done < of => {
             (format!("moving seg {}/{of}", done + 1), theme.warn())
         }
-        Link::Moving { done, of, .. } => (format!("moving {done}/{of}"), theme.warn()),
-        Link::Halted { .. } => ("HALTED".to_string(), theme.error()),
-        Link::Closed => ("closed".to_string(), theme.error()),
+        LinkStatus::Moving { done, of, .. } => (format!("moving {done}/{of}"), theme.warn()),
+        LinkStatus::Halted { .. } => ("HALTED".to_string(), theme.error()),
+        LinkStatus::Closed => ("closed".to_string(), theme.error()),
     };
     let mode = match app.mode {
         Mode::Jog => "JOG".to_string(),
@@ -79,17 +79,17 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
         spans.push(sep());
         spans.push(Span::styled("● REC", theme.error()));
     }
-    let k = |a: Action| app.keymap.key_for(a);
+    let k = |a: KeyAction| app.keymap.key_for(a);
     let hints = format!(
         "{}:help {}:quit 1-6:joint {}{}:jog []:step {}:tune {}:save {}:stop {}:panel",
-        k(Action::Help),
-        k(Action::Quit),
-        k(Action::Minus),
-        k(Action::Plus),
-        k(Action::TuneOffsets),
-        k(Action::SaveOffsets),
-        k(Action::SoftStop),
-        k(Action::NextTab),
+        k(KeyAction::Help),
+        k(KeyAction::Quit),
+        k(KeyAction::Minus),
+        k(KeyAction::Plus),
+        k(KeyAction::TuneOffsets),
+        k(KeyAction::SaveOffsets),
+        k(KeyAction::SoftStop),
+        k(KeyAction::NextTab),
     );
     let lines = vec![
         Line::from(spans),

@@ -9,7 +9,7 @@ use std::process::Command;
 use visarm::camera::Frame;
 use visarm::config::{Config, Sim};
 use visarm::sim::arm_model::{ArmModel, ArmPhysics, TrueArmState, servo_command_deg};
-use visarm::sim::render::{RenderOptions, Renderer};
+use visarm::sim::render::Renderer;
 use visarm::sim::world::World;
 
 pub fn sim(config: &Config) -> Sim {
@@ -33,12 +33,7 @@ pub fn survey_frame(
     let world = World::generate(config, &sim, cubes, seed).unwrap();
     let state = settled(config, &sim, &config.poses.survey_deg, seed);
     let renderer = Renderer::new(config).unwrap();
-    let frame = renderer.render(
-        &world,
-        &state,
-        &RenderOptions::from_config(&sim.render),
-        seed,
-    );
+    let frame = renderer.render(&world, &state, &sim.render, seed);
     (world, state, renderer, frame)
 }
 

@@ -3,7 +3,7 @@
 //! receives; what it shows goes to the screen as an [`EngineView`].
 
 use super::action::SortKey;
-use super::engine::{CubeStatus, DetectionRow, EngineView, NextIk};
+use super::engine::{DetectionRow, EngineView, NextIk, RowStatus};
 use super::log::Level;
 use crate::camera::Frame;
 use crate::camera::feed::Clock;
@@ -11,7 +11,7 @@ use crate::config::Config;
 use crate::servo::{BusCommand, BusEvent, Gate, ServoMap};
 use crate::sort::eyes::VisionEyes;
 use crate::sort::live::{LiveRun, RunCommand};
-use crate::sort::{CubeStatus as RunStatus, Engine, LogKind, MotionStyle};
+use crate::sort::{CubeStatus, Engine, LogKind, MotionStyle};
 
 /// What a recording takes from the run between two looks at it.
 pub struct Steps {
@@ -33,7 +33,7 @@ impl Steps {
     }
 }
 
-pub struct SortLink {
+pub struct ConsoleRun {
     run: LiveRun,
     clock: Clock,
     shown: Option<EngineView>,
@@ -44,16 +44,16 @@ pub struct SortLink {
     map: ServoMap,
 }
 
-impl SortLink {
+impl ConsoleRun {
     /// A run on the rig's clock (the simulator's, or the wall clock for a real arm; the
     /// camera's frames are stamped on the same one), from the pose the board boots into.
-    pub fn new(config: &Config, clock: Clock) -> Result<SortLink, String> {
+    pub fn new(config: &Config, clock: Clock) -> Result<ConsoleRun, String> {
         let eyes = VisionEyes::new(config).map_err(|e| e.to_string())?;
         let (pose, gripper) = Gate::from_config(config)
             .map()
             .joints_from_servos(&[0.0; 6]);
         let engine = Engine::new(config, MotionStyle::Planned, None);
-        Ok(SortLink {
+        Ok(ConsoleRun {
             run: LiveRun::new(engine, Box::new(eyes), pose, gripper),
             clock,
             shown: None,
@@ -179,11 +179,11 @@ impl SortLink {
                     area_px: r.last_seen.area_px,
                     yaw_deg: r.last_seen.yaw_deg,
                     status: match r.status {
-                        RunStatus::Queued | RunStatus::Unseen => CubeStatus::Queued,
-                        RunStatus::Picking => CubeStatus::Picking,
-                        RunStatus::Verified => CubeStatus::Verified,
-                        RunStatus::Placed => CubeStatus::Placed,
-                        RunStatus::Skipped(_) | RunStatus::Failed => CubeStatus::Failed,
+                        CubeStatus::Queued | CubeStatus::Unseen => RowStatus::Queued,
+                        CubeStatus::Picking => RowStatus::Picking,
+                        CubeStatus::Verified => RowStatus::Verified,
+                        CubeStatus::Placed => RowStatus::Placed,
+                        CubeStatus::Skipped(_) | CubeStatus::Failed => RowStatus::Failed,
                     },
                 })
                 .collect(),
