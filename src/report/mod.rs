@@ -340,7 +340,7 @@ fn aimed(action: &Action) -> Option<&CubeTag> {
             | Purpose::OpenJaws { cube }
             | Purpose::LeaveBin { cube }
             | Purpose::PutBack { cube } => Some(cube),
-            Purpose::Survey | Purpose::Home | Purpose::Release | Purpose::Joint { .. } => None,
+            Purpose::Survey | Purpose::Release | Purpose::Joint { .. } => None,
         },
         Action::Wait { .. } | Action::Look | Action::Finish => None,
     }

@@ -21,7 +21,6 @@ impl fmt::Display for CubeTag {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Purpose {
     Survey,
-    Home,
     AbovePick {
         cube: CubeTag,
     },
@@ -139,7 +138,6 @@ impl fmt::Display for Purpose {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Purpose::Survey => write!(f, "go to the survey pose"),
-            Purpose::Home => write!(f, "go home"),
             Purpose::AbovePick { cube } => write!(f, "move above {cube}"),
             Purpose::Descend { cube } => write!(f, "descend onto {cube}"),
             Purpose::CloseJaws { cube } => write!(f, "close the jaws on {cube}"),

@@ -111,13 +111,15 @@ pub struct Engine {
 }
 
 impl Engine {
-    /// A run that starts with the arm at `pose_deg` (as the bus reports it).
     /// The operator tuned the offsets: plans from now on check reach with `config`'s. The
     /// actions already queued are joint angles, which the offsets do not change.
     pub fn retune(&mut self, config: &Config) {
         self.planner = Planner::from_config(config);
     }
 
+    /// A run for `config`'s rig that begins with a survey; the arm counts as at the home pose,
+    /// open, until [`Engine::set_pose`] says where the bus found it. `max_attempts` overrides
+    /// `sort.max_attempts`.
     pub fn new(config: &Config, style: MotionStyle, max_attempts: Option<u32>) -> Engine {
         let mut e = Engine {
             planner: Planner::from_config(config),
@@ -297,25 +299,6 @@ impl Engine {
         self.queue.clear();
         self.state = EngineState::Aborted;
         self.say(LogKind::Info, "run aborted by the operator".to_string());
-    }
-
-    /// Gives up on a cube; if it is the one being picked, the jaws open and the run looks again.
-    /// A cube already in its bin stays placed.
-    pub fn skip(&mut self, id: usize) {
-        let Some(r) = self.cubes.get_mut(id) else {
-            return;
-        };
-        if r.status == CubeStatus::Placed {
-            return;
-        }
-        let tag = r.tag();
-        r.status = CubeStatus::Skipped("skipped by the operator".to_string());
-        self.say(LogKind::Skip, format!("{tag} skipped by the operator"));
-        if self.current == Some(id) {
-            self.current = None;
-            self.queue.clear();
-            self.queue_release_and_look();
-        }
     }
 
     fn looked(&mut self, survey: &Survey) {

@@ -859,40 +859,6 @@ fn a_cube_that_cannot_be_picked_or_placed_is_skipped_with_its_reason() {
 }
 
 #[test]
-fn the_operator_skips_the_cube_being_picked() {
-    let mut d = Driver::planned(config());
-    let open = d.config.gripper.open_deg;
-    d.play([See(vec![cube("red", RED_XY), cube("blue", BLUE_XY)])]);
-    d.answer_until_move(|p| matches!(p, Purpose::CloseJaws { .. }));
-    d.engine.skip(1);
-    assert_eq!(
-        d.record(1).gave_up_reason().as_deref(),
-        Some("skipped by the operator")
-    );
-    // The jaws open at the survey pose, and the run looks again.
-    assert!(matches!(
-        d.engine.next(),
-        Some(Action::Move { purpose: Purpose::Release, gripper_deg, .. }) if *gripper_deg == open
-    ));
-    d.play([See(vec![cube("red", RED_XY), cube("blue", BLUE_XY)])]);
-    assert!(matches!(
-        d.engine.next(),
-        Some(Action::Move { purpose: Purpose::AbovePick { cube }, .. }) if cube.id == 2
-    ));
-    d.play([held(), See(vec![cube("red", RED_XY)])]);
-    d.finish();
-    assert_eq!(d.record(2).status, CubeStatus::Placed);
-    // Skipping a cube already in its bin does not rewrite what happened to it.
-    d.engine.skip(2);
-    assert_eq!(d.record(2).status, CubeStatus::Placed);
-    assert_eq!(d.record(2).gave_up_reason(), None);
-    // An id the engine never saw changes nothing.
-    d.engine.skip(99);
-    assert_eq!(d.engine.cubes().all().len(), 2);
-    assert_reasons_honest(&d.engine);
-}
-
-#[test]
 fn the_original_motion_gives_every_cube_left_at_the_end_a_reason() {
     // Two rounds allowed; the (blind) original drops nothing in the bins this time: the same
     // cube is seen again after each round. Whatever is left when it finishes says why.
@@ -1340,7 +1306,7 @@ fn a_move_the_gate_refuses_fails_saying_so_once() {
     let beyond = Action::Move {
         joints_deg: [max_base + 5.0, 0.0, 0.0, 0.0, -10.0],
         gripper_deg: config.gripper.open_deg,
-        purpose: Purpose::Home,
+        purpose: Purpose::Survey,
         tool_mm: [0.0, 0.0, 0.0],
         candidate: None,
     };
