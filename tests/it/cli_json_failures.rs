@@ -44,9 +44,17 @@ fn a_refused_set_answers_with_nothing_sent_and_the_pose_kept() {
         v["error"]["message"].as_str().unwrap().contains("base"),
         "{v}"
     );
-    // The gate refused before the port was opened: the device heard nothing.
-    std::thread::sleep(std::time::Duration::from_millis(200));
-    assert!(dev.received().is_empty(), "{:?}", dev.received());
+    // The gate refused before the port was opened: the device heard nothing. A good command
+    // afterwards is the proof: once its port closed again the device has read every line sent
+    // before, and only its own GET is there.
+    let o = dev.arm(&["get", "--json"]);
+    dev.assert_success(&o);
+    dev.wait_log("the port closed after the get", |l| {
+        l.iter()
+            .skip_while(|s| *s != "rx: GET")
+            .any(|s| s == "event: port closed by the host")
+    });
+    assert_eq!(dev.received(), ["GET"], "{:?}", dev.log());
 }
 
 #[test]
