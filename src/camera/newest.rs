@@ -68,24 +68,30 @@ impl<T: Send + 'static> NewestThread<T> {
         let running = Running(Arc::clone(&stop));
         let handed_on = Arc::new(AtomicU64::new(0));
         let count = Arc::clone(&handed_on);
+        let thread = name.to_string();
         let worker = std::thread::Builder::new()
             .name(name.into())
             .spawn(move || {
-                while !running.stopped() {
+                let why = loop {
+                    if running.stopped() {
+                        break "stopped";
+                    }
                     let (item, last) = match produce(&running) {
                         Turn::Item(item) => (item, false),
                         Turn::Last(item) => (item, true),
                         Turn::Again => continue,
-                        Turn::Done => return,
+                        Turn::Done => break "its source ended",
                     };
                     if !publish(&tx, &drain, item) {
-                        return;
+                        break "nobody takes its items";
                     }
                     count.fetch_add(1, Ordering::Relaxed);
                     if last {
-                        return;
+                        break "its source ended";
                     }
-                }
+                };
+                let n = count.load(Ordering::Relaxed);
+                tracing::debug!("{thread} ended ({why}) after {n} items");
             })?;
         Ok(NewestThread {
             items,

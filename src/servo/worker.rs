@@ -434,7 +434,10 @@ impl<T: Transport> Worker<T> {
                     self.bus.request_stop();
                     self.shutting_down = true;
                 }
-                Ok(other) => self.deferred.push_back(other),
+                Ok(other) => {
+                    tracing::debug!("{other:?} waits for the running move to end");
+                    self.deferred.push_back(other);
+                }
                 Err(TryRecvError::Empty) => return,
                 Err(TryRecvError::Disconnected) => {
                     self.bus.request_stop();

@@ -53,8 +53,9 @@ pub enum Event {
     Engine(EngineView),
     /// What the camera sees now (live detections), or why the frame could not be read.
     Live(Result<super::live_detect::LiveDetections, String>),
-    /// Log lines of the sort run (from its thread).
-    SortLog(Vec<(super::log::Level, String)>),
+    /// Log lines from the other threads: the sort run's, and every `tracing` event (the
+    /// bus, the camera, the vision; `log_layer.rs`).
+    Log(Vec<(super::log::Level, String)>),
     /// A thread other than the main one panicked (the panic hook sends this instead of
     /// printing over the screen).
     Panicked {

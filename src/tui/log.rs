@@ -3,6 +3,7 @@
 
 use std::collections::VecDeque;
 use std::time::{SystemTime, UNIX_EPOCH};
+use time::OffsetDateTime;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Level {
@@ -91,12 +92,38 @@ impl Log {
     }
 }
 
-/// `hh:mm:ss.d` UTC of a wall-clock time in ms since the epoch.
+/// A wall-clock time in ms since the epoch as a UTC date and time (the `time` crate's
+/// calendar); the epoch itself for a time beyond its range.
+pub fn utc(at_ms: u64) -> OffsetDateTime {
+    let ns = i128::from(at_ms) * 1_000_000;
+    OffsetDateTime::from_unix_timestamp_nanos(ns).unwrap_or(OffsetDateTime::UNIX_EPOCH)
+}
+
+/// `hh:mm:ss.d` UTC of a wall-clock time in ms since the epoch: the Log panel's stamp.
 pub fn clock_text(at_ms: u64) -> String {
-    let day_ms = at_ms % 86_400_000;
-    let (h, m) = (day_ms / 3_600_000, (day_ms / 60_000) % 60);
-    let (s, tenth) = ((day_ms / 1000) % 60, (day_ms / 100) % 10);
-    format!("{h:02}:{m:02}:{s:02}.{tenth}")
+    let t = utc(at_ms);
+    let tenth = t.millisecond() / 100;
+    format!(
+        "{:02}:{:02}:{:02}.{tenth}",
+        t.hour(),
+        t.minute(),
+        t.second()
+    )
+}
+
+/// `2026-12-17T15:42:57.123Z`: the log file's stamp, date and time UTC (RFC 3339, ms).
+pub fn date_time_text(at_ms: u64) -> String {
+    let t = utc(at_ms);
+    format!(
+        "{:04}-{:02}-{:02}T{:02}:{:02}:{:02}.{:03}Z",
+        t.year(),
+        u8::from(t.month()),
+        t.day(),
+        t.hour(),
+        t.minute(),
+        t.second(),
+        t.millisecond()
+    )
 }
 
 /// Wall clock, ms since the epoch: the time of every entry and of every event the loop
@@ -132,5 +159,16 @@ mod tests {
             clock_text(((13 * 60 + 5) * 60 + 9) * 1000 + 250),
             "13:05:09.2"
         );
+    }
+
+    #[test]
+    fn the_file_s_stamp_carries_the_date() {
+        assert_eq!(date_time_text(0), "1970-01-01T00:00:00.000Z");
+        // 2026-12-16 23:15:02.5 UTC, and a leap day.
+        assert_eq!(
+            date_time_text(1_797_462_902_500),
+            "2026-12-16T23:15:02.500Z"
+        );
+        assert_eq!(date_time_text(951_782_400_007), "2000-02-29T00:00:00.007Z");
     }
 }

@@ -2,7 +2,7 @@
 //! (start, stop, a terminal that could not be restored). The screen never gets them.
 
 use super::error::ConsoleError;
-use super::log::{clock_text, wall_ms};
+use super::log::{date_time_text, wall_ms};
 use super::state::App;
 use crate::files::FileKind;
 use std::fs::File;
@@ -59,7 +59,7 @@ impl LogFile {
         for e in entries {
             text.push_str(&format!(
                 "{} {:?} {}\n",
-                clock_text(e.at_ms),
+                date_time_text(e.at_ms),
                 e.level,
                 e.text
             ));
@@ -84,7 +84,7 @@ impl LogFile {
     }
 
     pub fn note(&mut self, text: &str) {
-        let _ = writeln!(self.file, "{} console {text}", clock_text(wall_ms()));
+        let _ = writeln!(self.file, "{} console {text}", date_time_text(wall_ms()));
     }
 }
 

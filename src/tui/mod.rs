@@ -9,7 +9,8 @@
 //!   synchronized updates, and hands `update`'s effects to `effects` (`connect` opens a real
 //!   arm, [`save_diff`] shows what a save would change).
 //!   [`threads`] feeds it keys, signals and other threads' panics; [`watch`] turns the clock
-//!   tick into truth and camera-rate events; [`log_file`] keeps the log off the screen.
+//!   tick into truth and camera-rate events; [`log_layer`] turns every thread's `tracing`
+//!   events into log lines; [`log_file`] keeps the log off the screen.
 //! - [`console_run`] attaches the sort engine wherever there is a camera; [`sort_thread`] runs
 //!   it, its vision and the session recording beside the bus thread, off the UI thread.
 //! - [`recording`] writes a session (the record key) that `visarm replay` reads.
@@ -27,6 +28,7 @@ pub mod keymap;
 pub mod live_detect;
 pub mod log;
 pub mod log_file;
+pub mod log_layer;
 pub mod options;
 pub mod panels;
 pub mod recording;

@@ -34,6 +34,11 @@ pub fn run(options: Options) -> Result<(), ConsoleError> {
         std::process::id(),
         options.config_path.display()
     ));
+    // From here on every thread's `tracing` events are log lines (the bus starts below).
+    let (event_tx, event_rx) = unbounded::<Event>();
+    if !super::log_layer::install(event_tx.clone()) {
+        log_file.note("another tracing subscriber is installed: other threads' events go there");
+    }
     let config = options.config;
     let backend = match &options.backend {
         BackendChoice::Sim { time_scale } => BackendKind::Sim {
@@ -75,7 +80,6 @@ pub fn run(options: Options) -> Result<(), ConsoleError> {
         Some(spec) => Some(open_camera(spec, &config, &clock, &mut app)?),
         None => None,
     };
-    let (event_tx, event_rx) = unbounded::<Event>();
     let input_stop = Arc::new(AtomicBool::new(false));
     spawn_input(event_tx.clone(), input_stop.clone())?;
     spawn_signals(event_tx.clone())?;

@@ -79,7 +79,7 @@ pub fn update(app: &mut App, event: Event) -> Vec<Effect> {
             }
             Vec::new()
         }
-        Event::SortLog(lines) => {
+        Event::Log(lines) => {
             for (level, text) in lines {
                 app.log(level, text);
             }

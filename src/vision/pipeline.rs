@@ -171,12 +171,15 @@ impl VisionPipeline {
     /// No pose from this frame: the last good one if the whole board model still fits it
     /// (declared as a fallback), or none.
     fn fall_back(&self, gray: &Mat, note: String) -> Result<Registered, VisionError> {
-        let none = |why: String| Registered {
-            pose: None,
-            fix: None,
-            check: None,
-            source: "none",
-            note: Some(why),
+        let none = |why: String| {
+            tracing::debug!("no board pose in this frame: {why}");
+            Registered {
+                pose: None,
+                fix: None,
+                check: None,
+                source: "none",
+                note: Some(why),
+            }
         };
         let Some(pose) = self.last_good else {
             return Ok(none(format!(
@@ -184,15 +187,18 @@ impl VisionPipeline {
             )));
         };
         Ok(match self.registrar().verify(gray, &pose)? {
-            Ok(check) => Registered {
-                pose: Some(pose),
-                fix: None,
-                check: Some(check),
-                source: "fallback",
-                note: Some(format!(
-                    "{note}; using the last good board pose (the board model still fits it)"
-                )),
-            },
+            Ok(check) => {
+                tracing::debug!("the last good board pose stands in for this frame's: {note}");
+                Registered {
+                    pose: Some(pose),
+                    fix: None,
+                    check: Some(check),
+                    source: "fallback",
+                    note: Some(format!(
+                        "{note}; using the last good board pose (the board model still fits it)"
+                    )),
+                }
+            }
             Err(why) => none(format!(
                 "{note}; the last good board pose no longer fits this frame ({why})"
             )),

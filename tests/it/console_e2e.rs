@@ -285,6 +285,15 @@ fn jog_tune_save_and_quit_on_the_simulator() {
     assert_restored(&pane, &s);
     let log = pane.log();
     assert!(log.contains("saved 1 offset(s)"), "{log}");
+    // Every line of the file carries its date and time: `2026-12-17T15:42:57.123Z ...`.
+    for line in log.lines() {
+        let stamp = line.split(' ').next().unwrap_or_default();
+        let b = stamp.as_bytes();
+        assert!(
+            b.len() == 24 && b[4] == b'-' && b[7] == b'-' && b[10] == b'T' && b[23] == b'Z',
+            "{line}"
+        );
+    }
 }
 
 #[test]

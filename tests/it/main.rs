@@ -41,6 +41,8 @@ mod console_panels_fit;
 #[cfg(test)]
 mod console_signals;
 #[cfg(test)]
+mod console_tracing;
+#[cfg(test)]
 mod firmware_avr;
 #[cfg(test)]
 mod guarded_inputs;
