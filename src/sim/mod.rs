@@ -4,10 +4,8 @@
 //! protocol, as it sees the real one.
 
 pub mod arm_model;
-pub mod audit;
 pub mod backend;
 pub mod bias;
-pub mod board;
 pub mod camera;
 pub mod clock;
 pub mod firmware;

@@ -22,8 +22,9 @@ const RUN: usize = 16;
 /// A blob's box is padded by this fraction of its size to catch glare-washed parts of its top.
 const GLARE_PAD_FRACTION: f64 = 0.15;
 
-/// One cube seen in a frame.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+/// One cube seen in a frame (and as a recording keeps it: `frames.jsonl`'s detections).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Detection {
     pub color: String,
     /// The measured centre in the (distorted) image, px: the top face's, or with `eq16` where
@@ -183,7 +184,7 @@ fn eq16_positions(
         .iter()
         .map(|p| pose * p)
         .filter(|p| p.z > 1e-9)
-        .map(|p| intr.fy_px * p.y / p.z + intr.cy_px)
+        .map(|p| intr.lens.fy_px * p.y / p.z + intr.lens.cy_px)
         .collect();
     let y_top = rows.iter().copied().fold(f64::INFINITY, f64::min);
     let span = rows.iter().copied().fold(f64::NEG_INFINITY, f64::max) - y_top;

@@ -7,18 +7,17 @@ mod detect;
 mod reference;
 
 use super::VisionError;
-use super::board::BoardModel;
 use super::color::ColorTable;
 use super::cubes::Detection;
-use super::geometry::{BoardPose, Intrinsics, board_to_robot, camera_to_robot_fk};
+use super::geometry::{BoardPose, Intrinsics};
 use super::gray::gray_into;
 use super::markers::MarkerLayout;
 use super::register::{BoardFix, PoseCheck, PoseSource, Registrar, RegistrationMiss};
 use crate::camera::Frame;
 use crate::config::{Config, RegistrationMethod, Vision};
 use crate::joint::ArmJointsDeg;
-use crate::kinematics::Arm;
-use nalgebra::Isometry3;
+use crate::kinematics::DhChain;
+use crate::workspace::{BoardGeometry, CameraMount};
 use opencv::boxed_ref::BoxedRef;
 use opencv::core::{Mat, Point, Ptr, Size};
 use opencv::imgproc::CLAHE;
@@ -53,7 +52,7 @@ pub struct Registered {
 
 pub struct VisionPipeline {
     pub intrinsics: Intrinsics,
-    pub board: BoardModel,
+    pub board: BoardGeometry,
     pub settings: Vision,
     registration: crate::config::Registration,
     /// `[workspace] method`.
@@ -64,9 +63,8 @@ pub struct VisionPipeline {
     /// OpenCV's CLAHE and opening kernel, for `detect_full_region`.
     clahe: Ptr<CLAHE>,
     open_kernel: Mat,
-    board_to_robot: Isometry3<f64>,
-    config: Config,
-    arm: Arm,
+    mount: CameraMount,
+    chain: DhChain,
     last_good: Option<BoardPose>,
     /// The detection's buffers, reused from frame to frame.
     work: detect::Work,
@@ -88,7 +86,7 @@ impl VisionPipeline {
         )?;
         Ok(VisionPipeline {
             intrinsics: Intrinsics::from_config(&config.camera)?,
-            board: BoardModel::from_config(&config.board),
+            board: BoardGeometry::from_config(&config.board),
             settings: v.clone(),
             registration: v.registration.clone(),
             method: config.workspace.method,
@@ -100,9 +98,8 @@ impl VisionPipeline {
             colors: ColorTable::new(&config.colors),
             clahe,
             open_kernel,
-            board_to_robot: board_to_robot(config),
-            config: config.clone(),
-            arm: Arm::from_config(config),
+            mount: CameraMount::from_config(&config.camera.mount),
+            chain: DhChain { rows: config.dh },
             last_good: None,
             work: detect::Work::new(v),
             gray: Mat::default(),
@@ -111,8 +108,8 @@ impl VisionPipeline {
 
     /// The board pose the model expects with the arm at `q` (FK and the camera mount).
     pub fn fk_pose(&self, q: &ArmJointsDeg) -> BoardPose {
-        let cam = camera_to_robot_fk(&self.config, &self.arm.chain, q);
-        cam.inverse() * self.board_to_robot
+        let cam = self.mount.camera_to_robot(&self.chain, q);
+        cam.inverse() * self.board.to_robot
     }
 
     /// Seeds the tracking with a pose (e.g. from an empty-board registration).
@@ -182,12 +179,15 @@ impl VisionPipeline {
     /// No pose from this frame: the last good one if the whole board model still fits it
     /// (declared as a fallback), or none.
     fn fall_back(&self, gray: &Mat, note: String) -> Result<Registered, VisionError> {
-        let none = |why: String| Registered {
-            pose: None,
-            fix: None,
-            check: None,
-            source: "none",
-            note: Some(why),
+        let none = |why: String| {
+            tracing::debug!("no board pose in this frame: {why}");
+            Registered {
+                pose: None,
+                fix: None,
+                check: None,
+                source: "none",
+                note: Some(why),
+            }
         };
         let Some(pose) = self.last_good else {
             return Ok(none(format!(
@@ -195,15 +195,18 @@ impl VisionPipeline {
             )));
         };
         Ok(match self.registrar().verify(gray, &pose)? {
-            Ok(check) => Registered {
-                pose: Some(pose),
-                fix: None,
-                check: Some(check),
-                source: "fallback",
-                note: Some(format!(
-                    "{note}; using the last good board pose (the board model still fits it)"
-                )),
-            },
+            Ok(check) => {
+                tracing::debug!("the last good board pose stands in for this frame's: {note}");
+                Registered {
+                    pose: Some(pose),
+                    fix: None,
+                    check: Some(check),
+                    source: "fallback",
+                    note: Some(format!(
+                        "{note}; using the last good board pose (the board model still fits it)"
+                    )),
+                }
+            }
             Err(why) => none(format!(
                 "{note}; the last good board pose no longer fits this frame ({why})"
             )),

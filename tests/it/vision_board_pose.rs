@@ -6,10 +6,11 @@ use crate::support::*;
 use nalgebra::Point3;
 use visarm::config::{Config, JointBiasDeg};
 use visarm::sim::arm_model::{ArmModel, ArmPhysics, servo_command_deg};
-use visarm::sim::render::{RenderOptions, Renderer};
+use visarm::sim::render::Renderer;
 use visarm::sim::world::World;
 use visarm::vision::VisionPipeline;
-use visarm::vision::geometry::{BoardPose, board_to_robot};
+use visarm::vision::geometry::BoardPose;
+use visarm::workspace::BoardGeometry;
 
 /// A registered pose this far from the truth at any board corner is wrong, mm.
 const WRONG_MM: f64 = 3.0;
@@ -41,12 +42,12 @@ pub fn register_scene(config: &Config, scene: &Scene) -> Verdict {
     let model = ArmModel::from_config(config, &sim).with_bias(scene.bias);
     let state = ArmPhysics::new(model, servo, scene.seed).settle(servo, false);
     let renderer = Renderer::new(config).unwrap();
-    let mut options = RenderOptions::from_config(&sim.render);
+    let mut options = sim.render.clone();
     options.light_level = scene.light;
     options.distractors = scene.distractors;
     let frame = renderer.render(&world, &state, &options, scene.seed);
-    let truth: BoardPose =
-        renderer.camera_pose(&state.joints_deg).inverse() * board_to_robot(config);
+    let truth: BoardPose = renderer.camera_pose(&state.joints_deg).inverse()
+        * BoardGeometry::from_config(&config.board).to_robot;
     let mut pipeline = VisionPipeline::new(config).unwrap();
     let report = pipeline.process(&frame, &q).unwrap();
     let Some(pose) = pipeline.last_good() else {

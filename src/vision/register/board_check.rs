@@ -305,8 +305,8 @@ impl Registrar<'_> {
     ) -> Vec<([i32; 2], f64, usize)> {
         let r = i64::from(reach.max(0));
         let (nx, ny) = (
-            i64::from(self.board.cols) + 1,
-            i64::from(self.board.rows) + 1,
+            i64::from(self.board.squares_x),
+            i64::from(self.board.squares_y),
         );
         let mut greys = Vec::new();
         for a in -r..nx + r {
@@ -370,20 +370,18 @@ impl Registrar<'_> {
     }
 
     fn on_squares(&self, sample: &Sample) -> bool {
-        let s = self.board.square_mm;
-        let (x1, y1) = (
-            f64::from(self.board.cols) * s,
-            f64::from(self.board.rows) * s,
-        );
-        (-s..=x1).contains(&sample.at.x) && (-s..=y1).contains(&sample.at.y)
+        self.board.contains_board_xy(sample.at.x, sample.at.y)
     }
 
     /// Every sample of the board model: points in every square with its printed shade, and
     /// points on the paper `paper_sample_mm` outside each edge square (light).
     pub(super) fn samples(&self) -> Vec<Sample> {
         let s = self.board.square_mm;
-        let (nx, ny) = (self.board.cols as i64 + 1, self.board.rows as i64 + 1);
-        // Square (a, b) spans [(a - 1) s, a s] x [(b - 1) s, b s]; (0, 0) is dark.
+        let (nx, ny) = (
+            i64::from(self.board.squares_x),
+            i64::from(self.board.squares_y),
+        );
+        // Square (a, b) spans [(a - 1) s, a s] x [(b - 1) s, b s] (`BoardGeometry`'s numbering).
         let centre = |a: i64, b: i64| ((a as f64 - 0.5) * s, (b as f64 - 0.5) * s);
         let mut out = Vec::new();
         for a in 0..nx {
@@ -391,7 +389,7 @@ impl Registrar<'_> {
                 out.extend((0..SQUARE_SAMPLES.len()).filter_map(|spot| {
                     Some(Sample {
                         at: self.square_sample_at(a, b, spot)?,
-                        dark: (a + b) % 2 == 0,
+                        dark: self.board.square_dark(a, b),
                         cell: Some(([a, b], spot)),
                     })
                 }));
@@ -453,7 +451,7 @@ fn median(values: &mut [f64]) -> Option<f64> {
 mod tests {
     use super::*;
     use crate::sim::arm_model::{ArmModel, ArmPhysics, servo_command_deg};
-    use crate::sim::render::{RenderOptions, Renderer};
+    use crate::sim::render::Renderer;
     use crate::sim::world::World;
     use crate::vision::VisionPipeline;
     use nalgebra::{Isometry3, Vector3};
@@ -470,7 +468,7 @@ mod tests {
         let frame = Renderer::new(&config).unwrap().render(
             &world,
             &state,
-            &RenderOptions::from_config(&sim.render),
+            &sim.render,
             seed,
         );
         let mut gray = Mat::default();
