@@ -465,12 +465,9 @@ mod tests {
         let state =
             ArmPhysics::new(ArmModel::from_config(&config, &sim), servo, seed).settle(servo, false);
         let world = World::generate(&config, &sim, 6, seed).unwrap();
-        let frame = Renderer::new(&config).unwrap().render(
-            &world,
-            &state,
-            &sim.render,
-            seed,
-        );
+        let frame = Renderer::new(&config)
+            .unwrap()
+            .render(&world, &state, &sim.render, seed);
         let mut gray = Mat::default();
         opencv::imgproc::cvt_color_def(
             &frame.to_mat().unwrap(),
