@@ -27,6 +27,10 @@ fn render(c: &mut Criterion) {
         ..options.clone()
     };
     let source = renderer.render(&world, &state, &options, 1).bgr;
+    // The home pose: the camera looks away from the table, most of the scene behind it (the
+    // console's idle frames).
+    let home = servo_command_deg(&config, &config.poses.home_deg, config.gripper.open_deg);
+    let away = ArmPhysics::new(ArmModel::from_config(&config, &sim), home, 1).settle(home, false);
 
     let mut group = c.benchmark_group("frame_1280x720");
     group.bench_function("baseline_copy", |b| b.iter(|| black_box(source.clone())));
@@ -38,6 +42,12 @@ fn render(c: &mut Criterion) {
         b.iter(|| {
             seed += 1;
             black_box(renderer.render(&world, &state, &options, seed))
+        })
+    });
+    group.bench_function("full_render_home_pose", |b| {
+        b.iter(|| {
+            seed += 1;
+            black_box(renderer.render(&world, &away, &options, seed))
         })
     });
     group.bench_function("full_render_distractors", |b| {
