@@ -26,7 +26,8 @@ pub use pick::Pick;
 pub use read::{MAX_FILE_BYTES, read_source};
 pub use schema::*;
 pub use validate::{
-    MAX_IMAGE_PX, SIM_BIAS_LIMIT_DEG, SIM_LIGHT_LEVEL_RANGE, SIM_MAX_CUBES, validate,
+    MAX_IMAGE_PX, SIM_ANGLE_ERROR_DEG, SIM_BIAS_LIMIT_DEG, SIM_DH_LENGTH_ERROR_MM, SIM_GAIN_RANGE,
+    SIM_LIGHT_LEVEL_RANGE, SIM_MAX_CUBES, SIM_MOUNT_ERROR_MM, validate,
 };
 pub use vision::{Calibration, PositionMethod, Registration, Vision};
 pub use workspace::{Aruco, MarkerDictionary, MarkerPlace, RegistrationMethod, Workspace};

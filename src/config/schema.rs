@@ -278,10 +278,87 @@ pub struct JointBiasDeg {
     pub wrist_roll: f64,
 }
 
+/// Servo scale of q1..q5 (true joint degrees per servo degree), 1 = exact.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointGain {
+    pub base: f64,
+    pub shoulder: f64,
+    pub elbow: f64,
+    pub wrist_pitch: f64,
+    pub wrist_roll: f64,
+}
+
+impl Default for JointGain {
+    fn default() -> Self {
+        JointGain {
+            base: 1.0,
+            shoulder: 1.0,
+            elbow: 1.0,
+            wrist_pitch: 1.0,
+            wrist_roll: 1.0,
+        }
+    }
+}
+
+impl JointGain {
+    /// q1..q5 order.
+    pub fn as_array(&self) -> [f64; 5] {
+        [
+            self.base,
+            self.shoulder,
+            self.elbow,
+            self.wrist_pitch,
+            self.wrist_roll,
+        ]
+    }
+}
+
+impl JointBiasDeg {
+    /// q1..q5 order.
+    pub fn as_array(&self) -> [f64; 5] {
+        [
+            self.base,
+            self.shoulder,
+            self.elbow,
+            self.wrist_pitch,
+            self.wrist_roll,
+        ]
+    }
+}
+
+/// Added to the `[[dh]]` rows 1..5 for the true arm: link lengths (mm) and twists (deg).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct DhError {
+    pub a_mm: [f64; 5],
+    pub d_mm: [f64; 5],
+    pub alpha_deg: [f64; 5],
+}
+
+/// The true camera bracket: `translation_mm` is added to `[camera.mount].translation_mm`
+/// (mount-frame axes); `rotation_rpy_deg` turns the camera about its own optical centre
+/// (its own axes, R = Rz(yaw) Ry(pitch) Rx(roll)) after the mount's rotation.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct MountError {
+    pub translation_mm: [f64; 3],
+    pub rotation_rpy_deg: [f64; 3],
+}
+
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SimArm {
     pub bias_deg: JointBiasDeg,
+    /// Servo scale per joint: true joint = direction * gain * (servo - bias).
+    #[serde(default)]
+    pub gain: JointGain,
+    /// The true DH table's differences from `[[dh]]`.
+    #[serde(default)]
+    pub dh_error: DhError,
+    /// The true camera bracket's difference from `[camera.mount]`.
+    #[serde(default)]
+    pub mount_error: MountError,
     pub shoulder_compliance_deg_per_kg_m: f64,
     pub camera_mass_g: f64,
     pub backlash_deg: f64,

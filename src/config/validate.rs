@@ -13,6 +13,14 @@ pub const SIM_LIGHT_LEVEL_RANGE: (f64, f64) = (0.05, 4.0);
 pub const SIM_MAX_CUBES: u32 = 12;
 /// `sim.arm.bias_deg.*` (and `--sim-bias`): largest assembly bias modelled, deg either way.
 pub const SIM_BIAS_LIMIT_DEG: f64 = 15.0;
+/// `sim.arm.gain.*`: the servo scales modelled (a hobby servo is within a few percent).
+pub const SIM_GAIN_RANGE: (f64, f64) = (0.8, 1.2);
+/// `sim.arm.dh_error.a_mm`/`d_mm`: largest link-length error modelled, mm either way.
+pub const SIM_DH_LENGTH_ERROR_MM: f64 = 20.0;
+/// `sim.arm.dh_error.alpha_deg` and `sim.arm.mount_error.rotation_rpy_deg`, deg either way.
+pub const SIM_ANGLE_ERROR_DEG: f64 = 10.0;
+/// `sim.arm.mount_error.translation_mm`, mm either way.
+pub const SIM_MOUNT_ERROR_MM: f64 = 30.0;
 
 /// All problems of a parsed config; empty when it is usable.
 pub fn validate(config: &Config) -> Vec<super::check::Problem> {
@@ -605,6 +613,40 @@ fn sim_arm(c: &mut Checker, arm: &SimArm) {
             SIM_BIAS_LIMIT_DEG,
             "deg",
         );
+    }
+    for (key, v) in Joint::ARM.into_iter().zip(arm.gain.as_array()) {
+        c.within(
+            &format!("sim.arm.gain.{}", key.key()),
+            v,
+            SIM_GAIN_RANGE.0,
+            SIM_GAIN_RANGE.1,
+            "(true joint deg per servo deg)",
+        );
+    }
+    let e = &arm.dh_error;
+    for (name, row, limit, unit) in [
+        ("a_mm", e.a_mm, SIM_DH_LENGTH_ERROR_MM, "mm"),
+        ("d_mm", e.d_mm, SIM_DH_LENGTH_ERROR_MM, "mm"),
+        ("alpha_deg", e.alpha_deg, SIM_ANGLE_ERROR_DEG, "deg"),
+    ] {
+        for (i, v) in row.into_iter().enumerate() {
+            c.within(
+                &format!("sim.arm.dh_error.{name}[{i}]"),
+                v,
+                -limit,
+                limit,
+                unit,
+            );
+        }
+    }
+    let m = &arm.mount_error;
+    for (i, v) in m.translation_mm.into_iter().enumerate() {
+        let path = format!("sim.arm.mount_error.translation_mm[{i}]");
+        c.within(&path, v, -SIM_MOUNT_ERROR_MM, SIM_MOUNT_ERROR_MM, "mm");
+    }
+    for (i, v) in m.rotation_rpy_deg.into_iter().enumerate() {
+        let path = format!("sim.arm.mount_error.rotation_rpy_deg[{i}]");
+        c.within(&path, v, -SIM_ANGLE_ERROR_DEG, SIM_ANGLE_ERROR_DEG, "deg");
     }
     c.within(
         "sim.arm.shoulder_compliance_deg_per_kg_m",

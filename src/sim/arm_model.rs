@@ -1,5 +1,5 @@
-//! The arm's truth: servo angles in, true joint angles out. Per-joint assembly bias (true =
-//! servo - bias), a shoulder that sags under the gravity torque of the camera and a held cube
+//! The arm's truth: servo angles in, true joint angles out. Per-joint assembly bias and servo
+//! scale (true = direction * gain * (servo - bias)), its true links (`true_geometry`), a shoulder that sags under the gravity torque of the camera and a held cube
 //! (so the sag grows with load and reach), servo deadband, gear backlash, a slew-rate limit and
 //! joint noise; the gripper servo stalls when commanded closed on a cube.
 
@@ -23,6 +23,8 @@ pub struct ArmModel {
     /// Servo turns with (+1) or against (-1) each joint, [`Joint::ALL`] order.
     pub direction: [f64; 6],
     pub bias_deg: [f64; 5],
+    /// Servo scale of q1..q5: true joint = direction * gain * (servo - bias).
+    pub gain: [f64; 5],
     pub shoulder_compliance_deg_per_kg_m: f64,
     pub camera_mass_kg: f64,
     /// The camera's mass centre, in its mount frame's coordinates.
@@ -40,18 +42,19 @@ pub struct ArmModel {
 
 impl ArmModel {
     pub fn from_config(config: &Config, sim: &Sim) -> ArmModel {
-        let arm = crate::kinematics::Arm::from_config(config);
         let a = &sim.arm;
         let b = a.bias_deg;
+        let mount = super::true_geometry::true_mount(config);
         ArmModel {
-            chain: arm.chain,
+            chain: super::true_geometry::true_chain(config),
             channel: Joint::ALL.map(|j| ServoMap::from_config(config).channel(j)),
             direction: Joint::ALL.map(|j| f64::from(config.joints.get(j).direction)),
-            bias_deg: [b.base, b.shoulder, b.elbow, b.wrist_pitch, b.wrist_roll],
+            bias_deg: b.as_array(),
+            gain: a.gain.as_array(),
             shoulder_compliance_deg_per_kg_m: a.shoulder_compliance_deg_per_kg_m,
             camera_mass_kg: a.camera_mass_g / 1000.0,
             camera_frame: config.camera.mount.frame,
-            camera_in_frame_mm: Vector3::from(config.camera.mount.translation_mm),
+            camera_in_frame_mm: mount.in_frame.translation.vector,
             cube_mass_kg: sim.cube_mass_g / 1000.0,
             cube_in_tool_mm: Vector3::new(0.0, 0.0, sim.gripper.pad_depth_mm),
             backlash_deg: a.backlash_deg,
@@ -191,9 +194,10 @@ impl ArmPhysics {
             .iter_mut()
             .zip([c0, c1, c2, c3, c4])
             .zip([d0, d1, d2, d3, d4])
-            .zip(m.bias_deg);
-        for (((qi, channel), direction), bias) in lanes {
-            *qi = direction * (channel.of(&self.output_deg) - bias);
+            .zip(m.bias_deg)
+            .zip(m.gain);
+        for ((((qi, channel), direction), bias), gain) in lanes {
+            *qi = direction * gain * (channel.of(&self.output_deg) - bias);
         }
         let sag = m.shoulder_sag_deg(&q, holding);
         let [_, shoulder, ..] = &mut q;
@@ -243,4 +247,25 @@ pub fn servo_command_deg(config: &Config, q: &ArmJointsDeg, gripper_deg: f64) ->
             .clamp(-limit, limit);
     }
     servo
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gain_scales_the_true_joint_after_the_bias() {
+        let mut config = crate::config::shipped();
+        let sim = config.sim.as_mut().unwrap();
+        sim.arm.joint_noise_deg = 0.0;
+        sim.arm.backlash_deg = 0.0;
+        sim.arm.shoulder_compliance_deg_per_kg_m = 0.0;
+        sim.arm.gain.elbow = 1.05;
+        sim.arm.bias_deg.elbow = 2.0;
+        let sim = sim.clone();
+        let servo = [0.0, 0.0, 42.0, 0.0, 0.0, 0.0];
+        let mut arm = ArmPhysics::new(ArmModel::from_config(&config, &sim), servo, 1);
+        let q = arm.settle(servo, false).joints_deg;
+        assert!((q[2] - 1.05 * 40.0).abs() < 1e-9, "{q:?}");
+    }
 }

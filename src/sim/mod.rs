@@ -15,5 +15,6 @@ pub mod grasp;
 pub mod paint;
 pub mod render;
 pub mod rng;
+pub mod true_geometry;
 pub mod truth;
 pub mod world;

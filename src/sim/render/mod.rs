@@ -78,15 +78,18 @@ impl Renderer {
         let camera = CameraModel::from_config(&config.camera);
         let rays = RayTable::new(&camera);
         Ok(Renderer {
-            mount: CameraMount::from_config(&config.camera),
-            chain: crate::kinematics::Arm::from_config(config).chain,
+            // The simulated camera sees from where the arm truly is: its true links and
+            // bracket (`[sim.arm]` dh_error and mount_error), not the model's.
+            mount: super::true_geometry::true_mount(config),
+            chain: super::true_geometry::true_chain(config),
             markers: MarkerSheet::from_config(config)?,
             camera,
             rays,
         })
     }
 
-    /// Camera-to-robot transform at joint angles `q` (deg).
+    /// Camera-to-robot transform at true joint angles `q` (deg), through the true links and
+    /// bracket.
     pub fn camera_pose(&self, q: &ArmJointsDeg) -> Isometry3<f64> {
         self.mount.camera_to_robot(&self.chain, q)
     }
