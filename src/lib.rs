@@ -3,6 +3,7 @@
 //! The library holds every pure core (config, kinematics, protocol, simulator) so that the
 //! console, the one-shot CLI commands and the tests all drive the same code.
 
+pub mod calibrate_arm;
 pub mod camera;
 pub mod cli;
 pub mod config;

@@ -1,5 +1,6 @@
 //! The rig description: loading with located errors, validation and comment-preserving edits.
 
+mod calibration;
 mod check;
 pub mod console;
 pub mod edit;
@@ -17,6 +18,7 @@ mod find;
 mod read;
 mod save;
 
+pub use calibration::ArmCalibration;
 pub use check::Problem;
 pub use error::{ConfigError, ConfigIssue, FileKind};
 pub use find::{LOCAL_PATH, SearchEnv, candidates, find, find_with};

@@ -34,6 +34,9 @@ pub struct Config {
     /// shipped marker layout when absent (configs written before the markers).
     #[serde(default)]
     pub workspace: super::workspace::Workspace,
+    /// `visarm calibrate-arm` (defaults when absent).
+    #[serde(default)]
+    pub calibration: super::calibration::ArmCalibration,
     /// The built-in simulator; absent in configs written for a real rig only (validation
     /// refuses `backend = "sim"` without it).
     #[serde(default)]

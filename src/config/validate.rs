@@ -43,6 +43,7 @@ pub fn validate(config: &Config) -> Vec<super::check::Problem> {
     colors(&mut c, config);
     motion_and_sort(&mut c, config);
     c.extend(super::pick::validate(&config.pick));
+    c.extend(super::calibration::validate(&config.calibration));
     super::grasp::validate(&mut c, &config.vision.grasp);
     c.extend(super::vision::validate(config));
     c.extend(super::workspace::validate(config));

@@ -1,0 +1,254 @@
+//! Levenberg–Marquardt identification of the arm's parameters from board views, with what a
+//! fit needs to be trusted: each parameter's standard deviation, the condition number of the
+//! (column-scaled) identification Jacobian, and the parameters the views cannot tell apart,
+//! left out and named rather than fitted to noise.
+
+use super::model::{ArmModelFixed, ArmParams, Param, View};
+use nalgebra::{DMatrix, DVector};
+use serde::Serialize;
+
+/// How the fit runs and when a parameter counts as unobservable.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FitSettings {
+    pub max_iterations: usize,
+    /// A singular value of the scaled Jacobian below this fraction of the largest marks a
+    /// direction the views do not see; the parameter leading it is left out, ratio.
+    pub min_singular_ratio: f64,
+}
+
+/// One estimated parameter.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Estimate {
+    pub param: Param,
+    pub value: f64,
+    /// Standard deviation, in the parameter's unit.
+    pub sigma: f64,
+}
+
+/// A parameter left out of the fit, and the ones it cannot be told from.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Unobservable {
+    pub param: Param,
+    pub confounded_with: Vec<Param>,
+}
+
+/// The result of a fit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fit {
+    pub params: ArmParams,
+    pub estimates: Vec<Estimate>,
+    pub unobservable: Vec<Unobservable>,
+    /// RMS of the pixel residuals with the starting parameters and the fitted ones, px.
+    pub rms_before_px: f64,
+    pub rms_after_px: f64,
+    pub condition_number: f64,
+    pub iterations: usize,
+}
+
+/// All residuals of `views` under `p`.
+pub fn residuals(model: &ArmModelFixed, p: &ArmParams, views: &[View]) -> DVector<f64> {
+    let mut out = Vec::with_capacity(views.len() * model.board_points.len() * 2);
+    for v in views {
+        model.residuals(p, v, &mut out);
+    }
+    DVector::from_vec(out)
+}
+
+/// RMS of a residual vector (per scalar, px).
+pub fn rms(r: &DVector<f64>) -> f64 {
+    if r.is_empty() {
+        0.0
+    } else {
+        (r.norm_squared() / r.len() as f64).sqrt()
+    }
+}
+
+/// Central-difference Jacobian of the residuals in `params`.
+fn jacobian(
+    model: &ArmModelFixed,
+    p: &ArmParams,
+    params: &[Param],
+    views: &[View],
+) -> DMatrix<f64> {
+    let m = residuals(model, p, views).len();
+    let mut j = DMatrix::zeros(m, params.len());
+    for (k, &param) in params.iter().enumerate() {
+        let h = param.step();
+        let mut up = p.clone();
+        up.set(param, p.get(param) + h);
+        let mut down = p.clone();
+        down.set(param, p.get(param) - h);
+        let d = (residuals(model, &up, views) - residuals(model, &down, views)) / (2.0 * h);
+        j.set_column(k, &d);
+    }
+    j
+}
+
+/// The Jacobian with unit-norm columns (zero columns stay zero) and the norms.
+fn scaled(j: &DMatrix<f64>) -> (DMatrix<f64>, Vec<f64>) {
+    let mut s = j.clone();
+    let mut norms = Vec::with_capacity(j.ncols());
+    for mut c in s.column_iter_mut() {
+        let n = c.norm();
+        if n > 0.0 {
+            c /= n;
+        }
+        norms.push(n);
+    }
+    (s, norms)
+}
+
+/// Largest over smallest singular value of the column-scaled Jacobian (infinite when it is
+/// rank-deficient).
+pub fn condition_number(j: &DMatrix<f64>) -> f64 {
+    let (s, _) = scaled(j);
+    let sv = s.singular_values();
+    let max = sv.max();
+    let min = sv.min();
+    if min <= 0.0 { f64::INFINITY } else { max / min }
+}
+
+/// The condition number of the identification Jacobian of `params` at `p` over `views`.
+pub fn observability(
+    model: &ArmModelFixed,
+    p: &ArmParams,
+    params: &[Param],
+    views: &[View],
+) -> f64 {
+    condition_number(&jacobian(model, p, params, views))
+}
+
+/// Leaves out, one at a time, the parameter that leads the weakest direction while that
+/// direction is below `min_singular_ratio` of the strongest.
+fn observable_subset(
+    model: &ArmModelFixed,
+    p: &ArmParams,
+    params: &[Param],
+    views: &[View],
+    min_ratio: f64,
+) -> (Vec<Param>, Vec<Unobservable>) {
+    let mut kept = params.to_vec();
+    let mut left_out = Vec::new();
+    while !kept.is_empty() {
+        let j = jacobian(model, p, &kept, views);
+        let (s, norms) = scaled(&j);
+        // A parameter that moves no pixel at all.
+        if let Some(k) = norms.iter().position(|n| *n < 1e-9) {
+            left_out.push(Unobservable {
+                param: kept.remove(k),
+                confounded_with: Vec::new(),
+            });
+            continue;
+        }
+        let svd = s.svd(false, true);
+        let Some(v_t) = svd.v_t else { break };
+        let sv = &svd.singular_values;
+        let max = sv.max();
+        let Some((weakest, &smallest)) = sv.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1))
+        else {
+            break;
+        };
+        if smallest >= min_ratio * max {
+            break;
+        }
+        let direction = v_t.row(weakest);
+        let Some((lead, _)) = direction
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+        else {
+            break;
+        };
+        let partners: Vec<Param> = direction
+            .iter()
+            .enumerate()
+            .filter(|(k, c)| *k != lead && c.abs() > 0.2)
+            .filter_map(|(k, _)| kept.get(k).copied())
+            .collect();
+        left_out.push(Unobservable {
+            param: kept.remove(lead),
+            confounded_with: partners,
+        });
+    }
+    (kept, left_out)
+}
+
+/// Fits `params` (starting from `start`) to the views by Levenberg–Marquardt.
+pub fn fit(
+    model: &ArmModelFixed,
+    start: &ArmParams,
+    params: &[Param],
+    views: &[View],
+    settings: &FitSettings,
+) -> Fit {
+    let r0 = residuals(model, start, views);
+    let (kept, unobservable) =
+        observable_subset(model, start, params, views, settings.min_singular_ratio);
+    let mut p = start.clone();
+    let mut cost = r0.norm_squared();
+    let mut lambda = 1e-3;
+    let mut iterations = 0;
+    for _ in 0..settings.max_iterations {
+        iterations += 1;
+        let j = jacobian(model, &p, &kept, views);
+        let r = residuals(model, &p, views);
+        let jtj = j.transpose() * &j;
+        let g = j.transpose() * &r;
+        let mut improved = false;
+        for _ in 0..10 {
+            let damping = jtj.diagonal().map(|d| lambda * d.max(1e-12));
+            let a = &jtj + DMatrix::from_diagonal(&damping);
+            let Some(step) = a.cholesky().map(|c| c.solve(&(-&g))) else {
+                lambda *= 10.0;
+                continue;
+            };
+            let mut trial = p.clone();
+            for (param, d) in kept.iter().zip(step.iter()) {
+                trial.set(*param, p.get(*param) + d);
+            }
+            let c = residuals(model, &trial, views).norm_squared();
+            if c < cost {
+                let relative = (cost - c) / cost.max(1e-300);
+                p = trial;
+                cost = c;
+                lambda = (lambda / 10.0).max(1e-12);
+                improved = relative > 1e-12;
+                break;
+            }
+            lambda *= 10.0;
+        }
+        if !improved {
+            break;
+        }
+    }
+    let j = jacobian(model, &p, &kept, views);
+    let r = residuals(model, &p, views);
+    let dof = r.len().saturating_sub(kept.len()).max(1);
+    // A view's residuals are not independent: they all come from one registered pose (six
+    // numbers). The variance is scaled up by the residuals per pose number, so the sigmas
+    // count views, not corners.
+    let per_view = r.len() as f64 / views.len().max(1) as f64;
+    let variance = r.norm_squared() / dof as f64 * (per_view / 6.0).max(1.0);
+    let covariance = (j.transpose() * &j).try_inverse();
+    let estimates = kept
+        .iter()
+        .enumerate()
+        .map(|(k, &param)| Estimate {
+            param,
+            value: p.get(param),
+            sigma: covariance
+                .as_ref()
+                .and_then(|c| c.get((k, k)).copied())
+                .map_or(f64::INFINITY, |c| (variance * c).max(0.0).sqrt()),
+        })
+        .collect();
+    Fit {
+        params: p,
+        estimates,
+        unobservable,
+        rms_before_px: rms(&r0),
+        rms_after_px: rms(&r),
+        condition_number: condition_number(&j),
+        iterations,
+    }
+}

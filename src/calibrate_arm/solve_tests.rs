@@ -1,0 +1,179 @@
+//! The solver on synthetic views with known parameters.
+
+use super::*;
+use crate::config::Config;
+use crate::joint::Joint;
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+
+fn truth(config: &Config) -> ArmParams {
+    let mut p = nominal_params(config);
+    p.offset_deg = [3.0, -2.5, 4.0, -5.0, 0.0];
+    p.gain = [1.02, 0.97, 1.03, 0.98, 1.0];
+    p.compliance_deg_per_kg_m = 60.0;
+    p.a_mm[1] += 2.0;
+    p.a_mm[2] -= 1.5;
+    p
+}
+
+fn poses(config: &Config, params: &[Param]) -> Vec<ViewPose> {
+    let model = nominal(config);
+    let start = nominal_params(config);
+    let outline = crate::vision::board::BoardModel::from_config(&config.board).outline(12.0);
+    let map = crate::servo::ServoMap::from_config(config);
+    let servo_of = |q: &crate::joint::ArmJointsDeg| {
+        let mut s = [0.0; 5];
+        for ((slot, j), v) in s.iter_mut().zip(Joint::ARM).zip(q) {
+            *slot = map.servo_from_joint(j, *v).round();
+        }
+        s
+    };
+    choose(
+        &model,
+        &start,
+        params,
+        &config.poses.survey_deg,
+        &outline,
+        &view_settings(config),
+        &servo_of,
+        2,
+    )
+    .into_iter()
+    .map(|v| ViewPose {
+        joints_deg: v.joints_deg,
+        held_out: v.held_out,
+    })
+    .collect()
+}
+
+/// Views as the true arm would give them; `noise` turns and shifts each measured pose by a
+/// fixed pseudo-random amount of that size (deg, mm).
+fn views(config: &Config, truth: &ArmParams, poses: &[ViewPose], noise: f64) -> Vec<View> {
+    let model = nominal(config);
+    poses
+        .iter()
+        .enumerate()
+        .map(|(i, v)| {
+            let servo = v.joints_deg;
+            let exact = model.board_in_camera(truth, &servo);
+            let k = i as f64 + 1.0;
+            let wobble = Isometry3::from_parts(
+                Translation3::new(
+                    noise * (k * 1.7).sin(),
+                    noise * (k * 2.3).cos(),
+                    noise * (k * 0.9).sin(),
+                ),
+                UnitQuaternion::from_scaled_axis(
+                    Vector3::new((k * 3.1).sin(), (k * 1.3).cos(), (k * 2.9).sin())
+                        * (noise * 0.5).to_radians(),
+                ),
+            );
+            View {
+                servo_deg: servo,
+                board_in_camera: wobble * exact,
+            }
+        })
+        .collect()
+}
+
+fn settings() -> FitSettings {
+    FitSettings {
+        max_iterations: 50,
+        min_singular_ratio: 1e-4,
+    }
+}
+
+fn estimate(fit: &Fit, p: Param) -> &Estimate {
+    fit.estimates.iter().find(|e| e.param == p).unwrap()
+}
+
+#[test]
+fn recovers_every_parameter_exactly_without_noise() {
+    let mut config = crate::config::shipped();
+    config.calibration.estimate_gains = true;
+    config.calibration.estimate_links = true;
+    let params = params_to_estimate(&config);
+    let truth = truth(&config);
+    let poses = poses(&config, &params);
+    assert_eq!(poses.len(), 12);
+    let views = views(&config, &truth, &poses, 0.0);
+    let fit = fit(
+        &nominal(&config),
+        &nominal_params(&config),
+        &params,
+        &views,
+        &settings(),
+    );
+    assert!(fit.rms_before_px > 20.0, "{}", fit.rms_before_px);
+    assert!(fit.rms_after_px < 1e-4, "{}", fit.rms_after_px);
+    for &p in &params {
+        if p == Param::Offset(Joint::WristRoll) {
+            continue;
+        }
+        let e = estimate(&fit, p);
+        assert!(
+            (e.value - truth.get(p)).abs() < 1e-3,
+            "{p:?}: {} vs {}",
+            e.value,
+            truth.get(p)
+        );
+    }
+    assert!(fit.condition_number.is_finite() && fit.condition_number > 1.0);
+}
+
+#[test]
+fn noise_degrades_gracefully_and_sigma_covers_the_error() {
+    let config = crate::config::shipped();
+    let params = params_to_estimate(&config);
+    let mut truth = truth(&config);
+    truth.gain = [1.0; 5];
+    truth.a_mm = nominal_params(&config).a_mm;
+    let poses = poses(&config, &params);
+    let views = views(&config, &truth, &poses, 0.1);
+    let fit = fit(
+        &nominal(&config),
+        &nominal_params(&config),
+        &params,
+        &views,
+        &settings(),
+    );
+    for j in [
+        Joint::Base,
+        Joint::Shoulder,
+        Joint::Elbow,
+        Joint::WristPitch,
+    ] {
+        let e = estimate(&fit, Param::Offset(j));
+        let err = (e.value - truth.get(Param::Offset(j))).abs();
+        assert!(err < 0.6, "{j}: off by {err}");
+        assert!(err < 3.0 * e.sigma, "{j}: off by {err}, sigma {}", e.sigma);
+        assert!(e.sigma > 0.0 && e.sigma < 1.0, "{j}: sigma {}", e.sigma);
+    }
+    assert!(fit.rms_after_px < fit.rms_before_px / 5.0);
+}
+
+#[test]
+fn unobservable_parameters_are_named_not_fitted() {
+    let mut config = crate::config::shipped();
+    config.calibration.estimate_mount = true;
+    config.calibration.estimate_gains = true;
+    let params = params_to_estimate(&config);
+    let truth = truth(&config);
+    let poses = poses(&config, &params);
+    let views = views(&config, &truth, &poses, 0.0);
+    let fit = fit(
+        &nominal(&config),
+        &nominal_params(&config),
+        &params,
+        &views,
+        &settings(),
+    );
+    let left_out: Vec<Param> = fit.unobservable.iter().map(|u| u.param).collect();
+    // The camera rides on frame 4: the wrist roll moves nothing it sees.
+    assert!(
+        left_out.contains(&Param::Offset(Joint::WristRoll)),
+        "{left_out:?}"
+    );
+    // The wrist pitch offset and the bracket turn the camera alike: one of them goes.
+    assert_eq!(left_out.len(), 2, "{:?}", fit.unobservable);
+    assert!(fit.estimates.iter().all(|e| e.sigma.is_finite()));
+}

@@ -1,0 +1,201 @@
+//! Choosing the view poses: candidates around the survey pose that keep the whole board in
+//! the image, picked greedily for the information they add about the parameters (D-optimal:
+//! the largest gain in log det of the scaled information matrix), then ordered for a short
+//! path. Pure: the model and the numbers in, joint angles out.
+
+use super::model::{ArmModelFixed, ArmParams, Param, View};
+use crate::joint::ArmJointsDeg;
+use nalgebra::{DMatrix, DVector, Point3};
+
+/// What a view must satisfy and where candidates are sought.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ViewSettings {
+    /// Views to choose (fitted plus held out).
+    pub count: usize,
+    /// Candidates spread around the centre pose, count.
+    pub candidates: usize,
+    /// Half-width of the spread of q1..q4 around the centre pose, deg.
+    pub span_deg: [f64; 4],
+    /// Every board outline point this far inside the image, px.
+    pub margin_px: f64,
+    /// Image width and height, px.
+    pub image_px: [f64; 2],
+    /// Soft limits of q1..q5, deg.
+    pub limits_deg: [(f64, f64); 5],
+}
+
+/// The typical size of each parameter's error: the information matrix is scaled by it, so
+/// that a degree, a percent of gain and a millimetre weigh alike.
+fn typical(p: Param) -> f64 {
+    match p {
+        Param::Gain(_) => 0.02,
+        Param::Compliance => 20.0,
+        _ => 1.0,
+    }
+}
+
+/// `n`-th point of the Halton sequence in base `base`, in [0, 1).
+fn halton(mut n: usize, base: usize) -> f64 {
+    let mut f = 1.0;
+    let mut r = 0.0;
+    while n > 0 {
+        f /= base as f64;
+        r += f * (n % base) as f64;
+        n /= base;
+    }
+    r
+}
+
+/// Candidate joint poses around `centre` (q5 kept), the centre first.
+pub fn candidates(centre: &ArmJointsDeg, s: &ViewSettings) -> Vec<ArmJointsDeg> {
+    const BASES: [usize; 4] = [2, 3, 5, 7];
+    let mut out = vec![*centre];
+    for n in 1..s.candidates {
+        let mut q = *centre;
+        for ((qi, base), span) in q.iter_mut().zip(BASES).zip(s.span_deg) {
+            *qi += span * (2.0 * halton(n, base) - 1.0);
+        }
+        out.push(q.map(|v| v.round()));
+    }
+    out
+}
+
+/// Whether the board outline (the corners of `outline`, board frame) is in view with the
+/// margin, predicted by the model at `p`.
+fn sees_board(
+    model: &ArmModelFixed,
+    p: &ArmParams,
+    servo: &[f64; 5],
+    outline: &[Point3<f64>],
+    s: &ViewSettings,
+) -> bool {
+    let pose = model.board_in_camera(p, servo);
+    outline.iter().all(|b| {
+        let c = pose * b;
+        let [u, v] = model.pixel(&c);
+        c.z > 0.0
+            && u >= s.margin_px
+            && v >= s.margin_px
+            && u <= s.image_px[0] - s.margin_px
+            && v <= s.image_px[1] - s.margin_px
+    })
+}
+
+fn within_limits(q: &ArmJointsDeg, s: &ViewSettings) -> bool {
+    q.iter()
+        .zip(s.limits_deg)
+        .all(|(v, (lo, hi))| (lo..=hi).contains(v))
+}
+
+/// The scaled Jacobian block of one view (rows: its residuals, columns: `params`).
+fn block(model: &ArmModelFixed, p: &ArmParams, params: &[Param], servo: &[f64; 5]) -> DMatrix<f64> {
+    let view = View {
+        servo_deg: *servo,
+        board_in_camera: model.board_in_camera(p, servo),
+    };
+    let mut base = Vec::new();
+    model.residuals(p, &view, &mut base);
+    let mut j = DMatrix::zeros(base.len(), params.len());
+    for (k, &param) in params.iter().enumerate() {
+        let h = param.step();
+        let mut moved = p.clone();
+        moved.set(param, p.get(param) + h);
+        let mut r = Vec::with_capacity(base.len());
+        model.residuals(&moved, &view, &mut r);
+        let scale = typical(param) / h;
+        let column: Vec<f64> = r.iter().zip(&base).map(|(a, b)| (a - b) * scale).collect();
+        j.set_column(k, &DVector::from_vec(column));
+    }
+    j
+}
+
+fn log_det(m: &DMatrix<f64>) -> f64 {
+    let a = m + DMatrix::identity(m.nrows(), m.ncols()) * 1e-6;
+    a.cholesky().map_or(f64::NEG_INFINITY, |c| {
+        c.l().diagonal().iter().map(|d| 2.0 * d.ln()).sum()
+    })
+}
+
+/// A chosen view pose; a held-out one checks the fit instead of entering it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ViewPose {
+    pub joints_deg: ArmJointsDeg,
+    pub held_out: bool,
+}
+
+/// Up to `s.count` view poses: the centre, then each candidate that adds the most
+/// information about `params`; the last `held_out` chosen are held out; all ordered for a
+/// short path from the centre. `servo_of` maps joint angles to the servo angles the arm
+/// would be sent (offsets and rounding).
+#[allow(clippy::too_many_arguments)]
+pub fn choose(
+    model: &ArmModelFixed,
+    p: &ArmParams,
+    params: &[Param],
+    centre: &ArmJointsDeg,
+    outline: &[Point3<f64>],
+    s: &ViewSettings,
+    servo_of: &dyn Fn(&ArmJointsDeg) -> [f64; 5],
+    held_out: usize,
+) -> Vec<ViewPose> {
+    let pool: Vec<(ArmJointsDeg, DMatrix<f64>)> = candidates(centre, s)
+        .into_iter()
+        .filter(|q| within_limits(q, s))
+        .filter(|q| sees_board(model, p, &servo_of(q), outline, s))
+        .map(|q| {
+            let j = block(model, p, params, &servo_of(&q));
+            (q, j.transpose() * j)
+        })
+        .collect();
+    let n = params.len();
+    let mut info = DMatrix::zeros(n, n);
+    let mut chosen: Vec<usize> = Vec::new();
+    while chosen.len() < s.count {
+        let best = pool
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| !chosen.contains(i))
+            .map(|(i, (_, jtj))| (i, log_det(&(&info + jtj))))
+            .max_by(|a, b| a.1.total_cmp(&b.1));
+        let Some((i, _)) = best else { break };
+        if let Some((_, jtj)) = pool.get(i) {
+            info += jtj;
+        }
+        chosen.push(i);
+    }
+    let fitted = chosen.len().saturating_sub(held_out).max(1);
+    let picked: Vec<ViewPose> = chosen
+        .iter()
+        .enumerate()
+        .filter_map(|(k, &i)| {
+            pool.get(i).map(|(q, _)| ViewPose {
+                joints_deg: *q,
+                held_out: k >= fitted,
+            })
+        })
+        .collect();
+    short_path(centre, picked)
+}
+
+/// Greedy nearest-next order from `start` (by the sum of the joint changes, which the
+/// firmware's time grows with).
+fn short_path(start: &ArmJointsDeg, mut left: Vec<ViewPose>) -> Vec<ViewPose> {
+    let mut at = *start;
+    let mut out = Vec::with_capacity(left.len());
+    let cost = |a: &ArmJointsDeg, b: &ArmJointsDeg| -> f64 {
+        a.iter().zip(b).map(|(x, y)| (x - y).abs()).sum()
+    };
+    while !left.is_empty() {
+        let Some((i, _)) = left
+            .iter()
+            .enumerate()
+            .min_by(|a, b| cost(&at, &a.1.joints_deg).total_cmp(&cost(&at, &b.1.joints_deg)))
+        else {
+            break;
+        };
+        let v = left.swap_remove(i);
+        at = v.joints_deg;
+        out.push(v);
+    }
+    out
+}

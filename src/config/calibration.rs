@@ -1,0 +1,130 @@
+//! `[calibration]`: how `visarm calibrate-arm` chooses its views, paces the arm, what it
+//! estimates and the limits a fit must meet before it is written.
+
+use super::check::{Checker, Problem};
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmCalibration {
+    /// Views the fit uses, count.
+    pub views: u32,
+    /// Further views held out of the fit to check it, count.
+    pub held_out_views: u32,
+    /// Candidate poses the views are chosen from, count.
+    pub candidates: u32,
+    /// Half-width of the candidates' spread of q1..q4 around the survey pose, deg.
+    pub span_deg: [f64; 4],
+    /// The whole board (with its paper) this far inside the image at every view, px.
+    pub view_margin_px: f64,
+    /// Pause at each view before the frame is taken, ms.
+    pub settle_ms: u64,
+    /// Also estimate the servo gains of q1..q4.
+    pub estimate_gains: bool,
+    /// Also estimate the shoulder's compliance.
+    pub estimate_compliance: bool,
+    /// Also estimate the link lengths a2 and a3.
+    pub estimate_links: bool,
+    /// Also estimate the camera bracket (six numbers); the wrist pitch offset then cannot be
+    /// told from the bracket's pitch.
+    pub estimate_mount: bool,
+    /// A fitted offset beyond this is refused, deg.
+    pub max_offset_deg: f64,
+    /// A fitted gain outside this is refused, ratio.
+    pub gain_range: [f64; 2],
+    /// A joint offset less sure than this standard deviation is refused, deg.
+    pub max_sigma_deg: f64,
+    /// A fit whose RMS residual (fitted or held-out views) is larger is refused, px.
+    pub max_residual_px: f64,
+    /// A direction of the scaled Jacobian weaker than this fraction of the strongest is
+    /// unobservable, ratio.
+    pub min_singular_ratio: f64,
+    /// Most Levenberg–Marquardt iterations, count.
+    pub max_iterations: u32,
+}
+
+impl Default for ArmCalibration {
+    /// The shipped config's values (a config written before calibration gets them).
+    fn default() -> Self {
+        ArmCalibration {
+            views: 10,
+            held_out_views: 2,
+            candidates: 200,
+            span_deg: [10.0, 8.0, 8.0, 10.0],
+            view_margin_px: 40.0,
+            settle_ms: 400,
+            estimate_gains: false,
+            estimate_compliance: true,
+            estimate_links: false,
+            estimate_mount: false,
+            max_offset_deg: 15.0,
+            gain_range: [0.9, 1.1],
+            max_sigma_deg: 0.3,
+            max_residual_px: 2.0,
+            min_singular_ratio: 1e-4,
+            max_iterations: 50,
+        }
+    }
+}
+
+/// Problems of the `[calibration]` section.
+pub(super) fn validate(a: &ArmCalibration) -> Vec<Problem> {
+    let mut c = Checker::default();
+    c.count("calibration.views", a.views, 3, 60, "views");
+    c.count(
+        "calibration.held_out_views",
+        a.held_out_views,
+        0,
+        20,
+        "views",
+    );
+    c.count("calibration.candidates", a.candidates, 10, 5000, "poses");
+    for (i, v) in a.span_deg.into_iter().enumerate() {
+        c.within(&format!("calibration.span_deg[{i}]"), v, 0.0, 60.0, "deg");
+    }
+    c.within(
+        "calibration.view_margin_px",
+        a.view_margin_px,
+        0.0,
+        300.0,
+        "px",
+    );
+    c.count("calibration.settle_ms", a.settle_ms, 0, 10_000, "ms");
+    c.within(
+        "calibration.max_offset_deg",
+        a.max_offset_deg,
+        0.0,
+        45.0,
+        "deg",
+    );
+    c.range("calibration.gain_range", a.gain_range, 0.5, 1.5, "");
+    c.within(
+        "calibration.max_sigma_deg",
+        a.max_sigma_deg,
+        0.001,
+        10.0,
+        "deg",
+    );
+    c.within(
+        "calibration.max_residual_px",
+        a.max_residual_px,
+        0.01,
+        50.0,
+        "px",
+    );
+    c.within(
+        "calibration.min_singular_ratio",
+        a.min_singular_ratio,
+        1e-12,
+        0.1,
+        "",
+    );
+    c.count(
+        "calibration.max_iterations",
+        a.max_iterations,
+        1,
+        1000,
+        "iterations",
+    );
+    c.into_problems()
+}
