@@ -14,7 +14,7 @@ pub use judge::{Judged, Limits, judge};
 pub use model::{ArmModelFixed, ArmParams, Param, View};
 pub use setup::{nominal, nominal_params, params_to_estimate, view_settings};
 pub use solve::{Estimate, Fit, FitSettings, Unobservable, fit, observability, residuals, rms};
-pub use views::{ViewPose, ViewSettings, candidates, choose};
+pub use views::{ViewPose, ViewSettings, candidates, choose, next_view};
 
 #[cfg(test)]
 mod solve_tests;

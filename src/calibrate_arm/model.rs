@@ -16,6 +16,9 @@ pub enum Param {
     Gain(Joint),
     /// The shoulder's compliance, deg/(kg m).
     Compliance,
+    /// Half a joint's gear play, deg: a joint last driven up stands this far below its
+    /// servo, one last driven down this far above.
+    HalfPlay(Joint),
     /// A DH link length `a` of row 1..=5, mm (index 0..=4).
     LinkA(usize),
     /// The camera bracket: translation x, y, z (mm), then roll, pitch, yaw about the camera's
@@ -30,6 +33,7 @@ impl Param {
         match self {
             Param::Offset(j) => j.key().to_string(),
             Param::Gain(j) => format!("gain.{}", j.key()),
+            Param::HalfPlay(j) => format!("half_play_deg.{}", j.key()),
             Param::Compliance => "shoulder_compliance_deg_per_kg_m".to_string(),
             Param::LinkA(i) => format!("a_mm[{i}]"),
             Param::Mount(i) => format!("mount.{}", MOUNT.get(*i).copied().unwrap_or("?")),
@@ -51,6 +55,7 @@ impl Param {
 pub struct ArmParams {
     pub offset_deg: [f64; 5],
     pub gain: [f64; 5],
+    pub half_play_deg: [f64; 5],
     pub compliance_deg_per_kg_m: f64,
     pub a_mm: [f64; 5],
     /// Bracket error: translation (mm), rotation roll/pitch/yaw about the camera axes (deg).
@@ -62,6 +67,7 @@ impl ArmParams {
         match p {
             Param::Offset(j) => self.offset_deg.get(j.index()).copied().unwrap_or(0.0),
             Param::Gain(j) => self.gain.get(j.index()).copied().unwrap_or(1.0),
+            Param::HalfPlay(j) => self.half_play_deg.get(j.index()).copied().unwrap_or(0.0),
             Param::Compliance => self.compliance_deg_per_kg_m,
             Param::LinkA(i) => self.a_mm.get(i).copied().unwrap_or(0.0),
             Param::Mount(i) => self.mount_error.get(i).copied().unwrap_or(0.0),
@@ -72,6 +78,7 @@ impl ArmParams {
         let slot = match p {
             Param::Offset(j) => self.offset_deg.get_mut(j.index()),
             Param::Gain(j) => self.gain.get_mut(j.index()),
+            Param::HalfPlay(j) => self.half_play_deg.get_mut(j.index()),
             Param::Compliance => Some(&mut self.compliance_deg_per_kg_m),
             Param::LinkA(i) => self.a_mm.get_mut(i),
             Param::Mount(i) => self.mount_error.get_mut(i),
@@ -108,20 +115,25 @@ pub struct ArmModelFixed {
 #[derive(Debug, Clone, PartialEq)]
 pub struct View {
     pub servo_deg: [f64; 5],
+    /// How each joint last moved into the view: +1 up, -1 down, 0 unknown.
+    pub approach: [f64; 5],
     /// Board point -> camera frame, as registered.
     pub board_in_camera: Isometry3<f64>,
 }
 
 impl ArmModelFixed {
-    /// The true joint angles the model expects for servo angles `servo_deg`: with the
-    /// direction, q = direction * gain * (servo - offset); then the shoulder's sag.
-    pub fn joints(&self, p: &ArmParams, servo_deg: &[f64; 5]) -> ArmJointsDeg {
+    /// The true joint angles the model expects for servo angles `servo_deg` reached moving
+    /// as `approach` says: with the direction, q = direction * gain * (servo - approach *
+    /// half play - offset); then the shoulder's sag.
+    pub fn joints(&self, p: &ArmParams, servo_deg: &[f64; 5], approach: &[f64; 5]) -> ArmJointsDeg {
         let mut q = [0.0; 5];
         for (i, qi) in q.iter_mut().enumerate() {
             let at = |a: &[f64; 5], d: f64| a.get(i).copied().unwrap_or(d);
             *qi = at(&self.direction, 1.0)
                 * at(&p.gain, 1.0)
-                * (at(servo_deg, 0.0) - at(&p.offset_deg, 0.0));
+                * (at(servo_deg, 0.0)
+                    - at(approach, 0.0) * at(&p.half_play_deg, 0.0)
+                    - at(&p.offset_deg, 0.0));
         }
         let chain = self.chain_with(p);
         let camera = Payload {
@@ -158,9 +170,14 @@ impl ArmModelFixed {
         )
     }
 
-    /// Camera-to-robot transform for servo angles `servo_deg`.
-    pub fn camera_to_robot(&self, p: &ArmParams, servo_deg: &[f64; 5]) -> Isometry3<f64> {
-        let q = self.joints(p, servo_deg);
+    /// Camera-to-robot transform for servo angles `servo_deg` reached as `approach` says.
+    pub fn camera_to_robot(
+        &self,
+        p: &ArmParams,
+        servo_deg: &[f64; 5],
+        approach: &[f64; 5],
+    ) -> Isometry3<f64> {
+        let q = self.joints(p, servo_deg, approach);
         let frames = self.chain_with(p).frames(&q);
         let frame = self
             .mount_frame
@@ -171,8 +188,13 @@ impl ArmModelFixed {
     }
 
     /// Board point -> camera frame, as the model predicts it.
-    pub fn board_in_camera(&self, p: &ArmParams, servo_deg: &[f64; 5]) -> Isometry3<f64> {
-        self.camera_to_robot(p, servo_deg).inverse() * self.board_to_robot
+    pub fn board_in_camera(
+        &self,
+        p: &ArmParams,
+        servo_deg: &[f64; 5],
+        approach: &[f64; 5],
+    ) -> Isometry3<f64> {
+        self.camera_to_robot(p, servo_deg, approach).inverse() * self.board_to_robot
     }
 
     /// Pinhole pixel of a camera-frame point (no distortion: the fit compares two
@@ -185,7 +207,7 @@ impl ArmModelFixed {
 
     /// The view's residuals, px: each board point's pixel as predicted minus as measured.
     pub fn residuals(&self, p: &ArmParams, view: &View, out: &mut Vec<f64>) {
-        let predicted = self.board_in_camera(p, &view.servo_deg);
+        let predicted = self.board_in_camera(p, &view.servo_deg, &view.approach);
         for b in &self.board_points {
             let [u, v] = self.pixel(&(predicted * b));
             let [mu, mv] = self.pixel(&(view.board_in_camera * b));
@@ -197,7 +219,7 @@ impl ArmModelFixed {
     /// How far the predicted camera is from the measured one: its centre (mm) and the angle
     /// between the two orientations (deg).
     pub fn camera_error(&self, p: &ArmParams, view: &View) -> (f64, f64) {
-        let predicted = self.camera_to_robot(p, &view.servo_deg);
+        let predicted = self.camera_to_robot(p, &view.servo_deg, &view.approach);
         let measured = self.board_to_robot * view.board_in_camera.inverse();
         let mm = (predicted.translation.vector - measured.translation.vector).norm();
         let deg = predicted.rotation.angle_to(&measured.rotation).to_degrees();

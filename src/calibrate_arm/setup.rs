@@ -37,6 +37,7 @@ pub fn nominal_params(config: &Config) -> ArmParams {
     ArmParams {
         offset_deg: Joint::ARM.map(|j| config.joints.get(j).offset_deg),
         gain: [1.0; 5],
+        half_play_deg: [0.0; 5],
         compliance_deg_per_kg_m: config.pick.shoulder_compliance_deg_per_kg_m,
         a_mm: config.dh.map(|row| row.a_mm),
         mount_error: [0.0; 6],
@@ -58,6 +59,17 @@ pub fn params_to_estimate(config: &Config) -> Vec<Param> {
                 Joint::WristPitch,
             ]
             .map(Param::Gain),
+        );
+    }
+    if c.estimate_play {
+        out.extend(
+            [
+                Joint::Base,
+                Joint::Shoulder,
+                Joint::Elbow,
+                Joint::WristPitch,
+            ]
+            .map(Param::HalfPlay),
         );
     }
     if c.estimate_compliance {

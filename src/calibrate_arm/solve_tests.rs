@@ -10,6 +10,7 @@ fn truth(config: &Config) -> ArmParams {
     p.offset_deg = [3.0, -2.5, 4.0, -5.0, 0.0];
     p.gain = [1.02, 0.97, 1.03, 0.98, 1.0];
     p.compliance_deg_per_kg_m = 60.0;
+    p.half_play_deg = [0.4, 0.3, 0.4, 0.5, 0.0];
     p.a_mm[1] += 2.0;
     p.a_mm[2] -= 1.5;
     p
@@ -54,7 +55,8 @@ fn views(config: &Config, truth: &ArmParams, poses: &[ViewPose], noise: f64) -> 
         .enumerate()
         .map(|(i, v)| {
             let servo = v.joints_deg;
-            let exact = model.board_in_camera(truth, &servo);
+            let approach = if i % 2 == 0 { [1.0; 5] } else { [-1.0; 5] };
+            let exact = model.board_in_camera(truth, &servo, &approach);
             let k = i as f64 + 1.0;
             let wobble = Isometry3::from_parts(
                 Translation3::new(
@@ -69,6 +71,7 @@ fn views(config: &Config, truth: &ArmParams, poses: &[ViewPose], noise: f64) -> 
             );
             View {
                 servo_deg: servo,
+                approach,
                 board_in_camera: wobble * exact,
             }
         })

@@ -69,7 +69,7 @@ fn sees_board(
     outline: &[Point3<f64>],
     s: &ViewSettings,
 ) -> bool {
-    let pose = model.board_in_camera(p, servo);
+    let pose = model.board_in_camera(p, servo, &[0.0; 5]);
     outline.iter().all(|b| {
         let c = pose * b;
         let [u, v] = model.pixel(&c);
@@ -91,7 +91,8 @@ fn within_limits(q: &ArmJointsDeg, s: &ViewSettings) -> bool {
 fn block(model: &ArmModelFixed, p: &ArmParams, params: &[Param], servo: &[f64; 5]) -> DMatrix<f64> {
     let view = View {
         servo_deg: *servo,
-        board_in_camera: model.board_in_camera(p, servo),
+        approach: [0.0; 5],
+        board_in_camera: model.board_in_camera(p, servo, &[0.0; 5]),
     };
     let mut base = Vec::new();
     model.residuals(p, &view, &mut base);
@@ -138,6 +139,13 @@ pub fn choose(
     servo_of: &dyn Fn(&ArmJointsDeg) -> [f64; 5],
     held_out: usize,
 ) -> Vec<ViewPose> {
+    // The play shows only in how a view is approached, which the poses do not choose.
+    let params: Vec<Param> = params
+        .iter()
+        .copied()
+        .filter(|p| !matches!(p, Param::HalfPlay(_)))
+        .collect();
+    let params = params.as_slice();
     let pool: Vec<(ArmJointsDeg, DMatrix<f64>)> = candidates(centre, s)
         .into_iter()
         .filter(|q| within_limits(q, s))
@@ -198,4 +206,41 @@ fn short_path(start: &ArmJointsDeg, mut left: Vec<ViewPose>) -> Vec<ViewPose> {
         out.push(v);
     }
     out
+}
+
+/// The next view to take after `taken` (servo angles of the views so far): the candidate
+/// that adds the most information about `params`, with the board in view as the model `p`
+/// (the fit so far) predicts it; `None` when no candidate is left.
+#[allow(clippy::too_many_arguments)]
+pub fn next_view(
+    model: &ArmModelFixed,
+    p: &ArmParams,
+    params: &[Param],
+    centre: &ArmJointsDeg,
+    taken: &[ArmJointsDeg],
+    outline: &[Point3<f64>],
+    s: &ViewSettings,
+    servo_of: &dyn Fn(&ArmJointsDeg) -> [f64; 5],
+) -> Option<ArmJointsDeg> {
+    let params: Vec<Param> = params
+        .iter()
+        .copied()
+        .filter(|p| !matches!(p, Param::HalfPlay(_)))
+        .collect();
+    let n = params.len();
+    let mut info = DMatrix::zeros(n, n);
+    for q in taken {
+        let j = block(model, p, &params, &servo_of(q));
+        info += j.transpose() * j;
+    }
+    candidates(centre, s)
+        .into_iter()
+        .filter(|q| within_limits(q, s) && !taken.contains(q))
+        .filter(|q| sees_board(model, p, &servo_of(q), outline, s))
+        .map(|q| {
+            let j = block(model, p, &params, &servo_of(&q));
+            (q, log_det(&(&info + j.transpose() * j)))
+        })
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(q, _)| q)
 }

@@ -5,6 +5,8 @@ mod arm;
 mod arm_failure;
 mod bench;
 mod calibrate;
+mod calibrate_arm;
+mod calibrate_arm_report;
 mod console;
 mod detect;
 mod fk;
@@ -61,6 +63,8 @@ pub enum Command {
     Register(register::RegisterArgs),
     /// Camera intrinsics from chessboard photos (optionally written to the config).
     Calibrate(calibrate::CalibrateArgs),
+    /// The arm measures its own joint offsets from board views (optionally written).
+    CalibrateArm(calibrate_arm::CalibrateArmArgs),
     /// A whole sort run: headless on the simulator, with a report.
     Sort(sort::SortArgs),
     /// Play a recorded session through today's pipeline.
@@ -92,6 +96,7 @@ impl Command {
             Command::Detect(a) => a.json,
             Command::Register(a) => a.json,
             Command::Calibrate(a) => a.json,
+            Command::CalibrateArm(a) => a.json,
             Command::Sort(a) => a.json,
             Command::Replay(a) => a.json,
             Command::Bench(a) => match &a.what {
@@ -128,6 +133,11 @@ fn dispatch(cli: Cli, out: &mut dyn Write) -> Result<ExitCode, CommandError> {
             let path = config::find(cli.config.as_deref())?;
             let config = Config::load(&path).map_err(CommandError::from)?;
             calibrate::run(&config, &path, args, out)
+        }
+        Some(Command::CalibrateArm(args)) => {
+            let path = config::find(cli.config.as_deref())?;
+            let config = Config::load(&path).map_err(CommandError::from)?;
+            calibrate_arm::run(&config, &path, args, out)
         }
         Some(Command::Bench(args)) => bench::run(&load()?, args, out),
     }

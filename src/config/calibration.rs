@@ -17,10 +17,21 @@ pub struct ArmCalibration {
     pub span_deg: [f64; 4],
     /// The whole board (with its paper) this far inside the image at every view, px.
     pub view_margin_px: f64,
+    /// A view whose registration rests on fewer board corners is not used, count.
+    pub min_view_corners: u32,
+    /// Frames registered at each view (the joints jitter between them), count.
+    pub frames_per_view: u32,
+    /// Pause between two frames of a view, ms.
+    pub frame_gap_ms: u64,
     /// Pause at each view before the frame is taken, ms.
     pub settle_ms: u64,
     /// Also estimate the servo gains of q1..q4.
     pub estimate_gains: bool,
+    /// Approach the views from alternate sides (each joint first past the view by this much,
+    /// then back; 0 = straight), deg.
+    pub approach_overshoot_deg: f64,
+    /// Also estimate each joint's gear play (needs the alternate approach).
+    pub estimate_play: bool,
     /// Also estimate the shoulder's compliance.
     pub estimate_compliance: bool,
     /// Also estimate the link lengths a2 and a3.
@@ -50,16 +61,21 @@ impl Default for ArmCalibration {
             views: 10,
             held_out_views: 2,
             candidates: 200,
-            span_deg: [10.0, 8.0, 8.0, 10.0],
+            span_deg: [14.0, 10.0, 10.0, 14.0],
             view_margin_px: 40.0,
+            min_view_corners: 30,
+            frames_per_view: 3,
+            frame_gap_ms: 100,
             settle_ms: 400,
+            approach_overshoot_deg: 2.0,
+            estimate_play: true,
             estimate_gains: false,
-            estimate_compliance: true,
+            estimate_compliance: false,
             estimate_links: false,
             estimate_mount: false,
             max_offset_deg: 15.0,
             gain_range: [0.9, 1.1],
-            max_sigma_deg: 0.3,
+            max_sigma_deg: 0.6,
             max_residual_px: 2.0,
             min_singular_ratio: 1e-4,
             max_iterations: 50,
@@ -89,6 +105,21 @@ pub(super) fn validate(a: &ArmCalibration) -> Vec<Problem> {
         300.0,
         "px",
     );
+    c.count(
+        "calibration.min_view_corners",
+        a.min_view_corners,
+        6,
+        500,
+        "corners",
+    );
+    c.count(
+        "calibration.frames_per_view",
+        a.frames_per_view,
+        1,
+        20,
+        "frames",
+    );
+    c.count("calibration.frame_gap_ms", a.frame_gap_ms, 0, 5_000, "ms");
     c.count("calibration.settle_ms", a.settle_ms, 0, 10_000, "ms");
     c.within(
         "calibration.max_offset_deg",

@@ -6,6 +6,8 @@
 //! helpers as test code too: the lint policy allows unwrap, expect, panic and indexing in tests.
 
 #[cfg(test)]
+mod calibrate_arm_cli;
+#[cfg(test)]
 mod hostile;
 #[cfg(test)]
 mod perfect_eyes;

@@ -1,0 +1,274 @@
+//! `visarm calibrate-arm`'s answer (text or JSON) and its `--write`: the fitted values as
+//! config edits, saved with comments kept, atomically, with a backup.
+
+use super::CommandError;
+use crate::calibrate_arm::{Fit, Judged, Param, View};
+use crate::config::Config;
+use crate::config::edit::{Edit, save};
+use crate::exit::ExitCode;
+use crate::joint::{ArmJointsDeg, Joint};
+use nalgebra::{Translation3, UnitQuaternion};
+use serde_json::{Map, Value, json};
+use std::path::{Path, PathBuf};
+
+/// What the arm measured.
+#[derive(Debug, Clone)]
+pub struct Measured {
+    /// Views fitted and held out (each of `calibration.frames_per_view` frames).
+    pub views_fitted: u32,
+    pub views_held: u32,
+    pub fitted: Vec<View>,
+    pub held_out: Vec<View>,
+    /// Views whose board was not registered, and why.
+    pub missed: Vec<(ArmJointsDeg, String)>,
+    /// The rig's time from the first move to the last, s.
+    pub arm_time_s: f64,
+}
+
+/// The fit, its judgement, why it must not be written, and the backup when it was.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    pub fit: Fit,
+    pub judged: Judged,
+    pub refusals: Vec<String>,
+    pub backup: Option<PathBuf>,
+}
+
+/// The config edits a fit makes: joint offsets, and what else it estimated that the config
+/// holds (the servo gains it does not: they are reported only).
+fn edits(config: &Config, fit: &Fit) -> Vec<Edit> {
+    let mut out = Vec::new();
+    let mut mount = false;
+    for e in &fit.estimates {
+        match e.param {
+            Param::Offset(j) => out.push(Edit::new(
+                format!("joints.{}.offset_deg", j.key()),
+                e.value,
+                2,
+            )),
+            Param::Compliance => out.push(Edit::new(
+                "pick.shoulder_compliance_deg_per_kg_m",
+                e.value,
+                1,
+            )),
+            Param::LinkA(i) => out.push(Edit::new(format!("dh[{i}].a_mm"), e.value, 2)),
+            Param::Mount(_) => mount = true,
+            Param::Gain(_) | Param::HalfPlay(_) => {}
+        }
+    }
+    if mount {
+        let (t, rpy) = mount_with(config, &fit.params.mount_error);
+        for (i, v) in t.into_iter().enumerate() {
+            out.push(Edit::new(format!("camera.mount.translation_mm[{i}]"), v, 2));
+        }
+        for (i, v) in rpy.into_iter().enumerate() {
+            out.push(Edit::new(
+                format!("camera.mount.rotation_rpy_deg[{i}]"),
+                v,
+                3,
+            ));
+        }
+    }
+    out
+}
+
+/// `[camera.mount]` with a bracket error (translation mm, then roll/pitch/yaw about the
+/// camera's own axes, deg) folded in.
+fn mount_with(config: &Config, error: &[f64; 6]) -> ([f64; 3], [f64; 3]) {
+    let m = &config.camera.mount;
+    let [r, p, y] = m.rotation_rpy_deg.map(f64::to_radians);
+    let [ex, ey, ez, er, ep, eyaw] = *error;
+    let rotation = UnitQuaternion::from_euler_angles(r, p, y)
+        * UnitQuaternion::from_euler_angles(er.to_radians(), ep.to_radians(), eyaw.to_radians());
+    let t = Translation3::new(
+        m.translation_mm[0] + ex,
+        m.translation_mm[1] + ey,
+        m.translation_mm[2] + ez,
+    );
+    let (nr, np, ny) = rotation.euler_angles();
+    (
+        [t.x, t.y, t.z],
+        [nr.to_degrees(), np.to_degrees(), ny.to_degrees()],
+    )
+}
+
+/// `config` as it would be with the fit written.
+pub fn with_fit(config: &Config, fit: &Fit) -> Config {
+    let mut new = config.clone();
+    for e in &fit.estimates {
+        match e.param {
+            Param::Offset(j) => new.joints.get_mut(j).offset_deg = e.value,
+            Param::Compliance => new.pick.shoulder_compliance_deg_per_kg_m = e.value,
+            Param::LinkA(i) => {
+                if let Some(row) = new.dh.get_mut(i) {
+                    row.a_mm = e.value;
+                }
+            }
+            Param::Mount(_) | Param::Gain(_) | Param::HalfPlay(_) => {}
+        }
+    }
+    if fit
+        .estimates
+        .iter()
+        .any(|e| matches!(e.param, Param::Mount(_)))
+    {
+        let (t, rpy) = mount_with(config, &fit.params.mount_error);
+        new.camera.mount.translation_mm = t;
+        new.camera.mount.rotation_rpy_deg = rpy;
+    }
+    new
+}
+
+/// Writes the fit into the config at `path`; the backup's path.
+pub fn write_fit(config: &Config, path: &Path, outcome: &Outcome) -> Result<PathBuf, CommandError> {
+    save(path, &edits(config, &outcome.fit)).map_err(|e| {
+        CommandError::new(
+            ExitCode::Fault,
+            format!("cannot write the calibration: {e}"),
+        )
+    })
+}
+
+fn round(v: f64, decimals: i32) -> f64 {
+    let k = 10f64.powi(decimals);
+    (v * k).round() / k
+}
+
+/// The answer, JSON or text. `truth` is the simulator's true offsets (a report only).
+pub fn answer(
+    config: &Config,
+    m: &Measured,
+    o: &Outcome,
+    truth: Option<&[f64; 5]>,
+    json_out: bool,
+) -> Result<String, CommandError> {
+    let fit = &o.fit;
+    let mut offsets = Map::new();
+    let mut sigmas = Map::new();
+    let mut others = Vec::new();
+    for e in &fit.estimates {
+        match e.param {
+            Param::Offset(j) => {
+                offsets.insert(j.key().into(), json!(round(e.value, 3)));
+                sigmas.insert(j.key().into(), json!(round(e.sigma, 3)));
+            }
+            p => others.push(json!({
+                "name": p.name(),
+                "value": round(e.value, 4),
+                "sigma": round(e.sigma, 4),
+            })),
+        }
+    }
+    let unobservable: Vec<Value> = fit
+        .unobservable
+        .iter()
+        .map(|u| {
+            json!({
+                "name": u.param.name(),
+                "confounded_with": u.confounded_with.iter().map(Param::name).collect::<Vec<_>>(),
+            })
+        })
+        .collect();
+    let j = &o.judged;
+    let mut value = json!({
+        "offsets_deg": offsets,
+        "sigma_deg": sigmas,
+        "estimates": others,
+        "unobservable": unobservable,
+        "residual_px": {"before": round(fit.rms_before_px, 3), "after": round(fit.rms_after_px, 3)},
+        "residual_mm": {"before": round(j.camera_mm[0], 3), "after": round(j.camera_mm[1], 3)},
+        "residual_deg": {"before": round(j.camera_deg[0], 3), "after": round(j.camera_deg[1], 3)},
+        "held_out": {
+            "views": m.views_held,
+            "residual_px": j.held_out_px.map(|[b, a]| json!({"before": round(b, 3), "after": round(a, 3)})),
+            "residual_mm": j.held_out_mm.map(|v| round(v, 3)),
+        },
+        "condition_number": round(fit.condition_number, 2),
+        "views": m.views_fitted,
+        "frames": m.fitted.len(),
+        "views_missed": m.missed.iter().map(|(q, why)| json!({"joints_deg": q, "reason": why})).collect::<Vec<_>>(),
+        "iterations": fit.iterations,
+        "arm_time_s": round(m.arm_time_s, 1),
+        "written": o.backup.is_some(),
+        "backup": o.backup.as_ref().map(|p| p.display().to_string()),
+        "refusals": o.refusals,
+    });
+    if let (Some(t), Some(obj)) = (truth, value.as_object_mut()) {
+        let truth: Map<String, Value> = Joint::ARM
+            .iter()
+            .zip(t)
+            .map(|(j, v)| (j.key().to_string(), json!(v)))
+            .collect();
+        obj.insert("sim_truth_offsets_deg".into(), Value::Object(truth));
+    }
+    if json_out {
+        return Ok(format!("{value}\n"));
+    }
+    let mut s = format!(
+        "views: {} fitted, {} held out, {} not registered; arm time {:.1} s\n",
+        m.views_fitted,
+        m.views_held,
+        m.missed.len(),
+        m.arm_time_s
+    );
+    for e in &fit.estimates {
+        let now = match e.param {
+            Param::Offset(j) => format!(" (config {:.2})", config.joints.get(j).offset_deg),
+            _ => String::new(),
+        };
+        s.push_str(&format!(
+            "  {:<36} {:>10.3} ± {:.3}{now}\n",
+            e.param.name(),
+            e.value,
+            e.sigma
+        ));
+    }
+    for u in &fit.unobservable {
+        let with: Vec<String> = u.confounded_with.iter().map(Param::name).collect();
+        s.push_str(&format!(
+            "  {:<36} not observable{}\n",
+            u.param.name(),
+            if with.is_empty() {
+                String::new()
+            } else {
+                format!(" (cannot be told from {})", with.join(", "))
+            }
+        ));
+    }
+    s.push_str(&format!(
+        "residual: {:.2} px -> {:.2} px RMS; camera {:.2} mm / {:.2} deg -> {:.2} mm / {:.2} deg\n",
+        fit.rms_before_px,
+        fit.rms_after_px,
+        j.camera_mm[0],
+        j.camera_deg[0],
+        j.camera_mm[1],
+        j.camera_deg[1]
+    ));
+    if let (Some([b, a]), Some(mm)) = (j.held_out_px, j.held_out_mm) {
+        s.push_str(&format!(
+            "held-out views: {b:.2} px -> {a:.2} px RMS, camera {mm:.2} mm\n"
+        ));
+    }
+    s.push_str(&format!(
+        "condition number of the identification Jacobian: {:.1}\n",
+        fit.condition_number
+    ));
+    if let Some(t) = truth {
+        s.push_str(&format!(
+            "simulator's true offsets: {}\n",
+            t.iter()
+                .map(|v| format!("{v:.2}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+    }
+    match (&o.backup, o.refusals.is_empty()) {
+        (Some(b), _) => s.push_str(&format!(
+            "written (previous config kept as {})\n",
+            b.display()
+        )),
+        (None, true) => s.push_str("not written (give --write to store it)\n"),
+        (None, false) => s.push_str(&format!("not writable: {}\n", o.refusals.join("; "))),
+    }
+    Ok(s)
+}
