@@ -92,10 +92,11 @@ fn estimate(fit: &Fit, p: Param) -> &Estimate {
 #[test]
 fn recovers_every_parameter_exactly_without_noise() {
     let mut config = crate::config::shipped();
-    config.calibration.estimate_gains = true;
-    config.calibration.estimate_links = true;
+    config.calibration.estimate_compliance = true;
     let params = params_to_estimate(&config);
-    let truth = truth(&config);
+    let mut truth = truth(&config);
+    truth.gain = [1.0; 5];
+    truth.a_mm = nominal_params(&config).a_mm;
     let poses = poses(&config, &params);
     assert_eq!(poses.len(), 12);
     let views = views(&config, &truth, &poses, 0.0);

@@ -351,21 +351,35 @@ fn measure<R: RunRig>(config: &Config, rig: &mut R) -> Result<Measured, CommandE
     let frame = rig
         .frame()
         .map_err(|e| CommandError::new(ExitCode::Fault, format!("camera: {e}")))?;
-    let seed = crate::vision::survey::register_survey(&mut pipeline, &frame, &survey)
+    // The whole-board finder first; a board partly out of view (a large base offset turns
+    // the view) is found by the tracked registration from FK with its base sweep.
+    let seed = match crate::vision::survey::register_survey(&mut pipeline, &frame, &survey)
         .map_err(fault)?
-        .map_err(|miss| {
-            CommandError::new(
-                ExitCode::NotFound,
-                format!(
-                    "the board was not found at the survey pose: {}; clear the board and check the view",
-                    miss.reason
-                ),
-            )
-        })?;
+    {
+        Ok(fix) => fix.pose(),
+        Err(miss) => {
+            let bgr = crate::vision::pipeline::frame_mat(&frame).map_err(fault)?;
+            let mut gray = opencv::core::Mat::default();
+            opencv::imgproc::cvt_color_def(&bgr, &mut gray, opencv::imgproc::COLOR_BGR2GRAY)
+                .map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()))?;
+            match pipeline.register(&gray, &survey).map_err(fault)?.fix {
+                Some(fix) => fix.pose,
+                None => {
+                    return Err(CommandError::new(
+                        ExitCode::NotFound,
+                        format!(
+                            "the board was not found at the survey pose: {}; clear the board and check the view",
+                            miss.reason
+                        ),
+                    ));
+                }
+            }
+        }
+    };
     let mut last = View {
         servo_deg: at.servo_deg,
         approach: at.approach,
-        board_in_camera: seed.pose(),
+        board_in_camera: seed,
     };
     let c = &config.calibration;
     let settings = cal::view_settings(config);
