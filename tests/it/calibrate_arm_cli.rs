@@ -6,6 +6,9 @@ use serde_json::Value;
 use std::path::Path;
 use std::process::Command;
 
+/// One frame per view keeps the test short (a debug build registers slowly).
+const ONE_FRAME: (&str, &str) = ("frames_per_view = 3 ", "frames_per_view = 1 ");
+
 /// A copy of the shipped config in `dir` with `replace` applied to its text.
 fn config_copy(dir: &Path, replace: &[(&str, &str)]) -> std::path::PathBuf {
     let mut text = std::fs::read_to_string(CONFIG).unwrap();
@@ -41,7 +44,15 @@ const BIAS: [(&str, f64); 4] = [
 #[test]
 fn a_biased_simulator_is_measured_and_written() {
     let dir = tempfile::tempdir().unwrap();
-    let config = config_copy(dir.path(), &[]);
+    // Steady joints: the noise's effect is the solver tests' business; here the whole
+    // pipeline (moves, registration, fit, write) must recover the truth closely.
+    let config = config_copy(
+        dir.path(),
+        &[
+            ONE_FRAME,
+            ("joint_noise_deg = 0.1 ", "joint_noise_deg = 0.0 "),
+        ],
+    );
     let (code, r, err) = calibrate(
         &config,
         &[
@@ -53,12 +64,16 @@ fn a_biased_simulator_is_measured_and_written() {
     assert_eq!(code, Some(0), "{r}\n{err}");
     for (joint, truth) in BIAS {
         let got = r["offsets_deg"][joint].as_f64().unwrap();
-        assert!((got - truth).abs() < 0.6, "{joint}: {got} vs {truth}: {r}");
+        assert!((got - truth).abs() < 0.1, "{joint}: {got} vs {truth}: {r}");
         let sigma = r["sigma_deg"][joint].as_f64().unwrap();
-        assert!(sigma > 0.0 && sigma < 0.3, "{joint}: sigma {sigma}");
+        assert!(sigma > 0.0 && sigma < 0.1, "{joint}: sigma {sigma}");
     }
     assert!(r["residual_px"]["before"].as_f64().unwrap() > 10.0, "{r}");
-    assert!(r["residual_px"]["after"].as_f64().unwrap() < 1.0, "{r}");
+    assert!(r["residual_px"]["after"].as_f64().unwrap() < 0.3, "{r}");
+    assert!(
+        r["held_out"]["residual_px"]["after"].as_f64().unwrap() < 0.3,
+        "{r}"
+    );
     assert!(r["condition_number"].as_f64().unwrap() > 1.0, "{r}");
     assert_eq!(r["views"], 6, "{r}");
     assert!(r["arm_time_s"].as_f64().unwrap() > 0.0, "{r}");
@@ -76,7 +91,7 @@ fn a_biased_simulator_is_measured_and_written() {
     for (joint, truth) in BIAS {
         let j = visarm::joint::Joint::from_key(joint).unwrap();
         let v = written.joints.get(j).offset_deg;
-        assert!((v - truth).abs() < 0.6, "{joint}: {v}");
+        assert!((v - truth).abs() < 0.1, "{joint}: {v}");
     }
     assert!(
         text.contains("offset_deg = 4.") || text.contains("offset_deg = 3."),
@@ -93,10 +108,13 @@ fn write_refuses_a_poor_fit_and_says_why() {
     // A bent camera bracket the fit does not model: the residual stays large.
     let config = config_copy(
         dir.path(),
-        &[(
-            "rotation_rpy_deg = [0.0, 0.0, 0.0] }",
-            "rotation_rpy_deg = [4.0, 0.0, 4.0] }",
-        )],
+        &[
+            ONE_FRAME,
+            (
+                "rotation_rpy_deg = [0.0, 0.0, 0.0] }",
+                "rotation_rpy_deg = [4.0, 0.0, 4.0] }",
+            ),
+        ],
     );
     let before = std::fs::read_to_string(&config).unwrap();
     let (code, r, err) = calibrate(&config, &["--sim-bias", "base=3", "--write"]);
