@@ -1,7 +1,9 @@
 //! Choosing the view poses: candidates around the survey pose that keep the whole board in
 //! the image, picked greedily for the information they add about the parameters (D-optimal:
-//! the largest gain in log det of the scaled information matrix), then ordered for a short
-//! path. Pure: the model and the numbers in, joint angles out.
+//! the largest gain in log det of the scaled information matrix). `next_view` picks one at a
+//! time with the fit so far (the calibration run); `choose` picks a whole set up front with
+//! one model and orders it for a short path (synthetic tests). Pure: the model and the
+//! numbers in, joint angles out.
 
 use super::model::{ArmModelFixed, ArmParams, Param, View};
 use crate::joint::ArmJointsDeg;

@@ -99,6 +99,13 @@ pub(super) fn validate(a: &ArmCalibration) -> Vec<Problem> {
         c.within(&format!("calibration.span_deg[{i}]"), v, 0.0, 60.0, "deg");
     }
     c.within(
+        "calibration.approach_overshoot_deg",
+        a.approach_overshoot_deg,
+        0.0,
+        10.0,
+        "deg",
+    );
+    c.within(
         "calibration.view_margin_px",
         a.view_margin_px,
         0.0,

@@ -99,7 +99,7 @@ fn a_biased_simulator_is_measured_and_written() {
     );
     assert!(text.contains("# servo minus joint angle, deg"));
     let backup = std::fs::read_to_string(dir.path().join("visarm.toml.bak")).unwrap();
-    assert_eq!(backup, std::fs::read_to_string(CONFIG).unwrap());
+    assert_eq!(backup, original);
 }
 
 #[test]
