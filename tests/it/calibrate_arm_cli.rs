@@ -53,6 +53,7 @@ fn a_biased_simulator_is_measured_and_written() {
             ("joint_noise_deg = 0.1 ", "joint_noise_deg = 0.0 "),
         ],
     );
+    let original = std::fs::read_to_string(&config).unwrap();
     let (code, r, err) = calibrate(
         &config,
         &[
