@@ -6,8 +6,7 @@ use super::views::ViewSettings;
 use crate::config::Config;
 use crate::joint::Joint;
 use crate::kinematics::Arm;
-use crate::vision::board::BoardModel;
-use crate::vision::geometry::board_to_robot;
+use crate::workspace::BoardGeometry;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 
 /// The fixed part of the model: the config's chain, directions, bracket, board and lens.
@@ -25,8 +24,8 @@ pub fn nominal(config: &Config) -> ArmModelFixed {
             UnitQuaternion::from_euler_angles(r, p, y),
         ),
         camera_mass_kg: config.pick.camera_mass_g / 1000.0,
-        board_to_robot: board_to_robot(config),
-        board_points: BoardModel::from_config(&config.board).corners(),
+        board_to_robot: BoardGeometry::from_config(&config.board).to_robot,
+        board_points: BoardGeometry::from_config(&config.board).corners(),
         pinhole: [c.fx_px, c.fy_px, c.cx_px, c.cy_px],
     }
 }

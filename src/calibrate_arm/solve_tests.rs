@@ -19,7 +19,7 @@ fn truth(config: &Config) -> ArmParams {
 fn poses(config: &Config, params: &[Param]) -> Vec<ViewPose> {
     let model = nominal(config);
     let start = nominal_params(config);
-    let outline = crate::vision::board::BoardModel::from_config(&config.board).outline(12.0);
+    let outline = crate::workspace::BoardGeometry::from_config(&config.board).outline(12.0);
     let map = crate::servo::ServoMap::from_config(config);
     let servo_of = |q: &crate::joint::ArmJointsDeg| {
         let mut s = [0.0; 5];

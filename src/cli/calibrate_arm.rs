@@ -207,7 +207,7 @@ fn sim_rig(
         SimCalRig {
             bus,
             renderer,
-            options: RenderOptions::from_config(&sim.render),
+            options: sim.render.clone(),
             seed: options.seed,
             frames: 0,
         },
@@ -327,7 +327,7 @@ fn measure<R: RunRig>(config: &Config, rig: &mut R) -> Result<Measured, CommandE
     let model = cal::nominal(config);
     let start = cal::nominal_params(config);
     let params = cal::params_to_estimate(config);
-    let outline = crate::vision::board::BoardModel::from_config(&config.board)
+    let outline = crate::workspace::BoardGeometry::from_config(&config.board)
         .outline(config.vision.board_margin_mm);
     let map = gate.map().clone();
     let servo_arr = |q: &ArmJointsDeg| -> [f64; 5] {

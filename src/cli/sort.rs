@@ -9,8 +9,8 @@ use crate::camera::Frame;
 use crate::config::Config;
 use crate::exit::{CommandError, ExitCode};
 use crate::record::{Recorder, RecordingTransport};
+use crate::report::{Audit, RunReport, RunTimes};
 use crate::servo::{BusSettings, Gate, ServoBus};
-use crate::sim::audit::{Audit, RunReport, RunTimes};
 use crate::sim::backend::{SimOptions, SimRig};
 use crate::sim::firmware::{Fault, Faults};
 use crate::sim::render::{RenderOptions, Renderer};
@@ -152,7 +152,7 @@ pub fn run(
         .sim_faults
         .iter()
         .fold(Faults::none(), |f, fault| f.with(*fault));
-    let mut render = RenderOptions::from_config(&sim.render);
+    let mut render = sim.render.clone();
     if let Some(light) = args.light {
         render.light_level = light;
     }

@@ -48,6 +48,10 @@ pub struct Vision {
     /// Absent: the paper's 10 mm (unused with `top_face`).
     #[serde(default = "default_eq16_max_err_mm")]
     pub eq16_max_err_mm: f64,
+    /// Threads the colour detection spreads its rows and blobs over (1: the caller's only).
+    /// Absent: 2.
+    #[serde(default = "default_detect_threads")]
+    pub detect_threads: u32,
     pub registration: Registration,
     pub grasp: GraspCheck,
     pub calibration: Calibration,
@@ -72,6 +76,10 @@ impl PositionMethod {
             PositionMethod::Eq16 => "eq16",
         }
     }
+}
+
+fn default_detect_threads() -> u32 {
+    2
 }
 
 /// The paper's max_err: "a max err of 1cm was found", mm.
@@ -115,6 +123,11 @@ pub struct Registration {
     /// The chosen pose's score over the samples in view, at least (cubes cover some), ratio.
     #[serde(default = "default_min_agreement")]
     pub min_agreement: f64,
+    /// A last good pose is refined by the fine pass alone when the refined pose moves no
+    /// board feature more than this from where the last pose put it; otherwise the coarse
+    /// passes run first, px.
+    #[serde(default = "default_fine_first_max_move_px")]
+    pub fine_first_max_move_px: f64,
     /// With no earlier pose and FK's prediction off the board (a base bias turns the view
     /// about the base axis), predictions from FK with the base turned by up to this much,
     /// nearest first, deg; 0 = none (configs written before this key).
@@ -139,6 +152,10 @@ fn default_min_score_lead() -> f64 {
 
 fn default_min_agreement() -> f64 {
     0.3
+}
+
+fn default_fine_first_max_move_px() -> f64 {
+    1.5
 }
 
 /// A config without the sweep has no sweep; its step only needs to be valid.
@@ -169,6 +186,7 @@ pub fn validate(config: &Config) -> Vec<Problem> {
     c.count("vision.clahe_tiles", v.clahe_tiles, 1, 64, "tiles per side");
     c.odd("vision.median_px", v.median_px, 1, 15);
     c.odd("vision.open_px", v.open_px, 1, 31);
+    c.count("vision.detect_threads", v.detect_threads, 1, 16, "threads");
     c.within(
         "vision.board_margin_mm",
         v.board_margin_mm,
@@ -330,6 +348,13 @@ pub fn validate(config: &Config) -> Vec<Problem> {
         "(ratio)",
     );
     c.within(
+        "vision.registration.fine_first_max_move_px",
+        r.fine_first_max_move_px,
+        0.0,
+        f64::from(r.fine_window_px),
+        "px (at most vision.registration.fine_window_px; 0 turns the fine-first pass off)",
+    );
+    c.within(
         "vision.registration.cold_base_sweep_deg",
         r.cold_base_sweep_deg,
         0.0,
@@ -407,6 +432,7 @@ mod tests {
             "twin_shift_squares",
             "min_score_lead",
             "min_agreement",
+            "fine_first_max_move_px",
         ];
         let old: String = text
             .lines()

@@ -2,9 +2,9 @@
 //! bracket `[camera.mount]` with `[sim.arm].mount_error`. The simulator moves, grasps and
 //! renders with these; the planner and the vision never see them (they keep the config's).
 
-use super::render::CameraMount;
 use crate::config::{Config, MountError};
 use crate::kinematics::{Arm, DhChain};
+use crate::workspace::CameraMount;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 /// The DH chain the simulated arm truly has (the model's without a `[sim]` section).
@@ -23,7 +23,7 @@ pub fn true_chain(config: &Config) -> DhChain {
 
 /// The camera bracket the simulated arm truly has (the model's without a `[sim]` section).
 pub fn true_mount(config: &Config) -> CameraMount {
-    let mut mount = CameraMount::from_config(&config.camera);
+    let mut mount = CameraMount::from_config(&config.camera.mount);
     if let Some(sim) = &config.sim {
         mount.in_frame = with_error(&mount.in_frame, &sim.arm.mount_error);
     }
@@ -52,7 +52,7 @@ mod tests {
         assert_eq!(true_chain(&config), Arm::from_config(&config).chain);
         assert_eq!(
             true_mount(&config),
-            CameraMount::from_config(&config.camera)
+            CameraMount::from_config(&config.camera.mount)
         );
         let sim = config.sim.as_mut().unwrap();
         sim.arm.dh_error.a_mm[1] = 2.0;
@@ -60,7 +60,7 @@ mod tests {
         sim.arm.mount_error.rotation_rpy_deg = [0.0, 0.0, 3.0];
         let chain = true_chain(&config);
         assert_eq!(chain.rows[1].a_mm, 122.0);
-        let nominal = CameraMount::from_config(&config.camera).in_frame;
+        let nominal = CameraMount::from_config(&config.camera.mount).in_frame;
         let mount = true_mount(&config).in_frame;
         let moved = mount.translation.vector - nominal.translation.vector;
         assert!((moved - Vector3::new(1.0, 0.0, 0.0)).norm() < 1e-12);

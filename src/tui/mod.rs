@@ -9,14 +9,16 @@
 //!   synchronized updates, and hands `update`'s effects to `effects` (`connect` opens a real
 //!   arm, [`save_diff`] shows what a save would change).
 //!   [`threads`] feeds it keys, signals and other threads' panics; [`watch`] turns the clock
-//!   tick into truth and camera-rate events; [`log_file`] keeps the log off the screen.
-//! - [`sort_link`] attaches the sort engine wherever there is a camera; [`sort_thread`] runs
+//!   tick into truth and camera-rate events; [`log_layer`] turns every thread's `tracing`
+//!   events into log lines; [`log_file`] keeps the log off the screen.
+//! - [`console_run`] attaches the sort engine wherever there is a camera; [`sort_thread`] runs
 //!   it, its vision and the session recording beside the bus thread, off the UI thread.
 //! - [`recording`] writes a session (the record key) that `visarm replay` reads.
 
 pub mod action;
 mod connect;
 mod console;
+pub mod console_run;
 mod effects;
 pub mod engine;
 pub mod error;
@@ -26,13 +28,13 @@ pub mod keymap;
 pub mod live_detect;
 pub mod log;
 pub mod log_file;
+pub mod log_layer;
 pub mod options;
 pub mod panels;
 pub mod recording;
 pub mod run;
 pub mod save_diff;
 pub mod signals;
-pub mod sort_link;
 pub mod sort_thread;
 pub mod state;
 pub mod theme;

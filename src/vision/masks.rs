@@ -46,6 +46,15 @@ impl Cells {
         }
     }
 
+    /// Adds the cells `other` (of the same size) holds.
+    pub fn merge(&mut self, other: &Cells) {
+        for (mine, theirs) in self.classes.iter_mut().zip(&other.classes) {
+            for (a, &b) in mine.iter_mut().zip(theirs) {
+                *a |= b;
+            }
+        }
+    }
+
     /// Class `class`'s cells (empty past the classes).
     pub fn of(&self, class: usize) -> &[u8] {
         self.classes.get(class).map_or(&[], |c| c.as_slice())
@@ -169,6 +178,7 @@ impl Filters {
         let mut eroded = std::mem::take(&mut self.tmp);
         window(src, (w, h), k / 2, &mut eroded, &mut self.counts, u8::min);
         window(&eroded, (w, h), k / 2, out, &mut self.counts, u8::max);
+
         self.tmp = eroded;
     }
 }
@@ -181,7 +191,7 @@ fn window(
     r: usize,
     out: &mut Vec<u8>,
     col: &mut Vec<u8>,
-    op: fn(u8, u8) -> u8,
+    op: impl Fn(u8, u8) -> u8 + Copy,
 ) {
     out.clear();
     out.resize(w * h, 0);
@@ -194,13 +204,15 @@ fn window(
                 *c = op(*c, v);
             }
         }
-        o.copy_from_slice(col);
+        for (a, &b) in o.iter_mut().zip(col.iter()) {
+            *a = b;
+        }
         for d in 1..=r.min(w.saturating_sub(1)) {
             let (head, tail) = (col.get(..w - d).unwrap_or(&[]), col.get(d..).unwrap_or(&[]));
             for (a, &b) in o.iter_mut().zip(tail) {
                 *a = op(*a, b);
             }
-            for (a, &b) in o.iter_mut().skip(d).zip(head) {
+            for (a, &b) in o.get_mut(d..).unwrap_or(&mut []).iter_mut().zip(head) {
                 *a = op(*a, b);
             }
         }

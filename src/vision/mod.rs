@@ -4,16 +4,17 @@
 //! a benchmark baseline.
 
 pub mod baseline;
-pub mod board;
 pub mod calibrate;
 pub mod clahe;
 pub mod color;
 pub mod cubes;
 pub mod geometry;
 pub mod grasp;
+pub mod gray;
 pub mod jaw_view;
 pub mod markers;
 pub mod masks;
+pub mod parallel;
 pub mod pipeline;
 pub mod register;
 pub mod survey;
@@ -28,4 +29,6 @@ pub enum VisionError {
     OpenCv(#[from] opencv::Error),
     #[error("frame: {0}")]
     Frame(String),
+    #[error("detection worker: {0}")]
+    Worker(String),
 }

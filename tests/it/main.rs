@@ -43,6 +43,8 @@ mod console_panels_fit;
 #[cfg(test)]
 mod console_signals;
 #[cfg(test)]
+mod console_tracing;
+#[cfg(test)]
 mod firmware_avr;
 #[cfg(test)]
 mod guarded_inputs;
@@ -128,6 +130,8 @@ mod vision_detect;
 mod vision_detect_equal;
 #[cfg(test)]
 mod vision_eq16;
+#[cfg(test)]
+mod vision_fine_first;
 #[cfg(test)]
 mod vision_grasp;
 #[cfg(test)]

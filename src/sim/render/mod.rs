@@ -7,16 +7,16 @@
 //! distractors, a binomial blur and sensor noise.
 
 mod boxes;
-mod camera_model;
 mod distractors;
 mod markers;
 mod post;
+mod rays;
 mod shading;
 mod table;
 
 pub use boxes::SolidBox;
-pub use camera_model::{CameraModel, CameraMount, RayTable};
 pub use markers::{MarkerSheet, PrintedMarker};
+pub use rays::RayTable;
 pub use shading::{Shading, temperature_tint_bgr};
 
 use super::arm_model::TrueArmState;
@@ -27,6 +27,7 @@ use crate::camera::Frame;
 use crate::config::{Config, SimRender};
 use crate::joint::ArmJointsDeg;
 use crate::kinematics::DhChain;
+use crate::workspace::{CameraMount, Lens};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
 /// Random-stream tags of the per-frame effects.
@@ -38,11 +39,6 @@ const DISTRACTOR_STREAM: u64 = 4;
 pub type RenderOptions = SimRender;
 
 impl SimRender {
-    /// The options of a `[sim.render]` section.
-    pub fn from_config(r: &SimRender) -> Self {
-        r.clone()
-    }
-
     fn shading(&self) -> Shading {
         Shading::new(
             self.light_level,
@@ -56,7 +52,7 @@ impl SimRender {
 /// Everything fixed between frames: intrinsics, the ray table, the mount and the chain.
 #[derive(Debug, Clone)]
 pub struct Renderer {
-    pub camera: CameraModel,
+    pub camera: Lens,
     pub mount: CameraMount,
     pub chain: DhChain,
     /// The ArUco markers on the paper margin (none unless `sim.render.markers`).
@@ -75,7 +71,7 @@ pub enum RenderError {
 
 impl Renderer {
     pub fn new(config: &Config) -> Result<Renderer, RenderError> {
-        let camera = CameraModel::from_config(&config.camera);
+        let camera = Lens::from_config(&config.camera);
         let rays = RayTable::new(&camera);
         Ok(Renderer {
             // The simulated camera sees from where the arm truly is: its true links and
@@ -88,8 +84,9 @@ impl Renderer {
         })
     }
 
-    /// Camera-to-robot transform at true joint angles `q` (deg), through the true links and
-    /// bracket.
+    /// Camera-to-robot transform at joint angles `q` (deg): the one place the simulator
+    /// composes where its camera truly is (the arm's true joints through its true links and bracket,
+    /// `[sim.arm]` dh_error and mount_error).
     pub fn camera_pose(&self, q: &ArmJointsDeg) -> Isometry3<f64> {
         self.mount.camera_to_robot(&self.chain, q)
     }

@@ -3,6 +3,7 @@
 //! detections (tests compare); this is what it is measured against, not a path the rig uses.
 
 use super::super::VisionError;
+use super::super::color::region_values;
 use super::super::cubes::{ClassRegion, Detection, MeasureScratch, Scene, measure_class};
 use super::super::geometry::BoardPose;
 use super::VisionPipeline;
@@ -17,7 +18,8 @@ impl VisionPipeline {
         bgr: &Mat,
         pose: Option<BoardPose>,
     ) -> Result<Vec<Detection>, VisionError> {
-        let bgr = continuous_bgr(bgr)?.unwrap_or(bgr.try_clone()?);
+        let copy = continuous_bgr(bgr)?;
+        let bgr = copy.as_ref().unwrap_or(bgr);
         let full = Rect::new(0, 0, bgr.cols(), bgr.rows());
         let (rect, mask) = match &pose {
             Some(p) => match self.board_outline(p, full)? {
@@ -30,7 +32,7 @@ impl VisionPipeline {
             },
             None => (full, None),
         };
-        let region = Mat::roi(&bgr, rect)?;
+        let region = Mat::roi(bgr, rect)?;
         let mut hsv = Mat::default();
         opencv::imgproc::cvt_color_def(&region, &mut hsv, opencv::imgproc::COLOR_BGR2HSV)?;
         let mut v_raw = Mat::default();
@@ -52,12 +54,14 @@ impl VisionPipeline {
         let scene = Scene {
             intrinsics: &self.intrinsics,
             pose,
-            board_to_robot: self.board_to_robot,
+            board_to_robot: self.board.to_robot,
             settings: &self.settings,
             workspace: self.board.outline(0.0),
         };
         let mut out = Vec::new();
         let mut scratch = MeasureScratch::default();
+        let region = bgr_region(bgr, rect)?;
+        let (v, lo) = region_values(&region);
         let (mut class, mut smooth, mut clean) = (Mat::default(), Mat::default(), Mat::default());
         for (i, name) in self.colors.names.iter().enumerate() {
             opencv::core::compare(
@@ -86,7 +90,9 @@ impl VisionPipeline {
                 windows: &windows,
                 mask: clean.data_bytes()?,
                 mask_rect: Rect::new(0, 0, rect.width, rect.height),
-                region: bgr_region(&bgr, rect)?,
+                region,
+                v: &v,
+                lo: &lo,
                 hsv: self.colors.hsv(),
             };
             measure_class(&scene, &class, &mut scratch, &mut out)?;

@@ -41,12 +41,12 @@ impl Registrar<'_> {
     ) -> Result<Result<BoardFix, RegistrationMiss>, VisionError> {
         let s = self.settings;
         let view = GrayView::new(gray)?;
+        let last = self.fine_pass();
         let shift = if search {
             self.align(&view, prior)
         } else {
             [0.0, 0.0]
         };
-        let near = f64::from(s.fine_window_px) + s.ransac_threshold_px;
         let mut pose = *prior;
         for (pass, (window, max_shift)) in [
             (s.coarse_window_px, s.max_shift_px),
@@ -67,25 +67,71 @@ impl Registrar<'_> {
                 Err(miss) => return Ok(Err(miss)),
             }
         }
-        let last = Pass {
+        match self.pass(gray, &view, &pose, &last)? {
+            Ok(fix) => self.finish(gray, &view, fix, &last),
+            Err(miss) => Ok(Err(miss)),
+        }
+    }
+
+    /// A last good pose refined by the fine pass alone (a quarter of the coarse passes' cost):
+    /// with the arm back where it was the pose is within a pixel or two. `None` when the pass
+    /// cannot settle it (a poor RMS, a refused judgement) or when the refined pose moves a
+    /// board feature more than `fine_first_max_move_px` from where the prior put it: the
+    /// prior was off by more than the fine window captures well, and `track` does better.
+    pub fn refine_close(
+        &self,
+        gray: &Mat,
+        prior: &BoardPose,
+    ) -> Result<Option<BoardFix>, VisionError> {
+        let view = GrayView::new(gray)?;
+        let last = self.fine_pass();
+        let Ok(fix) = self.pass(gray, &view, prior, &last)? else {
+            return Ok(None);
+        };
+        let Ok(fix) = self.finish(gray, &view, fix, &last)? else {
+            return Ok(None);
+        };
+        let features = self.board.features();
+        let moved = self
+            .predict_features(prior, &features)
+            .iter()
+            .zip(self.predict_features(&fix.pose, &features))
+            .map(|(a, b)| (a[0] - b[0]).hypot(a[1] - b[1]))
+            .filter(|d| d.is_finite())
+            .fold(0.0, f64::max);
+        Ok((moved <= self.settings.fine_first_max_move_px).then_some(fix))
+    }
+
+    /// The last pass: the fine window, corners near their prediction, `min_corners` needed.
+    fn fine_pass(&self) -> Pass {
+        let s = self.settings;
+        Pass {
             offset: [0.0, 0.0],
             window: s.fine_window_px,
-            max_shift: near,
+            max_shift: f64::from(s.fine_window_px) + s.ransac_threshold_px,
             needed: s.min_corners as usize,
-        };
-        let fix = match self.pass(gray, &view, &pose, &last)? {
-            Ok(fix) => fix,
-            Err(miss) => return Ok(Err(miss)),
-        };
-        let fix = match self.judge(&view, fix) {
+        }
+    }
+
+    /// A fine pass's pose judged against the whole board (refined again from a twin that
+    /// leads), and its RMS checked.
+    fn finish(
+        &self,
+        gray: &Mat,
+        view: &GrayView<'_>,
+        fix: BoardFix,
+        last: &Pass,
+    ) -> Result<Result<BoardFix, RegistrationMiss>, VisionError> {
+        let s = self.settings;
+        let fix = match self.judge(view, fix) {
             Judged::Kept(fix) => fix,
             Judged::Refused(miss) => return Ok(Err(miss)),
             Judged::Shifted(twin) => {
-                let again = match self.pass(gray, &view, &twin, &last)? {
+                let again = match self.pass(gray, view, &twin, last)? {
                     Ok(fix) => fix,
                     Err(miss) => return Ok(Err(miss)),
                 };
-                match self.judge(&view, again) {
+                match self.judge(view, again) {
                     Judged::Kept(fix) => fix,
                     Judged::Refused(miss) => return Ok(Err(miss)),
                     Judged::Shifted(_) => {
