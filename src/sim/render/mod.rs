@@ -74,8 +74,10 @@ impl Renderer {
         let camera = Lens::from_config(&config.camera);
         let rays = RayTable::new(&camera);
         Ok(Renderer {
-            mount: CameraMount::from_config(&config.camera.mount),
-            chain: crate::kinematics::Arm::from_config(config).chain,
+            // The simulated camera sees from where the arm truly is: its true links and
+            // bracket (`[sim.arm]` dh_error and mount_error), not the model's.
+            mount: super::true_geometry::true_mount(config),
+            chain: super::true_geometry::true_chain(config),
             markers: MarkerSheet::from_config(config)?,
             camera,
             rays,
@@ -83,7 +85,8 @@ impl Renderer {
     }
 
     /// Camera-to-robot transform at joint angles `q` (deg): the one place the simulator
-    /// composes where its camera truly is (the arm's true joints through the shared mount).
+    /// composes where its camera truly is (the arm's true joints through its true links and bracket,
+    /// `[sim.arm]` dh_error and mount_error).
     pub fn camera_pose(&self, q: &ArmJointsDeg) -> Isometry3<f64> {
         self.mount.camera_to_robot(&self.chain, q)
     }
