@@ -1,7 +1,8 @@
-//! `visarm sim device --pty`: a simulated original firmware on a pseudo-terminal.
+//! `visarm sim device --pty [--firmware original|visarm]`: a simulated firmware (the original,
+//! or ours) on a pseudo-terminal.
 
 use super::values::TimeScale;
-use crate::config::Config;
+use crate::config::{Config, SimFirmware};
 use crate::exit::{CommandError, ExitCode};
 use crate::files::{Guard, read_text};
 use crate::sim::firmware::{Fault, Faults, FirmwareParams, Scenario, serve_pty};
@@ -29,6 +30,26 @@ pub struct DeviceArgs {
     /// A TOML script of timed faults (see tests/scenarios/).
     #[arg(long, value_name = "FILE")]
     pub script: Option<PathBuf>,
+    /// Which firmware the device runs: the original sketch, or ours (docs/visarm-firmware.md).
+    /// Default: `[sim] firmware` of the config, or the original without a `[sim]` section.
+    #[arg(long, value_enum, value_name = "NAME")]
+    pub firmware: Option<FirmwareArg>,
+}
+
+/// `--firmware`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum FirmwareArg {
+    Original,
+    Visarm,
+}
+
+impl From<FirmwareArg> for SimFirmware {
+    fn from(f: FirmwareArg) -> SimFirmware {
+        match f {
+            FirmwareArg::Original => SimFirmware::Original,
+            FirmwareArg::Visarm => SimFirmware::Visarm,
+        }
+    }
 }
 
 pub fn run(
@@ -55,7 +76,13 @@ pub fn run(
             })?
         }
     };
-    let params = FirmwareParams::from_config(&config.serial);
+    let kind = args.firmware.map(SimFirmware::from).unwrap_or_else(|| {
+        config
+            .sim
+            .as_ref()
+            .map_or(SimFirmware::Original, |s| s.firmware)
+    });
+    let params = FirmwareParams::for_firmware(&config.serial, kind, &config.firmware);
     let mut log = std::io::stderr();
     serve_pty(params, faults, scenario, args.time_scale, out, &mut log)
         .map_err(|e| CommandError::new(ExitCode::Fault, e.to_string()).with_source(e))?;

@@ -41,6 +41,10 @@ pub struct Config {
     /// The operator console: steps, pacing, keys (defaults when absent).
     #[serde(default)]
     pub console: super::console::Console,
+    /// Which firmware protocol the driver speaks, and our firmware's rig constants (the
+    /// shipped values and the original protocol when absent).
+    #[serde(default)]
+    pub firmware: super::firmware::Firmware,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
@@ -262,6 +266,9 @@ pub struct Sim {
     pub bin_radius_mm: f64,
     /// Simulated time between two physics steps of the backend, ms.
     pub physics_tick_ms: u64,
+    /// Which firmware the simulated Uno runs (the original when absent).
+    #[serde(default)]
+    pub firmware: super::firmware::SimFirmware,
     pub arm: SimArm,
     pub gripper: SimGripper,
     pub render: SimRender,

@@ -45,6 +45,7 @@ pub fn validate(config: &Config) -> Vec<super::check::Problem> {
         sim_render(&mut c, &sim.render);
     }
     c.extend(super::console::problems(&config.console));
+    c.extend(super::firmware::problems(&config.firmware));
     c.into_problems()
 }
 

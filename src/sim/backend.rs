@@ -223,8 +223,7 @@ impl SimRig {
             model = model.with_bias(bias);
         }
         let chain = model.chain.clone();
-        let mut link =
-            SimLink::from_config(&config.serial, options.faults, options.scenario.clone());
+        let mut link = SimLink::for_config(config, options.faults, options.scenario.clone());
         if let Some(scale) = options.time_scale {
             link = link.paced(scale);
         }
@@ -387,7 +386,7 @@ impl RigCore {
         };
         while self.physics_ms < now {
             let t = (self.physics_ms + tick_ms).min(now);
-            let servo = self.link.firmware().channel_angles_at(t).map(f64::from);
+            let servo = self.link.firmware().channel_deg_at(t);
             let dt = (t - self.physics_ms) as f64;
             self.physics_ms = t;
             self.advance_arm(servo, dt, t);

@@ -810,3 +810,121 @@ fn firmware_avr_a_set_reads_nothing_and_the_ring_keeps_63_bytes() {
     c.send("HELLO");
     assert_eq!(c.line(), "RAW: 'HELLO'", "nothing else was left over");
 }
+
+/// The probe script both builds of our firmware answer: each line with the number of reply
+/// lines after its echo. Everything is sent while the firmware is idle (or, for the busy
+/// refusals, back to back with a short move), and every move is shorter than the dead-man, so
+/// the replies are the same bytes whatever the host's timing.
+const PROBE: &[(&str, usize)] = &[
+    ("HELLO", 1),
+    ("LIMITS", 1),
+    ("GET", 1),
+    ("SET 10 0 0 0 0 0", 2),
+    ("GET", 1),
+    ("MOVE 0 5 0 0 0 0 0", 2),
+    ("MOVE 100 5 2.5 -1.5 3 -4 0.5", 2),
+    ("GET", 1),
+    ("SET 1 2 3 4 5 6", 2),
+    ("GET", 1),
+    ("STOP", 1),
+    ("MOVE 100 90.5 0 0 0 0 0", 1),
+    ("MOVE 100 9.25 0 0 0 0 0", 1),
+    ("MOVE 100 9 0 0 0 0", 1),
+    ("MOVE 100 1 2 3 4 5 6 7", 1),
+    ("MOVE 70000 1 0 0 0 0 0", 1),
+    ("MOVE -5 1 0 0 0 0 0", 1),
+    ("MOVE 7.5 1 0 0 0 0 0", 1),
+    ("MOVE 0 +1 -0.0 0 0 0 0", 2),
+    ("STOPX", 1),
+    ("hello", 1),
+    ("MOVEX 1", 1),
+    ("  \t ", 1),
+    ("SET 1.5 2 3 4 5 6", 2),
+    ("SET", 2),
+    ("SET 0 0 0 0 0", 2),
+    ("HELLO", 1),
+];
+
+/// Runs [`PROBE`] on the firmware behind `path` (opening it resets the board) and returns
+/// every byte it printed, the banner first, then a move the host leaves to the dead-man.
+fn probe(path: &str) -> (String, String) {
+    let port = serialport::new(path, 115_200)
+        .timeout(Duration::from_millis(20))
+        .open_native()
+        .expect("open the pty");
+    let mut c = Client {
+        port,
+        buf: Vec::new(),
+    };
+    let mut out = String::new();
+    let line = |c: &mut Client, out: &mut String| {
+        let l = c.line();
+        out.push_str(&l);
+        out.push_str("\r\n");
+    };
+    line(&mut c, &mut out);
+    for (l, n) in PROBE {
+        c.send(l);
+        for _ in 0..=*n {
+            line(&mut c, &mut out);
+        }
+    }
+    // Busy: a move, and while it runs another move and a SET, both refused, then its DONE.
+    c.port
+        .write_all(b"MOVE 0 0 0 0 0 0 0\nMOVE 0 1 0 0 0 0 0\nSET 0 0 0 0 0 0\n")
+        .unwrap();
+    for _ in 0..7 {
+        line(&mut c, &mut out);
+    }
+    // A long echo: the line is kept to its first 96 bytes.
+    c.send(&format!("GET{}", "x".repeat(120)));
+    line(&mut c, &mut out);
+    line(&mut c, &mut out);
+    // The dead-man: where the halt lands depends on the ms the firmware sees, so it is
+    // compared apart, within a few tenths.
+    c.send("MOVE 3000 20 0 0 0 0 0");
+    line(&mut c, &mut out);
+    line(&mut c, &mut out);
+    let deadman = c.line();
+    (out, deadman)
+}
+
+#[test]
+fn firmware_avr_and_its_model_print_the_same_bytes_on_a_probe_script() {
+    let Some(avr) = Avr::spawn(&[]) else { return };
+    let model = crate::support::Device::spawn(1.0, &["--firmware", "visarm"]);
+    let (from_avr, avr_deadman) = probe(&avr.path);
+    let (from_model, model_deadman) = probe(&model.path);
+    let a: Vec<&str> = from_avr.split("\r\n").collect();
+    let m: Vec<&str> = from_model.split("\r\n").collect();
+    for (i, (x, y)) in a.iter().zip(&m).enumerate() {
+        assert_eq!(x, y, "line {i} differs: AVR {x:?}, model {y:?}");
+    }
+    assert_eq!(from_avr, from_model, "the same bytes");
+    assert!(
+        from_avr.contains("ERR BUSY") && from_avr.contains("MOVING 240"),
+        "{from_avr}"
+    );
+    let qa = angles_of(&avr_deadman, "DEADMAN");
+    let qm = angles_of(&model_deadman, "DEADMAN");
+    assert!(
+        (qa[0] - qm[0]).abs() <= 0.3 && qa[1..] == qm[1..],
+        "dead-man halts: AVR {avr_deadman}, model {model_deadman}"
+    );
+    // The config's constants are the firmware's own.
+    let c = config();
+    let limits = format!(
+        "LIMITS speed_dps={} accel_dps2={} min=-90.0 max=90.0",
+        c.firmware.speed_deg_per_s.map(|v| v.to_string()).join(","),
+        c.firmware.accel_deg_per_s2.map(|v| v.to_string()).join(",")
+    );
+    assert!(
+        from_avr.contains(&limits),
+        "[firmware] in the config: {limits}\n{from_avr}"
+    );
+    let hello = format!(
+        " frame_ms={} deadman_ms={} ",
+        c.firmware.frame_ms, c.firmware.deadman_ms
+    );
+    assert!(from_avr.contains(&hello), "{hello}");
+}

@@ -47,6 +47,12 @@ impl FirmwareProbe {
         lock(&self.firmware).channel_angles_at(now)
     }
 
+    /// The same in tenths precision (our firmware holds tenths), deg.
+    pub fn channel_deg(&self) -> [f64; crate::servo::CHANNELS] {
+        let now = self.now_ms();
+        lock(&self.firmware).channel_deg_at(now)
+    }
+
     /// What `GET` would print now.
     pub fn commanded(&self) -> ServoDeg {
         lock(&self.firmware).commanded()
@@ -75,6 +81,21 @@ impl SimLink {
         }
     }
 
+    /// The board running the firmware of `[sim] firmware` (the original without `[sim]`).
+    pub fn for_config(config: &crate::config::Config, faults: Faults, scenario: Scenario) -> Self {
+        let kind = config
+            .sim
+            .as_ref()
+            .map_or(crate::config::SimFirmware::Original, |s| s.firmware);
+        SimLink::new(
+            FirmwareParams::for_firmware(&config.serial, kind, &config.firmware),
+            faults,
+            scenario,
+            config.serial.reopen_pause_ms,
+        )
+    }
+
+    /// The board running the original firmware.
     pub fn from_config(serial: &crate::config::Serial, faults: Faults, scenario: Scenario) -> Self {
         SimLink::new(
             FirmwareParams::from_config(serial),

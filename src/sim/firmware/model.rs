@@ -12,10 +12,14 @@
 
 use super::faults::{Fault, Faults, Scenario, ScenarioEvent, Trigger};
 use super::scan::{is_c_space, scan_set};
-use crate::config::Serial;
+use crate::config::{Serial, SimFirmware};
 use crate::firmware_limit::FIRMWARE_LIMIT_DEG;
 use crate::servo::codec::{CHANNELS, ServoDeg};
 use std::collections::VecDeque;
+
+mod visarm;
+use visarm::Timed;
+pub use visarm::VisarmParams;
 
 /// Motion is this many times slower than modelled under the `stall` fault.
 const STALL_FACTOR: u64 = 10;
@@ -55,6 +59,10 @@ pub struct FirmwareParams {
     pub boot_banner_ms: u64,
     /// The firmware clamps every channel to ±this, deg.
     pub limit_deg: i32,
+    /// Which sketch runs: the original, or ours (a superset, docs/visarm-firmware.md).
+    pub kind: SimFirmware,
+    /// Our firmware's own constants (unused by the original).
+    pub visarm: VisarmParams,
 }
 
 impl FirmwareParams {
@@ -68,6 +76,26 @@ impl FirmwareParams {
             bootloader_ms: serial.bootloader_ms,
             boot_banner_ms: serial.boot_banner_ms,
             limit_deg: FIRMWARE_LIMIT_DEG,
+            kind: SimFirmware::Original,
+            visarm: VisarmParams::from_config(&crate::config::Firmware::default()),
+        }
+    }
+
+    /// The board running `kind`: ours keeps a line in a buffer of `[firmware].line_bytes`.
+    pub fn for_firmware(
+        serial: &Serial,
+        kind: SimFirmware,
+        firmware: &crate::config::Firmware,
+    ) -> Self {
+        let original = FirmwareParams::from_config(serial);
+        match kind {
+            SimFirmware::Original => original,
+            SimFirmware::Visarm => FirmwareParams {
+                line_capacity_bytes: firmware.line_bytes,
+                kind,
+                visarm: VisarmParams::from_config(firmware),
+                ..original
+            },
         }
     }
 
@@ -203,6 +231,14 @@ pub struct Firmware {
     out: Vec<u8>,
     events: Vec<DeviceEvent>,
     now_ns: u64,
+    /// Our firmware: what its PWM holds, tenths of a degree.
+    tenths: [i32; CHANNELS],
+    /// Our firmware: the `MOVE` under way.
+    timed: Option<Timed>,
+    /// Our firmware: when the last line arrived, ns (the dead-man's clock).
+    last_line_ns: u64,
+    /// Our firmware: why it last started (`HELLO ... reset=`).
+    reset_cause: &'static str,
 }
 
 /// What the model does next, in the order it breaks ties.
@@ -212,6 +248,8 @@ enum Due {
     Phase,
     Drain,
     Arrival,
+    /// Our firmware's next servo frame or dead-man halt.
+    Frame,
 }
 
 impl Firmware {
@@ -238,8 +276,13 @@ impl Firmware {
             out: Vec::new(),
             events: Vec::new(),
             now_ns,
+            tenths: [0; CHANNELS],
+            timed: None,
+            last_line_ns: now_ns,
+            reset_cause: "power-on",
         };
         fw.reset(now_ns, true, "power on");
+        fw.reset_cause = "power-on";
         fw
     }
 
@@ -294,12 +337,35 @@ impl Firmware {
     /// The channels' PWM angles at `now_ms` (at or after the last time the model was run to),
     /// deg: what the physics simulator should follow.
     pub fn channel_angles_at(&self, now_ms: u64) -> ServoDeg {
+        if self.timed.is_some() || self.params.kind == SimFirmware::Visarm {
+            return self.channel_deg_at(now_ms).map(|a| a.round() as i32);
+        }
         match self.phase {
             Phase::Moving(m) => {
                 m.angles_at(ms_to_ns(now_ms).min(m.reset_at_ns.unwrap_or(u64::MAX)))
             }
             _ => self.physical,
         }
+    }
+
+    /// The channels' PWM angles at `now_ms` (as [`Firmware::channel_angles_at`]), deg: our
+    /// firmware holds tenths of a degree, and interpolates a `MOVE` frame by frame.
+    pub fn channel_deg_at(&self, now_ms: u64) -> [f64; CHANNELS] {
+        match (&self.timed, self.phase) {
+            (Some(m), _) => m.deg_at(ms_to_ns(now_ms), self.params.visarm.frame_ms),
+            (None, Phase::Moving(m)) => m
+                .angles_at(ms_to_ns(now_ms).min(m.reset_at_ns.unwrap_or(u64::MAX)))
+                .map(f64::from),
+            (None, _) if self.params.kind == SimFirmware::Visarm => {
+                self.tenths.map(|t| f64::from(t) / 10.0)
+            }
+            _ => self.physical.map(f64::from),
+        }
+    }
+
+    /// Whether our firmware is running a `MOVE`.
+    pub fn is_moving_timed(&self) -> bool {
+        self.timed.is_some()
     }
 
     /// The angles `GET` would print (the last commanded ones).
@@ -346,7 +412,18 @@ impl Firmware {
         let drain = (matches!(self.phase, Phase::Idle) && !self.rx.is_empty())
             .then(|| (self.blocked_until_ns.max(self.now_ns), Due::Drain));
         let arrival = self.incoming.front().map(|b| (b.next_at_ns, Due::Arrival));
-        [fault, phase, drain, arrival].into_iter().flatten().min()
+        let frame = self
+            .timed
+            .as_ref()
+            .filter(|_| matches!(self.phase, Phase::Idle))
+            .map(|m| {
+                let due = m.due_ns(&self.params.visarm, self.last_line_ns);
+                (due.max(self.blocked_until_ns), Due::Frame)
+            });
+        [fault, phase, drain, arrival, frame]
+            .into_iter()
+            .flatten()
+            .min()
     }
 
     fn advance(&mut self, to_ns: u64) {
@@ -367,6 +444,7 @@ impl Firmware {
                 Due::Phase => self.phase_event(t),
                 Due::Drain => self.drain_rx(t),
                 Due::Arrival => self.arrive(t),
+                Due::Frame => self.frame_event(t),
             }
         }
         self.now_ns = self.now_ns.max(to_ns);
@@ -444,6 +522,7 @@ impl Firmware {
                     self.reset(r, false, "brownout during SET (fault reset-during-set)");
                 } else {
                     self.physical = m.to;
+                    self.tenths = m.to.map(|a| a * 10);
                     self.phase = Phase::Idle;
                     if m.report_ready {
                         self.emit_line(t, b"READY", false);
@@ -465,6 +544,8 @@ impl Firmware {
         self.report_lost();
         self.line.clear();
         self.line_truncated = false;
+        self.timed = None;
+        self.reset_cause = if bootloader { "external" } else { "brown-out" };
         self.events.push(DeviceEvent::Reset {
             at_ms: ns_to_ms_floor(t),
             bootloader,
@@ -483,6 +564,7 @@ impl Firmware {
     fn start_sketch(&mut self, t: u64) {
         self.physical = [0; CHANNELS];
         self.commanded = [0; CHANNELS];
+        self.tenths = [0; CHANNELS];
         self.phase = Phase::Setup {
             ready_at_ns: t.saturating_add(ms_to_ns(self.params.boot_banner_ms)),
         };
@@ -527,6 +609,9 @@ impl Firmware {
             at_ms: ns_to_ms_floor(t),
             line: String::from_utf8_lossy(line).into_owned(),
         });
+        if self.params.kind == SimFirmware::Visarm {
+            return self.visarm_command(t, line);
+        }
         let mut echo = b"RAW: '".to_vec();
         echo.extend_from_slice(line);
         echo.push(b'\'');
@@ -638,7 +723,7 @@ impl Firmware {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
     pub(crate) fn params() -> FirmwareParams {
@@ -651,6 +736,8 @@ mod tests {
             bootloader_ms: 1500,
             boot_banner_ms: 1300,
             limit_deg: 90,
+            kind: SimFirmware::Original,
+            visarm: VisarmParams::from_config(&crate::config::Firmware::default()),
         }
     }
 
