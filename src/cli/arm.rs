@@ -28,7 +28,8 @@ pub struct ArmArgs {
 
 #[derive(Debug, clap::Subcommand)]
 pub enum ArmCommand {
-    /// Read the angles: {"servo_deg":[6],"joints_deg":[5],"gripper_deg":g} with --json.
+    /// Read the angles: {"servo_deg":[6],"joints_deg":[5],"gripper_deg":g,"firmware":".."} with
+    /// --json (`original`, or `visarm <version>` when `[firmware] protocol = "detect"` found ours).
     Get {
         /// Print JSON instead of text.
         #[arg(long)]
@@ -144,7 +145,12 @@ fn get<T: Transport>(
     let text = if json {
         format!(
             "{}\n",
-            serde_json::json!({ "servo_deg": angles, "joints_deg": q, "gripper_deg": g })
+            serde_json::json!({
+                "servo_deg": angles,
+                "joints_deg": q,
+                "gripper_deg": g,
+                "firmware": bus.firmware().to_string(),
+            })
         )
     } else {
         let list = |v: &[f64]| {
@@ -154,9 +160,10 @@ fn get<T: Transport>(
                 .join(" ")
         };
         format!(
-            "servo (deg):          {}\njoints q1..q5 (deg):  {}\ngripper (deg):        {g:.1}\n",
+            "servo (deg):          {}\njoints q1..q5 (deg):  {}\ngripper (deg):        {g:.1}\nfirmware:             {}\n",
             list(&angles),
-            list(&q)
+            list(&q),
+            bus.firmware()
         )
     };
     Ok((text, ExitCode::Ok))

@@ -55,6 +55,12 @@ pub enum DeviceFault {
         line: String,
         angles: [f64; CHANNELS],
     },
+    /// Our firmware's dead-man halted a move: the host fell silent for too long.
+    #[error(
+        "the firmware's dead-man halted the move at {} (no line reached it in time)",
+        fmt_angles(angles)
+    )]
+    DeadMan { angles: [f64; CHANNELS] },
     /// The device would not go quiet long enough to resume.
     #[error("the device keeps sending: cannot resume (reconnect, or check the cable)")]
     KeepsSending,

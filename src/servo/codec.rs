@@ -143,7 +143,7 @@ pub fn parse_line(line: &str) -> Reply {
 }
 
 /// Six numbers with exactly one decimal each, separated by single spaces, within ±90.
-fn parse_angles(text: &str) -> Option<[f64; CHANNELS]> {
+pub(crate) fn parse_angles(text: &str) -> Option<[f64; CHANNELS]> {
     let parts: Vec<&str> = text.split(' ').collect();
     if parts.len() != CHANNELS {
         return None;

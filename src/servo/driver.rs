@@ -8,14 +8,21 @@
 //!   time-out or any device error halts the bus: the pose is unknown and nothing more is sent
 //!   until [`ServoBus::resume`] reads it back.
 //! - [`StopHandle::request_stop`] (from any thread) takes effect between segments.
+//! - With `[firmware] protocol = "detect"` connect also says `HELLO`: our firmware answers it,
+//!   and then a plan goes out as one timed `MOVE` that a stop halts at once with `STOP`
+//!   (`timed_step.rs`); the original answers `ERR UNKNOWN_CMD` and gets `SET`s as before.
 
 pub use super::bus_error::{BusError, DeviceFault, HaltReason, ResetEvidence};
 use super::codec::{CHANNELS, LineFramer, ServoDeg, encode_get, encode_set, parse_line};
+use super::dialect::FirmwareId;
 use super::gate::Plan;
 use super::protocol::{Exchange, Step};
 use super::timing::TimingModel;
 use super::transport::Transport;
+use crate::config::Protocol;
 use crate::{config::Config, firmware_limit::FIRMWARE_LIMIT_DEG};
+
+mod timed_step;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -28,6 +35,12 @@ pub struct BusSettings {
     /// The firmware's receive buffer: no request may be longer, bytes.
     pub rx_buffer_bytes: usize,
     pub limit_deg: i32,
+    /// Whether connect asks `HELLO` (and uses our firmware's protocol when it answers).
+    pub protocol: Protocol,
+    /// During a `MOVE` a keep-alive `GET` goes out this often, device ms.
+    pub keepalive_ms: u64,
+    /// During a `MOVE` the driver looks for a stop request this often, device ms (a frame).
+    pub poll_ms: u64,
 }
 
 impl BusSettings {
@@ -37,6 +50,9 @@ impl BusSettings {
             boot_timeout_ms: config.serial.boot_timeout_ms,
             rx_buffer_bytes: config.serial.rx_buffer_bytes,
             limit_deg: FIRMWARE_LIMIT_DEG,
+            protocol: config.firmware.protocol,
+            keepalive_ms: config.firmware.keepalive_ms,
+            poll_ms: config.firmware.frame_ms,
         }
     }
 
@@ -94,6 +110,9 @@ pub struct MoveReport {
     pub pose: ServoDeg,
     /// The plan's worst case from a stop request to standstill, ms (real time).
     pub worst_stop_latency_ms: u64,
+    /// On our firmware, a stop that halted the move: from the driver's last look before the
+    /// request to the `STOPPED` reply, device ms (an upper bound of key to halted report).
+    pub stop_latency_ms: Option<u64>,
 }
 
 /// The driver of one firmware on one transport. `Send`, no global state.
@@ -105,6 +124,7 @@ pub struct ServoBus<T: Transport> {
     last_angles: Option<[f64; CHANNELS]>,
     stop: StopHandle,
     banner_seen: bool,
+    firmware: FirmwareId,
 }
 
 impl<T: Transport> ServoBus<T> {
@@ -120,6 +140,7 @@ impl<T: Transport> ServoBus<T> {
             last_angles: None,
             stop: StopHandle::default(),
             banner_seen: false,
+            firmware: FirmwareId::Original,
         }
     }
 
@@ -150,7 +171,18 @@ impl<T: Transport> ServoBus<T> {
             }
             self.banner_seen = self.framer.push(&bytes).iter().any(|l| l == "READY");
         }
-        self.sync()
+        let pose = self.sync()?;
+        self.firmware = FirmwareId::Original;
+        if self.settings.protocol == Protocol::Detect {
+            self.firmware = self.hello().map_err(|e| self.halt_with(e))?;
+        }
+        Ok(pose)
+    }
+
+    /// Which firmware answered on connect (the original unless `HELLO` was asked and ours
+    /// answered it).
+    pub fn firmware(&self) -> &FirmwareId {
+        &self.firmware
     }
 
     /// Closes and reopens the port (resetting the Uno), then connects again.
@@ -268,6 +300,7 @@ impl<T: Transport> ServoBus<T> {
                 stopped: false,
                 pose,
                 worst_stop_latency_ms: plan.worst_stop_latency_ms(),
+                stop_latency_ms: None,
             },
         })
     }
@@ -285,6 +318,9 @@ impl<T: Transport> ServoBus<T> {
         run: &mut MoveRun,
         sending: impl FnOnce(usize, usize, &str),
     ) -> Result<Progress, BusError> {
+        if self.firmware.is_visarm() {
+            return self.step_timed(run, sending);
+        }
         let Some(segment) = run.plan.segments().get(run.next).cloned() else {
             run.report.completed = true;
             return Ok(Progress::Done);

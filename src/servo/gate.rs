@@ -5,9 +5,16 @@
 //! and `max_segment_ms` of modelled motion; or a [`Refusal`] that names the joint and the limit.
 //! Because the firmware cannot be interrupted mid-`SET`, the longest segment bounds how late an
 //! operator's stop takes effect; the plan reports it.
+//!
+//! Every plan also carries the one timed `MOVE` our firmware gets instead (docs/visarm-firmware.md):
+//! the same checks, the targets in tenths of a degree, and a duration no shorter than the
+//! slowest channel needs at the `[firmware]` speed and acceleration limits, so the host never
+//! asks for more than the config allows, whatever limits the board enforces itself.
 
 use super::codec::{CHANNELS, Channel, ServoDeg, SetCommand};
+use super::dialect::MoveCommand;
 use super::mapping::ServoMap;
+use super::timed::TimedLimits;
 use super::timing::set_steps;
 use crate::config::Config;
 use crate::firmware_limit::FIRMWARE_LIMIT_DEG;
@@ -49,6 +56,11 @@ pub enum Refusal {
     SegmentTooLong {
         needed_ms: u64,
         max_segment_ms: u64,
+    },
+    /// A timed move would take longer than our firmware accepts (`[firmware].max_move_ms`).
+    MoveTooLong {
+        needed_ms: u64,
+        max_move_ms: u64,
     },
     /// The arm is further outside a joint's soft limits than one step can bring it back from.
     StartOutsideLimits {
@@ -104,6 +116,14 @@ impl fmt::Display for Refusal {
                 "refused by the safety gate: even the shortest segment needs {needed_ms} ms, more \
                  than safety.max_segment_ms = {max_segment_ms} ms"
             ),
+            Refusal::MoveTooLong {
+                needed_ms,
+                max_move_ms,
+            } => write!(
+                f,
+                "refused by the safety gate: the move needs {needed_ms} ms at the [firmware] limits, \
+                 more than firmware.max_move_ms = {max_move_ms} ms"
+            ),
             Refusal::StartOutsideLimits {
                 joint,
                 servo_deg,
@@ -126,6 +146,8 @@ pub struct Plan {
     from: ServoDeg,
     segments: Vec<SetCommand>,
     segment_ms: Vec<u64>,
+    /// The same move for our firmware: one timed `MOVE`.
+    timed: MoveCommand,
 }
 
 impl Plan {
@@ -162,6 +184,11 @@ impl Plan {
     pub fn is_empty(&self) -> bool {
         self.segments.is_empty()
     }
+
+    /// The one timed `MOVE` our firmware gets for this plan (no segments).
+    pub fn timed(&self) -> &MoveCommand {
+        &self.timed
+    }
 }
 
 /// The one safety gate, built from the config.
@@ -174,6 +201,10 @@ pub struct Gate {
     limit_deg: i32,
     /// Allowed integer servo angles per channel, inclusive.
     servo_range: [(i32, i32); CHANNELS],
+    /// Allowed servo angles per channel in tenths of a degree, inclusive.
+    tenths_range: [(i32, i32); CHANNELS],
+    timed: TimedLimits,
+    max_move_ms: u64,
 }
 
 impl Gate {
@@ -181,6 +212,7 @@ impl Gate {
         let map = ServoMap::from_config(config);
         let limit_deg = FIRMWARE_LIMIT_DEG;
         let mut servo_range = [(0, -1); CHANNELS];
+        let mut tenths_range = [(0, -1); CHANNELS];
         for joint in Joint::ALL {
             let j = map.joint(joint);
             let a = map.servo_from_joint(joint, j.min_deg);
@@ -189,6 +221,9 @@ impl Gate {
             let lo = ((a.min(b) - TOLERANCE_DEG).ceil() as i32).max(-limit_deg);
             let hi = ((a.max(b) + TOLERANCE_DEG).floor() as i32).min(limit_deg);
             *map.channel(joint).slot(&mut servo_range) = (lo, hi);
+            let lo_t = (((a.min(b) - TOLERANCE_DEG) * 10.0).ceil() as i32).max(-limit_deg * 10);
+            let hi_t = (((a.max(b) + TOLERANCE_DEG) * 10.0).floor() as i32).min(limit_deg * 10);
+            *map.channel(joint).slot(&mut tenths_range) = (lo_t, hi_t);
         }
         Gate {
             map,
@@ -197,7 +232,15 @@ impl Gate {
             step_ms: config.serial.step_ms,
             limit_deg,
             servo_range,
+            tenths_range,
+            timed: TimedLimits::from_config(&config.firmware),
+            max_move_ms: config.firmware.max_move_ms,
         }
+    }
+
+    /// The limits a timed move keeps to (`[firmware]`).
+    pub fn timed_limits(&self) -> &TimedLimits {
+        &self.timed
     }
 
     pub fn map(&self) -> &ServoMap {
@@ -212,7 +255,17 @@ impl Gate {
     /// Checks a target that needs no pose (finite, soft limits, firmware range) and gives its
     /// integer servo angles; a target without a gripper angle keeps `current_gripper_servo_deg`.
     fn servo_target(&self, target: &Target, pose: Option<&ServoDeg>) -> Result<ServoDeg, Refusal> {
+        self.servo_targets(target, pose).map(|(whole, _)| whole)
+    }
+
+    /// [`Gate::servo_target`], and the same angles in tenths of a degree (for a timed move).
+    fn servo_targets(
+        &self,
+        target: &Target,
+        pose: Option<&ServoDeg>,
+    ) -> Result<(ServoDeg, [i32; CHANNELS]), Refusal> {
         let mut out = [0; CHANNELS];
+        let mut tenths = [0; CHANNELS];
         let gripper_channel = self.map.channel(Joint::Gripper);
         // The gripper last, as in `Joint::ALL`: the arm joints are checked first.
         let gripper_deg = || match (target.gripper_deg, pose) {
@@ -256,8 +309,28 @@ impl Gate {
             }
             // Rounding may step just past a limit; the nearest whole degree inside wins.
             *channel.slot(&mut out) = (servo_deg.round() as i32).clamp(lo, hi);
+            let (lo_t, hi_t) = channel.of(&self.tenths_range);
+            *channel.slot(&mut tenths) = ((servo_deg * 10.0).round() as i32).clamp(lo_t, hi_t);
         }
-        Ok(out)
+        Ok((out, tenths))
+    }
+
+    /// The timed move from `from` to `tenths`: as long as the slowest channel needs at the
+    /// `[firmware]` limits for its travel plus half a degree (the pose is known in whole
+    /// degrees here, the firmware's own in tenths may be up to half a degree further away).
+    fn timed_move(&self, from: &ServoDeg, tenths: [i32; CHANNELS]) -> Result<MoveCommand, Refusal> {
+        let mut travel = [0.0; CHANNELS];
+        for ((d, f), t) in travel.iter_mut().zip(from).zip(&tenths) {
+            *d = (f64::from(*t) / 10.0 - f64::from(*f)).abs() + 0.5;
+        }
+        let ms = self.timed.duration_ms(&travel);
+        if ms > self.max_move_ms {
+            return Err(Refusal::MoveTooLong {
+                needed_ms: ms,
+                max_move_ms: self.max_move_ms,
+            });
+        }
+        Ok(MoveCommand::new(ms, tenths))
     }
 
     /// Checks what can be checked without the pose: refuse before even opening the port.
@@ -283,12 +356,13 @@ impl Gate {
 
     /// Plans a move from `pose` (None: unknown) to `target`.
     pub fn plan(&self, target: &Target, pose: Option<&ServoDeg>) -> Result<Plan, Refusal> {
-        let to = self.servo_target(target, pose)?;
+        let (to, tenths) = self.servo_targets(target, pose)?;
         let from = *pose.ok_or(Refusal::PoseUnknown)?;
         if from.iter().any(|a| a.abs() > self.limit_deg) {
             // A firmware pose is always within ±limit; anything else is not a pose it reported.
             return Err(Refusal::PoseUnknown);
         }
+        let timed = self.timed_move(&from, tenths)?;
         let max_delta = to
             .iter()
             .zip(&from)
@@ -300,6 +374,7 @@ impl Gate {
                 from,
                 segments: Vec::new(),
                 segment_ms: Vec::new(),
+                timed,
             });
         }
         let max_step = self.max_step_deg as u32;
@@ -323,6 +398,7 @@ impl Gate {
                     from,
                     segments: segments.into_iter().map(SetCommand::new).collect(),
                     segment_ms,
+                    timed,
                 });
             }
             n += 1;

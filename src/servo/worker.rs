@@ -14,6 +14,7 @@
 
 use super::bus_error::BusError;
 use super::codec::{CHANNELS, ServoDeg};
+use super::dialect::FirmwareId;
 use super::driver::{BusSettings, Progress, ServoBus, StopHandle};
 use super::gate::{Gate, Plan, Refusal, Target};
 use super::transport::Transport;
@@ -103,6 +104,12 @@ pub enum BusEvent {
         error: BusError,
         pose_known: bool,
     },
+    /// Who answered `HELLO` on connect (after every [`BusEvent::Connected`] of a connect or
+    /// reconnect, when `[firmware] protocol = "detect"`).
+    Firmware { id: FirmwareId },
+    /// On our firmware, how long a stop took from the request to the `STOPPED` reply, device
+    /// ms (an upper bound); before the move's [`BusEvent::Stopped`].
+    StopLatency { id: MoveId, ms: u64 },
     /// The thread ended.
     Closed,
 }
@@ -275,7 +282,11 @@ impl<T: Transport> Worker<T> {
     fn serve(&mut self) {
         let connected = self.bus.connect();
         let how = self.connect_kind();
+        let ok = connected.is_ok();
         self.report_sync(connected.map(|p| (p, how)));
+        if ok {
+            self.report_firmware();
+        }
         while !self.shutting_down {
             let command = if let Some(c) = self.deferred.pop_front() {
                 c
@@ -308,7 +319,11 @@ impl<T: Transport> Worker<T> {
             BusCommand::Reconnect => {
                 let r = self.bus.reconnect();
                 let how = self.connect_kind();
+                let ok = r.is_ok();
                 self.report_sync(r.map(|p| (p, how)));
+                if ok {
+                    self.report_firmware();
+                }
             }
             BusCommand::Get => match self.bus.get() {
                 Ok(angles) => {
@@ -388,6 +403,9 @@ impl<T: Transport> Worker<T> {
                 Ok(Progress::Stopped) => {
                     // A stop also drops the move that was waiting: the operator said stop.
                     self.drop_next_move();
+                    if let Some(ms) = run.report().stop_latency_ms {
+                        self.emit(BusEvent::StopLatency { id, ms });
+                    }
                     let pose = run.report().pose;
                     return self.emit(BusEvent::Stopped { id, pose });
                 }
@@ -466,6 +484,15 @@ impl<T: Transport> Worker<T> {
                 self.emit(BusEvent::Connected { pose, angles, how });
             }
             Err(e) => self.fault(None, e),
+        }
+    }
+
+    /// Only a bus that asked `HELLO` knows who answered; one that never asks says nothing (its
+    /// events stay those of before our firmware).
+    fn report_firmware(&mut self) {
+        if self.bus.settings().protocol == crate::config::Protocol::Detect {
+            let id = self.bus.firmware().clone();
+            self.emit(BusEvent::Firmware { id });
         }
     }
 

@@ -112,6 +112,15 @@ pub struct IkView {
     pub solution: IkSolution,
 }
 
+/// How late a stop lands, for the status line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StopLatency {
+    /// Measured on our firmware: request to the `STOPPED` reply, ms.
+    Measured(u64),
+    /// The original firmware's bound for the last plan (its longest segment), ms.
+    AtMost(u64),
+}
+
 pub struct App {
     /// The config in force, with the offsets as tuned now.
     pub config: Config,
@@ -147,6 +156,11 @@ pub struct App {
     pub camera_fps: Option<f64>,
     /// The last move sent and not yet ended.
     pub in_flight: Option<MoveId>,
+    /// Which firmware answered on connect (`original`, `visarm 0.1.0`).
+    pub firmware: Option<String>,
+    /// How late a stop lands: on our firmware the last one measured (request to `STOPPED`),
+    /// on the original the last plan's bound (its longest segment), ms.
+    pub stop_latency: Option<StopLatency>,
     pub next_move_id: MoveId,
     /// Wall clock of the event being handled, ms since the epoch.
     pub now_ms: u64,
@@ -206,6 +220,8 @@ impl App {
             tab: Tab::Log,
             camera_fps: None,
             in_flight: None,
+            firmware: None,
+            stop_latency: None,
             next_move_id: 1,
             now_ms,
             quit: false,

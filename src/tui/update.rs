@@ -739,7 +739,26 @@ fn on_bus(app: &mut App, event: BusEvent) {
                 ),
             );
         }
+        BusEvent::Firmware { id } => {
+            app.log(Level::Info, format!("firmware: {id}"));
+            app.firmware = Some(id.to_string());
+        }
+        BusEvent::StopLatency { id, ms } => {
+            app.stop_latency = Some(crate::tui::state::StopLatency::Measured(ms));
+            app.log(
+                Level::Info,
+                format!(
+                    "{}: the firmware halted {ms} ms after the stop",
+                    move_name(id)
+                ),
+            );
+        }
         BusEvent::MoveStarted { id, plan } => {
+            if !matches!(app.firmware.as_deref(), Some(f) if f.starts_with("visarm")) {
+                app.stop_latency = Some(crate::tui::state::StopLatency::AtMost(
+                    plan.worst_stop_latency_ms(),
+                ));
+            }
             app.link = Link::Moving {
                 id,
                 done: 0,

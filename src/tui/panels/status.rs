@@ -1,9 +1,9 @@
-//! The status line (backend and link, time scale, camera, mode, config file with an unsaved
+//! The status line (backend and link, the firmware and how late a stop lands, time scale, camera, mode, config file with an unsaved
 //! mark, stop latch, recording), the sort engine's state and next action on a line of its own
 //! (it is long, and what an operator stepping a run reads), and a line of key hints.
 
 use crate::tui::action::Action;
-use crate::tui::state::{App, BackendKind, Link, Mode};
+use crate::tui::state::{App, BackendKind, Link, Mode, StopLatency};
 use crate::tui::theme::Theme;
 use ratatui::Frame;
 use ratatui::layout::Rect;
@@ -48,10 +48,22 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
         |n| n.to_string_lossy().into_owned(),
     );
     let unsaved = if app.has_unsaved() { "*" } else { "" };
+    // Shown once the bus has said who answered on connect.
+    let firmware = app.firmware.as_ref().map(|f| match app.stop_latency {
+        None => format!("fw {f}"),
+        Some(StopLatency::Measured(ms)) => format!("fw {f}, stop {ms} ms"),
+        Some(StopLatency::AtMost(ms)) => format!("fw {f}, stop ≤{ms} ms"),
+    });
     let mut spans = vec![
         Span::styled(backend, theme.title()),
         sep(),
         Span::styled(link, link_style),
+    ];
+    if let Some(f) = firmware {
+        spans.push(sep());
+        spans.push(Span::raw(f));
+    }
+    spans.extend([
         sep(),
         Span::raw(mode),
         sep(),
@@ -65,7 +77,7 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
                 ratatui::style::Style::default()
             },
         ),
-    ];
+    ]);
     if app.stop_latched {
         spans.push(sep());
         spans.push(Span::styled(

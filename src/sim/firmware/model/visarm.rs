@@ -6,6 +6,8 @@
 
 use super::{CHANNELS, DeviceEvent, Firmware, ScenarioEvent, Trigger, ms_to_ns, ns_to_ms_floor};
 use crate::servo::codec::ServoDeg;
+use crate::servo::dialect::tenths_text;
+use crate::servo::timed::{TimedLimits, plan_move, profile};
 
 /// The firmware version this model follows (rig.h VISARM_VERSION).
 pub const VISARM_VERSION: &str = "0.1.0";
@@ -19,10 +21,8 @@ const PARSE_MAX: i32 = 100_000;
 /// The constants our firmware enforces (from `[firmware]`, the same facts as rig.h).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct VisarmParams {
-    /// Per channel, deg/s.
-    pub speed_deg_per_s: [u16; CHANNELS],
-    /// Per channel, deg/s².
-    pub accel_deg_per_s2: [u16; CHANNELS],
+    /// Per-channel speed and acceleration limits and the frame.
+    pub limits: TimedLimits,
     pub frame_ms: u64,
     pub deadman_ms: u64,
     pub max_move_ms: u64,
@@ -31,8 +31,7 @@ pub struct VisarmParams {
 impl VisarmParams {
     pub fn from_config(f: &crate::config::Firmware) -> Self {
         VisarmParams {
-            speed_deg_per_s: f.speed_deg_per_s,
-            accel_deg_per_s2: f.accel_deg_per_s2,
+            limits: TimedLimits::from_config(f),
             frame_ms: f.frame_ms.max(1),
             deadman_ms: f.deadman_ms,
             max_move_ms: f.max_move_ms,
@@ -98,101 +97,6 @@ impl Timed {
     }
 }
 
-/// The normalised trapezoid of motion.cpp: accelerate over [0, f], cruise, decelerate.
-fn profile(tau: f32, f: f32) -> f32 {
-    if tau <= 0.0 {
-        return 0.0;
-    }
-    if tau >= 1.0 {
-        return 1.0;
-    }
-    let k = 1.0 / (2.0 * f * (1.0 - f));
-    if tau < f {
-        return tau * tau * k;
-    }
-    if tau > 1.0 - f {
-        let r = 1.0 - tau;
-        return 1.0 - r * r * k;
-    }
-    (tau - 0.5 * f) / (1.0 - f)
-}
-
-fn distance_deg(from: &[i32; CHANNELS], to: &[i32; CHANNELS], ch: usize) -> f32 {
-    let d = to.get(ch).copied().unwrap_or(0) - from.get(ch).copied().unwrap_or(0);
-    d.abs() as f32 / 10.0
-}
-
-/// The accelerating share that suits every channel for `t` s, or a negative value.
-fn feasible_frac(p: &VisarmParams, from: &[i32; CHANNELS], to: &[i32; CHANNELS], t: f32) -> f32 {
-    let mut lo = 0.0f32;
-    let mut hi = 0.5f32;
-    for (ch, (&v, &a)) in p
-        .speed_deg_per_s
-        .iter()
-        .zip(&p.accel_deg_per_s2)
-        .enumerate()
-    {
-        let d = distance_deg(from, to, ch);
-        if d == 0.0 {
-            continue;
-        }
-        let f_speed = 1.0 - d / (t * f32::from(v));
-        if f_speed < hi {
-            hi = f_speed;
-        }
-        let c = d / (t * t * f32::from(a));
-        if c > 0.25 {
-            return -1.0;
-        }
-        let f_accel = 0.5 * (1.0 - (1.0 - 4.0 * c).sqrt());
-        if f_accel > lo {
-            lo = f_accel;
-        }
-    }
-    if lo > hi {
-        return -1.0;
-    }
-    hi
-}
-
-/// motion.cpp `plan_move`: the duration (whole frames, ms) and the accelerating share.
-pub fn plan_move(
-    p: &VisarmParams,
-    from: &[i32; CHANNELS],
-    to: &[i32; CHANNELS],
-    asked_ms: u32,
-) -> (u32, f32) {
-    let mut t = asked_ms as f32 / 1000.0;
-    for (ch, (&v, &a)) in p
-        .speed_deg_per_s
-        .iter()
-        .zip(&p.accel_deg_per_s2)
-        .enumerate()
-    {
-        let d = distance_deg(from, to, ch);
-        let (v, a) = (f32::from(v), f32::from(a));
-        let own = if d >= v * v / a {
-            d / v + v / a
-        } else {
-            2.0 * (d / a).sqrt()
-        };
-        if own > t {
-            t = own;
-        }
-    }
-    let frame = p.frame_ms as f32;
-    let mut frames = (t * 1000.0 / frame - 1e-3).ceil() as u32;
-    loop {
-        frames = frames.max(1);
-        let f = feasible_frac(p, from, to, frames as f32 * (frame / 1000.0));
-        if f > 0.0 {
-            let ms = u64::from(frames).saturating_mul(p.frame_ms);
-            return (u32::try_from(ms).unwrap_or(u32::MAX), f);
-        }
-        frames += 1 + frames / 32;
-    }
-}
-
 /// The sketch's `parse_tenths`: one number with at most one decimal, in tenths; advances `p`.
 fn parse_tenths(s: &[u8], p: &mut usize) -> Option<i32> {
     let at = |i: usize| s.get(i).copied().unwrap_or(0);
@@ -233,13 +137,6 @@ fn parse_tenths(s: &[u8], p: &mut usize) -> Option<i32> {
 /// `w` as a whole word at the start of `s`.
 fn is_word(s: &[u8], w: &[u8]) -> bool {
     s.starts_with(w) && matches!(s.get(w.len()).copied().unwrap_or(0), 0 | b' ' | b'\t')
-}
-
-/// Tenths as the sketch prints them: `-12.5`, `0.0`.
-pub fn tenths_text(t: i32) -> String {
-    let sign = if t < 0 { "-" } else { "" };
-    let a = t.unsigned_abs();
-    format!("{sign}{}.{}", a / 10, a % 10)
 }
 
 fn angles_line(word: &str, tenths: &[i32; CHANNELS]) -> String {
@@ -307,8 +204,8 @@ impl Firmware {
             };
             let text = format!(
                 "LIMITS speed_dps={} accel_dps2={} min={} max={}",
-                list(&self.params.visarm.speed_deg_per_s),
-                list(&self.params.visarm.accel_deg_per_s2),
+                list(&self.params.visarm.limits.speed_deg_per_s),
+                list(&self.params.visarm.limits.accel_deg_per_s2),
                 tenths_text(-LIMIT_TENTHS),
                 tenths_text(LIMIT_TENTHS)
             );
@@ -355,7 +252,8 @@ impl Firmware {
             return self.reply(t, "ERR RANGE");
         }
         self.arm_motion_faults(t);
-        let (duration_ms, frac) = plan_move(&self.params.visarm, &self.tenths, &to, asked_ms);
+        let (duration_ms, frac) =
+            plan_move(&self.params.visarm.limits, &self.tenths, &to, asked_ms);
         self.block_on_tx(t);
         let start_ns = self.blocked_until_ns.max(t);
         let reset_at_ns = if self.faults.reset_next_set {
