@@ -928,3 +928,61 @@ fn firmware_avr_and_its_model_print_the_same_bytes_on_a_probe_script() {
     );
     assert!(from_avr.contains(&hello), "{hello}");
 }
+
+#[test]
+fn firmware_avr_the_driver_says_hello_moves_timed_and_stops_with_stop() {
+    let Some(avr) = Avr::spawn(&[]) else { return };
+    let c = config();
+    let t = SerialTransport::from_config(&avr.path, &c.serial).unwrap();
+    let mut settings = BusSettings::from_config(&c);
+    settings.protocol = visarm::config::Protocol::Detect;
+    let mut bus = ServoBus::open(t, settings).unwrap();
+    assert_eq!(bus.firmware().to_string(), "visarm 0.1.0");
+    let gate = Gate::from_config(&c);
+    let target = |q0: f64| Target {
+        joints_deg: [q0, 0.0, 0.0, 0.0, 0.0],
+        gripper_deg: Some(0.0),
+    };
+    // A whole move: one MOVE, arriving where asked.
+    let plan = gate.plan(&target(10.0), bus.pose().as_ref()).unwrap();
+    let report = bus.move_to(&plan).unwrap();
+    assert!(report.completed, "{report:?}");
+    assert_eq!(report.sent, [plan.timed().line()]);
+    // A long one, stopped from another thread a while in.
+    let plan = gate.plan(&target(80.0), bus.pose().as_ref()).unwrap();
+    let stop = bus.stop_handle();
+    let stopper = std::thread::spawn(move || {
+        std::thread::sleep(Duration::from_millis(400));
+        stop.request_stop();
+    });
+    let report = bus.move_to(&plan).unwrap();
+    stopper.join().unwrap();
+    assert!(report.stopped && !report.completed, "{report:?}");
+    let host_ms = report.stop_latency_ms.unwrap();
+    let pose = bus.last_angles().unwrap();
+    assert!(
+        pose[0] > 11.0 && pose[0] < 79.0,
+        "halted mid-move: {pose:?}"
+    );
+    avr.flushed();
+    let (t_stop, _) = avr.event("rx", |l| l == "STOP");
+    let (t_reply, _) = avr.event("tx", |l| l.starts_with("STOPPED"));
+    eprintln!(
+        "driver STOP on the AVR: {} us of AVR time from STOP to STOPPED; {host_ms} ms from the driver's last look before the request to the reply, host clock",
+        t_reply - t_stop
+    );
+    assert!(t_reply - t_stop <= FRAME_US + 50 * BYTE_US);
+    assert_eq!(
+        avr.pwm().last().unwrap().1,
+        pose.map(counts),
+        "the chip holds it"
+    );
+    // Only our words went out, and one STOP.
+    let rx: Vec<String> = events(&avr.log(), "rx").into_iter().map(|e| e.1).collect();
+    assert_eq!(rx.iter().filter(|l| *l == "STOP").count(), 1);
+    assert!(
+        rx.iter()
+            .all(|l| l == "GET" || l == "HELLO" || l == "STOP" || l.starts_with("MOVE ")),
+        "{rx:?}"
+    );
+}

@@ -73,6 +73,8 @@ mod servo_pty;
 #[cfg(test)]
 mod servo_stale_input;
 #[cfg(test)]
+mod servo_visarm;
+#[cfg(test)]
 mod servo_worker;
 #[cfg(test)]
 mod sim_arm;
