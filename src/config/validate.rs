@@ -46,6 +46,20 @@ pub fn validate(config: &Config) -> Vec<super::check::Problem> {
     }
     c.extend(super::console::problems(&config.console));
     c.extend(super::firmware::problems(&config.firmware));
+    if let Some(sim) = &config.sim {
+        // The simulated servos cannot turn faster than [sim.arm] allows: no firmware limit may.
+        for (i, v) in config.firmware.speed_deg_per_s.iter().enumerate() {
+            if f64::from(*v) > sim.arm.servo_speed_deg_per_s {
+                c.fail(
+                    format!("firmware.speed_deg_per_s[{i}]"),
+                    format!(
+                        "{v} deg/s is faster than the servos turn (sim.arm.servo_speed_deg_per_s = {})",
+                        sim.arm.servo_speed_deg_per_s
+                    ),
+                );
+            }
+        }
+    }
     c.into_problems()
 }
 
