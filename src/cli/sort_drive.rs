@@ -14,7 +14,8 @@ const MAX_ACTIONS: usize = 20_000;
 /// What the loop measured besides what the engine knows.
 #[derive(Debug, Default)]
 pub(super) struct Driven {
-    /// The firmware's own time for the moves sent, each as one `SET`, ms.
+    /// The firmware's own time for the moves sent, each as one `SET` (on ours, as its one
+    /// timed `MOVE`), ms.
     pub firmware_limit_ms: u64,
     /// Why the recording stopped, if it did (the run went on without it).
     pub record_error: Option<RecordError>,
@@ -35,6 +36,7 @@ where
     R: RunRig<Link = RecordingTransport<L>>,
     L: Transport,
 {
+    engine.plan_for(rig.bus().firmware());
     let (mut commanded, mut gripper) = engine_start(engine, rig.bus(), gate);
     let mut driven = Driven::default();
     for _ in 0..MAX_ACTIONS {
@@ -98,6 +100,17 @@ fn firmware_ms<T: Transport>(
     };
     let to = target(*joints_deg, *gripper_deg);
     match gate.plan(&to, bus.pose().as_ref()) {
+        // Our firmware's own time is the timed move's: the slowest channel, all at once.
+        Ok(plan) if bus.firmware().is_visarm() => {
+            let here = bus
+                .last_angles()
+                .map(|a| a.map(|x| (x * 10.0).round() as i32));
+            if here == Some(plan.timed().tenths()) {
+                0
+            } else {
+                plan.timed().ms()
+            }
+        }
         Ok(plan) if !plan.is_empty() => gate
             .one_set_ms(&target(commanded, gripper), &to)
             .unwrap_or(0),

@@ -115,7 +115,19 @@ impl Engine {
     /// The operator tuned the offsets: plans from now on check reach with `config`'s. The
     /// actions already queued are joint angles, which the offsets do not change.
     pub fn retune(&mut self, config: &Config) {
+        let cost = self.planner.cost();
         self.planner = Planner::from_config(config);
+        self.planner.set_cost(cost);
+    }
+
+    /// Plans for the firmware the bus talks to: ours moves every joint at once, so routes are
+    /// chosen by the slowest joint's time; the original's by the summed travel.
+    pub fn plan_for(&mut self, firmware: &crate::servo::FirmwareId) {
+        self.planner.set_cost(if firmware.is_visarm() {
+            super::plan::RouteCost::Time
+        } else {
+            super::plan::RouteCost::Travel
+        });
     }
 
     pub fn new(config: &Config, style: MotionStyle, max_attempts: Option<u32>) -> Engine {

@@ -217,6 +217,10 @@ impl LiveRun {
 
     /// A bus event: the run's own moves, and a bus that halted under it.
     pub fn on_bus_event(&mut self, event: &BusEvent, now_ms: u64) -> Vec<BusCommand> {
+        // The bus said who answered on connect: plan for that firmware.
+        if let BusEvent::Firmware { id } = event {
+            self.engine.plan_for(id);
+        }
         let pending_move = match &self.pending {
             Pending::Move { id, .. } => Some(*id),
             _ => None,

@@ -12,6 +12,8 @@ use crate::joint::ArmJointsDeg;
 use crate::kinematics::{
     Arm, Payload, apply_corrections, compensate_sag, wrap_deg, wrap_quarter_deg,
 };
+use crate::joint::Joint;
+use crate::servo::timed::fastest_s;
 use crate::servo::{Gate, Target};
 use nalgebra::Vector3;
 use std::collections::BTreeMap;
@@ -45,6 +47,18 @@ pub struct Waypoint {
     pub candidate: Option<IkChoice>,
     /// Approach below horizontal, deg.
     pub pitch_deg: f64,
+}
+
+/// What makes one route better than another.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum RouteCost {
+    /// The summed change of the arm joints (the original firmware moves them one after
+    /// another, so its time is their sum).
+    #[default]
+    Travel,
+    /// The slowest joint's time at our firmware's `[firmware]` limits (it moves all joints at
+    /// once, so its time is the slowest one's).
+    Time,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -91,6 +105,7 @@ pub struct Planner {
     pick: Pick,
     motion: Motion,
     bins: BTreeMap<String, [f64; 3]>,
+    cost: RouteCost,
 }
 
 impl Planner {
@@ -114,6 +129,42 @@ impl Planner {
             pick: config.pick.clone(),
             motion: config.motion.clone(),
             bins: config.bins.clone(),
+            cost: RouteCost::Travel,
+        }
+    }
+
+    /// Chooses routes by `cost` from now on.
+    pub fn set_cost(&mut self, cost: RouteCost) {
+        self.cost = cost;
+    }
+
+    pub fn cost(&self) -> RouteCost {
+        self.cost
+    }
+
+    /// How much the move from `from` to `q` costs by [`RouteCost`]: deg of summed travel, or
+    /// the slowest joint's seconds (then the travel, to break ties).
+    fn motion(&self, q: &ArmJointsDeg, from: &ArmJointsDeg) -> f64 {
+        match self.cost {
+            RouteCost::Travel => motion(q, from),
+            RouteCost::Time => {
+                let limits = self.gate.timed_limits();
+                let slowest = Joint::ARM
+                    .iter()
+                    .zip(q.iter().zip(from))
+                    .map(|(joint, (a, b))| {
+                        let ch = self.gate.map().channel(*joint);
+                        let d = wrap_deg(a - b).abs();
+                        fastest_s(
+                            d,
+                            f64::from(ch.of(&limits.speed_deg_per_s)),
+                            f64::from(ch.of(&limits.accel_deg_per_s2)),
+                        )
+                    })
+                    .fold(0.0, f64::max);
+                // 1 s of the slowest joint outweighs any tie-break of travel (under 1e-3 s/deg)
+                slowest + motion(q, from) * 1e-6
+            }
         }
     }
 
@@ -237,7 +288,7 @@ impl Planner {
     /// `from`.
     fn reach_nearest(&self, target_mm: [f64; 3], from: &ArmJointsDeg) -> Option<Reach> {
         let solution = self.arm.solve(target_mm, None, Some(from));
-        let index = self.best_candidate(&solution, |q, _| (motion(q, from), 0.0))?;
+        let index = self.best_candidate(&solution, |q, _| (self.motion(q, from), 0.0))?;
         self.reach_of(&solution, index, target_mm, None)
     }
 
@@ -246,9 +297,13 @@ impl Planner {
         let solution = self.arm.solve(target_mm, pitch, Some(from));
         // The IK's choice (steepest, then least motion), unless the servos cannot reach it
         // with their offsets: then the steepest one they can.
-        let steep = |q: &ArmJointsDeg, pitch_deg: f64| ((pitch_deg - 90.0).abs(), motion(q, from));
+        let steep =
+            |q: &ArmJointsDeg, pitch_deg: f64| ((pitch_deg - 90.0).abs(), self.motion(q, from));
+        // By time, the steepest candidates are ranked by the slowest joint, not the IK's travel.
+        let by_travel = self.cost == RouteCost::Travel;
         let chosen = solution
             .chosen
+            .filter(|_| by_travel)
             .filter(|&i| {
                 solution
                     .candidates
