@@ -9,10 +9,10 @@
 use super::observe::Sighting;
 use crate::config::{Config, Correction, Motion, Pick};
 use crate::joint::ArmJointsDeg;
+use crate::joint::Joint;
 use crate::kinematics::{
     Arm, Payload, apply_corrections, compensate_sag, wrap_deg, wrap_quarter_deg,
 };
-use crate::joint::Joint;
 use crate::servo::timed::fastest_s;
 use crate::servo::{Gate, Target};
 use nalgebra::Vector3;

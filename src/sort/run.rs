@@ -85,6 +85,7 @@ pub fn run_to_end<R: RunRig>(
     max_actions: usize,
     observe: &mut dyn FnMut(&Action, &Outcome),
 ) {
+    engine.plan_for(rig.bus().firmware());
     let mut commanded = engine_pose(rig, gate, engine);
     for _ in 0..max_actions {
         let Some(action) = engine.next().cloned() else {
