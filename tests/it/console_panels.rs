@@ -340,3 +340,52 @@ fn a_move_target_keeps_the_gripper() {
         }
     );
 }
+
+#[test]
+fn the_status_line_names_the_firmware_and_its_stop_latency() {
+    let mut app = console();
+    let t = panel(120, 3, |f, a, th| panels::status::render(f, a, &app, th));
+    assert!(
+        !format!("{:?}", t.backend()).contains("fw "),
+        "unknown until the bus says"
+    );
+    feed(
+        &mut app,
+        BusEvent::Firmware {
+            id: visarm::servo::FirmwareId::Visarm {
+                version: "0.1.0".into(),
+                pca_ok: true,
+                reset: "external".into(),
+            },
+        },
+    );
+    feed(&mut app, BusEvent::StopLatency { id: 1, ms: 24 });
+    let t = panel(120, 3, |f, a, th| panels::status::render(f, a, &app, th));
+    let text = format!("{:?}", t.backend());
+    assert!(text.contains("fw visarm 0.1.0, stop 24 ms"), "{text}");
+    // The original: the bound of the last plan (its longest segment).
+    let mut app = console();
+    feed(
+        &mut app,
+        BusEvent::Firmware {
+            id: visarm::servo::FirmwareId::Original,
+        },
+    );
+    let plan = Gate::from_config(&config())
+        .plan(
+            &Target {
+                joints_deg: [60.0, 0.0, 0.0, 0.0, 0.0],
+                gripper_deg: Some(0.0),
+            },
+            Some(&[0; 6]),
+        )
+        .unwrap();
+    let bound = plan.worst_stop_latency_ms();
+    feed(&mut app, BusEvent::MoveStarted { id: 1, plan });
+    let t = panel(120, 3, |f, a, th| panels::status::render(f, a, &app, th));
+    let text = format!("{:?}", t.backend());
+    assert!(
+        text.contains(&format!("fw original, stop ≤{bound} ms")),
+        "{text}"
+    );
+}

@@ -440,6 +440,7 @@ mod tests {
         let report = bus.move_to(&plan).unwrap();
         assert!(report.stopped && !report.completed, "{report:?}");
         let latency = report.stop_latency_ms.unwrap();
+        eprintln!("in-process simulator: the stop took {latency} ms of simulated time");
         assert!(latency <= 60, "{latency} ms");
         let lines = bus.transport().inner.written_lines().to_vec();
         assert_eq!(
