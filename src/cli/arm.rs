@@ -226,6 +226,15 @@ fn set<T: Transport>(
         )
     } else {
         let mut s: String = report.sent.iter().map(|l| format!("sent: {l}\n")).collect();
+        if bus.firmware().is_visarm() {
+            s.push_str(&format!(
+                "completed: {} (one timed MOVE of {} ms or more on {}; a stop halts it within a frame)\n",
+                report.completed,
+                plan.timed().ms(),
+                bus.firmware()
+            ));
+            return Ok((s, exit_code(report.completed)));
+        }
         s.push_str(&format!(
             "completed: {} ({} segment(s), {} ms of modelled motion; a stop takes effect within {} ms)\n",
             report.completed,
@@ -235,10 +244,13 @@ fn set<T: Transport>(
         ));
         s
     };
-    let code = if report.completed {
+    Ok((text, exit_code(report.completed)))
+}
+
+fn exit_code(completed: bool) -> ExitCode {
+    if completed {
         ExitCode::Ok
     } else {
         ExitCode::Fault
-    };
-    Ok((text, code))
+    }
 }

@@ -261,3 +261,31 @@ fn sim_flags_are_refused_on_a_real_rig_and_a_backend_is_required() {
         "--port without --camera: {out:?}"
     );
 }
+
+#[test]
+fn with_our_firmware_in_the_simulator_a_cube_takes_a_fraction_of_the_time() {
+    let text = std::fs::read_to_string(CONFIG).unwrap();
+    let ours = text
+        .replacen("protocol = \"original\"", "protocol = \"detect\"", 1)
+        .replacen("firmware = \"original\"", "firmware = \"visarm\"", 1);
+    assert!(
+        ours.contains("\nfirmware = \"visarm\"") && ours.contains("\nprotocol = \"detect\""),
+        "[sim] firmware and [firmware] protocol set"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("ours.toml");
+    std::fs::write(&path, ours).unwrap();
+    let args = ["--seed", "3", "--cubes", "2"];
+    let (code, r) = sort(path.to_str().unwrap(), &args);
+    assert_eq!(code, Some(0), "{r}");
+    assert_eq!(n(&r, "cubes_sorted_correctly"), 2, "{r}");
+    assert_eq!(n(&r, "first_try_successes"), 2, "{r}");
+    let per_cube = r["time_per_cube_sorted_s"].as_f64().unwrap();
+    assert!(per_cube <= 8.0, "{per_cube} s of arm time per cube");
+    let (_, original) = sort(CONFIG, &args);
+    let theirs = original["time_per_cube_sorted_s"].as_f64().unwrap();
+    assert!(
+        theirs > 3.0 * per_cube,
+        "original {theirs} s vs ours {per_cube} s per cube"
+    );
+}
