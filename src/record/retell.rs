@@ -96,6 +96,8 @@ pub fn retell(
         message: e.to_string(),
     })?;
     let mut engine = Engine::new(config, MotionStyle::Planned, None);
+    // A session on our firmware was planned for it (the transcript's HELLO says which).
+    engine.plan_for(bus.firmware());
     let mut rig = ReplayRig {
         bus,
         recording,

@@ -276,12 +276,33 @@ fn with_our_firmware_in_the_simulator_a_cube_takes_a_fraction_of_the_time() {
     let path = dir.path().join("ours.toml");
     std::fs::write(&path, ours).unwrap();
     let args = ["--seed", "3", "--cubes", "2"];
-    let (code, r) = sort(path.to_str().unwrap(), &args);
+    let rec = dir.path().join("session");
+    let rec = rec.to_str().unwrap();
+    let (code, r) = sort(
+        path.to_str().unwrap(),
+        &[&args[..], &["--record", rec]].concat(),
+    );
     assert_eq!(code, Some(0), "{r}");
     assert_eq!(n(&r, "cubes_sorted_correctly"), 2, "{r}");
     assert_eq!(n(&r, "first_try_successes"), 2, "{r}");
     let per_cube = r["time_per_cube_sorted_s"].as_f64().unwrap();
     assert!(per_cube <= 8.0, "{per_cube} s of arm time per cube");
+    // The session told again from its recording: the same actions and the same lines.
+    let transcript = std::fs::read_to_string(Path::new(rec).join("transcript.jsonl")).unwrap();
+    assert!(transcript.contains("MOVE ") && !transcript.contains("SET "));
+    let out = visarm(
+        path.to_str().unwrap(),
+        &["replay", rec, "--headless", "--json"],
+    );
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["actions"], v["actions_matching"], "{v}");
+    assert_eq!(v["lines"], v["lines_matching"], "{v}");
     let (_, original) = sort(CONFIG, &args);
     let theirs = original["time_per_cube_sorted_s"].as_f64().unwrap();
     assert!(
