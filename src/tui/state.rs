@@ -168,6 +168,13 @@ pub struct App {
 }
 
 impl App {
+    /// Whether the bus said our firmware answered (timed moves, `STOP`).
+    pub fn on_our_firmware(&self) -> bool {
+        self.firmware
+            .as_deref()
+            .is_some_and(|f| f.starts_with("visarm"))
+    }
+
     pub fn new(config: Config, config_path: PathBuf, backend: BackendKind, now_ms: u64) -> App {
         let offsets = Joint::ALL.map(|j| config.joints.get(j).offset_deg);
         let mut commanded_deg = [0.0; 6];

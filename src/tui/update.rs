@@ -533,7 +533,9 @@ fn soft_stop(app: &mut App) -> Vec<Effect> {
         return vec![Effect::Bus(BusCommand::Release)];
     }
     app.stop_latched = true;
-    let text = if app.is_moving() {
+    let text = if app.is_moving() && app.on_our_firmware() {
+        format!("soft stop: STOP halts the arm where it is; latched until {key}")
+    } else if app.is_moving() {
         format!("soft stop: the arm halts at the next segment boundary; latched until {key}")
     } else {
         format!("soft stop latched: no move is sent until {key} releases it")
@@ -754,7 +756,7 @@ fn on_bus(app: &mut App, event: BusEvent) {
             );
         }
         BusEvent::MoveStarted { id, plan } => {
-            if !matches!(app.firmware.as_deref(), Some(f) if f.starts_with("visarm")) {
+            if !app.on_our_firmware() {
                 app.stop_latency = Some(crate::tui::state::StopLatency::AtMost(
                     plan.worst_stop_latency_ms(),
                 ));
@@ -770,16 +772,22 @@ fn on_bus(app: &mut App, event: BusEvent) {
             if id >= crate::sort::live::FIRST_MOVE_ID && !plan.is_empty() {
                 app.commanded_deg = app.joints_from_pose(&plan.target());
             }
-            app.log(
-                Level::Detail,
+            let text = if app.on_our_firmware() {
+                format!(
+                    "{}: one timed MOVE of {} ms or more; STOP halts it within a frame",
+                    move_name(id),
+                    plan.timed().ms()
+                )
+            } else {
                 format!(
                     "{}: {} segment(s), {} ms modelled; a stop lands within {} ms",
                     move_name(id),
                     plan.segments().len(),
                     plan.total_ms(),
                     plan.worst_stop_latency_ms()
-                ),
-            );
+                )
+            };
+            app.log(Level::Detail, text);
         }
         // The send was logged when it went out (`Sending`); the read-back only moves the pose.
         BusEvent::Segment {
@@ -810,8 +818,13 @@ fn on_bus(app: &mut App, event: BusEvent) {
             app.log(
                 Level::Warn,
                 format!(
-                    "{} stopped between segments; the arm stands at servo {}",
+                    "{} stopped {}; the arm stands at servo {}",
                     move_name(id),
+                    if app.on_our_firmware() {
+                        "mid-move (STOP)"
+                    } else {
+                        "between segments"
+                    },
                     fmt_pose(&pose)
                 ),
             );
