@@ -28,7 +28,8 @@ pub struct ArmArgs {
 
 #[derive(Debug, clap::Subcommand)]
 pub enum ArmCommand {
-    /// Read the angles: {"servo_deg":[6],"joints_deg":[5],"gripper_deg":g} with --json.
+    /// Read the angles: {"servo_deg":[6],"joints_deg":[5],"gripper_deg":g,"firmware":".."} with
+    /// --json (`original`, or `visarm <version>` when `[firmware] protocol = "detect"` found ours).
     Get {
         /// Print JSON instead of text.
         #[arg(long)]
@@ -144,7 +145,12 @@ fn get<T: Transport>(
     let text = if json {
         format!(
             "{}\n",
-            serde_json::json!({ "servo_deg": angles, "joints_deg": q, "gripper_deg": g })
+            serde_json::json!({
+                "servo_deg": angles,
+                "joints_deg": q,
+                "gripper_deg": g,
+                "firmware": bus.firmware().to_string(),
+            })
         )
     } else {
         let list = |v: &[f64]| {
@@ -154,9 +160,10 @@ fn get<T: Transport>(
                 .join(" ")
         };
         format!(
-            "servo (deg):          {}\njoints q1..q5 (deg):  {}\ngripper (deg):        {g:.1}\n",
+            "servo (deg):          {}\njoints q1..q5 (deg):  {}\ngripper (deg):        {g:.1}\nfirmware:             {}\n",
             list(&angles),
-            list(&q)
+            list(&q),
+            bus.firmware()
         )
     };
     Ok((text, ExitCode::Ok))
@@ -219,6 +226,15 @@ fn set<T: Transport>(
         )
     } else {
         let mut s: String = report.sent.iter().map(|l| format!("sent: {l}\n")).collect();
+        if bus.firmware().is_visarm() {
+            s.push_str(&format!(
+                "completed: {} (one timed MOVE of {} ms or more on {}; a stop halts it within a frame)\n",
+                report.completed,
+                plan.timed().ms(),
+                bus.firmware()
+            ));
+            return Ok((s, exit_code(report.completed)));
+        }
         s.push_str(&format!(
             "completed: {} ({} segment(s), {} ms of modelled motion; a stop takes effect within {} ms)\n",
             report.completed,
@@ -228,10 +244,13 @@ fn set<T: Transport>(
         ));
         s
     };
-    let code = if report.completed {
+    Ok((text, exit_code(report.completed)))
+}
+
+fn exit_code(completed: bool) -> ExitCode {
+    if completed {
         ExitCode::Ok
     } else {
         ExitCode::Fault
-    };
-    Ok((text, code))
+    }
 }

@@ -810,3 +810,179 @@ fn firmware_avr_a_set_reads_nothing_and_the_ring_keeps_63_bytes() {
     c.send("HELLO");
     assert_eq!(c.line(), "RAW: 'HELLO'", "nothing else was left over");
 }
+
+/// The probe script both builds of our firmware answer: each line with the number of reply
+/// lines after its echo. Everything is sent while the firmware is idle (or, for the busy
+/// refusals, back to back with a short move), and every move is shorter than the dead-man, so
+/// the replies are the same bytes whatever the host's timing.
+const PROBE: &[(&str, usize)] = &[
+    ("HELLO", 1),
+    ("LIMITS", 1),
+    ("GET", 1),
+    ("SET 10 0 0 0 0 0", 2),
+    ("GET", 1),
+    ("MOVE 0 5 0 0 0 0 0", 2),
+    ("MOVE 100 5 2.5 -1.5 3 -4 0.5", 2),
+    ("GET", 1),
+    ("SET 1 2 3 4 5 6", 2),
+    ("GET", 1),
+    ("STOP", 1),
+    ("MOVE 100 90.5 0 0 0 0 0", 1),
+    ("MOVE 100 9.25 0 0 0 0 0", 1),
+    ("MOVE 100 9 0 0 0 0", 1),
+    ("MOVE 100 1 2 3 4 5 6 7", 1),
+    ("MOVE 70000 1 0 0 0 0 0", 1),
+    ("MOVE -5 1 0 0 0 0 0", 1),
+    ("MOVE 7.5 1 0 0 0 0 0", 1),
+    ("MOVE 0 +1 -0.0 0 0 0 0", 2),
+    ("STOPX", 1),
+    ("hello", 1),
+    ("MOVEX 1", 1),
+    ("  \t ", 1),
+    ("SET 1.5 2 3 4 5 6", 2),
+    ("SET", 2),
+    ("SET 0 0 0 0 0", 2),
+    ("HELLO", 1),
+];
+
+/// Runs [`PROBE`] on the firmware behind `path` (opening it resets the board) and returns
+/// every byte it printed, the banner first, then a move the host leaves to the dead-man.
+fn probe(path: &str) -> (String, String) {
+    let port = serialport::new(path, 115_200)
+        .timeout(Duration::from_millis(20))
+        .open_native()
+        .expect("open the pty");
+    let mut c = Client {
+        port,
+        buf: Vec::new(),
+    };
+    let mut out = String::new();
+    let line = |c: &mut Client, out: &mut String| {
+        let l = c.line();
+        out.push_str(&l);
+        out.push_str("\r\n");
+    };
+    line(&mut c, &mut out);
+    for (l, n) in PROBE {
+        c.send(l);
+        for _ in 0..=*n {
+            line(&mut c, &mut out);
+        }
+    }
+    // Busy: a move, and while it runs another move and a SET, both refused, then its DONE.
+    c.port
+        .write_all(b"MOVE 0 0 0 0 0 0 0\nMOVE 0 1 0 0 0 0 0\nSET 0 0 0 0 0 0\n")
+        .unwrap();
+    for _ in 0..7 {
+        line(&mut c, &mut out);
+    }
+    // A long echo: the line is kept to its first 96 bytes.
+    c.send(&format!("GET{}", "x".repeat(120)));
+    line(&mut c, &mut out);
+    line(&mut c, &mut out);
+    // The dead-man: where the halt lands depends on the ms the firmware sees, so it is
+    // compared apart, within a few tenths.
+    c.send("MOVE 3000 20 0 0 0 0 0");
+    line(&mut c, &mut out);
+    line(&mut c, &mut out);
+    let deadman = c.line();
+    (out, deadman)
+}
+
+#[test]
+fn firmware_avr_and_its_model_print_the_same_bytes_on_a_probe_script() {
+    let Some(avr) = Avr::spawn(&[]) else { return };
+    let model = crate::support::Device::spawn(1.0, &["--firmware", "visarm"]);
+    let (from_avr, avr_deadman) = probe(&avr.path);
+    let (from_model, model_deadman) = probe(&model.path);
+    let a: Vec<&str> = from_avr.split("\r\n").collect();
+    let m: Vec<&str> = from_model.split("\r\n").collect();
+    for (i, (x, y)) in a.iter().zip(&m).enumerate() {
+        assert_eq!(x, y, "line {i} differs: AVR {x:?}, model {y:?}");
+    }
+    assert_eq!(from_avr, from_model, "the same bytes");
+    assert!(
+        from_avr.contains("ERR BUSY") && from_avr.contains("MOVING 240"),
+        "{from_avr}"
+    );
+    let qa = angles_of(&avr_deadman, "DEADMAN");
+    let qm = angles_of(&model_deadman, "DEADMAN");
+    assert!(
+        (qa[0] - qm[0]).abs() <= 0.3 && qa[1..] == qm[1..],
+        "dead-man halts: AVR {avr_deadman}, model {model_deadman}"
+    );
+    // The config's constants are the firmware's own.
+    let c = config();
+    let limits = format!(
+        "LIMITS speed_dps={} accel_dps2={} min=-90.0 max=90.0",
+        c.firmware.speed_deg_per_s.map(|v| v.to_string()).join(","),
+        c.firmware.accel_deg_per_s2.map(|v| v.to_string()).join(",")
+    );
+    assert!(
+        from_avr.contains(&limits),
+        "[firmware] in the config: {limits}\n{from_avr}"
+    );
+    let hello = format!(
+        " frame_ms={} deadman_ms={} ",
+        c.firmware.frame_ms, c.firmware.deadman_ms
+    );
+    assert!(from_avr.contains(&hello), "{hello}");
+}
+
+#[test]
+fn firmware_avr_the_driver_says_hello_moves_timed_and_stops_with_stop() {
+    let Some(avr) = Avr::spawn(&[]) else { return };
+    let c = config();
+    let t = SerialTransport::from_config(&avr.path, &c.serial).unwrap();
+    let mut settings = BusSettings::from_config(&c);
+    settings.protocol = visarm::config::Protocol::Detect;
+    let mut bus = ServoBus::open(t, settings).unwrap();
+    assert_eq!(bus.firmware().to_string(), "visarm 0.1.0");
+    let gate = Gate::from_config(&c);
+    let target = |q0: f64| Target {
+        joints_deg: [q0, 0.0, 0.0, 0.0, 0.0],
+        gripper_deg: Some(0.0),
+    };
+    // A whole move: one MOVE, arriving where asked.
+    let plan = gate.plan(&target(10.0), bus.pose().as_ref()).unwrap();
+    let report = bus.move_to(&plan).unwrap();
+    assert!(report.completed, "{report:?}");
+    assert_eq!(report.sent, [plan.timed().line()]);
+    // A long one, stopped from another thread a while in.
+    let plan = gate.plan(&target(80.0), bus.pose().as_ref()).unwrap();
+    let stop = bus.stop_handle();
+    let stopper = std::thread::spawn(move || {
+        std::thread::sleep(Duration::from_millis(400));
+        stop.request_stop();
+    });
+    let report = bus.move_to(&plan).unwrap();
+    stopper.join().unwrap();
+    assert!(report.stopped && !report.completed, "{report:?}");
+    let host_ms = report.stop_latency_ms.unwrap();
+    let pose = bus.last_angles().unwrap();
+    assert!(
+        pose[0] > 11.0 && pose[0] < 79.0,
+        "halted mid-move: {pose:?}"
+    );
+    avr.flushed();
+    let (t_stop, _) = avr.event("rx", |l| l == "STOP");
+    let (t_reply, _) = avr.event("tx", |l| l.starts_with("STOPPED"));
+    eprintln!(
+        "driver STOP on the AVR: {} us of AVR time from STOP to STOPPED; {host_ms} ms from the driver's last look before the request to the reply, host clock",
+        t_reply - t_stop
+    );
+    assert!(t_reply - t_stop <= FRAME_US + 50 * BYTE_US);
+    assert_eq!(
+        avr.pwm().last().unwrap().1,
+        pose.map(counts),
+        "the chip holds it"
+    );
+    // Only our words went out, and one STOP.
+    let rx: Vec<String> = events(&avr.log(), "rx").into_iter().map(|e| e.1).collect();
+    assert_eq!(rx.iter().filter(|l| *l == "STOP").count(), 1);
+    assert!(
+        rx.iter()
+            .all(|l| l == "GET" || l == "HELLO" || l == "STOP" || l.starts_with("MOVE ")),
+        "{rx:?}"
+    );
+}
