@@ -51,7 +51,13 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
         .iter()
         .map(|(k, v)| (k.clone(), *v))
         .collect();
-    let bin_radius = app.config.sim.as_ref().map_or(30.0, |s| s.bin_radius_mm);
+    // The bins as wide as cubes drop into them: the simulator's truth when it runs, else the
+    // planner's own drop radius (a real rig has no truth to draw).
+    let bin_radius = app
+        .config
+        .sim
+        .as_ref()
+        .map_or(app.config.pick.bin_drop_radius_mm, |s| s.bin_radius_mm);
     let t = *theme;
     let canvas = Canvas::default()
         .marker(Marker::Braille)
