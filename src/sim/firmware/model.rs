@@ -638,7 +638,8 @@ impl Firmware {
         }
     }
 
-    fn start_set(&mut self, t: u64, values: [i32; CHANNELS]) {
+    /// Scripted faults due at this motion command (`on_set` counts `SET`s and `MOVE`s).
+    fn arm_motion_faults(&mut self, t: u64) {
         self.sets_accepted += 1;
         let n = self.sets_accepted;
         let (now, later): (Vec<ScenarioEvent>, Vec<ScenarioEvent>) =
@@ -653,6 +654,10 @@ impl Firmware {
                 fault: e.fault,
             });
         }
+    }
+
+    fn start_set(&mut self, t: u64, values: [i32; CHANNELS]) {
+        self.arm_motion_faults(t);
         let limit = self.params.limit_deg;
         let to = values.map(|v| v.clamp(-limit, limit));
         self.commanded = to;

@@ -4,7 +4,7 @@
 //! arithmetic is the sketch's own (`motion.cpp`), in single precision as on the AVR, so the
 //! planned durations and interpolated angles are the same numbers the board prints.
 
-use super::{CHANNELS, DeviceEvent, Firmware, ScenarioEvent, Trigger, ms_to_ns, ns_to_ms_floor};
+use super::{CHANNELS, Firmware, ms_to_ns, ns_to_ms_floor};
 use crate::servo::codec::ServoDeg;
 use crate::servo::dialect::tenths_text;
 use crate::servo::timed::{TimedLimits, plan_move, profile};
@@ -276,24 +276,6 @@ impl Firmware {
             reset_at_ns,
         });
         self.reply(start_ns, &format!("MOVING {duration_ms}"));
-    }
-
-    /// Scripted faults due at this motion command (`on_set` counts `SET`s and `MOVE`s).
-    fn arm_motion_faults(&mut self, t: u64) {
-        self.sets_accepted += 1;
-        let n = self.sets_accepted;
-        let (now, later): (Vec<ScenarioEvent>, Vec<ScenarioEvent>) =
-            std::mem::take(&mut self.pending)
-                .into_iter()
-                .partition(|e| e.trigger == Trigger::OnSet(n));
-        self.pending = later;
-        for e in now {
-            self.faults.arm(e.fault);
-            self.events.push(DeviceEvent::FaultArmed {
-                at_ms: ns_to_ms_floor(t),
-                fault: e.fault,
-            });
-        }
     }
 
     /// Halts a `MOVE` where the interpolation is at `t` and reports it with `word`.
