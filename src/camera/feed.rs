@@ -55,6 +55,21 @@ impl CameraFeed {
         self.thread.items()
     }
 
+    /// The first frame stamped at or after `asked_ms` on the feed's clock (an older one may
+    /// show the arm still moving), waiting at most `patience`. A time-out, or how the source
+    /// ended when it did, is the error.
+    pub fn frame_after(&self, asked_ms: u64, patience: Duration) -> Result<Frame, CameraError> {
+        let deadline = Instant::now() + patience;
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            match self.frames().recv_timeout(left) {
+                Ok(f) if f.timestamp_ms >= asked_ms => return Ok(f),
+                Ok(_) => {}
+                Err(_) => return Err(self.ended().try_recv().unwrap_or(CameraError::Timeout)),
+            }
+        }
+    }
+
     /// Receives once, when the source has ended (and why).
     pub fn ended(&self) -> &Receiver<CameraError> {
         &self.ended

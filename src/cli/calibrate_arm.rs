@@ -109,16 +109,9 @@ impl RunRig for SerialCalRig {
 
     /// The first frame taken after this call.
     fn frame(&mut self) -> Result<Frame, String> {
-        let asked = (self.clock)();
-        let deadline = Instant::now() + FRAME_PATIENCE;
-        loop {
-            let left = deadline.saturating_duration_since(Instant::now());
-            match self.camera.frames().recv_timeout(left) {
-                Ok(f) if f.timestamp_ms >= asked => return Ok(f),
-                Ok(_) => {}
-                Err(_) => return Err("no camera frame".to_string()),
-            }
-        }
+        self.camera
+            .frame_after((self.clock)(), FRAME_PATIENCE)
+            .map_err(|e| e.to_string())
     }
 }
 

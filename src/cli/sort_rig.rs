@@ -6,8 +6,8 @@
 use super::sort::{SortArgs, config_text, cube_lines, headless_only, recording_stopped};
 use super::sort_drive::drive;
 use super::write_out;
+use crate::camera::Frame;
 use crate::camera::feed::{CameraFeed, Clock};
-use crate::camera::{CameraError, Frame};
 use crate::config::Config;
 use crate::exit::{CommandError, ExitCode};
 use crate::record::{Recorder, RecordingTransport};
@@ -45,23 +45,9 @@ impl RunRig for SerialRunRig {
 
     /// The first frame taken after this call (an older one may show the arm still moving).
     fn frame(&mut self) -> Result<Frame, String> {
-        let asked = (self.clock)();
-        let deadline = Instant::now() + FRAME_PATIENCE;
-        loop {
-            let left = deadline.saturating_duration_since(Instant::now());
-            match self.camera.frames().recv_timeout(left) {
-                Ok(f) if f.timestamp_ms >= asked => return Ok(f),
-                Ok(_) => {}
-                Err(_) => {
-                    let why = self
-                        .camera
-                        .ended()
-                        .try_recv()
-                        .unwrap_or(CameraError::Timeout);
-                    return Err(why.to_string());
-                }
-            }
-        }
+        self.camera
+            .frame_after((self.clock)(), FRAME_PATIENCE)
+            .map_err(|e| e.to_string())
     }
 }
 
