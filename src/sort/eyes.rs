@@ -36,7 +36,7 @@ impl VisionEyes {
     ) -> Result<crate::vision::FrameReport, VisionError> {
         let bgr = frame_mat(frame)?;
         let mut gray = opencv::core::Mat::default();
-        opencv::imgproc::cvt_color_def(&bgr, &mut gray, opencv::imgproc::COLOR_BGR2GRAY)?;
+        crate::vision::pipeline::frame_gray(frame, &mut gray)?;
         let fk = self.pipeline.fk_pose(joints_deg);
         let registrar = self.pipeline.registrar();
         let fix = match self.pipeline.method {

@@ -251,8 +251,7 @@ impl VisionPipeline {
     pub fn process(&mut self, frame: &Frame, q: &ArmJointsDeg) -> Result<FrameReport, VisionError> {
         let bgr = frame_view(frame)?;
         let mut gray = std::mem::take(&mut self.gray);
-        let (w, h) = (frame.width_px as i32, frame.height_px as i32);
-        let reg = gray_into(&frame.bgr, w, h, &mut gray).and_then(|()| self.register(&gray, q));
+        let reg = frame_gray(frame, &mut gray).and_then(|()| self.register(&gray, q));
         self.gray = gray;
         let reg = reg?;
         let detections = self.detect(&bgr, reg.pose)?;
@@ -280,6 +279,17 @@ impl VisionPipeline {
             detections: self.detect(&bgr, None)?,
         })
     }
+}
+
+/// A frame's grey image (as OpenCV's `COLOR_BGR2GRAY`) into `gray`, the frame checked for size.
+pub fn frame_gray(frame: &Frame, gray: &mut Mat) -> Result<(), VisionError> {
+    frame_view(frame)?;
+    gray_into(
+        &frame.bgr,
+        frame.width_px as i32,
+        frame.height_px as i32,
+        gray,
+    )
 }
 
 /// A frame as a BGR matrix, checked for size.

@@ -4,7 +4,7 @@
 
 use super::VisionError;
 use super::geometry::BoardPose;
-use super::pipeline::{VisionPipeline, frame_mat};
+use super::pipeline::{VisionPipeline, frame_gray};
 use super::register::{BoardFix, RegistrationMiss};
 use crate::camera::Frame;
 use crate::config::RegistrationMethod;
@@ -38,9 +38,8 @@ pub fn register_survey(
     frame: &Frame,
     q: &ArmJointsDeg,
 ) -> Result<Result<SurveyFix, RegistrationMiss>, VisionError> {
-    let bgr = frame_mat(frame)?;
     let mut gray = Mat::default();
-    opencv::imgproc::cvt_color_def(&bgr, &mut gray, opencv::imgproc::COLOR_BGR2GRAY)?;
+    frame_gray(frame, &mut gray)?;
     let fix = match pipeline.register_empty(&gray, q)? {
         Ok(fix) => fix,
         Err(miss) => return Ok(Err(miss)),
