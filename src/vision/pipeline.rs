@@ -179,8 +179,10 @@ impl VisionPipeline {
     /// No pose from this frame: the last good one if the whole board model still fits it
     /// (declared as a fallback), or none.
     fn fall_back(&self, gray: &Mat, note: String) -> Result<Registered, VisionError> {
+        // Per frame, so trace: at the live detections' rate a debug line would fill the
+        // console's Log panel (the frame's report and the Live panel carry the reason).
         let none = |why: String| {
-            tracing::debug!("no board pose in this frame: {why}");
+            tracing::trace!("no board pose in this frame: {why}");
             Registered {
                 pose: None,
                 fix: None,
@@ -196,7 +198,7 @@ impl VisionPipeline {
         };
         Ok(match self.registrar().verify(gray, &pose)? {
             Ok(check) => {
-                tracing::debug!("the last good board pose stands in for this frame's: {note}");
+                tracing::trace!("the last good board pose stands in for this frame's: {note}");
                 Registered {
                     pose: Some(pose),
                     fix: None,
