@@ -29,7 +29,7 @@ pub struct ArmArgs {
 #[derive(Debug, clap::Subcommand)]
 pub enum ArmCommand {
     /// Read the angles: {"servo_deg":[6],"joints_deg":[5],"gripper_deg":g,"firmware":".."} with
-    /// --json (`original`, or `visarm <version>` when `[firmware] protocol = "detect"` found ours).
+    /// --json (`original`, or `visarm <version>` when the `HELLO` on connect found ours).
     Get {
         /// Print JSON instead of text.
         #[arg(long)]

@@ -12,10 +12,10 @@ use serde::{Deserialize, Serialize};
 #[serde(rename_all = "lowercase")]
 pub enum Protocol {
     /// Only the original `SET`/`GET`, byte for byte as before (no `HELLO`).
-    #[default]
     Original,
     /// `HELLO` on connect: our firmware answers it and gets timed `MOVE`s and `STOP`; the
     /// original answers `ERR UNKNOWN_CMD` and gets `SET`/`GET` as before.
+    #[default]
     Detect,
 }
 
@@ -62,7 +62,7 @@ pub struct Firmware {
 impl Default for Firmware {
     fn default() -> Self {
         Firmware {
-            protocol: Protocol::Original,
+            protocol: Protocol::Detect,
             speed_deg_per_s: [120, 90, 90, 150, 180, 180],
             accel_deg_per_s2: [360, 240, 240, 480, 600, 600],
             frame_ms: 20,

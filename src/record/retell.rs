@@ -7,6 +7,7 @@ use super::format::{EventRecord, TranscriptLine};
 use super::replay::{Recording, ReplayError};
 use super::replay_link::ReplayLink;
 use crate::camera::Frame;
+use crate::config::Protocol;
 use crate::servo::{BusSettings, Gate, ServoBus};
 use crate::sort::eyes::VisionEyes;
 use crate::sort::run::{RunRig, engine_pose, execute};
@@ -83,10 +84,18 @@ pub fn retell(
 ) -> Result<Retold, ReplayError> {
     let config = &recording.config;
     let lines = transcript.len();
-    let mut bus = ServoBus::new(
-        ReplayLink::new(transcript),
-        BusSettings::from_config(config),
-    );
+    let mut settings = BusSettings::from_config(config);
+    // The driver of the session said HELLO or it did not (a recording from before HELLO, or
+    // one made with protocol = "original"): today's driver does as that one did.
+    let said_hello = transcript
+        .iter()
+        .any(|l| l.dir == "tx" && l.line == crate::servo::dialect::HELLO_LINE);
+    settings.protocol = if said_hello {
+        Protocol::Detect
+    } else {
+        Protocol::Original
+    };
+    let mut bus = ServoBus::new(ReplayLink::new(transcript), settings);
     // A connect that fails leaves the bus halted: the run starts from zeros and fails at its
     // first move, which the comparison reports.
     let _ = bus.connect();

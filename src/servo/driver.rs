@@ -8,9 +8,10 @@
 //!   time-out or any device error halts the bus: the pose is unknown and nothing more is sent
 //!   until [`ServoBus::resume`] reads it back.
 //! - [`StopHandle::request_stop`] (from any thread) takes effect between segments.
-//! - With `[firmware] protocol = "detect"` connect also says `HELLO`: our firmware answers it,
-//!   and then a plan goes out as one timed `MOVE` that a stop halts at once with `STOP`
-//!   (`timed_step.rs`); the original answers `ERR UNKNOWN_CMD` and gets `SET`s as before.
+//! - With `[firmware] protocol = "detect"` (the default) connect also says `HELLO`: our
+//!   firmware answers it, and then a plan goes out as one timed `MOVE` that a stop halts at once
+//!   with `STOP` (`timed_step.rs`); the original answers `ERR UNKNOWN_CMD` and gets `SET`s as
+//!   before.
 
 pub use super::bus_error::{BusError, DeviceFault, HaltReason, ResetEvidence};
 use super::codec::{CHANNELS, LineFramer, ServoDeg, encode_get, encode_set, parse_line};
@@ -607,7 +608,9 @@ mod tests {
         let bus = bus(Faults::none());
         assert!(bus.banner_seen());
         assert_eq!(bus.pose(), Some([0; 6]));
-        assert_eq!(bus.transport().written_lines(), &["GET".to_string()]);
+        // The sync GET, then HELLO: the original answers ERR UNKNOWN_CMD and stays itself.
+        assert_eq!(bus.transport().written_lines(), &["GET", "HELLO"]);
+        assert_eq!(bus.firmware(), &FirmwareId::Original);
         // Banner at 1500 + 1300 ms of simulated time; the GET right after.
         assert!(bus.transport().firmware().now_ms() >= 2800);
     }
@@ -633,7 +636,9 @@ mod tests {
             let mut bus = ServoBus::open(link(Faults::none()), settings).unwrap();
             assert!(bus.banner_seen(), "{boot_timeout_ms}");
             assert_eq!(bus.pose(), Some([0; 6]));
-            let gets = bus.transport().written_lines().len();
+            let lines = bus.transport().written_lines();
+            let gets = lines.iter().filter(|l| *l == "GET").count();
+            assert_eq!(lines.last().map(String::as_str), Some("HELLO"));
             // GET lost in the bootloader: asked twice; buffered in setup: asked once.
             assert_eq!(
                 gets,

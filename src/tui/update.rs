@@ -7,7 +7,7 @@ use super::log::Level;
 use super::state::{App, BackendKind, IkView, LinkStatus, Mode, Prompt, of, of_mut};
 use crate::joint::Joint;
 use crate::kinematics::IkSolution;
-use crate::servo::{BusCommand, BusEvent, ServoDeg};
+use crate::servo::{BusCommand, BusEvent, FirmwareId, ServoDeg};
 use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyEventKind};
 use std::collections::BTreeMap;
 
@@ -742,7 +742,19 @@ fn on_bus(app: &mut App, event: BusEvent) {
             );
         }
         BusEvent::Firmware { id } => {
-            app.log(Level::Info, format!("firmware: {id}"));
+            match &id {
+                FirmwareId::Visarm { reset, pca_ok, .. } => {
+                    app.log(Level::Info, format!("firmware: {id} (last reset: {reset})"));
+                    if !pca_ok {
+                        app.log(
+                            Level::Warn,
+                            "firmware: no PCA9685 answered on the I2C bus: the servos will not \
+                             move (check the driver board's power and its SDA/SCL wires)",
+                        );
+                    }
+                }
+                FirmwareId::Original => app.log(Level::Info, format!("firmware: {id}")),
+            }
             app.firmware = Some(id.to_string());
         }
         BusEvent::StopLatency { id, ms } => {

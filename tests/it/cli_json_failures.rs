@@ -54,7 +54,7 @@ fn a_refused_set_answers_with_nothing_sent_and_the_pose_kept() {
             .skip_while(|s| *s != "rx: GET")
             .any(|s| s == "event: port closed by the host")
     });
-    assert_eq!(dev.received(), ["GET"], "{:?}", dev.log());
+    assert_eq!(dev.received(), ["GET", "HELLO"], "{:?}", dev.log());
 }
 
 #[test]

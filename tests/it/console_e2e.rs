@@ -338,7 +338,7 @@ fn a_real_arm_is_connected_only_after_the_operator_says_yes() {
     pane.keys(&["y"]);
     pane.wait_for("the connection", |s| status_line(s).contains("│ ready │"));
     // Connecting reads the angles and sends nothing else: nothing moves.
-    device.assert_received(&["GET"]);
+    device.assert_received(&["GET", "HELLO"]);
     pane.keys(&["l"]);
     pane.wait_for("the jog", |s| {
         joint_row(s, "base") == Some(("+1.0".into(), "+1".into()))

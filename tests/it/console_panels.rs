@@ -389,3 +389,82 @@ fn the_status_line_names_the_firmware_and_its_stop_latency() {
         "{text}"
     );
 }
+
+/// On an 80-column terminal with a long port name and the firmware known, the stop latch and
+/// the recording mark are still on screen: they come before what may be cut.
+#[test]
+fn the_stop_latch_survives_a_narrow_status_line() {
+    let mut app = console();
+    app.backend = BackendKind::Serial {
+        port: "/dev/serial/by-id/usb-Arduino__www.arduino.cc__0043_7573-if00".into(),
+    };
+    feed(
+        &mut app,
+        BusEvent::Firmware {
+            id: visarm::servo::FirmwareId::Original,
+        },
+    );
+    app.stop_latched = true;
+    app.recording = true;
+    let t = panel(80, 3, |f, a, th| panels::status::render(f, a, &app, th));
+    let buffer = t.backend().buffer();
+    let first: String = (0..80).map(|x| buffer[(x, 0)].symbol()).collect();
+    assert!(first.contains("STOP"), "{first}");
+    assert!(first.contains("● REC"), "{first}");
+    assert!(
+        first.starts_with("…") && first.contains("7573-if00 │"),
+        "{first}"
+    );
+}
+
+/// Our firmware's HELLO names why the board last started and whether the servo driver chip
+/// answered: the log says both, and warns when the chip is missing (the servos will not move).
+#[test]
+fn the_log_names_the_reset_cause_and_warns_of_a_missing_servo_driver() {
+    let mut app = console();
+    feed(
+        &mut app,
+        BusEvent::Firmware {
+            id: visarm::servo::FirmwareId::Visarm {
+                version: "0.1.0".into(),
+                pca_ok: false,
+                reset: "brown-out".into(),
+            },
+        },
+    );
+    let texts: Vec<(String, String)> = app
+        .log
+        .entries()
+        .iter()
+        .map(|e| (format!("{:?}", e.level), e.text.clone()))
+        .collect();
+    assert!(
+        texts
+            .iter()
+            .any(|(_, t)| t.contains("visarm 0.1.0") && t.contains("last reset: brown-out")),
+        "{texts:?}"
+    );
+    assert!(
+        texts
+            .iter()
+            .any(|(l, t)| l == "Warn" && t.contains("no PCA9685")),
+        "{texts:?}"
+    );
+    // With the chip there: no warning.
+    let mut app = console();
+    feed(
+        &mut app,
+        BusEvent::Firmware {
+            id: visarm::servo::FirmwareId::Visarm {
+                version: "0.1.0".into(),
+                pca_ok: true,
+                reset: "external".into(),
+            },
+        },
+    );
+    assert!(
+        !app.log.entries().iter().any(|e| e.text.contains("PCA9685")),
+        "{:?}",
+        app.log.entries()
+    );
+}

@@ -443,7 +443,11 @@ fn firmware_avr_the_driver_connects_and_moves_through_the_original_commands() {
     let Some(avr) = Avr::spawn(&[]) else { return };
     let c = config();
     let t = SerialTransport::from_config(&avr.path, &c.serial).unwrap();
-    let mut bus = ServoBus::open(t, BusSettings::from_config(&c)).unwrap();
+    // A host that knows only the original protocol (today's with protocol = "original", or the
+    // original Python host): our firmware is a superset.
+    let mut settings = BusSettings::from_config(&c);
+    settings.protocol = visarm::config::Protocol::Original;
+    let mut bus = ServoBus::open(t, settings).unwrap();
     assert!(
         bus.banner_seen(),
         "the board reset on open and printed READY"

@@ -20,7 +20,7 @@ fn get_json_contract_and_nothing_moves_on_connect() {
     assert_eq!(v["joints_deg"].as_array().unwrap().len(), 5);
     assert_eq!(v["gripper_deg"].as_f64(), Some(0.0));
     // Only a GET reached the firmware.
-    dev.assert_received(&["GET"]);
+    dev.assert_received(&["GET", "HELLO"]);
 }
 
 #[test]
@@ -47,7 +47,7 @@ fn set_json_contract_sends_through_the_gate_and_waits() {
     assert!(sent.len() >= 2, "{sent:?}");
     assert_eq!(sent.last().unwrap(), "SET 40 -20 10 5 -10 35");
     // Every SET reached the device, in order, each followed by its GET read-back.
-    let mut expected = vec!["GET".to_string()];
+    let mut expected = vec!["GET".to_string(), "HELLO".to_string()];
     for s in &sent {
         expected.push(s.clone());
         expected.push("GET".to_string());
@@ -104,7 +104,7 @@ fn gate_refusal_exits_4_and_nothing_reaches_the_device() {
     let o = dev.arm(&["get", "--json"]);
     dev.assert_success(&o);
     // Only the last command's GET reached the device.
-    dev.assert_received(&["GET"]);
+    dev.assert_received(&["GET", "HELLO"]);
     let opens = dev
         .log()
         .iter()
@@ -165,7 +165,7 @@ fn reset_during_set_is_reported_as_a_reset() {
     let o = dev.arm(&["set", "--joints", "20,0,0,0,0", "--json"]);
     assert_fault(&o, &["reset"]);
     // The driver sent nothing after the read-back that revealed the reset.
-    dev.assert_received(&["GET", "SET 20 0 0 0 0 0", "GET"]);
+    dev.assert_received(&["GET", "HELLO", "SET 20 0 0 0 0 0", "GET"]);
     assert!(dev.log().iter().any(|l| l.contains("brownout")));
 }
 
@@ -174,7 +174,7 @@ fn drop_ready_is_a_time_out_never_a_success() {
     let dev = Device::spawn(0.05, &["--faults", "drop-ready"]);
     let o = dev.arm(&["set", "--joints", "20,0,0,0,0", "--json"]);
     assert_fault(&o, &["timed out", "time-out"]);
-    dev.assert_received(&["GET", "SET 20 0 0 0 0 0"]);
+    dev.assert_received(&["GET", "HELLO", "SET 20 0 0 0 0 0"]);
 }
 
 #[test]
@@ -205,7 +205,14 @@ fn scripted_reset_on_the_second_set() {
     let o = dev.arm(&["set", "--joints", "40,0,0,0,0", "--json"]);
     assert_fault(&o, &["reset"]);
     // The first SET completed, the second reset (and its read-back showed it).
-    dev.assert_received(&["GET", "SET 20 0 0 0 0 0", "GET", "SET 40 0 0 0 0 0", "GET"]);
+    dev.assert_received(&[
+        "GET",
+        "HELLO",
+        "SET 20 0 0 0 0 0",
+        "GET",
+        "SET 40 0 0 0 0 0",
+        "GET",
+    ]);
     assert!(
         dev.log()
             .iter()

@@ -31,7 +31,7 @@ fn connect_syncs_with_get_and_moves_nothing() {
         "the board reset on open and printed its banner"
     );
     assert_eq!(bus.pose(), Some([0; 6]));
-    dev.assert_received(&["GET"]);
+    dev.assert_received(&["GET", "HELLO"]);
 }
 
 #[test]
@@ -119,7 +119,7 @@ fn after_a_reset_nothing_is_sent_until_resume() {
         .is_err()
     );
     assert!(matches!(bus.get(), Err(BusError::Halted(_))));
-    dev.assert_received(&["GET", "SET 20 0 0 0 0 0", "GET"]);
+    dev.assert_received(&["GET", "HELLO", "SET 20 0 0 0 0 0", "GET"]);
     assert_eq!(bus.resume().unwrap(), [0; 6]);
     let plan = gate
         .plan(

@@ -6,24 +6,34 @@ use std::io::{Read, Write};
 use std::time::{Duration, Instant};
 use visarm::servo::{BusSettings, SerialTransport, ServoBus};
 
-/// Answers one `GET` on the master side, like a board that did not reset on open; hands the
-/// master back open, so that the host can read the reply until the test drops it.
+/// Answers one `GET` and then the `HELLO` that follows it as the original does, like a board
+/// that did not reset on open; hands the master back open, so that the host can read the
+/// replies until the test drops it.
 fn answer_get(mut master: TTYPort) -> std::thread::JoinHandle<(Vec<u8>, TTYPort)> {
     std::thread::spawn(move || {
-        let give_up = Instant::now() + Duration::from_secs(30);
         let mut got = Vec::new();
-        let mut buf = [0u8; 64];
         master.set_timeout(Duration::from_millis(50)).unwrap();
-        while Instant::now() < give_up && !got.ends_with(b"GET\n") {
-            if let Ok(n) = master.read(&mut buf) {
-                got.extend_from_slice(&buf[..n]);
-            }
-        }
+        read_until(&mut master, &mut got, b"GET\n");
         master
             .write_all(b"RAW: 'GET'\r\nANGLES 0.0 0.0 0.0 0.0 0.0 0.0\r\n")
             .unwrap();
+        read_until(&mut master, &mut got, b"HELLO\n");
+        master
+            .write_all(b"RAW: 'HELLO'\r\nERR UNKNOWN_CMD\r\n")
+            .unwrap();
         (got, master)
     })
+}
+
+/// Reads from the master until what it got ends with `end` (or gives up after 30 s).
+fn read_until(master: &mut TTYPort, got: &mut Vec<u8>, end: &[u8]) {
+    let give_up = Instant::now() + Duration::from_secs(30);
+    let mut buf = [0u8; 64];
+    while Instant::now() < give_up && !got.ends_with(end) {
+        if let Ok(n) = master.read(&mut buf) {
+            got.extend_from_slice(&buf[..n]);
+        }
+    }
 }
 
 #[test]
@@ -50,6 +60,6 @@ fn a_ready_left_in_the_port_is_not_taken_for_the_banner() {
     );
     assert_eq!(bus.pose(), Some([0; 6]));
     let (got, master) = device.join().unwrap();
-    assert_eq!(got, b"GET\n");
+    assert_eq!(got, b"GET\nHELLO\n");
     drop((master, slave));
 }

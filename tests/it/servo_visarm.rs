@@ -1,6 +1,6 @@
 //! The console's host side of our firmware over a pty (`visarm sim device --pty --firmware
-//! visarm`), checked on the lines the device received: `HELLO` on connect only when the config
-//! says `[firmware] protocol = "detect"`, the original keeping its `SET`s, one timed `MOVE` in
+//! visarm`), checked on the lines the device received: `HELLO` on connect unless the config
+//! says `[firmware] protocol = "original"`, the original firmware keeping its `SET`s, one timed `MOVE` in
 //! tenths within the speed and acceleration limits, and a soft stop through the bus thread
 //! that sends `STOP` and halts mid-move.
 
@@ -10,10 +10,11 @@ use std::time::Duration;
 use visarm::servo::timed::fastest_s;
 use visarm::servo::{BusCommand, BusEvent, BusSettings, BusWorker, Gate, SerialTransport, Target};
 
-/// The shipped config with `[firmware] protocol = "detect"`, in a file of its own.
-fn detect_config() -> (tempfile::TempDir, String) {
+/// The shipped config with `[firmware] protocol = "original"` (never a HELLO), in a file of its
+/// own.
+fn original_config() -> (tempfile::TempDir, String) {
     let text = std::fs::read_to_string(CONFIG).unwrap();
-    let changed = text.replacen("protocol = \"original\"", "protocol = \"detect\"", 1);
+    let changed = text.replacen("protocol = \"detect\"", "protocol = \"original\"", 1);
     assert_ne!(text, changed, "the shipped config names the protocol");
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("visarm.toml");
@@ -42,23 +43,23 @@ fn json(o: &std::process::Output) -> serde_json::Value {
 }
 
 #[test]
-fn get_json_names_the_firmware_and_hello_goes_out_only_when_asked() {
-    let (_dir, detect) = detect_config();
+fn get_json_names_the_firmware_and_hello_goes_out_unless_told_not_to() {
     let ours = Device::spawn(0.1, &["--firmware", "visarm"]);
-    let o = arm(&detect, &ours, &["get", "--json"]);
+    let o = arm(CONFIG, &ours, &["get", "--json"]);
     ours.assert_success(&o);
     assert_eq!(json(&o)["firmware"], "visarm 0.1.0");
     ours.assert_received(&["GET", "HELLO"]);
 
     let original = Device::spawn(0.1, &["--firmware", "original"]);
-    let o = arm(&detect, &original, &["get", "--json"]);
+    let o = arm(CONFIG, &original, &["get", "--json"]);
     original.assert_success(&o);
     assert_eq!(json(&o)["firmware"], "original");
     original.assert_received(&["GET", "HELLO"]);
 
-    // The shipped config never asks: the bytes of before, even to our firmware.
+    // protocol = "original" never asks: the bytes of before, even to our firmware.
+    let (_dir, original_only) = original_config();
     let quiet = Device::spawn(0.1, &["--firmware", "visarm"]);
-    let o = arm(CONFIG, &quiet, &["get", "--json"]);
+    let o = arm(&original_only, &quiet, &["get", "--json"]);
     quiet.assert_success(&o);
     assert_eq!(json(&o)["firmware"], "original");
     quiet.assert_received(&["GET"]);
@@ -66,11 +67,10 @@ fn get_json_names_the_firmware_and_hello_goes_out_only_when_asked() {
 
 #[test]
 fn a_set_on_ours_is_one_timed_move_within_the_limits_on_the_wire() {
-    let (_dir, detect) = detect_config();
     let c = config();
     let dev = Device::spawn(0.1, &["--firmware", "visarm"]);
     let o = arm(
-        &detect,
+        CONFIG,
         &dev,
         &[
             "set",
@@ -134,8 +134,7 @@ fn a_set_on_ours_is_one_timed_move_within_the_limits_on_the_wire() {
 
 #[test]
 fn a_soft_stop_through_the_bus_thread_sends_stop_and_halts_mid_move() {
-    let (_dir, detect) = detect_config();
-    let c = visarm::config::Config::load(std::path::Path::new(&detect)).unwrap();
+    let c = config();
     let dev = Device::spawn(1.0, &["--firmware", "visarm"]);
     let t = SerialTransport::from_config(&dev.path, &c.serial).unwrap();
     let worker = BusWorker::spawn(t, BusSettings::from_config(&c), Gate::from_config(&c)).unwrap();
@@ -186,4 +185,25 @@ fn a_soft_stop_through_the_bus_thread_sends_stop_and_halts_mid_move() {
             .all(|l| !l.starts_with("MOVE")),
         "nothing moves after the stop: {rx:?}"
     );
+}
+
+/// On an instant device (`--time-scale 0`) a MOVE far longer than the dead-man completes: the
+/// device's clock waits for the host's keep-alives instead of running past the dead-man.
+#[test]
+fn an_instant_device_completes_a_long_timed_move() {
+    let dev = Device::spawn(0.0, &["--firmware", "visarm"]);
+    let o = arm(
+        CONFIG,
+        &dev,
+        &["set", "--joints", "80,-40,40,0,-10", "--json"],
+    );
+    dev.assert_success(&o);
+    let j = json(&o);
+    assert_eq!(j["completed"], true, "{j}");
+    let moves = dev
+        .received()
+        .iter()
+        .filter(|l| l.starts_with("MOVE "))
+        .count();
+    assert_eq!(moves, 1, "{:?}", dev.received());
 }

@@ -5,7 +5,8 @@
 use crate::support::{Device, PATIENCE, config};
 use crossbeam_channel::RecvTimeoutError;
 use visarm::servo::{
-    BusCommand, BusError, BusEvent, BusSettings, BusWorker, Gate, SerialTransport, Target,
+    BusCommand, BusError, BusEvent, BusSettings, BusWorker, FirmwareId, Gate, SerialTransport,
+    Target,
 };
 use visarm::sim::backend::{SimOptions, SimRig};
 use visarm::sim::firmware::{Fault, Faults};
@@ -48,10 +49,15 @@ fn until(worker: &BusWorker, last: impl Fn(&BusEvent) -> bool) -> Vec<BusEvent> 
     }
 }
 
+/// Connected at the home pose, then the HELLO's answer: the simulator runs the original.
 fn connected(worker: &BusWorker) {
     match next(worker) {
         BusEvent::Connected { pose, .. } => assert_eq!(pose, [0; 6]),
         other => panic!("expected Connected, got {other:?}"),
+    }
+    match next(worker) {
+        BusEvent::Firmware { id } => assert_eq!(id, FirmwareId::Original),
+        other => panic!("expected Firmware, got {other:?}"),
     }
 }
 

@@ -265,12 +265,11 @@ fn sim_flags_are_refused_on_a_real_rig_and_a_backend_is_required() {
 #[test]
 fn with_our_firmware_in_the_simulator_a_cube_takes_a_fraction_of_the_time() {
     let text = std::fs::read_to_string(CONFIG).unwrap();
-    let ours = text
-        .replacen("protocol = \"original\"", "protocol = \"detect\"", 1)
-        .replacen("firmware = \"original\"", "firmware = \"visarm\"", 1);
+    // Only the simulated board changes: the driver's HELLO finds our firmware by itself.
+    let ours = text.replacen("firmware = \"original\"", "firmware = \"visarm\"", 1);
     assert!(
         ours.contains("\nfirmware = \"visarm\"") && ours.contains("\nprotocol = \"detect\""),
-        "[sim] firmware and [firmware] protocol set"
+        "[sim] firmware set, [firmware] protocol the shipped detect"
     );
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("ours.toml");

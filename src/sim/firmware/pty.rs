@@ -52,8 +52,12 @@ pub fn serve_pty(
             instant_ms
         }
     };
+    let deadman_ms = params.visarm.deadman_ms;
     let mut fw = Firmware::new(params, faults, scenario, clock(instant_ms));
     let mut connected = false;
+    // When the firmware last read bytes: on its clock, and on the wall's.
+    let mut last_rx_ms = 0u64;
+    let mut last_rx_wall = Instant::now();
     let mut buf = [0u8; 512];
     loop {
         let now = clock(instant_ms);
@@ -72,6 +76,8 @@ pub fn serve_pty(
                     client_opened(&mut fw, now);
                 }
                 fw.receive(now, buf.get(..n).unwrap_or_default());
+                last_rx_ms = now;
+                last_rx_wall = Instant::now();
             }
             Err(e) if e.kind() == ErrorKind::TimedOut => {
                 if !connected {
@@ -90,7 +96,13 @@ pub fn serve_pty(
         }
         let mut out = Vec::new();
         if time_scale == 0.0 {
+            // Instant, but a timed MOVE lives on the host's keep-alives: its clock runs past the
+            // dead-man only once the host has been silent that long on the wall clock too.
+            let host_silent = last_rx_wall.elapsed() >= Duration::from_millis(deadman_ms);
             while let Some(t) = fw.next_event_ms() {
+                if fw.is_moving_timed() && !host_silent && t > last_rx_ms + deadman_ms {
+                    break;
+                }
                 instant_ms = instant_ms.max(t);
                 out.extend(fw.poll(instant_ms));
             }

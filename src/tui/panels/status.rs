@@ -1,5 +1,5 @@
-//! The status line (backend and link, the firmware and how late a stop lands, time scale, camera, mode, config file with an unsaved
-//! mark, stop latch, recording), the sort engine's state and next action on a line of its own
+//! The status line (backend and time scale, link, stop latch, recording, mode, camera, config
+//! file with an unsaved mark, the firmware and how late a stop lands), the sort engine's state and next action on a line of its own
 //! (it is long, and what an operator stepping a run reads), and a line of key hints.
 
 use crate::tui::action::KeyAction;
@@ -12,11 +12,15 @@ use ratatui::widgets::Paragraph;
 
 pub const HEIGHT: u16 = 3;
 
+/// A port name longer than this shows only its end (`/dev/serial/by-id/…` names run to 60
+/// characters and would push the stop latch off an 80-column line), chars.
+const PORT_CHARS: usize = 24;
+
 pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     let sep = || Span::styled(" │ ", theme.dim());
     let backend = match &app.backend {
         BackendKind::Sim { time_scale } => format!("sim ×{}", speed(*time_scale)),
-        BackendKind::Serial { port } => port.clone(),
+        BackendKind::Serial { port } => tail(port, PORT_CHARS),
     };
     let (link, link_style) = match &app.link {
         LinkStatus::NotConnected => ("not connected".to_string(), theme.warn()),
@@ -54,14 +58,25 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
         Some(StopLatency::Measured(ms)) => format!("fw {f}, stop {ms} ms"),
         Some(StopLatency::AtMost(ms)) => format!("fw {f}, stop ≤{ms} ms"),
     });
+    // What must never be cut off an 80-column line comes first: the link, the stop latch and
+    // the recording; the firmware's name and stop bound last.
     let mut spans = vec![
         Span::styled(backend, theme.title()),
         sep(),
         Span::styled(link, link_style),
     ];
-    if let Some(f) = firmware {
+    if app.stop_latched {
         spans.push(sep());
-        spans.push(Span::raw(f));
+        spans.push(Span::styled(
+            "STOP",
+            theme
+                .error()
+                .add_modifier(ratatui::style::Modifier::REVERSED),
+        ));
+    }
+    if app.recording {
+        spans.push(sep());
+        spans.push(Span::styled("● REC", theme.error()));
     }
     spans.extend([
         sep(),
@@ -78,18 +93,9 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
             },
         ),
     ]);
-    if app.stop_latched {
+    if let Some(f) = firmware {
         spans.push(sep());
-        spans.push(Span::styled(
-            "STOP",
-            theme
-                .error()
-                .add_modifier(ratatui::style::Modifier::REVERSED),
-        ));
-    }
-    if app.recording {
-        spans.push(sep());
-        spans.push(Span::styled("● REC", theme.error()));
+        spans.push(Span::raw(f));
     }
     let k = |a: KeyAction| app.keymap.key_for(a);
     let hints = format!(
@@ -109,6 +115,16 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
         Line::styled(hints, theme.dim()),
     ];
     frame.render_widget(Paragraph::new(lines), area);
+}
+
+/// The last `max` characters of `s`, an ellipsis first when it was cut.
+fn tail(s: &str, max: usize) -> String {
+    let n = s.chars().count();
+    if n <= max {
+        return s.to_string();
+    }
+    let kept: String = s.chars().skip(n + 1 - max).collect();
+    format!("…{kept}")
 }
 
 /// `1`, `10`, `0.5`: simulated seconds per wall second.

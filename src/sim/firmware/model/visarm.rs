@@ -50,9 +50,16 @@ pub(super) struct Timed {
     frames_done: u32,
     report_done: bool,
     reset_at_ns: Option<u64>,
+    /// 1, or `STALL_FACTOR` under the `stall` fault: the servos lag the interpolator that much.
+    slowdown: u64,
 }
 
 impl Timed {
+    /// How far along the profile the servos are `elapsed_ms` after the start, ms.
+    fn motion_ms(&self, elapsed_ms: u64) -> u32 {
+        u32::try_from(elapsed_ms / self.slowdown.max(1)).unwrap_or(u32::MAX)
+    }
+
     /// When the sketch next acts on its own: the next frame, the dead-man, or a brownout.
     pub(super) fn due_ns(&self, p: &VisarmParams, last_line_ns: u64) -> u64 {
         let frame = self.start_ns.saturating_add(ms_to_ns(
@@ -66,8 +73,7 @@ impl Timed {
     /// The PWM's angles at `now_ns`, deg: the last frame written by then.
     pub(super) fn deg_at(&self, now_ns: u64, frame_ms: u64) -> [f64; CHANNELS] {
         let frames = now_ns.saturating_sub(self.start_ns) / ms_to_ns(frame_ms.max(1));
-        let t_ms = frames.saturating_mul(frame_ms);
-        let t_ms = u32::try_from(t_ms).unwrap_or(u32::MAX);
+        let t_ms = self.motion_ms(frames.saturating_mul(frame_ms));
         let mut out = [0.0; CHANNELS];
         for (ch, slot) in out.iter_mut().enumerate() {
             *slot = f64::from(self.at(ch, t_ms)) / 10.0;
@@ -274,6 +280,11 @@ impl Firmware {
             frames_done: 0,
             report_done,
             reset_at_ns,
+            slowdown: if self.faults.stall {
+                super::STALL_FACTOR
+            } else {
+                1
+            },
         });
         self.reply(start_ns, &format!("MOVING {duration_ms}"));
     }
@@ -282,7 +293,7 @@ impl Firmware {
     fn halt(&mut self, t: u64, word: &str) {
         if let Some(m) = self.timed.take() {
             let elapsed_ms = ns_to_ms_floor(t.saturating_sub(m.start_ns));
-            self.tenths = m.all_at(u32::try_from(elapsed_ms).unwrap_or(u32::MAX));
+            self.tenths = m.all_at(m.motion_ms(elapsed_ms));
         }
         self.physical = self.tenths.map(whole_deg);
         self.commanded = self.physical;
@@ -295,7 +306,7 @@ impl Firmware {
         let Some(mut m) = self.timed else { return };
         let p = self.params.visarm;
         if let Some(r) = m.reset_at_ns.filter(|&r| r <= t) {
-            self.tenths = m.all_at(u32::try_from(ns_to_ms_floor(r - m.start_ns)).unwrap_or(0));
+            self.tenths = m.all_at(m.motion_ms(ns_to_ms_floor(r - m.start_ns)));
             self.timed = None;
             self.reset(r, false, "brownout during MOVE (fault reset-during-set)");
             return;
@@ -304,8 +315,7 @@ impl Firmware {
             return self.halt(t, "DEADMAN");
         }
         m.frames_done += 1;
-        let t_ms = u64::from(m.frames_done).saturating_mul(p.frame_ms);
-        let t_ms = u32::try_from(t_ms).unwrap_or(u32::MAX);
+        let t_ms = m.motion_ms(u64::from(m.frames_done).saturating_mul(p.frame_ms));
         self.tenths = m.all_at(t_ms);
         if t_ms >= m.duration_ms {
             self.timed = None;
@@ -381,6 +391,36 @@ mod tests {
         assert_eq!(
             fw.channel_deg_at(3800),
             [40.0, -30.5, 20.0, 10.0, -10.0, 35.0]
+        );
+    }
+
+    /// Under `stall` the motion runs ten times slower than the plan it announced: no `DONE`
+    /// when the host expects it (its time-out, never a success), the target reached at last.
+    #[test]
+    fn a_stalled_move_arrives_ten_times_late() {
+        let p = super::super::FirmwareParams {
+            kind: SimFirmware::Visarm,
+            line_capacity_bytes: 96,
+            ..params()
+        };
+        let mut fw = Firmware::new(p, Faults::none().with(Fault::Stall), Scenario::default(), 0);
+        fw.poll(2801);
+        let out = ask(&mut fw, 3000, "MOVE 300 40 -30.5 20 10 -10 35", 3010);
+        assert!(out.ends_with("MOVING 720\r\n"), "{out}");
+        let mut out = String::new();
+        let mut done_at = None;
+        for k in 1..100u64 {
+            let t = 3000 + 100 * k;
+            out += &ask(&mut fw, t, "GET", t + 20);
+            if done_at.is_none() && out.contains("DONE ") {
+                done_at = Some(t);
+            }
+        }
+        let done_at = done_at.unwrap_or_else(|| panic!("{out}"));
+        assert!((3000 + 7200..=3000 + 7300).contains(&done_at), "{done_at}");
+        assert!(
+            out.contains("DONE 40.0 -30.5 20.0 10.0 -10.0 35.0\r\n"),
+            "{out}"
         );
     }
 
