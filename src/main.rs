@@ -1,3 +1,6 @@
+//! The `visarm` binary: parses the command line and hands it to `cli::run`; the exit code is
+//! the command's, or 128 + n when the console ended on signal n.
+
 use clap::Parser;
 use visarm::cli::{Cli, run};
 
