@@ -130,6 +130,7 @@ fn latency(c: &mut Criterion) {
             recordings: std::env::temp_dir(),
             live: LiveDetector::new(&config).expect("vision"),
             clock: Arc::new(|| 0),
+            gauge: visarm::tui::gauge::GaugeWatch::new(&config),
         },
     )
     .expect("sort thread");

@@ -212,7 +212,12 @@ mod tests {
         let reading = gauge.read(&s, &measured(&config, &nominal_params(&config), &s));
         assert!(reading.residual_px < 1e-6, "{reading:?}");
         assert!(reading.translation_mm < 1e-6 && reading.rotation_deg < 1e-6);
-        assert!(reading.joints.iter().all(|l| l.offset_change_deg.abs() < 1e-6));
+        assert!(
+            reading
+                .joints
+                .iter()
+                .all(|l| l.offset_change_deg.abs() < 1e-6)
+        );
         // The camera rides on frame 4: the roll's offset never moves it.
         assert_eq!(reading.joints.len(), config.camera.mount.frame);
         assert!(reading.joints.iter().all(|l| l.joint != Joint::WristRoll));

@@ -25,10 +25,18 @@ pub struct ConsoleArgs {
     /// ~/.local/state/visarm/console.log, else console.log beside the config].
     #[arg(long, value_name = "PATH")]
     pub log_file: Option<PathBuf>,
+    /// Simulator only: the simulated arm's assembly bias, joint=deg (e.g. base=3), instead of
+    /// `[sim.arm] bias_deg` (the tuning gauge then shows what to tune).
+    #[arg(
+        long = "sim-bias",
+        allow_hyphen_values = true,
+        value_name = "JOINT=DEG,.."
+    )]
+    pub sim_bias: Option<crate::sim::bias::BiasOverrides>,
 }
 
 pub fn run(
-    config: Config,
+    mut config: Config,
     config_path: &Path,
     args: &ConsoleArgs,
 ) -> Result<ExitCode, CommandError> {
@@ -42,6 +50,17 @@ pub fn run(
         return Err(CommandError::bad_input(
             "the console needs a terminal; for scripts use the subcommands (visarm --help)",
         ));
+    }
+    if let Some(bias) = &args.sim_bias {
+        match (&args.port, config.backend, config.sim.as_mut()) {
+            (None, Backend::Sim, Some(sim)) => sim.arm.bias_deg = bias.apply(sim.arm.bias_deg),
+            _ => {
+                return Err(CommandError::bad_input(
+                    "--sim-bias is for the built-in simulator (backend = \"sim\" with a [sim] \
+                     section, without --port)",
+                ));
+            }
+        }
     }
     let backend = match (&args.port, config.backend) {
         (Some(port), _) => BackendChoice::Serial {

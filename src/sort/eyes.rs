@@ -15,6 +15,8 @@ pub struct VisionEyes {
     grasp: GraspChecker,
     /// The last survey frame and what was found in it (for recordings).
     last: Option<(Frame, Vec<Detection>)>,
+    /// The board pose the last survey or registration found in its own frame (the gauge's).
+    board_pose: Option<crate::vision::geometry::BoardPose>,
 }
 
 impl VisionEyes {
@@ -23,6 +25,7 @@ impl VisionEyes {
             pipeline: VisionPipeline::new(config)?,
             grasp: GraspChecker::new(config)?,
             last: None,
+            board_pose: None,
         })
     }
 }
@@ -76,6 +79,7 @@ impl Perception for VisionEyes {
     ) -> Result<String, String> {
         match crate::vision::survey::register_survey(&mut self.pipeline, frame, joints_deg) {
             Ok(Ok(s)) => {
+                self.board_pose = Some(s.fix.pose);
                 let [x, y, z] = s.camera_in_board_mm;
                 Ok(format!(
                     "board registered ({}): {} corners, {:.2} px; camera at ({x:.1}, {y:.1}, \
@@ -97,12 +101,19 @@ impl Perception for VisionEyes {
         self.last.take()
     }
 
+    fn take_board_pose(&mut self) -> Option<crate::vision::geometry::BoardPose> {
+        self.board_pose.take()
+    }
+
     fn survey(&mut self, frame: &Frame, joints_deg: &ArmJointsDeg) -> Result<Survey, String> {
         let report = self
             .pipeline
             .process(frame, joints_deg)
             .map_err(|e| e.to_string())?;
         self.last = Some((frame.clone(), report.detections.clone()));
+        if report.workspace_found && !matches!(report.pose_source.as_str(), "fallback" | "none") {
+            self.board_pose = self.pipeline.last_good();
+        }
         if !report.workspace_found {
             return Err(report
                 .registration_note

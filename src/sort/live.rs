@@ -157,6 +157,11 @@ impl LiveRun {
         Some((frame, self.commanded, detections))
     }
 
+    /// The board pose the last look or registration found in its own frame, once.
+    pub fn take_board_pose(&mut self) -> Option<crate::vision::geometry::BoardPose> {
+        self.eyes.take_board_pose()
+    }
+
     /// A short state for the status line.
     pub fn state_label(&self) -> String {
         match self.engine.state() {

@@ -89,4 +89,10 @@ pub trait Perception {
     fn take_last_frame(&mut self) -> Option<(crate::camera::Frame, Vec<crate::vision::Detection>)> {
         None
     }
+
+    /// The board pose the last survey or empty-board registration found in its own frame
+    /// (not one carried over), once (for the console's tuning gauge).
+    fn take_board_pose(&mut self) -> Option<crate::vision::geometry::BoardPose> {
+        None
+    }
 }

@@ -133,6 +133,11 @@ impl ConsoleRun {
         }
     }
 
+    /// The board pose the run's last look or registration found in its own frame, once.
+    pub fn take_board_pose(&mut self) -> Option<crate::vision::geometry::BoardPose> {
+        self.run.take_board_pose()
+    }
+
     /// The engine's log since the last call, with the console's levels.
     pub fn take_log(&mut self) -> Vec<(Level, String)> {
         let own = std::mem::take(&mut self.log);

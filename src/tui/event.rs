@@ -53,6 +53,8 @@ pub enum Event {
     Engine(EngineView),
     /// What the camera sees now (live detections), or why the frame could not be read.
     Live(Result<super::live_detect::LiveDetections, String>),
+    /// A board registration held against the model (the tuning gauge).
+    Gauge(super::gauge::GaugeShown),
     /// Log lines from the other threads: the sort run's, and every `tracing` event (the
     /// bus, the camera, the vision; `log_layer.rs`).
     Log(Vec<(super::log::Level, String)>),

@@ -159,6 +159,7 @@ fn start_sort(
             recordings: PathBuf::from(RECORDINGS_DIR),
             live: live_detector(app, config, has_camera),
             clock: console.clock.clone(),
+            gauge: super::gauge::GaugeWatch::new(config),
         },
     )
     .map_err(ConsoleError::Thread)
@@ -207,6 +208,7 @@ fn news_event(news: SortNews) -> Option<Event> {
         SortNews::View(view) => Some(Event::Engine(view)),
         SortNews::Recording { on, result } => Some(Event::Recording { on, result }),
         SortNews::Live(live) => Some(Event::Live(live)),
+        SortNews::Gauge(shown) => Some(Event::Gauge(shown)),
         SortNews::Bus(_) => None,
     }
 }

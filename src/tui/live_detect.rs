@@ -42,6 +42,8 @@ pub struct LiveDetector {
     standing: Option<[f64; 5]>,
     /// Rig clock time the arm came to rest; frames from before it are blurred by the motion.
     rested_ms: u64,
+    /// The board pose the last detected frame registered itself (for the tuning gauge).
+    board_pose: Option<crate::vision::geometry::BoardPose>,
 }
 
 impl LiveDetector {
@@ -58,6 +60,7 @@ impl LiveDetector {
             last_ms: None,
             standing: None,
             rested_ms: 0,
+            board_pose: None,
         }))
     }
 
@@ -86,6 +89,11 @@ impl LiveDetector {
         }
     }
 
+    /// The board pose the last detected frame registered itself, once.
+    pub fn take_board_pose(&mut self) -> Option<crate::vision::geometry::BoardPose> {
+        self.board_pose.take()
+    }
+
     /// Detects on `frame` when it is due, the arm stood still when it was taken, and the
     /// pipeline can place the cubes.
     pub fn on_frame(&mut self, frame: &Frame) -> Option<Result<LiveDetections, VisionError>> {
@@ -103,6 +111,11 @@ impl LiveDetector {
         Some(self.pipeline.process(frame, &q).map(|report| {
             let pose_from_frame = report.workspace_found
                 && !matches!(report.pose_source.as_str(), "fallback" | "none");
+            self.board_pose = if pose_from_frame {
+                self.pipeline.last_good()
+            } else {
+                None
+            };
             LiveDetections {
                 rows: report
                     .detections

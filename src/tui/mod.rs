@@ -24,6 +24,7 @@ pub mod engine;
 pub mod error;
 pub mod event;
 mod event_loop;
+pub mod gauge;
 pub mod keymap;
 pub mod live_detect;
 pub mod log;

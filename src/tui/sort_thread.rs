@@ -8,6 +8,7 @@
 use super::action::SortKey;
 use super::console_run::{ConsoleRun, Steps};
 use super::engine::EngineView;
+use super::gauge::{GaugeShown, GaugeWatch};
 use super::live_detect::{LiveDetections, LiveDetector};
 use super::log::Level;
 use super::recording::ConsoleRecording;
@@ -57,6 +58,8 @@ pub enum SortNews {
     },
     /// What the camera sees now, while no run looks (or why it could not tell).
     Live(Result<LiveDetections, String>),
+    /// A registration from a frame held against the model (the tuning gauge).
+    Gauge(GaugeShown),
 }
 
 /// The handle the loop holds; dropping it ends the thread (a recording is closed first).
@@ -82,6 +85,8 @@ pub struct SortSetup {
     pub live: Option<LiveDetector>,
     /// The rig's clock (frames are stamped on it).
     pub clock: crate::camera::feed::Clock,
+    /// The tuning gauge: every registration from a frame against the model.
+    pub gauge: GaugeWatch,
 }
 
 impl SortThread {
@@ -204,6 +209,9 @@ impl Worker {
         let looking = self.link.as_ref().is_some_and(ConsoleRun::looking);
         if let Some(link) = self.link.as_mut() {
             let commands = link.on_frame(frame);
+            if let Some(pose) = link.take_board_pose() {
+                self.gauge(&pose, "look", frame.timestamp_ms);
+            }
             self.bus(commands);
         }
         if looking {
@@ -212,7 +220,11 @@ impl Worker {
         let Some(live) = self.setup.live.as_mut() else {
             return;
         };
-        match live.on_frame(frame) {
+        let seen = live.on_frame(frame);
+        if let Some(pose) = live.take_board_pose() {
+            self.gauge(&pose, "live", frame.timestamp_ms);
+        }
+        match seen {
             Some(Ok(view)) if !self.shown.as_ref().is_some_and(|s| same_view(s, &view)) => {
                 self.shown = Some(view.clone());
                 self.tell(SortNews::Live(Ok(view)));
@@ -222,9 +234,17 @@ impl Worker {
         }
     }
 
+    /// A registration from a frame, against the model (when the arm stood for it).
+    fn gauge(&self, pose: &crate::vision::geometry::BoardPose, source: &'static str, ms: u64) {
+        if let Some(shown) = self.setup.gauge.read(pose, source, ms) {
+            self.tell(SortNews::Gauge(shown));
+        }
+    }
+
     fn handle(&mut self, input: SortInput) {
         match input {
             SortInput::Bus(event) => {
+                self.setup.gauge.on_bus(&event);
                 if let Some(live) = self.setup.live.as_mut() {
                     live.on_bus(&event, (self.setup.clock)());
                 }
@@ -245,6 +265,7 @@ impl Worker {
                 }
             }
             SortInput::Retune(config) => {
+                self.setup.gauge.retune(&config);
                 if let Some(live) = self.setup.live.as_mut() {
                     live.retune(&config);
                 }

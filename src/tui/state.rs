@@ -145,6 +145,8 @@ pub struct App {
     pub live: Option<super::live_detect::LiveDetections>,
     /// The last live-detection failure logged (each kind once).
     pub live_error: Option<String>,
+    /// The last registration held against the model (the tuning gauge).
+    pub gauge: Option<super::gauge::GaugeShown>,
     pub prompt: Option<Prompt>,
     pub help: bool,
     pub log: Log,
@@ -218,6 +220,7 @@ impl App {
             stop_latched: false,
             live: None,
             live_error: None,
+            gauge: None,
             prompt: None,
             help: false,
             ik: None,

@@ -79,6 +79,10 @@ pub fn update(app: &mut App, event: Event) -> Vec<Effect> {
             }
             Vec::new()
         }
+        Event::Gauge(shown) => {
+            app.gauge = Some(shown);
+            Vec::new()
+        }
         Event::Log(lines) => {
             for (level, text) in lines {
                 app.log(level, text);

@@ -38,14 +38,25 @@ impl Pane {
         Pane::start_with(E2E_TIME_SCALE, extra, true)
     }
 
+    /// With the simulated camera and live detections on (the tuning gauge's test), at this
+    /// `--time-scale`.
+    pub(crate) fn start_with_camera(time_scale: &str, extra: &str) -> Pane {
+        Pane::start_config(time_scale, extra, true, true)
+    }
+
     fn start_with(time_scale: &str, extra: &str, live: bool) -> Pane {
+        Pane::start_config(time_scale, extra, live, false)
+    }
+
+    fn start_config(time_scale: &str, extra: &str, live: bool, camera: bool) -> Pane {
         let dir = tempfile::tempdir().unwrap();
         let config = dir.path().join("visarm.toml");
         // The camera is off: nothing here looks at frames, and it saves the machine's CPU
         // (the live simulator at 20x must keep up on a loaded machine).
-        let mut text = std::fs::read_to_string(CONFIG)
-            .unwrap()
-            .replace("camera_fps = 2 ", "camera_fps = 0 ");
+        let mut text = std::fs::read_to_string(CONFIG).unwrap();
+        if !camera {
+            text = text.replace("camera_fps = 2 ", "camera_fps = 0 ");
+        }
         if !live {
             text = text.replace("live_detect_hz = 2 ", "live_detect_hz = 0 ");
         }

@@ -127,6 +127,7 @@ fn the_sort_thread_tells_live_detections_between_looks() {
             recordings: dir.path().to_path_buf(),
             live: LiveDetector::new(&c).unwrap(),
             clock: Arc::new(|| 0),
+            gauge: visarm::tui::gauge::GaugeWatch::new(&c),
         },
     )
     .unwrap();

@@ -35,6 +35,8 @@ mod config_writeback;
 #[cfg(test)]
 mod console_e2e;
 #[cfg(test)]
+mod console_gauge;
+#[cfg(test)]
 mod console_live;
 #[cfg(test)]
 mod console_panels;

@@ -1,8 +1,11 @@
 //! Joints: per joint the commanded angle, its offset, the servo angle, the soft limits as a
-//! gauge (● commanded, ○ where the simulated arm truly is); the FK tool pose beneath.
+//! gauge (● commanded, ○ where the simulated arm truly is); the FK tool pose beneath; and in
+//! the bottom border the tuning gauge: how far the last registration put the camera from the
+//! model, and the joint offset that would explain it.
 
 use super::block;
 use crate::joint::Joint;
+use crate::tui::gauge::GaugeShown;
 use crate::tui::state::{App, Mode, of};
 use crate::tui::theme::Theme;
 use ratatui::Frame;
@@ -21,7 +24,14 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
             fmt_num(app.offset_step_deg())
         ),
     };
-    let block = block(title, theme);
+    let mut block = block(title, theme);
+    if let Some(shown) = &app.gauge {
+        let width = usize::from(area.width).saturating_sub(4);
+        block = block.title_bottom(Span::styled(
+            format!(" {} ", tuning_gauge(shown, width)),
+            theme.title(),
+        ));
+    }
     let inner = block.inner(area);
     frame.render_widget(block, area);
     // Fixed columns take 50 cells; the gauge gets the rest.
@@ -113,6 +123,32 @@ fn tool_line<'a>(app: &App, theme: &Theme) -> Line<'a> {
         ));
     }
     Line::from(spans)
+}
+
+/// `gauge (live): 16.1 mm 3.0° · base +3.0° 100% · shoulder +2.9° 82%`, the joint that
+/// explains most first, as many joints as fit in `width` cells.
+pub fn tuning_gauge(shown: &GaugeShown, width: usize) -> String {
+    let r = &shown.reading;
+    let mut text = format!(
+        "gauge ({}): {:.1} mm {:.1}°",
+        shown.source, r.translation_mm, r.rotation_deg
+    );
+    let mut leans = r.joints.clone();
+    leans.sort_by(|a, b| b.explained.total_cmp(&a.explained));
+    for (i, l) in leans.iter().enumerate() {
+        let arrow = if i == 0 { " → " } else { " · " };
+        let part = format!(
+            "{arrow}{} {:+.1}° {:.0}%",
+            l.joint.key(),
+            l.offset_change_deg,
+            100.0 * l.explained
+        );
+        if text.chars().count() + part.chars().count() > width {
+            break;
+        }
+        text.push_str(&part);
+    }
+    text
 }
 
 pub fn fmt_num(v: f64) -> String {
