@@ -30,12 +30,12 @@ pub fn nominal(config: &Config) -> ArmModelFixed {
     }
 }
 
-/// The parameters as the config has them: its offsets, gain 1, `[pick]`'s compliance, the
+/// The parameters as the config has them: its offsets and gains, `[pick]`'s compliance, the
 /// `[[dh]]` link lengths and the bracket as drawn.
 pub fn nominal_params(config: &Config) -> ArmParams {
     ArmParams {
         offset_deg: Joint::ARM.map(|j| config.joints.get(j).offset_deg),
-        gain: [1.0; 5],
+        gain: Joint::ARM.map(|j| config.joints.get(j).gain),
         half_play_deg: [0.0; 5],
         compliance_deg_per_kg_m: config.pick.shoulder_compliance_deg_per_kg_m,
         a_mm: config.dh.map(|row| row.a_mm),

@@ -35,7 +35,8 @@ pub struct Outcome {
 }
 
 /// The config edits a fit makes: joint offsets, and what else it estimated that the config
-/// holds (the servo gains it does not: they are reported only).
+/// holds (servo gains into `joints.*.gain`, added where the file has none yet; the gear play
+/// is reported only).
 fn edits(config: &Config, fit: &Fit) -> Vec<Edit> {
     let mut out = Vec::new();
     let mut mount = false;
@@ -52,8 +53,13 @@ fn edits(config: &Config, fit: &Fit) -> Vec<Edit> {
                 1,
             )),
             Param::LinkA(i) => out.push(Edit::new(format!("dh[{i}].a_mm"), e.value, 2)),
+            Param::Gain(j) => out.push(Edit::or_insert(
+                format!("joints.{}.gain", j.key()),
+                e.value,
+                4,
+            )),
             Param::Mount(_) => mount = true,
-            Param::Gain(_) | Param::HalfPlay(_) => {}
+            Param::HalfPlay(_) => {}
         }
     }
     if mount {
@@ -104,7 +110,8 @@ pub fn with_fit(config: &Config, fit: &Fit) -> Config {
                     row.a_mm = e.value;
                 }
             }
-            Param::Mount(_) | Param::Gain(_) | Param::HalfPlay(_) => {}
+            Param::Gain(j) => new.joints.get_mut(j).gain = e.value,
+            Param::Mount(_) | Param::HalfPlay(_) => {}
         }
     }
     if fit
@@ -214,6 +221,7 @@ pub fn answer(
     for e in &fit.estimates {
         let now = match e.param {
             Param::Offset(j) => format!(" (config {:.2})", config.joints.get(j).offset_deg),
+            Param::Gain(j) => format!(" (config {:.4})", config.joints.get(j).gain),
             _ => String::new(),
         };
         s.push_str(&format!(

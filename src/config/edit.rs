@@ -20,6 +20,9 @@ pub struct Edit {
     pub path: String,
     pub value: f64,
     pub decimals: usize,
+    /// A key that may be left out of the file (it has a default, `joints.*.gain`): added at
+    /// the end of its table when it is missing.
+    pub insert: bool,
 }
 
 impl Edit {
@@ -28,6 +31,15 @@ impl Edit {
             path: path.into(),
             value,
             decimals,
+            insert: false,
+        }
+    }
+
+    /// As [`Edit::new`], for a key with a default that the file may not have yet.
+    pub fn or_insert(path: impl Into<String>, value: f64, decimals: usize) -> Self {
+        Edit {
+            insert: true,
+            ..Edit::new(path, value, decimals)
         }
     }
 }
@@ -52,13 +64,37 @@ pub fn apply(source: &str, file: &Path, edits: &[Edit]) -> Result<String, EditEr
             file: file.to_path_buf(),
             path: edit.path.clone(),
         };
-        let slot = value_at(doc.as_item_mut(), &edit.path).ok_or_else(missing)?;
         let text = format!("{:.*}", edit.decimals, edit.value);
         let mut new: Value = text.parse().map_err(|_| missing())?;
-        *new.decor_mut() = slot.decor().clone();
-        *slot = new;
+        match value_at(doc.as_item_mut(), &edit.path) {
+            Some(slot) => {
+                *new.decor_mut() = slot.decor().clone();
+                *slot = new;
+            }
+            None if edit.insert => {
+                let (table, key) = table_for(doc.as_item_mut(), &edit.path).ok_or_else(missing)?;
+                table.insert(key, Item::Value(new));
+            }
+            None => return Err(missing()),
+        }
     }
     Ok(doc.to_string())
+}
+
+/// The table a `table.key` path (keys only) names and its last key, when the key is not there.
+fn table_for<'a, 'p>(
+    item: &'a mut Item,
+    path: &'p str,
+) -> Option<(&'a mut toml_edit::Table, &'p str)> {
+    let (parents, key) = path.rsplit_once('.')?;
+    let mut table = item.as_table_mut()?;
+    for part in parents.split('.') {
+        if part.contains('[') {
+            return None;
+        }
+        table = table.get_mut(part)?.as_table_mut()?;
+    }
+    (!key.contains('[') && !table.contains_key(key)).then_some((table, key))
 }
 
 fn value_at<'a>(item: &'a mut Item, path: &str) -> Option<&'a mut Value> {
@@ -104,4 +140,38 @@ pub fn save_offsets(file: &Path, offsets: &[(Joint, f64)]) -> Result<PathBuf, Ed
         .map(|(joint, deg)| Edit::new(format!("joints.{}.offset_deg", joint.key()), *deg, 2))
         .collect();
     save(file, &edits)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TEXT: &str = "[joints.base]\noffset_deg = 0.0    # servo minus joint, deg\nmin_deg = -80.0\n\n[joints.elbow]\noffset_deg = 1.0\n";
+
+    #[test]
+    fn a_missing_key_with_a_default_is_added_to_its_table_and_nothing_else_changes() {
+        let file = Path::new("x.toml");
+        let out = apply(
+            TEXT,
+            file,
+            &[
+                Edit::or_insert("joints.base.gain", 1.0412, 4),
+                Edit::or_insert("joints.elbow.offset_deg", 2.5, 2),
+            ],
+        )
+        .unwrap();
+        assert_eq!(
+            out,
+            "[joints.base]\noffset_deg = 0.0    # servo minus joint, deg\nmin_deg = -80.0\ngain = 1.0412\n\n[joints.elbow]\noffset_deg = 2.50\n"
+        );
+        // Without the permission, or where no table is: refused.
+        assert!(matches!(
+            apply(TEXT, file, &[Edit::new("joints.base.gain", 1.0, 2)]),
+            Err(EditError::MissingKey { .. })
+        ));
+        assert!(matches!(
+            apply(TEXT, file, &[Edit::or_insert("joints.wrist.gain", 1.0, 2)]),
+            Err(EditError::MissingKey { .. })
+        ));
+    }
 }

@@ -99,8 +99,16 @@ pub struct JointConfig {
     pub channel: u8,
     pub offset_deg: f64,
     pub direction: i8,
+    /// Servo scale, true joint deg per servo deg (ratio): joint = direction * gain * (servo -
+    /// offset_deg). 1 when left out.
+    #[serde(default = "unit_gain")]
+    pub gain: f64,
     pub min_deg: f64,
     pub max_deg: f64,
+}
+
+fn unit_gain() -> f64 {
+    1.0
 }
 
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]

@@ -15,6 +15,9 @@ pub const SIM_MAX_CUBES: u32 = 12;
 pub const SIM_BIAS_LIMIT_DEG: f64 = 15.0;
 /// `sim.arm.gain.*`: the servo scales modelled (a hobby servo is within a few percent).
 pub const SIM_GAIN_RANGE: (f64, f64) = (0.8, 1.2);
+/// `joints.*.gain`: the servo scales the planner corrects for (a hobby servo is within a few
+/// percent; the simulator models as much), ratio.
+pub const JOINT_GAIN_RANGE: [f64; 2] = [0.8, 1.2];
 /// `sim.arm.dh_error.a_mm`/`d_mm`: largest link-length error modelled, mm either way.
 pub const SIM_DH_LENGTH_ERROR_MM: f64 = 20.0;
 /// `sim.arm.dh_error.alpha_deg` and `sim.arm.mount_error.rotation_rpy_deg`, deg either way.
@@ -90,6 +93,13 @@ fn joints(c: &mut Checker, config: &Config) {
         }
         c.sign(&path("direction"), j.direction);
         c.within(&path("offset_deg"), j.offset_deg, -45.0, 45.0, "deg");
+        c.within(
+            &path("gain"),
+            j.gain,
+            JOINT_GAIN_RANGE[0],
+            JOINT_GAIN_RANGE[1],
+            "(true joint deg per servo deg)",
+        );
         c.within(
             &path("min_deg"),
             j.min_deg,
@@ -246,7 +256,7 @@ fn poses(c: &mut Checker, config: &Config) {
 /// every run would stop at its first move.
 fn servo_reach(c: &mut Checker, config: &Config, joint: Joint, path: &str, angle: f64) {
     let j = config.joints.get(joint);
-    let servo = f64::from(j.direction) * angle + j.offset_deg;
+    let servo = j.servo_from_joint(angle);
     let limit = f64::from(FIRMWARE_LIMIT_DEG);
     if servo.is_finite() && servo.round().abs() > limit {
         c.fail(

@@ -1,5 +1,7 @@
-//! Joint <-> servo mapping from the config: servo_deg = direction · joint_deg + offset_deg per
-//! channel, the gripper on its own channel like any other joint. Only the gate rounds.
+//! Joint <-> servo mapping from the config: joint_deg = direction · gain · (servo_deg -
+//! offset_deg) per channel, so servo_deg = direction · joint_deg / gain + offset_deg (the
+//! simulator's true arm follows the same law with its own bias and gain); the gripper on its
+//! own channel like any other joint. Only the gate rounds.
 
 use super::codec::{CHANNELS, Channel};
 use crate::config::{Config, JointConfig, Joints};
@@ -36,14 +38,12 @@ impl ServoMap {
 
     /// The (unrounded) servo angle for a joint angle, deg.
     pub fn servo_from_joint(&self, joint: Joint, joint_deg: f64) -> f64 {
-        let j = self.joint(joint);
-        f64::from(j.direction) * joint_deg + j.offset_deg
+        self.joint(joint).servo_from_joint(joint_deg)
     }
 
     /// The joint angle a servo angle stands for, deg.
     pub fn joint_from_servo(&self, joint: Joint, servo_deg: f64) -> f64 {
-        let j = self.joint(joint);
-        (servo_deg - j.offset_deg) * f64::from(j.direction)
+        self.joint(joint).joint_from_servo(servo_deg)
     }
 
     /// Joint angles q1..q5 and the gripper from per-channel servo angles.
@@ -53,6 +53,19 @@ impl ServoMap {
         let gripper =
             self.joint_from_servo(Joint::Gripper, self.channel(Joint::Gripper).of(servo_deg));
         (q, gripper)
+    }
+}
+
+impl JointConfig {
+    /// The (unrounded) servo angle for a joint angle, deg: direction · joint / gain + offset.
+    /// At gain 1 the division is exact, the angle the same as without a gain.
+    pub fn servo_from_joint(&self, joint_deg: f64) -> f64 {
+        f64::from(self.direction) * joint_deg / self.gain + self.offset_deg
+    }
+
+    /// The joint angle a servo angle stands for, deg: direction · gain · (servo - offset).
+    pub fn joint_from_servo(&self, servo_deg: f64) -> f64 {
+        (servo_deg - self.offset_deg) * f64::from(self.direction) * self.gain
     }
 }
 
@@ -78,5 +91,52 @@ mod tests {
         let (q, g) = m.joints_from_servos(&[-10.0, 1.0, -16.5, 3.0, 7.0, 35.0]);
         assert_eq!(q, [7.0, 1.0, 20.0, 3.0, -10.0]);
         assert_eq!(g, 35.0);
+    }
+
+    #[test]
+    fn a_gain_scales_the_joint_both_ways_as_the_simulator_s_arm_does() {
+        let mut c = config();
+        c.joints.elbow.offset_deg = 2.0;
+        c.joints.elbow.direction = -1;
+        c.joints.elbow.gain = 1.04;
+        let m = ServoMap::from_config(&c);
+        // The true arm: joint = direction * gain * (servo - bias); bias 2 here.
+        let servo = m.servo_from_joint(Joint::Elbow, 52.0);
+        assert!((-1.04 * (servo - 2.0) - 52.0).abs() < 1e-12, "{servo}");
+        assert!((m.joint_from_servo(Joint::Elbow, servo) - 52.0).abs() < 1e-12);
+        assert!((servo - (-50.0 + 2.0)).abs() < 1e-12, "{servo}");
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn servo_and_joint_are_inverse(
+            gain in 0.8f64..1.2,
+            offset in -45.0f64..45.0,
+            q in -90.0f64..90.0,
+            minus in proptest::bool::ANY,
+        ) {
+            let mut j = config().joints.shoulder;
+            j.gain = gain;
+            j.offset_deg = offset;
+            j.direction = if minus { -1 } else { 1 };
+            proptest::prop_assert!((j.joint_from_servo(j.servo_from_joint(q)) - q).abs() < 1e-9);
+        }
+
+        #[test]
+        fn gain_one_is_the_mapping_without_gains_to_the_bit(
+            offset in -45.0f64..45.0,
+            q in -90.0f64..90.0,
+            minus in proptest::bool::ANY,
+        ) {
+            let mut j = config().joints.base;
+            j.offset_deg = offset;
+            j.direction = if minus { -1 } else { 1 };
+            let d = f64::from(j.direction);
+            proptest::prop_assert_eq!(j.servo_from_joint(q).to_bits(), (d * q + offset).to_bits());
+            proptest::prop_assert_eq!(
+                j.joint_from_servo(q).to_bits(),
+                ((q - offset) * d).to_bits()
+            );
+        }
     }
 }

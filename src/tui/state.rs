@@ -282,8 +282,7 @@ impl App {
 
     /// The servo angle a joint angle gives with the offsets as tuned now (unrounded), deg.
     pub fn servo_for(&self, joint: Joint, joint_deg: f64) -> f64 {
-        let j = self.config.joints.get(joint);
-        f64::from(j.direction) * joint_deg + j.offset_deg
+        self.config.joints.get(joint).servo_from_joint(joint_deg)
     }
 
     /// The joint angles (q1..q5, gripper) the firmware's servo angles stand for now, deg.
@@ -294,7 +293,7 @@ impl App {
                 .get(usize::from(j.channel))
                 .copied()
                 .map_or(0.0, f64::from);
-            (servo - j.offset_deg) * f64::from(j.direction)
+            j.joint_from_servo(servo)
         })
     }
 
