@@ -132,3 +132,88 @@ fn write_refuses_a_poor_fit_and_says_why() {
     assert_eq!(std::fs::read_to_string(&config).unwrap(), before);
     assert!(!dir.path().join("visarm.toml.bak").exists());
 }
+
+/// A headless sort of seed 1 with `cubes` cubes on `config`: (sorted, first try).
+fn sort(config: &Path, cubes: &str) -> (u64, u64) {
+    let out = Command::new(BIN)
+        .arg("--config")
+        .arg(config)
+        .args(["sort", "--sim", "--headless", "--seed", "1", "--json"])
+        .args(["--cubes", cubes])
+        .output()
+        .unwrap();
+    let r: Value = serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("no JSON ({e}): {}\n{}", stdout(&out), stderr(&out)));
+    (
+        r["cubes_sorted_correctly"].as_u64().unwrap(),
+        r["first_try_successes"].as_u64().unwrap(),
+    )
+}
+
+/// The simulated rig's true servo gains and biases.
+const GAINS: [(&str, f64); 4] = [
+    ("base", 0.96),
+    ("shoulder", 1.04),
+    ("elbow", 0.96),
+    ("wrist_pitch", 1.04),
+];
+
+#[test]
+fn servo_gains_are_fitted_written_and_then_the_rig_sorts() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = config_copy(
+        dir.path(),
+        &[
+            ONE_FRAME,
+            ("joint_noise_deg = 0.1 ", "joint_noise_deg = 0.0 "),
+            (
+                "bias_deg = { base = 0.0, shoulder = 0.0, elbow = 0.0, wrist_pitch = 0.0,",
+                "bias_deg = { base = -4.0, shoulder = 3.0, elbow = 5.0, wrist_pitch = -3.0,",
+            ),
+            (
+                "gain = { base = 1.0, shoulder = 1.0, elbow = 1.0, wrist_pitch = 1.0,",
+                "gain = { base = 0.96, shoulder = 1.04, elbow = 0.96, wrist_pitch = 1.04,",
+            ),
+            // Gains need views spread over the joints' range, not only near the survey pose.
+            ("estimate_gains = false ", "estimate_gains = true "),
+            (
+                "span_deg = [14.0, 10.0, 10.0, 14.0]",
+                "span_deg = [14.0, 30.0, 15.0, 14.0]",
+            ),
+            ("candidates = 200 ", "candidates = 2000 "),
+        ],
+    );
+    // The planner's model without the gains and offsets misses every cube (two: a miss
+    // costs every retry).
+    assert_eq!(sort(&config, "2").0, 0);
+    let (code, r, err) = calibrate(&config, &["--write"]);
+    assert_eq!(code, Some(0), "{r}\n{err}");
+    assert_eq!(r["written"], true, "{r}");
+    let written = visarm::config::Config::load(&config).unwrap();
+    for (joint, truth) in GAINS {
+        let j = visarm::joint::Joint::from_key(joint).unwrap();
+        let fitted = r["estimates"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|e| e["name"] == format!("gain.{joint}"))
+            .and_then(|e| e["value"].as_f64())
+            .unwrap_or_else(|| panic!("no gain.{joint}: {r}"));
+        assert!(
+            (fitted - truth).abs() < 0.005,
+            "{joint}: {fitted} vs {truth}: {r}"
+        );
+        let v = written.joints.get(j).gain;
+        assert!(
+            (v - fitted).abs() < 1e-4,
+            "{joint}: written {v}, fitted {fitted}"
+        );
+    }
+    let text = std::fs::read_to_string(&config).unwrap();
+    assert!(text.contains("gain = 0.96"), "{text}");
+    let (sorted, first) = sort(&config, "6");
+    assert!(
+        sorted >= 5 && first >= 5,
+        "{sorted} sorted, {first} on the first try"
+    );
+}
