@@ -132,8 +132,9 @@ fn the_gate_refuses_before_anything_is_sent() {
 
 #[test]
 fn a_soft_stop_lands_at_the_next_segment_boundary() {
-    // Live at 20x: a 2.5 s segment takes about 125 ms of wall time.
-    let worker = sim_worker(Some(0.05), Faults::none());
+    // Live at 5x: a 2.5 s segment takes about 500 ms of wall time, long enough for a loaded
+    // machine to see its first segment end and stop before the next one is done.
+    let worker = sim_worker(Some(0.2), Faults::none());
     connected(&worker);
     worker.send(BusCommand::Move {
         id: 1,
@@ -254,7 +255,9 @@ fn a_latched_stop_holds_every_move_on_the_wire_until_release() {
 
 #[test]
 fn the_newest_waiting_move_wins() {
-    let worker = sim_worker(Some(0.05), Faults::none());
+    // At 5x the first move takes about 400 ms of wall time: the two that follow it are sent
+    // while it runs, even on a loaded machine.
+    let worker = sim_worker(Some(0.2), Faults::none());
     connected(&worker);
     let jog = |id, base| {
         worker.send(BusCommand::Move {
