@@ -243,7 +243,8 @@ struct Row<'a> {
 }
 
 /// V and the lowest channel of a row of BGR bytes: the maximum and minimum of every 3
-/// consecutive bytes (loops the compiler vectorises), read at each pixel's first byte.
+/// consecutive bytes (loops the compiler vectorises), read at each pixel's first byte, 16
+/// pixels at a time (fixed offsets, no strided iterator).
 fn value_and_low(
     bytes: &[u8],
     v: &mut [u8],
@@ -257,21 +258,39 @@ fn value_and_low(
     }
     let n = bytes.len().saturating_sub(2);
     let (b1, b2) = (bytes.get(1..).unwrap_or(&[]), bytes.get(2..).unwrap_or(&[]));
+    // Room for the last block's reads past `n`.
     max3.clear();
-    max3.resize(n, 0);
+    max3.resize(n + 48, 0);
+    min3.clear();
+    min3.resize(n + 48, 0);
     for (o, ((&a, &b), &c)) in max3.iter_mut().zip(bytes.iter().zip(b1).zip(b2)) {
         *o = a.max(b).max(c);
     }
-    min3.clear();
-    min3.resize(n, 0);
     for (o, ((&a, &b), &c)) in min3.iter_mut().zip(bytes.iter().zip(b1).zip(b2)) {
         *o = a.min(b).min(c);
     }
-    for (v, &m) in v.iter_mut().zip(max3.iter().step_by(3)) {
-        *v = m;
+    let pixels = v.len().min(n.div_ceil(3));
+    let (v, lo) = (
+        v.get_mut(..pixels).unwrap_or(&mut []),
+        lo.get_mut(..pixels).unwrap_or(&mut []),
+    );
+    pick_thirds(max3, v);
+    pick_thirds(min3, lo);
+}
+
+/// `out[i] = src[3 i]`, 16 at a time (`src` at least 48 bytes longer than `3 out.len()` - 48).
+fn pick_thirds(src: &[u8], out: &mut [u8]) {
+    let (blocks, rest) = out.as_chunks_mut::<16>();
+    let (srcs, _) = src.as_chunks::<48>();
+    for (o, s) in blocks.iter_mut().zip(srcs) {
+        for (i, slot) in o.iter_mut().enumerate() {
+            // A constant index into a 48-byte array once unrolled.
+            *slot = s.get(3 * i).copied().unwrap_or(0);
+        }
     }
-    for (lo, &m) in lo.iter_mut().zip(min3.iter().step_by(3)) {
-        *lo = m;
+    let done = blocks.len() * 16;
+    for (i, slot) in rest.iter_mut().enumerate() {
+        *slot = src.get(3 * (done + i)).copied().unwrap_or(0);
     }
 }
 
