@@ -145,8 +145,15 @@ pub fn run(
                 d.color, d.pixel[0], d.pixel[1], d.yaw_deg, d.area_px
             ));
         }
+        for h in &report.maybe_hidden {
+            t.push_str(&format!("  maybe hidden: {h}\n"));
+        }
         t
     };
+    // One photo, so one line each (the per-frame pipeline traces them).
+    for h in &report.maybe_hidden {
+        tracing::info!("{h}");
+    }
     write_out(out, &text)?;
     if let Some(d) = far {
         // On stderr, so a script reading the JSON sees it too without parsing prose.

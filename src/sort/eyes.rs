@@ -64,6 +64,11 @@ impl VisionEyes {
             registration_note: note,
             pose_check: fix.as_ref().and_then(|f| f.check.clone()),
             detections,
+            // Not detected without a pose: nothing from an earlier frame.
+            maybe_hidden: match fix {
+                Some(_) => self.pipeline.hidden_noted(),
+                None => Vec::new(),
+            },
         })
     }
 }

@@ -40,6 +40,34 @@ pub struct Detection {
     pub robot_mm: Option<[f64; 3]>,
 }
 
+/// A blob of a cube's colour, as large as a cube's top would be there, in which no cube top
+/// was found: its shape is not a cube's (cut by something in front of it, the jaws' fingers
+/// say), so a cube may be hidden there. Not a detection: nothing is planned from it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct MaybeHidden {
+    pub color: String,
+    /// The blob's centroid in the (distorted) image, px.
+    pub pixel: [f64; 2],
+    /// The blob's area, px.
+    pub area_px: f64,
+    /// The area a cube's top face would cover there, px (null without a board pose).
+    pub cube_top_px: Option<f64>,
+}
+
+impl std::fmt::Display for MaybeHidden {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "a {} blob of {:.0} px at ({:.0}, {:.0}) has no cube's shape",
+            self.color, self.area_px, self.pixel[0], self.pixel[1]
+        )?;
+        if let Some(top) = self.cube_top_px {
+            write!(f, " (a cube's top there: {top:.0} px)")?;
+        }
+        write!(f, ": a cube may be hidden behind something")
+    }
+}
+
 /// The geometry a frame is measured with.
 pub struct Scene<'a> {
     pub intrinsics: &'a Intrinsics,
@@ -108,12 +136,14 @@ impl ClassRegion<'_> {
     }
 }
 
-/// Measures the blobs of one class.
+/// Measures the blobs of one class: the cubes into `out`, the blobs of a cube's size with no
+/// cube's shape into `hidden`.
 pub fn measure_class(
     scene: &Scene<'_>,
     class: &ClassRegion<'_>,
     scratch: &mut MeasureScratch,
     out: &mut Vec<Detection>,
+    hidden: &mut Vec<MaybeHidden>,
 ) -> Result<(), VisionError> {
     let m = class.mask_rect;
     let mask = Mat::new_rows_cols_with_data(m.height, m.width, class.mask)?;
@@ -129,14 +159,34 @@ pub fn measure_class(
     for contour in contours.iter() {
         let area_px = opencv::imgproc::contour_area(&contour, false)?;
         let rect = opencv::imgproc::bounding_rect(&contour)?;
-        out.extend(measure_blob(
-            scene, class, scratch, &contour, rect, area_px,
-        )?);
+        let (dets, size) = measure_blob(scene, class, scratch, &contour, rect, area_px)?;
+        if dets.is_empty()
+            && let Some(Sized {
+                centroid,
+                cube_top_px,
+            }) = size
+        {
+            hidden.push(MaybeHidden {
+                color: class.color.to_string(),
+                pixel: centroid,
+                area_px,
+                cube_top_px,
+            });
+        }
+        out.extend(dets);
     }
     Ok(())
 }
 
-/// The cubes of one blob, placed by `[vision] position_method`.
+/// A blob large enough to be a cube's: where it lies and what a cube's top would cover there.
+struct Sized {
+    /// Frame px.
+    centroid: [f64; 2],
+    cube_top_px: Option<f64>,
+}
+
+/// The cubes of one blob, placed by `[vision] position_method`, and whether the blob is large
+/// enough to be a cube's.
 fn measure_blob(
     scene: &Scene<'_>,
     class: &ClassRegion<'_>,
@@ -144,14 +194,15 @@ fn measure_blob(
     contour: &Vector<Point>,
     rect: Rect,
     area_px: f64,
-) -> Result<Vec<Detection>, VisionError> {
-    let dets = find_tops(scene, class, scratch, contour, rect, area_px)?;
-    match (scene.settings.position_method, scene.pose) {
+) -> Result<(Vec<Detection>, Option<Sized>), VisionError> {
+    let (dets, size) = find_tops(scene, class, scratch, contour, rect, area_px)?;
+    let dets = match (scene.settings.position_method, scene.pose) {
         (PositionMethod::Eq16, Some(pose)) if !dets.is_empty() => {
-            eq16_positions(scene, &pose, contour, class.offset(), dets)
+            eq16_positions(scene, &pose, contour, class.offset(), dets)?
         }
-        _ => Ok(dets),
-    }
+        _ => dets,
+    };
+    Ok((dets, size))
 }
 
 /// The paper's vertical offset correction (its equation 16), on the cubes `dets` found in one
@@ -249,7 +300,8 @@ fn eq16_positions(
     Ok(out)
 }
 
-/// The top faces of one blob, each placed at its own centre.
+/// The top faces of one blob, each placed at its own centre, and the blob's size when it is
+/// large enough to be a cube's (the area window without a board pose).
 fn find_tops(
     scene: &Scene<'_>,
     class: &ClassRegion<'_>,
@@ -257,32 +309,59 @@ fn find_tops(
     contour: &Vector<Point>,
     rect: Rect,
     area_px: f64,
+) -> Result<(Vec<Detection>, Option<Sized>), VisionError> {
+    let s = scene.settings;
+    let offset = class.offset();
+    let m = opencv::imgproc::moments(contour, false)?;
+    let centroid = (m.m00 > 0.0).then(|| {
+        [
+            m.m10 / m.m00 + f64::from(offset.x),
+            m.m01 / m.m00 + f64::from(offset.y),
+        ]
+    });
+    let (min_part_px, size) = match scene.pose {
+        None => {
+            if !(s.whole_image_area_px[0]..=s.whole_image_area_px[1]).contains(&area_px) {
+                return Ok((Vec::new(), None));
+            }
+            let size = centroid.map(|centroid| Sized {
+                centroid,
+                cube_top_px: None,
+            });
+            (0.0, size)
+        }
+        Some(pose) => {
+            let Some(centroid) = centroid else {
+                return Ok((Vec::new(), None));
+            };
+            let expected = expected_footprint_px(scene, &pose, centroid)?;
+            if area_px < s.blob_min_footprint_ratio * expected {
+                return Ok((Vec::new(), None));
+            }
+            let size = Sized {
+                centroid,
+                cube_top_px: Some(expected),
+            };
+            (s.blob_min_footprint_ratio * expected, Some(size))
+        }
+    };
+    let dets = tops_of(scene, class, scratch, contour, rect, area_px, min_part_px)?;
+    Ok((dets, size))
+}
+
+/// `find_tops`'s search for the top faces in a blob of a cube's size.
+#[allow(clippy::too_many_arguments)]
+fn tops_of(
+    scene: &Scene<'_>,
+    class: &ClassRegion<'_>,
+    scratch: &mut MeasureScratch,
+    contour: &Vector<Point>,
+    rect: Rect,
+    area_px: f64,
+    min_part_px: f64,
 ) -> Result<Vec<Detection>, VisionError> {
     let s = scene.settings;
     let (color, offset) = (class.color, class.offset());
-    let min_part_px = match scene.pose {
-        None => {
-            if !(s.whole_image_area_px[0]..=s.whole_image_area_px[1]).contains(&area_px) {
-                return Ok(Vec::new());
-            }
-            0.0
-        }
-        Some(pose) => {
-            let m = opencv::imgproc::moments(contour, false)?;
-            if m.m00 <= 0.0 {
-                return Ok(Vec::new());
-            }
-            let c = [
-                m.m10 / m.m00 + f64::from(offset.x),
-                m.m01 / m.m00 + f64::from(offset.y),
-            ];
-            let expected = expected_footprint_px(scene, &pose, c)?;
-            if area_px < s.blob_min_footprint_ratio * expected {
-                return Ok(Vec::new());
-            }
-            s.blob_min_footprint_ratio * expected
-        }
-    };
     // The box around the blob, padded: glare may have washed a corner of the top out of
     // the class mask.
     let pad = ((f64::from(rect.width.max(rect.height)) * GLARE_PAD_FRACTION).ceil()) as i32;

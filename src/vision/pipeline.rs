@@ -8,7 +8,7 @@ mod reference;
 
 use super::VisionError;
 use super::color::ColorTable;
-use super::cubes::Detection;
+use super::cubes::{Detection, MaybeHidden};
 use super::geometry::{BoardPose, Intrinsics};
 use super::gray::gray_into;
 use super::markers::MarkerLayout;
@@ -37,6 +37,10 @@ pub struct FrameReport {
     /// chosen one's score and the runner-up's (checkerboard methods).
     pub pose_check: Option<PoseCheck>,
     pub detections: Vec<Detection>,
+    /// Blobs of a cube's colour and size but not of its shape (cut by something in front):
+    /// a cube may be hidden there. Left out of the JSON when there are none.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub maybe_hidden: Vec<MaybeHidden>,
 }
 
 /// A board pose for this frame, and how it was obtained.
@@ -257,6 +261,7 @@ impl VisionPipeline {
         self.gray = gray;
         let reg = reg?;
         let detections = self.detect(&bgr, reg.pose)?;
+        let maybe_hidden = self.hidden_noted();
         Ok(FrameReport {
             workspace_found: reg.pose.is_some(),
             corners_used: reg.fix.as_ref().map_or(0, |f| f.corners_used),
@@ -265,12 +270,14 @@ impl VisionPipeline {
             registration_note: reg.note,
             pose_check: reg.check,
             detections,
+            maybe_hidden,
         })
     }
 
     /// Pixel-only detections on the whole image (no board, area limits from the config).
     pub fn process_whole_image(&mut self, frame: &Frame) -> Result<FrameReport, VisionError> {
         let bgr = frame_view(frame)?;
+        let detections = self.detect(&bgr, None)?;
         Ok(FrameReport {
             workspace_found: false,
             corners_used: 0,
@@ -278,8 +285,20 @@ impl VisionPipeline {
             pose_source: "none".into(),
             registration_note: None,
             pose_check: None,
-            detections: self.detect(&bgr, None)?,
+            detections,
+            maybe_hidden: self.hidden_noted(),
         })
+    }
+
+    /// The last detection's maybe-hidden blobs, each traced: per frame, so at trace level (the
+    /// console's Log panel stays quiet at the live detections' rate; the frame's report
+    /// carries them, and one-shot commands log them).
+    pub fn hidden_noted(&self) -> Vec<MaybeHidden> {
+        let hidden = self.maybe_hidden().to_vec();
+        for h in &hidden {
+            tracing::trace!("{h}");
+        }
+        hidden
     }
 }
 

@@ -137,6 +137,8 @@ mod vision_fine_first;
 #[cfg(test)]
 mod vision_grasp;
 #[cfg(test)]
+mod vision_hidden;
+#[cfg(test)]
 mod vision_photos;
 #[cfg(test)]
 mod vision_register;

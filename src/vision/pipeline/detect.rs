@@ -7,7 +7,9 @@
 use super::super::VisionError;
 use super::super::clahe::Clahe;
 use super::super::color::{BgrRegion, LabelScratch};
-use super::super::cubes::{ClassRegion, Detection, MeasureScratch, Scene, measure_class};
+use super::super::cubes::{
+    ClassRegion, Detection, MaybeHidden, MeasureScratch, Scene, measure_class,
+};
 use super::super::geometry::{BoardPose, plane_above_board};
 use super::super::masks::{Cells, Filters, candidate_boxes};
 use super::super::parallel::run_all;
@@ -32,6 +34,8 @@ pub(super) struct Work {
     labels: Vec<u8>,
     /// One a thread.
     boxes: Vec<BoxWork>,
+    /// The last frame's blobs of a cube's size with no cube's shape.
+    pub(super) hidden: Vec<MaybeHidden>,
 }
 
 /// One thread's buffers for the boxes: a class's mask in a box, median-filtered, opened.
@@ -83,6 +87,7 @@ impl Work {
             mask: Mat::default(),
             labels: Vec::new(),
             boxes: Vec::new(),
+            hidden: Vec::new(),
         }
     }
 }
@@ -118,12 +123,14 @@ pub(super) fn bgr_region<'a>(
 }
 
 impl VisionPipeline {
-    /// Colour detection: inside the board outline when `pose` is known, else everywhere.
+    /// Colour detection: inside the board outline when `pose` is known, else everywhere. The
+    /// blobs of a cube's size with no cube's shape: [`VisionPipeline::maybe_hidden`].
     pub fn detect(
         &mut self,
         bgr: &impl MatTraitConst,
         pose: Option<BoardPose>,
     ) -> Result<Vec<Detection>, VisionError> {
+        self.work.hidden.clear();
         let copy = continuous_bgr(bgr)?;
         let full = Rect::new(0, 0, bgr.cols(), bgr.rows());
         let (rect, masked) = match &pose {
@@ -202,7 +209,8 @@ impl VisionPipeline {
             .into_iter()
             .zip(work.boxes.iter_mut())
             .map(|((_, mine), bw)| {
-                move || -> Result<Vec<(usize, Vec<Detection>)>, VisionError> {
+                type Found = (usize, Vec<Detection>, Vec<MaybeHidden>);
+                move || -> Result<Vec<Found>, VisionError> {
                     let mut found = Vec::new();
                     for j in mine {
                         let Some(&(class, b)) = jobs.get(j) else {
@@ -221,9 +229,15 @@ impl VisionPipeline {
                             lo: values.1,
                             hsv: colors.hsv(),
                         };
-                        let mut dets = Vec::new();
-                        measure_class(scene, &class_region, &mut bw.measure, &mut dets)?;
-                        found.push((j, dets));
+                        let (mut dets, mut hidden) = (Vec::new(), Vec::new());
+                        measure_class(
+                            scene,
+                            &class_region,
+                            &mut bw.measure,
+                            &mut dets,
+                            &mut hidden,
+                        )?;
+                        found.push((j, dets, hidden));
                     }
                     Ok(found)
                 }
@@ -233,9 +247,19 @@ impl VisionPipeline {
         for share in run_all(tasks)? {
             found.extend(share?);
         }
-        found.sort_by_key(|(j, _)| *j);
-        let out = found.into_iter().flat_map(|(_, d)| d).collect();
+        found.sort_by_key(|(j, _, _)| *j);
+        let mut out = Vec::new();
+        for (_, dets, hidden) in found {
+            out.extend(dets);
+            work.hidden.extend(hidden);
+        }
         Ok(out)
+    }
+
+    /// The blobs of the last `detect` that are of a cube's colour and size but not of its
+    /// shape: a cube may be hidden there (under the jaws' fingers, say).
+    pub fn maybe_hidden(&self) -> &[MaybeHidden] {
+        &self.work.hidden
     }
 
     /// The workspace mask (board outline, lifted to the cube tops) as a full-frame image.

@@ -58,7 +58,7 @@ impl VisionPipeline {
             settings: &self.settings,
             workspace: self.board.outline(0.0),
         };
-        let mut out = Vec::new();
+        let (mut out, mut hidden) = (Vec::new(), Vec::new());
         let mut scratch = MeasureScratch::default();
         let region = bgr_region(bgr, rect)?;
         let (v, lo) = region_values(&region);
@@ -95,7 +95,7 @@ impl VisionPipeline {
                 lo: &lo,
                 hsv: self.colors.hsv(),
             };
-            measure_class(&scene, &class, &mut scratch, &mut out)?;
+            measure_class(&scene, &class, &mut scratch, &mut out, &mut hidden)?;
         }
         Ok(out)
     }
