@@ -79,7 +79,7 @@ impl PositionMethod {
 }
 
 fn default_detect_threads() -> u32 {
-    1
+    2
 }
 
 /// The paper's max_err: "a max err of 1cm was found", mm.

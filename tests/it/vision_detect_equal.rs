@@ -48,10 +48,9 @@ fn compare(
     let report = pipeline.process(&frame, &q).unwrap();
     let bgr = frame.to_mat().unwrap();
     let fk = pipeline.fk_pose(&q);
-    // The shipped config detects on one thread: the same on three.
-    let mut three_threads = config.clone();
-    three_threads.vision.detect_threads = 3;
-    let mut several = VisionPipeline::new(&three_threads).unwrap();
+    let mut one_thread = config.clone();
+    one_thread.vision.detect_threads = 1;
+    let mut single = VisionPipeline::new(&one_thread).unwrap();
     let mut found = 0;
     for (what, pose) in [
         ("frame's pose", pipeline.last_good()),
@@ -60,10 +59,10 @@ fn compare(
     ] {
         let fast = pipeline.detect(&bgr, pose).unwrap();
         // Threads change nothing, not even the order.
-        let spread = several.detect(&bgr, pose).unwrap();
+        let alone = single.detect(&bgr, pose).unwrap();
         assert_eq!(
             format!("{fast:?}"),
-            format!("{spread:?}"),
+            format!("{alone:?}"),
             "seed {seed}, {what}: threads"
         );
         let fast = sorted(fast);
