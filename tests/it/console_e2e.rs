@@ -337,12 +337,12 @@ fn a_real_arm_is_connected_only_after_the_operator_says_yes() {
     assert!(device.received().is_empty(), "nothing before the answer");
     pane.keys(&["y"]);
     pane.wait_for("the connection", |s| status_line(s).contains("│ ready │"));
-    // Connecting reads the angles and sends nothing else: nothing moves.
-    device.assert_received(&["GET"]);
     pane.keys(&["l"]);
     pane.wait_for("the jog", |s| {
         joint_row(s, "base") == Some(("+1.0".into(), "+1".into()))
     });
+    // Connecting reads the angles and sends nothing else until the jog's SET: nothing moves.
+    device.assert_received_before(&["GET"], "SET");
     let sets: Vec<String> = device
         .received()
         .into_iter()

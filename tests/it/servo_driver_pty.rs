@@ -31,6 +31,7 @@ fn connect_syncs_with_get_and_moves_nothing() {
         "the board reset on open and printed its banner"
     );
     assert_eq!(bus.pose(), Some([0; 6]));
+    drop(bus);
     dev.assert_received(&["GET"]);
 }
 
@@ -119,8 +120,9 @@ fn after_a_reset_nothing_is_sent_until_resume() {
         .is_err()
     );
     assert!(matches!(bus.get(), Err(BusError::Halted(_))));
-    dev.assert_received(&["GET", "SET 20 0 0 0 0 0", "GET"]);
+    // Resuming syncs with a GET: whatever the driver sent before it has reached the device.
     assert_eq!(bus.resume().unwrap(), [0; 6]);
+    dev.assert_received_before(&["GET", "SET 20 0 0 0 0 0", "GET"], "GET");
     let plan = gate
         .plan(
             &target([20.0, 0.0, 0.0, 0.0, 0.0], 0.0),

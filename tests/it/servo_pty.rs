@@ -127,6 +127,7 @@ fn bytes_sent_during_a_move_wait_in_a_ring_of_63_bytes_and_overflow_is_lost() {
         raw.read_for(Duration::from_millis(200)).is_empty(),
         "a 16th reply"
     );
+    drop(raw);
     dev.assert_received(&[&["SET 90 -90 90 -90 90 -90"], &["GET"; 15][..]].concat());
     let lost: usize = dev
         .log()

@@ -79,24 +79,34 @@ impl Device {
 
     /// The lines that reached the firmware, in order.
     pub fn received(&self) -> Vec<String> {
-        self.log()
-            .iter()
-            .filter_map(|l| l.strip_prefix("rx: ").map(str::to_string))
-            .collect()
+        lines_read(&self.log())
     }
 
-    /// Waits until exactly `expected` has reached the firmware (the log is read by a thread and
-    /// may lag), then checks that nothing more follows.
+    /// Checks that exactly `expected` reached the firmware from clients that have all closed
+    /// the port since. The evidence that nothing more is on its way is the device's own log: it
+    /// notices a hang-up only once it has read everything the client wrote before closing, and
+    /// it logs every line it read before that, so once the log shows the port closed after the
+    /// last open, the lines before it are all there are.
     pub fn assert_received(&self, expected: &[&str]) {
-        let start = Instant::now();
-        while self.received() != expected && start.elapsed() < PATIENCE {
-            if self.received().len() > expected.len() {
-                break;
-            }
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        std::thread::sleep(Duration::from_millis(100));
+        self.wait_log("the port closed by the host after its last open", closed);
         assert_eq!(self.received(), expected, "lines that reached the firmware");
+    }
+
+    /// Checks that exactly `expected` reached the firmware before a line starting with `next`,
+    /// from a client that still holds the port: `next` is the round-trip marker, a line the
+    /// client sent after the ones in question and whose answer it has had (a sync `GET`, the
+    /// jog's `SET`), so the device read whatever came before it.
+    pub fn assert_received_before(&self, expected: &[&str], next: &str) {
+        let log = self.wait_log(&format!("{} lines, then {next:?}", expected.len()), |l| {
+            lines_read(l).len() > expected.len()
+        });
+        let got = lines_read(&log);
+        let (before, after) = got.split_at(expected.len());
+        assert_eq!(before, expected, "lines that reached the firmware");
+        assert!(
+            after[0].starts_with(next),
+            "the line after {expected:?} should start with {next:?}: {got:#?}"
+        );
     }
 
     /// Waits until the log satisfies `pred` (panics after PATIENCE).
@@ -157,6 +167,22 @@ impl Drop for Device {
     fn drop(&mut self) {
         self.kill();
     }
+}
+
+/// The lines the firmware read, from the device's log.
+fn lines_read(log: &[String]) -> Vec<String> {
+    log.iter()
+        .filter_map(|l| l.strip_prefix("rx: ").map(str::to_string))
+        .collect()
+}
+
+/// The device is not connected: its last `port opened` is followed by a `port closed`.
+fn closed(log: &[String]) -> bool {
+    let last_open = log.iter().rposition(|l| l.contains("port opened"));
+    let last_close = log
+        .iter()
+        .rposition(|l| l.contains("port closed by the host"));
+    matches!((last_open, last_close), (Some(o), Some(c)) if c > o)
 }
 
 /// A raw client of the pty, holding unread bytes.
