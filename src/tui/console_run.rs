@@ -133,7 +133,8 @@ impl ConsoleRun {
         }
     }
 
-    /// The engine's log since the last call, with the console's levels.
+    /// The engine's log since the last call (and the registrations' lines), with the
+    /// console's levels; the sort thread hands them to `tracing` under the target `sort`.
     pub fn take_log(&mut self) -> Vec<(Level, String)> {
         let own = std::mem::take(&mut self.log);
         own.into_iter()
@@ -143,7 +144,7 @@ impl ConsoleRun {
                     LogKind::Retry | LogKind::Skip => Level::Warn,
                     LogKind::Fault => Level::Error,
                 };
-                (level, format!("sort: {}", l.text))
+                (level, l.text)
             }))
             .collect()
     }

@@ -203,7 +203,6 @@ fn close_recording(app: &mut App, sort: &SortThread) {
 /// The sort thread's news as a console event; bus commands are none (they go to the bus).
 fn news_event(news: SortNews) -> Option<Event> {
     match news {
-        SortNews::Log(lines) => Some(Event::Log(lines)),
         SortNews::View(view) => Some(Event::Engine(view)),
         SortNews::Recording { on, result } => Some(Event::Recording { on, result }),
         SortNews::Live(live) => Some(Event::Live(live)),

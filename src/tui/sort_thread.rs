@@ -3,7 +3,8 @@
 //! (a look costs tens of ms of OpenCV; a recorded frame its PNG). The loop forwards bus events,
 //! the operator's sort keys and config changes; the thread takes the camera's frames itself and
 //! answers with [`SortNews`] into the loop's `select!` (gitui's `AsyncSingleJob` pattern), so
-//! that the console's state changes only in `update`.
+//! that the console's state changes only in `update`. The run's log lines go through `tracing`
+//! (target `sort`), as the bus, camera and vision threads' do.
 
 use super::action::SortKey;
 use super::console_run::{ConsoleRun, Steps};
@@ -46,8 +47,6 @@ pub enum SortInput {
 pub enum SortNews {
     /// Moves of the run, for the bus thread.
     Bus(Vec<BusCommand>),
-    /// The engine's log lines.
-    Log(Vec<(Level, String)>),
     /// The engine's view changed.
     View(EngineView),
     /// A recording started or stopped (`Ok`: its directory) or failed.
@@ -155,6 +154,17 @@ fn same_view(a: &LiveDetections, b: &LiveDetections) -> bool {
                     _ => false,
                 }
         })
+}
+
+/// The run's log line as a `tracing` event of target `sort`: the console's subscriber
+/// (`log_layer`) shows it in the Log panel and the file as `sort: <line>`, like every thread's.
+fn trace(level: Level, line: &str) {
+    match level {
+        Level::Error => tracing::error!(target: "sort", "{line}"),
+        Level::Warn => tracing::warn!(target: "sort", "{line}"),
+        Level::Info => tracing::info!(target: "sort", "{line}"),
+        Level::Detail => tracing::debug!(target: "sort", "{line}"),
+    }
 }
 
 impl Worker {
@@ -274,13 +284,12 @@ impl Worker {
             self.collect(Steps::none());
             return;
         };
-        let log = link.take_log();
+        for (level, line) in link.take_log() {
+            trace(level, &line);
+        }
         let view = link.view();
         // Taken every time, so that nothing piles up while nobody records.
         let steps = link.take_record();
-        if !log.is_empty() {
-            self.tell(SortNews::Log(log));
-        }
         if let Some(view) = view {
             self.tell(SortNews::View(view));
         }
@@ -344,5 +353,42 @@ impl Worker {
     fn tell(&self, news: SortNews) {
         // The loop has gone: nothing to tell; the thread ends on Shutdown.
         let _ = self.news.send(news);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tui::event::Event;
+    use crate::tui::log_layer::ConsoleLayer;
+    use tracing_subscriber::layer::SubscriberExt;
+
+    #[test]
+    fn the_run_s_lines_reach_the_log_panel_as_sort_lines_at_their_level() {
+        let (tx, rx) = unbounded();
+        let subscriber = tracing_subscriber::registry().with(ConsoleLayer::new(tx));
+        tracing::subscriber::with_default(subscriber, || {
+            trace(Level::Warn, "cube #2 skipped: out of reach");
+            trace(Level::Error, "fault: the bus halted");
+            trace(Level::Info, "board registered (checkerboard): 45 corners");
+        });
+        let lines: Vec<(Level, String)> = rx
+            .try_iter()
+            .flat_map(|e| match e {
+                Event::Log(lines) => lines,
+                other => panic!("{other:?}"),
+            })
+            .collect();
+        assert_eq!(
+            lines,
+            [
+                (Level::Warn, "sort: cube #2 skipped: out of reach".into()),
+                (Level::Error, "sort: fault: the bus halted".into()),
+                (
+                    Level::Info,
+                    "sort: board registered (checkerboard): 45 corners".into()
+                ),
+            ]
+        );
     }
 }
