@@ -3,22 +3,24 @@
 //! serial lines against `transcript.jsonl`, and the first divergence is named. A recording
 //! damaged in any of its files is refused naming that file (exit 2).
 
-use crate::support::{BIN, CONFIG};
+use crate::support::{BIN, CONFIG, made_once};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-/// A one-cube headless sort on the simulator, recorded into `dir/session`.
-fn recorded(dir: &Path) -> PathBuf {
-    let session = dir.join("session");
-    let out = Command::new(BIN)
-        .args(["--config", CONFIG, "sort", "--sim", "--headless", "--json"])
-        .args(["--seed", "3", "--cubes", "1", "--record"])
-        .arg(&session)
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{out:?}");
-    session
+/// A one-cube headless sort on the simulator, recorded once for the tests below (they only
+/// read it: each edits a copy).
+fn recorded() -> PathBuf {
+    made_once("record-retell-session", |dir| {
+        let out = Command::new(BIN)
+            .args(["--config", CONFIG, "sort", "--sim", "--headless", "--json"])
+            .args(["--seed", "3", "--cubes", "1", "--record"])
+            .arg(dir.join("session"))
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{out:?}");
+    })
+    .join("session")
 }
 
 fn replay(session: &Path) -> Output {
@@ -72,8 +74,7 @@ fn walk(dir: &Path) -> Vec<PathBuf> {
 
 #[test]
 fn a_recorded_sort_is_told_again_action_for_action_and_line_for_line() {
-    let dir = tempfile::tempdir().unwrap();
-    let session = recorded(dir.path());
+    let session = recorded();
     let r = report(&session);
     let events = std::fs::read_to_string(session.join("events.jsonl")).unwrap();
     let transcript = std::fs::read_to_string(session.join("transcript.jsonl")).unwrap();
@@ -89,7 +90,7 @@ fn a_recorded_sort_is_told_again_action_for_action_and_line_for_line() {
 #[test]
 fn a_changed_serial_line_is_the_first_divergence() {
     let dir = tempfile::tempdir().unwrap();
-    let session = copy_of(&recorded(dir.path()), dir.path());
+    let session = copy_of(&recorded(), dir.path());
     let path = session.join("transcript.jsonl");
     let text = std::fs::read_to_string(&path).unwrap();
     // The first SET the host sent, with its base angle changed.
@@ -117,7 +118,7 @@ fn a_changed_serial_line_is_the_first_divergence() {
 #[test]
 fn a_changed_outcome_in_the_events_is_the_first_divergence() {
     let dir = tempfile::tempdir().unwrap();
-    let session = copy_of(&recorded(dir.path()), dir.path());
+    let session = copy_of(&recorded(), dir.path());
     edit(&session.join("events.jsonl"), |t| {
         t.replacen("\"outcome\":\"waited\"", "\"outcome\":\"moved\"", 1)
     });
@@ -129,8 +130,7 @@ fn a_changed_outcome_in_the_events_is_the_first_divergence() {
 
 #[test]
 fn a_recording_missing_any_of_its_files_is_refused_naming_it() {
-    let dir = tempfile::tempdir().unwrap();
-    let session = recorded(dir.path());
+    let session = recorded();
     for file in ["events.jsonl", "transcript.jsonl", "detections.jsonl"] {
         let copy = tempfile::tempdir().unwrap();
         let s = copy_of(&session, copy.path());
@@ -142,8 +142,7 @@ fn a_recording_missing_any_of_its_files_is_refused_naming_it() {
 
 #[test]
 fn a_damaged_line_in_any_file_is_refused_with_file_and_line() {
-    let dir = tempfile::tempdir().unwrap();
-    let session = recorded(dir.path());
+    let session = recorded();
     for file in ["events.jsonl", "transcript.jsonl", "detections.jsonl"] {
         let copy = tempfile::tempdir().unwrap();
         let s = copy_of(&session, copy.path());
@@ -163,7 +162,7 @@ type Plant = Box<dyn Fn(&Path)>;
 #[test]
 fn a_frame_named_outside_the_recording_is_refused() {
     let dir = tempfile::tempdir().unwrap();
-    let session = recorded(dir.path());
+    let session = recorded();
     let outside = dir.path().join("victim.png");
     std::fs::copy(session.join("frames/000001.png"), &outside).unwrap();
     let cases: [(&str, Plant); 3] = [
@@ -195,8 +194,7 @@ fn a_frame_named_outside_the_recording_is_refused() {
 
 #[test]
 fn frames_without_detections_a_frame_of_another_size_and_impossible_joints_are_refused() {
-    let dir = tempfile::tempdir().unwrap();
-    let session = recorded(dir.path());
+    let session = recorded();
 
     let copy = tempfile::tempdir().unwrap();
     let s = copy_of(&session, copy.path());

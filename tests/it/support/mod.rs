@@ -1,11 +1,13 @@
 //! The one helper module of the integration tests: the binary and the shipped config, a
-//! patience for waits, the simulated device on a pty ([`pty`]) and simulated scenes
-//! ([`scene`]).
+//! patience for waits, the simulated device on a pty ([`pty`]), simulated scenes ([`scene`])
+//! and fixtures made once per build ([`once`]).
 #![allow(dead_code)]
 
+mod once;
 mod pty;
 mod scene;
 
+pub use once::*;
 pub use pty::*;
 pub use scene::*;
 
