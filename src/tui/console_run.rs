@@ -138,7 +138,8 @@ impl ConsoleRun {
         self.run.take_board_pose()
     }
 
-    /// The engine's log since the last call, with the console's levels.
+    /// The engine's log since the last call (and the registrations' lines), with the
+    /// console's levels; the sort thread hands them to `tracing` under the target `sort`.
     pub fn take_log(&mut self) -> Vec<(Level, String)> {
         let own = std::mem::take(&mut self.log);
         own.into_iter()
@@ -148,7 +149,7 @@ impl ConsoleRun {
                     LogKind::Retry | LogKind::Skip => Level::Warn,
                     LogKind::Fault => Level::Error,
                 };
-                (level, format!("sort: {}", l.text))
+                (level, l.text)
             }))
             .collect()
     }
