@@ -277,6 +277,10 @@ mod tests {
                 bus.pose().as_ref(),
             )
             .unwrap();
+        // The watcher says when it has its first sample: the move starts only after it, so a
+        // loaded machine cannot schedule the watcher in after the base has begun to turn.
+        let (watching, watching_rx) = std::sync::mpsc::channel();
+        let mut watching = Some(watching);
         let watcher = std::thread::spawn(move || {
             let mut seen = Vec::new();
             let start = Instant::now();
@@ -285,6 +289,9 @@ mod tests {
                 if seen.last() != Some(&a) {
                     seen.push(a);
                 }
+                if let Some(w) = watching.take() {
+                    let _ = w.send(());
+                }
                 if a == 20 {
                     break;
                 }
@@ -292,6 +299,7 @@ mod tests {
             }
             seen
         });
+        watching_rx.recv_timeout(Duration::from_secs(20)).unwrap();
         let wall = Instant::now();
         assert!(bus.move_to(&plan).unwrap().completed);
         let took = wall.elapsed();
