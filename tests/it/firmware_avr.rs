@@ -938,9 +938,8 @@ fn firmware_avr_the_driver_says_hello_moves_timed_and_stops_with_stop() {
     let Some(avr) = Avr::spawn(&[]) else { return };
     let c = config();
     let t = SerialTransport::from_config(&avr.path, &c.serial).unwrap();
-    let mut settings = BusSettings::from_config(&c);
-    settings.protocol = visarm::config::Protocol::Detect;
-    let mut bus = ServoBus::open(t, settings).unwrap();
+    // The shipped settings ask HELLO on connect.
+    let mut bus = ServoBus::open(t, BusSettings::from_config(&c)).unwrap();
     assert_eq!(bus.firmware().to_string(), "visarm 0.1.0");
     let gate = Gate::from_config(&c);
     let target = |q0: f64| Target {

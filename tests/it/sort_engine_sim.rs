@@ -120,10 +120,9 @@ fn the_original_motion_is_much_slower_per_cube() {
     );
 }
 
-/// The shipped config with our firmware in the simulator and the driver asking `HELLO`.
+/// The shipped config (its driver asks `HELLO`) with our firmware in the simulator.
 fn ours() -> Config {
     let mut c = config();
-    c.firmware.protocol = visarm::config::Protocol::Detect;
     if let Some(sim) = c.sim.as_mut() {
         sim.firmware = visarm::config::SimFirmware::Visarm;
     }

@@ -283,7 +283,7 @@ impl<T: Transport> ServoBus<T> {
 mod tests {
     use super::super::{BusSettings, StopHandle};
     use super::*;
-    use crate::config::{Config, Protocol, SimFirmware};
+    use crate::config::{Config, SimFirmware};
     use crate::servo::gate::{Gate, Target};
     use crate::servo::timed::fastest_s;
     use crate::servo::transport::TransportError;
@@ -303,10 +303,9 @@ mod tests {
         )
     }
 
+    /// The shipped settings: `HELLO` on connect (`protocol = "detect"`).
     fn detect() -> BusSettings {
-        let mut s = BusSettings::from_config(&config());
-        s.protocol = Protocol::Detect;
-        s
+        BusSettings::from_config(&config())
     }
 
     fn target(q: [f64; 5], g: f64) -> Target {
