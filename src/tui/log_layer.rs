@@ -92,27 +92,32 @@ impl Visit for Text {
     }
 }
 
+/// The log lines the console's layer makes of what `emit` traces (for tests of any module that
+/// logs through `tracing`).
+#[cfg(test)]
+pub(crate) fn captured(emit: impl FnOnce()) -> Vec<(Level, String)> {
+    let (tx, rx) = crossbeam_channel::unbounded();
+    let subscriber = tracing_subscriber::registry().with(ConsoleLayer::new(tx));
+    tracing::subscriber::with_default(subscriber, emit);
+    rx.try_iter()
+        .flat_map(|e| match e {
+            Event::Log(lines) => lines,
+            other => panic!("{other:?}"),
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crossbeam_channel::unbounded;
 
     #[test]
     fn an_event_of_any_thread_becomes_one_log_line_for_the_loop() {
-        let (tx, rx) = unbounded();
-        let subscriber = tracing_subscriber::registry().with(ConsoleLayer::new(tx));
-        tracing::subscriber::with_default(subscriber, || {
+        let lines = captured(|| {
             tracing::warn!(frames = 3, "the camera dropped");
             tracing::debug!("a segment");
             tracing::trace!("too fine for the console");
         });
-        let lines: Vec<(Level, String)> = rx
-            .try_iter()
-            .flat_map(|e| match e {
-                Event::Log(lines) => lines,
-                other => panic!("{other:?}"),
-            })
-            .collect();
         assert_eq!(
             lines,
             [

@@ -380,26 +380,15 @@ impl Worker {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::tui::event::Event;
-    use crate::tui::log_layer::ConsoleLayer;
-    use tracing_subscriber::layer::SubscriberExt;
+    use crate::tui::log_layer::captured;
 
     #[test]
     fn the_run_s_lines_reach_the_log_panel_as_sort_lines_at_their_level() {
-        let (tx, rx) = unbounded();
-        let subscriber = tracing_subscriber::registry().with(ConsoleLayer::new(tx));
-        tracing::subscriber::with_default(subscriber, || {
+        let lines = captured(|| {
             trace(Level::Warn, "cube #2 skipped: out of reach");
             trace(Level::Error, "fault: the bus halted");
             trace(Level::Info, "board registered (checkerboard): 45 corners");
         });
-        let lines: Vec<(Level, String)> = rx
-            .try_iter()
-            .flat_map(|e| match e {
-                Event::Log(lines) => lines,
-                other => panic!("{other:?}"),
-            })
-            .collect();
         assert_eq!(
             lines,
             [

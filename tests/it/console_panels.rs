@@ -123,6 +123,17 @@ fn panel(
     t
 }
 
+/// Our firmware's `HELLO` answer as the bus reports it.
+fn our_firmware(pca_ok: bool, reset: &str) -> BusEvent {
+    BusEvent::Firmware {
+        id: visarm::servo::FirmwareId::Visarm {
+            version: "0.1.0".into(),
+            pca_ok,
+            reset: reset.into(),
+        },
+    }
+}
+
 fn truth_at_survey() -> TruthView {
     TruthView {
         joints_deg: [-4.0, 28.6, 77.1, 90.0, -10.0],
@@ -349,16 +360,7 @@ fn the_status_line_names_the_firmware_and_its_stop_latency() {
         !format!("{:?}", t.backend()).contains("fw "),
         "unknown until the bus says"
     );
-    feed(
-        &mut app,
-        BusEvent::Firmware {
-            id: visarm::servo::FirmwareId::Visarm {
-                version: "0.1.0".into(),
-                pca_ok: true,
-                reset: "external".into(),
-            },
-        },
-    );
+    feed(&mut app, our_firmware(true, "external"));
     feed(&mut app, BusEvent::StopLatency { id: 1, ms: 24 });
     let t = panel(120, 3, |f, a, th| panels::status::render(f, a, &app, th));
     let text = format!("{:?}", t.backend());
@@ -422,16 +424,7 @@ fn the_stop_latch_survives_a_narrow_status_line() {
 #[test]
 fn the_log_names_the_reset_cause_and_warns_of_a_missing_servo_driver() {
     let mut app = console();
-    feed(
-        &mut app,
-        BusEvent::Firmware {
-            id: visarm::servo::FirmwareId::Visarm {
-                version: "0.1.0".into(),
-                pca_ok: false,
-                reset: "brown-out".into(),
-            },
-        },
-    );
+    feed(&mut app, our_firmware(false, "brown-out"));
     let texts: Vec<(String, String)> = app
         .log
         .entries()
@@ -452,16 +445,7 @@ fn the_log_names_the_reset_cause_and_warns_of_a_missing_servo_driver() {
     );
     // With the chip there: no warning.
     let mut app = console();
-    feed(
-        &mut app,
-        BusEvent::Firmware {
-            id: visarm::servo::FirmwareId::Visarm {
-                version: "0.1.0".into(),
-                pca_ok: true,
-                reset: "external".into(),
-            },
-        },
-    );
+    feed(&mut app, our_firmware(true, "external"));
     assert!(
         !app.log.entries().iter().any(|e| e.text.contains("PCA9685")),
         "{:?}",

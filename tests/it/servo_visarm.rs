@@ -5,7 +5,6 @@
 //! that sends `STOP` and halts mid-move.
 
 use crate::support::*;
-use std::process::Command;
 use std::time::Duration;
 use visarm::servo::timed::fastest_s;
 use visarm::servo::{BusCommand, BusEvent, BusSettings, BusWorker, Gate, SerialTransport, Target};
@@ -22,22 +21,6 @@ fn original_config() -> (tempfile::TempDir, String) {
     (dir, path.display().to_string())
 }
 
-fn arm(config: &str, dev: &Device, args: &[&str]) -> std::process::Output {
-    Command::new(BIN)
-        .args([
-            "--config",
-            config,
-            "arm",
-            "--port",
-            &dev.path,
-            "--time-scale",
-        ])
-        .arg(dev.time_scale.to_string())
-        .args(args)
-        .output()
-        .unwrap()
-}
-
 fn json(o: &std::process::Output) -> serde_json::Value {
     serde_json::from_str(stdout(o).trim()).unwrap_or_else(|e| panic!("{e}: {}", stdout(o)))
 }
@@ -45,13 +28,13 @@ fn json(o: &std::process::Output) -> serde_json::Value {
 #[test]
 fn get_json_names_the_firmware_and_hello_goes_out_unless_told_not_to() {
     let ours = Device::spawn(0.1, &["--firmware", "visarm"]);
-    let o = arm(CONFIG, &ours, &["get", "--json"]);
+    let o = ours.arm(&["get", "--json"]);
     ours.assert_success(&o);
     assert_eq!(json(&o)["firmware"], "visarm 0.1.0");
     ours.assert_received(&["GET", "HELLO"]);
 
     let original = Device::spawn(0.1, &["--firmware", "original"]);
-    let o = arm(CONFIG, &original, &["get", "--json"]);
+    let o = original.arm(&["get", "--json"]);
     original.assert_success(&o);
     assert_eq!(json(&o)["firmware"], "original");
     original.assert_received(&["GET", "HELLO"]);
@@ -59,7 +42,7 @@ fn get_json_names_the_firmware_and_hello_goes_out_unless_told_not_to() {
     // protocol = "original" never asks: the bytes of before, even to our firmware.
     let (_dir, original_only) = original_config();
     let quiet = Device::spawn(0.1, &["--firmware", "visarm"]);
-    let o = arm(&original_only, &quiet, &["get", "--json"]);
+    let o = quiet.arm_with(&original_only, &["get", "--json"]);
     quiet.assert_success(&o);
     assert_eq!(json(&o)["firmware"], "original");
     quiet.assert_received(&["GET"]);
@@ -69,18 +52,14 @@ fn get_json_names_the_firmware_and_hello_goes_out_unless_told_not_to() {
 fn a_set_on_ours_is_one_timed_move_within_the_limits_on_the_wire() {
     let c = config();
     let dev = Device::spawn(0.1, &["--firmware", "visarm"]);
-    let o = arm(
-        CONFIG,
-        &dev,
-        &[
-            "set",
-            "--joints",
-            "40,-20,10,5,-10",
-            "--gripper",
-            "closed",
-            "--json",
-        ],
-    );
+    let o = dev.arm(&[
+        "set",
+        "--joints",
+        "40,-20,10,5,-10",
+        "--gripper",
+        "closed",
+        "--json",
+    ]);
     dev.assert_success(&o);
     assert_eq!(json(&o)["completed"], true);
     std::thread::sleep(Duration::from_millis(200));
@@ -192,11 +171,7 @@ fn a_soft_stop_through_the_bus_thread_sends_stop_and_halts_mid_move() {
 #[test]
 fn an_instant_device_completes_a_long_timed_move() {
     let dev = Device::spawn(0.0, &["--firmware", "visarm"]);
-    let o = arm(
-        CONFIG,
-        &dev,
-        &["set", "--joints", "80,-40,40,0,-10", "--json"],
-    );
+    let o = dev.arm(&["set", "--joints", "80,-40,40,0,-10", "--json"]);
     dev.assert_success(&o);
     let j = json(&o);
     assert_eq!(j["completed"], true, "{j}");

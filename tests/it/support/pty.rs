@@ -136,13 +136,18 @@ impl Device {
         }
     }
 
-    /// Runs `visarm arm --port <pty> --time-scale <scale> ARGS`.
+    /// Runs `visarm arm --port <pty> --time-scale <scale> ARGS` with the shipped config.
     pub fn arm(&self, args: &[&str]) -> Output {
+        self.arm_with(CONFIG, args)
+    }
+
+    /// [`Device::arm`] with the config at `config`.
+    pub fn arm_with(&self, config: &str, args: &[&str]) -> Output {
         let scale = self.time_scale.to_string();
         Command::new(BIN)
             .args([
                 "--config",
-                CONFIG,
+                config,
                 "arm",
                 "--port",
                 &self.path,
