@@ -55,6 +55,22 @@ pub enum BusCommand {
     Shutdown,
 }
 
+/// A command as the log names it: short, never the gate's whole table.
+impl std::fmt::Display for BusCommand {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            BusCommand::Move { id, .. } => write!(f, "move #{id}"),
+            BusCommand::Stop => f.write_str("the stop"),
+            BusCommand::Release => f.write_str("the release"),
+            BusCommand::Resume => f.write_str("the resume"),
+            BusCommand::Get => f.write_str("GET"),
+            BusCommand::Reconnect => f.write_str("the reconnect"),
+            BusCommand::SetGate(_) => f.write_str("the new offsets"),
+            BusCommand::Shutdown => f.write_str("the shutdown"),
+        }
+    }
+}
+
 #[derive(Debug, Clone)]
 pub enum BusEvent {
     /// Connect (or reconnect, or resume) synced the pose with `GET`.
@@ -453,7 +469,7 @@ impl<T: Transport> Worker<T> {
                     self.shutting_down = true;
                 }
                 Ok(other) => {
-                    tracing::debug!("{other:?} waits for the running move to end");
+                    tracing::debug!("{other} waits for the running move to end");
                     self.deferred.push_back(other);
                 }
                 Err(TryRecvError::Empty) => return,

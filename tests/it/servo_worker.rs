@@ -383,3 +383,16 @@ fn a_new_gate_plans_the_next_move_with_its_offsets() {
     // servo = joint + offset: base 10 deg with offset 5 is servo 15 (channel 0).
     assert_eq!(pose[0], 15, "{events:?}");
 }
+
+/// The log names a waiting command in a few words: a new gate is "the new offsets", never its
+/// whole joint table (it reached the console's Log panel as a screenful of Debug text).
+#[test]
+fn a_command_is_named_in_a_few_words() {
+    let gate = BusCommand::SetGate(Box::new(Gate::from_config(&config())));
+    assert_eq!(gate.to_string(), "the new offsets");
+    let jog = BusCommand::Move {
+        id: 7,
+        target: target([1.0, 0.0, 0.0, 0.0, 0.0], 0.0),
+    };
+    assert_eq!(jog.to_string(), "move #7");
+}
