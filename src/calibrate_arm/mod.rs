@@ -8,6 +8,7 @@
 mod gauge;
 mod judge;
 mod model;
+mod prior;
 mod setup;
 mod solve;
 mod views;

@@ -4,6 +4,8 @@
 //! left out and named rather than fitted to noise.
 
 use super::model::{ArmModelFixed, ArmParams, Param, View};
+use super::prior;
+use crate::config::SteerPrior;
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
@@ -14,6 +16,9 @@ pub struct FitSettings {
     /// A singular value of the scaled Jacobian below this fraction of the largest marks a
     /// direction the views do not see; the parameter leading it is left out, ratio.
     pub min_singular_ratio: f64,
+    /// Hold the fit near the start (the running fit that steers the views); `None` for a fit
+    /// that stands on the views alone and names what they cannot see.
+    pub prior: Option<SteerPrior>,
 }
 
 /// One estimated parameter.
@@ -152,11 +157,7 @@ fn observable_subset(
             break;
         }
         let direction = v_t.row(weakest);
-        let Some((lead, _)) = direction
-            .iter()
-            .enumerate()
-            .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
-        else {
+        let Some(lead) = to_leave_out(&kept, direction.iter().copied()) else {
             break;
         };
         let partners: Vec<Param> = direction
@@ -173,7 +174,75 @@ fn observable_subset(
     (kept, left_out)
 }
 
-/// Fits `params` (starting from `start`) to the views by Levenberg–Marquardt.
+/// The residuals the fit minimises: the views' pixels, then the prior's rows if any.
+struct Objective<'a> {
+    model: &'a ArmModelFixed,
+    start: &'a ArmParams,
+    views: &'a [View],
+    prior: Option<&'a SteerPrior>,
+    per_view: f64,
+}
+
+impl Objective<'_> {
+    fn residuals(&self, p: &ArmParams, params: &[Param]) -> DVector<f64> {
+        let r = residuals(self.model, p, self.views);
+        match self.prior {
+            None => r,
+            Some(prior) => stack(
+                &r,
+                &prior::residuals(prior, self.per_view, self.start, p, params),
+            ),
+        }
+    }
+
+    fn jacobian(&self, p: &ArmParams, params: &[Param]) -> DMatrix<f64> {
+        let j = jacobian(self.model, p, params, self.views);
+        match self.prior {
+            None => j,
+            Some(prior) => {
+                let rows = prior::jacobian(prior, self.per_view, params);
+                let mut out = DMatrix::zeros(j.nrows() + rows.nrows(), j.ncols());
+                out.rows_mut(0, j.nrows()).copy_from(&j);
+                out.rows_mut(j.nrows(), rows.nrows()).copy_from(&rows);
+                out
+            }
+        }
+    }
+}
+
+fn stack(a: &DVector<f64>, b: &DVector<f64>) -> DVector<f64> {
+    DVector::from_iterator(a.len() + b.len(), a.iter().chain(b.iter()).copied())
+}
+
+/// Which parameter of a weak direction (its components over `kept`) is left out: of those
+/// that take a large share of it, the one the calibration needs least. A joint offset is
+/// what the arm is calibrated for, so a bracket angle that turns the camera as the wrist
+/// pitch does is left as drawn, and the offset fitted, rather than the other way round.
+fn to_leave_out(kept: &[Param], direction: impl Iterator<Item = f64>) -> Option<usize> {
+    let c: Vec<f64> = direction.map(f64::abs).collect();
+    let max = c.iter().copied().fold(0.0, f64::max);
+    c.iter()
+        .enumerate()
+        .filter(|(_, v)| **v >= 0.5 * max)
+        .filter_map(|(k, v)| kept.get(k).map(|p| (k, need(*p), *v)))
+        .min_by(|a, b| a.1.cmp(&b.1).then(b.2.total_cmp(&a.2)))
+        .map(|(k, _, _)| k)
+}
+
+/// How much the calibration needs a parameter: joint offsets most, the bracket least.
+fn need(p: Param) -> u8 {
+    match p {
+        Param::Mount(_) => 0,
+        Param::LinkA(_) => 1,
+        Param::Compliance => 2,
+        Param::HalfPlay(_) => 3,
+        Param::Gain(_) => 4,
+        Param::Offset(_) => 5,
+    }
+}
+
+/// Fits `params` (starting from `start`) to the views by Levenberg–Marquardt. With a prior
+/// every parameter is kept (the prior pins what the views do not see).
 pub fn fit(
     model: &ArmModelFixed,
     start: &ArmParams,
@@ -182,16 +251,25 @@ pub fn fit(
     settings: &FitSettings,
 ) -> Fit {
     let r0 = residuals(model, start, views);
-    let (kept, unobservable) =
-        observable_subset(model, start, params, views, settings.min_singular_ratio);
+    let (kept, unobservable) = match settings.prior {
+        Some(_) => (params.to_vec(), Vec::new()),
+        None => observable_subset(model, start, params, views, settings.min_singular_ratio),
+    };
+    let objective = Objective {
+        model,
+        start,
+        views,
+        prior: settings.prior.as_ref(),
+        per_view: r0.len() as f64 / views.len().max(1) as f64,
+    };
     let mut p = start.clone();
-    let mut cost = r0.norm_squared();
+    let mut cost = objective.residuals(&p, &kept).norm_squared();
     let mut lambda = 1e-3;
     let mut iterations = 0;
     for _ in 0..settings.max_iterations {
         iterations += 1;
-        let j = jacobian(model, &p, &kept, views);
-        let r = residuals(model, &p, views);
+        let j = objective.jacobian(&p, &kept);
+        let r = objective.residuals(&p, &kept);
         let jtj = j.transpose() * &j;
         let g = j.transpose() * &r;
         let mut improved = false;
@@ -206,7 +284,7 @@ pub fn fit(
             for (param, d) in kept.iter().zip(step.iter()) {
                 trial.set(*param, p.get(*param) + d);
             }
-            let c = residuals(model, &trial, views).norm_squared();
+            let c = objective.residuals(&trial, &kept).norm_squared();
             if c < cost {
                 let relative = (cost - c) / cost.max(1e-300);
                 p = trial;

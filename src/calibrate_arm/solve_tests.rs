@@ -82,6 +82,7 @@ fn settings() -> FitSettings {
     FitSettings {
         max_iterations: 50,
         min_singular_ratio: 1e-4,
+        prior: None,
     }
 }
 
@@ -180,4 +181,105 @@ fn unobservable_parameters_are_named_not_fitted() {
     // The wrist pitch offset and the bracket turn the camera alike: one of them goes.
     assert_eq!(left_out.len(), 2, "{:?}", fit.unobservable);
     assert!(fit.estimates.iter().all(|e| e.sigma.is_finite()));
+}
+
+#[test]
+fn a_bracket_angle_that_turns_the_camera_as_the_wrist_pitch_is_left_as_drawn() {
+    let mut config = crate::config::shipped();
+    config.calibration.estimate_mount = true;
+    let params = params_to_estimate(&config);
+    let mut truth = truth(&config);
+    truth.gain = [1.0; 5];
+    truth.a_mm = nominal_params(&config).a_mm;
+    truth.compliance_deg_per_kg_m = nominal_params(&config).compliance_deg_per_kg_m;
+    // A bracket shifted and turned, but not about the wrist pitch's axis.
+    truth.mount_error = [2.0, -1.5, 3.0, 0.0, -2.0, 1.5];
+    let poses = poses(&config, &params);
+    let views = views(&config, &truth, &poses, 0.0);
+    let fit = fit(
+        &nominal(&config),
+        &nominal_params(&config),
+        &params,
+        &views,
+        &settings(),
+    );
+    let left_out: Vec<Param> = fit.unobservable.iter().map(|u| u.param).collect();
+    // The offset is what the arm is calibrated for: the bracket's angle goes, not it.
+    assert!(
+        left_out.contains(&Param::Mount(3)),
+        "{:?}",
+        fit.unobservable
+    );
+    assert!(
+        !left_out.contains(&Param::Offset(Joint::WristPitch)),
+        "{:?}",
+        fit.unobservable
+    );
+    for j in [
+        Joint::Base,
+        Joint::Shoulder,
+        Joint::Elbow,
+        Joint::WristPitch,
+    ] {
+        let e = estimate(&fit, Param::Offset(j));
+        let t = truth.get(Param::Offset(j));
+        assert!(
+            (e.value - t).abs() < 1e-2,
+            "{j}: {} vs {t}; rms {} px, left out {:?}, {} iterations",
+            e.value,
+            fit.rms_after_px,
+            fit.unobservable,
+            fit.iterations
+        );
+    }
+}
+
+#[test]
+fn the_steering_prior_keeps_a_two_view_fit_near_the_config() {
+    let mut config = crate::config::shipped();
+    config.calibration.estimate_mount = true;
+    config.calibration.estimate_gains = true;
+    let params = params_to_estimate(&config);
+    let mut truth = truth(&config);
+    truth.mount_error = [3.0, -2.0, 4.0, 1.5, -2.0, 2.0];
+    let poses = poses(&config, &params);
+    let all = views(&config, &truth, &poses, 0.05);
+    let (two, rest) = all.split_at(2);
+    let (model, start) = (nominal(&config), nominal_params(&config));
+    let free = fit(&model, &start, &params, two, &settings());
+    let steered = fit(
+        &model,
+        &start,
+        &params,
+        two,
+        &FitSettings {
+            prior: Some(config.calibration.steer_prior.clone()),
+            ..settings()
+        },
+    );
+    // What the running fit is for: predicting the views not yet taken.
+    let unseen = |p: &ArmParams| rms(&residuals(&model, p, rest));
+    assert!(
+        unseen(&steered.params) < unseen(&free.params),
+        "steered {} px, free {} px on the views not yet taken",
+        unseen(&steered.params),
+        unseen(&free.params)
+    );
+    assert!(
+        unseen(&steered.params) < unseen(&start),
+        "{}",
+        unseen(&start)
+    );
+    // Every parameter is kept (the prior pins what two views do not see), none far out.
+    assert!(
+        steered.unobservable.is_empty(),
+        "{:?}",
+        steered.unobservable
+    );
+    let prior = &config.calibration.steer_prior;
+    for &p in &params {
+        let limit = 3.0 * super::prior::sigma(prior, p);
+        let moved = (steered.params.get(p) - start.get(p)).abs();
+        assert!(moved < limit, "{p:?} moved {moved}, beyond 3 prior sigmas");
+    }
 }

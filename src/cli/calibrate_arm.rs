@@ -376,9 +376,12 @@ fn measure<R: RunRig>(config: &Config, rig: &mut R) -> Result<Measured, CommandE
     };
     let c = &config.calibration;
     let settings = cal::view_settings(config);
+    // The running fit only steers the next view: the prior keeps a few views from sending
+    // it off the board; the reported fit (`cal_outcome`) stands on the views alone.
     let fit_settings = cal::FitSettings {
         max_iterations: c.max_iterations as usize,
         min_singular_ratio: c.min_singular_ratio,
+        prior: Some(c.steer_prior.clone()),
     };
     // The survey view counts as the first fitted view.
     let mut views_fitted = 1;
@@ -394,9 +397,24 @@ fn measure<R: RunRig>(config: &Config, rig: &mut R) -> Result<Measured, CommandE
         if views_fitted + views_held >= c.views + c.held_out_views {
             break;
         }
+        // A view with the whole board and its paper in view registers best; when the fit so
+        // far leaves none (a bent bracket or a long camera), one that shows the corners the
+        // fit compares will do.
         let Some(joints_deg) = cal::next_view(
             &model, &current, &params, &survey, &taken, &outline, &settings, &servo_arr,
-        ) else {
+        )
+        .or_else(|| {
+            cal::next_view(
+                &model,
+                &current,
+                &params,
+                &survey,
+                &taken,
+                &model.board_points,
+                &settings,
+                &servo_arr,
+            )
+        }) else {
             break;
         };
         taken.push(joints_deg);
@@ -479,6 +497,7 @@ fn cal_outcome(config: &Config, m: &Measured) -> super::calibrate_arm_report::Ou
     let settings = cal::FitSettings {
         max_iterations: c.max_iterations as usize,
         min_singular_ratio: c.min_singular_ratio,
+        prior: None,
     };
     let fit = cal::fit(&model, &start, &params, &m.fitted, &settings);
     let limits = cal::Limits {

@@ -52,6 +52,49 @@ pub struct ArmCalibration {
     pub min_singular_ratio: f64,
     /// Most Levenberg–Marquardt iterations, count.
     pub max_iterations: u32,
+    /// How far the running fit that chooses each next view may stray from the config.
+    #[serde(default)]
+    pub steer_prior: SteerPrior,
+}
+
+/// The running fit that chooses each next view (never the reported fit) is held near the
+/// config's values by these standard deviations: two or three views cannot pin a dozen
+/// parameters, and an unpinned fit aims the next view off the board.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SteerPrior {
+    /// A joint offset, deg.
+    pub offset_deg: f64,
+    /// A servo gain, ratio.
+    pub gain: f64,
+    /// Half a joint's gear play, deg.
+    pub half_play_deg: f64,
+    /// The shoulder's compliance, deg/(kg m).
+    pub compliance_deg_per_kg_m: f64,
+    /// A link length, mm.
+    pub a_mm: f64,
+    /// The camera bracket's translation, mm.
+    pub mount_mm: f64,
+    /// The camera bracket's rotation, deg.
+    pub mount_deg: f64,
+    /// The pixel noise of a registered view the prior is weighed against, px.
+    pub pixel_noise_px: f64,
+}
+
+impl Default for SteerPrior {
+    /// The shipped config's values.
+    fn default() -> Self {
+        SteerPrior {
+            offset_deg: 8.0,
+            gain: 0.05,
+            half_play_deg: 1.0,
+            compliance_deg_per_kg_m: 20.0,
+            a_mm: 3.0,
+            mount_mm: 5.0,
+            mount_deg: 3.0,
+            pixel_noise_px: 1.0,
+        }
+    }
 }
 
 impl Default for ArmCalibration {
@@ -79,6 +122,7 @@ impl Default for ArmCalibration {
             max_residual_px: 2.0,
             min_singular_ratio: 1e-4,
             max_iterations: 50,
+            steer_prior: SteerPrior::default(),
         }
     }
 }
@@ -164,5 +208,29 @@ pub(super) fn validate(a: &ArmCalibration) -> Vec<Problem> {
         1000,
         "iterations",
     );
+    let p = &a.steer_prior;
+    for (key, v, max, unit) in [
+        ("offset_deg", p.offset_deg, 45.0, "deg"),
+        ("gain", p.gain, 0.5, ""),
+        ("half_play_deg", p.half_play_deg, 10.0, "deg"),
+        (
+            "compliance_deg_per_kg_m",
+            p.compliance_deg_per_kg_m,
+            500.0,
+            "deg/(kg m)",
+        ),
+        ("a_mm", p.a_mm, 50.0, "mm"),
+        ("mount_mm", p.mount_mm, 50.0, "mm"),
+        ("mount_deg", p.mount_deg, 30.0, "deg"),
+        ("pixel_noise_px", p.pixel_noise_px, 20.0, "px"),
+    ] {
+        c.within(
+            &format!("calibration.steer_prior.{key}"),
+            v,
+            1e-6,
+            max,
+            unit,
+        );
+    }
     c.into_problems()
 }

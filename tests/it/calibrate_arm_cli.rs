@@ -217,3 +217,61 @@ fn servo_gains_are_fitted_written_and_then_the_rig_sorts() {
         "{sorted} sorted, {first} on the first try"
     );
 }
+
+#[test]
+fn a_bent_bracket_does_not_cut_the_views_short() {
+    let dir = tempfile::tempdir().unwrap();
+    // A bracket shifted 4 mm and turned 2.5-3 degrees: the views that show the whole paper
+    // are few, and a two-view fit of a dozen parameters, unheld, aimed the next view off
+    // the board (the calibration stopped after 2-4 views).
+    let config = config_copy(
+        dir.path(),
+        &[
+            ONE_FRAME,
+            ("estimate_mount = false", "estimate_mount = true"),
+            (
+                "mount_error = { translation_mm = [0.0, 0.0, 0.0], rotation_rpy_deg = [0.0, 0.0, 0.0] }",
+                "mount_error = { translation_mm = [4.0, -3.0, 4.0], rotation_rpy_deg = [0.0, -3.0, 2.5] }",
+            ),
+        ],
+    );
+    let out = Command::new(BIN)
+        .arg("--config")
+        .arg(&config)
+        .args(["calibrate-arm", "--json", "--views", "12"])
+        .args(["--sim-bias", "base=3,elbow=-2"])
+        .output()
+        .unwrap();
+    let r: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(out.status.code(), Some(0), "{r}\n{}", stderr(&out));
+    assert_eq!(r["views"], 12, "{r}");
+    assert_eq!(r["held_out"]["views"], 2, "{r}");
+    // The bracket's roll turns the camera as the wrist pitch does: the offset is fitted and
+    // the roll left as drawn (it is 0 here), and said so.
+    let unobservable: Vec<&str> = r["unobservable"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|u| u["name"].as_str())
+        .collect();
+    assert!(unobservable.contains(&"mount.roll_deg"), "{r}");
+    assert!(
+        r["residual_px"]["after"].as_f64().unwrap()
+            < r["residual_px"]["before"].as_f64().unwrap() / 4.0,
+        "{r}"
+    );
+    // Never sure and wrong: each offset is within three of its sigmas of the truth.
+    for (joint, truth) in [
+        ("base", 3.0),
+        ("shoulder", 0.0),
+        ("elbow", -2.0),
+        ("wrist_pitch", 0.0),
+    ] {
+        let got = r["offsets_deg"][joint].as_f64().unwrap();
+        let sigma = r["sigma_deg"][joint].as_f64().unwrap();
+        assert!(
+            (got - truth).abs() < 3.0 * sigma,
+            "{joint}: {got} ± {sigma} vs {truth}: {r}"
+        );
+    }
+}
