@@ -2,129 +2,13 @@
 //! config edits, saved with comments kept, atomically, with a backup.
 
 use super::CommandError;
-use crate::calibrate_arm::{Fit, Judged, Param, View};
+use crate::calibrate_arm::{Measured, Outcome, Param, edits};
 use crate::config::Config;
-use crate::config::edit::{Edit, save};
+use crate::config::edit::save;
 use crate::exit::ExitCode;
-use crate::joint::{ArmJointsDeg, Joint};
-use nalgebra::{Translation3, UnitQuaternion};
+use crate::joint::Joint;
 use serde_json::{Map, Value, json};
 use std::path::{Path, PathBuf};
-
-/// What the arm measured.
-#[derive(Debug, Clone)]
-pub struct Measured {
-    /// Views fitted and held out (each of `calibration.frames_per_view` frames).
-    pub views_fitted: u32,
-    pub views_held: u32,
-    pub fitted: Vec<View>,
-    pub held_out: Vec<View>,
-    /// Views whose board was not registered, and why.
-    pub missed: Vec<(ArmJointsDeg, String)>,
-    /// The rig's time from the first move to the last, s.
-    pub arm_time_s: f64,
-}
-
-/// The fit, its judgement, why it must not be written, and the backup when it was.
-#[derive(Debug, Clone)]
-pub struct Outcome {
-    pub fit: Fit,
-    pub judged: Judged,
-    pub refusals: Vec<String>,
-    pub backup: Option<PathBuf>,
-}
-
-/// The config edits a fit makes: joint offsets, and what else it estimated that the config
-/// holds (servo gains into `joints.*.gain`, added where the file has none yet; the gear play
-/// is reported only).
-fn edits(config: &Config, fit: &Fit) -> Vec<Edit> {
-    let mut out = Vec::new();
-    let mut mount = false;
-    for e in &fit.estimates {
-        match e.param {
-            Param::Offset(j) => out.push(Edit::new(
-                format!("joints.{}.offset_deg", j.key()),
-                e.value,
-                2,
-            )),
-            Param::Compliance => out.push(Edit::new(
-                "pick.shoulder_compliance_deg_per_kg_m",
-                e.value,
-                1,
-            )),
-            Param::LinkA(i) => out.push(Edit::new(format!("dh[{i}].a_mm"), e.value, 2)),
-            Param::Gain(j) => out.push(Edit::or_insert(
-                format!("joints.{}.gain", j.key()),
-                e.value,
-                4,
-            )),
-            Param::Mount(_) => mount = true,
-            Param::HalfPlay(_) => {}
-        }
-    }
-    if mount {
-        let (t, rpy) = mount_with(config, &fit.params.mount_error);
-        for (i, v) in t.into_iter().enumerate() {
-            out.push(Edit::new(format!("camera.mount.translation_mm[{i}]"), v, 2));
-        }
-        for (i, v) in rpy.into_iter().enumerate() {
-            out.push(Edit::new(
-                format!("camera.mount.rotation_rpy_deg[{i}]"),
-                v,
-                3,
-            ));
-        }
-    }
-    out
-}
-
-/// `[camera.mount]` with a bracket error (translation mm, then roll/pitch/yaw about the
-/// camera's own axes, deg) folded in.
-fn mount_with(config: &Config, error: &[f64; 6]) -> ([f64; 3], [f64; 3]) {
-    let m = &config.camera.mount;
-    let [r, p, y] = m.rotation_rpy_deg.map(f64::to_radians);
-    let [ex, ey, ez, er, ep, eyaw] = *error;
-    let rotation = UnitQuaternion::from_euler_angles(r, p, y)
-        * UnitQuaternion::from_euler_angles(er.to_radians(), ep.to_radians(), eyaw.to_radians());
-    let t = Translation3::new(
-        m.translation_mm[0] + ex,
-        m.translation_mm[1] + ey,
-        m.translation_mm[2] + ez,
-    );
-    let (nr, np, ny) = rotation.euler_angles();
-    (
-        [t.x, t.y, t.z],
-        [nr.to_degrees(), np.to_degrees(), ny.to_degrees()],
-    )
-}
-
-/// `config` as it would be with the fit written.
-pub fn with_fit(config: &Config, fit: &Fit) -> Config {
-    let mut new = config.clone();
-    for e in &fit.estimates {
-        match e.param {
-            Param::Offset(j) => new.joints.get_mut(j).offset_deg = e.value,
-            Param::Compliance => new.pick.shoulder_compliance_deg_per_kg_m = e.value,
-            Param::LinkA(i) => {
-                if let Some(row) = new.dh.get_mut(i) {
-                    row.a_mm = e.value;
-                }
-            }
-            Param::Gain(j) => new.joints.get_mut(j).gain = e.value,
-            Param::Mount(_) | Param::HalfPlay(_) => {}
-        }
-    }
-    if fit
-        .estimates
-        .iter()
-        .any(|e| matches!(e.param, Param::Mount(_)))
-    {
-        let (t, rpy) = mount_with(config, &fit.params.mount_error);
-        new.camera.mount.translation_mm = t;
-        new.camera.mount.rotation_rpy_deg = rpy;
-    }
-    new
-}
 
 /// Writes the fit into the config at `path`; the backup's path.
 pub fn write_fit(config: &Config, path: &Path, outcome: &Outcome) -> Result<PathBuf, CommandError> {

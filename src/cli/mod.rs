@@ -6,7 +6,7 @@ mod arm_failure;
 mod bench;
 mod calibrate;
 mod calibrate_arm;
-mod calibrate_arm_report;
+pub mod calibrate_arm_report;
 mod console;
 mod detect;
 mod fk;
