@@ -90,6 +90,8 @@ pub const DEFAULT_KEYS: &[(&str, &[&str])] = &[
     ("sort_run", &["r"]),
     ("sort_pause", &["p"]),
     ("sort_abort", &["x"]),
+    ("calibrate_arm", &["K"]),
+    ("calibrate_abort", &["Esc"]),
     ("record", &["v"]),
     ("register", &["R"]),
     ("time_scale", &["t"]),

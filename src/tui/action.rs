@@ -40,6 +40,10 @@ pub enum KeyAction {
     TuneOffsets,
     SaveOffsets,
     Sort(SortKey),
+    /// Calibrate the arm (`visarm calibrate-arm` step by step; it asks first).
+    Calibrate,
+    /// Abort the calibration (the sort abort key does too).
+    CalibrateAbort,
     Record,
     /// Empty-board registration from the next frame (at the survey pose).
     Register,
@@ -87,6 +91,8 @@ impl KeyAction {
             "sort_run" => KeyAction::Sort(SortKey::Run),
             "sort_pause" => KeyAction::Sort(SortKey::Pause),
             "sort_abort" => KeyAction::Sort(SortKey::Abort),
+            "calibrate_arm" => KeyAction::Calibrate,
+            "calibrate_abort" => KeyAction::CalibrateAbort,
             "record" => KeyAction::Record,
             "register" => KeyAction::Register,
             "time_scale" => KeyAction::TimeScale,
@@ -127,6 +133,8 @@ impl KeyAction {
             KeyAction::Sort(SortKey::Run) => "sort: run".into(),
             KeyAction::Sort(SortKey::Pause) => "sort: pause".into(),
             KeyAction::Sort(SortKey::Abort) => "sort: abort".into(),
+            KeyAction::Calibrate => "calibrate arm (n/r step)".into(),
+            KeyAction::CalibrateAbort => "calibration: abort".into(),
             KeyAction::Record => "recording on/off".into(),
             KeyAction::Register => "register the empty board".into(),
             KeyAction::TimeScale => "sim time scale".into(),

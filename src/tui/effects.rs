@@ -78,6 +78,19 @@ fn perform(console: &mut Console, sort: &SortThread, effect: Effect) -> Option<E
                 .map_err(|e| e.to_string()),
             offsets,
         }),
+        Effect::Calibrate(command) => {
+            sort.send(SortInput::Calibrate(command));
+            None
+        }
+        Effect::PrepareCalibrationSave(edits) => Some(Event::CalibrationDiff(
+            super::save_diff::edits_diff(&app.config_path, &edits),
+        )),
+        // The same save as the offsets': validated, atomic, the old file kept as .bak.
+        Effect::SaveCalibration(edits) => Some(Event::CalibrationSaved(
+            edit::save(&app.config_path, &edits)
+                .map(|backup| backup.display().to_string())
+                .map_err(|e| e.to_string()),
+        )),
         Effect::Connect => connect(console),
         Effect::Quit => None,
     }

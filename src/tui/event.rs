@@ -55,6 +55,14 @@ pub enum Event {
     Live(Result<super::live_detect::LiveDetections, String>),
     /// A board registration held against the model (the tuning gauge).
     Gauge(super::gauge::GaugeShown),
+    /// The calibration's panel changed.
+    Calibration(super::calibration::CalibrationView),
+    /// The calibration finished: its report and what a write would change.
+    Calibrated(Box<super::calibration::CalibrationDone>),
+    /// The diff writing the calibration would make, prepared by the loop.
+    CalibrationDiff(Result<Vec<DiffLine>, String>),
+    /// The calibration was written (`Ok`: path of the backup) or not.
+    CalibrationSaved(Result<String, String>),
     /// Log lines from the other threads: the sort run's, and every `tracing` event (the
     /// bus, the camera, the vision; `log_layer.rs`).
     Log(Vec<(super::log::Level, String)>),
@@ -84,6 +92,12 @@ pub enum Effect {
     Record(bool),
     /// Register the empty board from the next frame, taken with the arm at these joints.
     Register([f64; 5]),
+    /// Start the calibration, or step, run, pause or abort it (on the sort thread).
+    Calibrate(super::calibration::CalibrateCommand),
+    /// Read the config file and work out the diff of these calibration edits.
+    PrepareCalibrationSave(Vec<crate::config::edit::Edit>),
+    /// Write the calibration's edits into the config file (atomic, backup, comments kept).
+    SaveCalibration(Vec<crate::config::edit::Edit>),
     /// An offset changed: the bus's gate and the sort engine's planner take the config's
     /// offsets from the next move on.
     Retune,

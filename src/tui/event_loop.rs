@@ -208,6 +208,8 @@ fn news_event(news: SortNews) -> Option<Event> {
         SortNews::Recording { on, result } => Some(Event::Recording { on, result }),
         SortNews::Live(live) => Some(Event::Live(live)),
         SortNews::Gauge(shown) => Some(Event::Gauge(shown)),
+        SortNews::Calibration(view) => Some(Event::Calibration(view)),
+        SortNews::Calibrated(done) => Some(Event::Calibrated(done)),
         SortNews::Bus(_) => None,
     }
 }

@@ -16,6 +16,9 @@
 //! - [`recording`] writes a session (the record key) that `visarm replay` reads.
 
 pub mod action;
+mod calibrate;
+pub mod calibration;
+pub mod calibration_run;
 mod connect;
 mod console;
 pub mod console_run;
@@ -48,5 +51,7 @@ pub use event::{Effect, Event};
 pub use state::App;
 pub use update::update;
 
+#[cfg(test)]
+mod calibrate_tests;
 #[cfg(test)]
 mod update_tests;

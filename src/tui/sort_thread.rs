@@ -7,6 +7,8 @@
 //! (target `sort`), as the bus, camera and vision threads' do.
 
 use super::action::SortKey;
+use super::calibration::{CalibrateCommand, CalibrationDone, CalibrationView};
+use super::calibration_run::CalibrationRun;
 use super::console_run::{ConsoleRun, Steps};
 use super::engine::EngineView;
 use super::gauge::{GaugeShown, GaugeWatch};
@@ -34,6 +36,8 @@ pub enum SortInput {
     Register([f64; 5]),
     /// The operator tuned the offsets: the planner uses these from now on.
     Retune(Box<Config>),
+    /// The arm's calibration: start one, or a step, run, pause or abort of it.
+    Calibrate(CalibrateCommand),
     /// Start a session recording named `name` (with the config in force), or stop it.
     Record {
         on: bool,
@@ -59,6 +63,10 @@ pub enum SortNews {
     Live(Result<LiveDetections, String>),
     /// A registration from a frame held against the model (the tuning gauge).
     Gauge(GaugeShown),
+    /// The calibration's panel changed.
+    Calibration(CalibrationView),
+    /// The calibration finished: its report and what a write would change.
+    Calibrated(Box<CalibrationDone>),
 }
 
 /// The handle the loop holds; dropping it ends the thread (a recording is closed first).
@@ -103,6 +111,7 @@ impl SortThread {
                     news: news_tx,
                     recording: None,
                     shown: None,
+                    calibration: None,
                 };
                 worker.serve(&input_rx);
             })?;
@@ -140,6 +149,8 @@ struct Worker {
     recording: Option<ConsoleRecording>,
     /// The live detections last told (news only when they change).
     shown: Option<LiveDetections>,
+    /// The arm's calibration, while one is under way (it owns the bus then).
+    calibration: Option<CalibrationRun>,
 }
 
 /// Live detections that would look the same on screen: same cubes within a pixel and a
@@ -172,6 +183,16 @@ fn trace(level: Level, line: &str) {
     }
 }
 
+/// The calibration's log line as a `tracing` event of target `calibrate`.
+fn trace_calibration(level: Level, line: &str) {
+    match level {
+        Level::Error => tracing::error!(target: "calibrate", "{line}"),
+        Level::Warn => tracing::warn!(target: "calibrate", "{line}"),
+        Level::Info => tracing::info!(target: "calibrate", "{line}"),
+        Level::Detail => tracing::debug!(target: "calibrate", "{line}"),
+    }
+}
+
 impl Worker {
     fn serve(&mut self, inputs: &Receiver<SortInput>) {
         let ticker = tick(Duration::from_millis(self.setup.tick_ms.max(1)));
@@ -197,9 +218,15 @@ impl Worker {
                     }
                     self.on_frame(&frame);
                 },
-                recv(ticker) -> _ => if let Some(link) = self.link.as_mut() {
-                    let commands = link.tick();
-                    self.bus(commands);
+                recv(ticker) -> _ => {
+                    if let Some(c) = self.calibration.as_mut() {
+                        let commands = c.tick();
+                        self.bus(commands);
+                    }
+                    if let Some(link) = self.link.as_mut() {
+                        let commands = link.tick();
+                        self.bus(commands);
+                    }
                 },
             }
             self.report();
@@ -216,6 +243,13 @@ impl Worker {
 
     /// The run's look takes the frame when it waits for one; otherwise live detection may.
     fn on_frame(&mut self, frame: &Frame) {
+        // A calibration's look has the frame (and the CPU) to itself.
+        if let Some(c) = self.calibration.as_mut()
+            && c.looking()
+        {
+            let commands = c.on_frame(frame);
+            return self.bus(commands);
+        }
         let looking = self.link.as_ref().is_some_and(ConsoleRun::looking);
         if let Some(link) = self.link.as_mut() {
             let commands = link.on_frame(frame);
@@ -258,6 +292,10 @@ impl Worker {
                 if let Some(live) = self.setup.live.as_mut() {
                     live.on_bus(&event, (self.setup.clock)());
                 }
+                if let Some(c) = self.calibration.as_mut() {
+                    let commands = c.on_bus(&event);
+                    self.bus(commands);
+                }
                 if let Some(link) = self.link.as_mut() {
                     let commands = link.on_bus(&event);
                     self.bus(commands);
@@ -283,6 +321,7 @@ impl Worker {
                     link.retune(&config);
                 }
             }
+            SortInput::Calibrate(command) => self.calibrate(command),
             SortInput::Record {
                 on: true,
                 config,
@@ -290,6 +329,30 @@ impl Worker {
             } => self.record_on(&config, &name),
             SortInput::Record { on: false, .. } => self.record_off(),
             SortInput::Shutdown => {}
+        }
+    }
+
+    fn calibrate(&mut self, command: CalibrateCommand) {
+        match command {
+            CalibrateCommand::Start { config, pose } => {
+                if self
+                    .calibration
+                    .as_ref()
+                    .is_some_and(CalibrationRun::active)
+                {
+                    return trace_calibration(Level::Warn, "a calibration is already under way");
+                }
+                match CalibrationRun::new(&config, pose.as_ref(), self.setup.clock.clone()) {
+                    Ok(run) => self.calibration = Some(run),
+                    Err(e) => trace_calibration(Level::Error, &format!("cannot start: {e}")),
+                }
+            }
+            CalibrateCommand::Key(key) => {
+                if let Some(c) = self.calibration.as_mut() {
+                    let commands = c.command(key);
+                    self.bus(commands);
+                }
+            }
         }
     }
 
@@ -301,6 +364,19 @@ impl Worker {
 
     /// The engine's log and view when they changed; what a recording takes.
     fn report(&mut self) {
+        if let Some(c) = self.calibration.as_mut() {
+            for (level, line) in c.take_log() {
+                trace_calibration(level, &line);
+            }
+            let view = c.view();
+            let done = c.take_done();
+            if let Some(view) = view {
+                self.tell(SortNews::Calibration(view));
+            }
+            if let Some(done) = done {
+                self.tell(SortNews::Calibrated(Box::new(done)));
+            }
+        }
         let Some(link) = self.link.as_mut() else {
             self.collect(Steps::none());
             return;

@@ -59,6 +59,8 @@ pub enum Tab {
     Detections,
     /// What the camera sees now, between the sort run's looks.
     Live,
+    /// The arm's calibration, view by view (listed only once one was started).
+    Calibration,
 }
 
 impl Tab {
@@ -71,12 +73,23 @@ impl Tab {
             Tab::Map => "Map",
             Tab::Detections => "Detections",
             Tab::Live => "Live",
+            Tab::Calibration => "Calib",
         }
     }
 
-    pub fn next(self) -> Tab {
-        let i = Tab::ALL.iter().position(|t| *t == self).unwrap_or(0);
-        Tab::ALL.get(i + 1).copied().unwrap_or(Tab::Log)
+    /// The tabs listed: [`Tab::ALL`], and the calibration's once there is one.
+    pub fn listed(calibration: bool) -> Vec<Tab> {
+        let mut tabs = Tab::ALL.to_vec();
+        if calibration {
+            tabs.push(Tab::Calibration);
+        }
+        tabs
+    }
+
+    pub fn next(self, calibration: bool) -> Tab {
+        let tabs = Tab::listed(calibration);
+        let i = tabs.iter().position(|t| *t == self).unwrap_or(0);
+        tabs.get(i + 1).copied().unwrap_or(Tab::Log)
     }
 }
 
@@ -92,6 +105,14 @@ pub enum Prompt {
     },
     Connect {
         port: String,
+    },
+    /// Start the arm's calibration: it moves through `views` views.
+    Calibrate {
+        views: usize,
+    },
+    /// Write the calibration: the lines it changes.
+    SaveCalibration {
+        diff: Vec<DiffLine>,
     },
 }
 
@@ -147,6 +168,10 @@ pub struct App {
     pub live_error: Option<String>,
     /// The last registration held against the model (the tuning gauge).
     pub gauge: Option<super::gauge::GaugeShown>,
+    /// The arm's calibration, once one was started (the last one stays shown).
+    pub calibration: Option<super::calibration::CalibrationView>,
+    /// A finished calibration that may be written (until it is, or declined).
+    pub calibrated: Option<Box<super::calibration::CalibrationDone>>,
     pub prompt: Option<Prompt>,
     pub help: bool,
     pub log: Log,
@@ -221,6 +246,8 @@ impl App {
             live: None,
             live_error: None,
             gauge: None,
+            calibration: None,
+            calibrated: None,
             prompt: None,
             help: false,
             ik: None,
@@ -261,6 +288,11 @@ impl App {
 
     pub fn has_unsaved(&self) -> bool {
         !self.unsaved_offsets().is_empty()
+    }
+
+    /// A calibration is under way: it owns the arm.
+    pub fn calibrating(&self) -> bool {
+        self.calibration.as_ref().is_some_and(|c| c.active)
     }
 
     /// A move is running or on its way to the bus.

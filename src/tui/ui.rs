@@ -1,7 +1,7 @@
 //! The screen: on a large terminal every panel at once; on a small one (down to 80x24) the
 //! joints stay and the other panels share the space below as tabs.
 
-use super::panels::{detections, help, ik, joints, live, log, map, prompt, status};
+use super::panels::{calibration, detections, help, ik, joints, live, log, map, prompt, status};
 use super::state::{App, Tab};
 use super::theme::Theme;
 use ratatui::Frame;
@@ -43,7 +43,12 @@ fn wide(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     ])
     .areas(right);
     joints::render(frame, joints_area, app, theme);
-    ik::render(frame, ik_area, app, theme);
+    // The calibration takes the IK panel's place once one was started.
+    if app.calibration.is_some() {
+        calibration::render(frame, ik_area, app, theme);
+    } else {
+        ik::render(frame, ik_area, app, theme);
+    }
     map::render(frame, map_area, app, theme);
     detections::render(frame, detections_area, app, theme);
     log::render(frame, log_area, app, theme);
@@ -59,7 +64,7 @@ fn compact(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     joints::render(frame, joints_area, app, theme);
     let key = app.keymap.key_for(super::action::KeyAction::NextTab);
     let mut spans = vec![Span::styled(format!(" {key} ▸ "), theme.dim())];
-    for (i, tab) in Tab::ALL.iter().enumerate() {
+    for (i, tab) in Tab::listed(app.calibration.is_some()).iter().enumerate() {
         if i > 0 {
             spans.push(Span::styled(" │ ", theme.dim()));
         }
@@ -80,5 +85,6 @@ fn compact(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
         Tab::Map => map::render(frame, panel_area, app, theme),
         Tab::Detections => detections::render(frame, panel_area, app, theme),
         Tab::Live => live::render(frame, panel_area, app, theme),
+        Tab::Calibration => calibration::render(frame, panel_area, app, theme),
     }
 }

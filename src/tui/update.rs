@@ -83,6 +83,22 @@ pub fn update(app: &mut App, event: Event) -> Vec<Effect> {
             app.gauge = Some(shown);
             Vec::new()
         }
+        Event::Calibration(view) => {
+            app.calibration = Some(view);
+            Vec::new()
+        }
+        Event::Calibrated(done) => super::calibrate::finished(app, *done),
+        Event::CalibrationDiff(diff) => {
+            match diff {
+                Ok(diff) => app.prompt = Some(Prompt::SaveCalibration { diff }),
+                Err(e) => {
+                    app.calibrated = None;
+                    app.log(Level::Error, format!("cannot write the calibration: {e}"));
+                }
+            }
+            Vec::new()
+        }
+        Event::CalibrationSaved(result) => super::calibrate::saved(app, result),
         Event::Log(lines) => {
             for (level, text) in lines {
                 app.log(level, text);
@@ -210,6 +226,8 @@ fn answer(app: &mut App, prompt: Prompt, yes: bool) -> Vec<Effect> {
             app.log(Level::Info, "save cancelled: nothing written");
             Vec::new()
         }
+        (Prompt::Calibrate { .. }, yes) => super::calibrate::answer_start(app, yes),
+        (Prompt::SaveCalibration { .. }, yes) => super::calibrate::answer_save(app, yes),
         (Prompt::Connect { .. }, false) => {
             let key = app.keymap.key_for(KeyAction::Connect);
             app.log(
@@ -222,6 +240,11 @@ fn answer(app: &mut App, prompt: Prompt, yes: bool) -> Vec<Effect> {
 }
 
 fn on_action(app: &mut App, action: KeyAction) -> Vec<Effect> {
+    if app.calibrating()
+        && let Some(effects) = super::calibrate::while_calibrating(app, action)
+    {
+        return effects;
+    }
     match action {
         KeyAction::Help => {
             app.help = true;
@@ -303,6 +326,8 @@ fn on_action(app: &mut App, action: KeyAction) -> Vec<Effect> {
             }
         }
         KeyAction::Sort(key) => sort(app, key),
+        KeyAction::Calibrate => super::calibrate::start(app),
+        KeyAction::CalibrateAbort => Vec::new(),
         KeyAction::Record => vec![Effect::Record(!app.recording)],
         KeyAction::Register => register(app),
         KeyAction::TimeScale => time_scale(app),
@@ -317,7 +342,7 @@ fn on_action(app: &mut App, action: KeyAction) -> Vec<Effect> {
         }
         KeyAction::Connect => connect(app),
         KeyAction::NextTab => {
-            app.tab = app.tab.next();
+            app.tab = app.tab.next(app.calibration.is_some());
             Vec::new()
         }
         KeyAction::LogOlder => {
@@ -360,6 +385,9 @@ fn quit(app: &mut App) -> Vec<Effect> {
     let mut reasons = Vec::new();
     if app.is_moving() {
         reasons.push("the arm is moving (it stops at the next segment boundary)".to_string());
+    }
+    if app.calibrating() {
+        reasons.push("a calibration is under way (nothing of it is written)".to_string());
     }
     let unsaved = app.unsaved_offsets();
     if !unsaved.is_empty() {
@@ -465,7 +493,7 @@ fn round2(v: f64) -> f64 {
 }
 
 /// Sends a move to joint angles `q` (q1..q5, gripper), after the console's own checks.
-fn send_move(app: &mut App, q: [f64; 6], what: &str) -> Vec<Effect> {
+pub(super) fn send_move(app: &mut App, q: [f64; 6], what: &str) -> Vec<Effect> {
     match &app.link {
         LinkStatus::Ready | LinkStatus::Moving { .. } => {}
         LinkStatus::Halted { .. } => {
@@ -524,7 +552,13 @@ fn soft_stop(app: &mut App) -> Vec<Effect> {
     let key = app.keymap.key_for(KeyAction::SoftStop);
     if app.stop_latched {
         app.stop_latched = false;
-        let text = if app.engine.available {
+        let text = if app.calibrating() {
+            let step = app.keymap.key_for(KeyAction::Sort(SortKey::Step));
+            let run = app.keymap.key_for(KeyAction::Sort(SortKey::Run));
+            format!(
+                "soft stop released: moves are sent again; the calibration goes on with {step} or {run}"
+            )
+        } else if app.engine.available {
             let step = app.keymap.key_for(KeyAction::Sort(SortKey::Step));
             let run = app.keymap.key_for(KeyAction::Sort(SortKey::Run));
             format!(
@@ -548,6 +582,11 @@ fn soft_stop(app: &mut App) -> Vec<Effect> {
     let mut effects = vec![Effect::SoftStop];
     if app.engine.available {
         effects.push(Effect::Engine(SortKey::Pause));
+    }
+    if app.calibrating() {
+        effects.push(Effect::Calibrate(
+            super::calibration::CalibrateCommand::Key(SortKey::Pause),
+        ));
     }
     effects
 }
@@ -908,6 +947,9 @@ fn resync_commanded(app: &mut App) {
 /// `move #3` for the operator's own moves, `sort move #3` for the run's (their ids start far
 /// above, see [`crate::sort::live::FIRST_MOVE_ID`]).
 fn move_name(id: crate::servo::MoveId) -> String {
+    if let Some(k) = id.checked_sub(super::calibration_run::FIRST_MOVE_ID) {
+        return format!("calibration move #{}", k + 1);
+    }
     match id.checked_sub(crate::sort::live::FIRST_MOVE_ID) {
         Some(k) => format!("sort move #{}", k + 1),
         None => format!("move #{id}"),

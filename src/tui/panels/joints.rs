@@ -24,6 +24,15 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
             fmt_num(app.offset_step_deg())
         ),
     };
+    // A calibration under way: which view the arm is at.
+    let title = match &app.calibration {
+        Some(c) if c.active => format!(
+            "{title} · CALIBRATING view {}/{}",
+            c.views.len().saturating_sub(1),
+            c.total.saturating_sub(1)
+        ),
+        _ => title,
+    };
     let mut block = block(title, theme);
     if let Some(shown) = &app.gauge {
         let width = usize::from(area.width).saturating_sub(4);

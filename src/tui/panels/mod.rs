@@ -1,5 +1,6 @@
 //! One render function per panel, each pure: state in, widgets out.
 
+pub mod calibration;
 pub mod cube_row;
 pub mod detections;
 pub mod help;

@@ -1,11 +1,40 @@
 //! A question in the middle of the screen: `y` answers yes, anything else no.
 
+use crate::tui::save_diff::DiffLine;
 use crate::tui::state::{App, Prompt};
 use crate::tui::theme::Theme;
 use ratatui::Frame;
 use ratatui::layout::Rect;
 use ratatui::text::Line;
 use ratatui::widgets::{Clear, Paragraph, Wrap};
+
+/// A save's diff, old line over new, each under its table.
+fn diff_lines<'a>(app: &App, diff: &[DiffLine], theme: &Theme) -> Vec<Line<'a>> {
+    let mut lines = vec![
+        Line::raw(format!("Save to {}:", app.config_path.display())),
+        Line::raw(""),
+    ];
+    for d in diff {
+        if let Some(table) = &d.table {
+            lines.push(Line::raw(format!("     {table}")));
+        }
+        if !d.old.is_empty() {
+            lines.push(Line::styled(
+                format!("{:>4} - {}", d.line, d.old),
+                theme.error(),
+            ));
+        }
+        lines.push(Line::styled(
+            format!("{:>4} + {}", d.line, d.new),
+            theme.ok(),
+        ));
+    }
+    lines.push(Line::raw(""));
+    lines.push(Line::raw(
+        "Atomic write; the old file is kept as .bak; comments stay.",
+    ));
+    lines
+}
 
 pub fn render(frame: &mut Frame, app: &App, theme: &Theme) {
     let Some(prompt) = &app.prompt else {
@@ -16,30 +45,21 @@ pub fn render(frame: &mut Frame, app: &App, theme: &Theme) {
             "Quit?",
             vec![Line::raw(format!("{reason}.")), Line::raw("")],
         ),
-        Prompt::Save { diff, .. } => {
-            let mut lines = vec![
-                Line::raw(format!("Save to {}:", app.config_path.display())),
-                Line::raw(""),
-            ];
-            for d in diff {
-                if let Some(table) = &d.table {
-                    lines.push(Line::raw(format!("     {table}")));
-                }
-                lines.push(Line::styled(
-                    format!("{:>4} - {}", d.line, d.old),
-                    theme.error(),
-                ));
-                lines.push(Line::styled(
-                    format!("{:>4} + {}", d.line, d.new),
-                    theme.ok(),
-                ));
-            }
-            lines.push(Line::raw(""));
-            lines.push(Line::raw(
-                "Atomic write; the old file is kept as .bak; comments stay.",
-            ));
-            ("Save offsets?", lines)
+        Prompt::Save { diff, .. } => ("Save offsets?", diff_lines(app, diff, theme)),
+        Prompt::SaveCalibration { diff } => {
+            ("Write the calibration?", diff_lines(app, diff, theme))
         }
+        Prompt::Calibrate { views } => (
+            "Calibrate the arm?",
+            vec![
+                Line::raw(format!(
+                    "The arm moves through {views} views around the survey pose, jaws open, \
+                     and registers the board at each."
+                )),
+                Line::raw("The board must be empty. Nothing is written without a second y."),
+                Line::raw(""),
+            ],
+        ),
         Prompt::Connect { port } => (
             "Connect the arm?",
             vec![
