@@ -20,7 +20,7 @@ const E2E_TIME_SCALE: &str = "0.1";
 /// drop. After the console exits the pane prints its exit status and `stty -a`.
 pub(crate) struct Pane {
     socket: String,
-    dir: tempfile::TempDir,
+    pub(crate) dir: tempfile::TempDir,
 }
 
 impl Pane {
@@ -48,7 +48,22 @@ impl Pane {
         Pane::start_config(time_scale, extra, live, false)
     }
 
+    /// With the simulated camera, live detections off and these config texts replaced.
+    pub(crate) fn start_replacing(time_scale: &str, extra: &str, replace: &[(&str, &str)]) -> Pane {
+        Pane::start_edited(time_scale, extra, false, true, replace)
+    }
+
     fn start_config(time_scale: &str, extra: &str, live: bool, camera: bool) -> Pane {
+        Pane::start_edited(time_scale, extra, live, camera, &[])
+    }
+
+    fn start_edited(
+        time_scale: &str,
+        extra: &str,
+        live: bool,
+        camera: bool,
+        replace: &[(&str, &str)],
+    ) -> Pane {
         let dir = tempfile::tempdir().unwrap();
         let config = dir.path().join("visarm.toml");
         // The camera is off: nothing here looks at frames, and it saves the machine's CPU
@@ -59,6 +74,10 @@ impl Pane {
         }
         if !live {
             text = text.replace("live_detect_hz = 2 ", "live_detect_hz = 0 ");
+        }
+        for (from, to) in replace {
+            assert!(text.contains(from), "{from}");
+            text = text.replace(from, to);
         }
         std::fs::write(&config, text).unwrap();
         let socket = format!("visarm-e2e-{}", std::process::id());
@@ -103,7 +122,7 @@ impl Pane {
         out
     }
 
-    fn config(&self) -> PathBuf {
+    pub(crate) fn config(&self) -> PathBuf {
         self.dir.path().join("visarm.toml")
     }
 

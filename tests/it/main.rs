@@ -8,6 +8,8 @@
 #[cfg(test)]
 mod calibrate_arm_cli;
 #[cfg(test)]
+mod console_calibrate;
+#[cfg(test)]
 mod hostile;
 #[cfg(test)]
 mod perfect_eyes;
