@@ -390,6 +390,9 @@ impl LiveRun {
             }
             Action::Finish => {
                 self.engine.feed(Outcome::Waited);
+                if *self.engine.state() == EngineState::Finished {
+                    self.summarise(now_ms);
+                }
                 Vec::new()
             }
         }

@@ -137,6 +137,19 @@ fn run_mode_sorts_the_cubes_to_the_end() {
     s.pump(|r| *r.engine().state() != EngineState::Running);
     assert_eq!(*s.run.engine().state(), EngineState::Finished);
     assert_eq!(s.truth.scene().world.score().correct, 2);
+    // The run's end is logged in one line: what was sorted, the attempts, the time.
+    let log = s.run.take_log();
+    let summary: Vec<&str> = log
+        .iter()
+        .map(|l| l.text.as_str())
+        .filter(|t| t.starts_with("run finished: "))
+        .collect();
+    assert_eq!(summary.len(), 1, "{log:?}");
+    assert!(
+        summary[0].starts_with("run finished: 2 of 2 cube(s) sorted, 2 pick attempt(s), "),
+        "{}",
+        summary[0]
+    );
 }
 
 #[test]
