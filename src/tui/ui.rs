@@ -31,8 +31,17 @@ pub fn render(frame: &mut Frame, app: &App, theme: &Theme) {
 fn wide(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     let [left, right] =
         Layout::horizontal([Constraint::Percentage(50), Constraint::Percentage(50)]).areas(area);
-    let [joints_area, ik_area] =
-        Layout::vertical([Constraint::Length(joints::HEIGHT), Constraint::Min(0)]).areas(left);
+    // The live detections get a row per cube the camera sees now (up to half of what the
+    // joints leave), the IK table the rest.
+    let live_rows = app.live.as_ref().map_or(0, |l| l.rows.len());
+    let live_height =
+        detections::height_for(live_rows, 5, left.height.saturating_sub(joints::HEIGHT) / 2);
+    let [joints_area, ik_area, live_area] = Layout::vertical([
+        Constraint::Length(joints::HEIGHT),
+        Constraint::Min(0),
+        Constraint::Length(live_height),
+    ])
+    .areas(left);
     // The detections get a row per cube (up to a third of the column), the log the rest.
     let detections_height =
         detections::height_for(app.engine.detections.len(), 5, right.height / 3);
@@ -44,6 +53,7 @@ fn wide(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     .areas(right);
     joints::render(frame, joints_area, app, theme);
     ik::render(frame, ik_area, app, theme);
+    live::render(frame, live_area, app, theme);
     map::render(frame, map_area, app, theme);
     detections::render(frame, detections_area, app, theme);
     log::render(frame, log_area, app, theme);

@@ -1,9 +1,11 @@
-//! The IK and Detections panels fit the screen they are on, at 80x24 (tabs) and 120x40 (every
-//! panel at once): the IK table abbreviates and drops columns by width instead of cutting words,
-//! and the detections list every cube, or follow the one being picked when there are more.
+//! The IK, Detections and Live panels fit the screen they are on, at 80x24 (tabs) and 120x40
+//! (every panel at once): the IK table abbreviates and drops columns by width instead of cutting
+//! words, the detections list every cube, or follow the one being picked when there are more,
+//! and the live detections show beside them.
 
 use crate::console_panels::{at_survey, console, keys, screen};
 use visarm::tui::engine::{DetectionRow, EngineView, RowStatus};
+use visarm::tui::live_detect::{LiveDetections, LiveRow};
 use visarm::tui::state::{App, Tab};
 
 /// Words the old IK panel cut at 120x40.
@@ -85,10 +87,12 @@ fn detections_panel(text: &str) -> Vec<String> {
         .iter()
         .position(|l| l.contains("Detections ·"))
         .unwrap_or_else(|| panic!("no Detections panel:\n{text}"));
-    let col = lines[top].find("┌ Detections").unwrap();
+    // The panel's column in characters (the lines to its left differ in their bytes).
+    let at = lines[top].find("┌ Detections").unwrap();
+    let col = lines[top][..at].chars().count();
     lines[top..]
         .iter()
-        .map(|l| l.chars().skip(l[..col].chars().count()).collect::<String>())
+        .map(|l| l.chars().skip(col).collect::<String>())
         .take_while(|l| !l.starts_with('└'))
         .collect()
 }
@@ -129,4 +133,67 @@ fn more_cubes_than_rows_follow_the_pick_at_80x24() {
         panel.join("\n")
     );
     insta::assert_snapshot!("detections_scrolled_80x24", t.backend());
+}
+
+/// What the camera sees now: `n` cubes, placed from this frame's board pose.
+fn with_live(mut app: App, n: usize) -> App {
+    let rows = (0..n)
+        .map(|i| LiveRow {
+            color: COLOURS[i % COLOURS.len()].to_string(),
+            pixel: [420.0 + 40.0 * i as f64, 310.0 + 10.0 * i as f64],
+            robot_mm: Some([205.0 + 10.0 * i as f64, -55.0 + 20.0 * i as f64, 15.0]),
+            area_px: 2300.0 + i as f64,
+            yaw_deg: 4.0 * i as f64,
+        })
+        .collect();
+    app.live = Some(LiveDetections {
+        rows,
+        pose_source: "tracked".into(),
+        pose_from_frame: true,
+        frame_ms: 12_500,
+    });
+    app
+}
+
+/// The lines of the panel titled `title`: from its title to its bottom border.
+fn panel_lines(text: &str, title: &str) -> Vec<String> {
+    let lines: Vec<&str> = text.lines().collect();
+    let top = lines
+        .iter()
+        .position(|l| l.contains(&format!("┌ {title}")))
+        .unwrap_or_else(|| panic!("no {title} panel:\n{text}"));
+    let at = lines[top].find(&format!("┌ {title}")).unwrap();
+    let col = lines[top][..at].chars().count();
+    lines[top..]
+        .iter()
+        .map(|l| l.chars().skip(col).collect::<String>())
+        .take_while(|l| !l.starts_with('└'))
+        .collect()
+}
+
+#[test]
+fn the_live_detections_show_beside_the_tracked_cubes_when_every_panel_is_shown() {
+    // The smallest screen that shows every panel at once, and the one the issue was seen on.
+    for (w, h) in [(120, 34), (120, 40)] {
+        let app = with_live(with_cubes(at_survey(), 6, 2), 6);
+        let t = screen(&app, w, h);
+        let text = t.backend().to_string();
+        let live = panel_lines(&text, "Live");
+        assert!(
+            live[0].contains("Live · 6 cube(s)") && live[0].contains("(this frame)"),
+            "{w}x{h}:\n{text}"
+        );
+        for colour in COLOURS {
+            assert!(
+                live.iter().any(|l| l.contains(colour)),
+                "{w}x{h}: live {colour} missing:\n{text}"
+            );
+        }
+        // Apart from the run's tracked cubes, and the other panels stay.
+        let tracked = detections_panel(&text);
+        assert!(tracked.iter().any(|l| l.contains("picking")), "{text}");
+        for title in ["┌ Joints", "┌ IK", "┌ Map", "┌ Log"] {
+            assert!(text.contains(title), "{w}x{h}: {title} missing:\n{text}");
+        }
+    }
 }
