@@ -5,7 +5,17 @@ use clap::Parser;
 use visarm::cli::{Cli, run};
 
 fn main() -> std::process::ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            // A `--json` command answers on stdout whatever happens, a bad command line too
+            // (help and version are no failure).
+            if e.use_stderr() && std::env::args_os().any(|a| a == "--json") {
+                print!("{}", visarm::cli::usage_answer(&e.to_string()));
+            }
+            e.exit()
+        }
+    };
     // Not locked for the whole run: the console's signal thread may have to restore the
     // terminal through stdout while this thread waits.
     let mut stdout = std::io::stdout();

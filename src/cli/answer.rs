@@ -65,6 +65,19 @@ pub(super) fn on_failure(
     write_out(out, &format!("{answer}\n"))
 }
 
+/// The answer to a command line that did not parse (`visarm fk --joints 1,2 --json`): the
+/// parser's first line, as a bad input. Clap itself exits with 2, the same code.
+pub fn usage_answer(message: &str) -> String {
+    let first = message.lines().next().unwrap_or_default();
+    let first = first.strip_prefix("error: ").unwrap_or(first);
+    let code = ExitCode::BadInput;
+    let answer = serde_json::json!({
+        "error": error_value(kind(code), first),
+        "exit_code": code as u8,
+    });
+    format!("{answer}\n")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -21,6 +21,8 @@ mod sort_drive;
 mod sort_rig;
 pub mod values;
 
+pub use answer::usage_answer;
+
 use crate::config::{self, Config};
 use crate::exit::{CommandError, ExitCode};
 use clap::{Parser, Subcommand};

@@ -176,3 +176,36 @@ fn any_other_failure_answers_with_its_kind_and_exit_code() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stdout(&o).is_empty(), "{}", stdout(&o));
 }
+
+#[test]
+fn a_command_line_that_does_not_parse_answers_too() {
+    let o = Command::new(BIN)
+        .args(["--config", CONFIG, "fk", "--joints", "1,2", "--json"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let v = json(&o);
+    assert_eq!(v["error"]["kind"], "bad_input", "{v}");
+    assert_eq!(v["exit_code"], 2, "{v}");
+    let message = v["error"]["message"].as_str().unwrap();
+    assert!(
+        message.contains("--joints") && message.contains("got 2 numbers"),
+        "{v}"
+    );
+    // The parser's own message stays on stderr.
+    assert!(stderr(&o).contains("got 2 numbers"), "{}", stderr(&o));
+    // Help is no failure: no answer on stdout but the help.
+    let o = Command::new(BIN)
+        .args(["fk", "--help", "--json"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0));
+    assert!(!stdout(&o).contains("\"error\""), "{}", stdout(&o));
+    // Without --json nothing on stdout.
+    let o = Command::new(BIN)
+        .args(["--config", CONFIG, "fk", "--joints", "1,2"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stdout(&o).is_empty(), "{}", stdout(&o));
+}
