@@ -324,13 +324,34 @@ fn sighup_stops_and_restores_the_terminal() {
     let s = pane.wait_for("the console to exit", |s| {
         s.contains("[exited") && s.contains("[stty done]")
     });
+    assert!(s.contains("[exited 129]"), "128 + SIGHUP:\n{s}");
     assert_restored(&pane, &s);
     let log = pane.log();
     assert!(
         log.contains("SIGHUP (the terminal went away): stopping at the next segment boundary"),
         "{log}"
     );
-    assert!(log.contains("terminal restored"), "{log}");
+    // The log says where the arm stopped: the move's last segment, the file's last line.
+    let last = log.lines().last().unwrap_or_default();
+    let at = last
+        .split("terminal restored; the arm stopped at servo angles ")
+        .nth(1)
+        .and_then(|r| r.strip_suffix(" deg"))
+        .unwrap_or_else(|| panic!("the last line says where the arm stopped: {log}"));
+    let servo: Vec<&str> = at.split(',').collect();
+    assert_eq!(servo.len(), 6, "{last}");
+    let ended = log
+        .lines()
+        .filter_map(|l| {
+            l.split(" stopped between segments; the arm stands at servo ")
+                .nth(1)
+                .or_else(|| l.contains("move #1 done").then_some(""))
+        })
+        .next_back()
+        .unwrap_or_else(|| panic!("the move's end is logged: {log}"));
+    if !ended.is_empty() {
+        assert_eq!(ended.split(' ').collect::<Vec<_>>(), servo, "{log}");
+    }
 }
 
 #[test]
@@ -344,6 +365,8 @@ fn a_real_arm_is_connected_only_after_the_operator_says_yes() {
         s.contains("Connect the arm?") && !status_line(s).is_empty()
     });
     assert!(s.contains("every servo jumps to 0 deg"), "{s}");
+    // The connect key answers its own question, and the question says so.
+    assert!(s.contains("y or C: yes"), "{s}");
     assert!(status_line(&s).contains("not connected"), "{s}");
     assert!(device.received().is_empty(), "nothing before the answer");
     pane.keys(&["y"]);

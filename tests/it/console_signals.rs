@@ -1,6 +1,6 @@
 //! Every terminating signal (SIGQUIT, SIGUSR1, SIGALRM as well as SIGHUP, SIGINT and SIGTERM)
 //! stops the arm, gives the terminal back (cooked, main screen, cursor shown) and ends the
-//! console with 128 + the signal's number, the log naming the signal.
+//! console with 128 + the signal's number, the log naming the signal and where the arm stopped.
 
 use crate::console_e2e::{Pane, assert_restored, is_ready};
 use std::process::Command;
@@ -41,6 +41,13 @@ fn ends_on(signal: &str, status: i32) {
         "{log}"
     );
     assert!(log.contains("terminal restored"), "{log}");
+    // Where the arm stopped: the pose it connected at (nothing moved).
+    assert!(
+        log.lines()
+            .last()
+            .is_some_and(|l| l.ends_with("the arm stopped at servo angles 0,0,0,0,0,0 deg")),
+        "{log}"
+    );
 }
 
 #[test]

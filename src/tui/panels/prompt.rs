@@ -1,5 +1,7 @@
-//! A question in the middle of the screen: `y` answers yes, anything else no.
+//! A question in the middle of the screen: `y` answers yes (the connect key its own question
+//! too), anything else no.
 
+use crate::tui::action::KeyAction;
 use crate::tui::state::{App, Prompt};
 use crate::tui::theme::Theme;
 use ratatui::Frame;
@@ -51,7 +53,15 @@ pub fn render(frame: &mut Frame, app: &App, theme: &Theme) {
             ],
         ),
     };
-    lines.push(Line::styled("y: yes    any other key: no", theme.title()));
+    // The connect key answers its own question too.
+    let yes = match prompt {
+        Prompt::Connect { .. } => {
+            let key = app.keymap.key_for(KeyAction::Connect);
+            format!("y or {key}: yes    any other key: no")
+        }
+        _ => "y: yes    any other key: no".to_string(),
+    };
+    lines.push(Line::styled(yes, theme.title()));
     let area = frame.area();
     let width = area.width.min(100);
     let height = (lines.len() as u16 + 2).min(area.height);
