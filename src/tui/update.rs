@@ -7,7 +7,7 @@ use super::log::Level;
 use super::state::{App, BackendKind, IkView, LinkStatus, Mode, Prompt, of, of_mut};
 use crate::joint::Joint;
 use crate::kinematics::IkSolution;
-use crate::servo::{BusCommand, BusEvent, FirmwareId, ServoDeg};
+use crate::servo::{BusCommand, BusError, BusEvent, FirmwareId, ServoDeg};
 use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyEventKind};
 use std::collections::BTreeMap;
 
@@ -872,9 +872,20 @@ fn on_bus(app: &mut App, event: BusEvent) {
                     reason: error.to_string(),
                 };
                 let key = app.keymap.key_for(KeyAction::ResumeBus);
+                // A port that fails to read or write may be a device that is gone: resuming
+                // retries the same handle, connecting opens the path again.
+                let reopen = match (&error, &app.backend) {
+                    (BusError::Io(_), BackendKind::Serial { .. }) => format!(
+                        " (if the device is gone, {} opens the port again)",
+                        app.keymap.key_for(KeyAction::Connect)
+                    ),
+                    _ => String::new(),
+                };
                 app.log(
                     Level::Warn,
-                    format!("the pose is unknown: nothing is sent until {key} resumes the bus"),
+                    format!(
+                        "the pose is unknown: nothing is sent until {key} resumes the bus{reopen}"
+                    ),
                 );
             }
         }

@@ -676,6 +676,11 @@ fn a_dead_link_is_reopened_by_the_connect_key_after_the_reset_prompt() {
         }),
     );
     assert!(matches!(a.link, LinkStatus::Halted { .. }));
+    assert_eq!(
+        last_log(&a),
+        "the pose is unknown: nothing is sent until u resumes the bus (if the device is gone, \
+         C opens the port again)"
+    );
     assert!(update(&mut a, key('C')).is_empty());
     assert!(
         matches!(&a.prompt, Some(Prompt::Connect { port }) if port.ends_with("Arduino_Uno")),
