@@ -194,10 +194,11 @@ impl Session {
         }
     }
 
-    /// Views in all: the survey pose, the fitted views and the held-out ones.
+    /// Views in all: the fitted ones (the survey pose the first of them) and the held-out
+    /// ones.
     pub fn total_views(&self) -> usize {
         let c = &self.config.calibration;
-        1 + (c.views + c.held_out_views) as usize
+        (c.views + c.held_out_views) as usize
     }
 
     /// The views so far, the one being measured last.
@@ -536,5 +537,99 @@ impl Session {
         } else {
             Phase::ViewMove
         };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::servo::ServoMap;
+
+    /// The firmware's servo angles (whole degrees, per channel) for a target.
+    fn servo_pose(config: &Config, target: &Target) -> ServoDeg {
+        let map = ServoMap::from_config(config);
+        let mut pose = [0; 6];
+        for (j, q) in Joint::ARM.into_iter().zip(target.joints_deg) {
+            if let Some(slot) = pose.get_mut(usize::from(config.joints.get(j).channel)) {
+                *slot = map.servo_from_joint(j, q).round() as i32;
+            }
+        }
+        pose
+    }
+
+    /// Runs a session on perfect eyes: every look sees the board where the arm with `truth`
+    /// puts it. Returns the session and the step boundaries it passed.
+    fn run(config: &Config, truth: &ArmParams) -> (Session, usize) {
+        let mut s = Session::new(config, None);
+        let model = nominal(config);
+        let mut boundaries = 0;
+        let mut actions = 0;
+        while let Some(action) = s.next() {
+            actions += 1;
+            assert!(actions < 500, "it ends");
+            if s.between_views() {
+                boundaries += 1;
+            }
+            let reply = match action {
+                Action::Move(target) => Reply::Moved(servo_pose(config, &target)),
+                Action::Wait(_) => Reply::Waited,
+                Action::Look(_) => Reply::Registered {
+                    pose: model.board_in_camera(truth, &s.at.servo_deg, &s.at.approach),
+                    corners: 54,
+                    rms_px: 0.1,
+                },
+            };
+            s.feed(reply);
+        }
+        (s, boundaries)
+    }
+
+    #[test]
+    fn on_perfect_eyes_it_visits_every_view_and_its_fit_finds_the_bias() {
+        let config = crate::config::shipped();
+        let mut truth = nominal_params(&config);
+        truth.offset_deg = [4.0, -3.0, 2.5, -5.0, 0.0];
+        let (s, boundaries) = run(&config, &truth);
+        assert!(s.finished() && s.failure().is_none());
+        // The survey and 11 more views, the return: a step boundary each.
+        assert_eq!(s.records().len(), 12);
+        assert_eq!(boundaries, 13);
+        let m = s.measured(1.0);
+        assert_eq!((m.views_fitted, m.views_held), (10, 2));
+        // The survey's one frame and three at each further view.
+        assert_eq!(m.fitted.len(), 1 + 9 * 3);
+        let fit = s.records().iter().rev().find_map(|r| r.fit_after).unwrap();
+        for (got, want) in fit.0.iter().zip(truth.offset_deg) {
+            assert!((got - want).abs() < 0.05, "{fit:?}");
+        }
+        assert!(
+            s.records()
+                .iter()
+                .skip(11)
+                .all(|r| r.held_out && r.fit_after.is_none())
+        );
+    }
+
+    #[test]
+    fn a_reply_that_does_not_fit_is_ignored_and_a_survey_miss_fails_it() {
+        let config = crate::config::shipped();
+        let mut s = Session::new(&config, None);
+        let first = s.next();
+        s.feed(Reply::Waited);
+        assert_eq!(s.next(), first, "still the survey move");
+        let Some(Action::Move(t)) = first else {
+            panic!("{first:?}")
+        };
+        s.feed(Reply::Moved(servo_pose(&config, &t)));
+        assert_eq!(s.next(), Some(Action::Wait(config.calibration.settle_ms)));
+        assert!(!s.between_views());
+        s.feed(Reply::Waited);
+        assert!(matches!(s.next(), Some(Action::Look(Look::Survey { .. }))));
+        s.feed(Reply::NotRegistered("no board".into()));
+        assert_eq!(s.next(), None);
+        assert!(s.failure().is_some_and(|f| {
+            f.to_string()
+                .contains("not found at the survey pose: no board")
+        }));
     }
 }

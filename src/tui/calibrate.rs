@@ -33,7 +33,7 @@ pub fn start(app: &mut App) -> Vec<Effect> {
         return Vec::new();
     }
     let c = &app.config.calibration;
-    let views = 1 + (c.views + c.held_out_views) as usize;
+    let views = (c.views + c.held_out_views) as usize;
     app.prompt = Some(Prompt::Calibrate { views });
     Vec::new()
 }
@@ -48,7 +48,7 @@ pub fn answer_start(app: &mut App, yes: bool) -> Vec<Effect> {
     app.calibration = Some(CalibrationView {
         active: true,
         state: "waiting for a step".into(),
-        total: 1 + (c.views + c.held_out_views) as usize,
+        total: (c.views + c.held_out_views) as usize,
         views: Vec::new(),
         fit: None,
     });

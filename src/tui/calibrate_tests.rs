@@ -82,7 +82,7 @@ fn the_calibrate_key_asks_first_and_needs_the_camera() {
     assert!(a.prompt.is_none());
     a.engine.available = true;
     assert!(update(&mut a, key('K')).is_empty(), "it only asks");
-    assert_eq!(a.prompt, Some(Prompt::Calibrate { views: 13 }));
+    assert_eq!(a.prompt, Some(Prompt::Calibrate { views: 12 }));
     // Any other key declines: nothing is started.
     assert!(update(&mut a, key('n')).is_empty());
     assert!(!a.calibrating());
@@ -156,7 +156,7 @@ fn the_keys_in_every_calibration_state() {
         Event::Calibration(CalibrationView {
             active: false,
             state: "calibration aborted".into(),
-            total: 13,
+            total: 12,
             views: Vec::new(),
             fit: None,
         }),

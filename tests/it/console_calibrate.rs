@@ -38,7 +38,7 @@ fn the_console_calibrates_a_biased_simulator_and_writes_the_offsets() {
     pane.wait_for("ready", is_ready);
     pane.keys(&["K"]);
     pane.wait_for("the question", |s| {
-        s.contains("Calibrate the arm?") && s.contains("13 views")
+        s.contains("Calibrate the arm?") && s.contains("12 views")
     });
     pane.keys(&["y"]);
     pane.wait_for("the calibration tab", |s| {
@@ -47,10 +47,10 @@ fn the_console_calibrates_a_biased_simulator_and_writes_the_offsets() {
     // One step: the survey pose, settled and registered, and nothing more.
     pane.keys(&["n"]);
     let s = pane.wait_for("the survey view", |s| {
-        s.contains("srv") && s.contains("corners") && s.contains("waiting for a step")
+        s.contains("survey") && s.contains("corners") && s.contains("waiting for a step")
     });
     // The next view is chosen (its target shown) and waits for the next step.
-    assert!(s.contains("CALIBRATING view 1/12"), "{s}");
+    assert!(s.contains("CALIBRATING view 2/12"), "{s}");
     pane.keys(&["r"]);
     // Twelve views and their registrations: longer than one wait's patience on a loaded
     // machine, so polled here with a deadline of its own.
@@ -109,7 +109,7 @@ fn record(
     ViewRecord {
         index,
         joints_deg: q,
-        held_out: index > 10,
+        held_out: index >= 10,
         frames: usize::from(seen.is_some()) * 3,
         corners: seen.map(|s| s.0),
         rms_px: seen.map(|s| s.1),
@@ -146,7 +146,7 @@ fn the_calibration_panel_mid_way() {
         Event::Calibration(CalibrationView {
             active: true,
             state: "running: looking".into(),
-            total: 13,
+            total: 12,
             views,
             fit: Some(([3.9, -2.9, 2.4, -4.9], 0.31)),
         }),
@@ -160,7 +160,7 @@ fn the_calibration_panel_mid_way() {
         .unwrap();
     let title = format!("{:?}", t.backend().buffer());
     assert!(
-        t.backend().to_string().contains("CALIBRATING view 4/12"),
+        t.backend().to_string().contains("CALIBRATING view 5/12"),
         "{title}"
     );
 }

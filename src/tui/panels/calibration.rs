@@ -48,28 +48,30 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
 }
 
 fn title(c: &CalibrationView) -> String {
-    let at = c.views.len().saturating_sub(1);
     format!(
-        "Calibration · view {at}/{} · {}",
-        c.total.saturating_sub(1),
+        "Calibration · view {}/{} · {}",
+        c.views.len(),
+        c.total,
         c.state
     )
 }
 
-/// ` 3/12   +4.0  +31.2 ...  3 frames, 54 corners, 0.21 px`.
+/// ` 3/12   +4.0  +31.2 ...  3 fr, 54 corners, 0.21 px` (the survey pose is view 1).
 fn view_line(r: &ViewRecord, total: usize) -> String {
     let [q1, q2, q3, q4, _] = r.joints_deg;
-    let index = if r.index == 0 {
-        "srv".to_string()
-    } else {
-        format!("{}/{}", r.index, total.saturating_sub(1))
-    };
+    let index = format!("{}/{total}", r.index + 1);
     let seen = match (&r.missed, r.corners, r.rms_px) {
         (Some(why), _, _) => format!("not used: {why}"),
         (None, Some(k), Some(rms)) => format!(
             "{} fr, {k} corners, {rms:.2} px{}",
             r.frames,
-            if r.held_out { ", held out" } else { "" }
+            if r.index == 0 {
+                ", survey"
+            } else if r.held_out {
+                ", held out"
+            } else {
+                ""
+            }
         ),
         _ => "…".to_string(),
     };

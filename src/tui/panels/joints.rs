@@ -26,11 +26,7 @@ pub fn render(frame: &mut Frame, area: Rect, app: &App, theme: &Theme) {
     };
     // A calibration under way: which view the arm is at.
     let title = match &app.calibration {
-        Some(c) if c.active => format!(
-            "{title} · CALIBRATING view {}/{}",
-            c.views.len().saturating_sub(1),
-            c.total.saturating_sub(1)
-        ),
+        Some(c) if c.active => format!("{title} · CALIBRATING view {}/{}", c.views.len(), c.total),
         _ => title,
     };
     let mut block = block(title, theme);
