@@ -269,6 +269,9 @@ fn report_text(r: &RunReport, json: bool) -> Result<String, CommandError> {
         per(r.time_per_pick_cycle_s),
         per(r.time_per_cube_sorted_s),
     );
+    if let Some(v) = &r.visual_servo {
+        s.push_str(&servo_lines(v));
+    }
     let cubes = r
         .cubes
         .iter()
@@ -296,6 +299,30 @@ pub(super) fn cube_lines<'a>(
     }
     for f in faults {
         s.push_str(&format!("fault: {f}\n"));
+    }
+    s
+}
+
+/// The visual servo's part of the report: its totals, then every look with its numbers.
+fn servo_lines(v: &crate::report::ServoSummary) -> String {
+    let mut s = format!(
+        "visual servo: {} look(s) for {} grasp(s) ({:.2} per grasp, {} unmeasured); the last \
+         look of a grasp found the cube off by {:.1} mm mean, {:.1} mm max\n",
+        v.looks,
+        v.grasps,
+        v.mean_looks_per_grasp,
+        v.unmeasured_looks,
+        v.last_offset_mm.mean,
+        v.last_offset_mm.max
+    );
+    for l in &v.log {
+        match l.shift_mm {
+            Some([x, y]) => s.push_str(&format!(
+                "  {} look {}: off by ({x:+.1}, {y:+.1}) mm: {}\n",
+                l.cube, l.look, l.detail
+            )),
+            None => s.push_str(&format!("  {} look {}: {}\n", l.cube, l.look, l.detail)),
+        }
     }
     s
 }

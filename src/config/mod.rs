@@ -10,6 +10,7 @@ mod grasp;
 mod locate;
 mod pick;
 mod schema;
+mod servo;
 mod validate;
 mod vision;
 mod workspace;
@@ -29,6 +30,7 @@ pub use locate::{Position, locate, path_at, position_of};
 pub use pick::Pick;
 pub use read::{MAX_FILE_BYTES, read_source};
 pub use schema::*;
+pub use servo::VisualServo;
 pub use validate::{
     MAX_IMAGE_PX, SIM_ANGLE_ERROR_DEG, SIM_BIAS_LIMIT_DEG, SIM_DH_LENGTH_ERROR_MM, SIM_GAIN_RANGE,
     SIM_LIGHT_LEVEL_RANGE, SIM_MAX_CUBES, SIM_MOUNT_ERROR_MM, validate,

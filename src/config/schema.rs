@@ -263,6 +263,13 @@ pub struct Motion {
 pub struct SortPolicy {
     pub max_attempts: u32,
     pub verify_grasp: bool,
+    /// At the approach point the wrist camera measures the cube's offset from the jaws and the
+    /// target is corrected before the descent (false when absent: configs written before it).
+    #[serde(default)]
+    pub visual_servo: bool,
+    /// How the visual servo measures and when it descends (the shipped values when absent).
+    #[serde(default)]
+    pub servo: super::servo::VisualServo,
 }
 
 /// `[sim]`: the simulated world, the arm's true error model, gripper physics and the renderer.

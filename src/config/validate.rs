@@ -48,6 +48,7 @@ pub fn validate(config: &Config) -> Vec<super::check::Problem> {
     c.extend(super::pick::validate(&config.pick));
     c.extend(super::calibration::validate(&config.calibration));
     super::grasp::validate(&mut c, &config.vision.grasp);
+    super::servo::validate(&mut c, &config.sort.servo);
     c.extend(super::vision::validate(config));
     c.extend(super::workspace::validate(config));
     if let Some(sim) = &config.sim {

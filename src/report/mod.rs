@@ -9,6 +9,9 @@
 
 mod jaws;
 mod left;
+mod servo;
+
+pub use servo::{ServoLook, ServoSummary};
 
 use crate::sim::backend::Truth;
 use crate::sim::world::CubePlace;
@@ -29,6 +32,7 @@ pub struct Audit {
     aimed: Aim,
     /// Where each true cube stood when the run began, xy mm.
     start_xy: Vec<[f64; 2]>,
+    servo: servo::ServoLooks,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -96,6 +100,9 @@ pub struct RunReport {
     /// Why the recording stopped (`--record`), naming the file.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub recording_error: Option<String>,
+    /// The visual servo's looks (`[sort] visual_servo`; absent when it made none).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub visual_servo: Option<ServoSummary>,
     pub cubes: Vec<CubeResult>,
 }
 
@@ -122,6 +129,7 @@ impl Audit {
             jaws: Jaws::default(),
             aimed: Aim::default(),
             start_xy,
+            servo: servo::ServoLooks::default(),
         }
     }
 
@@ -137,6 +145,7 @@ impl Audit {
         let (events, next) = truth.events_since(self.events_cursor);
         self.events_cursor = next;
         self.jaws.on_events(&self.aimed, &events);
+        self.servo.on_step(action, outcome);
         match (action, outcome) {
             (_, Outcome::Looked(survey)) => {
                 self.jaws.on_look();
@@ -299,6 +308,7 @@ impl Audit {
             time_per_cube_sorted_s: per(sorted),
             faults,
             recording_error: None,
+            visual_servo: self.servo.summary(),
             cubes,
         }
     }
@@ -328,7 +338,7 @@ impl Audit {
 /// The engine's cube an action is for, if it names one.
 fn aimed(action: &Action) -> Option<&CubeTag> {
     match action {
-        Action::CheckGrasp { cube, .. } => Some(cube),
+        Action::CheckGrasp { cube, .. } | Action::Align { cube, .. } => Some(cube),
         Action::Move { purpose, .. } => match purpose {
             Purpose::AbovePick { cube }
             | Purpose::Descend { cube }

@@ -1,6 +1,6 @@
 //! What the engine asks for next, and what happened when it was done.
 
-use super::observe::{GraspExpectation, GraspVerdict, Survey};
+use super::observe::{AlignExpectation, AlignMeasure, GraspExpectation, GraspVerdict, Survey};
 use crate::joint::ArmJointsDeg;
 use std::fmt;
 
@@ -85,6 +85,13 @@ pub enum Action {
         cube: CubeTag,
         expected: GraspExpectation,
     },
+    /// Take a frame at the approach point above a cube (the visual servo) and measure how far
+    /// the cube lies from where the open jaws are; `look` counts the looks of this grasp.
+    Align {
+        cube: CubeTag,
+        expected: AlignExpectation,
+        look: u32,
+    },
     /// Every cube is sorted or given up.
     Finish,
 }
@@ -103,6 +110,10 @@ pub enum Outcome {
         verdict: GraspVerdict,
         board: Option<Survey>,
     },
+    /// The visual servo's look: the cube's offset from the jaws on the board.
+    Aligned(AlignMeasure),
+    /// The look measured nothing (no blob of the cube's colour near where it is expected).
+    AlignFailed(String),
     /// The bus failed: the engine faults and sends nothing more until resumed.
     Failed {
         error: String,
@@ -129,6 +140,11 @@ impl fmt::Display for Outcome {
                     v.detail
                 ),
             },
+            Outcome::Aligned(m) => {
+                let [x, y] = m.shift_mm;
+                write!(f, "cube off the jaws by ({x:.1}, {y:.1}) mm ({})", m.detail)
+            }
+            Outcome::AlignFailed(why) => write!(f, "alignment not measured: {why}"),
             Outcome::Failed { error, .. } => write!(f, "failed: {error}"),
         }
     }
@@ -172,6 +188,9 @@ impl fmt::Display for Action {
             Action::Wait { ms } => write!(f, "wait {ms} ms"),
             Action::Look => write!(f, "look at the board"),
             Action::CheckGrasp { cube, .. } => write!(f, "check the grasp of {cube}"),
+            Action::Align { cube, look, .. } => {
+                write!(f, "look at {cube} from the approach point (look {look})")
+            }
             Action::Finish => write!(f, "finish"),
         }
     }

@@ -6,7 +6,9 @@
 //! A cycle: survey (move, settle, look) → choose a cube → above it, descend, close, lift → check
 //! the grasp right there, at the lift pose → held: relax the jaws, carry it to its bin, drop
 //! it; a cube of another colour: into its own bin (or back where it was); not held: open, look
-//! again and retry, up to `sort.max_attempts` (`engine/check.rs`). From the bin straight on to the next
+//! again and retry, up to `sort.max_attempts` (`engine/check.rs`). With `sort.visual_servo` the
+//! jaws look at the cube from the approach point first and the target is corrected until the
+//! cube lies within tolerance below them (`engine/align.rs`). From the bin straight on to the next
 //! cube when the check's frame confirmed the board near the pick; a look at the survey pose
 //! before the first pick, after a grasp that failed, when the board changed, and before the run
 //! ends. A bus fault stops everything until [`Engine::resume`].
@@ -14,11 +16,12 @@
 use super::action::{Action, CubeTag, Outcome, Purpose};
 use super::cubes::{CubeStatus, Cubes};
 use super::observe::{GraspExpectation, Survey};
-use super::plan::{PickPlan, Planner, Waypoint};
+use super::plan::{PickPlan, PlacePlan, Planner, Waypoint};
 use crate::config::Config;
 use crate::joint::ArmJointsDeg;
 use std::collections::VecDeque;
 
+mod align;
 mod check;
 
 /// How the arm moves between the places a pick needs.
@@ -88,6 +91,11 @@ pub struct Engine {
     pick_z_mm: f64,
     max_attempts: u32,
     verify_grasp: bool,
+    /// `[sort] visual_servo` and its settings.
+    visual_servo: bool,
+    servo: crate::config::VisualServo,
+    /// The visual servo of the grasp under way, between its looks.
+    aligning: Option<align::Aligning>,
     cubes: Cubes,
     queue: VecDeque<Action>,
     /// The cube being picked, if any, and the plan of its pick.
@@ -107,6 +115,10 @@ pub struct Engine {
     /// Grasps tried, and cubes held on their first try.
     pub grasp_attempts: u32,
     pub first_try_successes: u32,
+    /// The visual servo's looks at the approach point, and the grasps it ended (each
+    /// descended within tolerance, at the cap or unmeasured).
+    pub align_looks: u32,
+    pub aligned_grasps: u32,
     pub faults: Vec<String>,
 }
 
@@ -147,6 +159,9 @@ impl Engine {
             pick_z_mm: config.motion.pick_z_mm,
             max_attempts: max_attempts.unwrap_or(config.sort.max_attempts).max(1),
             verify_grasp: config.sort.verify_grasp,
+            visual_servo: config.sort.visual_servo,
+            servo: config.sort.servo.clone(),
+            aligning: None,
             cubes: Cubes::default(),
             queue: VecDeque::new(),
             current: None,
@@ -161,6 +176,8 @@ impl Engine {
             log: Vec::new(),
             grasp_attempts: 0,
             first_try_successes: 0,
+            align_looks: 0,
+            aligned_grasps: 0,
             faults: Vec::new(),
         };
         e.queue_survey();
@@ -264,6 +281,12 @@ impl Engine {
                 let in_jaws = self.checked(&cube, &verdict);
                 self.fresh_board = self.check_board(&verdict, board.as_ref(), in_jaws);
             }
+            (Action::Align { cube, look, .. }, Outcome::Aligned(m)) => {
+                self.aligned(&cube, look, Ok(&m))
+            }
+            (Action::Align { cube, look, .. }, Outcome::AlignFailed(why)) => {
+                self.aligned(&cube, look, Err(&why))
+            }
             (Action::Finish, _) => self.state = EngineState::Finished,
             (action, outcome) => {
                 self.fault(format!("internal: '{outcome}' does not answer '{action}'"))
@@ -285,6 +308,7 @@ impl Engine {
             }
             self.current = None;
             self.pick = None;
+            self.aligning = None;
             self.look_before_next = false;
             self.queue.clear();
             self.failed_looks = 0;
@@ -360,9 +384,14 @@ impl Engine {
                         r.status = CubeStatus::Picking;
                     }
                     self.current = Some(id);
-                    self.queue_pick(&tag, &pick);
-                    if !self.verify_grasp {
-                        self.queue_place(&tag, &place.above, &place.into, self.closed_deg);
+                    self.grasp_attempts += 1;
+                    if let Some(r) = self.cubes.get_mut(id) {
+                        r.attempts += 1;
+                    }
+                    if self.visual_servo && self.style == MotionStyle::Planned {
+                        self.queue_align(&tag, &sighting, &pick, [0.0, 0.0], 1);
+                    } else {
+                        self.queue_descent(&tag, &pick, Some(&place));
                     }
                     return;
                 }
@@ -376,14 +405,17 @@ impl Engine {
         }
     }
 
-    fn queue_pick(&mut self, cube: &CubeTag, p: &PickPlan) {
-        self.grasp_attempts += 1;
-        if let Some(r) = self.cubes.get_mut(cube.id) {
-            r.attempts += 1;
-        }
+    /// Above the cube (unless the arm stands there: the visual servo's last look), then down,
+    /// close, lift and (with `verify_grasp`) the check at the lift pose; without the check,
+    /// `place` (or one planned from the lift) follows straight on.
+    fn queue_descent(&mut self, cube: &CubeTag, p: &PickPlan, place: Option<&PlacePlan>) {
         let (open, closed) = (self.open_deg, self.closed_deg);
         let c = || cube.clone();
-        self.push_move(&p.above, open, Purpose::AbovePick { cube: c() });
+        let above_already =
+            self.aligning.take().is_some() && self.queued_pose() == p.above.joints_deg;
+        if !above_already {
+            self.push_move(&p.above, open, Purpose::AbovePick { cube: c() });
+        }
         self.push_move(&p.grasp, open, Purpose::Descend { cube: c() });
         self.push_move(&p.grasp, closed, Purpose::CloseJaws { cube: c() });
         self.push_move(&p.lift, closed, Purpose::Lift { cube: c() });
@@ -400,6 +432,16 @@ impl Engine {
             });
         }
         self.pick = Some(p.clone());
+        if !self.verify_grasp {
+            let place = match place {
+                Some(place) => Ok(place.clone()),
+                None => self.planner.place(&cube.color, &p.lift.joints_deg),
+            };
+            match place {
+                Ok(place) => self.queue_place(cube, &place.above, &place.into, closed),
+                Err(e) => self.fault(format!("{cube} is lifted but cannot be placed: {e}")),
+            }
+        }
     }
 
     fn queue_place(&mut self, cube: &CubeTag, above: &Waypoint, into: &Waypoint, grip: f64) {

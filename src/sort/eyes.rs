@@ -1,7 +1,10 @@
 //! The rig's eyes for the sort engine: the vision pipeline (board registration at every survey,
-//! colour detection) and the grasp check, in the engine's terms.
+//! colour detection), the visual servo's look at the approach point and the grasp check, in the
+//! engine's terms.
 
-use super::observe::{GraspExpectation, GraspVerdict, Perception, Sighting, Survey};
+use super::observe::{
+    AlignExpectation, AlignMeasure, GraspExpectation, GraspVerdict, Perception, Sighting, Survey,
+};
 use crate::camera::Frame;
 use crate::config::{Config, RegistrationMethod};
 use crate::joint::ArmJointsDeg;
@@ -13,6 +16,7 @@ use crate::vision::{Detection, VisionError, VisionPipeline};
 pub struct VisionEyes {
     pipeline: VisionPipeline,
     grasp: GraspChecker,
+    aligner: crate::vision::align::Aligner,
     /// The last survey frame and what was found in it (for recordings).
     last: Option<(Frame, Vec<Detection>)>,
     /// The board pose the last survey or registration found in its own frame (the gauge's).
@@ -24,6 +28,7 @@ impl VisionEyes {
         Ok(VisionEyes {
             pipeline: VisionPipeline::new(config)?,
             grasp: GraspChecker::new(config)?,
+            aligner: crate::vision::align::Aligner::new(config)?,
             last: None,
             board_pose: None,
         })
@@ -154,6 +159,46 @@ impl Perception for VisionEyes {
             .sightings
             .retain(|s| !hands.iter().any(|o| contains(o, s.pixel)));
         Some(survey)
+    }
+
+    /// The cube below the open jaws against where it appears when they are exactly over it.
+    /// The frame is kept for recordings with what the board tracked from FK shows in it (the
+    /// surveys' tracking prior stays as it was).
+    fn align(
+        &mut self,
+        frame: &Frame,
+        expected: &AlignExpectation,
+    ) -> Result<AlignMeasure, String> {
+        let mat = frame_mat(frame).map_err(|e| e.to_string())?;
+        let r = self
+            .aligner
+            .measure(
+                &mat,
+                &expected.joints_deg,
+                &expected.color,
+                expected.yaw_deg,
+            )
+            .map_err(|e| e.to_string())?;
+        let detections = self
+            .board_from_fk(frame, &expected.joints_deg)
+            .map(|r| r.detections)
+            .unwrap_or_default();
+        self.last = Some((frame.clone(), detections));
+        let [ex, ey] = r.expected_px;
+        match (r.seen_px, r.shift_mm) {
+            (Some([sx, sy]), Some(shift_mm)) => Ok(AlignMeasure {
+                shift_mm,
+                detail: format!(
+                    "{} blob of {:.0} px at ({sx:.0}, {sy:.0}) px, expected at ({ex:.0}, \
+                     {ey:.0}) px: ({:+.0}, {:+.0}) px",
+                    expected.color,
+                    r.blob_px,
+                    sx - ex,
+                    sy - ey
+                ),
+            }),
+            _ => Err(r.reason.unwrap_or_else(|| "nothing measured".to_string())),
+        }
     }
 
     fn grasp(

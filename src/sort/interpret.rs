@@ -4,7 +4,7 @@
 //! a [`MoveResult`] or a frame; these functions turn that into the engine's [`Outcome`].
 
 use super::action::Outcome;
-use super::observe::{GraspExpectation, Perception};
+use super::observe::{AlignExpectation, GraspExpectation, Perception};
 use crate::camera::Frame;
 use crate::joint::ArmJointsDeg;
 use crate::servo::{BusError, Refusal};
@@ -76,5 +76,18 @@ pub fn checked(
             error: format!("grasp check: {e}"),
             pose_known: true,
         },
+    }
+}
+
+/// The outcome of the visual servo's look at `frame` (a frame that cannot be had, or a cube
+/// not found, measures nothing: the engine descends as planned).
+pub fn aligned(
+    eyes: &mut dyn Perception,
+    frame: Result<&Frame, String>,
+    expected: &AlignExpectation,
+) -> Outcome {
+    match frame.and_then(|f| eyes.align(f, expected)) {
+        Ok(m) => Outcome::Aligned(m),
+        Err(why) => Outcome::AlignFailed(why),
     }
 }

@@ -125,7 +125,8 @@ impl LiveRun {
         self.pending != Pending::Nothing
     }
 
-    /// Whether the run waits for a camera frame (a look or a grasp check is pending).
+    /// Whether the run waits for a camera frame (a look, a visual-servo look or a grasp check
+    /// is pending).
     pub fn looking(&self) -> bool {
         matches!(self.pending, Pending::Frame { .. })
     }
@@ -303,6 +304,10 @@ impl LiveRun {
                 let expected = expected.clone();
                 interpret::checked(self.eyes.as_mut(), Ok(frame), &self.commanded, &expected)
             }
+            Some(Action::Align { expected, .. }) => {
+                let expected = expected.clone();
+                interpret::aligned(self.eyes.as_mut(), Ok(frame), &expected)
+            }
             _ => return Vec::new(),
         };
         self.finish_action(outcome, now_ms)
@@ -384,7 +389,7 @@ impl LiveRun {
                 };
                 Vec::new()
             }
-            Action::Look | Action::CheckGrasp { .. } => {
+            Action::Look | Action::CheckGrasp { .. } | Action::Align { .. } => {
                 self.pending = Pending::Frame { after_ms: now_ms };
                 Vec::new()
             }

@@ -16,5 +16,7 @@ pub mod run;
 pub use action::{Action, CubeTag, Outcome, Purpose};
 pub use cubes::{CubeRecord, CubeStatus, Cubes};
 pub use engine::{Engine, EngineState, LogKind, LogLine, MotionStyle};
-pub use observe::{GraspExpectation, GraspVerdict, Perception, Sighting, Survey};
+pub use observe::{
+    AlignExpectation, AlignMeasure, GraspExpectation, GraspVerdict, Perception, Sighting, Survey,
+};
 pub use plan::{IkChoice, PickPlan, PlacePlan, PlanError, Planner, Waypoint};

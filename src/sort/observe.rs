@@ -49,6 +49,27 @@ pub struct GraspVerdict {
     pub undecided: bool,
 }
 
+/// What the visual servo looks for at the approach point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AlignExpectation {
+    /// The colour of the cube aimed at.
+    pub color: String,
+    /// The joints the arm is commanded to (the approach point).
+    pub joints_deg: crate::joint::ArmJointsDeg,
+    /// Yaw of its faces about the robot z axis, deg, as the survey saw it.
+    pub yaw_deg: f64,
+}
+
+/// One look of the visual servo.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AlignMeasure {
+    /// The cube's offset on the board from where the jaws are over, robot x and y, mm: the
+    /// correction of the target.
+    pub shift_mm: [f64; 2],
+    /// What was measured, for the log ("seen 14 px right, 3 px down of where expected").
+    pub detail: String,
+}
+
 /// Turns frames into what the engine needs: the vision pipeline on a rig, anything else in
 /// tests. `survey` gets the joint angles the arm was commanded to, so that the board can be
 /// predicted from FK and the camera mount before it is found.
@@ -73,6 +94,15 @@ pub trait Perception {
         _expected: &GraspExpectation,
     ) -> Option<Survey> {
         self.survey(frame, joints_deg).ok()
+    }
+
+    /// The visual servo's look at the approach point: how far the cube lies from the jaws.
+    fn align(
+        &mut self,
+        _frame: &crate::camera::Frame,
+        _expected: &AlignExpectation,
+    ) -> Result<AlignMeasure, String> {
+        Err("these eyes cannot align".into())
     }
 
     /// Registers the empty board in `frame` (taken at `joints_deg`) and seeds the tracking;

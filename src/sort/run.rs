@@ -71,6 +71,10 @@ pub fn execute<R: RunRig>(
                 expected,
             )
         }
+        Action::Align { expected, .. } => {
+            let frame = rig.frame();
+            interpret::aligned(perception, frame.as_ref().map_err(Clone::clone), expected)
+        }
         Action::Finish => Outcome::Waited,
     }
 }

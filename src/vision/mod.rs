@@ -3,6 +3,7 @@
 //! robot-frame positions, the grasp check, camera calibration, and the original's pipeline as
 //! a benchmark baseline.
 
+pub mod align;
 pub mod baseline;
 pub mod calibrate;
 pub mod clahe;

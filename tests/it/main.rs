@@ -109,6 +109,8 @@ mod sim_world;
 #[cfg(test)]
 mod sort_cli;
 #[cfg(test)]
+mod sort_engine_align;
+#[cfg(test)]
 mod sort_engine_script;
 #[cfg(test)]
 mod sort_engine_sim;

@@ -1,0 +1,147 @@
+//! The visual servo at the approach point (`[sort] visual_servo`): above the cube the wrist
+//! camera measures how far the cube lies from where the open jaws are; beyond
+//! `sort.servo.tolerance_mm` the target is moved by what was measured, the pick planned again
+//! through the same planner and gate, and the arm looks again from the new approach point, up
+//! to `sort.servo.max_iterations` looks. Within tolerance the jaws descend from where they are;
+//! after the last look they descend on its correction (the grasp check judges the result); a
+//! look that measures nothing descends as planned. Each look is logged with its numbers.
+
+use super::{Engine, LogKind};
+use crate::sort::action::{Action, CubeTag, Purpose};
+use crate::sort::observe::{AlignExpectation, AlignMeasure, Sighting};
+use crate::sort::plan::PickPlan;
+
+/// The grasp under way between its looks.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Aligning {
+    /// The cube as the survey saw it.
+    sighting: Sighting,
+    /// The correction of its position so far, robot x and y, mm.
+    shift_mm: [f64; 2],
+}
+
+impl Engine {
+    /// To the approach point of `plan`, settle, look (look number `look` of this grasp).
+    pub(super) fn queue_align(
+        &mut self,
+        cube: &CubeTag,
+        sighting: &Sighting,
+        plan: &PickPlan,
+        shift_mm: [f64; 2],
+        look: u32,
+    ) {
+        self.push_move(
+            &plan.above,
+            self.open_deg,
+            Purpose::AbovePick { cube: cube.clone() },
+        );
+        self.queue.push_back(Action::Wait { ms: self.settle_ms });
+        self.queue.push_back(Action::Align {
+            cube: cube.clone(),
+            expected: AlignExpectation {
+                color: cube.color.clone(),
+                joints_deg: plan.above.joints_deg,
+                yaw_deg: sighting.yaw_deg,
+            },
+            look,
+        });
+        self.pick = Some(plan.clone());
+        self.aligning = Some(Aligning {
+            sighting: sighting.clone(),
+            shift_mm,
+        });
+    }
+
+    /// What the look `look` at `cube` measured (or why it measured nothing): descend, or
+    /// correct and look again.
+    pub(super) fn aligned(
+        &mut self,
+        cube: &CubeTag,
+        look: u32,
+        measured: Result<&AlignMeasure, &str>,
+    ) {
+        self.align_looks += 1;
+        let (Some(state), Some(plan)) = (self.aligning.clone(), self.pick.clone()) else {
+            self.fault(format!(
+                "internal: {cube} was looked at with no grasp under way"
+            ));
+            return;
+        };
+        let tolerance = self.servo.tolerance_mm;
+        let m = match measured {
+            Ok(m) => m,
+            Err(why) => {
+                self.say(
+                    LogKind::Retry,
+                    format!("{cube}: visual servo look {look}: {why}; descending as planned"),
+                );
+                self.descend_aligned(cube, &plan);
+                return;
+            }
+        };
+        let [dx, dy] = m.shift_mm;
+        let off = dx.hypot(dy);
+        let numbers = format!(
+            "off by ({dx:+.1}, {dy:+.1}) mm = {off:.1} mm ({})",
+            m.detail
+        );
+        if off <= tolerance {
+            self.say(
+                LogKind::Grasp,
+                format!(
+                    "{cube}: visual servo look {look}: {numbers}, within {tolerance:.1} mm; \
+                     descending"
+                ),
+            );
+            self.descend_aligned(cube, &plan);
+            return;
+        }
+        let shift = [state.shift_mm[0] + dx, state.shift_mm[1] + dy];
+        let mut corrected = state.sighting.clone();
+        corrected.top_mm[0] += shift[0];
+        corrected.top_mm[1] += shift[1];
+        let replanned = self.planner.pick(&corrected, &self.pose_deg);
+        let max = self.servo.max_iterations;
+        let moved = format!(
+            "target moved ({:+.1}, {:+.1}) mm in all",
+            shift[0], shift[1]
+        );
+        match replanned {
+            Err(e) => {
+                self.say(
+                    LogKind::Retry,
+                    format!(
+                        "{cube}: visual servo look {look}: {numbers}; the corrected target is \
+                         not reachable ({e}); descending as planned"
+                    ),
+                );
+                self.descend_aligned(cube, &plan);
+            }
+            Ok(p) if look < max => {
+                self.say(
+                    LogKind::Retry,
+                    format!(
+                        "{cube}: visual servo look {look} of {max}: {numbers}, beyond \
+                         {tolerance:.1} mm; {moved}; looking again"
+                    ),
+                );
+                self.queue_align(cube, &state.sighting, &p, shift, look + 1);
+            }
+            Ok(p) => {
+                self.say(
+                    LogKind::Retry,
+                    format!(
+                        "{cube}: visual servo look {look} of {max}: still {numbers}, beyond \
+                         {tolerance:.1} mm; {moved}; descending on it (no more looks)"
+                    ),
+                );
+                self.descend_aligned(cube, &p);
+            }
+        }
+    }
+
+    fn descend_aligned(&mut self, cube: &CubeTag, plan: &PickPlan) {
+        self.aligned_grasps += 1;
+        self.queue_descent(cube, plan, None);
+    }
+}
