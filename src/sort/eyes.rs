@@ -177,6 +177,7 @@ impl Perception for VisionEyes {
                 &expected.joints_deg,
                 &expected.color,
                 expected.yaw_deg,
+                expected.cube_in_jaws_mm,
             )
             .map_err(|e| e.to_string())?;
         let detections = self

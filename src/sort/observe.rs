@@ -58,6 +58,8 @@ pub struct AlignExpectation {
     pub joints_deg: crate::joint::ArmJointsDeg,
     /// Yaw of its faces about the robot z axis, deg, as the survey saw it.
     pub yaw_deg: f64,
+    /// Where the plan puts the cube's centre in the jaw frame at the approach point, mm.
+    pub cube_in_jaws_mm: [f64; 3],
 }
 
 /// One look of the visual servo.

@@ -168,6 +168,17 @@ impl Planner {
         }
     }
 
+    /// Where the plan's jaw centre at the grasp (the cube's centre) lies in the jaw frame at its
+    /// approach point, mm: (0, 0, approach_mm) when both share the approach; the descent
+    /// assumes it (the visual servo's prediction).
+    pub fn grasp_in_jaws(&self, plan: &PickPlan) -> [f64; 3] {
+        let pads = nalgebra::Translation3::new(0.0, 0.0, self.pick.pad_depth_mm);
+        let jaws = |q: &ArmJointsDeg| self.arm.chain.frames(q)[4] * pads;
+        let at = jaws(&plan.above.joints_deg).inverse()
+            * (jaws(&plan.grasp.joints_deg) * nalgebra::Point3::origin());
+        [at.x, at.y, at.z]
+    }
+
     pub fn arm(&self) -> &Arm {
         &self.arm
     }

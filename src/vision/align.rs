@@ -49,16 +49,16 @@ pub fn area_centroid(outline: &Outline) -> (f64, [f64; 2]) {
     (a.abs() / 2.0, [cx / (3.0 * a), cy / (3.0 * a)])
 }
 
-/// The cube `depth_mm` beyond the jaw centre at `q`, moved `shift_mm` on the board, as the
+/// The cube at `in_jaws_mm` in the jaw frame at `q`, moved `shift_mm` on the board, as the
 /// camera sees it; `None` when it is behind the camera.
 pub fn prediction(
     view: &JawView,
     q: &ArmJointsDeg,
-    depth_mm: f64,
+    in_jaws_mm: [f64; 3],
     shift_mm: [f64; 2],
     yaw_deg: f64,
 ) -> Option<Prediction> {
-    let outline = view.cube_ahead(q, depth_mm, shift_mm, yaw_deg)?;
+    let outline = view.cube_ahead(q, in_jaws_mm, shift_mm, yaw_deg)?;
     let (area_px, centre_px) = area_centroid(&outline);
     Some(Prediction {
         outline,
@@ -74,11 +74,11 @@ pub fn prediction(
 pub fn shift_for(
     view: &JawView,
     q: &ArmJointsDeg,
-    depth_mm: f64,
+    in_jaws_mm: [f64; 3],
     yaw_deg: f64,
     seen_px: [f64; 2],
 ) -> Option<[f64; 2]> {
-    let centre = |s: [f64; 2]| prediction(view, q, depth_mm, s, yaw_deg).map(|p| p.centre_px);
+    let centre = |s: [f64; 2]| prediction(view, q, in_jaws_mm, s, yaw_deg).map(|p| p.centre_px);
     let mut s = [0.0, 0.0];
     for _ in 0..SOLVE_ROUNDS {
         let c = centre(s)?;
@@ -136,7 +136,6 @@ pub struct Aligner {
     colors: ColorTable,
     clahe: Ptr<CLAHE>,
     settings: VisualServo,
-    depth_mm: f64,
 }
 
 impl Aligner {
@@ -150,20 +149,21 @@ impl Aligner {
                 Size::new(tiles, tiles),
             )?,
             settings: config.sort.servo.clone(),
-            depth_mm: config.pick.approach_mm,
         })
     }
 
-    /// Measures the `color` cube (its faces turned `yaw_deg`) below the jaws in a BGR frame
-    /// taken at the approach point `q`.
+    /// Measures the `color` cube (its faces turned `yaw_deg`, its centre planned at
+    /// `in_jaws_mm` in the jaw frame) below the jaws in a BGR frame taken at the approach
+    /// point `q`.
     pub fn measure(
         &mut self,
         bgr: &Mat,
         q: &ArmJointsDeg,
         color: &str,
         yaw_deg: f64,
+        in_jaws_mm: [f64; 3],
     ) -> Result<AlignReading, VisionError> {
-        let Some(expected) = prediction(&self.view, q, self.depth_mm, [0.0, 0.0], yaw_deg) else {
+        let Some(expected) = prediction(&self.view, q, in_jaws_mm, [0.0, 0.0], yaw_deg) else {
             let nowhere = Prediction {
                 outline: Vec::new(),
                 centre_px: [0.0, 0.0],
@@ -234,7 +234,7 @@ impl Aligner {
                 ),
             ));
         }
-        let shift = shift_for(&self.view, q, self.depth_mm, yaw_deg, seen);
+        let shift = shift_for(&self.view, q, in_jaws_mm, yaw_deg, seen);
         Ok(AlignReading {
             expected_px: expected.centre_px,
             seen_px: Some(seen),
@@ -329,9 +329,12 @@ fn nearest_blob(
 mod tests {
     use super::*;
 
-    fn view() -> (JawView, f64) {
+    fn view() -> (JawView, [f64; 3]) {
         let config = crate::config::shipped();
-        (JawView::from_config(&config), config.pick.approach_mm)
+        (
+            JawView::from_config(&config),
+            [0.0, 0.0, config.pick.approach_mm],
+        )
     }
 
     /// A tilted approach point of the shipped arm (above a cube near the board's centre).
@@ -375,13 +378,27 @@ mod tests {
         let p = prediction(&v, &ABOVE, depth, [0.0, 0.0], 0.0).unwrap();
         let seen = [p.centre_px[0] + 20.0, p.centre_px[1]];
         let near = shift_for(&v, &ABOVE, depth, 0.0, seen).unwrap();
-        let p_far = prediction(&v, &ABOVE, depth + 40.0, [0.0, 0.0], 0.0).unwrap();
+        let p_far = prediction(
+            &v,
+            &ABOVE,
+            [depth[0], depth[1], depth[2] + 40.0],
+            [0.0, 0.0],
+            0.0,
+        )
+        .unwrap();
         let seen_far = [p_far.centre_px[0] + 20.0, p_far.centre_px[1]];
-        let far = shift_for(&v, &ABOVE, depth + 40.0, 0.0, seen_far).unwrap();
+        let far = shift_for(
+            &v,
+            &ABOVE,
+            [depth[0], depth[1], depth[2] + 40.0],
+            0.0,
+            seen_far,
+        )
+        .unwrap();
         let (n, f) = (near[0].hypot(near[1]), far[0].hypot(far[1]));
         assert!(
             n > 0.5 && f > 1.1 * n,
-            "{n} mm at {depth} mm vs {f} mm further"
+            "{n} mm at {depth:?} mm vs {f} mm further"
         );
     }
 

@@ -126,18 +126,20 @@ impl JawView {
             .collect()
     }
 
-    /// The cube the jaws at `q` are exactly over, `depth_mm` beyond the jaw centre along the
-    /// approach, moved `shift_mm` (robot x, y) on the board and turned `yaw_deg` about the
-    /// vertical (the visual servo's prediction). Camera and jaws ride together, so where it
-    /// appears depends on the wrist roll and the jaws' tilt, not on where FK puts the arm.
+    /// The cube the jaws at `q` are exactly over, its centre at `in_jaws_mm` in the jaw frame
+    /// (about the approach distance beyond the jaw centre), moved `shift_mm` (robot x, y) on
+    /// the board and turned `yaw_deg` about the vertical (the visual servo's prediction).
+    /// Camera and jaws ride together, so where it appears depends on the wrist roll and the
+    /// jaws' tilt, not on where FK puts the arm.
     pub fn cube_ahead(
         &self,
         q: &ArmJointsDeg,
-        depth_mm: f64,
+        in_jaws_mm: [f64; 3],
         shift_mm: [f64; 2],
         yaw_deg: f64,
     ) -> Option<Outline> {
-        let centre = self.jaws(q) * Point3::new(0.0, 0.0, depth_mm);
+        let [x, y, z] = in_jaws_mm;
+        let centre = self.jaws(q) * Point3::new(x, y, z);
         let pose = Isometry3::from_parts(
             Translation3::new(centre.x + shift_mm[0], centre.y + shift_mm[1], centre.z),
             UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw_deg.to_radians()),

@@ -125,6 +125,8 @@ mod sort_resume;
 #[cfg(test)]
 mod sort_stop;
 #[cfg(test)]
+mod sort_visual_servo;
+#[cfg(test)]
 mod vision_board_pose;
 #[cfg(test)]
 mod vision_calibrate;

@@ -154,6 +154,14 @@ fn the_looks_move_the_target_until_the_cube_is_within_tolerance() {
     assert_eq!(look, 1);
     assert_eq!(expected.color, "red");
     assert_eq!(expected.yaw_deg, 12.0);
+    // The cube lies the approach distance ahead of the jaws, where the descent goes.
+    let [x, y, z] = expected.cube_in_jaws_mm;
+    let ahead = (x * x + y * y + z * z).sqrt();
+    assert!(
+        (ahead - config.pick.approach_mm).abs() < 5.0,
+        "{:?}",
+        expected.cube_in_jaws_mm
+    );
     let first_above = d.joints(is_above)[0];
     d.feed(measure(6.0, -4.0));
     // Above the corrected target (planned from where the arm stands), and a second look.

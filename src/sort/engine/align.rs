@@ -42,6 +42,7 @@ impl Engine {
                 color: cube.color.clone(),
                 joints_deg: plan.above.joints_deg,
                 yaw_deg: sighting.yaw_deg,
+                cube_in_jaws_mm: self.planner.grasp_in_jaws(plan),
             },
             look,
         });
