@@ -111,6 +111,8 @@ mod sim_world;
 #[cfg(test)]
 mod sort_cli;
 #[cfg(test)]
+mod sort_engine_align;
+#[cfg(test)]
 mod sort_engine_script;
 #[cfg(test)]
 mod sort_engine_sim;
@@ -124,6 +126,8 @@ mod sort_report_numbers;
 mod sort_resume;
 #[cfg(test)]
 mod sort_stop;
+#[cfg(test)]
+mod sort_visual_servo;
 #[cfg(test)]
 mod vision_board_pose;
 #[cfg(test)]
