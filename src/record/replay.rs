@@ -42,6 +42,11 @@ pub enum ReplayError {
     },
     #[error("{}: {message}", path.display())]
     BadFrame { path: PathBuf, message: String },
+    #[error(
+        "{}: a link to {} outside the recording: a recording's files are its own",
+        path.display(), target.display()
+    )]
+    LinkOut { path: PathBuf, target: PathBuf },
     #[error("{0}")]
     Config(#[from] crate::config::ConfigError),
     #[error("{0}")]
@@ -114,14 +119,21 @@ fn frame_name_problem(dir: &Path, name: &str) -> Option<String> {
             "frame {name:?} leaves the recording (only plain names under it, no ..)"
         ));
     }
-    let inside = dir.canonicalize().ok()?;
-    match dir.join(path).canonicalize() {
-        Ok(real) if !real.starts_with(&inside) => Some(format!(
+    link_out(dir, path).map(|real| {
+        format!(
             "frame {name:?} is a link to {} outside the recording",
             real.display()
-        )),
-        _ => None,
-    }
+        )
+    })
+}
+
+/// Where `name` under `dir` truly leads when that is outside `dir` (a link out of it).
+fn link_out(dir: &Path, name: &Path) -> Option<PathBuf> {
+    let inside = dir.canonicalize().ok()?;
+    dir.join(name)
+        .canonicalize()
+        .ok()
+        .filter(|real| !real.starts_with(&inside))
 }
 
 /// Joint angles the config's joints cannot take are not a recording of this arm.
@@ -150,12 +162,39 @@ impl Recording {
                 what: "no config.toml".into(),
             });
         }
+        // The recorder writes its files itself: one that is a link out of the folder is
+        // another session's (or no session's) file.
+        for name in [
+            "config.toml",
+            "detections.jsonl",
+            "events.jsonl",
+            "transcript.jsonl",
+        ] {
+            if let Some(target) = link_out(dir, Path::new(name)) {
+                return Err(ReplayError::LinkOut {
+                    path: dir.join(name),
+                    target,
+                });
+            }
+        }
         let config = Config::load(&config_path)?;
         let path = dir.join("detections.jsonl");
         let mut frames = Vec::new();
+        // The recorder names each frame once: a name seen again is a damaged file (and 2,000
+        // lines naming one frame would run the pipeline 2,000 times).
+        let mut named: HashMap<String, usize> = HashMap::new();
         for (line, record) in read_lines::<FrameRecord>(&path, DETECTIONS_FILE)? {
             let problem = frame_name_problem(dir, &record.frame)
-                .or_else(|| joints_problem(&config, &record.joints_deg));
+                .or_else(|| joints_problem(&config, &record.joints_deg))
+                .or_else(|| {
+                    named.get(&record.frame).map(|first| {
+                        format!(
+                            "frame {:?} is named again (first on line {first}): each recorded \
+                             frame has one line",
+                            record.frame
+                        )
+                    })
+                });
             if let Some(message) = problem {
                 return Err(ReplayError::BadLine {
                     path,
@@ -163,6 +202,7 @@ impl Recording {
                     message,
                 });
             }
+            named.insert(record.frame.clone(), line);
             frames.push(record);
         }
         let stored = stored_frames(&dir.join("frames"));

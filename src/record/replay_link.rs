@@ -53,6 +53,19 @@ impl ReplayLink {
         self.divergence.as_ref()
     }
 
+    /// After the run: the first recorded line today's run never reached, when it ended
+    /// without a divergence (the recorded session went on: its events were cut short).
+    pub fn unreproduced(&self) -> Option<LineDivergence> {
+        if self.divergence.is_some() {
+            return None;
+        }
+        self.lines.get(self.next).map(|l| LineDivergence {
+            line: self.next + 1,
+            recorded: Some(format!("{} {}", l.dir, l.line)),
+            today: "nothing more (today's run had ended)".to_string(),
+        })
+    }
+
     fn diverge(&mut self, today: &str) {
         if self.divergence.is_none() {
             self.divergence = Some(LineDivergence {
@@ -180,6 +193,24 @@ mod tests {
             })
         );
         assert_eq!(link.matching(), 0);
+    }
+
+    #[test]
+    fn recorded_lines_today_never_reached_are_named() {
+        let mut link = ReplayLink::new(vec![
+            line(0, "tx", "GET"),
+            line(4, "rx", "ANGLES 0 0 0 0 0 0"),
+            line(9, "tx", "SET 1 0 0 0 0 0"),
+        ]);
+        link.write(b"GET\n").unwrap();
+        assert_eq!(link.read(100).unwrap(), b"ANGLES 0 0 0 0 0 0\r\n");
+        let d = link.unreproduced().unwrap();
+        assert_eq!(
+            (d.line, d.recorded.as_deref()),
+            (3, Some("tx SET 1 0 0 0 0 0"))
+        );
+        link.write(b"SET 1 0 0 0 0 0\n").unwrap();
+        assert!(link.unreproduced().is_none());
     }
 
     #[test]

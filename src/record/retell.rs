@@ -141,13 +141,28 @@ pub fn retell(
         }
         engine.feed(outcome);
     }
+    // Every recorded action was told again, but today's run goes on: the recording ends
+    // early (its last lines cut off, or emptied).
+    if action_divergence.is_none()
+        && let Some(next) = engine.next()
+    {
+        action_divergence = Some(Divergence {
+            file: "events.jsonl",
+            line: events.len() + 1,
+            recorded: None,
+            today: next.to_string(),
+        });
+    }
     let link = rig.bus.transport();
-    let line_divergence = link.divergence().map(|d| Divergence {
+    let in_transcript = |d: &super::replay_link::LineDivergence| Divergence {
         file: "transcript.jsonl",
         line: d.line,
         recorded: d.recorded.clone(),
         today: d.today.clone(),
-    });
+    };
+    let line_divergence = link.divergence().map(in_transcript);
+    // The recorded serial lines go on after today's run ended where nothing else diverged.
+    let unreproduced = link.unreproduced().as_ref().map(in_transcript);
     Ok(Retold {
         actions: events.len(),
         actions_matching,
@@ -155,7 +170,7 @@ pub fn retell(
         lines_matching: link.matching(),
         // A serial line that differs silences the link, so the action it belongs to fails
         // too: the line is where the run left the recording.
-        first_divergence: line_divergence.or(action_divergence),
+        first_divergence: line_divergence.or(action_divergence).or(unreproduced),
     })
 }
 

@@ -36,7 +36,10 @@ pub(super) fn prepare(dir: &Path) -> Result<(), RecordError> {
 /// An existing `dir` is used only when it is a directory, not a link, and empty.
 fn existing(dir: &Path) -> Result<(), RecordError> {
     let path = dir.to_path_buf();
-    let meta = std::fs::symlink_metadata(dir).map_err(|source| RecordError::Io {
+    // `rec/` with its trailing slash would be looked at through the link `rec`: the name
+    // itself is what is checked.
+    let name: std::path::PathBuf = dir.components().collect();
+    let meta = std::fs::symlink_metadata(&name).map_err(|source| RecordError::Io {
         path: path.clone(),
         source,
     })?;

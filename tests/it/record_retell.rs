@@ -232,3 +232,77 @@ fn frames_without_detections_a_frame_of_another_size_and_impossible_joints_are_r
         "{err}"
     );
 }
+
+#[test]
+fn a_frame_named_again_is_refused_naming_both_lines() {
+    // 2,000 lines naming one frame ran the pipeline 2,000 times (minutes); the recorder names
+    // each frame once.
+    let copy = tempfile::tempdir().unwrap();
+    let s = copy_of(&recorded(), copy.path());
+    edit(&s.join("detections.jsonl"), |t| {
+        let first = t.lines().next().unwrap().to_string();
+        (first + "\n").repeat(2000)
+    });
+    let err = refused(&s);
+    assert!(
+        err.contains("detections.jsonl:2:") && err.contains("named again (first on line 1)"),
+        "{err}"
+    );
+}
+
+#[test]
+fn events_cut_at_a_whole_line_diverge_where_they_end() {
+    // Lines cut off the end (or all of them) left every recorded action matching and no
+    // divergence at all, though the transcript went on.
+    let session = recorded();
+    let events = std::fs::read_to_string(session.join("events.jsonl")).unwrap();
+    let n = events.lines().count();
+    for keep in [0, n / 2] {
+        let copy = tempfile::tempdir().unwrap();
+        let s = copy_of(&session, copy.path());
+        let kept: String = events
+            .lines()
+            .take(keep)
+            .map(|l| format!("{l}\n"))
+            .collect();
+        std::fs::write(s.join("events.jsonl"), kept).unwrap();
+        let r = report(&s);
+        assert_eq!(r["actions"], keep, "{r}");
+        assert_eq!(r["actions_matching"], keep, "{r}");
+        assert!(
+            r["lines_matching"].as_u64() < r["lines"].as_u64(),
+            "the transcript goes on: {r}"
+        );
+        let d = &r["first_divergence"];
+        assert_eq!(d["file"], "events.jsonl", "kept {keep} of {n}: {r}");
+        assert_eq!(d["line"], keep + 1, "{r}");
+        assert!(
+            d["recorded"].is_null(),
+            "the recording has nothing more: {r}"
+        );
+    }
+}
+
+#[test]
+fn a_recording_file_that_links_out_of_it_is_refused() {
+    let session = recorded();
+    for file in [
+        "config.toml",
+        "events.jsonl",
+        "transcript.jsonl",
+        "detections.jsonl",
+    ] {
+        let outside = tempfile::tempdir().unwrap();
+        let elsewhere = outside.path().join(file);
+        std::fs::copy(session.join(file), &elsewhere).unwrap();
+        let copy = tempfile::tempdir().unwrap();
+        let s = copy_of(&session, copy.path());
+        std::fs::remove_file(s.join(file)).unwrap();
+        std::os::unix::fs::symlink(&elsewhere, s.join(file)).unwrap();
+        let err = refused(&s);
+        assert!(
+            err.contains(file) && err.contains("outside the recording"),
+            "{file}: {err}"
+        );
+    }
+}
