@@ -59,7 +59,8 @@ impl Config {
         let invalid = |issues| ConfigError::Invalid { issues };
         let config: Config = toml::from_str(source).map_err(|e| {
             let start = e.span().map(|s| s.start);
-            let message = e.message().trim().to_string();
+            // The parser echoes a float where an integer belongs as 309 digits for 1e308.
+            let message = crate::number_text::short_numbers(e.message().trim());
             let (key, message) = match e.span() {
                 Some(span) if message == "duplicate key" => {
                     let key = duplicate_key_path(source, span);
@@ -90,7 +91,9 @@ impl Config {
                     file: file.to_path_buf(),
                     position: locate(source, &p.path),
                     key: p.path,
-                    message: p.message,
+                    // A bound derived from a huge value (a pose's range from a limit of
+                    // 1e-300) is said short too.
+                    message: crate::number_text::short_numbers(&p.message),
                 })
                 .collect(),
         ))

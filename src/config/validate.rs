@@ -419,6 +419,21 @@ fn safety_and_serial(c: &mut Checker, config: &Config) {
 /// the vision keep several, so the size is bounded like any other memory.
 pub const MAX_IMAGE_PX: (u32, u32) = (3840, 2160);
 
+/// The field of view of any lens across the image, deg: a focal length outside what these
+/// give is a wrong unit or a typo, and near 0 px every projection overflows (1e-300 px made
+/// the renderer's bounds infinite and panicked it).
+pub const FIELD_OF_VIEW_DEG: (f64, f64) = (1.0, 170.0);
+
+/// The focal lengths, px, that give [`FIELD_OF_VIEW_DEG`] across `size_px`, rounded outwards.
+fn focal_range_px(size_px: u32) -> (f64, f64) {
+    let half = f64::from(size_px) / 2.0;
+    let focal = |fov_deg: f64| half / (fov_deg / 2.0).to_radians().tan();
+    (
+        focal(FIELD_OF_VIEW_DEG.1).floor(),
+        focal(FIELD_OF_VIEW_DEG.0).ceil(),
+    )
+}
+
 fn camera(c: &mut Checker, cam: &Camera) {
     c.count(
         "camera.width_px",
@@ -440,8 +455,22 @@ fn camera(c: &mut Checker, cam: &Camera) {
             format!("{} is outside 1..240 frames per second", cam.fps),
         );
     }
-    c.positive("camera.fx_px", cam.fx_px, "px");
-    c.positive("camera.fy_px", cam.fy_px, "px");
+    for (key, focal, size) in [
+        ("camera.fx_px", cam.fx_px, cam.width_px),
+        ("camera.fy_px", cam.fy_px, cam.height_px),
+    ] {
+        let (lo, hi) = focal_range_px(size);
+        c.within(
+            key,
+            focal,
+            lo,
+            hi,
+            &format!(
+                "px (a field of view of {}..{} deg across {size} px)",
+                FIELD_OF_VIEW_DEG.0, FIELD_OF_VIEW_DEG.1
+            ),
+        );
+    }
     c.within(
         "camera.cx_px",
         cam.cx_px,

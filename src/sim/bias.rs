@@ -12,7 +12,10 @@ pub enum BiasError {
     NotAnArmJoint { name: String },
     #[error("'{text}' is not a finite number of degrees")]
     NotANumber { text: String },
-    #[error("{joint}={deg} is outside the allowed range -{limit}..{limit} deg")]
+    #[error(
+        "{joint}={} is outside the allowed range -{limit}..{limit} deg",
+        crate::number_text::number(*.deg)
+    )]
     OutOfRange { joint: Joint, deg: f64, limit: f64 },
 }
 
