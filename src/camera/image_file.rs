@@ -215,7 +215,14 @@ fn header_size(path: &Path, bytes: &[u8]) -> Result<(u64, u64), ImageError> {
         format,
         message: e.to_string(),
     })?;
-    Ok((size.width as u64, size.height as u64))
+    // A BMP's height is signed: negative for the rows stored top-down (a common layout),
+    // which the header reader gives as its 32-bit two's complement.
+    let height = if format == "BMP" {
+        u64::from((size.height as u32 as i32).unsigned_abs())
+    } else {
+        size.height as u64
+    };
+    Ok((size.width as u64, height))
 }
 
 /// The image files of `dir` (by their name's ending), sorted by name; a folder without any is

@@ -67,7 +67,9 @@ pub fn run(
     };
     let frame = read_image(&args.image, rule).map_err(|e| {
         let hint = match e {
-            ImageError::Size { .. } => " (use --whole-image for pixel-only detection)",
+            ImageError::Size { .. } if !args.whole_image => {
+                " (use --whole-image for pixel-only detection)"
+            }
             _ => "",
         };
         CommandError::bad_input(format!("{e}{hint}")).with_source(e)

@@ -149,3 +149,57 @@ fn text_named_png_is_not_an_image() {
     let out = visarm(&[os("detect"), os("--image"), f.as_os_str()]);
     refused(&out, "notes.png: not a readable image");
 }
+
+/// A BMP whose header says `width` x `height` (negative: rows stored top-down), 24-bit, with
+/// its pixels.
+fn bmp(width: i32, height: i32) -> Vec<u8> {
+    let row = (width as usize * 3).div_ceil(4) * 4;
+    let data = row * height.unsigned_abs() as usize;
+    let mut b = Vec::new();
+    b.extend_from_slice(b"BM");
+    b.extend_from_slice(&(54 + data as u32).to_le_bytes());
+    b.extend_from_slice(&[0; 4]);
+    b.extend_from_slice(&54u32.to_le_bytes());
+    b.extend_from_slice(&40u32.to_le_bytes());
+    b.extend_from_slice(&width.to_le_bytes());
+    b.extend_from_slice(&height.to_le_bytes());
+    b.extend_from_slice(&1u16.to_le_bytes());
+    b.extend_from_slice(&24u16.to_le_bytes());
+    b.extend_from_slice(&[0; 4]);
+    b.extend_from_slice(&(data as u32).to_le_bytes());
+    b.extend_from_slice(&[0; 16]);
+    b.resize(54 + data, 100);
+    b
+}
+
+#[test]
+fn a_top_down_bmp_has_its_true_height() {
+    // Its height is negative in the header: it read as 4294967248 and was refused.
+    let tmp = tempfile::tempdir().unwrap();
+    let f = tmp.path().join("top-down.bmp");
+    std::fs::write(&f, bmp(64, -48)).unwrap();
+    let frame = read_image(&f, SizeRule::at_most_max()).unwrap();
+    assert_eq!((frame.width_px, frame.height_px), (64, 48));
+    let bomb = tmp.path().join("bomb.bmp");
+    let mut header = bmp(64, -48);
+    header[22..26].copy_from_slice(&(-30_000i32).to_le_bytes());
+    header[18..22].copy_from_slice(&30_000i32.to_le_bytes());
+    std::fs::write(&bomb, header).unwrap();
+    let err = read_image(&bomb, SizeRule::at_most_max()).unwrap_err();
+    assert!(err.to_string().contains("header says 30000x30000"), "{err}");
+}
+
+#[test]
+fn the_whole_image_refusal_does_not_suggest_whole_image() {
+    let tmp = tempfile::tempdir().unwrap();
+    let bomb = tmp.path().join("bomb.png");
+    std::fs::write(&bomb, png_claiming(30_000, 30_000)).unwrap();
+    let out = visarm(&[
+        os("detect"),
+        os("--whole-image"),
+        os("--image"),
+        bomb.as_os_str(),
+    ]);
+    let line = refused(&out, "larger than the 3840x2160 px allowed");
+    assert!(!line.contains("use --whole-image"), "{line}");
+}
