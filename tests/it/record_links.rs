@@ -115,6 +115,24 @@ fn a_link_to_an_empty_folder_is_refused() {
 }
 
 #[test]
+fn a_link_named_with_a_trailing_slash_is_refused_too() {
+    // `rec/` is looked up through the link `rec`; the name itself is a link all the same.
+    let tmp = tempfile::tempdir().unwrap();
+    let real = tmp.path().join("real");
+    std::fs::create_dir(&real).unwrap();
+    symlink(&real, tmp.path().join("link")).unwrap();
+    let slashed = tmp.path().join("link/");
+    let err = Recorder::create(&slashed, CONFIG).unwrap_err();
+    assert!(matches!(err, RecordError::Link { .. }), "{err:?}");
+    assert_eq!(std::fs::read_dir(&real).unwrap().count(), 0);
+    let dangling = tmp.path().join("dangling");
+    symlink(tmp.path().join("nowhere"), &dangling).unwrap();
+    let err = Recorder::create(&tmp.path().join("dangling/"), CONFIG).unwrap_err();
+    assert!(matches!(err, RecordError::Link { .. }), "{err:?}");
+    assert!(!tmp.path().join("nowhere").exists());
+}
+
+#[test]
 fn a_file_in_its_place_is_refused() {
     let tmp = tempfile::tempdir().unwrap();
     let file = victim(tmp.path(), "rec");
