@@ -129,10 +129,14 @@ pub fn with_fit(config: &Config, fit: &Fit) -> Config {
 /// Writes the fit into the config at `path`; the backup's path.
 pub fn write_fit(config: &Config, path: &Path, outcome: &Outcome) -> Result<PathBuf, CommandError> {
     save(path, &edits(config, &outcome.fit)).map_err(|e| {
-        CommandError::new(
-            ExitCode::Fault,
-            format!("cannot write the calibration: {e}"),
-        )
+        // A read-only config or a `.bak` that is a link is bad input, as `calibrate --write`
+        // says it; a write that failed midway is a fault.
+        let code = if e.is_refusal() {
+            ExitCode::BadInput
+        } else {
+            ExitCode::Fault
+        };
+        CommandError::new(code, format!("cannot write the calibration: {e}"))
     })
 }
 

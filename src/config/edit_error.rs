@@ -51,3 +51,12 @@ pub enum EditError {
     #[error("the change would make the config invalid, nothing was written:\n{0}")]
     Invalid(#[source] ConfigError),
 }
+
+impl EditError {
+    /// The file or the change was refused as it is (read-only, a `.bak` that is no regular
+    /// file, a key missing, a value or a result that is not valid): bad input, nothing written.
+    /// The others failed while writing (a full disk).
+    pub fn is_refusal(&self) -> bool {
+        !matches!(self, EditError::Io { .. } | EditError::InPlace { .. })
+    }
+}

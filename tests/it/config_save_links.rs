@@ -191,3 +191,23 @@ fn a_config_link_that_loops_is_refused_naming_it() {
     assert!(matches!(err, EditError::Unreadable(_)), "{err:?}");
     assert!(err.to_string().contains("a.toml"), "{err}");
 }
+
+#[test]
+fn calibrate_arm_refuses_a_read_only_config_as_bad_input() {
+    // It said so with exit 5, a fault, where `calibrate --write` says exit 2.
+    let tmp = tempfile::tempdir().unwrap();
+    let file = rig_file(tmp.path());
+    std::fs::set_permissions(&file, std::fs::Permissions::from_mode(0o444)).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_visarm"))
+        .arg("--config")
+        .arg(&file)
+        .args(["calibrate-arm", "--write", "--sim-bias", "base=2"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("rig.toml: read-only (mode 0444)"), "{err}");
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), shipped());
+    assert!(!backup_path(&file).exists());
+}
