@@ -18,6 +18,9 @@ const POLL: Duration = Duration::from_millis(200);
 pub struct CameraFeed {
     thread: NewestThread<Frame>,
     ended: Receiver<CameraError>,
+    /// How the source ended, once [`CameraFeed::frame_after`] has heard it: every later
+    /// wait says it again (a folder's unreadable image), not a bare time-out.
+    why_ended: std::sync::OnceLock<CameraError>,
 }
 
 impl CameraFeed {
@@ -48,7 +51,11 @@ impl CameraFeed {
             }
         })
         .map_err(|e| CameraError::Device(format!("cannot start the camera thread: {e}")))?;
-        Ok(CameraFeed { thread, ended })
+        Ok(CameraFeed {
+            thread,
+            ended,
+            why_ended: std::sync::OnceLock::new(),
+        })
     }
 
     pub fn frames(&self) -> &Receiver<Frame> {
@@ -65,7 +72,16 @@ impl CameraFeed {
             match self.frames().recv_timeout(left) {
                 Ok(f) if f.timestamp_ms >= asked_ms => return Ok(f),
                 Ok(_) => {}
-                Err(_) => return Err(self.ended().try_recv().unwrap_or(CameraError::Timeout)),
+                Err(_) => {
+                    if let Ok(why) = self.ended().try_recv() {
+                        let _ = self.why_ended.set(why);
+                    }
+                    return Err(self
+                        .why_ended
+                        .get()
+                        .cloned()
+                        .unwrap_or(CameraError::Timeout));
+                }
             }
         }
     }
@@ -78,5 +94,34 @@ impl CameraFeed {
     /// Stops the thread and waits for it (at most one poll or one period step).
     pub fn stop(&mut self) {
         self.thread.stop();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A folder whose next image cannot be read, say.
+    struct Unreadable;
+
+    impl FrameSource for Unreadable {
+        fn next_frame(&mut self, _timeout: Duration) -> Result<Frame, CameraError> {
+            Err(CameraError::Device("b.png: a named pipe".into()))
+        }
+    }
+
+    #[test]
+    fn every_wait_after_the_source_ended_says_why() {
+        // The first wait heard the reason; a sort run's later looks got a bare time-out.
+        let feed = CameraFeed::spawn(
+            Box::new(Unreadable),
+            Duration::from_millis(10),
+            Arc::new(|| 0),
+        )
+        .unwrap();
+        for _ in 0..3 {
+            let err = feed.frame_after(0, Duration::from_secs(5)).unwrap_err();
+            assert_eq!(err, CameraError::Device("b.png: a named pipe".into()));
+        }
     }
 }
