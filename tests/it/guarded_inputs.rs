@@ -142,9 +142,10 @@ fn replay_refuses_dev_zero_linked_as_detections_jsonl() {
     std::fs::remove_file(&detections).unwrap();
     std::os::unix::fs::symlink("/dev/zero", &detections).unwrap();
     let out = visarm(&[os("replay"), tmp.path().as_os_str(), os("--headless")]);
+    // Refused before it is opened: the link leads out of the recording.
     refused(
         &out,
-        "detections.jsonl: a character device, not a regular file",
+        "detections.jsonl: a link to /dev/zero outside the recording",
     );
 }
 
