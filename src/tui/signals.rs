@@ -13,10 +13,13 @@ use signal_hook::consts::signal::{
 use std::sync::atomic::{AtomicI32, Ordering};
 
 /// Every signal whose default action ends the process and that a handler may catch (not
-/// SIGKILL or SIGSTOP; not the faults SIGSEGV, SIGBUS, SIGILL, SIGFPE, SIGABRT, SIGTRAP and
-/// SIGSYS, which the process raises on itself and cannot return from). Each is turned into a
-/// soft stop and a clean exit with the terminal restored.
-pub const TERMINATING: [i32; 14] = [
+/// SIGKILL or SIGSTOP; not SIGSEGV, SIGBUS, SIGILL and SIGFPE, which only a fault of the
+/// process raises and which no safe handler can return from). Each is turned into a soft stop
+/// and a clean exit with the terminal restored. SIGABRT, SIGTRAP and SIGSYS are among them:
+/// sent from outside (`kill -ABRT`) they are an operator's or a supervisor's request like any
+/// other; raised by the process itself (an abort) the default action still follows the
+/// handler, as before.
+pub const TERMINATING: [i32; 17] = [
     SIGHUP,
     SIGINT,
     SIGQUIT,
@@ -31,6 +34,9 @@ pub const TERMINATING: [i32; 14] = [
     SIGIO,
     nix::libc::SIGPWR,
     nix::libc::SIGSTKFLT,
+    nix::libc::SIGABRT,
+    nix::libc::SIGTRAP,
+    nix::libc::SIGSYS,
 ];
 
 static RECEIVED: AtomicI32 = AtomicI32::new(0);

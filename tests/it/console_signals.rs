@@ -1,4 +1,5 @@
-//! Every terminating signal (SIGQUIT, SIGUSR1, SIGALRM as well as SIGHUP, SIGINT and SIGTERM)
+//! Every terminating signal (SIGQUIT, SIGUSR1, SIGALRM, SIGABRT sent from outside, as well as
+//! SIGHUP, SIGINT and SIGTERM)
 //! stops the arm, gives the terminal back (cooked, main screen, cursor shown) and ends the
 //! console with 128 + the signal's number, the log naming the signal and where the arm stopped.
 
@@ -112,4 +113,20 @@ fn a_second_signal_ends_a_console_stuck_in_its_quit_at_once() {
     );
     assert!(s.contains("[exited 143]"), "{s}");
     assert_restored(&pane, &s);
+}
+
+/// Sent from outside, the signals whose default action dumps core are requests to end, too.
+#[test]
+fn sigabrt_from_outside_restores_the_terminal_and_exits_134() {
+    ends_on("ABRT", 134);
+}
+
+#[test]
+fn sigtrap_from_outside_restores_the_terminal_and_exits_133() {
+    ends_on("TRAP", 133);
+}
+
+#[test]
+fn sigsys_from_outside_restores_the_terminal_and_exits_159() {
+    ends_on("SYS", 159);
 }
