@@ -216,10 +216,11 @@ impl Recording {
                 ),
             });
         }
-        let events = read_lines::<EventRecord>(&dir.join("events.jsonl"), SESSION_FILE)?
-            .into_iter()
-            .map(|(_, r)| r)
-            .collect();
+        let events: Vec<EventRecord> =
+            read_lines::<EventRecord>(&dir.join("events.jsonl"), SESSION_FILE)?
+                .into_iter()
+                .map(|(_, r)| r)
+                .collect();
         let transcript_path = dir.join("transcript.jsonl");
         let mut transcript = Vec::new();
         for (line, record) in read_lines::<TranscriptLine>(&transcript_path, SESSION_FILE)? {
@@ -231,6 +232,19 @@ impl Recording {
                 });
             }
             transcript.push(record);
+        }
+        // A run talks to the arm from its first step (the pose read back): steps without a
+        // serial line mean the transcript was emptied.
+        if transcript.is_empty() && !events.is_empty() {
+            return Err(ReplayError::BadLine {
+                path: transcript_path,
+                line: 1,
+                message: format!(
+                    "no serial line recorded, but events.jsonl holds {} step(s): the file was \
+                     emptied or cut",
+                    events.len()
+                ),
+            });
         }
         Ok(Recording {
             dir: dir.to_path_buf(),

@@ -3,7 +3,7 @@
 
 use std::path::Path;
 use visarm::camera::Frame;
-use visarm::record::{RecordedDetection, Recorder, Recording, ReplayError};
+use visarm::record::{RecordedDetection, Recorder, Recording, ReplayError, TranscriptLine};
 
 const CONFIG: &str = include_str!("../../config/visarm.toml");
 
@@ -42,6 +42,13 @@ fn session(dir: &Path) {
     .unwrap();
     r.frame(&frame(200), [-6.0, 29.0, 77.0, 90.0, -10.0], vec![])
         .unwrap();
+    // A run reads the pose back first: a session with steps has serial lines.
+    r.transcript(&[TranscriptLine {
+        t_ms: 0,
+        dir: "tx".into(),
+        line: "GET".into(),
+    }])
+    .unwrap();
     r.event("look at the board".into(), "1 cube".into())
         .unwrap();
 }

@@ -306,3 +306,16 @@ fn a_recording_file_that_links_out_of_it_is_refused() {
         );
     }
 }
+
+#[test]
+fn an_emptied_transcript_is_refused_naming_it() {
+    let session = recorded();
+    let copy = tempfile::tempdir().unwrap();
+    let s = copy_of(&session, copy.path());
+    std::fs::write(s.join("transcript.jsonl"), "").unwrap();
+    let err = refused(&s);
+    assert!(
+        err.contains("transcript.jsonl") && err.contains("no serial line recorded"),
+        "{err}"
+    );
+}
