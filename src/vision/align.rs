@@ -7,12 +7,11 @@
 //! The maths ([`prediction`], [`shift_for`]) is pure; [`Aligner::measure`] adds the image.
 
 use super::VisionError;
-use super::color::ColorTable;
 use super::jaw_view::{JawView, Outline, bounds};
+use super::region_labels::{RegionLabeller, padded_rect};
 use crate::config::{Config, VisualServo};
 use crate::joint::ArmJointsDeg;
-use opencv::core::{Mat, Ptr, Rect, Size};
-use opencv::imgproc::CLAHE;
+use opencv::core::{Mat, Rect};
 use opencv::prelude::*;
 
 /// Gauss-Newton rounds of [`shift_for`]; the projection is nearly linear over a few cm, so
@@ -133,21 +132,15 @@ impl AlignReading {
 /// The measurement with its reusable parts.
 pub struct Aligner {
     view: JawView,
-    colors: ColorTable,
-    clahe: Ptr<CLAHE>,
+    labeller: RegionLabeller,
     settings: VisualServo,
 }
 
 impl Aligner {
     pub fn new(config: &Config) -> Result<Aligner, VisionError> {
-        let tiles = config.vision.clahe_tiles as i32;
         Ok(Aligner {
             view: JawView::from_config(config),
-            colors: ColorTable::new(&config.colors),
-            clahe: opencv::imgproc::create_clahe(
-                config.vision.clahe_clip_limit,
-                Size::new(tiles, tiles),
-            )?,
+            labeller: RegionLabeller::new(config)?,
             settings: config.sort.servo.clone(),
         })
     }
@@ -175,7 +168,7 @@ impl Aligner {
                 "the cube below the jaws would be behind the camera".into(),
             ));
         };
-        let Some(class) = self.colors.names.iter().position(|n| n == color) else {
+        let Some(class) = self.labeller.colors.names.iter().position(|n| n == color) else {
             return Ok(AlignReading::missed(
                 &expected,
                 0.0,
@@ -189,7 +182,7 @@ impl Aligner {
                 "the cube is expected out of the camera's view".into(),
             ));
         };
-        let labels = self.labels(bgr, region)?;
+        let labels = self.labeller.labels(bgr, region)?;
         let label = u8::try_from(class + 1).unwrap_or(u8::MAX);
         let blob = nearest_blob(
             labels.data_bytes()?,
@@ -249,38 +242,12 @@ impl Aligner {
 
     /// The part of the frame within `search_radius_px` of the expected outline.
     fn region(&self, expected: &Prediction, width: i32, height: i32) -> Option<Rect> {
-        let (x0, y0, x1, y1) = bounds(&expected.outline);
-        let r = self.settings.search_radius_px;
-        let clamp = |v: f64, hi: i32| (v.max(0.0) as i32).min(hi);
-        let (rx0, ry0) = (
-            clamp((x0 - r).floor(), width),
-            clamp((y0 - r).floor(), height),
-        );
-        let (rx1, ry1) = (
-            clamp((x1 + r).ceil(), width),
-            clamp((y1 + r).ceil(), height),
-        );
-        (rx1 - rx0 >= 2 && ry1 - ry0 >= 2).then(|| Rect::new(rx0, ry0, rx1 - rx0, ry1 - ry0))
-    }
-
-    /// One colour label per pixel of `region` (V equalised as the survey's detection does).
-    fn labels(&mut self, bgr: &Mat, region: Rect) -> Result<Mat, VisionError> {
-        let part = Mat::roi(bgr, region)?.try_clone()?;
-        let mut hsv = Mat::default();
-        opencv::imgproc::cvt_color_def(&part, &mut hsv, opencv::imgproc::COLOR_BGR2HSV)?;
-        let mut v = Mat::default();
-        opencv::core::extract_channel(&hsv, &mut v, 2)?;
-        let mut v_eq = Mat::default();
-        self.clahe.apply(&v, &mut v_eq)?;
-        let mut labels =
-            Mat::zeros(region.height, region.width, opencv::core::CV_8UC1)?.to_mat()?;
-        self.colors.label_image(
-            hsv.data_bytes()?,
-            v_eq.data_bytes()?,
-            None,
-            labels.data_bytes_mut()?,
-        );
-        Ok(labels)
+        padded_rect(
+            bounds(&expected.outline),
+            self.settings.search_radius_px,
+            width,
+            height,
+        )
     }
 }
 

@@ -11,12 +11,11 @@
 //! board's cubes lie behind all of the outline in view, this view cannot tell.
 
 use super::VisionError;
-use super::color::ColorTable;
 use super::jaw_view::{JawView, Outline, bounds};
+use super::region_labels::{RegionLabeller, padded_rect};
 use crate::config::{Config, GraspCheck};
 use crate::joint::ArmJointsDeg;
-use opencv::core::{Mat, Point, Ptr, Rect, Scalar, Size, Vector};
-use opencv::imgproc::CLAHE;
+use opencv::core::{Mat, Point, Rect, Scalar, Size, Vector};
 use opencv::prelude::*;
 
 /// Room around the expected outlines when the region is cut from the frame, px.
@@ -77,21 +76,15 @@ pub struct GraspReading {
 /// The check with its reusable parts (colour table, CLAHE, geometry).
 pub struct GraspChecker {
     view: JawView,
-    colors: ColorTable,
-    clahe: Ptr<CLAHE>,
+    labeller: RegionLabeller,
     settings: GraspCheck,
 }
 
 impl GraspChecker {
     pub fn new(config: &Config) -> Result<GraspChecker, VisionError> {
-        let tiles = config.vision.clahe_tiles as i32;
         Ok(GraspChecker {
             view: JawView::from_config(config),
-            colors: ColorTable::new(&config.colors),
-            clahe: opencv::imgproc::create_clahe(
-                config.vision.clahe_clip_limit,
-                Size::new(tiles, tiles),
-            )?,
+            labeller: RegionLabeller::new(config)?,
             settings: config.vision.grasp.clone(),
         })
     }
@@ -112,7 +105,7 @@ impl GraspChecker {
         let Some(region) = region_of(&outlines, bgr.cols(), bgr.rows()) else {
             return Ok(not_judged("the jaws are out of the camera's view", 0));
         };
-        let labels = self.labels(bgr, region)?;
+        let labels = self.labeller.labels(bgr, region)?;
         let origin = [f64::from(region.x), f64::from(region.y)];
         let mut fingers =
             Mat::zeros(region.height, region.width, opencv::core::CV_8UC1)?.to_mat()?;
@@ -120,7 +113,7 @@ impl GraspChecker {
             fill(&mut fingers, &finger, origin)?;
         }
         let (board, kept_out) = self.board_mask(expected, region)?;
-        let classes = self.colors.names.len();
+        let classes = self.labeller.colors.names.len();
         let mut best: Option<Fit> = None;
         let mut most_visible = 0.0f64;
         let mut hidden_by_board = false;
@@ -180,7 +173,7 @@ impl GraspChecker {
             };
             return Ok(not_judged(&why, kept_out));
         };
-        let name = self.colors.names.get(fit.class).cloned();
+        let name = self.labeller.colors.names.get(fit.class).cloned();
         let fills = fit.coverage >= self.settings.min_coverage;
         let caught = if fills { name.clone() } else { None };
         let held = caught.as_deref() == Some(expected.color);
@@ -247,26 +240,6 @@ impl GraspChecker {
         }
         Ok((board, kept_out))
     }
-
-    /// One colour label per pixel of `region` (V equalised as the survey's detection does).
-    fn labels(&mut self, bgr: &Mat, region: Rect) -> Result<Mat, VisionError> {
-        let part = Mat::roi(bgr, region)?.try_clone()?;
-        let mut hsv = Mat::default();
-        opencv::imgproc::cvt_color_def(&part, &mut hsv, opencv::imgproc::COLOR_BGR2HSV)?;
-        let mut v = Mat::default();
-        opencv::core::extract_channel(&hsv, &mut v, 2)?;
-        let mut v_eq = Mat::default();
-        self.clahe.apply(&v, &mut v_eq)?;
-        let mut labels =
-            Mat::zeros(region.height, region.width, opencv::core::CV_8UC1)?.to_mat()?;
-        self.colors.label_image(
-            hsv.data_bytes()?,
-            v_eq.data_bytes()?,
-            None,
-            labels.data_bytes_mut()?,
-        );
-        Ok(labels)
-    }
 }
 
 /// One colour against one offset of the held cube.
@@ -331,16 +304,7 @@ fn region_of(outlines: &[((f64, f64), Outline)], width: i32, height: i32) -> Opt
         let (a, b, c, d) = bounds(o);
         (x0, y0, x1, y1) = (x0.min(a), y0.min(b), x1.max(c), y1.max(d));
     }
-    let clamp = |v: f64, hi: i32| (v.max(0.0) as i32).min(hi);
-    let (rx0, ry0) = (
-        clamp((x0 - REGION_PAD_PX).floor(), width),
-        clamp((y0 - REGION_PAD_PX).floor(), height),
-    );
-    let (rx1, ry1) = (
-        clamp((x1 + REGION_PAD_PX).ceil(), width),
-        clamp((y1 + REGION_PAD_PX).ceil(), height),
-    );
-    (rx1 - rx0 >= 2 && ry1 - ry0 >= 2).then(|| Rect::new(rx0, ry0, rx1 - rx0, ry1 - ry0))
+    padded_rect((x0, y0, x1, y1), REGION_PAD_PX, width, height)
 }
 
 /// Fills a convex outline (image pixels) into `mask`, whose top-left pixel is `origin`.

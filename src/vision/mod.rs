@@ -17,6 +17,7 @@ pub mod markers;
 pub mod masks;
 pub mod parallel;
 pub mod pipeline;
+pub mod region_labels;
 pub mod register;
 pub mod survey;
 
