@@ -86,6 +86,17 @@ fn settings() -> FitSettings {
     }
 }
 
+/// The fit of `params` to `views` from the config's values, without a prior.
+fn fit_views(config: &Config, params: &[Param], views: &[View]) -> Fit {
+    fit(
+        &nominal(config),
+        &nominal_params(config),
+        params,
+        views,
+        &settings(),
+    )
+}
+
 fn estimate(fit: &Fit, p: Param) -> &Estimate {
     fit.estimates.iter().find(|e| e.param == p).unwrap()
 }
@@ -101,13 +112,7 @@ fn recovers_every_parameter_exactly_without_noise() {
     let poses = poses(&config, &params);
     assert_eq!(poses.len(), 12);
     let views = views(&config, &truth, &poses, 0.0);
-    let fit = fit(
-        &nominal(&config),
-        &nominal_params(&config),
-        &params,
-        &views,
-        &settings(),
-    );
+    let fit = fit_views(&config, &params, &views);
     assert!(fit.rms_before_px > 20.0, "{}", fit.rms_before_px);
     assert!(fit.rms_after_px < 1e-4, "{}", fit.rms_after_px);
     for &p in &params {
@@ -134,13 +139,7 @@ fn noise_degrades_gracefully_and_sigma_covers_the_error() {
     truth.a_mm = nominal_params(&config).a_mm;
     let poses = poses(&config, &params);
     let views = views(&config, &truth, &poses, 0.1);
-    let fit = fit(
-        &nominal(&config),
-        &nominal_params(&config),
-        &params,
-        &views,
-        &settings(),
-    );
+    let fit = fit_views(&config, &params, &views);
     for j in [
         Joint::Base,
         Joint::Shoulder,
@@ -165,13 +164,7 @@ fn unobservable_parameters_are_named_not_fitted() {
     let truth = truth(&config);
     let poses = poses(&config, &params);
     let views = views(&config, &truth, &poses, 0.0);
-    let fit = fit(
-        &nominal(&config),
-        &nominal_params(&config),
-        &params,
-        &views,
-        &settings(),
-    );
+    let fit = fit_views(&config, &params, &views);
     let left_out: Vec<Param> = fit.unobservable.iter().map(|u| u.param).collect();
     // The camera rides on frame 4: the wrist roll moves nothing it sees.
     assert!(
@@ -196,13 +189,7 @@ fn a_bracket_angle_that_turns_the_camera_as_the_wrist_pitch_is_left_as_drawn() {
     truth.mount_error = [2.0, -1.5, 3.0, 0.0, -2.0, 1.5];
     let poses = poses(&config, &params);
     let views = views(&config, &truth, &poses, 0.0);
-    let fit = fit(
-        &nominal(&config),
-        &nominal_params(&config),
-        &params,
-        &views,
-        &settings(),
-    );
+    let fit = fit_views(&config, &params, &views);
     let left_out: Vec<Param> = fit.unobservable.iter().map(|u| u.param).collect();
     // The offset is what the arm is calibrated for: the bracket's angle goes, not it.
     assert!(

@@ -22,10 +22,14 @@ fn config_copy(dir: &Path, replace: &[(&str, &str)]) -> std::path::PathBuf {
 }
 
 fn calibrate(config: &Path, extra: &[&str]) -> (Option<i32>, Value, String) {
+    calibrate_views(config, "6", extra)
+}
+
+fn calibrate_views(config: &Path, views: &str, extra: &[&str]) -> (Option<i32>, Value, String) {
     let out = Command::new(BIN)
         .arg("--config")
         .arg(config)
-        .args(["calibrate-arm", "--json", "--views", "6"])
+        .args(["calibrate-arm", "--json", "--views", views])
         .args(extra)
         .output()
         .unwrap();
@@ -235,15 +239,8 @@ fn a_bent_bracket_does_not_cut_the_views_short() {
             ),
         ],
     );
-    let out = Command::new(BIN)
-        .arg("--config")
-        .arg(&config)
-        .args(["calibrate-arm", "--json", "--views", "12"])
-        .args(["--sim-bias", "base=3,elbow=-2"])
-        .output()
-        .unwrap();
-    let r: Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(out.status.code(), Some(0), "{r}\n{}", stderr(&out));
+    let (code, r, err) = calibrate_views(&config, "12", &["--sim-bias", "base=3,elbow=-2"]);
+    assert_eq!(code, Some(0), "{r}\n{err}");
     assert_eq!(r["views"], 12, "{r}");
     assert_eq!(r["held_out"]["views"], 2, "{r}");
     // The bracket's roll turns the camera as the wrist pitch does: the offset is fitted and

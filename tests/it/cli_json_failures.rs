@@ -153,17 +153,20 @@ fn a_real_rig_that_never_answers_still_gets_a_sort_report() {
     );
 }
 
-#[test]
-fn any_other_failure_answers_with_its_kind_and_exit_code() {
-    let missing = "/nonexistent/visarm.toml";
-    let o = Command::new(BIN)
-        .args(["--config", missing, "ik", "--target", "250,0,50", "--json"])
-        .output()
-        .unwrap();
+/// Runs `args`, which must fail as bad input (exit 2), and its JSON answer saying so.
+fn bad_input(args: &[&str]) -> (Output, Value) {
+    let o = Command::new(BIN).args(args).output().unwrap();
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     let v = json(&o);
     assert_eq!(v["error"]["kind"], "bad_input", "{v}");
     assert_eq!(v["exit_code"], 2, "{v}");
+    (o, v)
+}
+
+#[test]
+fn any_other_failure_answers_with_its_kind_and_exit_code() {
+    let missing = "/nonexistent/visarm.toml";
+    let (_, v) = bad_input(&["--config", missing, "ik", "--target", "250,0,50", "--json"]);
     assert!(
         v["error"]["message"].as_str().unwrap().contains(missing),
         "{v}"
@@ -179,14 +182,7 @@ fn any_other_failure_answers_with_its_kind_and_exit_code() {
 
 #[test]
 fn a_command_line_that_does_not_parse_answers_too() {
-    let o = Command::new(BIN)
-        .args(["--config", CONFIG, "fk", "--joints", "1,2", "--json"])
-        .output()
-        .unwrap();
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    let v = json(&o);
-    assert_eq!(v["error"]["kind"], "bad_input", "{v}");
-    assert_eq!(v["exit_code"], 2, "{v}");
+    let (o, v) = bad_input(&["--config", CONFIG, "fk", "--joints", "1,2", "--json"]);
     let message = v["error"]["message"].as_str().unwrap();
     assert!(
         message.contains("--joints") && message.contains("got 2 numbers"),

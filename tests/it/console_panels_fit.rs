@@ -82,19 +82,7 @@ fn with_cubes(mut app: App, n: usize, placed: usize) -> App {
 
 /// The lines of the Detections panel: from its title to its bottom border.
 fn detections_panel(text: &str) -> Vec<String> {
-    let lines: Vec<&str> = text.lines().collect();
-    let top = lines
-        .iter()
-        .position(|l| l.contains("Detections ·"))
-        .unwrap_or_else(|| panic!("no Detections panel:\n{text}"));
-    // The panel's column in characters (the lines to its left differ in their bytes).
-    let at = lines[top].find("┌ Detections").unwrap();
-    let col = lines[top][..at].chars().count();
-    lines[top..]
-        .iter()
-        .map(|l| l.chars().skip(col).collect::<String>())
-        .take_while(|l| !l.starts_with('└'))
-        .collect()
+    panel_lines(text, "Detections")
 }
 
 #[test]

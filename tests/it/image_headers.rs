@@ -38,10 +38,12 @@ fn detect_whole_image_refuses_a_png_beyond_the_largest_frame() {
         os("--image"),
         bomb.as_os_str(),
     ]);
-    refused(
+    let line = refused(
         &out,
         "the header says 30000x30000 px, larger than the 3840x2160 px allowed",
     );
+    // It was asked for with --whole-image: the refusal does not suggest it.
+    assert!(!line.contains("use --whole-image"), "{line}");
 }
 
 #[test]
@@ -187,19 +189,4 @@ fn a_top_down_bmp_has_its_true_height() {
     std::fs::write(&bomb, header).unwrap();
     let err = read_image(&bomb, SizeRule::at_most_max()).unwrap_err();
     assert!(err.to_string().contains("header says 30000x30000"), "{err}");
-}
-
-#[test]
-fn the_whole_image_refusal_does_not_suggest_whole_image() {
-    let tmp = tempfile::tempdir().unwrap();
-    let bomb = tmp.path().join("bomb.png");
-    std::fs::write(&bomb, png_claiming(30_000, 30_000)).unwrap();
-    let out = visarm(&[
-        os("detect"),
-        os("--whole-image"),
-        os("--image"),
-        bomb.as_os_str(),
-    ]);
-    let line = refused(&out, "larger than the 3840x2160 px allowed");
-    assert!(!line.contains("use --whole-image"), "{line}");
 }
