@@ -178,6 +178,20 @@ fn on_key(app: &mut App, key: &KeyEvent) -> Vec<Effect> {
     if action == Some(KeyAction::Interrupt) {
         return interrupt(app, "Ctrl-C");
     }
+    // The stop key stops the arm whatever the screen shows: a question up (quit, save, connect)
+    // or the help is put away (a question answered "no", as any other key would) and the stop
+    // latched. It never releases a latched stop from behind a question.
+    if action == Some(KeyAction::SoftStop) && (app.prompt.is_some() || app.help) {
+        app.help = false;
+        let mut effects = match app.prompt.take() {
+            Some(prompt) => answer(app, prompt, false),
+            None => Vec::new(),
+        };
+        if !app.stop_latched {
+            effects.extend(soft_stop(app));
+        }
+        return effects;
+    }
     if let Some(prompt) = app.prompt.take() {
         // The connect key answers its own question: pressing it means "connect".
         let yes = key.code == KeyCode::Char(crate::config::console::CONFIRM)

@@ -271,6 +271,43 @@ fn quit_asks_while_moving_and_not_when_idle() {
 }
 
 #[test]
+fn space_stops_the_arm_with_a_question_or_the_help_open() {
+    // Quit asked while the arm moves: Space puts the question away and latches the stop (it
+    // answered "no" and nothing stopped: the run went on picking).
+    let mut a = connected([0; 6]);
+    the_move(&update(&mut a, key('l')));
+    update(&mut a, key('q'));
+    assert!(a.prompt.is_some());
+    let effects = update(&mut a, key(' '));
+    assert!(a.stop_latched && a.prompt.is_none() && !a.quit);
+    assert!(
+        effects.iter().any(|e| matches!(e, Effect::SoftStop)),
+        "{effects:?}"
+    );
+    assert!(!has_quit(&effects));
+    // Latched already: Space behind a question never releases it.
+    update(&mut a, key('q'));
+    let effects = update(&mut a, key(' '));
+    assert!(a.stop_latched && a.prompt.is_none(), "{effects:?}");
+    assert!(
+        !effects
+            .iter()
+            .any(|e| matches!(e, Effect::Bus(BusCommand::Release))),
+        "{effects:?}"
+    );
+    // The help overlay too.
+    let mut b = connected([0; 6]);
+    update(&mut b, key('?'));
+    assert!(b.help);
+    let effects = update(&mut b, key(' '));
+    assert!(b.stop_latched && !b.help);
+    assert!(
+        effects.iter().any(|e| matches!(e, Effect::SoftStop)),
+        "{effects:?}"
+    );
+}
+
+#[test]
 fn ctrl_c_and_signals_stop_and_quit_even_with_a_question_open() {
     let mut a = connected([0; 6]);
     update(&mut a, key('o'));
