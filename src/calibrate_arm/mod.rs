@@ -17,6 +17,7 @@ mod prior;
 mod session;
 mod setup;
 mod solve;
+mod survey_pose;
 mod views;
 
 pub use gauge::{Gauge, GaugeReading, JointLean};
@@ -27,6 +28,7 @@ pub use outcome::{Measured, Outcome, edits, outcome, with_fit};
 pub use session::{Action, Failure, Look, Reply, Session, ViewRecord};
 pub use setup::{nominal, nominal_params, params_to_estimate, view_settings};
 pub use solve::{Estimate, Fit, FitSettings, Unobservable, fit, observability, residuals, rms};
+pub use survey_pose::{SurveyMove, reachable_survey};
 pub use views::{ViewPose, ViewSettings, candidates, choose, next_view};
 
 #[cfg(test)]

@@ -6,6 +6,7 @@ use super::judge::{Judged, Limits, judge};
 use super::model::{Param, View};
 use super::setup::{nominal, nominal_params, params_to_estimate};
 use super::solve::{Fit, FitSettings, fit};
+use super::survey_pose::{SurveyMove, reachable_survey};
 use crate::config::Config;
 use crate::config::edit::Edit;
 use crate::joint::{ArmJointsDeg, Joint};
@@ -33,7 +34,33 @@ pub struct Outcome {
     pub fit: Fit,
     pub judged: Judged,
     pub refusals: Vec<String>,
+    /// The survey pose moved within the arm's reach with the new values, written with them.
+    pub survey_move: Option<SurveyMove>,
     pub backup: Option<PathBuf>,
+}
+
+impl Outcome {
+    /// Everything a write changes: the fit's [`edits`] and a moved survey pose.
+    pub fn edits(&self, config: &Config) -> Vec<Edit> {
+        let mut out = edits(config, &self.fit);
+        if let Some(m) = &self.survey_move {
+            for (i, (a, b)) in m.from_deg.iter().zip(&m.to_deg).enumerate() {
+                if a != b {
+                    out.push(Edit::new(format!("poses.survey_deg[{i}]"), *b, 1));
+                }
+            }
+        }
+        out
+    }
+
+    /// `config` as it would be with [`Outcome::edits`] written.
+    pub fn config(&self, config: &Config) -> Config {
+        let mut new = with_fit(config, &self.fit);
+        if let Some(m) = &self.survey_move {
+            new.poses.survey_deg = m.to_deg;
+        }
+        new
+    }
 }
 
 /// The config edits a fit makes: joint offsets, and what else it estimated that the config
@@ -160,26 +187,36 @@ pub fn outcome(config: &Config, m: &Measured) -> Outcome {
             m.views_fitted
         ));
     }
-    let new = with_fit(config, &fit);
-    let gate = Gate::from_config(&new);
-    for (name, q) in [
-        ("home", config.poses.home_deg),
-        ("survey", config.poses.survey_deg),
-    ] {
-        let target = Target {
-            joints_deg: q,
-            gripper_deg: Some(config.gripper.open_deg),
-        };
-        if let Err(r) = gate.check_target(&target) {
-            judged
-                .refusals
-                .push(format!("the {name} pose would be unreachable: {r}"));
+    let mut new = with_fit(config, &fit);
+    // A survey pose at a limit (the shipped one holds the wrist pitch at 90 deg) moves
+    // within reach, if a pose near it still shows the board; the home pose never moves.
+    let survey_move = match reachable_survey(&new) {
+        Ok(m) => m,
+        Err(why) => {
+            judged.refusals.push(format!(
+                "the survey pose would be unreachable and no pose near it sees the board: {why}"
+            ));
+            None
         }
+    };
+    if let Some(m) = &survey_move {
+        new.poses.survey_deg = m.to_deg;
+    }
+    let gate = Gate::from_config(&new);
+    let home = Target {
+        joints_deg: config.poses.home_deg,
+        gripper_deg: Some(config.gripper.open_deg),
+    };
+    if let Err(r) = gate.check_target(&home) {
+        judged
+            .refusals
+            .push(format!("the home pose would be unreachable: {r}"));
     }
     Outcome {
         refusals: judged.refusals.clone(),
         fit,
         judged,
+        survey_move,
         backup: None,
     }
 }

@@ -64,7 +64,7 @@ pub fn candidates(centre: &ArmJointsDeg, s: &ViewSettings) -> Vec<ArmJointsDeg> 
 
 /// Whether the board outline (the corners of `outline`, board frame) is in view with the
 /// margin, predicted by the model at `p`.
-fn sees_board(
+pub(super) fn sees_board(
     model: &ArmModelFixed,
     p: &ArmParams,
     servo: &[f64; 5],

@@ -2,7 +2,7 @@
 //! config edits, saved with comments kept, atomically, with a backup.
 
 use super::CommandError;
-use crate::calibrate_arm::{Measured, Outcome, Param, edits};
+use crate::calibrate_arm::{Measured, Outcome, Param};
 use crate::config::Config;
 use crate::config::edit::save;
 use crate::exit::ExitCode;
@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 
 /// Writes the fit into the config at `path`; the backup's path.
 pub fn write_fit(config: &Config, path: &Path, outcome: &Outcome) -> Result<PathBuf, CommandError> {
-    save(path, &edits(config, &outcome.fit)).map_err(|e| {
+    save(path, &outcome.edits(config)).map_err(|e| {
         // A read-only config or a `.bak` that is a link is bad input, as `calibrate --write`
         // says it; a write that failed midway is a fault.
         let code = if e.is_refusal() {
@@ -87,6 +87,11 @@ pub fn answer(
         "written": o.backup.is_some(),
         "backup": o.backup.as_ref().map(|p| p.display().to_string()),
         "refusals": o.refusals,
+        "survey_moved": o.survey_move.as_ref().map(|m| json!({
+            "from_deg": m.from_deg,
+            "to_deg": m.to_deg,
+            "why": m.why,
+        })),
     });
     if let (Some(t), Some(obj)) = (truth, value.as_object_mut()) {
         let truth: Map<String, Value> = Joint::ARM
@@ -156,6 +161,13 @@ pub fn answer(
                 .map(|v| format!("{v:.2}"))
                 .collect::<Vec<_>>()
                 .join(", ")
+        ));
+    }
+    if let Some(m) = &o.survey_move {
+        s.push_str(&format!(
+            "survey pose moved within reach: {} (as it was: {})\n",
+            m.describe(),
+            m.why
         ));
     }
     match (&o.backup, o.refusals.is_empty()) {

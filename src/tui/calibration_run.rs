@@ -339,8 +339,8 @@ impl CalibrationRun {
         self.done = Some(CalibrationDone {
             lines,
             refusals: outcome.refusals.clone(),
-            edits: cal::edits(&self.config, &outcome.fit),
-            config: Box::new(cal::with_fit(&self.config, &outcome.fit)),
+            edits: outcome.edits(&self.config),
+            config: Box::new(outcome.config(&self.config)),
         });
     }
 

@@ -272,3 +272,63 @@ fn a_bent_bracket_does_not_cut_the_views_short() {
         );
     }
 }
+
+#[test]
+fn a_wrist_pitch_bias_moves_the_survey_pose_within_reach_and_the_rig_sorts() {
+    // The shipped survey pose holds the wrist pitch at 90 deg, the firmware's end: with a
+    // +2.5 deg offset its servo would need 92.5 deg. The write moves it to the nearest pose
+    // the gate accepts and the calibrated model sees the whole board from.
+    let dir = tempfile::tempdir().unwrap();
+    let config = config_copy(
+        dir.path(),
+        &[
+            ONE_FRAME,
+            ("joint_noise_deg = 0.1 ", "joint_noise_deg = 0.0 "),
+        ],
+    );
+    let bias = "base=3,wrist_pitch=2.5";
+    let (code, r, err) = calibrate(&config, &["--sim-bias", bias, "--write"]);
+    assert_eq!(code, Some(0), "{r}\n{err}");
+    assert_eq!(r["written"], true, "{r}");
+    let moved = &r["survey_moved"];
+    assert_eq!(
+        moved["from_deg"],
+        serde_json::json!([-6.0, 29.0, 77.0, 90.0, -10.0])
+    );
+    assert_eq!(
+        moved["to_deg"],
+        serde_json::json!([-6.0, 29.0, 77.0, 87.0, -10.0]),
+        "{r}"
+    );
+    assert!(
+        moved["why"].as_str().unwrap().contains("wrist_pitch"),
+        "{r}"
+    );
+    let written = visarm::config::Config::load(&config).unwrap();
+    assert_eq!(written.poses.survey_deg, [-6.0, 29.0, 77.0, 87.0, -10.0]);
+    let text = std::fs::read_to_string(&config).unwrap();
+    assert!(
+        text.contains("# camera sees the whole board"),
+        "comment kept: {text}"
+    );
+    // The sort reaches its survey pose and sees the board from there.
+    let out = Command::new(BIN)
+        .arg("--config")
+        .arg(&config)
+        .args([
+            "sort",
+            "--sim",
+            "--headless",
+            "--seed",
+            "1",
+            "--json",
+            "--cubes",
+            "3",
+        ])
+        .args(["--sim-bias", bias])
+        .output()
+        .unwrap();
+    let s: Value = serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("no JSON ({e}): {}\n{}", stdout(&out), stderr(&out)));
+    assert_eq!(s["cubes_sorted_correctly"], 3, "{s}");
+}
