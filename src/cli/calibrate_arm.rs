@@ -74,7 +74,7 @@ impl RunRig for SimCalRig {
         rig.idle_until(now + ms);
     }
 
-    fn frame(&mut self) -> Result<Frame, String> {
+    fn frame(&mut self) -> Result<Frame, crate::sort::FrameError> {
         self.frames += 1;
         let seed = mix64(self.seed ^ self.frames);
         Ok(self
@@ -106,10 +106,10 @@ impl RunRig for SerialCalRig {
     }
 
     /// The first frame taken after this call.
-    fn frame(&mut self) -> Result<Frame, String> {
+    fn frame(&mut self) -> Result<Frame, crate::sort::FrameError> {
         self.camera
             .frame_after((self.clock)(), FRAME_PATIENCE)
-            .map_err(|e| e.to_string())
+            .map_err(crate::sort::FrameError::from)
     }
 }
 

@@ -105,7 +105,7 @@ impl RunRig for SimRunRig {
         rig.idle_until(now + ms);
     }
 
-    fn frame(&mut self) -> Result<Frame, String> {
+    fn frame(&mut self) -> Result<Frame, crate::sort::FrameError> {
         self.frames += 1;
         let seed = mix64(self.seed ^ self.frames);
         Ok(self

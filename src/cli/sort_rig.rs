@@ -44,10 +44,10 @@ impl RunRig for SerialRunRig {
     }
 
     /// The first frame taken after this call (an older one may show the arm still moving).
-    fn frame(&mut self) -> Result<Frame, String> {
+    fn frame(&mut self) -> Result<Frame, crate::sort::FrameError> {
         self.camera
             .frame_after((self.clock)(), FRAME_PATIENCE)
-            .map_err(|e| e.to_string())
+            .map_err(crate::sort::FrameError::from)
     }
 }
 
@@ -214,7 +214,7 @@ fn report(
         first_try_successes: engine.first_try_successes,
         firmware_limit_s: firmware_limit_ms as f64 / 1000.0,
         wall_time_s: origin.elapsed().as_secs_f64(),
-        faults: engine.faults.clone(),
+        faults: engine.faults.iter().map(ToString::to_string).collect(),
         recording_error: None,
         cubes,
     }
@@ -282,7 +282,9 @@ mod tests {
         ] {
             assert!(left_reason(&status, &running).is_some(), "{status:?}");
         }
-        let faulted = EngineState::Faulted("reset".into());
+        let faulted = EngineState::Faulted(crate::sort::Fault::Halted(
+            crate::servo::BusError::Reset(crate::servo::ResetEvidence::ReadyWhileIdle),
+        ));
         let why = left_reason(&CubeStatus::Queued, &faulted).unwrap();
         assert!(why.contains("fault"), "{why}");
         // Placed and given-up cubes speak for themselves.

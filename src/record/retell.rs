@@ -11,7 +11,7 @@ use crate::config::Protocol;
 use crate::servo::{BusSettings, Gate, ServoBus};
 use crate::sort::eyes::VisionEyes;
 use crate::sort::run::{RunRig, engine_pose, execute};
-use crate::sort::{Action, Engine, EngineState, MotionStyle, Perception};
+use crate::sort::{Action, Engine, EngineState, FrameError, MotionStyle, Perception};
 use std::collections::HashMap;
 
 /// Where today's run first left the recording.
@@ -56,17 +56,17 @@ impl RunRig for ReplayRig<'_> {
     /// The link's clock follows the recorded lines; a wait needs nothing of it.
     fn wait_ms(&mut self, _ms: u64) {}
 
-    fn frame(&mut self) -> Result<Frame, String> {
+    fn frame(&mut self) -> Result<Frame, FrameError> {
         let record = self
             .recording
             .frames
             .get(self.next_frame)
-            .ok_or_else(|| "the recording has no more frames".to_string())?;
+            .ok_or(FrameError::RecordingEnded)?;
         self.next_frame += 1;
         let mut frame = match self.decoded.get(&record.frame) {
             Some(f) => f.clone(),
             None => {
-                let f = self.recording.frame(record).map_err(|e| e.to_string())?;
+                let f = self.recording.frame(record)?;
                 self.decoded.insert(record.frame.clone(), f.clone());
                 f
             }

@@ -227,7 +227,7 @@ impl Audit {
             .collect();
         let link = |id: usize| links.get(&id).copied();
         let stop = left::Stop::of(engine.state(), not_started.is_some());
-        let mut faults = engine.faults.clone();
+        let mut faults: Vec<String> = engine.faults.iter().map(ToString::to_string).collect();
         faults.extend(not_started);
         let cubes: Vec<CubeResult> = scene
             .world

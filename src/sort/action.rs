@@ -1,5 +1,6 @@
 //! What the engine asks for next, and what happened when it was done.
 
+use super::failure::{ActionError, LookError};
 use super::observe::{AlignExpectation, AlignMeasure, GraspExpectation, GraspVerdict, Survey};
 use crate::joint::ArmJointsDeg;
 use std::fmt;
@@ -103,7 +104,7 @@ pub enum Outcome {
     Waited,
     Looked(Survey),
     /// No usable frame or no board: the survey failed.
-    LookFailed(String),
+    LookFailed(LookError),
     /// The grasp check, and what the same frame shows of the board (so that the next pick
     /// can be planned from fresh positions without another trip to the survey pose).
     Checked {
@@ -113,10 +114,11 @@ pub enum Outcome {
     /// The visual servo's look: the cube's offset from the jaws on the board.
     Aligned(AlignMeasure),
     /// The look measured nothing (no blob of the cube's colour near where it is expected).
-    AlignFailed(String),
-    /// The bus failed: the engine faults and sends nothing more until resumed.
+    AlignFailed(LookError),
+    /// The action failed (the bus, the gate, the grasp check): the engine faults and sends
+    /// nothing more until resumed.
     Failed {
-        error: String,
+        error: ActionError,
         pose_known: bool,
     },
 }

@@ -15,6 +15,7 @@
 
 use super::action::{Action, CubeTag, Outcome, Purpose};
 use super::cubes::{CubeStatus, Cubes};
+use super::failure::Fault;
 use super::observe::{GraspExpectation, Survey};
 use super::plan::{PickPlan, PlacePlan, Planner, Waypoint};
 use crate::config::Config;
@@ -56,7 +57,7 @@ const LOOKS_BEFORE_FAULT: u32 = 3;
 pub enum EngineState {
     Running,
     /// Stopped by a fault: nothing more is planned until [`Engine::resume`].
-    Faulted(String),
+    Faulted(Fault),
     Finished,
     Aborted,
 }
@@ -119,7 +120,7 @@ pub struct Engine {
     /// descended within tolerance, at the cap or unmeasured).
     pub align_looks: u32,
     pub aligned_grasps: u32,
-    pub faults: Vec<String>,
+    pub faults: Vec<Fault>,
 }
 
 impl Engine {
@@ -224,16 +225,12 @@ impl Engine {
         let Some(action) = self.queue.pop_front() else {
             return;
         };
-        if let Outcome::Failed { error, pose_known } = &outcome {
-            let pose = if *pose_known {
-                ""
-            } else {
-                "; the pose is unknown"
-            };
-            self.fault(format!("{action} failed: {error}{pose}"));
-            return;
-        }
         match (action, outcome) {
+            (action, Outcome::Failed { error, pose_known }) => self.fault(Fault::Failed {
+                action: Box::new(action),
+                error,
+                pose_known,
+            }),
             (
                 Action::Move {
                     joints_deg,
@@ -264,10 +261,10 @@ impl Engine {
             (Action::Look, Outcome::LookFailed(why)) => {
                 self.failed_looks += 1;
                 if self.failed_looks >= LOOKS_BEFORE_FAULT {
-                    self.fault(format!(
-                        "no usable survey {} times in a row: {why}",
-                        self.failed_looks
-                    ));
+                    self.fault(Fault::Blind {
+                        looks: self.failed_looks,
+                        last: why,
+                    });
                 } else {
                     self.say(
                         LogKind::Retry,
@@ -288,9 +285,10 @@ impl Engine {
                 self.aligned(&cube, look, Err(&why))
             }
             (Action::Finish, _) => self.state = EngineState::Finished,
-            (action, outcome) => {
-                self.fault(format!("internal: '{outcome}' does not answer '{action}'"))
-            }
+            (action, outcome) => self.fault(Fault::Unanswered {
+                action: Box::new(action),
+                outcome: Box::new(outcome),
+            }),
         }
     }
 
@@ -319,10 +317,10 @@ impl Engine {
 
     /// Something outside the engine's own actions went wrong (the bus halted while it
     /// waited): it faults as if its action had failed; [`Engine::resume`] leaves it.
-    pub fn halt(&mut self, why: &str) {
+    pub fn halt(&mut self, error: crate::servo::BusError) {
         if self.state == EngineState::Running {
             self.queue.clear();
-            self.fault(why.to_string());
+            self.fault(Fault::Halted(error));
         }
     }
 
@@ -439,7 +437,11 @@ impl Engine {
             };
             match place {
                 Ok(place) => self.queue_place(cube, &place.above, &place.into, closed),
-                Err(e) => self.fault(format!("{cube} is lifted but cannot be placed: {e}")),
+                Err(error) => self.fault(Fault::CannotPlace {
+                    cube: cube.clone(),
+                    checked: false,
+                    error,
+                }),
             }
         }
     }
@@ -659,10 +661,10 @@ impl Engine {
         self.queue_survey();
     }
 
-    fn fault(&mut self, message: String) {
-        self.say(LogKind::Fault, message.clone());
-        self.faults.push(message.clone());
-        self.state = EngineState::Faulted(message);
+    fn fault(&mut self, fault: Fault) {
+        self.say(LogKind::Fault, fault.to_string());
+        self.faults.push(fault.clone());
+        self.state = EngineState::Faulted(fault);
     }
 
     fn say(&mut self, kind: LogKind, text: String) {

@@ -2,6 +2,7 @@
 //! colour detection), the visual servo's look at the approach point and the grasp check, in the
 //! engine's terms.
 
+use super::failure::LookError;
 use super::observe::{
     AlignExpectation, AlignMeasure, GraspExpectation, GraspVerdict, Perception, Sighting, Survey,
 };
@@ -86,9 +87,9 @@ impl Perception for VisionEyes {
         &mut self,
         frame: &Frame,
         joints_deg: &ArmJointsDeg,
-    ) -> Result<String, String> {
-        match crate::vision::survey::register_survey(&mut self.pipeline, frame, joints_deg) {
-            Ok(Ok(s)) => {
+    ) -> Result<String, LookError> {
+        match crate::vision::survey::register_survey(&mut self.pipeline, frame, joints_deg)? {
+            Ok(s) => {
                 self.board_pose = Some(s.fix.pose);
                 let [x, y, z] = s.camera_in_board_mm;
                 Ok(format!(
@@ -99,11 +100,10 @@ impl Perception for VisionEyes {
                     s.fix.rms_px
                 ))
             }
-            Ok(Err(miss)) => Err(format!(
-                "board not found: {} ({} corners)",
-                miss.reason, miss.corners_found
-            )),
-            Err(e) => Err(e.to_string()),
+            Err(miss) => Err(LookError::EmptyBoardNotFound {
+                reason: miss.reason,
+                corners_found: miss.corners_found,
+            }),
         }
     }
 
@@ -115,19 +115,18 @@ impl Perception for VisionEyes {
         self.board_pose.take()
     }
 
-    fn survey(&mut self, frame: &Frame, joints_deg: &ArmJointsDeg) -> Result<Survey, String> {
-        let report = self
-            .pipeline
-            .process(frame, joints_deg)
-            .map_err(|e| e.to_string())?;
+    fn survey(&mut self, frame: &Frame, joints_deg: &ArmJointsDeg) -> Result<Survey, LookError> {
+        let report = self.pipeline.process(frame, joints_deg)?;
         self.last = Some((frame.clone(), report.detections.clone()));
         if report.workspace_found && !matches!(report.pose_source.as_str(), "fallback" | "none") {
             self.board_pose = self.pipeline.last_good();
         }
         if !report.workspace_found {
-            return Err(report
-                .registration_note
-                .unwrap_or_else(|| "the board was not found".to_string()));
+            return Err(LookError::BoardNotFound {
+                reason: report
+                    .registration_note
+                    .unwrap_or_else(|| "the board was not found".to_string()),
+            });
         }
         Ok(survey_of(&report))
     }
@@ -168,18 +167,15 @@ impl Perception for VisionEyes {
         &mut self,
         frame: &Frame,
         expected: &AlignExpectation,
-    ) -> Result<AlignMeasure, String> {
-        let mat = frame_mat(frame).map_err(|e| e.to_string())?;
-        let r = self
-            .aligner
-            .measure(
-                &mat,
-                &expected.joints_deg,
-                &expected.color,
-                expected.yaw_deg,
-                expected.cube_in_jaws_mm,
-            )
-            .map_err(|e| e.to_string())?;
+    ) -> Result<AlignMeasure, LookError> {
+        let mat = frame_mat(frame)?;
+        let r = self.aligner.measure(
+            &mat,
+            &expected.joints_deg,
+            &expected.color,
+            expected.yaw_deg,
+            expected.cube_in_jaws_mm,
+        )?;
         let detections = self
             .board_from_fk(frame, &expected.joints_deg)
             .map(|r| r.detections)
@@ -198,7 +194,9 @@ impl Perception for VisionEyes {
                     sy - ey
                 ),
             }),
-            _ => Err(r.reason.unwrap_or_else(|| "nothing measured".to_string())),
+            _ => Err(LookError::NotMeasured {
+                reason: r.reason.unwrap_or_else(|| "nothing measured".to_string()),
+            }),
         }
     }
 
@@ -206,8 +204,8 @@ impl Perception for VisionEyes {
         &mut self,
         frame: &Frame,
         expected: &GraspExpectation,
-    ) -> Result<GraspVerdict, String> {
-        let mat = frame_mat(frame).map_err(|e| e.to_string())?;
+    ) -> Result<GraspVerdict, LookError> {
+        let mat = frame_mat(frame)?;
         let board: Vec<BoardCube> = expected
             .board
             .iter()
@@ -216,17 +214,14 @@ impl Perception for VisionEyes {
                 yaw_deg: s.yaw_deg,
             })
             .collect();
-        let r = self
-            .grasp
-            .check(
-                &mat,
-                &Expected {
-                    color: &expected.color,
-                    joints_deg: expected.joints_deg,
-                    board: &board,
-                },
-            )
-            .map_err(|e| e.to_string())?;
+        let r = self.grasp.check(
+            &mat,
+            &Expected {
+                color: &expected.color,
+                joints_deg: expected.joints_deg,
+                board: &board,
+            },
+        )?;
         let mut detail = match &r.best_color {
             Some(c) => format!(
                 "{c} fills {:.0} % of {:.0} px and {:.0} % of the {:.0} px clear of the \

@@ -4,6 +4,7 @@
 //! a [`MoveResult`] or a frame; these functions turn that into the engine's [`Outcome`].
 
 use super::action::Outcome;
+use super::failure::{ActionError, FrameError, LookError};
 use super::observe::{AlignExpectation, GraspExpectation, Perception};
 use crate::camera::Frame;
 use crate::joint::ArmJointsDeg;
@@ -28,19 +29,18 @@ pub fn moved(result: MoveResult) -> Outcome {
     match result {
         MoveResult::Done => Outcome::Moved,
         MoveResult::Stopped => Outcome::Failed {
-            error: "stopped before the end of the move".to_string(),
+            error: ActionError::Stopped,
             pose_known: true,
         },
-        // The refusal names the gate itself ("refused by the safety gate: …").
         MoveResult::Refused {
             refusal,
             pose_known,
         } => Outcome::Failed {
-            error: refusal.to_string(),
+            error: ActionError::Refused(refusal),
             pose_known,
         },
         MoveResult::Failed { error, pose_known } => Outcome::Failed {
-            error: error.to_string(),
+            error: ActionError::Bus(error),
             pose_known,
         },
     }
@@ -49,10 +49,13 @@ pub fn moved(result: MoveResult) -> Outcome {
 /// The outcome of a survey look at `frame` (or of having none), taken at `commanded`.
 pub fn looked(
     eyes: &mut dyn Perception,
-    frame: Result<&Frame, String>,
+    frame: Result<&Frame, FrameError>,
     commanded: &ArmJointsDeg,
 ) -> Outcome {
-    match frame.and_then(|f| eyes.survey(f, commanded)) {
+    match frame
+        .map_err(LookError::from)
+        .and_then(|f| eyes.survey(f, commanded))
+    {
         Ok(survey) => Outcome::Looked(survey),
         Err(why) => Outcome::LookFailed(why),
     }
@@ -62,18 +65,18 @@ pub fn looked(
 /// frame the board cannot be read in still gives a verdict).
 pub fn checked(
     eyes: &mut dyn Perception,
-    frame: Result<&Frame, String>,
+    frame: Result<&Frame, FrameError>,
     commanded: &ArmJointsDeg,
     expected: &GraspExpectation,
 ) -> Outcome {
-    let result = frame.and_then(|f| {
+    let result = frame.map_err(LookError::from).and_then(|f| {
         let verdict = eyes.grasp(f, expected)?;
         Ok((verdict, eyes.board_in_check(f, commanded, expected)))
     });
     match result {
         Ok((verdict, board)) => Outcome::Checked { verdict, board },
         Err(e) => Outcome::Failed {
-            error: format!("grasp check: {e}"),
+            error: ActionError::GraspCheck(e),
             pose_known: true,
         },
     }
@@ -83,10 +86,13 @@ pub fn checked(
 /// not found, measures nothing: the engine descends as planned).
 pub fn aligned(
     eyes: &mut dyn Perception,
-    frame: Result<&Frame, String>,
+    frame: Result<&Frame, FrameError>,
     expected: &AlignExpectation,
 ) -> Outcome {
-    match frame.and_then(|f| eyes.align(f, expected)) {
+    match frame
+        .map_err(LookError::from)
+        .and_then(|f| eyes.align(f, expected))
+    {
         Ok(m) => Outcome::Aligned(m),
         Err(why) => Outcome::AlignFailed(why),
     }

@@ -13,14 +13,7 @@ use super::interpret::{self, MoveResult};
 use super::observe::Perception;
 use crate::camera::Frame;
 use crate::joint::ArmJointsDeg;
-use crate::servo::{BusCommand, BusError, BusEvent, MoveId, Target};
-
-/// Why the live run stopped acting other than by its own action, for the engine's fault.
-#[derive(Debug, Clone, thiserror::Error)]
-pub enum RunError {
-    #[error("the bus halted while the run waited ({0}): the pose is unknown")]
-    BusHalted(BusError),
-}
+use crate::servo::{BusCommand, BusEvent, MoveId, Target};
 
 /// Move ids of the run: far above the ones an operator's jogs use, so that the two never mix.
 pub const FIRST_MOVE_ID: MoveId = 1 << 48;
@@ -107,7 +100,7 @@ impl LiveRun {
         &mut self,
         frame: &Frame,
         joints_deg: &ArmJointsDeg,
-    ) -> Result<String, String> {
+    ) -> Result<String, super::failure::LookError> {
         self.eyes.register_empty(frame, joints_deg)
     }
 
@@ -242,8 +235,7 @@ impl LiveRun {
         {
             self.pending = Pending::Nothing;
             self.mode = RunMode::Paused;
-            self.engine
-                .halt(&RunError::BusHalted(error.clone()).to_string());
+            self.engine.halt(error.clone());
             return Vec::new();
         }
         let Pending::Move { id, joints_deg } = self.pending.clone() else {

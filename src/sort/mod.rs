@@ -7,6 +7,7 @@ pub mod action;
 pub mod cubes;
 pub mod engine;
 pub mod eyes;
+pub mod failure;
 pub mod interpret;
 pub mod live;
 pub mod observe;
@@ -16,6 +17,7 @@ pub mod run;
 pub use action::{Action, CubeTag, Outcome, Purpose};
 pub use cubes::{CubeRecord, CubeStatus, Cubes};
 pub use engine::{Engine, EngineState, LogKind, LogLine, MotionStyle};
+pub use failure::{ActionError, Fault, FrameError, LookError};
 pub use observe::{
     AlignExpectation, AlignMeasure, GraspExpectation, GraspVerdict, Perception, Sighting, Survey,
 };

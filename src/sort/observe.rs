@@ -2,6 +2,8 @@
 //! mapped onto these at the edge, so the engine never depends on how a frame was processed (and
 //! never sees the simulator's truth).
 
+use super::failure::LookError;
+
 /// One cube seen in a survey frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sighting {
@@ -80,12 +82,12 @@ pub trait Perception {
         &mut self,
         frame: &crate::camera::Frame,
         joints_deg: &crate::joint::ArmJointsDeg,
-    ) -> Result<Survey, String>;
+    ) -> Result<Survey, LookError>;
     fn grasp(
         &mut self,
         frame: &crate::camera::Frame,
         expected: &GraspExpectation,
-    ) -> Result<GraspVerdict, String>;
+    ) -> Result<GraspVerdict, LookError>;
 
     /// What a grasp check's frame (taken at `joints_deg`, away from the survey pose) shows of
     /// the board, when it can be read there: the cubes near the pick seen afresh.
@@ -103,8 +105,8 @@ pub trait Perception {
         &mut self,
         _frame: &crate::camera::Frame,
         _expected: &AlignExpectation,
-    ) -> Result<AlignMeasure, String> {
-        Err("these eyes cannot align".into())
+    ) -> Result<AlignMeasure, LookError> {
+        Err(LookError::Unsupported { what: "align" })
     }
 
     /// Registers the empty board in `frame` (taken at `joints_deg`) and seeds the tracking;
@@ -113,8 +115,10 @@ pub trait Perception {
         &mut self,
         _frame: &crate::camera::Frame,
         _joints_deg: &crate::joint::ArmJointsDeg,
-    ) -> Result<String, String> {
-        Err("these eyes cannot register the board".into())
+    ) -> Result<String, LookError> {
+        Err(LookError::Unsupported {
+            what: "register the board",
+        })
     }
 
     /// The frame the last survey looked at and what was found in it, once (for recordings).

@@ -4,6 +4,7 @@
 
 use super::action::{Action, Outcome};
 use super::engine::{Engine, EngineState};
+use super::failure::FrameError;
 use super::interpret::{self, MoveResult};
 use super::observe::Perception;
 use crate::camera::Frame;
@@ -16,7 +17,7 @@ pub trait RunRig {
     /// Lets `ms` of the rig's time pass with the arm standing.
     fn wait_ms(&mut self, ms: u64);
     /// The newest camera frame.
-    fn frame(&mut self) -> Result<Frame, String>;
+    fn frame(&mut self) -> Result<Frame, FrameError>;
 }
 
 /// Carries out one action and says what it gave.

@@ -15,7 +15,7 @@ pub struct PerfectEyes {
 }
 
 impl Perception for PerfectEyes {
-    fn survey(&mut self, _: &Frame, _: &ArmJointsDeg) -> Result<Survey, String> {
+    fn survey(&mut self, _: &Frame, _: &ArmJointsDeg) -> Result<Survey, visarm::sort::LookError> {
         let scene = self.truth.scene();
         let sightings = scene
             .world
@@ -39,7 +39,11 @@ impl Perception for PerfectEyes {
         })
     }
     /// The colour truly in the jaws: the one aimed at is held, another is a wrong catch.
-    fn grasp(&mut self, _: &Frame, expected: &GraspExpectation) -> Result<GraspVerdict, String> {
+    fn grasp(
+        &mut self,
+        _: &Frame,
+        expected: &GraspExpectation,
+    ) -> Result<GraspVerdict, visarm::sort::LookError> {
         let scene = self.truth.scene();
         let color = scene
             .world

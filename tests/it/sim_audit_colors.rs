@@ -30,7 +30,7 @@ impl RunRig for Rig {
         let now = visarm::servo::Transport::now_ms(t);
         t.idle_until(now + ms);
     }
-    fn frame(&mut self) -> Result<Frame, String> {
+    fn frame(&mut self) -> Result<Frame, visarm::sort::FrameError> {
         Ok(Frame {
             width_px: 1,
             height_px: 1,
@@ -51,7 +51,11 @@ struct MislabelEyes {
 }
 
 impl Perception for MislabelEyes {
-    fn survey(&mut self, frame: &Frame, q: &ArmJointsDeg) -> Result<Survey, String> {
+    fn survey(
+        &mut self,
+        frame: &Frame,
+        q: &ArmJointsDeg,
+    ) -> Result<Survey, visarm::sort::LookError> {
         let mut survey = self.inner.survey(frame, q)?;
         for s in &mut survey.sightings {
             if (s.top_mm[0] - self.position[0]).hypot(s.top_mm[1] - self.position[1]) < 1.0 {
@@ -64,7 +68,7 @@ impl Perception for MislabelEyes {
         &mut self,
         frame: &Frame,
         expected: &GraspExpectation,
-    ) -> Result<GraspVerdict, String> {
+    ) -> Result<GraspVerdict, visarm::sort::LookError> {
         if self.hopeful {
             return Ok(GraspVerdict {
                 held: true,

@@ -29,7 +29,7 @@ impl RunRig for Rig {
         let now = visarm::servo::Transport::now_ms(t);
         t.idle_until(now + ms);
     }
-    fn frame(&mut self) -> Result<Frame, String> {
+    fn frame(&mut self) -> Result<Frame, visarm::sort::FrameError> {
         Ok(Frame {
             width_px: 1,
             height_px: 1,
@@ -44,10 +44,18 @@ impl RunRig for Rig {
 struct HopefulEyes(PerfectEyes);
 
 impl Perception for HopefulEyes {
-    fn survey(&mut self, frame: &Frame, q: &ArmJointsDeg) -> Result<Survey, String> {
+    fn survey(
+        &mut self,
+        frame: &Frame,
+        q: &ArmJointsDeg,
+    ) -> Result<Survey, visarm::sort::LookError> {
         self.0.survey(frame, q)
     }
-    fn grasp(&mut self, _: &Frame, _: &GraspExpectation) -> Result<GraspVerdict, String> {
+    fn grasp(
+        &mut self,
+        _: &Frame,
+        _: &GraspExpectation,
+    ) -> Result<GraspVerdict, visarm::sort::LookError> {
         Ok(GraspVerdict {
             held: true,
             detail: "hopeful".into(),

@@ -229,9 +229,9 @@ fn a_look_that_measures_nothing_descends_as_planned() {
     let config = servo_config(3);
     let mut d = Driver::new(&config);
     assert!(matches!(d.run_to_first_look(), Action::Align { .. }));
-    d.feed(Outcome::AlignFailed(
-        "no red blob near where the cube is expected".into(),
-    ));
+    d.feed(Outcome::AlignFailed(visarm::sort::LookError::NotMeasured {
+        reason: "no red blob near where the cube is expected".into(),
+    }));
     assert!(matches!(d.run_to_question(), Action::CheckGrasp { .. }));
     let aboves = d.joints(is_above);
     assert_eq!(aboves.len(), 1);
@@ -282,16 +282,26 @@ fn abort_while_looking_from_the_approach_point_ends_the_run_there() {
 struct FixedOffset([f64; 2]);
 
 impl Perception for FixedOffset {
-    fn survey(&mut self, _: &Frame, _: &ArmJointsDeg) -> Result<Survey, String> {
+    fn survey(&mut self, _: &Frame, _: &ArmJointsDeg) -> Result<Survey, visarm::sort::LookError> {
         Ok(Survey {
             sightings: vec![red()],
             registration: "scripted".into(),
         })
     }
-    fn grasp(&mut self, _: &Frame, _: &GraspExpectation) -> Result<GraspVerdict, String> {
-        Err("not asked".into())
+    fn grasp(
+        &mut self,
+        _: &Frame,
+        _: &GraspExpectation,
+    ) -> Result<GraspVerdict, visarm::sort::LookError> {
+        Err(visarm::sort::LookError::Unsupported {
+            what: "check a grasp",
+        })
     }
-    fn align(&mut self, _: &Frame, _: &AlignExpectation) -> Result<AlignMeasure, String> {
+    fn align(
+        &mut self,
+        _: &Frame,
+        _: &AlignExpectation,
+    ) -> Result<AlignMeasure, visarm::sort::LookError> {
         Ok(AlignMeasure {
             shift_mm: self.0,
             detail: "fixed".into(),

@@ -6,15 +6,15 @@
 
 use crate::perfect_eyes::PerfectEyes;
 use crate::support::config;
-use visarm::camera::Frame;
+use visarm::camera::{CameraError, Frame};
 use visarm::config::Config;
 use visarm::joint::ArmJointsDeg;
-use visarm::servo::{BusSettings, Gate, ServoBus};
+use visarm::servo::{BusError, BusSettings, Gate, ResetEvidence, ServoBus};
 use visarm::sim::backend::{SimOptions, SimRig};
 use visarm::sort::run::{RunRig, execute};
 use visarm::sort::{
-    Action, CubeRecord, CubeStatus, Engine, EngineState, GraspVerdict, LogKind, LogLine,
-    MotionStyle, Outcome, Purpose, Sighting, Survey,
+    Action, ActionError, CubeRecord, CubeStatus, Engine, EngineState, Fault, FrameError,
+    GraspVerdict, LogKind, LogLine, LookError, MotionStyle, Outcome, Purpose, Sighting, Survey,
 };
 
 /// Far more moves and waits than one pick-and-place needs: a run that never asks a question
@@ -36,6 +36,16 @@ fn cube(color: &str, [x, y]: [f64; 2]) -> Sighting {
         pixel: [640.0, 360.0],
         area_px: 4200.0,
     }
+}
+
+/// A survey that found no board, for this reason.
+fn no_board(why: &str) -> LookError {
+    LookError::BoardNotFound { reason: why.into() }
+}
+
+/// The bus error of a controller that reset.
+fn reset() -> BusError {
+    BusError::Reset(ResetEvidence::ReadyWhileIdle)
 }
 
 fn survey(sightings: Vec<Sighting>) -> Survey {
@@ -168,7 +178,7 @@ impl Driver {
             });
             let outcome = match (&question, answer) {
                 (Action::Look, See(sightings)) => Outcome::Looked(survey(sightings)),
-                (Action::Look, Blind(why)) => Outcome::LookFailed(why.to_string()),
+                (Action::Look, Blind(why)) => Outcome::LookFailed(no_board(why)),
                 (Action::CheckGrasp { .. }, Grasp { held, board }) => Outcome::Checked {
                     verdict: GraspVerdict {
                         held,
@@ -327,12 +337,22 @@ fn three_failed_looks_in_a_row_fault_the_run() {
     assert!(d.engine.faults.is_empty());
 
     d.play([Blind("board not found: 3 corners")]);
-    let EngineState::Faulted(why) = d.state().clone() else {
+    let EngineState::Faulted(fault) = d.state().clone() else {
         panic!("third failed look: {:?}", d.state());
     };
+    // The fault counts the looks and keeps the last one's reason as data.
+    let Fault::Blind {
+        looks: 3,
+        last: LookError::BoardNotFound { reason },
+    } = &fault
+    else {
+        panic!("{fault:?}");
+    };
+    assert_eq!(reason, "board not found: 3 corners");
+    let why = fault.to_string();
     assert!(why.contains('3'), "{why}");
     assert!(why.contains("board not found: 3 corners"), "{why}");
-    assert_eq!(d.engine.faults, vec![why.clone()]);
+    assert_eq!(d.engine.faults, vec![fault.clone()]);
     assert_eq!(d.engine.next(), None, "nothing planned while faulted");
     let log = d.engine.take_log();
     assert_eq!(lines(&log, LogKind::Fault), vec![why.as_str()]);
@@ -932,7 +952,10 @@ fn drive_to(stop: Stop) -> Driver {
             d.play([See(board())]);
             d.answer_until_move(|p| matches!(p, Purpose::Lift { .. }));
             d.feed(Outcome::Failed {
-                error: "timed out".into(),
+                error: ActionError::Bus(BusError::TimedOut {
+                    waiting_for: "READY",
+                    after_ms: 5000,
+                }),
                 pose_known: true,
             });
         }
@@ -978,7 +1001,7 @@ fn abort_ends_the_run_in_every_state() {
         d.engine
             .feed(Outcome::Looked(survey(vec![cube("blue", BLUE_XY)])));
         d.engine.resume(ArmJointsDeg::default(), 0.0);
-        d.engine.halt("the bus halted");
+        d.engine.halt(reset());
         assert_eq!(*d.state(), EngineState::Aborted, "{stop:?}");
         assert_eq!(d.engine.next(), None, "{stop:?}");
         assert_eq!(d.engine.cubes().all(), cubes_before.as_slice(), "{stop:?}");
@@ -1014,16 +1037,27 @@ fn a_bus_fault_mid_pick_stops_the_run_and_resume_surveys_again() {
     d.play([See(board())]);
     let descend = d.answer_until_move(|p| matches!(p, Purpose::Descend { .. }));
     d.feed(Outcome::Failed {
-        error: "controller reset: READY while idle".into(),
+        error: ActionError::Bus(reset()),
         pose_known: false,
     });
-    let EngineState::Faulted(why) = d.state().clone() else {
+    let EngineState::Faulted(fault) = d.state().clone() else {
         panic!("{:?}", d.state());
     };
+    // The bus's own error is kept, as the fault's cause.
+    let Fault::Failed {
+        action,
+        error: ActionError::Bus(BusError::Reset(ResetEvidence::ReadyWhileIdle)),
+        pose_known: false,
+    } = &fault
+    else {
+        panic!("{fault:?}");
+    };
+    assert_eq!(**action, descend);
+    let why = fault.to_string();
     assert!(why.contains(&descend.to_string()), "{why}");
-    assert!(why.contains("controller reset: READY while idle"), "{why}");
+    assert!(why.contains(&reset().to_string()), "{why}");
     assert!(why.contains("the pose is unknown"), "{why}");
-    assert_eq!(d.engine.faults, vec![why.clone()]);
+    assert_eq!(d.engine.faults, vec![fault.clone()]);
     assert_eq!(d.engine.next(), None);
     assert_eq!(d.record(1).status, CubeStatus::Picking);
 
@@ -1074,7 +1108,7 @@ fn resume_after_a_fault_while_carrying_puts_the_cube_back_in_the_queue() {
     let mut d = drive_to(Stop::CarryingToTheBin);
     assert_eq!(d.record(1).status, CubeStatus::Verified);
     d.feed(Outcome::Failed {
-        error: "servo stall".into(),
+        error: ActionError::Bus(reset()),
         pose_known: false,
     });
     assert!(matches!(d.state(), EngineState::Faulted(_)));
@@ -1133,7 +1167,10 @@ fn resume_does_nothing_unless_faulted() {
 
 #[test]
 fn halt_faults_a_waiting_run_from_outside_and_resume_leaves_it() {
-    let why = "the bus halted while the run waited (controller reset): the pose is unknown";
+    let why = format!(
+        "the bus halted while the run waited ({}): the pose is unknown",
+        reset()
+    );
     for stop in [
         Stop::WaitingToLook,
         Stop::CheckingTheGrasp,
@@ -1142,21 +1179,21 @@ fn halt_faults_a_waiting_run_from_outside_and_resume_leaves_it() {
         let mut d = drive_to(stop);
         let picking = d.engine.cubes().all().first().map(|r| r.status.clone());
         d.engine.take_log();
-        d.engine.halt(why);
-        assert_eq!(
-            *d.state(),
-            EngineState::Faulted(why.to_string()),
-            "{stop:?}"
-        );
-        assert_eq!(d.engine.faults, vec![why.to_string()], "{stop:?}");
+        d.engine.halt(reset());
+        let fault = Fault::Halted(reset());
+        assert_eq!(*d.state(), EngineState::Faulted(fault.clone()), "{stop:?}");
+        assert_eq!(d.engine.faults, vec![fault], "{stop:?}");
         assert_eq!(d.engine.next(), None, "{stop:?}");
         let log = d.engine.take_log();
-        assert_eq!(lines(&log, LogKind::Fault), vec![why], "{stop:?}");
+        assert_eq!(lines(&log, LogKind::Fault), vec![why.as_str()], "{stop:?}");
         // The question it waited on is not answered by a late outcome.
         d.engine.feed(Outcome::Looked(survey(vec![])));
         assert!(matches!(d.state(), EngineState::Faulted(_)), "{stop:?}");
         // Halting again records no second fault.
-        d.engine.halt("again");
+        d.engine.halt(BusError::TimedOut {
+            waiting_for: "READY",
+            after_ms: 5000,
+        });
         assert_eq!(d.engine.faults.len(), 1, "{stop:?}");
 
         d.engine.resume(ArmJointsDeg::default(), 0.0);
@@ -1189,13 +1226,13 @@ fn halt_faults_a_waiting_run_from_outside_and_resume_leaves_it() {
 #[test]
 fn halt_leaves_a_finished_or_aborted_run_alone() {
     let mut d = drive_to(Stop::Finished);
-    d.engine.halt("the bus halted");
+    d.engine.halt(reset());
     assert_eq!(*d.state(), EngineState::Finished);
     assert!(d.engine.faults.is_empty());
 
     let mut d = drive_to(Stop::WaitingToLook);
     d.engine.abort();
-    d.engine.halt("the bus halted");
+    d.engine.halt(reset());
     assert_eq!(*d.state(), EngineState::Aborted);
     assert!(d.engine.faults.is_empty());
 }
@@ -1225,7 +1262,7 @@ fn an_outcome_that_does_not_answer_the_action_faults_with_both_named() {
         ),
         (
             Stop::CheckingTheGrasp,
-            Outcome::LookFailed("no frame".into()),
+            Outcome::LookFailed(no_board("no frame")),
         ),
         (Stop::CheckingTheGrasp, looked()),
         (Stop::Descending, Outcome::Waited),
@@ -1236,14 +1273,19 @@ fn an_outcome_that_does_not_answer_the_action_faults_with_both_named() {
         let cubes_before = d.engine.cubes().all().to_vec();
         let said = outcome.to_string();
         d.feed(outcome);
-        let EngineState::Faulted(why) = d.state().clone() else {
+        let EngineState::Faulted(fault) = d.state().clone() else {
             panic!("{stop:?}: '{said}' for '{action}' gave {:?}", d.state());
         };
+        assert!(
+            matches!(&fault, Fault::Unanswered { action: a, .. } if **a == action),
+            "{fault:?}"
+        );
+        let why = fault.to_string();
         assert!(why.contains(&format!("'{action}'")), "{why}");
         assert!(why.contains(&format!("'{said}'")), "{why}");
         // One line, short enough to read: not a dump of the survey.
         assert!(!why.contains('\n') && !why.contains("Sighting"), "{why}");
-        assert_eq!(d.engine.faults, vec![why.clone()], "{stop:?}");
+        assert_eq!(d.engine.faults, vec![fault.clone()], "{stop:?}");
         assert_eq!(d.engine.next(), None);
         assert_eq!(
             d.engine.cubes().all(),
@@ -1259,14 +1301,18 @@ fn a_failed_action_faults_naming_the_action_and_whether_the_pose_is_known() {
         let mut d = drive_to(Stop::CheckingTheGrasp);
         let action = d.engine.next().cloned().unwrap();
         d.feed(Outcome::Failed {
-            error: "grasp check: no frame".into(),
+            error: ActionError::GraspCheck(LookError::Frame(FrameError::RecordingEnded)),
             pose_known,
         });
-        let EngineState::Faulted(why) = d.state().clone() else {
+        let EngineState::Faulted(fault) = d.state().clone() else {
             panic!("{:?}", d.state());
         };
+        let why = fault.to_string();
         assert!(why.starts_with(&action.to_string()), "{why}");
-        assert!(why.contains("grasp check: no frame"), "{why}");
+        assert!(
+            why.contains("grasp check: the recording has no more frames"),
+            "{why}"
+        );
         assert_eq!(why.contains("the pose is unknown"), !pose_known, "{why}");
     }
 }
@@ -1285,8 +1331,8 @@ impl RunRig for SimOnly {
         &mut self.bus
     }
     fn wait_ms(&mut self, _: u64) {}
-    fn frame(&mut self) -> Result<Frame, String> {
-        Err("no camera".into())
+    fn frame(&mut self) -> Result<Frame, FrameError> {
+        Err(FrameError::Camera(CameraError::Closed))
     }
 }
 
@@ -1311,22 +1357,36 @@ fn a_move_the_gate_refuses_fails_saying_so_once() {
         candidate: None,
     };
     let outcome = execute(&mut rig, &gate, &mut eyes, &beyond, &config.poses.home_deg);
-    let Outcome::Failed { error, pose_known } = &outcome else {
+    let Outcome::Failed {
+        error: error @ ActionError::Refused(refusal),
+        pose_known,
+    } = &outcome
+    else {
         panic!("{outcome:?}");
     };
     assert!(*pose_known, "nothing was sent");
+    // The gate's refusal is the error's cause, and its text is the error's, said once.
+    let source = std::error::Error::source(error).map(|s| s.to_string());
+    assert_eq!(source, Some(refusal.to_string()));
+    let error = error.to_string();
+    assert_eq!(error, refusal.to_string());
     assert_eq!(
         error.matches("refused by the safety gate").count(),
         1,
         "{error}"
     );
     assert!(error.contains("base"), "{error}");
-    // And the engine's fault line says it once too.
+    // And the engine's fault line says it once too, with the refusal as its cause's cause.
     let mut d = Driver::planned(config.clone());
-    d.feed(outcome);
-    let EngineState::Faulted(why) = d.state().clone() else {
+    d.feed(outcome.clone());
+    let EngineState::Faulted(fault) = d.state().clone() else {
         panic!("{:?}", d.state());
     };
+    let cause = std::error::Error::source(&fault)
+        .and_then(std::error::Error::source)
+        .map(|s| s.to_string());
+    assert_eq!(cause, Some(refusal.to_string()));
+    let why = fault.to_string();
     assert_eq!(
         why.matches("refused by the safety gate").count(),
         1,
@@ -1340,5 +1400,12 @@ fn a_move_the_gate_refuses_fails_saying_so_once() {
         &Action::Look,
         &config.poses.home_deg,
     );
-    assert_eq!(look, Outcome::LookFailed("no camera".into()));
+    assert_eq!(
+        look,
+        Outcome::LookFailed(LookError::Frame(FrameError::Camera(CameraError::Closed)))
+    );
+    assert_eq!(
+        look.to_string(),
+        "survey failed: the camera source has stopped"
+    );
 }

@@ -26,7 +26,7 @@ impl RunRig for Rig {
         let now = visarm::servo::Transport::now_ms(t);
         t.idle_until(now + ms);
     }
-    fn frame(&mut self) -> Result<Frame, String> {
+    fn frame(&mut self) -> Result<Frame, visarm::sort::FrameError> {
         Ok(Frame {
             width_px: 1,
             height_px: 1,

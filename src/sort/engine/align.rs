@@ -8,6 +8,7 @@
 
 use super::{Engine, LogKind};
 use crate::sort::action::{Action, CubeTag, Purpose};
+use crate::sort::failure::{Fault, LookError};
 use crate::sort::observe::{AlignExpectation, AlignMeasure, Sighting};
 use crate::sort::plan::PickPlan;
 
@@ -59,13 +60,11 @@ impl Engine {
         &mut self,
         cube: &CubeTag,
         look: u32,
-        measured: Result<&AlignMeasure, &str>,
+        measured: Result<&AlignMeasure, &LookError>,
     ) {
         self.align_looks += 1;
         let (Some(state), Some(plan)) = (self.aligning.clone(), self.pick.clone()) else {
-            self.fault(format!(
-                "internal: {cube} was looked at with no grasp under way"
-            ));
+            self.fault(Fault::NoGraspUnderWay { cube: cube.clone() });
             return;
         };
         let tolerance = self.servo.tolerance_mm;

@@ -6,6 +6,7 @@
 use super::{Engine, LogKind};
 use crate::sort::action::{Action, CubeTag, Purpose};
 use crate::sort::cubes::CubeStatus;
+use crate::sort::failure::Fault;
 use crate::sort::observe::{GraspExpectation, GraspVerdict, Sighting, Survey};
 
 impl Engine {
@@ -97,18 +98,18 @@ impl Engine {
 
     /// The cube held at the lift pose: relax the jaws there, carry it to its bin.
     fn queue_carry(&mut self, cube: &CubeTag) {
-        let place = self
-            .planner
-            .place(&cube.color, &self.pose_deg)
-            .map_err(|e| e.to_string());
-        match place {
+        match self.planner.place(&cube.color, &self.pose_deg) {
             Ok(place) => {
                 // Relax the jaws to the hold angle so the servo does not stall on the cube.
                 let here = self.waypoint_here();
                 self.push_move(&here, self.hold_deg, Purpose::Relax { cube: cube.clone() });
                 self.queue_place(cube, &place.above, &place.into, self.hold_deg);
             }
-            Err(e) => self.fault(format!("{cube} is held but cannot be placed: {e}")),
+            Err(error) => self.fault(Fault::CannotPlace {
+                cube: cube.clone(),
+                checked: true,
+                error,
+            }),
         }
     }
 
