@@ -117,6 +117,8 @@ mod sort_engine_script;
 #[cfg(test)]
 mod sort_engine_sim;
 #[cfg(test)]
+mod sort_failure_causes;
+#[cfg(test)]
 mod sort_live;
 #[cfg(test)]
 mod sort_plan;
