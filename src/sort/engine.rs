@@ -120,6 +120,7 @@ pub struct Engine {
     /// descended within tolerance, at the cap or unmeasured).
     pub align_looks: u32,
     pub aligned_grasps: u32,
+    /// Every fault of the run in order, each with its cause (the report prints their text).
     pub faults: Vec<Fault>,
 }
 
