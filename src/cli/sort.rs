@@ -317,8 +317,8 @@ fn servo_lines(v: &crate::report::ServoSummary) -> String {
     );
     for l in &v.log {
         match l.shift_mm {
-            Some([x, y]) => s.push_str(&format!(
-                "  {} look {}: off by ({x:+.1}, {y:+.1}) mm: {}\n",
+            Some([x, y, z]) => s.push_str(&format!(
+                "  {} look {}: off by ({x:+.1}, {y:+.1}, {z:+.1}) mm: {}\n",
                 l.cube, l.look, l.detail
             )),
             None => s.push_str(&format!("  {} look {}: {}\n", l.cube, l.look, l.detail)),

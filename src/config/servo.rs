@@ -1,7 +1,9 @@
 //! `[sort.servo]`: the visual servo at the approach point (`[sort] visual_servo = true`). The
 //! wrist camera sees the cube below the open jaws; its offset from where it appears when the
 //! jaws are exactly over it is the correction of the target, until it is within `tolerance_mm`
-//! or `max_iterations` looks were taken.
+//! or `max_iterations` looks were taken. The cube's apparent size against its known edge gives
+//! its depth (the height error along the approach); the open jaws' finger tips, in view below
+//! it, show where the camera truly sits on the jaws (a bent bracket).
 
 use super::check::Checker;
 use serde::{Deserialize, Serialize};
@@ -18,6 +20,35 @@ pub struct VisualServo {
     pub search_radius_px: f64,
     /// ... and cover at least this share of the expected cube's outline, ratio.
     pub min_area_ratio: f64,
+    /// The jaws descend once the measured height error is within this too, mm.
+    #[serde(default = "default_height_tolerance_mm")]
+    pub height_tolerance_mm: f64,
+    /// Gap between the open jaws' fingers, mm (where their tips appear in the look).
+    #[serde(default = "default_jaw_gap_mm")]
+    pub jaw_gap_mm: f64,
+    /// The finger tips may appear this far from where the camera mount puts them, px; 0: the
+    /// look does not search for them (the mount is taken as it is).
+    #[serde(default = "default_jaw_search_px")]
+    pub jaw_search_px: f64,
+    /// A pixel of a finger is at most this bright (HSV value, 0..255), grey level.
+    #[serde(default = "default_jaw_max_value")]
+    pub jaw_max_value: f64,
+}
+
+fn default_height_tolerance_mm() -> f64 {
+    4.0
+}
+
+fn default_jaw_gap_mm() -> f64 {
+    50.0
+}
+
+fn default_jaw_search_px() -> f64 {
+    100.0
+}
+
+fn default_jaw_max_value() -> f64 {
+    90.0
 }
 
 impl Default for VisualServo {
@@ -26,8 +57,12 @@ impl Default for VisualServo {
         VisualServo {
             tolerance_mm: 2.0,
             max_iterations: 3,
-            search_radius_px: 120.0,
+            search_radius_px: 300.0,
             min_area_ratio: 0.3,
+            height_tolerance_mm: default_height_tolerance_mm(),
+            jaw_gap_mm: default_jaw_gap_mm(),
+            jaw_search_px: default_jaw_search_px(),
+            jaw_max_value: default_jaw_max_value(),
         }
     }
 }
@@ -54,5 +89,21 @@ pub(super) fn validate(c: &mut Checker, s: &VisualServo) {
         0.01,
         1.0,
         "(share of the expected outline)",
+    );
+    c.within(
+        &p("height_tolerance_mm"),
+        s.height_tolerance_mm,
+        0.1,
+        30.0,
+        "mm",
+    );
+    c.within(&p("jaw_gap_mm"), s.jaw_gap_mm, 5.0, 150.0, "mm");
+    c.within(&p("jaw_search_px"), s.jaw_search_px, 0.0, 400.0, "px");
+    c.within(
+        &p("jaw_max_value"),
+        s.jaw_max_value,
+        1.0,
+        254.0,
+        "(grey level)",
     );
 }

@@ -11,8 +11,8 @@ pub struct ServoLook {
     pub cube: String,
     /// 1 for a grasp's first look.
     pub look: u32,
-    /// The cube's offset from the jaws on the board, robot x and y, mm (none: not measured).
-    pub shift_mm: Option<[f64; 2]>,
+    /// The cube's offset from the jaws, robot x, y and z, mm (none: not measured).
+    pub shift_mm: Option<[f64; 3]>,
     /// What was measured, or why nothing was.
     pub detail: String,
 }
@@ -64,7 +64,7 @@ impl ServoLooks {
             .iter()
             .enumerate()
             .filter(|(i, _)| self.looks.get(i + 1).is_none_or(|n| n.look == 1))
-            .filter_map(|(_, l)| l.shift_mm.map(|[x, y]| x.hypot(y)))
+            .filter_map(|(_, l)| l.shift_mm.map(|[x, y, z]| x.hypot(y).hypot(z)))
             .collect();
         let mean = if last.is_empty() {
             0.0

@@ -141,8 +141,12 @@ impl fmt::Display for Outcome {
                 ),
             },
             Outcome::Aligned(m) => {
-                let [x, y] = m.shift_mm;
-                write!(f, "cube off the jaws by ({x:.1}, {y:.1}) mm ({})", m.detail)
+                let [x, y, z] = m.shift_mm;
+                write!(
+                    f,
+                    "cube off the jaws by ({x:.1}, {y:.1}, {z:.1}) mm ({})",
+                    m.detail
+                )
             }
             Outcome::AlignFailed(why) => write!(f, "alignment not measured: {why}"),
             Outcome::Failed { error, .. } => write!(f, "failed: {error}"),

@@ -389,7 +389,7 @@ impl Engine {
                         r.attempts += 1;
                     }
                     if self.visual_servo && self.style == MotionStyle::Planned {
-                        self.queue_align(&tag, &sighting, &pick, [0.0, 0.0], 1);
+                        self.queue_align(&tag, &sighting, &pick, [0.0; 3], 1);
                     } else {
                         self.queue_descent(&tag, &pick, Some(&place));
                     }

@@ -175,9 +175,12 @@ impl Perception for VisionEyes {
             .measure(
                 &mat,
                 &expected.joints_deg,
-                &expected.color,
-                expected.yaw_deg,
-                expected.cube_in_jaws_mm,
+                &crate::vision::align::Target {
+                    color: &expected.color,
+                    yaw_deg: expected.yaw_deg,
+                    in_jaws_mm: expected.cube_in_jaws_mm,
+                    others_mm: &expected.others_mm,
+                },
             )
             .map_err(|e| e.to_string())?;
         let detections = self
@@ -186,19 +189,41 @@ impl Perception for VisionEyes {
             .unwrap_or_default();
         self.last = Some((frame.clone(), detections));
         let [ex, ey] = r.expected_px;
+        let mut jaws = match (&r.jaws, &r.jaws_missed) {
+            (Some(t), _) => format!(
+                "; jaw fingers ({:+.0}, {:+.0}) px from the mount's place ({:.0} % dark, {:.0} \
+                 % around)",
+                t.shift_px[0],
+                t.shift_px[1],
+                100.0 * t.inside_dark,
+                100.0 * t.ring_dark
+            ),
+            (None, Some(why)) => format!("; {why}"),
+            (None, None) => String::new(),
+        };
+        if let Some([tx, ty]) = r.turn_deg {
+            jaws.push_str(&format!(
+                "; camera turned ({tx:+.2}, {ty:+.2}) deg beyond the mount (median of {} looks)",
+                r.turns_used
+            ));
+        }
         match (r.seen_px, r.shift_mm) {
             (Some([sx, sy]), Some(shift_mm)) => Ok(AlignMeasure {
                 shift_mm,
                 detail: format!(
-                    "{} blob of {:.0} px at ({sx:.0}, {sy:.0}) px, expected at ({ex:.0}, \
-                     {ey:.0}) px: ({:+.0}, {:+.0}) px",
+                    "{} blob of {:.0} px at ({sx:.0}, {sy:.0}) px, expected {:.0} px at ({ex:.0}, \
+                     {ey:.0}) px: ({:+.0}, {:+.0}) px{jaws}",
                     expected.color,
                     r.blob_px,
+                    r.expected_area_px,
                     sx - ex,
                     sy - ey
                 ),
             }),
-            _ => Err(r.reason.unwrap_or_else(|| "nothing measured".to_string())),
+            _ => Err(format!(
+                "{}{jaws}",
+                r.reason.unwrap_or_else(|| "nothing measured".to_string())
+            )),
         }
     }
 

@@ -60,14 +60,17 @@ pub struct AlignExpectation {
     pub yaw_deg: f64,
     /// Where the plan puts the cube's centre in the jaw frame at the approach point, mm.
     pub cube_in_jaws_mm: [f64; 3],
+    /// Where the other cubes of its colour on the board lie from it (robot x, y, z), mm, as
+    /// the surveys saw them: a blob where one of them is expected is not the target.
+    pub others_mm: Vec<[f64; 3]>,
 }
 
 /// One look of the visual servo.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AlignMeasure {
-    /// The cube's offset on the board from where the jaws are over, robot x and y, mm: the
-    /// correction of the target.
-    pub shift_mm: [f64; 2],
+    /// The cube's offset from where the jaws are over, robot x, y and z, mm (z from its
+    /// apparent size; 0 when the look could not tell): the correction of the target.
+    pub shift_mm: [f64; 3],
     /// What was measured, for the log ("seen 14 px right, 3 px down of where expected").
     pub detail: String,
 }

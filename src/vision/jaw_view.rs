@@ -11,6 +11,10 @@ use crate::kinematics::DhChain;
 use crate::workspace::{CameraMount, Lens};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
+/// One finger tip: where the tip face's centre and its outline appear (either may be behind
+/// the camera).
+pub type Finger = (Option<[f64; 2]>, Option<Outline>);
+
 /// A convex outline in the image, distorted pixels, counter-clockwise or clockwise.
 pub type Outline = Vec<[f64; 2]>;
 
@@ -29,6 +33,9 @@ pub struct JawView {
     along_tolerance_mm: f64,
     height_tolerance_mm: f64,
     offset_step_mm: f64,
+    /// A turn of the camera about its own centre beyond the mount (what the visual servo's
+    /// look finds from the jaw tips); none by default.
+    camera_turn: UnitQuaternion<f64>,
 }
 
 impl JawView {
@@ -46,12 +53,24 @@ impl JawView {
             along_tolerance_mm: g.along_tolerance_mm,
             height_tolerance_mm: g.height_tolerance_mm,
             offset_step_mm: g.offset_step_mm,
+            camera_turn: UnitQuaternion::identity(),
+        }
+    }
+
+    /// This view with the camera turned `turn` about its own centre (its optical axes) beyond
+    /// the mount.
+    pub fn with_camera_turn(&self, turn: UnitQuaternion<f64>) -> JawView {
+        JawView {
+            camera_turn: turn,
+            ..self.clone()
         }
     }
 
     /// Robot frame to the camera's optical frame, for joints `q`.
     fn camera_from_robot(&self, q: &ArmJointsDeg) -> Isometry3<f64> {
-        self.mount.camera_to_robot(&self.chain, q).inverse()
+        (self.mount.camera_to_robot(&self.chain, q)
+            * Isometry3::from_parts(Translation3::identity(), self.camera_turn))
+        .inverse()
     }
 
     /// The jaw frame (the pads' centre; y closes, x along the faces, z the approach).
@@ -126,22 +145,50 @@ impl JawView {
             .collect()
     }
 
+    /// The two fingers open `gap_mm` apart: each one's tip (the centre of its far face) and
+    /// outline.
+    pub fn open_fingers(&self, q: &ArmJointsDeg, gap_mm: f64) -> Vec<Finger> {
+        let camera = self.camera_from_robot(q);
+        let tool = self.chain.frames(q)[4];
+        let half = Vector3::new(
+            self.finger_width_mm / 2.0,
+            self.finger_thickness_mm / 2.0,
+            self.finger_length_mm / 2.0,
+        );
+        [-1.0, 1.0]
+            .into_iter()
+            .map(|side| {
+                let across = side * (gap_mm + self.finger_thickness_mm) / 2.0;
+                let pose = tool * Translation3::new(0.0, across, self.finger_length_mm / 2.0);
+                let tip = pose * Point3::new(0.0, 0.0, half.z);
+                (
+                    self.lens.project(&(camera * tip)),
+                    self.box_outline(&camera, &pose, half),
+                )
+            })
+            .collect()
+    }
+
     /// The cube the jaws at `q` are exactly over, its centre at `in_jaws_mm` in the jaw frame
-    /// (about the approach distance beyond the jaw centre), moved `shift_mm` (robot x, y) on
-    /// the board and turned `yaw_deg` about the vertical (the visual servo's prediction).
+    /// (about the approach distance beyond the jaw centre), moved `shift_mm` (robot x, y, z)
+    /// and turned `yaw_deg` about the vertical (the visual servo's prediction).
     /// Camera and jaws ride together, so where it appears depends on the wrist roll and the
     /// jaws' tilt, not on where FK puts the arm.
     pub fn cube_ahead(
         &self,
         q: &ArmJointsDeg,
         in_jaws_mm: [f64; 3],
-        shift_mm: [f64; 2],
+        shift_mm: [f64; 3],
         yaw_deg: f64,
     ) -> Option<Outline> {
         let [x, y, z] = in_jaws_mm;
         let centre = self.jaws(q) * Point3::new(x, y, z);
         let pose = Isometry3::from_parts(
-            Translation3::new(centre.x + shift_mm[0], centre.y + shift_mm[1], centre.z),
+            Translation3::new(
+                centre.x + shift_mm[0],
+                centre.y + shift_mm[1],
+                centre.z + shift_mm[2],
+            ),
             UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw_deg.to_radians()),
         );
         let half = Vector3::repeat(self.cube_mm / 2.0);

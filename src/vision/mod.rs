@@ -12,6 +12,7 @@ pub mod cubes;
 pub mod geometry;
 pub mod grasp;
 pub mod gray;
+pub mod jaw_tips;
 pub mod jaw_view;
 pub mod markers;
 pub mod masks;
@@ -20,6 +21,7 @@ pub mod pipeline;
 pub mod region_labels;
 pub mod register;
 pub mod survey;
+pub mod visible_area;
 
 pub use cubes::Detection;
 pub use pipeline::{FrameReport, VisionPipeline};

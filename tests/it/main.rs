@@ -129,6 +129,8 @@ mod sort_stop;
 #[cfg(test)]
 mod sort_visual_servo;
 #[cfg(test)]
+mod vision_align;
+#[cfg(test)]
 mod vision_board_pose;
 #[cfg(test)]
 mod vision_calibrate;

@@ -36,7 +36,7 @@ fn servo_config(max_iterations: u32) -> Config {
 
 fn measure(x: f64, y: f64) -> Outcome {
     Outcome::Aligned(AlignMeasure {
-        shift_mm: [x, y],
+        shift_mm: [x, y, 0.0],
         detail: "scripted".into(),
     })
 }
@@ -191,7 +191,7 @@ fn the_looks_move_the_target_until_the_cube_is_within_tolerance() {
     assert!(
         grasp_lines
             .iter()
-            .any(|l| l.contains("look 2") && l.contains("within 2.0 mm")),
+            .any(|l| l.contains("look 2") && l.contains("within 2.0 mm across")),
         "{grasp_lines:?}"
     );
 }
@@ -279,7 +279,7 @@ fn abort_while_looking_from_the_approach_point_ends_the_run_there() {
 }
 
 /// Eyes that answer every visual-servo look with the same offset (and nothing else).
-struct FixedOffset([f64; 2]);
+struct FixedOffset([f64; 3]);
 
 impl Perception for FixedOffset {
     fn survey(&mut self, _: &Frame, _: &ArmJointsDeg) -> Result<Survey, String> {
@@ -336,7 +336,12 @@ fn live_to_align(run: &mut LiveRun, mut commands: Vec<BusCommand>, now: &mut u64
 fn a_pause_while_the_live_run_looks_from_the_approach_point_lets_the_look_finish() {
     let config = servo_config(3);
     let engine = Engine::new(&config, MotionStyle::Planned, None);
-    let mut run = LiveRun::new(engine, Box::new(FixedOffset([5.0, 0.0])), [0.0; 5], 0.0);
+    let mut run = LiveRun::new(
+        engine,
+        Box::new(FixedOffset([5.0, 0.0, 0.0])),
+        [0.0; 5],
+        0.0,
+    );
     let mut now = 0;
     let commands = run.command(RunCommand::Run, now);
     live_to_align(&mut run, commands, &mut now);

@@ -1,7 +1,9 @@
 //! The visual servo on a biased simulator, through the CLI: a 6 deg base bias (which the
 //! planner does not know) spoils every first grasp; with `[sort] visual_servo = true` the
 //! looks from the approach point move the targets onto the cubes, and more of them are held
-//! first time and sorted. The report lists every look with its numbers.
+//! first time and sorted. Biased shoulder and elbow put the jaws some 20 mm high along the
+//! approach: the looks measure it from the cube's size and lower the target. The report lists
+//! every look with its numbers.
 
 use crate::support::{BIN, CONFIG};
 use serde_json::Value;
@@ -9,9 +11,13 @@ use std::path::Path;
 use std::process::Command;
 
 fn sort(config: &str) -> Value {
+    sort_biased(config, "base=6")
+}
+
+fn sort_biased(config: &str, bias: &str) -> Value {
     let out = Command::new(BIN)
         .args(["--config", config, "sort", "--sim", "--headless", "--json"])
-        .args(["--seed", "3", "--cubes", "3", "--sim-bias", "base=6"])
+        .args(["--seed", "3", "--cubes", "3", "--sim-bias", bias])
         .output()
         .unwrap();
     serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("no JSON report ({e}): {out:?}"))
@@ -59,5 +65,27 @@ fn the_visual_servo_holds_more_cubes_first_time_on_a_biased_arm() {
         log.iter()
             .any(|l| l["shift_mm"].is_array() && l["look"] == 1),
         "{servo}"
+    );
+}
+
+#[test]
+fn the_visual_servo_lowers_the_jaws_of_an_arm_that_stands_high() {
+    let bias = "shoulder=-3,elbow=2";
+    let off = sort_biased(CONFIG, bias);
+    let dir = tempfile::tempdir().unwrap();
+    let on = sort_biased(&with_servo(dir.path()), bias);
+    let cubes = n(&on, "cubes_total");
+    assert_eq!(n(&off, "first_try_successes"), 0, "{off}");
+    assert!(
+        n(&on, "first_try_successes") + 1 >= cubes && n(&on, "cubes_sorted_correctly") == cubes,
+        "{on}"
+    );
+    // The looks measured the height: a first look finds the cube well below the jaws.
+    let log = on["visual_servo"]["log"].as_array().unwrap();
+    assert!(
+        log.iter()
+            .filter(|l| l["look"] == 1)
+            .all(|l| l["shift_mm"][2].as_f64().is_some_and(|z| z < -10.0)),
+        "{log:?}"
     );
 }

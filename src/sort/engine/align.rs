@@ -1,6 +1,7 @@
 //! The visual servo at the approach point (`[sort] visual_servo`): above the cube the wrist
-//! camera measures how far the cube lies from where the open jaws are; beyond
-//! `sort.servo.tolerance_mm` the target is moved by what was measured, the pick planned again
+//! camera measures how far the cube lies from where the open jaws are, across the view and in
+//! height; beyond `sort.servo.tolerance_mm` across or `height_tolerance_mm` in height the
+//! target is moved by what was measured (its height too), the pick planned again
 //! through the same planner and gate, and the arm looks again from the new approach point, up
 //! to `sort.servo.max_iterations` looks. Within tolerance the jaws descend from where they are;
 //! after the last look they descend on its correction (the grasp check judges the result); a
@@ -16,8 +17,8 @@ use crate::sort::plan::PickPlan;
 pub(crate) struct Aligning {
     /// The cube as the survey saw it.
     sighting: Sighting,
-    /// The correction of its position so far, robot x and y, mm.
-    shift_mm: [f64; 2],
+    /// The correction of its position so far, robot x, y and z, mm.
+    shift_mm: [f64; 3],
 }
 
 impl Engine {
@@ -27,9 +28,24 @@ impl Engine {
         cube: &CubeTag,
         sighting: &Sighting,
         plan: &PickPlan,
-        shift_mm: [f64; 2],
+        shift_mm: [f64; 3],
         look: u32,
     ) {
+        let me = sighting.top_mm;
+        let others_mm = self
+            .cubes
+            .on_board()
+            .into_iter()
+            .filter(|s| s.color == sighting.color)
+            .map(|s| {
+                [
+                    s.top_mm[0] - me[0],
+                    s.top_mm[1] - me[1],
+                    s.top_mm[2] - me[2],
+                ]
+            })
+            .filter(|d| d[0].hypot(d[1]) > self.match_radius_mm / 4.0)
+            .collect();
         self.push_move(
             &plan.above,
             self.open_deg,
@@ -43,6 +59,7 @@ impl Engine {
                 joints_deg: plan.above.joints_deg,
                 yaw_deg: sighting.yaw_deg,
                 cube_in_jaws_mm: self.planner.grasp_in_jaws(plan),
+                others_mm,
             },
             look,
         });
@@ -68,7 +85,8 @@ impl Engine {
             ));
             return;
         };
-        let tolerance = self.servo.tolerance_mm;
+        let (tolerance, height_tolerance) =
+            (self.servo.tolerance_mm, self.servo.height_tolerance_mm);
         let m = match measured {
             Ok(m) => m,
             Err(why) => {
@@ -80,32 +98,35 @@ impl Engine {
                 return;
             }
         };
-        let [dx, dy] = m.shift_mm;
+        let [dx, dy, dz] = m.shift_mm;
         let off = dx.hypot(dy);
         let numbers = format!(
-            "off by ({dx:+.1}, {dy:+.1}) mm = {off:.1} mm ({})",
+            "off by ({dx:+.1}, {dy:+.1}) mm = {off:.1} mm across, {dz:+.1} mm in height ({})",
             m.detail
         );
-        if off <= tolerance {
+        let limits = format!("{tolerance:.1} mm across, {height_tolerance:.1} mm in height");
+        if off <= tolerance && dz.abs() <= height_tolerance {
             self.say(
                 LogKind::Grasp,
-                format!(
-                    "{cube}: visual servo look {look}: {numbers}, within {tolerance:.1} mm; \
-                     descending"
-                ),
+                format!("{cube}: visual servo look {look}: {numbers}, within {limits}; descending"),
             );
             self.descend_aligned(cube, &plan);
             return;
         }
-        let shift = [state.shift_mm[0] + dx, state.shift_mm[1] + dy];
+        let shift = [
+            state.shift_mm[0] + dx,
+            state.shift_mm[1] + dy,
+            state.shift_mm[2] + dz,
+        ];
         let mut corrected = state.sighting.clone();
-        corrected.top_mm[0] += shift[0];
-        corrected.top_mm[1] += shift[1];
+        for (t, d) in corrected.top_mm.iter_mut().zip(shift) {
+            *t += d;
+        }
         let replanned = self.planner.pick(&corrected, &self.pose_deg);
         let max = self.servo.max_iterations;
         let moved = format!(
-            "target moved ({:+.1}, {:+.1}) mm in all",
-            shift[0], shift[1]
+            "target moved ({:+.1}, {:+.1}, {:+.1}) mm in all",
+            shift[0], shift[1], shift[2]
         );
         match replanned {
             Err(e) => {
@@ -123,7 +144,7 @@ impl Engine {
                     LogKind::Retry,
                     format!(
                         "{cube}: visual servo look {look} of {max}: {numbers}, beyond \
-                         {tolerance:.1} mm; {moved}; looking again"
+                         {limits}; {moved}; looking again"
                     ),
                 );
                 self.queue_align(cube, &state.sighting, &p, shift, look + 1);
@@ -133,7 +154,7 @@ impl Engine {
                     LogKind::Retry,
                     format!(
                         "{cube}: visual servo look {look} of {max}: still {numbers}, beyond \
-                         {tolerance:.1} mm; {moved}; descending on it (no more looks)"
+                         {limits}; {moved}; descending on it (no more looks)"
                     ),
                 );
                 self.descend_aligned(cube, &p);
