@@ -44,7 +44,7 @@ fn default_jaw_gap_mm() -> f64 {
 }
 
 fn default_jaw_search_px() -> f64 {
-    100.0
+    160.0
 }
 
 fn default_jaw_max_value() -> f64 {

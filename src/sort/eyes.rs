@@ -183,6 +183,10 @@ impl Perception for VisionEyes {
                 },
             )
             .map_err(|e| e.to_string())?;
+        // The grasp check at the lift pose sees the jaws through the same bracket.
+        if let Some(turn) = self.aligner.camera_turn() {
+            self.grasp.turn_camera(turn);
+        }
         let detections = self
             .board_from_fk(frame, &expected.joints_deg)
             .map(|r| r.detections)

@@ -242,6 +242,13 @@ impl Aligner {
         })
     }
 
+    /// The camera's turn beyond the mount the looks so far found from the jaw fingers (their
+    /// median), if any did.
+    pub fn camera_turn(&self) -> Option<UnitQuaternion<f64>> {
+        median_turn(&self.turns)
+            .map(|[x, y]| UnitQuaternion::from_scaled_axis(Vector3::new(x, y, 0.0)))
+    }
+
     /// Measures the `target` cube below the jaws in a BGR frame taken at the approach point
     /// `q`.
     pub fn measure(
@@ -278,10 +285,7 @@ impl Aligner {
             self.turns.push([v.x, v.y]);
         }
         let turns_used = self.turns.len();
-        let turned = median_turn(&self.turns).map(|[x, y]| {
-            self.view
-                .with_camera_turn(UnitQuaternion::from_scaled_axis(Vector3::new(x, y, 0.0)))
-        });
+        let turned = self.camera_turn().map(|t| self.view.with_camera_turn(t));
         let view = turned.as_ref().unwrap_or(&self.view);
         let sight = Sight {
             view,
@@ -681,5 +685,21 @@ mod tests {
                 .unwrap()
                 .is_err()
         );
+    }
+
+    #[test]
+    fn one_misled_look_is_outvoted_by_the_median() {
+        let turns = [
+            [0.02, -0.01],
+            [0.021, -0.011],
+            [-0.05, 0.04],
+            [0.019, -0.009],
+        ];
+        let m = median_turn(&turns).unwrap();
+        assert!(
+            (m[0] - 0.0195).abs() < 1e-9 && (m[1] + 0.0095).abs() < 1e-9,
+            "{m:?}"
+        );
+        assert_eq!(median_turn(&[]), None);
     }
 }

@@ -93,6 +93,12 @@ impl GraspChecker {
         &self.view
     }
 
+    /// From now on the camera is taken as turned `turn` about its own centre beyond the mount
+    /// (what the visual servo's looks found from the jaw fingers).
+    pub fn turn_camera(&mut self, turn: nalgebra::UnitQuaternion<f64>) {
+        self.view = self.view.with_camera_turn(turn);
+    }
+
     /// Runs the check on a BGR frame taken at `expected.joints_deg`.
     pub fn check(&mut self, bgr: &Mat, expected: &Expected) -> Result<GraspReading, VisionError> {
         let q = &expected.joints_deg;

@@ -70,8 +70,8 @@ impl Dark {
     }
 
     /// The share of `pixels` moved by (dx, dy) that are dark, every `stride`-th one, among
-    /// those inside the frame; `None` when none is.
-    fn share(&self, pixels: &[(i32, i32)], dx: i32, dy: i32, stride: usize) -> Option<f64> {
+    /// those inside the frame, and how many are inside; `None` when none is.
+    fn share(&self, pixels: &[(i32, i32)], dx: i32, dy: i32, stride: usize) -> Option<(f64, f64)> {
         let (mut n, mut dark) = (0u32, 0u32);
         for &(x, y) in pixels.iter().step_by(stride.max(1)) {
             let (fx, fy) = (x + dx, y + dy);
@@ -86,17 +86,26 @@ impl Dark {
                     .unwrap_or(0),
             );
         }
-        (n > 0).then(|| f64::from(dark) / f64::from(n))
+        (n > 0).then(|| {
+            (
+                f64::from(dark) / f64::from(n),
+                f64::from(n) * stride.max(1) as f64,
+            )
+        })
     }
 }
 
 /// The fingers' score at a shift: dark inside (weighing most: a finger is dark all over,
 /// while the board's dark squares around it may darken the ring), not dark around (the caps
 /// weigh as much as the rest of the ring).
+/// A shift that leaves fewer than [`MIN_FINGER_PX`] of them in the frame scores nothing.
 fn score(t: &Template, d: &Dark, dx: i32, dy: i32, stride: usize) -> Option<(f64, f64, f64)> {
-    let inside = d.share(&t.inside, dx, dy, stride)?;
-    let ring = d.share(&t.ring, dx, dy, stride).unwrap_or(0.0);
-    let cap = d.share(&t.cap, dx, dy, 1).unwrap_or(ring);
+    let (inside, n) = d.share(&t.inside, dx, dy, stride)?;
+    if n < MIN_FINGER_PX {
+        return None;
+    }
+    let ring = d.share(&t.ring, dx, dy, stride).map_or(0.0, |(v, _)| v);
+    let cap = d.share(&t.cap, dx, dy, 1).map_or(ring, |(v, _)| v);
     Some((2.0 * inside - (ring + cap) / 2.0, inside, ring))
 }
 

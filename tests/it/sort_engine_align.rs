@@ -197,6 +197,38 @@ fn the_looks_move_the_target_until_the_cube_is_within_tolerance() {
 }
 
 #[test]
+fn a_cube_found_low_lowers_the_target_even_when_it_lies_square_below() {
+    // Across within tolerance, 12 mm low: the height alone sends the arm above a lower target.
+    let config = servo_config(3);
+    let mut d = Driver::new(&config);
+    d.run_to_first_look();
+    let first_above = d.joints(is_above)[0];
+    d.feed(Outcome::Aligned(AlignMeasure {
+        shift_mm: [0.5, 0.0, -12.0],
+        detail: "scripted".into(),
+    }));
+    let Action::Align { look, .. } = d.run_to_question() else {
+        panic!("no second look")
+    };
+    assert_eq!(look, 2);
+    let mut low = red();
+    low.top_mm[0] += 0.5;
+    low.top_mm[2] -= 12.0;
+    let corrected = Planner::from_config(&config)
+        .pick(&low, &first_above)
+        .unwrap();
+    let aboves = d.joints(is_above);
+    assert!(same(&aboves[1], &corrected.above.joints_deg), "{aboves:?}");
+    let retry = d.lines(LogKind::Retry);
+    assert!(
+        retry.iter().any(
+            |l| l.contains("-12.0 mm in height") && l.contains("(+0.5, +0.0, -12.0) mm in all")
+        ),
+        "{retry:?}"
+    );
+}
+
+#[test]
 fn after_the_last_look_the_jaws_descend_on_its_correction() {
     let config = servo_config(2);
     let mut d = Driver::new(&config);
