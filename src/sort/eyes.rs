@@ -172,30 +172,59 @@ impl Perception for VisionEyes {
         let r = self.aligner.measure(
             &mat,
             &expected.joints_deg,
-            &expected.color,
-            expected.yaw_deg,
-            expected.cube_in_jaws_mm,
+            &crate::vision::align::Target {
+                color: &expected.color,
+                yaw_deg: expected.yaw_deg,
+                in_jaws_mm: expected.cube_in_jaws_mm,
+                others_mm: &expected.others_mm,
+            },
         )?;
+        // The grasp check at the lift pose sees the jaws through the same bracket.
+        if let Some(turn) = self.aligner.camera_turn() {
+            self.grasp.turn_camera(turn);
+        }
         let detections = self
             .board_from_fk(frame, &expected.joints_deg)
             .map(|r| r.detections)
             .unwrap_or_default();
         self.last = Some((frame.clone(), detections));
         let [ex, ey] = r.expected_px;
+        let mut jaws = match (&r.jaws, &r.jaws_missed) {
+            (Some(t), _) => format!(
+                "; jaw fingers ({:+.0}, {:+.0}) px from the mount's place ({:.0} % dark, {:.0} \
+                 % around)",
+                t.shift_px[0],
+                t.shift_px[1],
+                100.0 * t.inside_dark,
+                100.0 * t.ring_dark
+            ),
+            (None, Some(why)) => format!("; {why}"),
+            (None, None) => String::new(),
+        };
+        if let Some([tx, ty]) = r.turn_deg {
+            jaws.push_str(&format!(
+                "; camera turned ({tx:+.2}, {ty:+.2}) deg beyond the mount (median of {} looks)",
+                r.turns_used
+            ));
+        }
         match (r.seen_px, r.shift_mm) {
             (Some([sx, sy]), Some(shift_mm)) => Ok(AlignMeasure {
                 shift_mm,
                 detail: format!(
-                    "{} blob of {:.0} px at ({sx:.0}, {sy:.0}) px, expected at ({ex:.0}, \
-                     {ey:.0}) px: ({:+.0}, {:+.0}) px",
+                    "{} blob of {:.0} px at ({sx:.0}, {sy:.0}) px, expected {:.0} px at ({ex:.0}, \
+                     {ey:.0}) px: ({:+.0}, {:+.0}) px{jaws}",
                     expected.color,
                     r.blob_px,
+                    r.expected_area_px,
                     sx - ex,
                     sy - ey
                 ),
             }),
             _ => Err(LookError::NotMeasured {
-                reason: r.reason.unwrap_or_else(|| "nothing measured".to_string()),
+                reason: format!(
+                    "{}{jaws}",
+                    r.reason.unwrap_or_else(|| "nothing measured".to_string())
+                ),
             }),
         }
     }

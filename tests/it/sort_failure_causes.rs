@@ -120,6 +120,7 @@ fn no_frame_for_a_look_keeps_the_cameras_error() {
         joints_deg: q,
         yaw_deg: 0.0,
         cube_in_jaws_mm: [0.0, 0.0, 0.0],
+        others_mm: Vec::new(),
     };
     let aligned = interpret::aligned(&mut eyes, timeout(), &align);
     assert!(
