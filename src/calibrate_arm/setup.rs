@@ -96,5 +96,6 @@ pub fn view_settings(config: &Config) -> ViewSettings {
             f64::from(config.camera.height_px),
         ],
         limits_deg: Arm::from_config(config).limits_deg,
+        aim: c.aim,
     }
 }

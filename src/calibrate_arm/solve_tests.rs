@@ -270,3 +270,63 @@ fn the_steering_prior_keeps_a_two_view_fit_near_the_config() {
         assert!(moved < limit, "{p:?} moved {moved}, beyond 3 prior sigmas");
     }
 }
+
+#[test]
+fn an_aimed_pose_sees_the_board_centre_at_the_image_centre() {
+    let config = crate::config::shipped();
+    let model = nominal(&config);
+    let p = nominal_params(&config);
+    let servo_of = |q: &crate::joint::ArmJointsDeg| {
+        let mut s = [0.0; 5];
+        s.copy_from_slice(q);
+        s.map(f64::round)
+    };
+    let n = model.board_points.len() as f64;
+    let sum = model
+        .board_points
+        .iter()
+        .fold(Vector3::zeros(), |acc, b| acc + b.coords);
+    let target = model.board_to_robot * nalgebra::Point3::from(sum / n);
+    let [_, _, cx, cy] = model.pinhole;
+    let off_centre = |q: &crate::joint::ArmJointsDeg| {
+        let c = model.camera_to_robot(&p, &servo_of(q), &[0.0; 5]).inverse() * target;
+        let [u, v] = model.pixel(&c);
+        ((u - cx).powi(2) + (v - cy).powi(2)).sqrt()
+    };
+    let mut q = config.poses.survey_deg;
+    q[1] += 20.0;
+    q[2] -= 15.0;
+    let aimed = super::views::aim_at(&model, &p, &q, &target, &servo_of);
+    assert!(off_centre(&q) > 150.0, "{}", off_centre(&q));
+    // Whole servo degrees: within about one degree's worth of pixels.
+    assert!(
+        off_centre(&aimed) < 25.0,
+        "{aimed:?}: {}",
+        off_centre(&aimed)
+    );
+    assert_eq!((aimed[1], aimed[2], aimed[4]), (q[1], q[2], q[4]));
+}
+
+#[test]
+fn aimed_candidates_make_the_gains_better_observable_over_a_wide_span() {
+    let mut config = crate::config::shipped();
+    config.calibration.span_deg = [4.0, 30.0, 30.0, 4.0];
+    config.calibration.estimate_gains = true;
+    config.calibration.estimate_play = false;
+    let params: Vec<Param> = params_to_estimate(&config)
+        .into_iter()
+        .filter(|p| *p != Param::Offset(Joint::WristRoll))
+        .collect();
+    let model = nominal(&config);
+    let start = nominal_params(&config);
+    let condition = |config: &Config| {
+        let poses = poses(config, &params);
+        assert_eq!(poses.len(), 12);
+        let v = views(config, &start, &poses, 0.0);
+        observability(&model, &start, &params, &v)
+    };
+    let box_spread = condition(&config);
+    config.calibration.aim = true;
+    let aimed = condition(&config);
+    assert!(aimed < 0.8 * box_spread, "aimed {aimed} vs {box_spread}");
+}

@@ -24,6 +24,11 @@ pub struct ViewSettings {
     pub image_px: [f64; 2],
     /// Soft limits of q1..q5, deg.
     pub limits_deg: [(f64, f64); 5],
+    /// Aim each candidate: its base and wrist pitch turned so that the board's centre is at
+    /// the image centre, then spread by `span_deg[0]` and `span_deg[3]` around that; the
+    /// shoulder and elbow still spread by `span_deg[1..3]` around the centre pose. Far more
+    /// shoulder and elbow range then keeps the board in view.
+    pub aim: bool,
 }
 
 /// The typical size of each parameter's error: the information matrix is scaled by it, so
@@ -48,18 +53,110 @@ fn halton(mut n: usize, base: usize) -> f64 {
     r
 }
 
-/// Candidate joint poses around `centre` (q5 kept), the centre first.
-pub fn candidates(centre: &ArmJointsDeg, s: &ViewSettings) -> Vec<ArmJointsDeg> {
+/// Candidate joint poses around `centre` (q5 kept), the centre first. With `s.aim`, each
+/// candidate's shoulder and elbow are spread first, `aim` turns its base and wrist pitch to
+/// look at the board, and the spread of those two is added after.
+pub fn candidates(
+    centre: &ArmJointsDeg,
+    s: &ViewSettings,
+    aim: &dyn Fn(&ArmJointsDeg) -> ArmJointsDeg,
+) -> Vec<ArmJointsDeg> {
     const BASES: [usize; 4] = [2, 3, 5, 7];
     let mut out = vec![*centre];
     for n in 1..s.candidates {
+        let spread: Vec<f64> = BASES
+            .iter()
+            .zip(s.span_deg)
+            .map(|(&base, span)| span * (2.0 * halton(n, base) - 1.0))
+            .collect();
         let mut q = *centre;
-        for ((qi, base), span) in q.iter_mut().zip(BASES).zip(s.span_deg) {
-            *qi += span * (2.0 * halton(n, base) - 1.0);
+        if s.aim {
+            for k in [1, 2] {
+                if let (Some(qi), Some(d)) = (q.get_mut(k), spread.get(k)) {
+                    *qi += d;
+                }
+            }
+            q = aim(&q);
+            for k in [0, 3] {
+                if let (Some(qi), Some(d)) = (q.get_mut(k), spread.get(k)) {
+                    *qi += d;
+                }
+            }
+        } else {
+            for (qi, d) in q.iter_mut().zip(&spread) {
+                *qi += d;
+            }
         }
         out.push(q.map(|v| v.round()));
     }
     out
+}
+
+/// `q` with its base (q1) and wrist pitch (q4) turned so that the model at `p` sees `target`
+/// (robot frame, mm) at the image centre: a few Newton steps on the two pixel coordinates,
+/// with finite differences wide enough for servo angles rounded to whole degrees. A pose
+/// that cannot see it (behind the camera) comes back as it went in.
+pub fn aim_at(
+    model: &ArmModelFixed,
+    p: &ArmParams,
+    q: &ArmJointsDeg,
+    target: &Point3<f64>,
+    servo_of: &dyn Fn(&ArmJointsDeg) -> [f64; 5],
+) -> ArmJointsDeg {
+    const H_DEG: f64 = 2.0;
+    const MAX_STEP_DEG: f64 = 20.0;
+    let [_, _, cx, cy] = model.pinhole;
+    let error = |q: &ArmJointsDeg| -> Option<[f64; 2]> {
+        let c = model.camera_to_robot(p, &servo_of(q), &[0.0; 5]).inverse() * target;
+        (c.z > 1.0).then(|| {
+            let [u, v] = model.pixel(&c);
+            [u - cx, v - cy]
+        })
+    };
+    let mut at = *q;
+    for _ in 0..4 {
+        let Some(e) = error(&at) else { return *q };
+        let mut cols = [[0.0; 2]; 2];
+        for (col, k) in cols.iter_mut().zip([0usize, 3]) {
+            let mut up = at;
+            let mut down = at;
+            if let (Some(u), Some(d)) = (up.get_mut(k), down.get_mut(k)) {
+                *u += H_DEG;
+                *d -= H_DEG;
+            }
+            let (Some(eu), Some(ed)) = (error(&up), error(&down)) else {
+                return *q;
+            };
+            *col = [
+                (eu[0] - ed[0]) / (2.0 * H_DEG),
+                (eu[1] - ed[1]) / (2.0 * H_DEG),
+            ];
+        }
+        let [[a, c], [b, d]] = cols;
+        let det = a * d - b * c;
+        if det.abs() < 1e-9 {
+            return *q;
+        }
+        let d1 = (-(d * e[0]) + b * e[1]) / det;
+        let d4 = (c * e[0] - a * e[1]) / det;
+        if let Some(v) = at.get_mut(0) {
+            *v += d1.clamp(-MAX_STEP_DEG, MAX_STEP_DEG);
+        }
+        if let Some(v) = at.get_mut(3) {
+            *v += d4.clamp(-MAX_STEP_DEG, MAX_STEP_DEG);
+        }
+    }
+    at
+}
+
+/// The board's centre (the mean of the points the fit compares), robot frame, mm.
+fn board_centre(model: &ArmModelFixed) -> Point3<f64> {
+    let n = model.board_points.len().max(1) as f64;
+    let sum = model
+        .board_points
+        .iter()
+        .fold(nalgebra::Vector3::zeros(), |acc, b| acc + b.coords);
+    model.board_to_robot * Point3::from(sum / n)
 }
 
 /// Whether the board outline (the corners of `outline`, board frame) is in view with the
@@ -148,7 +245,9 @@ pub fn choose(
         .filter(|p| !matches!(p, Param::HalfPlay(_)))
         .collect();
     let params = params.as_slice();
-    let pool: Vec<(ArmJointsDeg, DMatrix<f64>)> = candidates(centre, s)
+    let target = board_centre(model);
+    let aim = |q: &ArmJointsDeg| aim_at(model, p, q, &target, servo_of);
+    let pool: Vec<(ArmJointsDeg, DMatrix<f64>)> = candidates(centre, s, &aim)
         .into_iter()
         .filter(|q| within_limits(q, s))
         .filter(|q| sees_board(model, p, &servo_of(q), outline, s))
@@ -235,7 +334,9 @@ pub fn next_view(
         let j = block(model, p, &params, &servo_of(q));
         info += j.transpose() * j;
     }
-    candidates(centre, s)
+    let target = board_centre(model);
+    let aim = |q: &ArmJointsDeg| aim_at(model, p, q, &target, servo_of);
+    candidates(centre, s, &aim)
         .into_iter()
         .filter(|q| within_limits(q, s) && !taken.contains(q))
         .filter(|q| sees_board(model, p, &servo_of(q), outline, s))

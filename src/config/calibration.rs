@@ -13,8 +13,12 @@ pub struct ArmCalibration {
     pub held_out_views: u32,
     /// Candidate poses the views are chosen from, count.
     pub candidates: u32,
-    /// Half-width of the candidates' spread of q1..q4 around the survey pose, deg.
+    /// Half-width of the candidates' spread of q1..q4 around the survey pose (with `aim`, of
+    /// q1 and q4 around the angles that look at the board's centre), deg.
     pub span_deg: [f64; 4],
+    /// Aim each candidate's base and wrist pitch at the board's centre before spreading them.
+    #[serde(default)]
+    pub aim: bool,
     /// The whole board (with its paper) this far inside the image at every view, px.
     pub view_margin_px: f64,
     /// A view whose registration rests on fewer board corners is not used, count.
@@ -105,6 +109,7 @@ impl Default for ArmCalibration {
             held_out_views: 2,
             candidates: 200,
             span_deg: [14.0, 10.0, 10.0, 14.0],
+            aim: false,
             view_margin_px: 40.0,
             min_view_corners: 30,
             frames_per_view: 3,
