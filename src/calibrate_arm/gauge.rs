@@ -73,6 +73,7 @@ impl Gauge {
             // How the joints last moved is not known here: no play is modelled.
             approach: [0.0; 5],
             board_in_camera: *board_in_camera,
+            jaws: Vec::new(),
         };
         let r0 = self.residuals(&self.params, &view);
         let (translation_mm, rotation_deg) = self.model.camera_error(&self.params, &view);

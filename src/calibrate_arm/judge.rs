@@ -2,7 +2,7 @@
 //! small on the fitted and on the held-out views, every value within its limits.
 
 use super::model::{ArmModelFixed, ArmParams, Param, View};
-use super::solve::{Fit, residuals, rms};
+use super::solve::{Fit, board_residuals, rms};
 use crate::joint::Joint;
 
 /// The limits a fit is held to (`[calibration]`).
@@ -105,8 +105,8 @@ pub fn judge(
     }
     let held_out_px = (!held_out.is_empty()).then(|| {
         [
-            rms(&residuals(model, start, held_out)),
-            rms(&residuals(model, &fit.params, held_out)),
+            rms(&board_residuals(model, start, held_out)),
+            rms(&board_residuals(model, &fit.params, held_out)),
         ]
     });
     if let Some([_, after]) = held_out_px

@@ -22,11 +22,14 @@ mod views;
 pub use gauge::{Gauge, GaugeReading, JointLean};
 pub use judge::{Judged, Limits, judge};
 pub use look::Looker;
-pub use model::{ArmModelFixed, ArmParams, Param, View};
+pub use model::{ArmModelFixed, ArmParams, Finger, JawPoint, Param, View};
 pub use outcome::{Measured, Outcome, edits, outcome, with_fit};
 pub use session::{Action, Failure, Look, Reply, Session, ViewRecord};
 pub use setup::{nominal, nominal_params, params_to_estimate, view_settings};
-pub use solve::{Estimate, Fit, FitSettings, Unobservable, fit, observability, residuals, rms};
+pub use solve::{
+    Estimate, Fit, FitSettings, Unobservable, board_residuals, fit, jaw_rms, observability,
+    residuals, rms,
+};
 pub use views::{ViewPose, ViewSettings, candidates, choose, next_view};
 
 #[cfg(test)]

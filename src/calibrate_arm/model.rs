@@ -108,7 +108,31 @@ pub struct ArmModelFixed {
     pub board_points: Vec<Point3<f64>>,
     /// Pinhole fx, fy, cx, cy, px.
     pub pinhole: [f64; 4],
+    /// The two jaw fingers as boxes in the tool frame (frame 5), when the calibration uses
+    /// them as a second target: they ride on the wrist as the camera does, so where they
+    /// appear pins the camera bracket against the tool, which the board alone cannot (the
+    /// bracket's roll turns the camera as the wrist pitch offset does).
+    pub fingers: Option<[Finger; 2]>,
 }
+
+/// One jaw finger: a box in the tool frame (frame 5), mm.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Finger {
+    pub centre_mm: Vector3<f64>,
+    pub half_mm: Vector3<f64>,
+}
+
+/// A point measured on a finger's outline in a frame, undistorted pixel (pinhole), and the
+/// finger (0 or 1) it belongs to.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JawPoint {
+    pub finger: usize,
+    pub px: [f64; 2],
+}
+
+/// What one finger's outline counts as: its two long edges' positions and angles, as the
+/// board's pose counts as six numbers however many corners it rests on.
+const NUMBERS_PER_FINGER: f64 = 4.0;
 
 /// One view: the servo angles the arm was sent (q1..q5 channels, deg, as the firmware got
 /// them) and the board's pose the camera measured there.
@@ -119,6 +143,8 @@ pub struct View {
     pub approach: [f64; 5],
     /// Board point -> camera frame, as registered.
     pub board_in_camera: Isometry3<f64>,
+    /// Points on the jaw fingers' outlines in the same frame (empty: not measured).
+    pub jaws: Vec<JawPoint>,
 }
 
 impl ArmModelFixed {
@@ -216,6 +242,72 @@ impl ArmModelFixed {
         }
     }
 
+    /// The fingers' outlines as the model predicts them in the image of a view (pinhole px,
+    /// convex), `None` without fingers or with one behind the camera.
+    pub fn finger_outlines(
+        &self,
+        p: &ArmParams,
+        servo_deg: &[f64; 5],
+        approach: &[f64; 5],
+    ) -> Option<[Vec<[f64; 2]>; 2]> {
+        let fingers = self.fingers?;
+        let q = self.joints(p, servo_deg, approach);
+        let frames = self.chain_with(p).frames(&q);
+        let tool = *frames.get(4)?;
+        let robot_to_camera = self.camera_to_robot(p, servo_deg, approach).inverse();
+        let outline = |f: &Finger| -> Option<Vec<[f64; 2]>> {
+            let mut px = Vec::with_capacity(8);
+            for sx in [-1.0, 1.0] {
+                for sy in [-1.0, 1.0] {
+                    for sz in [-1.0, 1.0] {
+                        let corner = Point3::from(
+                            f.centre_mm + f.half_mm.component_mul(&Vector3::new(sx, sy, sz)),
+                        );
+                        let c = robot_to_camera * (tool * corner);
+                        if c.z <= 1.0 {
+                            return None;
+                        }
+                        px.push(self.pixel(&c));
+                    }
+                }
+            }
+            Some(crate::vision::jaw_view::convex_hull(px))
+        };
+        let [a, b] = &fingers;
+        Some([outline(a)?, outline(b)?])
+    }
+
+    /// The view's jaw residuals: each measured outline point's signed distance (px, outside
+    /// positive) from its finger's predicted outline, weighed so that a finger's outline
+    /// counts as a few numbers (as a board pose counts as six), not as its many points
+    /// (`weighted`; unweighted: the distances themselves).
+    pub fn jaw_residuals(&self, p: &ArmParams, view: &View, weighted: bool, out: &mut Vec<f64>) {
+        if view.jaws.is_empty() {
+            return;
+        }
+        let outlines = self.finger_outlines(p, &view.servo_deg, &view.approach);
+        // The board's rows are weighed by their count per pose number in the variance; the
+        // jaw rows get the same per-number weight.
+        let board_per_number = (self.board_points.len() as f64 * 2.0 / 6.0).max(1.0);
+        for finger in 0..2 {
+            let n = view.jaws.iter().filter(|j| j.finger == finger).count();
+            if n == 0 {
+                continue;
+            }
+            let w = if weighted {
+                (board_per_number * NUMBERS_PER_FINGER / n as f64).sqrt()
+            } else {
+                1.0
+            };
+            let outline = outlines.as_ref().and_then(|o| o.get(finger));
+            for j in view.jaws.iter().filter(|j| j.finger == finger) {
+                // A finger behind the camera: a large residual, not a missing row.
+                let d = outline.map_or(1e3, |o| signed_distance(o, j.px));
+                out.push(w * d);
+            }
+        }
+    }
+
     /// How far the predicted camera is from the measured one: its centre (mm) and the angle
     /// between the two orientations (deg).
     pub fn camera_error(&self, p: &ArmParams, view: &View) -> (f64, f64) {
@@ -224,5 +316,26 @@ impl ArmModelFixed {
         let mm = (predicted.translation.vector - measured.translation.vector).norm();
         let deg = predicted.rotation.angle_to(&measured.rotation).to_degrees();
         (mm, deg)
+    }
+}
+
+/// Signed distance of `p` from the convex outline `o`'s boundary, px: positive outside.
+pub fn signed_distance(o: &[[f64; 2]], p: [f64; 2]) -> f64 {
+    let mut nearest = f64::INFINITY;
+    for (a, b) in o.iter().zip(o.iter().cycle().skip(1)) {
+        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+        let len2 = dx * dx + dy * dy;
+        let t = if len2 > 0.0 {
+            (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let (ex, ey) = (a[0] + t * dx - p[0], a[1] + t * dy - p[1]);
+        nearest = nearest.min((ex * ex + ey * ey).sqrt());
+    }
+    if crate::vision::jaw_view::contains(&o.to_vec(), p) {
+        -nearest
+    } else {
+        nearest
     }
 }

@@ -306,6 +306,7 @@ impl Session {
                     servo_deg: self.at.servo_deg,
                     approach: self.at.approach,
                     board_in_camera: pose,
+                    jaws: Vec::new(),
                 };
                 // The survey view counts as the first fitted view.
                 self.views_fitted = 1;
@@ -407,6 +408,7 @@ impl Session {
                     servo_deg: at.servo_deg,
                     approach: at.approach,
                     board_in_camera: pose,
+                    jaws: Vec::new(),
                 });
                 v.rms_sum += rms_px;
                 if let Some(r) = self.records.last_mut() {

@@ -1,13 +1,13 @@
 //! The calibration's starting point from the config: the model as the config describes it,
 //! the parameters `[calibration]` asks for, and the view settings.
 
-use super::model::{ArmModelFixed, ArmParams, Param};
+use super::model::{ArmModelFixed, ArmParams, Finger, Param};
 use super::views::ViewSettings;
 use crate::config::Config;
 use crate::joint::Joint;
 use crate::kinematics::Arm;
 use crate::workspace::BoardGeometry;
-use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 /// The fixed part of the model: the config's chain, directions, bracket, board and lens.
 pub fn nominal(config: &Config) -> ArmModelFixed {
@@ -27,7 +27,27 @@ pub fn nominal(config: &Config) -> ArmModelFixed {
         board_to_robot: BoardGeometry::from_config(&config.board).to_robot,
         board_points: BoardGeometry::from_config(&config.board).corners(),
         pinhole: [c.fx_px, c.fy_px, c.cx_px, c.cy_px],
+        fingers: config.calibration.jaws.enabled.then(|| fingers(config)),
     }
+}
+
+/// The jaw fingers, open, in the tool frame: each runs from the tool point along the
+/// approach (z), across the closing direction (y) half the open gap out.
+pub fn fingers(config: &Config) -> [Finger; 2] {
+    let g = &config.vision.grasp;
+    let gap = config.calibration.jaws.open_gap_mm;
+    [-1.0, 1.0].map(|side| Finger {
+        centre_mm: Vector3::new(
+            0.0,
+            side * (gap + g.finger_thickness_mm) / 2.0,
+            g.finger_length_mm / 2.0,
+        ),
+        half_mm: Vector3::new(
+            g.finger_width_mm / 2.0,
+            g.finger_thickness_mm / 2.0,
+            g.finger_length_mm / 2.0,
+        ),
+    })
 }
 
 /// The parameters as the config has them: its offsets and gains, `[pick]`'s compliance, the

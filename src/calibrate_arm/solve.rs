@@ -46,17 +46,43 @@ pub struct Fit {
     /// RMS of the pixel residuals with the starting parameters and the fitted ones, px.
     pub rms_before_px: f64,
     pub rms_after_px: f64,
+    /// RMS distance of the measured jaw outline points from the predicted outlines, before
+    /// and after, px; `None` when the jaws were not measured.
+    pub jaw_rms_px: Option<[f64; 2]>,
     pub condition_number: f64,
     pub iterations: usize,
 }
 
-/// All residuals of `views` under `p`.
+/// All residuals of `views` under `p`: the board's pixels, then the jaws' (weighed) where
+/// they were measured.
 pub fn residuals(model: &ArmModelFixed, p: &ArmParams, views: &[View]) -> DVector<f64> {
     let mut out = Vec::with_capacity(views.len() * model.board_points.len() * 2);
     for v in views {
         model.residuals(p, v, &mut out);
     }
+    for v in views {
+        model.jaw_residuals(p, v, true, &mut out);
+    }
     DVector::from_vec(out)
+}
+
+/// The board's pixel residuals of `views` under `p` (what the residuals in px report).
+pub fn board_residuals(model: &ArmModelFixed, p: &ArmParams, views: &[View]) -> DVector<f64> {
+    let mut out = Vec::with_capacity(views.len() * model.board_points.len() * 2);
+    for v in views {
+        model.residuals(p, v, &mut out);
+    }
+    DVector::from_vec(out)
+}
+
+/// The jaw outline points' distances from the predicted outlines under `p`, px; `None`
+/// when no view measured the jaws.
+pub fn jaw_rms(model: &ArmModelFixed, p: &ArmParams, views: &[View]) -> Option<f64> {
+    let mut out = Vec::new();
+    for v in views {
+        model.jaw_residuals(p, v, false, &mut out);
+    }
+    (!out.is_empty()).then(|| rms(&DVector::from_vec(out)))
 }
 
 /// RMS of a residual vector (per scalar, px).
@@ -250,7 +276,7 @@ pub fn fit(
     views: &[View],
     settings: &FitSettings,
 ) -> Fit {
-    let r0 = residuals(model, start, views);
+    let r0 = board_residuals(model, start, views);
     let (kept, unobservable) = match settings.prior {
         Some(_) => (params.to_vec(), Vec::new()),
         None => observable_subset(model, start, params, views, settings.min_singular_ratio),
@@ -304,8 +330,8 @@ pub fn fit(
     let dof = r.len().saturating_sub(kept.len()).max(1);
     // A view's residuals are not independent: they all come from one registered pose (six
     // numbers). The variance is scaled up by the residuals per pose number, so the sigmas
-    // count views, not corners.
-    let per_view = r.len() as f64 / views.len().max(1) as f64;
+    // count views, not corners (the jaw rows are weighed to match).
+    let per_view = model.board_points.len() as f64 * 2.0;
     let variance = r.norm_squared() / dof as f64 * (per_view / 6.0).max(1.0);
     let covariance = (j.transpose() * &j).try_inverse();
     let estimates = kept
@@ -320,12 +346,17 @@ pub fn fit(
                 .map_or(f64::INFINITY, |c| (variance * c).max(0.0).sqrt()),
         })
         .collect();
+    let rms_after_px = rms(&board_residuals(model, &p, views));
+    let jaw_rms_px = jaw_rms(model, start, views)
+        .zip(jaw_rms(model, &p, views))
+        .map(|(a, b)| [a, b]);
     Fit {
         params: p,
         estimates,
         unobservable,
         rms_before_px: rms(&r0),
-        rms_after_px: rms(&r),
+        rms_after_px,
+        jaw_rms_px,
         condition_number: condition_number(&j),
         iterations,
     }

@@ -1,5 +1,6 @@
 //! The solver on synthetic views with known parameters.
 
+use super::model::signed_distance;
 use super::*;
 use crate::config::Config;
 use crate::joint::Joint;
@@ -73,6 +74,7 @@ fn views(config: &Config, truth: &ArmParams, poses: &[ViewPose], noise: f64) -> 
                 servo_deg: servo,
                 approach,
                 board_in_camera: wobble * exact,
+                jaws: Vec::new(),
             }
         })
         .collect()
@@ -329,4 +331,133 @@ fn aimed_candidates_make_the_gains_better_observable_over_a_wide_span() {
     config.calibration.aim = true;
     let aimed = condition(&config);
     assert!(aimed < 0.8 * box_spread, "aimed {aimed} vs {box_spread}");
+}
+
+/// `views` with the jaw fingers' outlines as the true arm shows them: points every `step_px`
+/// along each predicted edge, each moved `noise_px` in or out (fixed pseudo-random).
+fn with_jaws(
+    model: &ArmModelFixed,
+    truth: &ArmParams,
+    views: &mut [View],
+    step_px: f64,
+    noise_px: f64,
+) {
+    for (i, v) in views.iter_mut().enumerate() {
+        let outlines = model
+            .finger_outlines(truth, &v.servo_deg, &v.approach)
+            .unwrap();
+        let mut k = i as f64;
+        for (finger, o) in outlines.iter().enumerate() {
+            for (a, b) in o.iter().zip(o.iter().cycle().skip(1)) {
+                let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+                let len = (dx * dx + dy * dy).sqrt();
+                let n = (len / step_px).floor() as usize;
+                for s in 1..n {
+                    k += 1.0;
+                    let t = s as f64 / n as f64;
+                    let e = noise_px * (k * 2.7).sin();
+                    // The outward normal of a counter-clockwise outline in image axes.
+                    let (nx, ny) = (dy / len, -dx / len);
+                    let (nx, ny) =
+                        if signed_distance(o, [a[0] + t * dx + nx, a[1] + t * dy + ny]) > 0.0 {
+                            (nx, ny)
+                        } else {
+                            (-nx, -ny)
+                        };
+                    v.jaws.push(JawPoint {
+                        finger,
+                        px: [a[0] + t * dx + e * nx, a[1] + t * dy + e * ny],
+                    });
+                }
+            }
+        }
+    }
+}
+
+fn bent_bracket(config: &Config) -> ArmParams {
+    let mut truth = truth(config);
+    truth.gain = [1.0; 5];
+    truth.a_mm = nominal_params(config).a_mm;
+    truth.compliance_deg_per_kg_m = nominal_params(config).compliance_deg_per_kg_m;
+    // Turned about the wrist pitch's axis too, and the wrist roll off.
+    truth.mount_error = [2.0, -1.5, 3.0, 2.5, -2.0, 1.5];
+    truth.offset_deg[4] = 2.0;
+    truth
+}
+
+#[test]
+fn the_jaws_tell_the_bracket_roll_from_the_wrist_pitch_exactly_without_noise() {
+    let mut config = crate::config::shipped();
+    config.calibration.estimate_mount = true;
+    config.calibration.jaws.enabled = true;
+    let params = params_to_estimate(&config);
+    let truth = bent_bracket(&config);
+    let model = nominal(&config);
+    let poses = poses(&config, &params);
+    let mut views = views(&config, &truth, &poses, 0.0);
+    with_jaws(&model, &truth, &mut views, 3.0, 0.0);
+    let fit = fit_views(&config, &params, &views);
+    assert!(fit.unobservable.is_empty(), "{:?}", fit.unobservable);
+    let [before, after] = fit.jaw_rms_px.unwrap();
+    assert!(before > 10.0 && after < 1e-3, "{before} -> {after}");
+    for p in params {
+        let e = estimate(&fit, p);
+        assert!(
+            (e.value - truth.get(p)).abs() < 1e-2,
+            "{}: {} vs {}",
+            p.name(),
+            e.value,
+            truth.get(p)
+        );
+    }
+}
+
+#[test]
+fn with_noisy_jaws_the_offsets_stay_within_their_sigmas() {
+    let mut config = crate::config::shipped();
+    config.calibration.estimate_mount = true;
+    config.calibration.jaws.enabled = true;
+    let params = params_to_estimate(&config);
+    let truth = bent_bracket(&config);
+    let model = nominal(&config);
+    let poses = poses(&config, &params);
+    let mut views = views(&config, &truth, &poses, 0.3);
+    with_jaws(&model, &truth, &mut views, 3.0, 0.5);
+    let fit = fit_views(&config, &params, &views);
+    assert!(fit.unobservable.is_empty(), "{:?}", fit.unobservable);
+    for j in [
+        Joint::Base,
+        Joint::Shoulder,
+        Joint::Elbow,
+        Joint::WristPitch,
+        Joint::WristRoll,
+    ] {
+        let e = estimate(&fit, Param::Offset(j));
+        let t = truth.get(Param::Offset(j));
+        assert!(e.sigma < 1.0 && e.sigma > 0.0, "{j}: sigma {}", e.sigma);
+        assert!(
+            (e.value - t).abs() < 3.0 * e.sigma.max(0.05),
+            "{j}: {} vs {t}, sigma {}",
+            e.value,
+            e.sigma
+        );
+    }
+}
+
+#[test]
+fn without_the_jaws_the_bracket_roll_is_still_named_unobservable() {
+    let mut config = crate::config::shipped();
+    config.calibration.estimate_mount = true;
+    let params = params_to_estimate(&config);
+    let truth = bent_bracket(&config);
+    let poses = poses(&config, &params);
+    let views = views(&config, &truth, &poses, 0.0);
+    let fit = fit_views(&config, &params, &views);
+    assert!(fit.jaw_rms_px.is_none());
+    let left_out: Vec<Param> = fit.unobservable.iter().map(|u| u.param).collect();
+    assert!(left_out.contains(&Param::Mount(3)), "{left_out:?}");
+    assert!(
+        left_out.contains(&Param::Offset(Joint::WristRoll)),
+        "{left_out:?}"
+    );
 }

@@ -192,6 +192,7 @@ fn block(model: &ArmModelFixed, p: &ArmParams, params: &[Param], servo: &[f64; 5
         servo_deg: *servo,
         approach: [0.0; 5],
         board_in_camera: model.board_in_camera(p, servo, &[0.0; 5]),
+        jaws: Vec::new(),
     };
     let mut base = Vec::new();
     model.residuals(p, &view, &mut base);

@@ -59,6 +59,44 @@ pub struct ArmCalibration {
     /// How far the running fit that chooses each next view may stray from the config.
     #[serde(default)]
     pub steer_prior: SteerPrior,
+    /// The jaw fingers as a second target.
+    #[serde(default)]
+    pub jaws: JawTarget,
+}
+
+/// `[calibration.jaws]`: the jaw fingers, which ride on the wrist as the camera does, as a
+/// second target: where they appear in each view pins the camera bracket against the tool
+/// (the board alone cannot tell the bracket's roll from the wrist pitch offset).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct JawTarget {
+    /// Measure the fingers' outlines in every frame they stand clear of the board's squares.
+    pub enabled: bool,
+    /// Gap between the open jaws (the calibration moves with them open), mm.
+    pub open_gap_mm: f64,
+    /// A pixel darker than this near a predicted finger is finger, grey level (0..255).
+    pub max_grey: u8,
+    /// The fingers are sought this far around where the config's model puts them, px.
+    pub search_px: f64,
+    /// Outline points closer than this to the image's edge are not used (the edge cuts the
+    /// fingers there), px.
+    pub border_px: f64,
+    /// One outline point in this many is used, count.
+    pub point_step: u32,
+}
+
+impl Default for JawTarget {
+    /// Off (a config written before the jaws were a target).
+    fn default() -> Self {
+        JawTarget {
+            enabled: false,
+            open_gap_mm: 50.0,
+            max_grey: 90,
+            search_px: 80.0,
+            border_px: 4.0,
+            point_step: 3,
+        }
+    }
 }
 
 /// The running fit that chooses each next view (never the reported fit) is held near the
@@ -128,6 +166,7 @@ impl Default for ArmCalibration {
             min_singular_ratio: 1e-4,
             max_iterations: 50,
             steer_prior: SteerPrior::default(),
+            jaws: JawTarget::default(),
         }
     }
 }
@@ -237,5 +276,29 @@ pub(super) fn validate(a: &ArmCalibration) -> Vec<Problem> {
             unit,
         );
     }
+    let j = &a.jaws;
+    c.within(
+        "calibration.jaws.open_gap_mm",
+        j.open_gap_mm,
+        0.0,
+        200.0,
+        "mm",
+    );
+    c.count(
+        "calibration.jaws.max_grey",
+        u32::from(j.max_grey),
+        1,
+        254,
+        "grey levels",
+    );
+    c.within("calibration.jaws.search_px", j.search_px, 0.0, 500.0, "px");
+    c.within("calibration.jaws.border_px", j.border_px, 0.0, 100.0, "px");
+    c.count(
+        "calibration.jaws.point_step",
+        j.point_step,
+        1,
+        100,
+        "points",
+    );
     c.into_problems()
 }
