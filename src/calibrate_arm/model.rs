@@ -302,7 +302,7 @@ impl ArmModelFixed {
             let outline = outlines.as_ref().and_then(|o| o.get(finger));
             for j in view.jaws.iter().filter(|j| j.finger == finger) {
                 // A finger behind the camera: a large residual, not a missing row.
-                let d = outline.map_or(1e3, |o| signed_distance(o, j.px));
+                let d = outline.map_or(1e3, |o| crate::vision::jaw_view::signed_distance(o, j.px));
                 out.push(w * d);
             }
         }
@@ -316,26 +316,5 @@ impl ArmModelFixed {
         let mm = (predicted.translation.vector - measured.translation.vector).norm();
         let deg = predicted.rotation.angle_to(&measured.rotation).to_degrees();
         (mm, deg)
-    }
-}
-
-/// Signed distance of `p` from the convex outline `o`'s boundary, px: positive outside.
-pub fn signed_distance(o: &[[f64; 2]], p: [f64; 2]) -> f64 {
-    let mut nearest = f64::INFINITY;
-    for (a, b) in o.iter().zip(o.iter().cycle().skip(1)) {
-        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-        let len2 = dx * dx + dy * dy;
-        let t = if len2 > 0.0 {
-            (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        let (ex, ey) = (a[0] + t * dx - p[0], a[1] + t * dy - p[1]);
-        nearest = nearest.min((ex * ex + ey * ey).sqrt());
-    }
-    if crate::vision::jaw_view::contains(&o.to_vec(), p) {
-        -nearest
-    } else {
-        nearest
     }
 }

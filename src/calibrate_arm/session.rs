@@ -8,7 +8,7 @@
 //! view chosen with the fit so far (approached from alternate sides, settled, a few frames
 //! registered), the last `held_out_views` kept out of the fit, and back to the survey pose.
 
-use super::model::{ArmModelFixed, ArmParams, Param, View};
+use super::model::{ArmModelFixed, ArmParams, JawPoint, Param, View};
 use super::outcome::Measured;
 use super::setup::{nominal, nominal_params, params_to_estimate, view_settings};
 use super::solve::{FitSettings, fit};
@@ -49,11 +49,13 @@ pub enum Reply {
     /// The move ended; the firmware's servo angles, per channel.
     Moved(ServoDeg),
     Waited,
-    /// The board's pose in the frame, the corners it rests on and their RMS, px.
+    /// The board's pose in the frame, the corners it rests on and their RMS, px, and the
+    /// jaw fingers' outline points when they were measured.
     Registered {
         pose: Isometry3<f64>,
         corners: usize,
         rms_px: f64,
+        jaws: Vec<JawPoint>,
     },
     /// No pose: why.
     NotRegistered(String),
@@ -300,13 +302,14 @@ impl Session {
                     pose,
                     corners,
                     rms_px,
+                    jaws,
                 },
             ) => {
                 let view = View {
                     servo_deg: self.at.servo_deg,
                     approach: self.at.approach,
                     board_in_camera: pose,
-                    jaws: Vec::new(),
+                    jaws,
                 };
                 // The survey view counts as the first fitted view.
                 self.views_fitted = 1;
@@ -403,12 +406,13 @@ impl Session {
                 pose,
                 corners,
                 rms_px,
+                jaws,
             } if corners >= min_corners => {
                 v.got.push(View {
                     servo_deg: at.servo_deg,
                     approach: at.approach,
                     board_in_camera: pose,
-                    jaws: Vec::new(),
+                    jaws,
                 });
                 v.rms_sum += rms_px;
                 if let Some(r) = self.records.last_mut() {
@@ -589,6 +593,7 @@ mod tests {
                     pose: model.board_in_camera(truth, &s.at.servo_deg, &s.at.approach),
                     corners: 54,
                     rms_px: 0.1,
+                    jaws: Vec::new(),
                 },
             };
             s.feed(reply);

@@ -276,10 +276,35 @@ pub fn fit(
     views: &[View],
     settings: &FitSettings,
 ) -> Fit {
+    if views.iter().all(|v| v.jaws.is_empty()) {
+        return fit_from(model, start, start, params, views, settings);
+    }
+    // Far from the truth the jaws' outlines can hold the fit in a wrong valley (a finger's
+    // tip matched to its side): the board alone first, then everything from there.
+    let board_only: Vec<View> = views
+        .iter()
+        .map(|v| View {
+            jaws: Vec::new(),
+            ..v.clone()
+        })
+        .collect();
+    let first = fit_from(model, start, start, params, &board_only, settings);
+    fit_from(model, start, &first.params, params, views, settings)
+}
+
+/// [`fit`] from `from`, reported against `start` (its residual before, its prior).
+fn fit_from(
+    model: &ArmModelFixed,
+    start: &ArmParams,
+    from: &ArmParams,
+    params: &[Param],
+    views: &[View],
+    settings: &FitSettings,
+) -> Fit {
     let r0 = board_residuals(model, start, views);
     let (kept, unobservable) = match settings.prior {
         Some(_) => (params.to_vec(), Vec::new()),
-        None => observable_subset(model, start, params, views, settings.min_singular_ratio),
+        None => observable_subset(model, from, params, views, settings.min_singular_ratio),
     };
     let objective = Objective {
         model,
@@ -288,7 +313,7 @@ pub fn fit(
         prior: settings.prior.as_ref(),
         per_view: r0.len() as f64 / views.len().max(1) as f64,
     };
-    let mut p = start.clone();
+    let mut p = from.clone();
     let mut cost = objective.residuals(&p, &kept).norm_squared();
     let mut lambda = 1e-3;
     let mut iterations = 0;

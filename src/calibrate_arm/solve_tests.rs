@@ -1,9 +1,9 @@
 //! The solver on synthetic views with known parameters.
 
-use super::model::signed_distance;
 use super::*;
 use crate::config::Config;
 use crate::joint::Joint;
+use crate::vision::jaw_view::signed_distance;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 fn truth(config: &Config) -> ArmParams {
@@ -460,4 +460,41 @@ fn without_the_jaws_the_bracket_roll_is_still_named_unobservable() {
         left_out.contains(&Param::Offset(Joint::WristRoll)),
         "{left_out:?}"
     );
+}
+
+#[test]
+fn a_bracket_that_puts_only_the_finger_tips_in_view_is_still_recovered() {
+    let mut config = crate::config::shipped();
+    config.calibration.estimate_mount = true;
+    config.calibration.jaws.enabled = true;
+    let params = params_to_estimate(&config);
+    let mut truth = bent_bracket(&config);
+    truth.offset_deg = [6.0, -5.0, 4.0, -7.0, 2.0];
+    truth.mount_error = [4.0, -3.0, 5.0, 2.5, -3.0, 2.0];
+    let model = nominal(&config);
+    let poses = poses(&config, &params);
+    let mut views = views(&config, &truth, &poses, 0.0);
+    with_jaws(&model, &truth, &mut views, 3.0, 0.0);
+    let height = f64::from(config.camera.height_px) - 5.0;
+    for v in &mut views {
+        v.jaws.retain(|j| j.px[1] < height && j.px[0] > 5.0);
+    }
+    assert!(
+        views.iter().all(|v| v.jaws.len() > 20),
+        "{}",
+        views[0].jaws.len()
+    );
+    let fit = fit_views(&config, &params, &views);
+    assert!(fit.unobservable.is_empty(), "{:?}", fit.unobservable);
+    for p in params {
+        let e = estimate(&fit, p);
+        assert!(
+            (e.value - truth.get(p)).abs() < 1e-2,
+            "{}: {} vs {}; jaws {:?} px",
+            p.name(),
+            e.value,
+            truth.get(p),
+            fit.jaw_rms_px
+        );
+    }
 }

@@ -78,6 +78,10 @@ pub fn answer(
             "residual_px": j.held_out_px.map(|[b, a]| json!({"before": round(b, 3), "after": round(a, 3)})),
             "residual_mm": j.held_out_mm.map(|v| round(v, 3)),
         },
+        "jaws": {
+            "frames": m.fitted.iter().filter(|v| !v.jaws.is_empty()).count(),
+            "residual_px": fit.jaw_rms_px.map(|[b, a]| json!({"before": round(b, 3), "after": round(a, 3)})),
+        },
         "condition_number": round(fit.condition_number, 2),
         "views": m.views_fitted,
         "frames": m.fitted.len(),
@@ -140,6 +144,12 @@ pub fn answer(
         j.camera_mm[1],
         j.camera_deg[1]
     ));
+    if let Some([b, a]) = fit.jaw_rms_px {
+        s.push_str(&format!(
+            "jaws: {} frames, outline {b:.2} px -> {a:.2} px RMS\n",
+            m.fitted.iter().filter(|v| !v.jaws.is_empty()).count()
+        ));
+    }
     if let (Some([b, a]), Some(mm)) = (j.held_out_px, j.held_out_mm) {
         s.push_str(&format!(
             "held-out views: {b:.2} px -> {a:.2} px RMS, camera {mm:.2} mm\n"

@@ -83,6 +83,8 @@ pub struct JawTarget {
     pub border_px: f64,
     /// One outline point in this many is used, count.
     pub point_step: u32,
+    /// A dark blob smaller than this is not a finger, px.
+    pub min_area_px: u32,
 }
 
 impl Default for JawTarget {
@@ -95,6 +97,7 @@ impl Default for JawTarget {
             search_px: 80.0,
             border_px: 4.0,
             point_step: 3,
+            min_area_px: 300,
         }
     }
 }

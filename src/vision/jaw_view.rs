@@ -191,6 +191,27 @@ pub fn contains(outline: &Outline, p: [f64; 2]) -> bool {
     true
 }
 
+/// Signed distance of `p` from the convex outline `o`'s boundary, px: positive outside.
+pub fn signed_distance(o: &[[f64; 2]], p: [f64; 2]) -> f64 {
+    let mut nearest = f64::INFINITY;
+    for (a, b) in o.iter().zip(o.iter().cycle().skip(1)) {
+        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+        let len2 = dx * dx + dy * dy;
+        let t = if len2 > 0.0 {
+            (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let (ex, ey) = (a[0] + t * dx - p[0], a[1] + t * dy - p[1]);
+        nearest = nearest.min((ex * ex + ey * ey).sqrt());
+    }
+    if contains(&o.to_vec(), p) {
+        -nearest
+    } else {
+        nearest
+    }
+}
+
 /// The convex hull of `points` (Andrew's monotone chain), counter-clockwise in image axes.
 pub fn convex_hull(mut points: Vec<[f64; 2]>) -> Outline {
     points.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));

@@ -12,6 +12,7 @@ pub mod cubes;
 pub mod geometry;
 pub mod grasp;
 pub mod gray;
+pub mod jaw_outline;
 pub mod jaw_view;
 pub mod markers;
 pub mod masks;
