@@ -17,6 +17,7 @@ mod prior;
 mod session;
 mod setup;
 mod solve;
+mod tool_sigma;
 mod views;
 
 pub use gauge::{Gauge, GaugeReading, JointLean};
@@ -30,6 +31,7 @@ pub use solve::{
     Estimate, Fit, FitSettings, Unobservable, board_residuals, fit, jaw_rms, observability,
     residuals, rms,
 };
+pub use tool_sigma::{ToolSigma, tool_sigma};
 pub use views::{ViewPose, ViewSettings, candidates, choose, next_view};
 
 #[cfg(test)]

@@ -213,6 +213,15 @@ impl ArmModelFixed {
         frame * self.mount_in_frame(p)
     }
 
+    /// The tool point (frame 5's origin, robot frame, mm) for servo angles `servo_deg`.
+    pub fn tool_point(&self, p: &ArmParams, servo_deg: &[f64; 5]) -> Vector3<f64> {
+        let q = self.joints(p, servo_deg, &[0.0; 5]);
+        self.chain_with(p)
+            .frames(&q)
+            .get(4)
+            .map_or_else(Vector3::zeros, |f| f.translation.vector)
+    }
+
     /// Board point -> camera frame, as the model predicts it.
     pub fn board_in_camera(
         &self,

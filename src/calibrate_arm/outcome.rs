@@ -6,6 +6,7 @@ use super::judge::{Judged, Limits, judge};
 use super::model::{Param, View};
 use super::setup::{nominal, nominal_params, params_to_estimate};
 use super::solve::{Fit, FitSettings, fit};
+use super::tool_sigma::{ToolSigma, tool_sigma};
 use crate::config::Config;
 use crate::config::edit::Edit;
 use crate::joint::{ArmJointsDeg, Joint};
@@ -32,6 +33,8 @@ pub struct Measured {
 pub struct Outcome {
     pub fit: Fit,
     pub judged: Judged,
+    /// The fit's uncertainty carried to the tool at the pick poses.
+    pub tool_sigma: Option<ToolSigma>,
     pub refusals: Vec<String>,
     pub backup: Option<PathBuf>,
 }
@@ -177,6 +180,7 @@ pub fn outcome(config: &Config, m: &Measured) -> Outcome {
         }
     }
     Outcome {
+        tool_sigma: tool_sigma(&model, &fit, &new),
         refusals: judged.refusals.clone(),
         fit,
         judged,

@@ -51,6 +51,8 @@ pub struct Fit {
     pub jaw_rms_px: Option<[f64; 2]>,
     pub condition_number: f64,
     pub iterations: usize,
+    /// The estimates' covariance (their order, their units), `None` when singular.
+    pub covariance: Option<DMatrix<f64>>,
 }
 
 /// All residuals of `views` under `p`: the board's pixels, then the jaws' (weighed) where
@@ -358,7 +360,7 @@ fn fit_from(
     // count views, not corners (the jaw rows are weighed to match).
     let per_view = model.board_points.len() as f64 * 2.0;
     let variance = r.norm_squared() / dof as f64 * (per_view / 6.0).max(1.0);
-    let covariance = (j.transpose() * &j).try_inverse();
+    let covariance = (j.transpose() * &j).try_inverse().map(|c| c * variance);
     let estimates = kept
         .iter()
         .enumerate()
@@ -368,7 +370,7 @@ fn fit_from(
             sigma: covariance
                 .as_ref()
                 .and_then(|c| c.get((k, k)).copied())
-                .map_or(f64::INFINITY, |c| (variance * c).max(0.0).sqrt()),
+                .map_or(f64::INFINITY, |c| c.max(0.0).sqrt()),
         })
         .collect();
     let rms_after_px = rms(&board_residuals(model, &p, views));
@@ -384,5 +386,6 @@ fn fit_from(
         jaw_rms_px,
         condition_number: condition_number(&j),
         iterations,
+        covariance,
     }
 }

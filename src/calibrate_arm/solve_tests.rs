@@ -498,3 +498,30 @@ fn a_bracket_that_puts_only_the_finger_tips_in_view_is_still_recovered() {
         );
     }
 }
+
+#[test]
+fn the_fit_s_uncertainty_carried_to_the_tool_grows_with_the_noise() {
+    let config = crate::config::shipped();
+    let params = params_to_estimate(&config);
+    // Only what the fit estimates is off: the residuals are the noise.
+    let mut truth = truth(&config);
+    truth.gain = [1.0; 5];
+    truth.a_mm = nominal_params(&config).a_mm;
+    truth.compliance_deg_per_kg_m = nominal_params(&config).compliance_deg_per_kg_m;
+    let poses = poses(&config, &params);
+    let model = nominal(&config);
+    let sigma = |noise: f64| {
+        let views = views(&config, &truth, &poses, noise);
+        let fit = fit_views(&config, &params, &views);
+        tool_sigma(&model, &fit, &with_fit(&config, &fit)).unwrap()
+    };
+    let quiet = sigma(0.1);
+    let loud = sigma(0.5);
+    assert_eq!(quiet.poses, 5);
+    assert!(
+        quiet.max_mm > 0.0 && quiet.max_mm < loud.max_mm,
+        "{quiet:?} {loud:?}"
+    );
+    // About in proportion (the residuals scale the variance).
+    assert!(loud.max_mm / quiet.max_mm > 3.0, "{quiet:?} {loud:?}");
+}

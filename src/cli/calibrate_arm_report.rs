@@ -82,6 +82,7 @@ pub fn answer(
             "frames": m.fitted.iter().filter(|v| !v.jaws.is_empty()).count(),
             "residual_px": fit.jaw_rms_px.map(|[b, a]| json!({"before": round(b, 3), "after": round(a, 3)})),
         },
+        "tool_sigma_mm": o.tool_sigma.map(|t| json!({"max": round(t.max_mm, 3), "poses": t.poses})),
         "condition_number": round(fit.condition_number, 2),
         "views": m.views_fitted,
         "frames": m.fitted.len(),
@@ -153,6 +154,12 @@ pub fn answer(
     if let (Some([b, a]), Some(mm)) = (j.held_out_px, j.held_out_mm) {
         s.push_str(&format!(
             "held-out views: {b:.2} px -> {a:.2} px RMS, camera {mm:.2} mm\n"
+        ));
+    }
+    if let Some(t) = o.tool_sigma {
+        s.push_str(&format!(
+            "tool point at {} pick poses: sigma up to {:.2} mm\n",
+            t.poses, t.max_mm
         ));
     }
     s.push_str(&format!(

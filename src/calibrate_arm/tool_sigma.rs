@@ -1,0 +1,82 @@
+//! How sure a fit is where it matters: the fit's covariance carried to the tool point at the
+//! poses the arm picks from (the board's corners and centre at the pick height, as the
+//! planner reaches them with the fitted values). An offset unsure on its own may still put
+//! the tool in one place when it trades with a gain or a link in the same views; this says
+//! how far the tool may be off, mm. Pure.
+
+use super::model::{ArmModelFixed, ArmParams};
+use super::solve::Fit;
+use crate::config::Config;
+use crate::joint::Joint;
+use crate::kinematics::Arm;
+use crate::servo::ServoMap;
+use crate::workspace::BoardGeometry;
+use nalgebra::{DMatrix, Matrix3, Vector3};
+
+/// The tool point's uncertainty at the pick poses.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ToolSigma {
+    /// The largest standard deviation along any direction, over the poses, mm.
+    pub max_mm: f64,
+    /// Pick poses it was carried to (those the planner reaches).
+    pub poses: usize,
+}
+
+/// The pick targets: the board's four outer corners and its centre at the pick height,
+/// robot frame, mm.
+fn targets(config: &Config) -> Vec<[f64; 3]> {
+    let board = BoardGeometry::from_config(&config.board);
+    let corners = board.outer_corners_robot();
+    let z = config.motion.pick_z_mm;
+    let n = corners.len().max(1) as f64;
+    let centre = corners
+        .iter()
+        .fold(Vector3::zeros(), |a, c| a + c.coords / n);
+    corners
+        .iter()
+        .map(|c| c.coords)
+        .chain([centre])
+        .map(|c| [c.x, c.y, z])
+        .collect()
+}
+
+/// The fit's covariance carried to the tool point at the pick poses of `fitted` (the config
+/// as it would be written; its planner chooses the poses and sends the servo angles); `None`
+/// when the fit has no covariance or the planner reaches none of them.
+pub fn tool_sigma(model: &ArmModelFixed, fit: &Fit, fitted: &Config) -> Option<ToolSigma> {
+    let cov = fit.covariance.as_ref()?;
+    let arm = Arm::from_config(fitted);
+    let map = ServoMap::from_config(fitted);
+    let mut max_mm: f64 = 0.0;
+    let mut poses = 0;
+    for target in targets(fitted) {
+        let Some(q) = arm
+            .solve(target, None, None)
+            .chosen_candidate()
+            .and_then(|c| c.joints_deg)
+        else {
+            continue;
+        };
+        let mut servo = [0.0; 5];
+        for ((slot, j), v) in servo.iter_mut().zip(Joint::ARM).zip(q) {
+            *slot = map.servo_from_joint(j, v);
+        }
+        let tool = |p: &ArmParams| model.tool_point(p, &servo);
+        let mut j = DMatrix::zeros(3, fit.estimates.len());
+        for (k, e) in fit.estimates.iter().enumerate() {
+            let h = e.param.step();
+            let mut up = fit.params.clone();
+            up.set(e.param, e.value + h);
+            let mut down = fit.params.clone();
+            down.set(e.param, e.value - h);
+            let d = (tool(&up) - tool(&down)) / (2.0 * h);
+            j.set_column(k, &d);
+        }
+        let c = &j * cov * j.transpose();
+        let c3 = Matrix3::from_iterator(c.iter().copied());
+        let largest = c3.symmetric_eigenvalues().max().max(0.0).sqrt();
+        max_mm = max_mm.max(largest);
+        poses += 1;
+    }
+    (poses > 0).then_some(ToolSigma { max_mm, poses })
+}
