@@ -1,6 +1,6 @@
 //! How sure a fit is where it matters: the fit's covariance carried to the tool point at the
-//! poses the arm picks from (the board's corners and centre at the pick height, as the
-//! planner reaches them with the fitted values). An offset unsure on its own may still put
+//! poses the arm picks from and drops at (the board's corners and centre at the pick
+//! height, and the bins' points, as the planner reaches them with the fitted values). An offset unsure on its own may still put
 //! the tool in one place when it trades with a gain or a link in the same views; this says
 //! how far the tool may be off, mm. Pure.
 
@@ -16,14 +16,16 @@ use nalgebra::{DMatrix, Matrix3, Vector3};
 /// The tool point's uncertainty at the pick poses.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ToolSigma {
-    /// The largest standard deviation along any direction, over the poses, mm.
+    /// The largest standard deviation along any direction, over the board's poses, mm.
     pub max_mm: f64,
+    /// ... over the bins' poses, mm (`None`: none reached).
+    pub bins_max_mm: Option<f64>,
     /// Pick poses it was carried to (those the planner reaches).
     pub poses: usize,
 }
 
-/// The pick targets: the board's four outer corners and its centre at the pick height,
-/// robot frame, mm.
+/// The targets: the board's four outer corners and its centre at the pick height, then the
+/// bins' points (the views do not reach out there: the fit is extrapolated), robot frame, mm.
 fn targets(config: &Config) -> Vec<[f64; 3]> {
     let board = BoardGeometry::from_config(&config.board);
     let corners = board.outer_corners_robot();
@@ -37,6 +39,7 @@ fn targets(config: &Config) -> Vec<[f64; 3]> {
         .map(|c| c.coords)
         .chain([centre])
         .map(|c| [c.x, c.y, z])
+        .chain(config.bins.values().copied())
         .collect()
 }
 
@@ -48,8 +51,10 @@ pub fn tool_sigma(model: &ArmModelFixed, fit: &Fit, fitted: &Config) -> Option<T
     let arm = Arm::from_config(fitted);
     let map = ServoMap::from_config(fitted);
     let mut max_mm: f64 = 0.0;
+    let mut bins_max_mm: Option<f64> = None;
     let mut poses = 0;
-    for target in targets(fitted) {
+    let board_targets = 5;
+    for (k, target) in targets(fitted).into_iter().enumerate() {
         let Some(q) = arm
             .solve(target, None, None)
             .chosen_candidate()
@@ -75,8 +80,16 @@ pub fn tool_sigma(model: &ArmModelFixed, fit: &Fit, fitted: &Config) -> Option<T
         let c = &j * cov * j.transpose();
         let c3 = Matrix3::from_iterator(c.iter().copied());
         let largest = c3.symmetric_eigenvalues().max().max(0.0).sqrt();
-        max_mm = max_mm.max(largest);
-        poses += 1;
+        if k < board_targets {
+            max_mm = max_mm.max(largest);
+            poses += 1;
+        } else {
+            bins_max_mm = Some(bins_max_mm.map_or(largest, |m| m.max(largest)));
+        }
     }
-    (poses > 0).then_some(ToolSigma { max_mm, poses })
+    (poses > 0).then_some(ToolSigma {
+        max_mm,
+        bins_max_mm,
+        poses,
+    })
 }

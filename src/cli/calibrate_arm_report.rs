@@ -82,7 +82,7 @@ pub fn answer(
             "frames": m.fitted.iter().filter(|v| !v.jaws.is_empty()).count(),
             "residual_px": fit.jaw_rms_px.map(|[b, a]| json!({"before": round(b, 3), "after": round(a, 3)})),
         },
-        "tool_sigma_mm": o.tool_sigma.map(|t| json!({"max": round(t.max_mm, 3), "poses": t.poses})),
+        "tool_sigma_mm": o.tool_sigma.map(|t| json!({"max": round(t.max_mm, 3), "poses": t.poses, "bins_max": t.bins_max_mm.map(|v| round(v, 3))})),
         "condition_number": round(fit.condition_number, 2),
         "views": m.views_fitted,
         "frames": m.fitted.len(),
@@ -158,8 +158,11 @@ pub fn answer(
     }
     if let Some(t) = o.tool_sigma {
         s.push_str(&format!(
-            "tool point at {} pick poses: sigma up to {:.2} mm\n",
-            t.poses, t.max_mm
+            "tool point at {} pick poses: sigma up to {:.2} mm; at the bins {}\n",
+            t.poses,
+            t.max_mm,
+            t.bins_max_mm
+                .map_or("not reached".to_string(), |v| format!("{v:.2} mm"))
         ));
     }
     s.push_str(&format!(

@@ -94,7 +94,7 @@ impl Default for JawTarget {
             enabled: false,
             open_gap_mm: 50.0,
             max_grey: 90,
-            search_px: 80.0,
+            search_px: 150.0,
             border_px: 4.0,
             point_step: 3,
             min_area_px: 300,
