@@ -272,3 +272,67 @@ fn a_bent_bracket_does_not_cut_the_views_short() {
         );
     }
 }
+
+#[test]
+fn with_the_jaws_a_bent_bracket_s_roll_is_told_from_the_wrist_pitch() {
+    let dir = tempfile::tempdir().unwrap();
+    // The bracket turned about the wrist pitch's axis too: the board alone cannot tell that
+    // roll from the wrist pitch offset; the fingers in view can.
+    let config = config_copy(
+        dir.path(),
+        &[
+            ONE_FRAME,
+            ("estimate_mount = false", "estimate_mount = true"),
+            (
+                "[calibration.jaws]\nenabled = false",
+                "[calibration.jaws]\nenabled = true",
+            ),
+            (
+                "mount_error = { translation_mm = [0.0, 0.0, 0.0], rotation_rpy_deg = [0.0, 0.0, 0.0] }",
+                "mount_error = { translation_mm = [4.0, -3.0, 5.0], rotation_rpy_deg = [2.5, -3.0, 2.0] }",
+            ),
+        ],
+    );
+    let (code, r, err) = calibrate_views(
+        &config,
+        "12",
+        &["--sim-bias", "base=3,shoulder=-2,elbow=2,wrist_pitch=-4"],
+    );
+    assert_eq!(code, Some(0), "{r}\n{err}");
+    assert!(r["jaws"]["frames"].as_u64().unwrap() >= 8, "{r}");
+    assert!(
+        r["jaws"]["residual_px"]["after"].as_f64().unwrap() < 1.0,
+        "{r}"
+    );
+    assert_eq!(r["unobservable"].as_array().map(Vec::len), Some(0), "{r}");
+    let roll = r["estimates"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|e| e["name"] == "mount.roll_deg")
+        .unwrap();
+    let (value, sigma) = (
+        roll["value"].as_f64().unwrap(),
+        roll["sigma"].as_f64().unwrap(),
+    );
+    assert!(
+        (value - 2.5).abs() < (3.0 * sigma).max(0.3),
+        "roll {value} ± {sigma}: {r}"
+    );
+    // Never sure and wrong: each offset within three of its sigmas of the truth, the wrist
+    // pitch's among them.
+    for (joint, truth) in [
+        ("base", 3.0),
+        ("shoulder", -2.0),
+        ("elbow", 2.0),
+        ("wrist_pitch", -4.0),
+    ] {
+        let got = r["offsets_deg"][joint].as_f64().unwrap();
+        let sigma = r["sigma_deg"][joint].as_f64().unwrap();
+        assert!(
+            (got - truth).abs() < (3.0 * sigma).max(0.15),
+            "{joint}: {got} ± {sigma} vs {truth}: {r}"
+        );
+    }
+    assert!(r["tool_sigma_mm"]["max"].as_f64().unwrap() > 0.0, "{r}");
+}
