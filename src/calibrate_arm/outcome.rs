@@ -7,6 +7,7 @@ use super::model::{Param, View};
 use super::setup::{nominal, nominal_params, params_to_estimate};
 use super::solve::{Fit, FitSettings, fit};
 use super::survey_pose::{SurveyMove, reachable_survey};
+use super::tool_sigma::{ToolSigma, tool_sigma};
 use crate::config::Config;
 use crate::config::edit::Edit;
 use crate::joint::{ArmJointsDeg, Joint};
@@ -33,6 +34,8 @@ pub struct Measured {
 pub struct Outcome {
     pub fit: Fit,
     pub judged: Judged,
+    /// The fit's uncertainty carried to the tool at the pick poses.
+    pub tool_sigma: Option<ToolSigma>,
     pub refusals: Vec<String>,
     /// The survey pose moved within the arm's reach with the new values, written with them.
     pub survey_move: Option<SurveyMove>,
@@ -213,6 +216,7 @@ pub fn outcome(config: &Config, m: &Measured) -> Outcome {
             .push(format!("the home pose would be unreachable: {r}"));
     }
     Outcome {
+        tool_sigma: tool_sigma(&model, &fit, &new),
         refusals: judged.refusals.clone(),
         fit,
         judged,

@@ -46,17 +46,45 @@ pub struct Fit {
     /// RMS of the pixel residuals with the starting parameters and the fitted ones, px.
     pub rms_before_px: f64,
     pub rms_after_px: f64,
+    /// RMS distance of the measured jaw outline points from the predicted outlines, before
+    /// and after, px; `None` when the jaws were not measured.
+    pub jaw_rms_px: Option<[f64; 2]>,
     pub condition_number: f64,
     pub iterations: usize,
+    /// The estimates' covariance (their order, their units), `None` when singular.
+    pub covariance: Option<DMatrix<f64>>,
 }
 
-/// All residuals of `views` under `p`.
+/// All residuals of `views` under `p`: the board's pixels, then the jaws' (weighed) where
+/// they were measured.
 pub fn residuals(model: &ArmModelFixed, p: &ArmParams, views: &[View]) -> DVector<f64> {
     let mut out = Vec::with_capacity(views.len() * model.board_points.len() * 2);
     for v in views {
         model.residuals(p, v, &mut out);
     }
+    for v in views {
+        model.jaw_residuals(p, v, true, &mut out);
+    }
     DVector::from_vec(out)
+}
+
+/// The board's pixel residuals of `views` under `p` (what the residuals in px report).
+pub fn board_residuals(model: &ArmModelFixed, p: &ArmParams, views: &[View]) -> DVector<f64> {
+    let mut out = Vec::with_capacity(views.len() * model.board_points.len() * 2);
+    for v in views {
+        model.residuals(p, v, &mut out);
+    }
+    DVector::from_vec(out)
+}
+
+/// The jaw outline points' distances from the predicted outlines under `p`, px; `None`
+/// when no view measured the jaws.
+pub fn jaw_rms(model: &ArmModelFixed, p: &ArmParams, views: &[View]) -> Option<f64> {
+    let mut out = Vec::new();
+    for v in views {
+        model.jaw_residuals(p, v, false, &mut out);
+    }
+    (!out.is_empty()).then(|| rms(&DVector::from_vec(out)))
 }
 
 /// RMS of a residual vector (per scalar, px).
@@ -250,10 +278,35 @@ pub fn fit(
     views: &[View],
     settings: &FitSettings,
 ) -> Fit {
-    let r0 = residuals(model, start, views);
+    if views.iter().all(|v| v.jaws.is_empty()) {
+        return fit_from(model, start, start, params, views, settings);
+    }
+    // Far from the truth the jaws' outlines can hold the fit in a wrong valley (a finger's
+    // tip matched to its side): the board alone first, then everything from there.
+    let board_only: Vec<View> = views
+        .iter()
+        .map(|v| View {
+            jaws: Vec::new(),
+            ..v.clone()
+        })
+        .collect();
+    let first = fit_from(model, start, start, params, &board_only, settings);
+    fit_from(model, start, &first.params, params, views, settings)
+}
+
+/// [`fit`] from `from`, reported against `start` (its residual before, its prior).
+fn fit_from(
+    model: &ArmModelFixed,
+    start: &ArmParams,
+    from: &ArmParams,
+    params: &[Param],
+    views: &[View],
+    settings: &FitSettings,
+) -> Fit {
+    let r0 = board_residuals(model, start, views);
     let (kept, unobservable) = match settings.prior {
         Some(_) => (params.to_vec(), Vec::new()),
-        None => observable_subset(model, start, params, views, settings.min_singular_ratio),
+        None => observable_subset(model, from, params, views, settings.min_singular_ratio),
     };
     let objective = Objective {
         model,
@@ -262,7 +315,7 @@ pub fn fit(
         prior: settings.prior.as_ref(),
         per_view: r0.len() as f64 / views.len().max(1) as f64,
     };
-    let mut p = start.clone();
+    let mut p = from.clone();
     let mut cost = objective.residuals(&p, &kept).norm_squared();
     let mut lambda = 1e-3;
     let mut iterations = 0;
@@ -304,10 +357,10 @@ pub fn fit(
     let dof = r.len().saturating_sub(kept.len()).max(1);
     // A view's residuals are not independent: they all come from one registered pose (six
     // numbers). The variance is scaled up by the residuals per pose number, so the sigmas
-    // count views, not corners.
-    let per_view = r.len() as f64 / views.len().max(1) as f64;
+    // count views, not corners (the jaw rows are weighed to match).
+    let per_view = model.board_points.len() as f64 * 2.0;
     let variance = r.norm_squared() / dof as f64 * (per_view / 6.0).max(1.0);
-    let covariance = (j.transpose() * &j).try_inverse();
+    let covariance = (j.transpose() * &j).try_inverse().map(|c| c * variance);
     let estimates = kept
         .iter()
         .enumerate()
@@ -317,16 +370,22 @@ pub fn fit(
             sigma: covariance
                 .as_ref()
                 .and_then(|c| c.get((k, k)).copied())
-                .map_or(f64::INFINITY, |c| (variance * c).max(0.0).sqrt()),
+                .map_or(f64::INFINITY, |c| c.max(0.0).sqrt()),
         })
         .collect();
+    let rms_after_px = rms(&board_residuals(model, &p, views));
+    let jaw_rms_px = jaw_rms(model, start, views)
+        .zip(jaw_rms(model, &p, views))
+        .map(|(a, b)| [a, b]);
     Fit {
         params: p,
         estimates,
         unobservable,
         rms_before_px: rms(&r0),
-        rms_after_px: rms(&r),
+        rms_after_px,
+        jaw_rms_px,
         condition_number: condition_number(&j),
         iterations,
+        covariance,
     }
 }
