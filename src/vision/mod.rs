@@ -19,6 +19,7 @@ pub mod parallel;
 pub mod pipeline;
 pub mod region_labels;
 pub mod register;
+pub mod subpix;
 pub mod survey;
 
 pub use cubes::Detection;

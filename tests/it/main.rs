@@ -152,3 +152,5 @@ mod vision_photos;
 mod vision_register;
 #[cfg(test)]
 mod vision_sources;
+#[cfg(test)]
+mod vision_subpix;

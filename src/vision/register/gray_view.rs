@@ -1,6 +1,7 @@
 //! A grey image as bytes for fast sampling, and the contrast of a chessboard corner.
 
 use crate::vision::VisionError;
+use crate::vision::subpix::GrayBytes;
 use opencv::core::Mat;
 use opencv::prelude::*;
 
@@ -23,6 +24,15 @@ impl<'a> GrayView<'a> {
             width: i64::from(gray.cols()),
             height: i64::from(gray.rows()),
         })
+    }
+
+    /// The bytes, for the sub-pixel corner refinement.
+    pub(super) fn bytes(&self) -> GrayBytes<'a> {
+        GrayBytes {
+            bytes: self.bytes,
+            width: self.width.max(0) as usize,
+            height: self.height.max(0) as usize,
+        }
     }
 
     /// Mean of the 3 x 3 patch around (u, v); `None` outside the image.

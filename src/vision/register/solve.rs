@@ -4,6 +4,7 @@
 use super::Registrar;
 use crate::vision::VisionError;
 use crate::vision::geometry::{BoardPose, object_points, pose_from_rt, rt_from_pose};
+use crate::vision::subpix::SubpixStop;
 use nalgebra::Point3;
 use opencv::core::{Point2f, TermCriteria, Vector};
 
@@ -11,7 +12,7 @@ use opencv::core::{Point2f, TermCriteria, Vector};
 const RANSAC_ITERATIONS: i32 = 200;
 const RANSAC_CONFIDENCE: f64 = 0.999;
 /// cornerSubPix stopping rule.
-const SUBPIX_ITERATIONS: i32 = 40;
+const SUBPIX_ITERATIONS: u32 = 40;
 const SUBPIX_EPS: f64 = 1e-3;
 
 impl Registrar<'_> {
@@ -115,10 +116,18 @@ impl Registrar<'_> {
     }
 }
 
+/// The same stopping rule for our own refinement.
+pub(super) fn subpix_stop() -> SubpixStop {
+    SubpixStop {
+        max_iterations: SUBPIX_ITERATIONS,
+        epsilon_px: SUBPIX_EPS,
+    }
+}
+
 pub(super) fn subpix_criteria() -> Result<TermCriteria, VisionError> {
     Ok(TermCriteria::new(
         opencv::core::TermCriteria_COUNT + opencv::core::TermCriteria_EPS,
-        SUBPIX_ITERATIONS,
+        SUBPIX_ITERATIONS as i32,
         SUBPIX_EPS,
     )?)
 }

@@ -4,10 +4,11 @@
 
 use super::board_check::Judged;
 use super::gray_view::{GrayView, contrast_at};
-use super::solve::subpix_criteria;
+use super::solve::{subpix_criteria, subpix_stop};
 use super::{BoardFix, MIN_POSE_CORNERS, PoseSource, Registrar, RegistrationMiss};
 use crate::vision::VisionError;
 use crate::vision::geometry::BoardPose;
+use crate::vision::subpix::SubpixWindow;
 use opencv::core::{Mat, Point2f, Size, Vector};
 use opencv::prelude::*;
 
@@ -233,27 +234,15 @@ impl Registrar<'_> {
                     && (margin..h - margin).contains(&v)
             })
             .collect();
-        let mut pts: Vector<Point2f> = inside
-            .iter()
-            .map(|&(_, [u, v])| Point2f::new(u as f32, v as f32))
-            .collect();
         let mut image = predicted.clone();
-        if pts.is_empty() {
+        if inside.is_empty() {
             return Ok((Vec::new(), image));
         }
-        let win = window as i32;
-        opencv::imgproc::corner_sub_pix(
-            gray,
-            &mut pts,
-            Size::new(win, win),
-            Size::new(-1, -1),
-            subpix_criteria()?,
-        )?;
+        let pts = refine_all(gray, view, &inside, window)?;
         let diagonals = self.diagonals(pose, &features, self.settings.saddle_offset_squares);
         let mut ids = Vec::new();
-        for (n, &(k, [pu, pv])) in inside.iter().enumerate() {
-            let p = pts.get(n)?;
-            let refined = [f64::from(p.x), f64::from(p.y)];
+        for (&(k, [pu, pv]), p) in inside.iter().zip(&pts) {
+            let refined = [f64::from(p[0]), f64::from(p[1])];
             let shift = (refined[0] - pu).hypot(refined[1] - pv);
             let contrast = match (diagonals.get(k), features.get(k)) {
                 (Some(Some(d)), Some(f)) => contrast_at(view, d, &f.dark, refined),
@@ -337,4 +326,41 @@ impl Registrar<'_> {
             plateau.iter().map(|g| g.2).sum::<f64>() / count,
         ]
     }
+}
+
+/// The predicted points `inside` refined in a window of `window` px each side: our own
+/// refinement (OpenCV's, bit for bit), OpenCV's for a point whose patch reaches the image's
+/// edge.
+fn refine_all(
+    gray: &Mat,
+    view: &GrayView<'_>,
+    inside: &[(usize, [f64; 2])],
+    window: u32,
+) -> Result<Vec<[f32; 2]>, VisionError> {
+    let (stop, criteria) = (subpix_stop(), subpix_criteria()?);
+    let bytes = view.bytes();
+    let mut refiner = SubpixWindow::new(window as usize);
+    let mut out = Vec::with_capacity(inside.len());
+    for &(_, [u, v]) in inside {
+        let start = [u as f32, v as f32];
+        let p = match refiner.refine(&bytes, start, stop) {
+            Some(p) => p,
+            None => {
+                let mut one = Vector::<Point2f>::new();
+                one.push(Point2f::new(start[0], start[1]));
+                let win = window as i32;
+                opencv::imgproc::corner_sub_pix(
+                    gray,
+                    &mut one,
+                    Size::new(win, win),
+                    Size::new(-1, -1),
+                    criteria,
+                )?;
+                let p = one.get(0)?;
+                [p.x, p.y]
+            }
+        };
+        out.push(p);
+    }
+    Ok(out)
 }
