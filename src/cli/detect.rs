@@ -86,7 +86,7 @@ pub fn run(
     } else {
         pipeline.process(&frame, &q).map_err(fault)?
     };
-    let prior = Prior {
+    let mut prior = Prior {
         joints_deg: q,
         from: if args.joints.is_some() {
             "--joints"
@@ -96,10 +96,19 @@ pub fn run(
         board_offset_px: pipeline.last_good().and_then(|seen| {
             (!args.whole_image).then(|| prior_offset_px(&pipeline, &pipeline.fk_pose(&q), &seen))
         }),
+        warning: None,
     };
     let far = prior
         .board_offset_px
         .filter(|d| *d > config.vision.registration.search_radius_px);
+    prior.warning = far.map(|d| {
+        format!(
+            "the board sits {d:.0} px from where {} predicts it \
+             (more than vision.registration.search_radius_px): was the frame taken there? \
+             Pass the frame's joints with --joints",
+            prior.from
+        )
+    });
     let text = if args.json {
         let json = serde_json::to_string(&DetectReport {
             report: &report,
@@ -157,14 +166,9 @@ pub fn run(
         tracing::info!("{h}");
     }
     write_out(out, &text)?;
-    if let Some(d) = far {
-        // On stderr, so a script reading the JSON sees it too without parsing prose.
-        eprintln!(
-            "visarm: warning: the board sits {d:.0} px from where {} predicts it \
-             (more than vision.registration.search_radius_px): was the frame taken there? \
-             Pass the frame's joints with --joints",
-            prior.from
-        );
+    if let Some(w) = &prior.warning {
+        // On stderr too, so a script that only shows the JSON's exit code still tells a person.
+        eprintln!("visarm: warning: {w}");
     }
     // As `register` does: a board that is not there is an answer a script must not miss (the
     // report still printed: the pixels are real).
@@ -182,6 +186,9 @@ struct Prior {
     /// How far the registered board sits from the prediction: the inner corners' mean
     /// distance, px.
     board_offset_px: Option<f64>,
+    /// Said when the board sits farther than `search_radius_px` from the prediction.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    warning: Option<String>,
 }
 
 #[derive(Debug, serde::Serialize)]

@@ -204,6 +204,7 @@ fn detect_says_which_prior_it_used_and_warns_when_the_board_is_far_from_it() {
         "with the right joints the board is near its prediction: {near}"
     );
     assert!(!stderr.contains("warning"), "{stderr}");
+    assert!(told["prior"].get("warning").is_none(), "{told}");
     assert!(
         told["pose_check"]["hypotheses"].as_u64().unwrap() > 1,
         "{told}"
@@ -221,6 +222,9 @@ fn detect_says_which_prior_it_used_and_warns_when_the_board_is_far_from_it() {
             let far = guessed["prior"]["board_offset_px"].as_f64().unwrap();
             assert!(far > radius, "{far} px");
             assert!(stderr.contains("warning: the board sits"), "{stderr}");
+            let said = guessed["prior"]["warning"].as_str().unwrap();
+            assert!(said.starts_with("the board sits"), "{guessed}");
+            assert!(said.contains("the survey pose (no --joints)"), "{said}");
         }
         // Or refused with the reason, never a wrong board.
         6 => assert_eq!(guessed["workspace_found"], false, "{guessed}"),
