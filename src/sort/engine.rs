@@ -350,6 +350,9 @@ impl Engine {
                 survey.registration
             ),
         );
+        for h in &survey.maybe_hidden {
+            self.say(LogKind::Info, format!("survey: {h}"));
+        }
         match self.style {
             MotionStyle::Planned => self.plan_next_pick(),
             MotionStyle::Original => self.plan_original_round(),

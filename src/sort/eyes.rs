@@ -284,5 +284,36 @@ fn survey_of(report: &crate::vision::FrameReport) -> Survey {
     Survey {
         sightings,
         registration,
+        maybe_hidden: report.maybe_hidden.iter().map(|h| h.to_string()).collect(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::vision::cubes::MaybeHidden;
+
+    #[test]
+    fn a_blob_with_no_cubes_shape_reaches_the_survey_and_so_the_run_log() {
+        let hidden = MaybeHidden {
+            color: "red".into(),
+            pixel: [640.0, 300.0],
+            area_px: 2100.0,
+            cube_top_px: Some(1800.0),
+        };
+        let report = crate::vision::FrameReport {
+            workspace_found: true,
+            corners_used: 40,
+            reprojection_rms_px: Some(0.3),
+            pose_source: "tracked".into(),
+            registration_note: None,
+            pose_check: None,
+            detections: Vec::new(),
+            maybe_hidden: vec![hidden.clone()],
+        };
+        let survey = survey_of(&report);
+        assert_eq!(survey.maybe_hidden, vec![hidden.to_string()]);
+        assert!(survey.maybe_hidden[0].contains("a cube may be hidden"));
+        assert!(survey.sightings.is_empty());
     }
 }

@@ -21,6 +21,10 @@ pub struct Survey {
     pub sightings: Vec<Sighting>,
     /// How the board pose was found ("45 corners, 0.31 px" or "last good pose: 3 corners").
     pub registration: String,
+    /// Blobs of a cube's colour and size with no cube's shape (cut by something in front,
+    /// the jaws' fingers say), one line each: a cube may be hidden there. Logged; nothing is
+    /// planned from them.
+    pub maybe_hidden: Vec<String>,
 }
 
 /// What the grasp check expects to see between the jaws.

@@ -36,6 +36,7 @@ impl Perception for PerfectEyes {
         Ok(Survey {
             sightings,
             registration: "perfect".into(),
+            maybe_hidden: Vec::new(),
         })
     }
     /// The colour truly in the jaws: the one aimed at is held, another is a wrong catch.

@@ -83,6 +83,7 @@ impl Driver {
         self.feed(Outcome::Looked(Survey {
             sightings: vec![red()],
             registration: "scripted".into(),
+            maybe_hidden: Vec::new(),
         }));
         self.run_to_question()
     }
@@ -139,6 +140,7 @@ fn without_the_visual_servo_the_engine_never_looks_from_the_approach_point() {
     d.feed(Outcome::Looked(Survey {
         sightings: vec![red()],
         registration: "scripted".into(),
+        maybe_hidden: Vec::new(),
     }));
     assert!(matches!(d.run_to_question(), Action::CheckGrasp { .. }));
     assert_eq!(d.engine.align_looks, 0);
@@ -286,6 +288,7 @@ impl Perception for FixedOffset {
         Ok(Survey {
             sightings: vec![red()],
             registration: "scripted".into(),
+            maybe_hidden: Vec::new(),
         })
     }
     fn grasp(&mut self, _: &Frame, _: &GraspExpectation) -> Result<GraspVerdict, String> {

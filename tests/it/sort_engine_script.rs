@@ -42,6 +42,7 @@ fn survey(sightings: Vec<Sighting>) -> Survey {
     Survey {
         sightings,
         registration: "45 corners, 0.31 px".to_string(),
+        maybe_hidden: Vec::new(),
     }
 }
 
@@ -50,6 +51,8 @@ fn survey(sightings: Vec<Sighting>) -> Survey {
 enum Answer {
     /// The survey shows these cubes.
     See(Vec<Sighting>),
+    /// A survey that also saw blobs with no cube's shape (the vision's maybe-hidden lines).
+    SeeHidden(Vec<Sighting>, Vec<&'static str>),
     /// The survey fails with this reason.
     Blind(&'static str),
     /// The grasp check's verdict and what the same frame shows of the board (`None`: the
@@ -64,7 +67,7 @@ enum Answer {
     Undecided,
 }
 
-use Answer::{Blind, Caught, Grasp, See, Undecided};
+use Answer::{Blind, Caught, Grasp, See, SeeHidden, Undecided};
 
 fn held() -> Answer {
     Grasp {
@@ -168,6 +171,10 @@ impl Driver {
             });
             let outcome = match (&question, answer) {
                 (Action::Look, See(sightings)) => Outcome::Looked(survey(sightings)),
+                (Action::Look, SeeHidden(sightings, hidden)) => Outcome::Looked(Survey {
+                    maybe_hidden: hidden.iter().map(|h| h.to_string()).collect(),
+                    ..survey(sightings)
+                }),
                 (Action::Look, Blind(why)) => Outcome::LookFailed(why.to_string()),
                 (Action::CheckGrasp { .. }, Grasp { held, board }) => Outcome::Checked {
                     verdict: GraspVerdict {
@@ -362,6 +369,30 @@ fn a_good_look_resets_the_failed_look_count() {
     d.finish();
     assert_eq!(d.record(1).status, CubeStatus::Placed);
     assert!(d.engine.faults.is_empty());
+}
+
+#[test]
+fn a_survey_that_saw_a_cut_blob_says_a_cube_may_be_hidden_and_plans_nothing_from_it() {
+    let mut d = Driver::planned(config());
+    let note = "a red blob of 2100 px at (640, 300) has no cube's shape: a cube may be hidden";
+    d.play([SeeHidden(vec![], vec![note])]);
+    let log = d.engine.take_log();
+    let info = lines(&log, LogKind::Info);
+    assert!(
+        info.contains(&format!("survey: {note}").as_str()),
+        "{info:?}"
+    );
+    // Nothing is picked from it: the board is empty.
+    d.finish();
+    assert_eq!(d.engine.grasp_attempts, 0);
+    // A plain survey says nothing of the kind.
+    let mut plain = Driver::planned(config());
+    plain.play([See(vec![])]);
+    let log = plain.engine.take_log();
+    assert!(
+        !log.iter().any(|l| l.text.contains("may be hidden")),
+        "{log:?}"
+    );
 }
 
 #[test]
