@@ -48,8 +48,7 @@ pub struct Vision {
     /// Absent: the paper's 10 mm (unused with `top_face`).
     #[serde(default = "default_eq16_max_err_mm")]
     pub eq16_max_err_mm: f64,
-    /// Threads a frame's vision spreads its work over: the grey image's rows, the corners
-    /// registration refines, the colour detection's rows and blobs (1: the caller's only).
+    /// Threads the colour detection spreads its rows and blobs over (1: the caller's only).
     /// Absent: 2.
     #[serde(default = "default_detect_threads")]
     pub detect_threads: u32,

@@ -5,7 +5,6 @@
 //! a fresh 1 MB image a frame costs page faults.
 
 use super::VisionError;
-use super::parallel::run_all;
 use opencv::core::{CV_8UC1, Mat, Scalar};
 use opencv::prelude::*;
 
@@ -33,17 +32,6 @@ pub fn bgr_to_gray(bgr: &[u8], gray: &mut [u8]) {
 /// The grey image of a `width` x `height` BGR frame into `gray`, reallocated only when the
 /// size changes.
 pub fn gray_into(bgr: &[u8], width: i32, height: i32, gray: &mut Mat) -> Result<(), VisionError> {
-    gray_into_on(bgr, width, height, gray, 1)
-}
-
-/// [`gray_into`] with the rows spread over `threads` threads.
-pub fn gray_into_on(
-    bgr: &[u8],
-    width: i32,
-    height: i32,
-    gray: &mut Mat,
-    threads: usize,
-) -> Result<(), VisionError> {
     if gray.rows() != height || gray.cols() != width || gray.typ() != CV_8UC1 {
         *gray = Mat::new_rows_cols_with_default(height, width, CV_8UC1, Scalar::all(0.0))?;
     }
@@ -55,14 +43,7 @@ pub fn gray_into_on(
             pixels * 3
         )));
     }
-    let rows = (height.max(1) as usize).div_ceil(threads.max(1));
-    let band = (rows * width.max(0) as usize).max(1);
-    let jobs: Vec<_> = bgr
-        .chunks(band * 3)
-        .zip(gray.data_bytes_mut()?.chunks_mut(band))
-        .map(|(from, to)| move || bgr_to_gray(from, to))
-        .collect();
-    run_all(jobs)?;
+    bgr_to_gray(bgr, gray.data_bytes_mut()?);
     Ok(())
 }
 
@@ -106,29 +87,6 @@ mod tests {
         assert_eq!(
             ours.data_bytes().unwrap(),
             opencv_gray(&dark, rows, cols).as_slice()
-        );
-    }
-
-    #[test]
-    fn bands_on_threads_grey_as_one_pass_does() {
-        let (cols, rows) = (37, 29);
-        let bgr: Vec<u8> = (0..cols * rows * 3)
-            .map(|i| (i * 7919 % 251) as u8)
-            .collect();
-        let mut one = Mat::default();
-        gray_into(&bgr, cols, rows, &mut one).unwrap();
-        for threads in [2, 3, 4, 29, 40] {
-            let mut many = Mat::default();
-            gray_into_on(&bgr, cols, rows, &mut many, threads).unwrap();
-            assert_eq!(
-                many.data_bytes().unwrap(),
-                one.data_bytes().unwrap(),
-                "{threads} threads"
-            );
-        }
-        assert_eq!(
-            one.data_bytes().unwrap(),
-            opencv_gray(&bgr, rows, cols).as_slice()
         );
     }
 

@@ -10,7 +10,7 @@ use super::VisionError;
 use super::color::ColorTable;
 use super::cubes::{Detection, MaybeHidden};
 use super::geometry::{BoardPose, Intrinsics};
-use super::gray::{gray_into, gray_into_on};
+use super::gray::gray_into;
 use super::markers::MarkerLayout;
 use super::register::{BoardFix, PoseCheck, PoseSource, Registrar, RegistrationMiss};
 use crate::camera::Frame;
@@ -132,7 +132,6 @@ impl VisionPipeline {
             settings: &self.registration,
             markers: self.markers.as_ref(),
             min_markers: self.min_markers,
-            threads: self.settings.detect_threads as usize,
         }
     }
 
@@ -258,15 +257,7 @@ impl VisionPipeline {
     pub fn process(&mut self, frame: &Frame, q: &ArmJointsDeg) -> Result<FrameReport, VisionError> {
         let bgr = frame_view(frame)?;
         let mut gray = std::mem::take(&mut self.gray);
-        let threads = self.settings.detect_threads as usize;
-        let reg = gray_into_on(
-            &frame.bgr,
-            frame.width_px as i32,
-            frame.height_px as i32,
-            &mut gray,
-            threads,
-        )
-        .and_then(|()| self.register(&gray, q));
+        let reg = frame_gray(frame, &mut gray).and_then(|()| self.register(&gray, q));
         self.gray = gray;
         let reg = reg?;
         let detections = self.detect(&bgr, reg.pose)?;

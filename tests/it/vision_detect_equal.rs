@@ -51,8 +51,8 @@ fn compare(
     let mut one_thread = config.clone();
     one_thread.vision.detect_threads = 1;
     let mut single = VisionPipeline::new(&one_thread).unwrap();
-    // The whole frame too: the grey image's bands and the corners registration refines on
-    // threads change nothing, not the pose, its check or a digit of the RMS.
+    // The whole frame too: threads change nothing, not the pose, its check or a digit of the
+    // RMS.
     assert_eq!(
         format!("{:?}", single.process(&frame, &q).unwrap()),
         format!("{report:?}"),

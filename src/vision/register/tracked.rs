@@ -8,7 +8,6 @@ use super::solve::{subpix_criteria, subpix_stop};
 use super::{BoardFix, MIN_POSE_CORNERS, PoseSource, Registrar, RegistrationMiss};
 use crate::vision::VisionError;
 use crate::vision::geometry::BoardPose;
-use crate::vision::parallel::run_all;
 use crate::vision::subpix::SubpixWindow;
 use opencv::core::{Mat, Point2f, Size, Vector};
 use opencv::prelude::*;
@@ -239,7 +238,7 @@ impl Registrar<'_> {
         if inside.is_empty() {
             return Ok((Vec::new(), image));
         }
-        let pts = refine_all(gray, view, &inside, window, self.threads)?;
+        let pts = refine_all(gray, view, &inside, window)?;
         let diagonals = self.diagonals(pose, &features, self.settings.saddle_offset_squares);
         let mut ids = Vec::new();
         for (&(k, [pu, pv]), p) in inside.iter().zip(&pts) {
@@ -330,56 +329,38 @@ impl Registrar<'_> {
 }
 
 /// The predicted points `inside` refined in a window of `window` px each side: our own
-/// refinement (OpenCV's, bit for bit) spread over `threads` threads, OpenCV's for a point whose
-/// patch reaches the image's edge.
+/// refinement (OpenCV's, bit for bit), OpenCV's for a point whose patch reaches the image's
+/// edge.
 fn refine_all(
     gray: &Mat,
     view: &GrayView<'_>,
     inside: &[(usize, [f64; 2])],
     window: u32,
-    threads: usize,
 ) -> Result<Vec<[f32; 2]>, VisionError> {
-    let stop = subpix_stop();
+    let (stop, criteria) = (subpix_stop(), subpix_criteria()?);
     let bytes = view.bytes();
-    let starts: Vec<[f32; 2]> = inside
-        .iter()
-        .map(|&(_, [u, v])| [u as f32, v as f32])
-        .collect();
-    let share = starts.len().div_ceil(threads.max(1)).max(1);
-    let jobs: Vec<_> = starts
-        .chunks(share)
-        .map(|mine| {
-            move || {
-                let mut refiner = SubpixWindow::new(window as usize);
-                mine.iter()
-                    .map(|&p| refiner.refine(&bytes, p, stop))
-                    .collect::<Vec<_>>()
-            }
-        })
-        .collect();
-    let refined = run_all(jobs)?.into_iter().flatten();
-    let mut out = Vec::with_capacity(starts.len());
-    for (ours, &start) in refined.zip(&starts) {
-        out.push(match ours {
+    let mut refiner = SubpixWindow::new(window as usize);
+    let mut out = Vec::with_capacity(inside.len());
+    for &(_, [u, v]) in inside {
+        let start = [u as f32, v as f32];
+        let p = match refiner.refine(&bytes, start, stop) {
             Some(p) => p,
-            None => opencv_refine(gray, start, window)?,
-        });
+            None => {
+                let mut one = Vector::<Point2f>::new();
+                one.push(Point2f::new(start[0], start[1]));
+                let win = window as i32;
+                opencv::imgproc::corner_sub_pix(
+                    gray,
+                    &mut one,
+                    Size::new(win, win),
+                    Size::new(-1, -1),
+                    criteria,
+                )?;
+                let p = one.get(0)?;
+                [p.x, p.y]
+            }
+        };
+        out.push(p);
     }
     Ok(out)
-}
-
-/// One point refined by OpenCV's `cornerSubPix` (it pads a patch at the image's rim).
-fn opencv_refine(gray: &Mat, start: [f32; 2], window: u32) -> Result<[f32; 2], VisionError> {
-    let mut one = Vector::<Point2f>::new();
-    one.push(Point2f::new(start[0], start[1]));
-    let win = window as i32;
-    opencv::imgproc::corner_sub_pix(
-        gray,
-        &mut one,
-        Size::new(win, win),
-        Size::new(-1, -1),
-        subpix_criteria()?,
-    )?;
-    let p = one.get(0)?;
-    Ok([p.x, p.y])
 }
