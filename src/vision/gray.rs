@@ -23,10 +23,9 @@ fn luma(b: u8, g: u8, r: u8) -> u8 {
 
 /// Grey of every pixel of `bgr` (3 bytes a pixel) into `gray` (1 byte a pixel).
 pub fn bgr_to_gray(bgr: &[u8], gray: &mut [u8]) {
-    for (px, out) in bgr.chunks_exact(3).zip(gray.iter_mut()) {
-        if let &[b, g, r] = px {
-            *out = luma(b, g, r);
-        }
+    let (pixels, _) = bgr.as_chunks::<3>();
+    for (&[b, g, r], out) in pixels.iter().zip(gray.iter_mut()) {
+        *out = luma(b, g, r);
     }
 }
 
