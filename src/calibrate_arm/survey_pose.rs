@@ -1,9 +1,10 @@
 //! A survey pose the calibrated arm can reach. The shipped survey pose holds the wrist pitch
 //! at 90°, the firmware's end: a wrist-pitch offset of +0.2° found by the calibration already
 //! asks for a servo angle of 90.2°, and the sort could never reach its survey again. Writing
-//! the offsets then moves the survey pose the least whole degrees that the gate accepts and
-//! from which the calibrated model still sees the whole board with its paper; if none does
-//! within the largest offset a calibration may find, the write is refused as before.
+//! the offsets then moves the survey pose the fewest whole degrees (one or two joints) that
+//! the gate accepts and from which the calibrated model still sees the whole board with its
+//! paper; if none does within the largest offset a calibration may find, the write is
+//! refused as before.
 
 use super::setup::{nominal, nominal_params, view_settings};
 use super::views::sees_board;
@@ -44,9 +45,10 @@ fn reachable(gate: &Gate, config: &Config, q: &ArmJointsDeg) -> Result<(), Strin
 }
 
 /// The nearest survey pose `calibrated` reaches and sees the board from, when its own
-/// survey pose is out of reach: one joint moved by whole degrees (the firmware's step) away
-/// from the limit it passes, at most `calibration.max_offset_deg`. `Ok(None)`: reachable
-/// as it is. `Err(why)`: out of reach and no pose near it will do.
+/// survey pose is out of reach: one joint moved by whole degrees (the firmware's step), at
+/// most `calibration.max_offset_deg`, and perhaps a second one as far to keep the board in
+/// view; the fewest degrees in all. `Ok(None)`: reachable as it is. `Err(why)`: out of reach
+/// and no pose near it will do.
 pub fn reachable_survey(calibrated: &Config) -> Result<Option<SurveyMove>, String> {
     let gate = Gate::from_config(calibrated);
     let from = calibrated.poses.survey_deg;
@@ -66,25 +68,37 @@ pub fn reachable_survey(calibrated: &Config) -> Result<Option<SurveyMove>, Strin
         }
         out
     };
-    // Whole degrees: the firmware moves by no less, so a finer shift buys nothing.
-    let steps = calibrated.calibration.max_offset_deg.ceil().max(0.0) as u32;
-    for k in 1..=steps {
-        for i in 0..Joint::ARM.len() {
-            for sign in [-1.0, 1.0] {
-                let mut q = from;
-                if let Some(v) = q.get_mut(i) {
-                    *v += sign * f64::from(k);
-                }
-                if reachable(&gate, calibrated, &q).is_ok()
-                    && sees_board(&model, &params, &servo_of(&q), &outline, &settings)
-                {
-                    return Ok(Some(SurveyMove {
-                        from_deg: from,
-                        to_deg: q,
-                        why,
-                    }));
+    // Whole degrees: the firmware moves by no less, so a finer shift buys nothing. One joint
+    // moved off its limit, and another turned back to keep the board in view (the wrist
+    // pitch tilts the camera off the board; the elbow brings it back), fewest degrees first.
+    let k = calibrated.calibration.max_offset_deg.ceil().max(0.0) as i32;
+    let mut shifts: Vec<(usize, i32, usize, i32)> = Vec::new();
+    for i in 0..from.len() {
+        for di in (-k..=k).filter(|d| *d != 0) {
+            shifts.push((i, di, i, 0));
+            for j in (0..from.len()).filter(|j| *j != i) {
+                for dj in (-k..=k).filter(|d| *d != 0) {
+                    shifts.push((i, di, j, dj));
                 }
             }
+        }
+    }
+    shifts.sort_by_key(|(_, di, _, dj)| (di.abs() + dj.abs(), dj.abs()));
+    for (i, di, j, dj) in shifts {
+        let mut q = from;
+        for (index, d) in [(i, di), (j, dj)] {
+            if let Some(v) = q.get_mut(index) {
+                *v += f64::from(d);
+            }
+        }
+        if reachable(&gate, calibrated, &q).is_ok()
+            && sees_board(&model, &params, &servo_of(&q), &outline, &settings)
+        {
+            return Ok(Some(SurveyMove {
+                from_deg: from,
+                to_deg: q,
+                why,
+            }));
         }
     }
     Err(why)
@@ -119,6 +133,54 @@ mod tests {
             let gate = Gate::from_config(&c);
             assert!(reachable(&gate, &c, &moved.to_deg).is_ok());
         }
+    }
+
+    #[test]
+    fn a_large_wrist_pitch_offset_turns_a_second_joint_to_keep_the_board_in_view() {
+        let c = with_pitch_offset(7.0);
+        let moved = reachable_survey(&c)
+            .expect("a pose near it sees the board")
+            .expect("out of reach as it is");
+        let from = c.poses.survey_deg;
+        let changed: Vec<usize> = (0..5).filter(|i| moved.to_deg[*i] != from[*i]).collect();
+        assert!(changed.contains(&3), "{moved:?}");
+        assert!(moved.to_deg[3] <= 83.0, "{moved:?}");
+        assert_eq!(changed.len(), 2, "{moved:?}");
+        let gate = Gate::from_config(&c);
+        assert!(reachable(&gate, &c, &moved.to_deg).is_ok());
+        // The pitch alone moved that far loses the board: the second joint is needed.
+        let mut alone = from;
+        alone[3] = moved.to_deg[3];
+        let settings = view_settings(&c);
+        let outline = BoardGeometry::from_config(&c.board).outline(c.vision.board_margin_mm);
+        let map = ServoMap::from_config(&c);
+        let servo = |q: &ArmJointsDeg| q_servo(&map, q);
+        let model = nominal(&c);
+        let params = nominal_params(&c);
+        assert!(sees_board(
+            &model,
+            &params,
+            &servo(&moved.to_deg),
+            &outline,
+            &settings
+        ));
+        if changed.len() == 2 {
+            assert!(!sees_board(
+                &model,
+                &params,
+                &servo(&alone),
+                &outline,
+                &settings
+            ));
+        }
+    }
+
+    fn q_servo(map: &ServoMap, q: &ArmJointsDeg) -> [f64; 5] {
+        let mut out = [0.0; 5];
+        for ((slot, j), v) in out.iter_mut().zip(Joint::ARM).zip(q) {
+            *slot = map.servo_from_joint(j, *v).round();
+        }
+        out
     }
 
     #[test]
