@@ -679,15 +679,30 @@ fn firmware_avr_limits_hold_when_the_host_asks_for_more() {
         t_done - t0 >= planned_ms * 1000,
         "DONE before the planned end"
     );
-    // The fastest frame-to-frame step stays within the speed limit (and one count).
+    // The fastest frame-to-frame step stays within the speed limit (and one count). The
+    // firmware samples its profile at whole frames after the MOVE and writes each when its
+    // loop next sees millis() reach that frame, up to a couple of ms late (millis lags, a
+    // reply is being printed): the step is judged over the frames between two writes, not
+    // over the write stamps, whose jitter made a 20 ms frame look 18.2 ms long (1 run in 12).
     let count_deg = 180.0 / 410.0;
     for w in trace.windows(2) {
-        let dt = (w[1].0 - w[0].0) as f64 / 1e6;
-        let speed = (deg_of(w[1].1) - deg_of(w[0].1)).abs() / dt;
+        let dt_us = w[1].0 - w[0].0;
+        let frames = (dt_us as f64 / FRAME_US as f64).round().max(1.0);
+        let frame_s = frames * FRAME_US as f64 / 1e6;
+        let step = (deg_of(w[1].1) - deg_of(w[0].1)).abs();
         assert!(
-            speed <= v[0] + count_deg / dt,
-            "{speed} deg/s over {dt} s, limit {}",
+            step <= v[0] * frame_s + count_deg,
+            "{step} deg in {frames} frame(s) ({dt_us} us between the writes), limit {} deg/s",
             v[0]
+        );
+    }
+    // And each write comes at or after its frame, never early.
+    for (t, _) in &trace {
+        let since_us = t - t0;
+        let late_us = since_us % FRAME_US;
+        assert!(
+            since_us >= FRAME_US && late_us <= FRAME_US / 2,
+            "a write {since_us} us after the MOVE is {late_us} us off its frame"
         );
     }
 }
