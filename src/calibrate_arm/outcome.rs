@@ -6,12 +6,12 @@ use super::judge::{Judged, Limits, judge};
 use super::model::{Param, View};
 use super::setup::{nominal, nominal_params, params_to_estimate};
 use super::solve::{Fit, FitSettings, fit};
-use super::survey_pose::{SurveyMove, reachable_survey};
+use super::survey_pose::{SurveyMove, reachable, reachable_survey};
 use super::tool_sigma::{ToolSigma, tool_sigma};
 use crate::config::Config;
 use crate::config::edit::Edit;
 use crate::joint::{ArmJointsDeg, Joint};
-use crate::servo::{Gate, Target};
+use crate::servo::Gate;
 use nalgebra::{Translation3, UnitQuaternion};
 use std::path::PathBuf;
 
@@ -205,12 +205,7 @@ pub fn outcome(config: &Config, m: &Measured) -> Outcome {
     if let Some(m) = &survey_move {
         new.poses.survey_deg = m.to_deg;
     }
-    let gate = Gate::from_config(&new);
-    let home = Target {
-        joints_deg: config.poses.home_deg,
-        gripper_deg: Some(config.gripper.open_deg),
-    };
-    if let Err(r) = gate.check_target(&home) {
+    if let Err(r) = reachable(&Gate::from_config(&new), &new, &config.poses.home_deg) {
         judged
             .refusals
             .push(format!("the home pose would be unreachable: {r}"));

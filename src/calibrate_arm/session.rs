@@ -483,13 +483,7 @@ impl Session {
             return;
         }
         let map = self.gate.map().clone();
-        let servo_arr = |q: &ArmJointsDeg| -> [f64; 5] {
-            let mut out = [0.0; 5];
-            for ((slot, j), v) in out.iter_mut().zip(Joint::ARM).zip(q) {
-                *slot = map.servo_from_joint(j, *v).round();
-            }
-            out
-        };
+        let servo_arr = |q: &ArmJointsDeg| map.whole_servo_deg(q);
         // A view with the whole board and its paper in view registers best; when the fit so
         // far leaves none (a bent bracket or a long camera), one that shows the corners the
         // fit compares will do.

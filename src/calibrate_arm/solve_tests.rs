@@ -22,13 +22,7 @@ fn poses(config: &Config, params: &[Param]) -> Vec<ViewPose> {
     let start = nominal_params(config);
     let outline = crate::workspace::BoardGeometry::from_config(&config.board).outline(12.0);
     let map = crate::servo::ServoMap::from_config(config);
-    let servo_of = |q: &crate::joint::ArmJointsDeg| {
-        let mut s = [0.0; 5];
-        for ((slot, j), v) in s.iter_mut().zip(Joint::ARM).zip(q) {
-            *slot = map.servo_from_joint(j, *v).round();
-        }
-        s
-    };
+    let servo_of = |q: &crate::joint::ArmJointsDeg| map.whole_servo_deg(q);
     choose(
         &model,
         &start,
@@ -374,6 +368,29 @@ fn with_jaws(
     }
 }
 
+/// The shipped config fitting the bracket with the jaws in view.
+fn jaws_config() -> Config {
+    let mut config = crate::config::shipped();
+    config.calibration.estimate_mount = true;
+    config.calibration.jaws.enabled = true;
+    config
+}
+
+/// Board views of the chosen poses for `params`, `noise` px, with the fingers' outlines
+/// every 3 px, each `jaw_noise_px` off.
+fn jaw_views(
+    config: &Config,
+    params: &[Param],
+    truth: &ArmParams,
+    noise: f64,
+    jaw_noise_px: f64,
+) -> Vec<View> {
+    let poses = poses(config, params);
+    let mut views = views(config, truth, &poses, noise);
+    with_jaws(&nominal(config), truth, &mut views, 3.0, jaw_noise_px);
+    views
+}
+
 fn bent_bracket(config: &Config) -> ArmParams {
     let mut truth = truth(config);
     truth.gain = [1.0; 5];
@@ -387,15 +404,10 @@ fn bent_bracket(config: &Config) -> ArmParams {
 
 #[test]
 fn the_jaws_tell_the_bracket_roll_from_the_wrist_pitch_exactly_without_noise() {
-    let mut config = crate::config::shipped();
-    config.calibration.estimate_mount = true;
-    config.calibration.jaws.enabled = true;
+    let config = jaws_config();
     let params = params_to_estimate(&config);
     let truth = bent_bracket(&config);
-    let model = nominal(&config);
-    let poses = poses(&config, &params);
-    let mut views = views(&config, &truth, &poses, 0.0);
-    with_jaws(&model, &truth, &mut views, 3.0, 0.0);
+    let views = jaw_views(&config, &params, &truth, 0.0, 0.0);
     let fit = fit_views(&config, &params, &views);
     assert!(fit.unobservable.is_empty(), "{:?}", fit.unobservable);
     let [before, after] = fit.jaw_rms_px.unwrap();
@@ -414,15 +426,10 @@ fn the_jaws_tell_the_bracket_roll_from_the_wrist_pitch_exactly_without_noise() {
 
 #[test]
 fn with_noisy_jaws_the_offsets_stay_within_their_sigmas() {
-    let mut config = crate::config::shipped();
-    config.calibration.estimate_mount = true;
-    config.calibration.jaws.enabled = true;
+    let config = jaws_config();
     let params = params_to_estimate(&config);
     let truth = bent_bracket(&config);
-    let model = nominal(&config);
-    let poses = poses(&config, &params);
-    let mut views = views(&config, &truth, &poses, 0.3);
-    with_jaws(&model, &truth, &mut views, 3.0, 0.5);
+    let views = jaw_views(&config, &params, &truth, 0.3, 0.5);
     let fit = fit_views(&config, &params, &views);
     assert!(fit.unobservable.is_empty(), "{:?}", fit.unobservable);
     for j in [
@@ -464,17 +471,12 @@ fn without_the_jaws_the_bracket_roll_is_still_named_unobservable() {
 
 #[test]
 fn a_bracket_that_puts_only_the_finger_tips_in_view_is_still_recovered() {
-    let mut config = crate::config::shipped();
-    config.calibration.estimate_mount = true;
-    config.calibration.jaws.enabled = true;
+    let config = jaws_config();
     let params = params_to_estimate(&config);
     let mut truth = bent_bracket(&config);
     truth.offset_deg = [6.0, -5.0, 4.0, -7.0, 2.0];
     truth.mount_error = [4.0, -3.0, 5.0, 2.5, -3.0, 2.0];
-    let model = nominal(&config);
-    let poses = poses(&config, &params);
-    let mut views = views(&config, &truth, &poses, 0.0);
-    with_jaws(&model, &truth, &mut views, 3.0, 0.0);
+    let mut views = jaw_views(&config, &params, &truth, 0.0, 0.0);
     let height = f64::from(config.camera.height_px) - 5.0;
     for v in &mut views {
         v.jaws.retain(|j| j.px[1] < height && j.px[0] > 5.0);

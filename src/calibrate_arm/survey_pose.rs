@@ -36,7 +36,7 @@ impl SurveyMove {
 }
 
 /// Whether `q` passes the gate of `config` with the gripper open.
-fn reachable(gate: &Gate, config: &Config, q: &ArmJointsDeg) -> Result<(), String> {
+pub(super) fn reachable(gate: &Gate, config: &Config, q: &ArmJointsDeg) -> Result<(), String> {
     gate.check_target(&Target {
         joints_deg: *q,
         gripper_deg: Some(config.gripper.open_deg),
@@ -61,13 +61,6 @@ pub fn reachable_survey(calibrated: &Config) -> Result<Option<SurveyMove>, Strin
     let outline =
         BoardGeometry::from_config(&calibrated.board).outline(calibrated.vision.board_margin_mm);
     let map = ServoMap::from_config(calibrated);
-    let servo_of = |q: &ArmJointsDeg| -> [f64; 5] {
-        let mut out = [0.0; 5];
-        for ((slot, j), v) in out.iter_mut().zip(Joint::ARM).zip(q) {
-            *slot = map.servo_from_joint(j, *v).round();
-        }
-        out
-    };
     // Whole degrees: the firmware moves by no less, so a finer shift buys nothing. One joint
     // moved off its limit, and another turned back to keep the board in view (the wrist
     // pitch tilts the camera off the board; the elbow brings it back), fewest degrees first.
@@ -92,7 +85,13 @@ pub fn reachable_survey(calibrated: &Config) -> Result<Option<SurveyMove>, Strin
             }
         }
         if reachable(&gate, calibrated, &q).is_ok()
-            && sees_board(&model, &params, &servo_of(&q), &outline, &settings)
+            && sees_board(
+                &model,
+                &params,
+                &map.whole_servo_deg(&q),
+                &outline,
+                &settings,
+            )
         {
             return Ok(Some(SurveyMove {
                 from_deg: from,
@@ -154,7 +153,7 @@ mod tests {
         let settings = view_settings(&c);
         let outline = BoardGeometry::from_config(&c.board).outline(c.vision.board_margin_mm);
         let map = ServoMap::from_config(&c);
-        let servo = |q: &ArmJointsDeg| q_servo(&map, q);
+        let servo = |q: &ArmJointsDeg| map.whole_servo_deg(q);
         let model = nominal(&c);
         let params = nominal_params(&c);
         assert!(sees_board(
@@ -173,14 +172,6 @@ mod tests {
                 &settings
             ));
         }
-    }
-
-    fn q_servo(map: &ServoMap, q: &ArmJointsDeg) -> [f64; 5] {
-        let mut out = [0.0; 5];
-        for ((slot, j), v) in out.iter_mut().zip(Joint::ARM).zip(q) {
-            *slot = map.servo_from_joint(j, *v).round();
-        }
-        out
     }
 
     #[test]

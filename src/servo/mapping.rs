@@ -41,6 +41,16 @@ impl ServoMap {
         self.joint(joint).servo_from_joint(joint_deg)
     }
 
+    /// The servo angles of q1..q5 in whole degrees, as the firmware is sent them (the gate
+    /// rounds alike), deg.
+    pub fn whole_servo_deg(&self, q: &ArmJointsDeg) -> [f64; 5] {
+        let mut out = [0.0; 5];
+        for ((slot, j), v) in out.iter_mut().zip(Joint::ARM).zip(q) {
+            *slot = self.servo_from_joint(j, *v).round();
+        }
+        out
+    }
+
     /// The joint angle a servo angle stands for, deg.
     pub fn joint_from_servo(&self, joint: Joint, servo_deg: f64) -> f64 {
         self.joint(joint).joint_from_servo(servo_deg)

@@ -126,44 +126,46 @@ impl JawView {
         out
     }
 
-    /// The two fingers closed on a cube, as outlines (either may be behind the camera).
-    pub fn fingers(&self, q: &ArmJointsDeg) -> Vec<Outline> {
-        let camera = self.camera_from_robot(q);
+    /// The two fingers `gap_mm` apart at `q`: the camera's pose, a finger's half size and
+    /// each finger's centre pose (robot frame).
+    fn finger_poses(
+        &self,
+        q: &ArmJointsDeg,
+        gap_mm: f64,
+    ) -> (Isometry3<f64>, Vector3<f64>, [Isometry3<f64>; 2]) {
         let tool = self.chain.frames(q)[4];
         let half = Vector3::new(
             self.finger_width_mm / 2.0,
             self.finger_thickness_mm / 2.0,
             self.finger_length_mm / 2.0,
         );
-        [-1.0, 1.0]
-            .into_iter()
-            .filter_map(|side| {
-                let across = side * (self.cube_mm + self.finger_thickness_mm) / 2.0;
-                let pose = tool * Translation3::new(0.0, across, self.finger_length_mm / 2.0);
-                self.box_outline(&camera, &pose, half)
-            })
+        let pose = |side: f64| {
+            let across = side * (gap_mm + self.finger_thickness_mm) / 2.0;
+            tool * Translation3::new(0.0, across, self.finger_length_mm / 2.0)
+        };
+        (self.camera_from_robot(q), half, [pose(-1.0), pose(1.0)])
+    }
+
+    /// The two fingers closed on a cube, as outlines (either may be behind the camera).
+    pub fn fingers(&self, q: &ArmJointsDeg) -> Vec<Outline> {
+        let (camera, half, poses) = self.finger_poses(q, self.cube_mm);
+        poses
+            .iter()
+            .filter_map(|pose| self.box_outline(&camera, pose, half))
             .collect()
     }
 
     /// The two fingers open `gap_mm` apart: each one's tip (the centre of its far face) and
     /// outline.
     pub fn open_fingers(&self, q: &ArmJointsDeg, gap_mm: f64) -> Vec<Finger> {
-        let camera = self.camera_from_robot(q);
-        let tool = self.chain.frames(q)[4];
-        let half = Vector3::new(
-            self.finger_width_mm / 2.0,
-            self.finger_thickness_mm / 2.0,
-            self.finger_length_mm / 2.0,
-        );
-        [-1.0, 1.0]
-            .into_iter()
-            .map(|side| {
-                let across = side * (gap_mm + self.finger_thickness_mm) / 2.0;
-                let pose = tool * Translation3::new(0.0, across, self.finger_length_mm / 2.0);
+        let (camera, half, poses) = self.finger_poses(q, gap_mm);
+        poses
+            .iter()
+            .map(|pose| {
                 let tip = pose * Point3::new(0.0, 0.0, half.z);
                 (
                     self.lens.project(&(camera * tip)),
-                    self.box_outline(&camera, &pose, half),
+                    self.box_outline(&camera, pose, half),
                 )
             })
             .collect()

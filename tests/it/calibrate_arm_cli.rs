@@ -38,13 +38,6 @@ fn calibrate_views(config: &Path, views: &str, extra: &[&str]) -> (Option<i32>, 
     (out.status.code(), v, stderr(&out))
 }
 
-const BIAS: [(&str, f64); 4] = [
-    ("base", 4.0),
-    ("shoulder", -3.0),
-    ("elbow", 2.5),
-    ("wrist_pitch", -5.0),
-];
-
 #[test]
 fn a_biased_simulator_is_measured_and_written() {
     let dir = tempfile::tempdir().unwrap();
@@ -58,16 +51,9 @@ fn a_biased_simulator_is_measured_and_written() {
         ],
     );
     let original = std::fs::read_to_string(&config).unwrap();
-    let (code, r, err) = calibrate(
-        &config,
-        &[
-            "--sim-bias",
-            "base=4,shoulder=-3,elbow=2.5,wrist_pitch=-5",
-            "--write",
-        ],
-    );
+    let (code, r, err) = calibrate(&config, &["--sim-bias", CALIBRATION_BIAS_ARG, "--write"]);
     assert_eq!(code, Some(0), "{r}\n{err}");
-    for (joint, truth) in BIAS {
+    for (joint, truth) in CALIBRATION_BIAS {
         let got = r["offsets_deg"][joint].as_f64().unwrap();
         assert!((got - truth).abs() < 0.1, "{joint}: {got} vs {truth}: {r}");
         let sigma = r["sigma_deg"][joint].as_f64().unwrap();
@@ -93,7 +79,7 @@ fn a_biased_simulator_is_measured_and_written() {
     // Written in place, comments kept, the old text kept beside it.
     let text = std::fs::read_to_string(&config).unwrap();
     let written = visarm::config::Config::load(&config).unwrap();
-    for (joint, truth) in BIAS {
+    for (joint, truth) in CALIBRATION_BIAS {
         let j = visarm::joint::Joint::from_key(joint).unwrap();
         let v = written.joints.get(j).offset_deg;
         assert!((v - truth).abs() < 0.1, "{joint}: {v}");

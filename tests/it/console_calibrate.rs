@@ -4,7 +4,7 @@
 //! config, comments kept, the old file kept as `.bak`.
 
 use crate::console_e2e::{Pane, is_ready};
-use crate::support::PATIENCE;
+use crate::support::{CALIBRATION_BIAS, CALIBRATION_BIAS_ARG, PATIENCE};
 use ratatui::Terminal;
 use ratatui::backend::TestBackend;
 use std::time::{Duration, Instant};
@@ -14,21 +14,13 @@ use visarm::tui::panels;
 use visarm::tui::theme::Theme;
 use visarm::tui::{Event, update};
 
-/// The simulated arm's assembly bias (`--sim-bias`), deg.
-const BIAS: [(&str, f64); 4] = [
-    ("base", 4.0),
-    ("shoulder", -3.0),
-    ("elbow", 2.5),
-    ("wrist_pitch", -5.0),
-];
-
 #[test]
 fn the_console_calibrates_a_biased_simulator_and_writes_the_offsets() {
     // One steady frame per view: the pipeline, not the noise, is under test here (as in
     // calibrate_arm_cli's test of the command).
     let pane = Pane::start_replacing(
         "0.2",
-        "--sim-bias base=4,shoulder=-3,elbow=2.5,wrist_pitch=-5",
+        &format!("--sim-bias {CALIBRATION_BIAS_ARG}"),
         &[
             ("frames_per_view = 3 ", "frames_per_view = 1 "),
             ("joint_noise_deg = 0.1 ", "joint_noise_deg = 0.0 "),
@@ -78,7 +70,7 @@ fn the_console_calibrates_a_biased_simulator_and_writes_the_offsets() {
         std::thread::sleep(Duration::from_millis(50));
     };
     let written = visarm::config::Config::parse(&after, &pane.config()).unwrap();
-    for (joint, truth) in BIAS {
+    for (joint, truth) in CALIBRATION_BIAS {
         let j = visarm::joint::Joint::from_key(joint).unwrap();
         let v = written.joints.get(j).offset_deg;
         eprintln!("{joint}: written {v:.2}, simulator's bias {truth}");

@@ -18,6 +18,16 @@ pub const BIN: &str = env!("CARGO_BIN_EXE_visarm");
 pub const CONFIG: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/config/visarm.toml");
 
 /// Generous: the machine may be loaded. Never a performance threshold.
+/// A simulated arm's assembly bias that the calibration tests recover: the joints and
+/// their true offsets, deg, and the same as a `--sim-bias` value.
+pub const CALIBRATION_BIAS: [(&str, f64); 4] = [
+    ("base", 4.0),
+    ("shoulder", -3.0),
+    ("elbow", 2.5),
+    ("wrist_pitch", -5.0),
+];
+pub const CALIBRATION_BIAS_ARG: &str = "base=4,shoulder=-3,elbow=2.5,wrist_pitch=-5";
+
 pub const PATIENCE: Duration = Duration::from_secs(30);
 
 pub fn stdout(o: &Output) -> String {
