@@ -58,12 +58,17 @@ impl Outcome {
 
     /// `config` as it would be with [`Outcome::edits`] written.
     pub fn config(&self, config: &Config) -> Config {
-        let mut new = with_fit(config, &self.fit);
-        if let Some(m) = &self.survey_move {
-            new.poses.survey_deg = m.to_deg;
-        }
-        new
+        written(config, &self.fit, self.survey_move.as_ref())
     }
+}
+
+/// `config` with the fit and a moved survey pose in it.
+fn written(config: &Config, fit: &Fit, survey_move: Option<&SurveyMove>) -> Config {
+    let mut new = with_fit(config, fit);
+    if let Some(m) = survey_move {
+        new.poses.survey_deg = m.to_deg;
+    }
+    new
 }
 
 /// The config edits a fit makes: joint offsets, and what else it estimated that the config
@@ -190,10 +195,9 @@ pub fn outcome(config: &Config, m: &Measured) -> Outcome {
             m.views_fitted
         ));
     }
-    let mut new = with_fit(config, &fit);
     // A survey pose at a limit (the shipped one holds the wrist pitch at 90 deg) moves
     // within reach, if a pose near it still shows the board; the home pose never moves.
-    let survey_move = match reachable_survey(&new) {
+    let survey_move = match reachable_survey(&with_fit(config, &fit)) {
         Ok(m) => m,
         Err(why) => {
             judged.refusals.push(format!(
@@ -202,9 +206,7 @@ pub fn outcome(config: &Config, m: &Measured) -> Outcome {
             None
         }
     };
-    if let Some(m) = &survey_move {
-        new.poses.survey_deg = m.to_deg;
-    }
+    let new = written(config, &fit, survey_move.as_ref());
     if let Err(r) = reachable(&Gate::from_config(&new), &new, &config.poses.home_deg) {
         judged
             .refusals
