@@ -124,6 +124,7 @@ fn latency(c: &mut Criterion) {
         None,
         SortSetup {
             frames: frame_rx,
+            demand: None,
             tick_ms: 200,
             frame_count: Arc::new(AtomicU64::new(0)),
             transcript: Arc::new(std::sync::Mutex::new(None)),

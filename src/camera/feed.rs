@@ -1,8 +1,10 @@
 //! Any [`FrameSource`] on its own thread for a consumer that must never wait on it (the
 //! console): frames are paced at a period, stamped on the consumer's clock (so that "a frame
-//! taken after the arm settled" compares like with like), and the newest one wins. How the
-//! source ended (a folder's last image, an unplugged camera) arrives once on its own channel.
+//! taken after the arm settled" compares like with like), and the newest one wins; a look
+//! that waits asks for the next one at once ([`super::demand`]). How the source ended (a
+//! folder's last image, an unplugged camera) arrives once on its own channel.
 
+use super::demand::{FrameDemand, Wake, frame_demand};
 use super::newest::{NewestThread, Running, Turn};
 use super::{CameraError, Frame, FrameSource};
 use crossbeam_channel::{Receiver, bounded};
@@ -17,6 +19,7 @@ const POLL: Duration = Duration::from_millis(200);
 
 pub struct CameraFeed {
     thread: NewestThread<Frame>,
+    demand: FrameDemand,
     ended: Receiver<CameraError>,
     /// How the source ended, once [`CameraFeed::frame_after`] has heard it: every later
     /// wait says it again (a folder's unreadable image), not a bare time-out.
@@ -24,16 +27,18 @@ pub struct CameraFeed {
 }
 
 impl CameraFeed {
-    /// Starts pulling frames from `source`, at most one per `period`.
+    /// Starts pulling frames from `source`, one per `period`, and at once when asked
+    /// ([`CameraFeed::demand`]).
     pub fn spawn(
         mut source: Box<dyn FrameSource + Send>,
         period: Duration,
         clock: Clock,
     ) -> Result<CameraFeed, CameraError> {
         let (end_tx, ended) = bounded::<CameraError>(1);
+        let (demand, asks) = frame_demand();
         let mut due = Instant::now();
         let thread = NewestThread::spawn("camera-feed", move |running: &Running| {
-            if !running.sleep_until(due) {
+            if asks.wait_until(running, due) == Wake::Stopped {
                 return Turn::Done;
             }
             let started = Instant::now();
@@ -53,6 +58,7 @@ impl CameraFeed {
         .map_err(|e| CameraError::Device(format!("cannot start the camera thread: {e}")))?;
         Ok(CameraFeed {
             thread,
+            demand,
             ended,
             why_ended: std::sync::OnceLock::new(),
         })
@@ -62,12 +68,18 @@ impl CameraFeed {
         self.thread.items()
     }
 
+    /// Asks for a frame now: a look that waits need not wait for the next period.
+    pub fn demand(&self) -> FrameDemand {
+        self.demand.clone()
+    }
+
     /// The first frame stamped at or after `asked_ms` on the feed's clock (an older one may
     /// show the arm still moving), waiting at most `patience`. A time-out, or how the source
     /// ended when it did, is the error.
     pub fn frame_after(&self, asked_ms: u64, patience: Duration) -> Result<Frame, CameraError> {
         let deadline = Instant::now() + patience;
         loop {
+            self.demand.ask();
             let left = deadline.saturating_duration_since(Instant::now());
             match self.frames().recv_timeout(left) {
                 Ok(f) if f.timestamp_ms >= asked_ms => return Ok(f),

@@ -2,6 +2,7 @@
 //! lives in `sim::camera`; an OpenCV device and a recording replay behind the same trait).
 //! This module never imports the simulator.
 
+pub mod demand;
 pub mod device;
 pub mod feed;
 pub mod folder;

@@ -1,10 +1,12 @@
 //! A camera source that renders the simulated scene at the configured rate on its own thread
-//! and hands the frames on, newest wins ([`crate::camera::newest`]).
+//! and hands the frames on, newest wins ([`crate::camera::newest`]); a look that waits asks
+//! for a frame at once ([`crate::camera::demand`]).
 
 use super::arm_model::TrueArmState;
 use super::render::{RenderOptions, Renderer};
 use super::rng::mix64;
 use super::world::World;
+use crate::camera::demand::{FrameDemand, Wake, frame_demand};
 use crate::camera::newest::{NewestThread, Running, Turn};
 use crate::camera::{CameraError, Frame, FrameSource};
 use crossbeam_channel::{Receiver, RecvTimeoutError};
@@ -22,11 +24,12 @@ pub struct SimScene {
 
 pub struct SimSource {
     thread: NewestThread<Frame>,
+    demand: FrameDemand,
 }
 
 impl SimSource {
-    /// Starts rendering `scene` at `fps` frames per second (wall clock). Frame `n` uses the
-    /// noise seed derived from `seed` and `n`.
+    /// Starts rendering `scene` at `fps` frames per second (wall clock), and at once when
+    /// asked ([`SimSource::demand`]). Frame `n` uses the noise seed derived from `seed` and `n`.
     pub fn spawn(
         renderer: Arc<Renderer>,
         scene: Arc<Mutex<SimScene>>,
@@ -35,12 +38,14 @@ impl SimSource {
         seed: u64,
     ) -> Result<SimSource, CameraError> {
         let period = Duration::from_secs_f64(1.0 / f64::from(fps.max(1)));
-        let start = Instant::now();
+        let (demand, asks) = frame_demand();
+        let mut due = Instant::now();
         let mut seq = 0u64;
         let thread = NewestThread::spawn("sim-camera", move |running: &Running| {
-            if !running.sleep_until(start + period.mul_f64(seq as f64)) {
+            if asks.wait_until(running, due) == Wake::Stopped {
                 return Turn::Done;
             }
+            due = Instant::now() + period;
             let snapshot = match scene.lock() {
                 Ok(s) => s.clone(),
                 Err(_) => return Turn::Done,
@@ -53,7 +58,12 @@ impl SimSource {
             Turn::Item(frame)
         })
         .map_err(|e| CameraError::Device(format!("cannot start the camera thread: {e}")))?;
-        Ok(SimSource { thread })
+        Ok(SimSource { thread, demand })
+    }
+
+    /// Asks for a frame now: a look that waits need not wait for the next period.
+    pub fn demand(&self) -> FrameDemand {
+        self.demand.clone()
     }
 
     /// The channel frames arrive on (for `crossbeam_channel::select!`).
@@ -74,6 +84,7 @@ impl SimSource {
 
 impl FrameSource for SimSource {
     fn next_frame(&mut self, timeout: Duration) -> Result<Frame, CameraError> {
+        self.demand.ask();
         match self.frames().recv_timeout(timeout) {
             Ok(f) => Ok(f),
             Err(RecvTimeoutError::Timeout) => Err(CameraError::Timeout),

@@ -118,6 +118,12 @@ impl LiveRun {
         self.pending != Pending::Nothing
     }
 
+    /// Whether the run pauses for a time of its own (a settle, the gripper's relax): it ends
+    /// on the clock, which the caller should read often then.
+    pub fn waiting(&self) -> bool {
+        matches!(self.pending, Pending::Wait { .. })
+    }
+
     /// Whether the run waits for a camera frame (a look, a visual-servo look or a grasp check
     /// is pending).
     pub fn looking(&self) -> bool {

@@ -87,6 +87,11 @@ impl CalibrationRun {
         self.ended.is_none() && !self.session.finished()
     }
 
+    /// Whether it pauses at a view (the settle, the gap between frames): that ends on the clock.
+    pub fn waiting(&self) -> bool {
+        matches!(self.pending, Pending::Wait { .. })
+    }
+
     /// Whether it waits for the next frame.
     pub fn looking(&self) -> bool {
         matches!(self.pending, Pending::Frame { .. })

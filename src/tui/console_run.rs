@@ -106,6 +106,11 @@ impl ConsoleRun {
     }
 
     /// Whether the run (or a registration) waits for the next frame.
+    /// Whether the run pauses for a time of its own (it ends on the clock).
+    pub fn waiting(&self) -> bool {
+        self.run.waiting()
+    }
+
     pub fn looking(&self) -> bool {
         self.register.is_some() || self.run.looking()
     }

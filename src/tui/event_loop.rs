@@ -130,13 +130,13 @@ fn start_sort(
     let config = &console.config;
     let app = &mut console.app;
     let no_frames = never::<CameraFrame>();
-    let frames = match (
+    let (frames, demand) = match (
         &console.feed,
         console.sim.as_ref().and_then(|s| s.camera.as_ref()),
     ) {
-        (Some(feed), _) => feed.frames(),
-        (None, Some(camera)) => camera.frames(),
-        (None, None) => &no_frames,
+        (Some(feed), _) => (feed.frames(), Some(feed.demand())),
+        (None, Some(camera)) => (camera.frames(), Some(camera.demand())),
+        (None, None) => (&no_frames, None),
     };
     let link = if has_camera {
         match ConsoleRun::new(config, console.clock.clone()) {
@@ -153,6 +153,7 @@ fn start_sort(
         link,
         SortSetup {
             frames: frames.clone(),
+            demand,
             tick_ms: config.console.tick_ms,
             frame_count: frame_count.clone(),
             transcript: console.transcript.clone(),

@@ -16,10 +16,11 @@ use super::live_detect::{LiveDetections, LiveDetector};
 use super::log::Level;
 use super::recording::ConsoleRecording;
 use crate::camera::Frame;
+use crate::camera::demand::FrameDemand;
 use crate::config::Config;
 use crate::record::transcript::TranscriptSink;
 use crate::servo::{BusCommand, BusEvent};
-use crossbeam_channel::{Receiver, Sender, select, tick, unbounded};
+use crossbeam_channel::{Receiver, Sender, after, never, select, tick, unbounded};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -80,6 +81,9 @@ pub struct SortThread {
 pub struct SortSetup {
     /// The camera's frames (never, without a camera).
     pub frames: Receiver<Frame>,
+    /// Asks the camera for a frame now, while a look waits (its period is the console's
+    /// camera rate, a couple of frames a second).
+    pub demand: Option<FrameDemand>,
     /// The run's clock ticks (waits end on them), ms.
     pub tick_ms: u64,
     /// Counts the frames that arrived, for the camera rate the status line shows.
@@ -142,6 +146,9 @@ impl Drop for SortThread {
     }
 }
 
+/// How often the clock is read while a pause runs, wall time.
+const PAUSE_POLL: Duration = Duration::from_millis(5);
+
 struct Worker {
     link: Option<ConsoleRun>,
     setup: SortSetup,
@@ -201,6 +208,13 @@ impl Worker {
             self.tell(SortNews::View(view));
         }
         loop {
+            // A pause (a settle) ends on the clock: read it often then, not at the next tick,
+            // which is 200 ms of wall time and far more of a fast simulator's.
+            let pause_end = if self.pausing() {
+                after(PAUSE_POLL)
+            } else {
+                never()
+            };
             select! {
                 recv(inputs) -> input => match input {
                     Ok(SortInput::Shutdown) | Err(_) => break,
@@ -218,20 +232,45 @@ impl Worker {
                     }
                     self.on_frame(&frame);
                 },
-                recv(ticker) -> _ => {
-                    if let Some(c) = self.calibration.as_mut() {
-                        let commands = c.tick();
-                        self.bus(commands);
-                    }
-                    if let Some(link) = self.link.as_mut() {
-                        let commands = link.tick();
-                        self.bus(commands);
-                    }
-                },
+                recv(ticker) -> _ => self.on_tick(),
+                recv(pause_end) -> _ => self.on_tick(),
             }
             self.report();
+            self.ask_for_a_frame();
         }
         self.close();
+    }
+
+    /// The clock moved on: a pause that is over ends.
+    fn on_tick(&mut self) {
+        if let Some(c) = self.calibration.as_mut() {
+            let commands = c.tick();
+            self.bus(commands);
+        }
+        if let Some(link) = self.link.as_mut() {
+            let commands = link.tick();
+            self.bus(commands);
+        }
+    }
+
+    /// Whether the calibration or the run pauses for a time of its own.
+    fn pausing(&self) -> bool {
+        self.calibration
+            .as_ref()
+            .is_some_and(CalibrationRun::waiting)
+            || self.link.as_ref().is_some_and(ConsoleRun::waiting)
+    }
+
+    /// A look that waits gets its frame now, not at the camera's next period.
+    fn ask_for_a_frame(&self) {
+        let calibrating = self
+            .calibration
+            .as_ref()
+            .is_some_and(CalibrationRun::looking);
+        let running = self.link.as_ref().is_some_and(ConsoleRun::looking);
+        if let (true, Some(demand)) = (calibrating || running, &self.setup.demand) {
+            demand.ask();
+        }
     }
 
     /// The thread ends: a recording writes the rest first.

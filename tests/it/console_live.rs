@@ -121,6 +121,7 @@ fn the_sort_thread_tells_live_detections_between_looks() {
         None,
         SortSetup {
             frames: frame_rx,
+            demand: None,
             tick_ms: 200,
             frame_count: count.clone(),
             transcript: Arc::new(std::sync::Mutex::new(None)),

@@ -37,6 +37,8 @@ mod config_writeback;
 #[cfg(test)]
 mod console_e2e;
 #[cfg(test)]
+mod console_frame_demand;
+#[cfg(test)]
 mod console_gauge;
 #[cfg(test)]
 mod console_live;
