@@ -136,6 +136,13 @@ pub struct Registration {
     /// Step of that sweep, deg.
     #[serde(default = "default_cold_base_step_deg")]
     pub cold_base_step_deg: f64,
+    /// The same sweep repeated with the wrist pitch turned by up to this much (a pitch bias
+    /// or a bent bracket moves the view up or down the image), deg; 0 = none.
+    #[serde(default)]
+    pub cold_pitch_sweep_deg: f64,
+    /// Step of the pitch sweep, deg.
+    #[serde(default = "default_cold_pitch_step_deg")]
+    pub cold_pitch_step_deg: f64,
 }
 
 fn default_paper_sample_mm() -> f64 {
@@ -161,6 +168,11 @@ fn default_fine_first_max_move_px() -> f64 {
 /// A config without the sweep has no sweep; its step only needs to be valid.
 fn default_cold_base_step_deg() -> f64 {
     1.0
+}
+
+/// As [`default_cold_base_step_deg`].
+fn default_cold_pitch_step_deg() -> f64 {
+    3.0
 }
 
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
@@ -365,6 +377,20 @@ pub fn validate(config: &Config) -> Vec<Problem> {
         "vision.registration.cold_base_step_deg",
         r.cold_base_step_deg,
         0.1,
+        10.0,
+        "deg",
+    );
+    c.within(
+        "vision.registration.cold_pitch_sweep_deg",
+        r.cold_pitch_sweep_deg,
+        0.0,
+        30.0,
+        "deg",
+    );
+    c.within(
+        "vision.registration.cold_pitch_step_deg",
+        r.cold_pitch_step_deg,
+        0.5,
         10.0,
         "deg",
     );

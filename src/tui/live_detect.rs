@@ -53,8 +53,13 @@ impl LiveDetector {
         if hz == 0 {
             return Ok(None);
         }
+        // Live frames come a couple of times a second on the sort thread, often with no
+        // board in view (the arm jogged away): the cold start's pitch turns cost seconds on
+        // such a frame (each a full search) and are for a run's first survey, not for these.
+        let mut live = config.clone();
+        live.vision.registration.cold_pitch_sweep_deg = 0.0;
         Ok(Some(LiveDetector {
-            pipeline: VisionPipeline::new(config)?,
+            pipeline: VisionPipeline::new(&live)?,
             map: ServoMap::from_config(config),
             period_ms: 1000 / u64::from(hz),
             last_ms: None,

@@ -166,9 +166,10 @@ impl VisionPipeline {
             }
         }
         if self.last_good.is_none() {
-            for delta in base_sweep(&self.registration) {
+            for [base, pitch] in cold_sweep(&self.registration) {
                 let mut turned = *q;
-                turned[0] += delta;
+                turned[0] += base;
+                turned[3] += pitch;
                 if let Ok(fix) = r.track(gray, &self.fk_pose(&turned), true)? {
                     return Ok(self.accept(fix));
                 }
@@ -336,13 +337,51 @@ pub fn frame_view(frame: &Frame) -> Result<BoxedRef<'_, Mat>, VisionError> {
     )?)
 }
 
-/// The cold start's base offsets to try, nearest first: +s, -s, +2s, -2s, .. up to the sweep.
-fn base_sweep(r: &crate::config::Registration) -> Vec<f64> {
-    let steps = (r.cold_base_sweep_deg / r.cold_base_step_deg).floor() as usize;
-    (1..=steps)
-        .flat_map(|k| {
-            let d = k as f64 * r.cold_base_step_deg;
-            [d, -d]
-        })
-        .collect()
+/// The turns `+s, -s, +2s, -2s, ..` up to `sweep`, after 0.
+fn turns(sweep_deg: f64, step_deg: f64) -> impl Iterator<Item = f64> {
+    let steps = (sweep_deg / step_deg).floor() as usize;
+    std::iter::once(0.0).chain((1..=steps).flat_map(move |k| {
+        let d = k as f64 * step_deg;
+        [d, -d]
+    }))
+}
+
+/// The cold start's predictions to try, as (base, wrist pitch) turns of FK, nearest first:
+/// every base turn (a base bias turns the view about the base axis), then each pitch turn
+/// with the base as FK has it (a pitch bias or a bent bracket moves the view up or down the
+/// image; the search's shifts cover a base bias beside it, and every pair would cost a full
+/// search each). FK itself, (0, 0), is not in the list. The turns are predictions only: a
+/// pitch beyond its soft limit is fine.
+fn cold_sweep(r: &crate::config::Registration) -> Vec<[f64; 2]> {
+    let bases = turns(r.cold_base_sweep_deg, r.cold_base_step_deg).map(|base| [base, 0.0]);
+    let pitches = turns(r.cold_pitch_sweep_deg, r.cold_pitch_step_deg).map(|pitch| [0.0, pitch]);
+    bases.chain(pitches.skip(1)).skip(1).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_cold_sweep_turns_the_base_then_the_pitch() {
+        let mut r = crate::config::shipped().vision.registration;
+        r.cold_base_sweep_deg = 2.0;
+        r.cold_base_step_deg = 1.0;
+        r.cold_pitch_sweep_deg = 3.0;
+        r.cold_pitch_step_deg = 3.0;
+        let bases = [0.0, 1.0, -1.0, 2.0, -2.0];
+        let want = [
+            [1.0, 0.0],
+            [-1.0, 0.0],
+            [2.0, 0.0],
+            [-2.0, 0.0],
+            [0.0, 3.0],
+            [0.0, -3.0],
+        ];
+        assert_eq!(cold_sweep(&r), want.to_vec());
+        // No pitch sweep: the base turns alone, as configs before the key had.
+        r.cold_pitch_sweep_deg = 0.0;
+        let alone: Vec<[f64; 2]> = bases.iter().skip(1).map(|&b| [b, 0.0]).collect();
+        assert_eq!(cold_sweep(&r), alone);
+    }
 }

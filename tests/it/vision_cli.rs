@@ -155,3 +155,80 @@ fn a_cold_start_finds_the_board_under_a_base_bias_by_turning_the_prediction() {
         }
     }
 }
+
+#[test]
+fn a_cold_start_finds_the_board_a_bent_bracket_and_a_pitch_bias_push_off_the_prediction() {
+    // A bracket rolled 3 deg and pitch/elbow biases put the board far below FK's prediction,
+    // its near rows cut off by the frame's edge and the fingers over it: no base turn of the
+    // prediction meets it (seen: a sort faulted at its first survey, "only 2 of 75 board
+    // corners"). A pitch turn does; the cubes then lie where the simulator put them.
+    let dir = tempfile::tempdir().unwrap();
+    let shipped =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/visarm.toml"))
+            .unwrap();
+    let nominal =
+        "mount_error = { translation_mm = [0.0, 0.0, 0.0], rotation_rpy_deg = [0.0, 0.0, 0.0] }";
+    assert!(shipped.contains(nominal));
+    let bent = shipped.replace(
+        nominal,
+        "mount_error = { translation_mm = [0.0, 0.0, 0.0], rotation_rpy_deg = [3.0, 0.0, 0.0] }",
+    );
+    let config = dir.path().join("visarm.toml");
+    std::fs::write(&config, &bent).unwrap();
+    let without_pitch_turns = dir.path().join("no-pitch.toml");
+    std::fs::write(
+        &without_pitch_turns,
+        bent.replace("cold_pitch_sweep_deg = 9.0", "cold_pitch_sweep_deg = 0.0"),
+    )
+    .unwrap();
+    let out = dir.path().join("frame");
+    visarm()
+        .arg("--config")
+        .arg(&config)
+        .args(["sim", "render", "--seed", "3", "--cubes", "6"])
+        .args(["--sim-bias", "wrist_pitch=6,elbow=3", "--out"])
+        .arg(&out)
+        .assert()
+        .success();
+    let truth: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("truth.json")).unwrap()).unwrap();
+    let frame = out.join("frame.png");
+    let detect = |config: &std::path::Path| {
+        let out = visarm()
+            .arg("--config")
+            .arg(config)
+            .args(["detect", "--json", "--image"])
+            .arg(&frame)
+            .output()
+            .unwrap();
+        let report: Value = serde_json::from_slice(&out.stdout).unwrap();
+        (out.status.code(), report)
+    };
+    // The base turns alone do not find it: exit 6, as for a board not in view.
+    let (code, blind) = detect(&without_pitch_turns);
+    assert_eq!(code, Some(6), "{blind}");
+    let (code, report) = detect(&config);
+    assert_eq!(code, Some(0), "{report}");
+    assert_eq!(report["workspace_found"], true, "{report}");
+    let found = report["detections"].as_array().unwrap();
+    let mut placed = 0;
+    for c in truth["cubes"].as_array().unwrap() {
+        let want: Vec<f64> = serde_json::from_value(c["robot_mm"].clone()).unwrap();
+        let near = found.iter().any(|d| {
+            let got: Vec<f64> = serde_json::from_value(d["robot_mm"].clone()).unwrap();
+            d["color"] == c["color"] && (got[0] - want[0]).hypot(got[1] - want[1]) < 3.0
+        });
+        // Every cube detected lies within 3 mm of its truth; one the frame's edge or the
+        // fingers hide need not be found.
+        placed += usize::from(near);
+    }
+    for d in found {
+        let got: Vec<f64> = serde_json::from_value(d["robot_mm"].clone()).unwrap();
+        let true_one = truth["cubes"].as_array().unwrap().iter().any(|c| {
+            let want: Vec<f64> = serde_json::from_value(c["robot_mm"].clone()).unwrap();
+            d["color"] == c["color"] && (got[0] - want[0]).hypot(got[1] - want[1]) < 3.0
+        });
+        assert!(true_one, "a detection off every true cube: {d} in {report}");
+    }
+    assert!(placed >= 4, "{placed} of 6 cubes found: {report}");
+}
