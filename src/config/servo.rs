@@ -33,6 +33,43 @@ pub struct VisualServo {
     /// A pixel of a finger is at most this bright (HSV value, 0..255), grey level.
     #[serde(default = "default_jaw_max_value")]
     pub jaw_max_value: f64,
+    /// Learn the joints' errors from the run's looks and plan with them (the drop into the
+    /// bins and the next approach); off: every plan is the model's.
+    #[serde(default = "default_learn_joints")]
+    pub learn_joints: bool,
+    /// A look's error across the view, as the fit weighs it, mm (one sigma) ...
+    #[serde(default = "default_learn_sigma_mm")]
+    pub learn_sigma_mm: f64,
+    /// ... and in height, this many times larger (the height comes from the cube's size), ratio.
+    #[serde(default = "default_learn_height_ratio")]
+    pub learn_height_ratio: f64,
+    /// The joint errors expected before any look, deg (one sigma): the fit's damping.
+    #[serde(default = "default_learn_prior_deg")]
+    pub learn_prior_deg: f64,
+    /// More looks than this weigh as much as this many (their errors are largely shared),
+    /// count.
+    #[serde(default = "default_learn_max_looks")]
+    pub learn_max_looks: f64,
+}
+
+fn default_learn_max_looks() -> f64 {
+    6.0
+}
+
+fn default_learn_joints() -> bool {
+    true
+}
+
+fn default_learn_sigma_mm() -> f64 {
+    3.0
+}
+
+fn default_learn_height_ratio() -> f64 {
+    3.0
+}
+
+fn default_learn_prior_deg() -> f64 {
+    5.0
 }
 
 fn default_height_tolerance_mm() -> f64 {
@@ -63,6 +100,11 @@ impl Default for VisualServo {
             jaw_gap_mm: default_jaw_gap_mm(),
             jaw_search_px: default_jaw_search_px(),
             jaw_max_value: default_jaw_max_value(),
+            learn_joints: default_learn_joints(),
+            learn_sigma_mm: default_learn_sigma_mm(),
+            learn_height_ratio: default_learn_height_ratio(),
+            learn_prior_deg: default_learn_prior_deg(),
+            learn_max_looks: default_learn_max_looks(),
         }
     }
 }
@@ -105,5 +147,21 @@ pub(super) fn validate(c: &mut Checker, s: &VisualServo) {
         1.0,
         254.0,
         "(grey level)",
+    );
+    c.within(&p("learn_sigma_mm"), s.learn_sigma_mm, 0.1, 50.0, "mm");
+    c.within(
+        &p("learn_height_ratio"),
+        s.learn_height_ratio,
+        1.0,
+        100.0,
+        "(times the look's error across)",
+    );
+    c.within(&p("learn_prior_deg"), s.learn_prior_deg, 0.1, 30.0, "deg");
+    c.within(
+        &p("learn_max_looks"),
+        s.learn_max_looks,
+        1.0,
+        1000.0,
+        "(looks)",
     );
 }

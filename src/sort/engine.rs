@@ -97,6 +97,11 @@ pub struct Engine {
     servo: crate::config::VisualServo,
     /// The visual servo of the grasp under way, between its looks.
     aligning: Option<align::Aligning>,
+    /// The looks that measured the cube against the jaws they saw (`servo.learn_joints`):
+    /// what the run's estimate of the joint errors is fitted to.
+    joint_samples: Vec<super::joint_error::Sample>,
+    /// Cube edge, mm (a sighting's top face to its centre).
+    cube_mm: f64,
     cubes: Cubes,
     queue: VecDeque<Action>,
     /// The cube being picked, if any, and the plan of its pick.
@@ -131,6 +136,8 @@ impl Engine {
         let cost = self.planner.cost();
         self.planner = Planner::from_config(config);
         self.planner.set_cost(cost);
+        // The looks were taken through the old offsets: the run learns afresh.
+        self.joint_samples.clear();
     }
 
     /// Plans for the firmware the bus talks to: ours moves every joint at once, so routes are
@@ -164,6 +171,8 @@ impl Engine {
             visual_servo: config.sort.visual_servo,
             servo: config.sort.servo.clone(),
             aligning: None,
+            joint_samples: Vec::new(),
+            cube_mm: config.vision.cube_size_mm,
             cubes: Cubes::default(),
             queue: VecDeque::new(),
             current: None,
@@ -391,7 +400,8 @@ impl Engine {
                         r.attempts += 1;
                     }
                     if self.visual_servo && self.style == MotionStyle::Planned {
-                        self.queue_align(&tag, &sighting, &pick, [0.0; 3], 1);
+                        let (pick, shift) = self.learned_start(&sighting, pick);
+                        self.queue_align(&tag, &sighting, &pick, shift, 1);
                     } else {
                         self.queue_descent(&tag, &pick, Some(&place));
                     }

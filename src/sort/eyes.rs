@@ -210,6 +210,7 @@ impl Perception for VisionEyes {
         match (r.seen_px, r.shift_mm) {
             (Some([sx, sy]), Some(shift_mm)) => Ok(AlignMeasure {
                 shift_mm,
+                jaws_seen: r.turns_used > 0,
                 detail: format!(
                     "{} blob of {:.0} px at ({sx:.0}, {sy:.0}) px, expected {:.0} px at ({ex:.0}, \
                      {ey:.0}) px: ({:+.0}, {:+.0}) px{jaws}",

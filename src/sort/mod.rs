@@ -9,6 +9,7 @@ pub mod engine;
 pub mod eyes;
 pub mod failure;
 pub mod interpret;
+pub mod joint_error;
 pub mod live;
 pub mod observe;
 pub mod plan;

@@ -77,6 +77,10 @@ pub struct AlignMeasure {
     /// The cube's offset from where the jaws are over, robot x, y and z, mm (z from its
     /// apparent size; 0 when the look could not tell): the correction of the target.
     pub shift_mm: [f64; 3],
+    /// The offset is measured from the jaws the camera saw (a look of the run found the
+    /// fingers, so the camera's turn beyond the mount is known), not from the mount's idea of
+    /// them: the run's estimate of the joint errors learns only from such looks.
+    pub jaws_seen: bool,
     /// What was measured, for the log ("seen 14 px right, 3 px down of where expected").
     pub detail: String,
 }

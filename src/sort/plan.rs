@@ -106,6 +106,10 @@ pub struct Planner {
     motion: Motion,
     bins: BTreeMap<String, [f64; 3]>,
     cost: RouteCost,
+    /// The run's estimate of the joints' errors (base, shoulder, elbow, wrist pitch), deg:
+    /// the arm at commanded `q` stands where the model puts `q + joint_error_deg`
+    /// ([`super::joint_error`]); zero until learned.
+    joint_error_deg: [f64; super::joint_error::FITTED],
 }
 
 impl Planner {
@@ -130,7 +134,36 @@ impl Planner {
             motion: config.motion.clone(),
             bins: config.bins.clone(),
             cost: RouteCost::Travel,
+            joint_error_deg: [0.0; super::joint_error::FITTED],
         }
+    }
+
+    /// The run's estimate of the arm's joint errors (base, shoulder, elbow, wrist pitch), deg,
+    /// from now on: drops into the bins are commanded that much less, and
+    /// [`Planner::joint_error_shift`] says where a pick's first target goes.
+    pub fn set_joint_error(&mut self, error_deg: [f64; super::joint_error::FITTED]) {
+        self.joint_error_deg = error_deg;
+    }
+
+    pub fn joint_error(&self) -> [f64; super::joint_error::FITTED] {
+        self.joint_error_deg
+    }
+
+    /// Where the model puts the point `in_jaws_mm` of the jaw frame when the open arm
+    /// (the camera its load) is commanded to `q`: FK after the shoulder's modelled sag.
+    pub fn in_jaws_to_robot(&self, q: &ArmJointsDeg, in_jaws_mm: [f64; 3]) -> [f64; 3] {
+        let mut sagged = *q;
+        sagged[1] += crate::kinematics::shoulder_sag_deg(
+            &self.arm.chain,
+            q,
+            &[self.camera],
+            self.pick.shoulder_compliance_deg_per_kg_m,
+        );
+        let [x, y, z] = in_jaws_mm;
+        let p = self.arm.chain.frames(&sagged)[4]
+            * nalgebra::Translation3::new(0.0, 0.0, self.pick.pad_depth_mm)
+            * nalgebra::Point3::new(x, y, z);
+        [p.x, p.y, p.z]
     }
 
     /// Chooses routes by `cost` from now on.
@@ -245,9 +278,13 @@ impl Planner {
         for drop in drop_points(bin, self.pick.bin_drop_radius_mm) {
             match self.place_at(drop, from) {
                 Ok((above, into)) => {
+                    let (above, into) = (
+                        self.finish(above, roll, Load::CameraAndCube),
+                        self.finish(into, roll, Load::CameraAndCube),
+                    );
                     return Ok(PlacePlan {
-                        above: self.finish(above, roll, Load::CameraAndCube),
-                        into: self.finish(into, roll, Load::CameraAndCube),
+                        above: self.less_joint_error(above),
+                        into: self.less_joint_error(into),
                     });
                 }
                 Err(e) => {
@@ -410,6 +447,35 @@ impl Planner {
                     .total_cmp(&wrap_deg(b.0 - from[4]).abs())
             })
             .unwrap_or((q[4], misalignment(q[4])))
+    }
+
+    /// `w` commanded the run's estimate of the joint errors less, so that the true arm stands
+    /// where the model puts `w` (unless the servos could not reach that: then `w`). Only the
+    /// drop into a bin, which no look corrects, is planned so; a pick starts from a target
+    /// moved by the same estimate ([`Planner::joint_error_shift`]) and its looks do the rest.
+    fn less_joint_error(&self, mut w: Waypoint) -> Waypoint {
+        let mut q = w.joints_deg;
+        for (a, e) in q.iter_mut().zip(self.joint_error_deg) {
+            *a -= e;
+        }
+        if self.servos_reach(&q) {
+            w.joints_deg = q;
+        }
+        w
+    }
+
+    /// Where the run's estimate of the joint errors puts the point `in_jaws_mm` of the jaws at
+    /// `q` against the model, robot x, y, z, mm: a pick's first target moves by minus this.
+    pub fn joint_error_shift(&self, q: &ArmJointsDeg, in_jaws_mm: [f64; 3]) -> [f64; 3] {
+        let mut truly = *q;
+        for (a, e) in truly.iter_mut().zip(self.joint_error_deg) {
+            *a += e;
+        }
+        let (t, m) = (
+            self.in_jaws_to_robot(&truly, in_jaws_mm),
+            self.in_jaws_to_robot(q, in_jaws_mm),
+        );
+        [t[0] - m[0], t[1] - m[1], t[2] - m[2]]
     }
 
     /// Sets the roll, aims the shoulder above by the sag its load will cause, and applies the

@@ -22,6 +22,12 @@ const CAP_PX: f64 = 30.0;
 const MIN_INSIDE_DARK: f64 = 0.93;
 /// ... and the ring around them is darker by at most this share less (the contrast), ratio.
 const MIN_CONTRAST: f64 = 0.35;
+/// A finger pixel of the template counts for the shift when the dark share inside exceeds
+/// this (the fingers themselves are 93-100 % dark; outlines half on the board's squares and
+/// half on paper score below it however many of their pixels are in view) ...
+const INSIDE_PIVOT: f64 = 0.85;
+/// ... and a ring pixel when the ring's dark share stays below this.
+const RING_PIVOT: f64 = 0.5;
 /// Fewer visible finger pixels than this and the look does not search for them, px.
 const MIN_FINGER_PX: f64 = 300.0;
 /// The coarse search's step, px (then every pixel around its best).
@@ -95,18 +101,27 @@ impl Dark {
     }
 }
 
-/// The fingers' score at a shift: dark inside (weighing most: a finger is dark all over,
-/// while the board's dark squares around it may darken the ring), not dark around (the caps
-/// weigh as much as the rest of the ring).
-/// A shift that leaves fewer than [`MIN_FINGER_PX`] of them in the frame scores nothing.
+/// The fingers' score at a shift, a matched filter over the pixels in the frame: each pixel
+/// inside the outlines counts by how far the dark share there exceeds [`INSIDE_PIVOT`]
+/// (twice: a finger is dark all over, while the board's dark squares around it may darken
+/// the ring), each pixel of the ring around them by how far its dark share stays below
+/// [`RING_PIVOT`] (the caps beyond the tips weigh as much as the rest of the ring). Pixels
+/// beyond the frame count nothing, so a shift that explains more of the fingers' dark pixels
+/// wins over one that pushes most of the outlines out of the frame, where a sliver of them
+/// lands on anything dark: with the fingers at the frame's edge only the part in view says
+/// where they are. Returns the score and the dark shares inside and in the ring; a shift that
+/// leaves fewer than [`MIN_FINGER_PX`] of them in the frame scores nothing.
 fn score(t: &Template, d: &Dark, dx: i32, dy: i32, stride: usize) -> Option<(f64, f64, f64)> {
     let (inside, n) = d.share(&t.inside, dx, dy, stride)?;
     if n < MIN_FINGER_PX {
         return None;
     }
-    let ring = d.share(&t.ring, dx, dy, stride).map_or(0.0, |(v, _)| v);
-    let cap = d.share(&t.cap, dx, dy, 1).map_or(ring, |(v, _)| v);
-    Some((2.0 * inside - (ring + cap) / 2.0, inside, ring))
+    let (ring, n_ring) = d.share(&t.ring, dx, dy, stride).unwrap_or((0.0, 0.0));
+    let (cap, n_cap) = d.share(&t.cap, dx, dy, 1).unwrap_or((ring, 0.0));
+    let matched = 2.0 * n * (inside - INSIDE_PIVOT)
+        + n_ring * (RING_PIVOT - ring)
+        + n_ring.max(n_cap) * (RING_PIVOT - cap);
+    Some((matched, inside, ring))
 }
 
 fn template(fingers: &[Finger], w: i32, h: i32, search_px: f64) -> Result<Template, VisionError> {

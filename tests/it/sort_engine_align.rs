@@ -37,6 +37,7 @@ fn servo_config(max_iterations: u32) -> Config {
 fn measure(x: f64, y: f64) -> Outcome {
     Outcome::Aligned(AlignMeasure {
         shift_mm: [x, y, 0.0],
+        jaws_seen: false,
         detail: "scripted".into(),
     })
 }
@@ -207,6 +208,7 @@ fn a_cube_found_low_lowers_the_target_even_when_it_lies_square_below() {
     let first_above = d.joints(is_above)[0];
     d.feed(Outcome::Aligned(AlignMeasure {
         shift_mm: [0.5, 0.0, -12.0],
+        jaws_seen: false,
         detail: "scripted".into(),
     }));
     let Action::Align { look, .. } = d.run_to_question() else {
@@ -339,6 +341,7 @@ impl Perception for FixedOffset {
     ) -> Result<AlignMeasure, visarm::sort::LookError> {
         Ok(AlignMeasure {
             shift_mm: self.0,
+            jaws_seen: false,
             detail: "fixed".into(),
         })
     }

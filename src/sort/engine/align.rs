@@ -10,6 +10,7 @@
 use super::{Engine, LogKind};
 use crate::sort::action::{Action, CubeTag, Purpose};
 use crate::sort::failure::{Fault, LookError};
+use crate::sort::joint_error::{FitSettings, Sample, fit};
 use crate::sort::observe::{AlignExpectation, AlignMeasure, Sighting};
 use crate::sort::plan::PickPlan;
 
@@ -97,6 +98,18 @@ impl Engine {
                 return;
             }
         };
+        if m.jaws_seen && self.servo.learn_joints {
+            let [x, y, top] = state.sighting.top_mm;
+            self.joint_samples.push(Sample {
+                joints_deg: plan.above.joints_deg,
+                in_jaws_mm: self.planner.grasp_in_jaws(&plan),
+                true_mm: [
+                    x - m.shift_mm[0],
+                    y - m.shift_mm[1],
+                    top - self.cube_mm / 2.0 - m.shift_mm[2],
+                ],
+            });
+        }
         let [dx, dy, dz] = m.shift_mm;
         let off = dx.hypot(dy);
         let numbers = format!(
@@ -161,8 +174,66 @@ impl Engine {
         }
     }
 
+    /// The pick of `sighting` the first look starts from: the model's `plan`, or with the
+    /// run's estimate of the joint errors, the plan of a target moved by minus where that
+    /// estimate puts the jaws against the model (and that move, the correction so far).
+    pub(super) fn learned_start(
+        &self,
+        sighting: &Sighting,
+        plan: PickPlan,
+    ) -> (PickPlan, [f64; 3]) {
+        if !self.servo.learn_joints || self.joint_samples.is_empty() {
+            return (plan, [0.0; 3]);
+        }
+        let e = self
+            .planner
+            .joint_error_shift(&plan.above.joints_deg, self.planner.grasp_in_jaws(&plan));
+        let shift = [-e[0], -e[1], -e[2]];
+        let mut moved = sighting.clone();
+        for (t, d) in moved.top_mm.iter_mut().zip(shift) {
+            *t += d;
+        }
+        match self.planner.pick(&moved, &self.queued_pose()) {
+            Ok(p) => (p, shift),
+            Err(_) => (plan, [0.0; 3]),
+        }
+    }
+
     fn descend_aligned(&mut self, cube: &CubeTag, plan: &PickPlan) {
         self.aligned_grasps += 1;
         self.queue_descent(cube, plan, None);
+        self.learn_joint_errors();
+    }
+
+    /// Refits the run's estimate of the joint errors to its looks so far (between grasps: the
+    /// descent just queued keeps the plan its looks corrected); the drop into the bin and the
+    /// next approach are planned with it.
+    fn learn_joint_errors(&mut self) {
+        if !self.servo.learn_joints || self.joint_samples.is_empty() {
+            return;
+        }
+        let settings = FitSettings {
+            sigma_mm: self.servo.learn_sigma_mm,
+            height_sigma_ratio: self.servo.learn_height_ratio,
+            prior_deg: self.servo.learn_prior_deg,
+            max_weight_looks: self.servo.learn_max_looks,
+        };
+        let planner = &self.planner;
+        let fitted = fit(&self.joint_samples, &settings, |q, in_jaws| {
+            planner.in_jaws_to_robot(q, in_jaws)
+        });
+        if let Some(error) = fitted {
+            self.planner.set_joint_error(error);
+            let [b, s, e, p] = error;
+            self.say(
+                LogKind::Info,
+                format!(
+                    "visual servo: joint errors fitted to {} look(s): base {b:+.2}, shoulder \
+                     {s:+.2}, elbow {e:+.2}, wrist pitch {p:+.2} deg; the drops into the bins \
+                     and the next approach allow for them",
+                    self.joint_samples.len()
+                ),
+            );
+        }
     }
 }
