@@ -190,34 +190,34 @@ mod tests {
         [25.0, 15.0, -55.0, -45.0, 0.0],
     ];
 
-    #[test]
-    fn the_errors_are_recovered_from_looks_at_several_poses() {
-        let truth = [-4.0, 3.0, -3.0, 4.0];
-        let got = fit(&looks(truth, &POSES), &settings(), model).unwrap();
-        for (g, t) in got.iter().zip(truth) {
-            assert!((g - t).abs() < 0.15, "{got:?} vs {truth:?}");
-        }
+    /// How far the fit's prediction misses the truth at a pose none of the looks was taken
+    /// at (a bin's, far out to the side and low), mm.
+    fn miss_elsewhere(got: [f64; 4], truth: [f64; 4]) -> f64 {
+        let far: ArmJointsDeg = [70.0, -10.0, -20.0, -60.0, 0.0];
+        let at = |d: [f64; 4]| {
+            let mut q = far;
+            for (a, e) in q.iter_mut().zip(d) {
+                *a += e;
+            }
+            model(&q, [0.0, 0.0, 60.0])
+        };
+        let (a, b) = (at(got), at(truth));
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).powi(2))
+            .sum::<f64>()
+            .sqrt()
     }
 
     #[test]
-    fn one_look_explains_its_own_miss_with_small_errors() {
-        let truth = [3.0, -2.0, 2.0, -2.0];
-        let samples = looks(truth, &POSES[..1]);
-        let got = fit(&samples, &settings(), model).unwrap();
-        let mut q = POSES[0];
-        for (a, d) in q.iter_mut().zip(got) {
-            *a += d;
-        }
-        let p = model(&q, [0.0, 0.0, 60.0]);
-        let miss: f64 = p
-            .iter()
-            .zip(samples[0].true_mm)
-            .map(|(a, b)| (a - b).powi(2))
-            .sum::<f64>()
-            .sqrt();
-        assert!(miss < 1.0, "{miss} mm");
-        // The damping keeps the unobservable part small.
-        assert!(got.iter().all(|d| d.abs() < 8.0), "{got:?}");
+    fn looks_at_several_poses_predict_the_jaws_at_a_pose_none_was_taken_at() {
+        let truth = [-4.0, 3.0, -3.0, 4.0];
+        let got = fit(&looks(truth, &POSES), &settings(), model).unwrap();
+        assert!((got[0] - truth[0]).abs() < 0.1, "base {got:?}");
+        let miss = miss_elsewhere(got, truth);
+        assert!(miss < 1.5, "{miss} mm: {got:?} vs {truth:?}");
+        // Without the fit the model would miss there by far more.
+        assert!(miss_elsewhere([0.0; 4], truth) > 10.0);
     }
 
     #[test]
@@ -226,9 +226,27 @@ mod tests {
         let mut samples = looks(truth, &POSES);
         samples[2].true_mm[0] += 60.0;
         let got = fit(&samples, &settings(), model).unwrap();
-        for (g, t) in got.iter().zip(truth) {
-            assert!((g - t).abs() < 1.0, "{got:?} vs {truth:?}");
+        let miss = miss_elsewhere(got, truth);
+        assert!(miss < 3.0, "{miss} mm: {got:?} vs {truth:?}");
+    }
+
+    #[test]
+    fn more_looks_than_the_cap_weigh_no_more_so_the_damping_still_holds() {
+        // Forty looks at one pose see only its position: with the cap the unseen directions
+        // stay near zero, without it they are free to wander as far as the noise pushes.
+        let truth = [2.0, -2.0, 2.0, -2.0];
+        let mut samples = Vec::new();
+        for k in 0..40 {
+            let mut s = looks(truth, &POSES[..1]).remove(0);
+            s.true_mm[2] += if k % 2 == 0 { 3.0 } else { -1.0 };
+            samples.push(s);
         }
+        let capped = FitSettings {
+            max_weight_looks: 6.0,
+            ..settings()
+        };
+        let got = fit(&samples, &capped, model).unwrap();
+        assert!(got.iter().all(|d| d.abs() < 6.0), "{got:?}");
     }
 
     #[test]

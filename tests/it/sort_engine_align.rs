@@ -414,3 +414,68 @@ fn a_pause_while_the_live_run_looks_from_the_approach_point_lets_the_look_finish
         "{log:?}"
     );
 }
+
+/// One grasp of the red cube whose looks measure it `(6, -4)` mm and then `(0.8, 0.5)` mm off
+/// the jaws (from the jaws the camera saw, or not), held: the place that follows, and the
+/// engine's log.
+fn place_after_looks(jaws_seen: bool) -> (Driver, Vec<ArmJointsDeg>) {
+    let config = servo_config(3);
+    let mut d = Driver::new(&config);
+    d.run_to_first_look();
+    for [x, y] in [[6.0, -4.0], [0.8, 0.5]] {
+        d.feed(Outcome::Aligned(AlignMeasure {
+            shift_mm: [x, y, 0.0],
+            jaws_seen,
+            detail: "scripted".into(),
+        }));
+        if !matches!(
+            d.run_to_question(),
+            Action::Align { .. } | Action::CheckGrasp { .. }
+        ) {
+            panic!("neither a look nor the check");
+        }
+    }
+    d.feed(Outcome::Checked {
+        verdict: GraspVerdict {
+            held: true,
+            detail: "scripted".into(),
+            wrong_color: None,
+            undecided: false,
+        },
+        board: None,
+    });
+    d.run_to_question();
+    let bins = d.joints(|p| matches!(p, Purpose::AboveBin { .. } | Purpose::IntoBin { .. }));
+    (d, bins)
+}
+
+#[test]
+fn looks_that_saw_the_jaws_move_the_drop_into_the_bin_by_the_fitted_joint_errors() {
+    // The arm stood 6 mm off in x and 4 mm in y of where the model put it: the fitted joint
+    // errors move the bin's waypoints (which no look corrects); looks measured from the
+    // mount alone teach nothing, and the drop is the model's.
+    let config = servo_config(3);
+    assert!(config.sort.servo.learn_joints, "shipped on");
+    let (learned, moved) = place_after_looks(true);
+    let (_, model) = place_after_looks(false);
+    assert_eq!((moved.len(), model.len()), (2, 2), "{moved:?} {model:?}");
+    let lift = learned.joints(|p| matches!(p, Purpose::Lift { .. }))[0];
+    let plan = Planner::from_config(&config).place("red", &lift).unwrap();
+    assert!(
+        same(&model[0], &plan.above.joints_deg),
+        "{model:?} vs {plan:?}"
+    );
+    let turned: f64 = moved[1]
+        .iter()
+        .zip(&model[1])
+        .take(4)
+        .map(|(a, b)| (a - b).abs())
+        .sum();
+    assert!(turned > 0.5, "the drop should move: {moved:?} vs {model:?}");
+    let info = learned.lines(LogKind::Info);
+    assert!(
+        info.iter()
+            .any(|l| l.contains("joint errors fitted to 2 look(s)")),
+        "{info:?}"
+    );
+}

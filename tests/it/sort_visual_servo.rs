@@ -80,12 +80,12 @@ fn the_visual_servo_lowers_the_jaws_of_an_arm_that_stands_high() {
         n(&on, "first_try_successes") + 1 >= cubes && n(&on, "cubes_sorted_correctly") == cubes,
         "{on}"
     );
-    // The looks measured the height: a first look finds the cube well below the jaws.
+    // The looks measured the height: the run's first look finds the cube well below the
+    // jaws (later first looks start from a target the fitted joint errors already lowered).
     let log = on["visual_servo"]["log"].as_array().unwrap();
     assert!(
-        log.iter()
-            .filter(|l| l["look"] == 1)
-            .all(|l| l["shift_mm"][2].as_f64().is_some_and(|z| z < -10.0)),
+        log.first()
+            .is_some_and(|l| l["look"] == 1 && l["shift_mm"][2].as_f64().is_some_and(|z| z < -10.0)),
         "{log:?}"
     );
 }

@@ -238,3 +238,31 @@ fn a_second_cube_of_the_colour_nearer_the_prediction_is_not_taken_for_the_target
     let l = look(&rig, [250.0, 0.0], 0.0, Some([250.0, 52.0]), 31);
     check(&l, 2.5, 5.0);
 }
+
+#[test]
+fn fingers_turned_to_the_frames_bottom_edge_are_still_found_and_the_bracket_cancels() {
+    // Rig E's bracket (5 mm and 3 deg on every axis) turns the camera so that the open
+    // fingers sit at the frame's bottom edge, most of them out of view. The part in view is
+    // where they are: one aligner's looks find them, and the cube's offset is measured from
+    // them.
+    let bent = Rig {
+        bias_deg: [-4.0, 3.0, -3.0, 4.0],
+        mount_mm: [5.0, -5.0, 5.0],
+        mount_deg: [3.0, -3.0, 3.0],
+        jaw_search_px: 160.0,
+    };
+    let mut aligner = Aligner::new(&rig_config(&bent)).unwrap();
+    let mut measured = 0;
+    for (i, &(xy, yaw)) in PLACES.iter().enumerate() {
+        let l = look_with(&mut aligner, &bent, xy, yaw, None, 51 + i as u64);
+        // Once a look found them, every look measures from them.
+        if l.reading.turn_deg.is_some() {
+            measured += 1;
+            check(&l, 5.0, 8.0);
+        }
+    }
+    assert!(
+        measured >= 2,
+        "only {measured} of 4 looks were measured from the fingers"
+    );
+}
