@@ -479,7 +479,9 @@ fn chroma_levels(
     rows.flags.resize(w, 0);
     // S >= glare_min_saturation needs diff * 255 >= (it - 1) * v at least.
     let floor = u16::from(s.glare_min_saturation.saturating_sub(1));
-    let (mut hist, mut count) = ([0u64; 256], 0usize);
+    // Four histograms, one for each pixel column mod 4: a face's pixels share a few levels,
+    // and one count per pixel in one histogram would wait on the last store to the same bin.
+    let mut counts = [[0u32; 256]; 4];
     let bands = level
         .chunks_exact_mut(w)
         .zip(blob.chunks_exact(w).zip(mask.chunks_exact(w)));
@@ -518,10 +520,12 @@ fn chroma_levels(
                 let sat = class.hsv.saturation(v, diff);
                 let chroma = (u16::from(sat) * u16::from(v) / 255) as u8;
                 if f & 1 != 0 {
-                    if let Some(h) = hist.get_mut(usize::from(chroma)) {
-                        *h += 1;
+                    if let Some(n) = counts
+                        .get_mut(x % 4)
+                        .and_then(|c| c.get_mut(usize::from(chroma)))
+                    {
+                        *n += 1;
                     }
-                    count += 1;
                     *l = u16::from(chroma) + 1;
                 } else if sat >= s.glare_min_saturation
                     && hues
@@ -533,6 +537,13 @@ fn chroma_levels(
             }
         }
     }
+    let mut hist = [0u64; 256];
+    for c in &counts {
+        for (h, &n) in hist.iter_mut().zip(c) {
+            *h += u64::from(n);
+        }
+    }
+    let count = hist.iter().sum::<u64>() as usize;
     (hist, count)
 }
 

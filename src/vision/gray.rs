@@ -5,6 +5,7 @@
 //! a fresh 1 MB image a frame costs page faults.
 
 use super::VisionError;
+use super::parallel::run_all;
 use opencv::core::{CV_8UC1, Mat, Scalar};
 use opencv::prelude::*;
 
@@ -32,6 +33,17 @@ pub fn bgr_to_gray(bgr: &[u8], gray: &mut [u8]) {
 /// The grey image of a `width` x `height` BGR frame into `gray`, reallocated only when the
 /// size changes.
 pub fn gray_into(bgr: &[u8], width: i32, height: i32, gray: &mut Mat) -> Result<(), VisionError> {
+    gray_into_threads(bgr, width, height, gray, 1)
+}
+
+/// `gray_into` with the rows shared out over `threads` threads (the calling one first).
+pub fn gray_into_threads(
+    bgr: &[u8],
+    width: i32,
+    height: i32,
+    gray: &mut Mat,
+    threads: usize,
+) -> Result<(), VisionError> {
     if gray.rows() != height || gray.cols() != width || gray.typ() != CV_8UC1 {
         *gray = Mat::new_rows_cols_with_default(height, width, CV_8UC1, Scalar::all(0.0))?;
     }
@@ -43,7 +55,15 @@ pub fn gray_into(bgr: &[u8], width: i32, height: i32, gray: &mut Mat) -> Result<
             pixels * 3
         )));
     }
-    bgr_to_gray(bgr, gray.data_bytes_mut()?);
+    let (w, h) = (width.max(1) as usize, height.max(0) as usize);
+    let band = h.div_ceil(threads.max(1)).max(1) * w;
+    let jobs: Vec<_> = gray
+        .data_bytes_mut()?
+        .chunks_mut(band)
+        .zip(bgr.chunks(band * 3))
+        .map(|(out, bgr)| move || bgr_to_gray(bgr, out))
+        .collect();
+    run_all(jobs)?;
     Ok(())
 }
 
@@ -88,6 +108,23 @@ mod tests {
             ours.data_bytes().unwrap(),
             opencv_gray(&dark, rows, cols).as_slice()
         );
+    }
+
+    #[test]
+    fn the_rows_shared_out_over_threads_grey_alike() {
+        // 7 rows over 1 to 4 threads: bands of unequal length, the last one short.
+        let (rows, cols) = (7, 5);
+        let bgr: Vec<u8> = (0..rows * cols * 3).map(|i| (i * 37 % 256) as u8).collect();
+        let expected = opencv_gray(&bgr, rows, cols);
+        for threads in 1..=4 {
+            let mut g = Mat::default();
+            gray_into_threads(&bgr, cols, rows, &mut g, threads).unwrap();
+            assert_eq!(
+                g.data_bytes().unwrap(),
+                expected.as_slice(),
+                "{threads} threads"
+            );
+        }
     }
 
     #[test]

@@ -10,7 +10,7 @@ use super::VisionError;
 use super::color::ColorTable;
 use super::cubes::{Detection, MaybeHidden};
 use super::geometry::{BoardPose, Intrinsics};
-use super::gray::gray_into;
+use super::gray::{gray_into, gray_into_threads};
 use super::markers::MarkerLayout;
 use super::register::{BoardFix, PoseCheck, PoseSource, Registrar, RegistrationMiss};
 use crate::camera::Frame;
@@ -70,6 +70,9 @@ pub struct VisionPipeline {
     mount: CameraMount,
     chain: DhChain,
     last_good: Option<BoardPose>,
+    /// The corners `last_good` was solved from, when tracked (feature id, refined pixel): the
+    /// next frame's refinement starts there.
+    last_corners: Vec<(usize, [f64; 2])>,
     /// The detection's buffers, reused from frame to frame.
     work: detect::Work,
     /// The grey image registration reads, reused from frame to frame.
@@ -105,6 +108,7 @@ impl VisionPipeline {
             mount: CameraMount::from_config(&config.camera.mount),
             chain: DhChain { rows: config.dh },
             last_good: None,
+            last_corners: Vec::new(),
             work: detect::Work::new(v),
             gray: Mat::default(),
         })
@@ -119,6 +123,7 @@ impl VisionPipeline {
     /// Seeds the tracking with a pose (e.g. from an empty-board registration).
     pub fn set_last_good(&mut self, pose: Option<BoardPose>) {
         self.last_good = pose;
+        self.last_corners.clear();
     }
 
     pub fn last_good(&self) -> Option<BoardPose> {
@@ -132,6 +137,7 @@ impl VisionPipeline {
             settings: &self.registration,
             markers: self.markers.as_ref(),
             min_markers: self.min_markers,
+            threads: self.settings.detect_threads as usize,
         }
     }
 
@@ -149,7 +155,7 @@ impl VisionPipeline {
         // From the last good pose first (cheapest: the fine pass alone; then no search), then
         // from FK with the search.
         if let Some(last) = self.last_good {
-            if let Some(fix) = r.refine_close(gray, &last)? {
+            if let Some(fix) = r.refine_close_from(gray, &last, &self.last_corners)? {
                 return Ok(self.accept(fix));
             }
             match r.track(gray, &last, false)? {
@@ -234,12 +240,22 @@ impl VisionPipeline {
         };
         if let Ok(f) = &fix {
             self.last_good = Some(f.pose);
+            self.last_corners.clear();
         }
         Ok(fix)
     }
 
     fn accept(&mut self, fix: BoardFix) -> Registered {
         self.last_good = Some(fix.pose);
+        self.last_corners.clear();
+        if fix.source == PoseSource::Tracked {
+            self.last_corners.extend(
+                fix.corner_ids
+                    .iter()
+                    .copied()
+                    .zip(fix.corners_px.iter().copied()),
+            );
+        }
         Registered {
             pose: Some(fix.pose),
             source: match fix.source {
@@ -257,7 +273,13 @@ impl VisionPipeline {
     pub fn process(&mut self, frame: &Frame, q: &ArmJointsDeg) -> Result<FrameReport, VisionError> {
         let bgr = frame_view(frame)?;
         let mut gray = std::mem::take(&mut self.gray);
-        let reg = frame_gray(frame, &mut gray).and_then(|()| self.register(&gray, q));
+        let threads = self.settings.detect_threads as usize;
+        let reg = frame_view(frame)
+            .and_then(|_| {
+                let (w, h) = (frame.width_px as i32, frame.height_px as i32);
+                gray_into_threads(&frame.bgr, w, h, &mut gray, threads)
+            })
+            .and_then(|()| self.register(&gray, q));
         self.gray = gray;
         let reg = reg?;
         let detections = self.detect(&bgr, reg.pose)?;

@@ -71,13 +71,24 @@ impl SubpixWindow {
         start: [f32; 2],
         stop: SubpixStop,
     ) -> Option<[f32; 2]> {
+        self.refine_outcome(image, start, stop).map(|(at, _)| at)
+    }
+
+    /// `refine`, and whether it refined: false when it took no step (a flat patch) or ran off
+    /// its window (then `start` is handed back, as OpenCV does).
+    pub fn refine_outcome(
+        &mut self,
+        image: &GrayBytes<'_>,
+        start: [f32; 2],
+        stop: SubpixStop,
+    ) -> Option<([f32; 2], bool)> {
         let side = 2 * self.half + 1;
         let wide = side + 2;
         let max_iterations = stop.max_iterations.clamp(1, MAX_ITERATIONS);
         let eps = stop.epsilon_px.max(0.0).powi(2);
         let half = self.half as f64;
         let mut at = start;
-        let mut iteration = 0;
+        let (mut iteration, mut stepped) = (0, false);
         loop {
             self.sample(image, at)?;
             let (mut a, mut b, mut c, mut bb1, mut bb2) = (0.0f64, 0.0, 0.0, 0.0, 0.0);
@@ -124,6 +135,7 @@ impl SubpixWindow {
             let (dx, dy) = (next[0] - at[0], next[1] - at[1]);
             let err = f64::from(dx * dx + dy * dy);
             at = next;
+            stepped = true;
             if at[0] < 0.0
                 || at[0] >= image.width as f32
                 || at[1] < 0.0
@@ -139,9 +151,9 @@ impl SubpixWindow {
         // Drifted out of the window: poor convergence, the start point stands.
         let reach = self.half as f32;
         if (at[0] - start[0]).abs() > reach || (at[1] - start[1]).abs() > reach {
-            return Some(start);
+            return Some((start, false));
         }
-        Some(at)
+        Some((at, stepped))
     }
 
     /// The `side + 2` square patch centred on `at`, bilinear in OpenCV's running-weight form;

@@ -258,11 +258,13 @@ fn value_and_low(
     }
     let n = bytes.len().saturating_sub(2);
     let (b1, b2) = (bytes.get(1..).unwrap_or(&[]), bytes.get(2..).unwrap_or(&[]));
-    // Room for the last block's reads past `n`.
-    max3.clear();
-    max3.resize(n + 48, 0);
-    min3.clear();
-    min3.resize(n + 48, 0);
+    // Room for the last block's reads past `n` (their values are never kept: grown only, not
+    // cleared, as every byte below `n` is written next).
+    for buf in [&mut *max3, &mut *min3] {
+        if buf.len() < n + 48 {
+            buf.resize(n + 48, 0);
+        }
+    }
     for (o, ((&a, &b), &c)) in max3.iter_mut().zip(bytes.iter().zip(b1).zip(b2)) {
         *o = a.max(b).max(c);
     }

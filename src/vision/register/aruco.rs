@@ -79,6 +79,7 @@ impl Registrar<'_> {
             rms_px: rms,
             source: PoseSource::Aruco,
             corners_px: keep.iter().filter_map(|&i| px.get(i).copied()).collect(),
+            corner_ids: Vec::new(),
             check: None,
         }))
     }

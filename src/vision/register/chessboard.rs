@@ -105,6 +105,7 @@ impl Registrar<'_> {
                         .iter()
                         .filter_map(|&k| image.get(k).copied())
                         .collect(),
+                    corner_ids: inliers,
                     check: None,
                 },
                 score,

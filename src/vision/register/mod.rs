@@ -47,6 +47,9 @@ pub struct BoardFix {
     pub source: PoseSource,
     /// Refined image corners that were used (distorted pixels), for overlays.
     pub corners_px: Vec<[f64; 2]>,
+    /// The board feature each of `corners_px` is (`BoardGeometry::features`; empty for the
+    /// markers' corners).
+    pub corner_ids: Vec<usize>,
     /// How the whole board judged the pose (checkerboard methods).
     pub check: Option<PoseCheck>,
 }
@@ -67,6 +70,8 @@ pub struct Registrar<'a> {
     pub markers: Option<&'a MarkerLayout>,
     /// Fewest markers the marker method trusts a pose from.
     pub min_markers: usize,
+    /// Threads the corner refinement shares the corners out over (`vision.detect_threads`).
+    pub threads: usize,
 }
 
 impl Registrar<'_> {

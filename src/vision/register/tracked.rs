@@ -8,6 +8,7 @@ use super::solve::{subpix_criteria, subpix_stop};
 use super::{BoardFix, MIN_POSE_CORNERS, PoseSource, Registrar, RegistrationMiss};
 use crate::vision::VisionError;
 use crate::vision::geometry::BoardPose;
+use crate::vision::parallel::run_all;
 use crate::vision::subpix::SubpixWindow;
 use opencv::core::{Mat, Point2f, Size, Vector};
 use opencv::prelude::*;
@@ -21,12 +22,14 @@ const PLATEAU_REACH_SQUARES: f64 = 0.25;
 const GAVE_UP_PX: f64 = 1e-4;
 
 /// One refinement pass: the grid's image offset, the window, how far a corner may move, and
-/// the fewest corners the pass's pose may rest on.
+/// the fewest corners the pass's pose may rest on; where to start refining a feature instead
+/// of its prediction (by feature id; empty: every prediction).
 struct Pass {
     offset: [f64; 2],
     window: u32,
     max_shift: f64,
     needed: usize,
+    starts: Vec<Option<[f64; 2]>>,
 }
 
 impl Registrar<'_> {
@@ -62,6 +65,7 @@ impl Registrar<'_> {
                 window,
                 max_shift,
                 needed: MIN_POSE_CORNERS,
+                starts: Vec::new(),
             };
             match self.pass(gray, &view, &pose, &step)? {
                 Ok(fix) => pose = fix.pose,
@@ -84,9 +88,35 @@ impl Registrar<'_> {
         gray: &Mat,
         prior: &BoardPose,
     ) -> Result<Option<BoardFix>, VisionError> {
+        self.refine_close_from(gray, prior, &[])
+    }
+
+    /// `refine_close` with each of `corners` (feature id, pixel: where the prior's own
+    /// refinement found it) starting its refinement there: in a like frame a small fraction
+    /// of a pixel from where it converges, where its prediction is off by the pose's residual
+    /// (several iterations more each). The others start at their predictions.
+    pub fn refine_close_from(
+        &self,
+        gray: &Mat,
+        prior: &BoardPose,
+        corners: &[(usize, [f64; 2])],
+    ) -> Result<Option<BoardFix>, VisionError> {
         let view = GrayView::new(gray)?;
         let last = self.fine_pass();
-        let Ok(fix) = self.pass(gray, &view, prior, &last)? else {
+        let mut starts = vec![None; self.board.features().len()];
+        for &(k, px) in corners {
+            if let Some(slot) = starts.get_mut(k) {
+                *slot = Some(px);
+            }
+        }
+        let first = Pass {
+            offset: last.offset,
+            window: last.window,
+            max_shift: last.max_shift,
+            needed: last.needed,
+            starts,
+        };
+        let Ok(fix) = self.pass(gray, &view, prior, &first)? else {
             return Ok(None);
         };
         let Ok(fix) = self.finish(gray, &view, fix, &last)? else {
@@ -111,6 +141,7 @@ impl Registrar<'_> {
             window: s.fine_window_px,
             max_shift: f64::from(s.fine_window_px) + s.ransac_threshold_px,
             needed: s.min_corners as usize,
+            starts: Vec::new(),
         }
     }
 
@@ -169,8 +200,7 @@ impl Registrar<'_> {
         pose: &BoardPose,
         step: &Pass,
     ) -> Result<Result<BoardFix, RegistrationMiss>, VisionError> {
-        let (ids, image) =
-            self.refine_corners(gray, view, pose, step.offset, step.window, step.max_shift)?;
+        let (ids, image) = self.refine_corners(gray, view, pose, step)?;
         if ids.len() < step.needed {
             return Ok(Err(RegistrationMiss {
                 corners_found: ids.len(),
@@ -193,6 +223,7 @@ impl Registrar<'_> {
                     .iter()
                     .filter_map(|&k| image.get(k).copied())
                     .collect(),
+                corner_ids: inliers,
                 check: None,
             })),
             other => Ok(Err(RegistrationMiss {
@@ -204,17 +235,17 @@ impl Registrar<'_> {
         }
     }
 
-    /// Predicted features (inner corners and the rim's) refined in a window; returns the ids
-    /// that pass the checks and, per feature id, the refined pixel.
+    /// Predicted features (inner corners and the rim's) refined in the pass's window, from
+    /// the pass's start points where it has them; returns the ids that pass the checks and,
+    /// per feature id, the refined pixel.
     fn refine_corners(
         &self,
         gray: &Mat,
         view: &GrayView<'_>,
         pose: &BoardPose,
-        offset: [f64; 2],
-        window: u32,
-        max_shift_px: f64,
+        step: &Pass,
     ) -> Result<(Vec<usize>, Vec<[f64; 2]>), VisionError> {
+        let (offset, window, max_shift_px) = (step.offset, step.window, step.max_shift);
         let (w, h) = (f64::from(gray.cols()), f64::from(gray.rows()));
         let margin = f64::from(window) + 2.0;
         let features = self.board.features();
@@ -234,23 +265,27 @@ impl Registrar<'_> {
                     && (margin..h - margin).contains(&v)
             })
             .collect();
+        let starts: Vec<Start> = inside
+            .iter()
+            .map(|&(k, p)| match step.starts.get(k).copied().flatten() {
+                Some(found) => Start::Found(found),
+                None => Start::Predicted(p),
+            })
+            .collect();
         let mut image = predicted.clone();
         if inside.is_empty() {
             return Ok((Vec::new(), image));
         }
-        let pts = refine_all(gray, view, &inside, window)?;
+        let pts = refine_all(gray, view, &starts, window, self.threads)?;
         let diagonals = self.diagonals(pose, &features, self.settings.saddle_offset_squares);
         let mut ids = Vec::new();
-        for (&(k, [pu, pv]), p) in inside.iter().zip(&pts) {
+        for (&(k, [pu, pv]), &(p, gave_up)) in inside.iter().zip(&pts) {
             let refined = [f64::from(p[0]), f64::from(p[1])];
             let shift = (refined[0] - pu).hypot(refined[1] - pv);
             let contrast = match (diagonals.get(k), features.get(k)) {
                 (Some(Some(d)), Some(f)) => contrast_at(view, d, &f.dark, refined),
                 _ => f64::NEG_INFINITY,
             };
-            // cornerSubPix hands back its start point when it runs off its window: that is a
-            // failed refinement, not a perfect prediction.
-            let gave_up = shift < GAVE_UP_PX;
             if !gave_up
                 && shift <= max_shift_px
                 && contrast >= self.settings.saddle_min_contrast
@@ -328,26 +363,52 @@ impl Registrar<'_> {
     }
 }
 
-/// The predicted points `inside` refined in a window of `window` px each side: our own
-/// refinement (OpenCV's, bit for bit), OpenCV's for a point whose patch reaches the image's
-/// edge.
+/// Where a feature's refinement starts: its prediction, or where the last pose's refinement
+/// found it.
+#[derive(Debug, Clone, Copy)]
+enum Start {
+    Predicted([f64; 2]),
+    Found([f64; 2]),
+}
+
+/// Each start point refined in a window of `window` px each side: our own refinement
+/// (OpenCV's, bit for bit), shared out over `threads` threads; then OpenCV's for a point whose
+/// patch reaches the image's edge. With each point, whether its refinement gave up.
 fn refine_all(
     gray: &Mat,
     view: &GrayView<'_>,
-    inside: &[(usize, [f64; 2])],
+    starts: &[Start],
     window: u32,
-) -> Result<Vec<[f32; 2]>, VisionError> {
+    threads: usize,
+) -> Result<Vec<([f32; 2], bool)>, VisionError> {
     let (stop, criteria) = (subpix_stop(), subpix_criteria()?);
     let bytes = view.bytes();
-    let mut refiner = SubpixWindow::new(window as usize);
-    let mut out = Vec::with_capacity(inside.len());
-    for &(_, [u, v]) in inside {
-        let start = [u as f32, v as f32];
-        let p = match refiner.refine(&bytes, start, stop) {
-            Some(p) => p,
+    let share = starts.len().div_ceil(threads.max(1)).max(1);
+    let jobs: Vec<_> = starts
+        .chunks(share)
+        .map(|points| {
+            move || {
+                let mut refiner = SubpixWindow::new(window as usize);
+                points
+                    .iter()
+                    .map(|&start| {
+                        let [u, v] = match start {
+                            Start::Predicted(p) | Start::Found(p) => p,
+                        };
+                        let at = [u as f32, v as f32];
+                        (start, at, refiner.refine_outcome(&bytes, at, stop))
+                    })
+                    .collect::<Vec<_>>()
+            }
+        })
+        .collect();
+    let mut out = Vec::with_capacity(starts.len());
+    for (start, at, refined) in run_all(jobs)?.into_iter().flatten() {
+        let (p, stepped) = match refined {
+            Some(outcome) => outcome,
             None => {
                 let mut one = Vector::<Point2f>::new();
-                one.push(Point2f::new(start[0], start[1]));
+                one.push(Point2f::new(at[0], at[1]));
                 let win = window as i32;
                 opencv::imgproc::corner_sub_pix(
                     gray,
@@ -357,10 +418,21 @@ fn refine_all(
                     criteria,
                 )?;
                 let p = one.get(0)?;
-                [p.x, p.y]
+                let moved = f64::from(p.x - at[0]).hypot(f64::from(p.y - at[1]));
+                ([p.x, p.y], moved >= GAVE_UP_PX)
             }
         };
-        out.push(p);
+        // cornerSubPix hands back its start point when it runs off its window: that is a
+        // failed refinement, not a perfect prediction. From a point found in the last frame
+        // a converged corner may move by less than that: there only a refinement that took
+        // no step or ran off its window gave up.
+        let gave_up = match start {
+            Start::Predicted([u, v]) => {
+                (f64::from(p[0]) - u).hypot(f64::from(p[1]) - v) < GAVE_UP_PX
+            }
+            Start::Found(_) => !stepped,
+        };
+        out.push((p, gave_up));
     }
     Ok(out)
 }
