@@ -137,7 +137,6 @@ impl VisionPipeline {
             settings: &self.registration,
             markers: self.markers.as_ref(),
             min_markers: self.min_markers,
-            threads: self.settings.detect_threads as usize,
         }
     }
 

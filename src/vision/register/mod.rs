@@ -70,8 +70,6 @@ pub struct Registrar<'a> {
     pub markers: Option<&'a MarkerLayout>,
     /// Fewest markers the marker method trusts a pose from.
     pub min_markers: usize,
-    /// Threads the corner refinement shares the corners out over (`vision.detect_threads`).
-    pub threads: usize,
 }
 
 impl Registrar<'_> {

@@ -8,7 +8,6 @@ use super::solve::{subpix_criteria, subpix_stop};
 use super::{BoardFix, MIN_POSE_CORNERS, PoseSource, Registrar, RegistrationMiss};
 use crate::vision::VisionError;
 use crate::vision::geometry::BoardPose;
-use crate::vision::parallel::run_all;
 use crate::vision::subpix::SubpixWindow;
 use opencv::core::{Mat, Point2f, Size, Vector};
 use opencv::prelude::*;
@@ -276,7 +275,7 @@ impl Registrar<'_> {
         if inside.is_empty() {
             return Ok((Vec::new(), image));
         }
-        let pts = refine_all(gray, view, &starts, window, self.threads)?;
+        let pts = refine_all(gray, view, &starts, window)?;
         let diagonals = self.diagonals(pose, &features, self.settings.saddle_offset_squares);
         let mut ids = Vec::new();
         for (&(k, [pu, pv]), &(p, gave_up)) in inside.iter().zip(&pts) {
@@ -372,38 +371,27 @@ enum Start {
 }
 
 /// Each start point refined in a window of `window` px each side: our own refinement
-/// (OpenCV's, bit for bit), shared out over `threads` threads; then OpenCV's for a point whose
-/// patch reaches the image's edge. With each point, whether its refinement gave up.
+/// (OpenCV's, bit for bit), OpenCV's for a point whose patch reaches the image's edge. With
+/// each point, whether its refinement gave up. On the calling thread: some 60 corners of a few
+/// iterations each are too little work to wait for another thread.
 fn refine_all(
     gray: &Mat,
     view: &GrayView<'_>,
     starts: &[Start],
     window: u32,
-    threads: usize,
 ) -> Result<Vec<([f32; 2], bool)>, VisionError> {
     let (stop, criteria) = (subpix_stop(), subpix_criteria()?);
     let bytes = view.bytes();
-    let share = starts.len().div_ceil(threads.max(1)).max(1);
-    let jobs: Vec<_> = starts
-        .chunks(share)
-        .map(|points| {
-            move || {
-                let mut refiner = SubpixWindow::new(window as usize);
-                points
-                    .iter()
-                    .map(|&start| {
-                        let [u, v] = match start {
-                            Start::Predicted(p) | Start::Found(p) => p,
-                        };
-                        let at = [u as f32, v as f32];
-                        (start, at, refiner.refine_outcome(&bytes, at, stop))
-                    })
-                    .collect::<Vec<_>>()
-            }
-        })
-        .collect();
+    let mut refiner = SubpixWindow::new(window as usize);
+    let refined = starts.iter().map(|&start| {
+        let [u, v] = match start {
+            Start::Predicted(p) | Start::Found(p) => p,
+        };
+        let at = [u as f32, v as f32];
+        (start, at, refiner.refine_outcome(&bytes, at, stop))
+    });
     let mut out = Vec::with_capacity(starts.len());
-    for (start, at, refined) in run_all(jobs)?.into_iter().flatten() {
+    for (start, at, refined) in refined {
         let (p, stepped) = match refined {
             Some(outcome) => outcome,
             None => {
