@@ -3,6 +3,8 @@
 
 use super::model::{ArmModelFixed, ArmParams, Param, View};
 use super::solve::{Fit, board_residuals, rms};
+use super::whiten::Whitener;
+use crate::config::NoiseModel;
 use crate::joint::Joint;
 
 /// The limits a fit is held to (`[calibration]`).
@@ -14,6 +16,10 @@ pub struct Limits {
     pub gain_range: [f64; 2],
     pub max_sigma_deg: f64,
     pub max_residual_px: f64,
+    /// The noise model the fit was weighed by: the views (fitted and held out) are then
+    /// held to its chi-square per degree of freedom (`max_chi2_per_dof`) instead of to
+    /// `max_residual_px` (the joints' jitter alone moves the corners a pixel or two).
+    pub noise: Option<NoiseModel>,
 }
 
 /// A fit with its checks.
@@ -27,6 +33,9 @@ pub struct Judged {
     pub camera_deg: [f64; 2],
     /// Mean camera centre error over the held-out views, after, mm.
     pub held_out_mm: Option<f64>,
+    /// With the noise model: the held-out views' weighed residual (chi-square) per number
+    /// they measured.
+    pub held_out_chi2: Option<f64>,
     /// Why the fit must not be written; empty when it may.
     pub refusals: Vec<String>,
 }
@@ -97,10 +106,21 @@ pub fn judge(
             _ => {}
         }
     }
-    if fit.rms_after_px > limits.max_residual_px {
+    if limits.noise.is_none() && fit.rms_after_px > limits.max_residual_px {
         refusals.push(format!(
             "the residual after the fit, {:.2} px RMS, is larger than {} px",
             fit.rms_after_px, limits.max_residual_px
+        ));
+    }
+    let max_chi2 = limits.noise.as_ref().map(|n| n.max_chi2_per_dof);
+    if let (Some(chi2), Some(max)) = (fit.chi2_per_dof, max_chi2)
+        && chi2 > max
+    {
+        refusals.push(format!(
+            "the views scatter {:.1} times as much as the noise model allows (chi-square per \
+             degree of freedom {chi2:.2} > {}): the model misses something the arm has",
+            chi2.sqrt(),
+            max
         ));
     }
     let held_out_px = (!held_out.is_empty()).then(|| {
@@ -109,7 +129,24 @@ pub fn judge(
             rms(&board_residuals(model, &fit.params, held_out)),
         ]
     });
+    let held_out_chi2 = limits
+        .noise
+        .as_ref()
+        .filter(|_| !held_out.is_empty())
+        .map(|n| {
+            let w = Whitener::new(model, &fit.params, held_out, n);
+            let numbers: f64 = held_out.iter().map(ArmModelFixed::numbers).sum();
+            w.residuals(model, &fit.params, held_out).norm_squared() / numbers.max(1.0)
+        });
+    if let (Some(chi2), Some(max)) = (held_out_chi2, max_chi2)
+        && chi2 > max
+    {
+        refusals.push(format!(
+            "the held-out views disagree with the fit: chi-square per number {chi2:.2} > {max}"
+        ));
+    }
     if let Some([_, after]) = held_out_px
+        && limits.noise.is_none()
         && after > limits.max_residual_px
     {
         refusals.push(format!(
@@ -128,6 +165,7 @@ pub fn judge(
         camera_mm: [before.0, after.0],
         camera_deg: [before.1, after.1],
         held_out_mm: (!held_out.is_empty()).then(|| errors(&fit.params, held_out).0),
+        held_out_chi2,
         refusals,
     }
 }

@@ -20,6 +20,7 @@ mod solve;
 mod survey_pose;
 mod tool_sigma;
 mod views;
+mod whiten;
 
 pub use gauge::{Gauge, GaugeReading, JointLean};
 pub use judge::{Judged, Limits, judge};

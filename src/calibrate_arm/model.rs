@@ -21,6 +21,10 @@ pub enum Param {
     HalfPlay(Joint),
     /// A DH link length `a` of row 1..=5, mm (index 0..=4).
     LinkA(usize),
+    /// A DH link offset `d` of row 1..=5, mm (index 0..=4).
+    LinkD(usize),
+    /// A DH twist `alpha` of row 1..=5, deg (index 0..=4).
+    Alpha(usize),
     /// The camera bracket: translation x, y, z (mm), then roll, pitch, yaw about the camera's
     /// own axes (deg), index 0..=5.
     Mount(usize),
@@ -36,6 +40,8 @@ impl Param {
             Param::HalfPlay(j) => format!("half_play_deg.{}", j.key()),
             Param::Compliance => "shoulder_compliance_deg_per_kg_m".to_string(),
             Param::LinkA(i) => format!("a_mm[{i}]"),
+            Param::LinkD(i) => format!("d_mm[{i}]"),
+            Param::Alpha(i) => format!("alpha_deg[{i}]"),
             Param::Mount(i) => format!("mount.{}", MOUNT.get(*i).copied().unwrap_or("?")),
         }
     }
@@ -58,6 +64,8 @@ pub struct ArmParams {
     pub half_play_deg: [f64; 5],
     pub compliance_deg_per_kg_m: f64,
     pub a_mm: [f64; 5],
+    pub d_mm: [f64; 5],
+    pub alpha_deg: [f64; 5],
     /// Bracket error: translation (mm), rotation roll/pitch/yaw about the camera axes (deg).
     pub mount_error: [f64; 6],
 }
@@ -70,6 +78,8 @@ impl ArmParams {
             Param::HalfPlay(j) => self.half_play_deg.get(j.index()).copied().unwrap_or(0.0),
             Param::Compliance => self.compliance_deg_per_kg_m,
             Param::LinkA(i) => self.a_mm.get(i).copied().unwrap_or(0.0),
+            Param::LinkD(i) => self.d_mm.get(i).copied().unwrap_or(0.0),
+            Param::Alpha(i) => self.alpha_deg.get(i).copied().unwrap_or(0.0),
             Param::Mount(i) => self.mount_error.get(i).copied().unwrap_or(0.0),
         }
     }
@@ -81,6 +91,8 @@ impl ArmParams {
             Param::HalfPlay(j) => self.half_play_deg.get_mut(j.index()),
             Param::Compliance => Some(&mut self.compliance_deg_per_kg_m),
             Param::LinkA(i) => self.a_mm.get_mut(i),
+            Param::LinkD(i) => self.d_mm.get_mut(i),
+            Param::Alpha(i) => self.alpha_deg.get_mut(i),
             Param::Mount(i) => self.mount_error.get_mut(i),
         };
         if let Some(s) = slot {
@@ -92,7 +104,7 @@ impl ArmParams {
 /// What the model knows that the fit does not change.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ArmModelFixed {
-    /// The DH chain (its `a_mm` are replaced by [`ArmParams::a_mm`]).
+    /// The DH chain (its `a_mm`, `d_mm` and `alpha_deg` are replaced by [`ArmParams`]'s).
     pub chain: DhChain,
     /// Servo direction of q1..q5 (+1 or -1).
     pub direction: [f64; 5],
@@ -176,8 +188,11 @@ impl ArmModelFixed {
 
     fn chain_with(&self, p: &ArmParams) -> DhChain {
         let mut chain = self.chain.clone();
-        for (row, a) in chain.rows.iter_mut().zip(p.a_mm) {
-            row.a_mm = a;
+        for (i, row) in chain.rows.iter_mut().enumerate() {
+            let at = |v: &[f64; 5], d: f64| v.get(i).copied().unwrap_or(d);
+            row.a_mm = at(&p.a_mm, row.a_mm);
+            row.d_mm = at(&p.d_mm, row.d_mm);
+            row.alpha_deg = at(&p.alpha_deg, row.alpha_deg);
         }
         chain
     }
@@ -291,23 +306,32 @@ impl ArmModelFixed {
     /// counts as a few numbers (as a board pose counts as six), not as its many points
     /// (`weighted`; unweighted: the distances themselves).
     pub fn jaw_residuals(&self, p: &ArmParams, view: &View, weighted: bool, out: &mut Vec<f64>) {
+        // The board's rows are weighed by their count per pose number in the variance; the
+        // jaw rows get the same per-number weight.
+        let board_per_number = (self.board_points.len() as f64 * 2.0 / 6.0).max(1.0);
+        self.jaw_rows(p, view, weighted.then_some(board_per_number), out);
+    }
+
+    /// The view's jaw rows: each measured outline point's signed distance (px) from its
+    /// finger's predicted outline, with `per_number` each finger's points weighed together
+    /// as `per_number` times its four numbers (without: the distances themselves).
+    pub fn jaw_rows(
+        &self,
+        p: &ArmParams,
+        view: &View,
+        per_number: Option<f64>,
+        out: &mut Vec<f64>,
+    ) {
         if view.jaws.is_empty() {
             return;
         }
         let outlines = self.finger_outlines(p, &view.servo_deg, &view.approach);
-        // The board's rows are weighed by their count per pose number in the variance; the
-        // jaw rows get the same per-number weight.
-        let board_per_number = (self.board_points.len() as f64 * 2.0 / 6.0).max(1.0);
         for finger in 0..2 {
             let n = view.jaws.iter().filter(|j| j.finger == finger).count();
             if n == 0 {
                 continue;
             }
-            let w = if weighted {
-                (board_per_number * NUMBERS_PER_FINGER / n as f64).sqrt()
-            } else {
-                1.0
-            };
+            let w = per_number.map_or(1.0, |k| (k * NUMBERS_PER_FINGER / n as f64).sqrt());
             let outline = outlines.as_ref().and_then(|o| o.get(finger));
             for j in view.jaws.iter().filter(|j| j.finger == finger) {
                 // A finger behind the camera: a large residual, not a missing row.
@@ -315,6 +339,14 @@ impl ArmModelFixed {
                 out.push(w * d);
             }
         }
+    }
+
+    /// The numbers a view measures: six for the board's pose, four for each finger seen.
+    pub fn numbers(view: &View) -> f64 {
+        let fingers = (0..2)
+            .filter(|f| view.jaws.iter().any(|j| j.finger == *f))
+            .count();
+        6.0 + NUMBERS_PER_FINGER * fingers as f64
     }
 
     /// How far the predicted camera is from the measured one: its centre (mm) and the angle

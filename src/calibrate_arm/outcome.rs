@@ -90,6 +90,8 @@ pub fn edits(config: &Config, fit: &Fit) -> Vec<Edit> {
                 1,
             )),
             Param::LinkA(i) => out.push(Edit::new(format!("dh[{i}].a_mm"), e.value, 2)),
+            Param::LinkD(i) => out.push(Edit::new(format!("dh[{i}].d_mm"), e.value, 2)),
+            Param::Alpha(i) => out.push(Edit::new(format!("dh[{i}].alpha_deg"), e.value, 3)),
             Param::Gain(j) => out.push(Edit::or_insert(
                 format!("joints.{}.gain", j.key()),
                 e.value,
@@ -147,6 +149,16 @@ pub fn with_fit(config: &Config, fit: &Fit) -> Config {
                     row.a_mm = e.value;
                 }
             }
+            Param::LinkD(i) => {
+                if let Some(row) = new.dh.get_mut(i) {
+                    row.d_mm = e.value;
+                }
+            }
+            Param::Alpha(i) => {
+                if let Some(row) = new.dh.get_mut(i) {
+                    row.alpha_deg = e.value;
+                }
+            }
             Param::Gain(j) => new.joints.get_mut(j).gain = e.value,
             Param::Mount(_) | Param::HalfPlay(_) => {}
         }
@@ -174,6 +186,8 @@ pub fn outcome(config: &Config, m: &Measured) -> Outcome {
         max_iterations: c.max_iterations as usize,
         min_singular_ratio: c.min_singular_ratio,
         prior: None,
+        noise: c.noise.enabled.then(|| c.noise.clone()),
+        tolerance: c.noise.enabled.then(|| c.tolerance.clone()),
     };
     let fit = fit(&model, &start, &params, &m.fitted, &settings);
     let limits = Limits {
@@ -187,6 +201,7 @@ pub fn outcome(config: &Config, m: &Measured) -> Outcome {
         gain_range: c.gain_range,
         max_sigma_deg: c.max_sigma_deg,
         max_residual_px: c.max_residual_px,
+        noise: c.noise.enabled.then(|| c.noise.clone()),
     };
     let mut judged = judge(&model, &start, &fit, &m.fitted, &m.held_out, &limits);
     if m.views_fitted < 3 {

@@ -180,6 +180,8 @@ impl Session {
                 max_iterations: c.max_iterations as usize,
                 min_singular_ratio: c.min_singular_ratio,
                 prior: Some(c.steer_prior.clone()),
+                noise: None,
+                tolerance: None,
             },
             survey,
             phase: Phase::SurveyMove,

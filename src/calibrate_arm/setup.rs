@@ -59,6 +59,8 @@ pub fn nominal_params(config: &Config) -> ArmParams {
         half_play_deg: [0.0; 5],
         compliance_deg_per_kg_m: config.pick.shoulder_compliance_deg_per_kg_m,
         a_mm: config.dh.map(|row| row.a_mm),
+        d_mm: config.dh.map(|row| row.d_mm),
+        alpha_deg: config.dh.map(|row| row.alpha_deg),
         mount_error: [0.0; 6],
     }
 }
@@ -94,7 +96,9 @@ pub fn params_to_estimate(config: &Config) -> Vec<Param> {
     if c.estimate_compliance {
         out.push(Param::Compliance);
     }
-    if c.estimate_links {
+    if c.estimate_dh {
+        out.extend((0..5).flat_map(|i| [Param::LinkA(i), Param::LinkD(i), Param::Alpha(i)]));
+    } else if c.estimate_links {
         out.extend([Param::LinkA(1), Param::LinkA(2)]);
     }
     if c.estimate_mount {
@@ -110,6 +114,7 @@ pub fn view_settings(config: &Config) -> ViewSettings {
         count: (c.views + c.held_out_views) as usize,
         candidates: c.candidates as usize,
         span_deg: c.span_deg,
+        roll_span_deg: c.roll_span_deg,
         margin_px: c.view_margin_px,
         image_px: [
             f64::from(config.camera.width_px),

@@ -4,8 +4,9 @@
 //! left out and named rather than fitted to noise.
 
 use super::model::{ArmModelFixed, ArmParams, Param, View};
-use super::prior;
-use crate::config::SteerPrior;
+use super::prior::{self, Prior, Sigmas};
+use super::whiten::Whitener;
+use crate::config::{NoiseModel, SteerPrior, Tolerance};
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
@@ -19,6 +20,12 @@ pub struct FitSettings {
     /// Hold the fit near the start (the running fit that steers the views); `None` for a fit
     /// that stands on the views alone and names what they cannot see.
     pub prior: Option<SteerPrior>,
+    /// Weigh each frame by the noise model (generalised least squares): the sigmas then come
+    /// from it, raised by the chi-square per degree of freedom when that is above one.
+    pub noise: Option<NoiseModel>,
+    /// Hold everything but the joint offsets within the arm's tolerances (a prior the
+    /// reported fit may stand on; the steering prior, when given, comes first).
+    pub tolerance: Option<Tolerance>,
 }
 
 /// One estimated parameter.
@@ -28,6 +35,8 @@ pub struct Estimate {
     pub value: f64,
     /// Standard deviation, in the parameter's unit.
     pub sigma: f64,
+    /// The prior holds it more than the views do (its sigma above half the prior's).
+    pub from_prior: bool,
 }
 
 /// A parameter left out of the fit, and the ones it cannot be told from.
@@ -53,6 +62,9 @@ pub struct Fit {
     pub iterations: usize,
     /// The estimates' covariance (their order, their units), `None` when singular.
     pub covariance: Option<DMatrix<f64>>,
+    /// With the noise model: the weighed residual's chi-square per degree of freedom (near
+    /// one when the model explains the views down to their noise).
+    pub chi2_per_dof: Option<f64>,
 }
 
 /// All residuals of `views` under `p`: the board's pixels, then the jaws' (weighed) where
@@ -152,18 +164,17 @@ pub fn observability(
 }
 
 /// Leaves out, one at a time, the parameter that leads the weakest direction while that
-/// direction is below `min_singular_ratio` of the strongest.
+/// direction is below `min_ratio` of the strongest; `jacobian` gives the (prior-augmented)
+/// Jacobian of the parameters kept.
 fn observable_subset(
-    model: &ArmModelFixed,
-    p: &ArmParams,
+    jacobian: impl Fn(&[Param]) -> DMatrix<f64>,
     params: &[Param],
-    views: &[View],
     min_ratio: f64,
 ) -> (Vec<Param>, Vec<Unobservable>) {
     let mut kept = params.to_vec();
     let mut left_out = Vec::new();
     while !kept.is_empty() {
-        let j = jacobian(model, p, &kept, views);
+        let j = jacobian(&kept);
         let (s, norms) = scaled(&j);
         // A parameter that moves no pixel at all.
         if let Some(k) = norms.iter().position(|n| *n < 1e-9) {
@@ -202,39 +213,66 @@ fn observable_subset(
     (kept, left_out)
 }
 
-/// The residuals the fit minimises: the views' pixels, then the prior's rows if any.
+/// The residuals the fit minimises: the views' (pixels, or with the noise model each
+/// frame's whitened rows), then the prior's rows if any.
 struct Objective<'a> {
     model: &'a ArmModelFixed,
     start: &'a ArmParams,
     views: &'a [View],
-    prior: Option<&'a SteerPrior>,
-    per_view: f64,
+    prior: Option<Prior>,
+    whitener: Option<Whitener>,
 }
 
 impl Objective<'_> {
-    fn residuals(&self, p: &ArmParams, params: &[Param]) -> DVector<f64> {
-        let r = residuals(self.model, p, self.views);
-        match self.prior {
-            None => r,
-            Some(prior) => stack(
-                &r,
-                &prior::residuals(prior, self.per_view, self.start, p, params),
-            ),
+    fn data(&self, p: &ArmParams) -> DVector<f64> {
+        match &self.whitener {
+            Some(w) => w.residuals(self.model, p, self.views),
+            None => residuals(self.model, p, self.views),
         }
     }
 
-    fn jacobian(&self, p: &ArmParams, params: &[Param]) -> DMatrix<f64> {
-        let j = jacobian(self.model, p, params, self.views);
-        match self.prior {
+    /// Central-difference Jacobian of [`Objective::data`].
+    fn data_jacobian(&self, p: &ArmParams, params: &[Param]) -> DMatrix<f64> {
+        if self.whitener.is_none() {
+            return jacobian(self.model, p, params, self.views);
+        }
+        let m = self.data(p).len();
+        let mut j = DMatrix::zeros(m, params.len());
+        for (k, &param) in params.iter().enumerate() {
+            let h = param.step();
+            let mut up = p.clone();
+            up.set(param, p.get(param) + h);
+            let mut down = p.clone();
+            down.set(param, p.get(param) - h);
+            let d = (self.data(&up) - self.data(&down)) / (2.0 * h);
+            j.set_column(k, &d);
+        }
+        j
+    }
+
+    fn residuals(&self, p: &ArmParams, params: &[Param]) -> DVector<f64> {
+        let r = self.data(p);
+        match &self.prior {
+            None => r,
+            Some(prior) => stack(&r, &prior::rows(prior, self.start, p, params).0),
+        }
+    }
+
+    fn with_prior_rows(&self, j: DMatrix<f64>, p: &ArmParams, params: &[Param]) -> DMatrix<f64> {
+        match &self.prior {
             None => j,
             Some(prior) => {
-                let rows = prior::jacobian(prior, self.per_view, params);
+                let rows = prior::rows(prior, self.start, p, params).1;
                 let mut out = DMatrix::zeros(j.nrows() + rows.nrows(), j.ncols());
                 out.rows_mut(0, j.nrows()).copy_from(&j);
                 out.rows_mut(j.nrows(), rows.nrows()).copy_from(&rows);
                 out
             }
         }
+    }
+
+    fn jacobian(&self, p: &ArmParams, params: &[Param]) -> DMatrix<f64> {
+        self.with_prior_rows(self.data_jacobian(p, params), p, params)
     }
 }
 
@@ -261,7 +299,7 @@ fn to_leave_out(kept: &[Param], direction: impl Iterator<Item = f64>) -> Option<
 fn need(p: Param) -> u8 {
     match p {
         Param::Mount(_) => 0,
-        Param::LinkA(_) => 1,
+        Param::LinkA(_) | Param::LinkD(_) | Param::Alpha(_) => 1,
         Param::Compliance => 2,
         Param::HalfPlay(_) => 3,
         Param::Gain(_) => 4,
@@ -294,7 +332,32 @@ pub fn fit(
     fit_from(model, start, &first.params, params, views, settings)
 }
 
-/// [`fit`] from `from`, reported against `start` (its residual before, its prior).
+/// The prior a fit runs with, in the residuals' unit: the steering prior first, then the
+/// tolerances; with the noise model one sigma weighs one (the rows are whitened).
+fn prior_of(settings: &FitSettings, per_view: f64) -> Option<Prior> {
+    let whitened = settings.noise.is_some();
+    if let Some(steer) = &settings.prior {
+        return Some(Prior {
+            sigmas: Sigmas::steer(steer),
+            weight: if whitened {
+                1.0
+            } else {
+                prior::steer_weight(steer, per_view)
+            },
+        });
+    }
+    settings.tolerance.as_ref().map(|t| Prior {
+        sigmas: Sigmas::tolerance(t),
+        weight: if whitened {
+            1.0
+        } else {
+            (per_view / 6.0).max(1.0).sqrt()
+        },
+    })
+}
+
+/// [`fit`] from `from`, reported against `start` (its residual before, its prior). With the
+/// noise model the weights are taken at `from`, then once more at the fit.
 fn fit_from(
     model: &ArmModelFixed,
     start: &ArmParams,
@@ -303,17 +366,44 @@ fn fit_from(
     views: &[View],
     settings: &FitSettings,
 ) -> Fit {
+    let first = fit_pass(model, start, from, params, views, settings);
+    if settings.noise.is_none() {
+        return first;
+    }
+    let second = fit_pass(model, start, &first.params, params, views, settings);
+    Fit {
+        iterations: first.iterations + second.iterations,
+        ..second
+    }
+}
+
+fn fit_pass(
+    model: &ArmModelFixed,
+    start: &ArmParams,
+    from: &ArmParams,
+    params: &[Param],
+    views: &[View],
+    settings: &FitSettings,
+) -> Fit {
     let r0 = board_residuals(model, start, views);
-    let (kept, unobservable) = match settings.prior {
-        Some(_) => (params.to_vec(), Vec::new()),
-        None => observable_subset(model, from, params, views, settings.min_singular_ratio),
-    };
+    let per_view = r0.len() as f64 / views.len().max(1) as f64;
     let objective = Objective {
         model,
         start,
         views,
-        prior: settings.prior.as_ref(),
-        per_view: r0.len() as f64 / views.len().max(1) as f64,
+        prior: prior_of(settings, per_view),
+        whitener: settings
+            .noise
+            .as_ref()
+            .map(|n| Whitener::new(model, from, views, n)),
+    };
+    let (kept, unobservable) = match settings.prior {
+        Some(_) => (params.to_vec(), Vec::new()),
+        None => observable_subset(
+            |kept| objective.jacobian(from, kept),
+            params,
+            settings.min_singular_ratio,
+        ),
     };
     let mut p = from.clone();
     let mut cost = objective.residuals(&p, &kept).norm_squared();
@@ -352,25 +442,58 @@ fn fit_from(
             break;
         }
     }
-    let j = jacobian(model, &p, &kept, views);
-    let r = residuals(model, &p, views);
-    let dof = r.len().saturating_sub(kept.len()).max(1);
-    // A view's residuals are not independent: they all come from one registered pose (six
-    // numbers). The variance is scaled up by the residuals per pose number, so the sigmas
-    // count views, not corners (the jaw rows are weighed to match).
-    let per_view = model.board_points.len() as f64 * 2.0;
-    let variance = r.norm_squared() / dof as f64 * (per_view / 6.0).max(1.0);
-    let covariance = (j.transpose() * &j).try_inverse().map(|c| c * variance);
+    let data_j = objective.data_jacobian(&p, &kept);
+    let (covariance, chi2_per_dof) = match settings.noise {
+        Some(_) => {
+            // Whitened: the covariance is the inverse information (prior rows included),
+            // raised by the chi-square per degree of freedom when the views scatter more
+            // than the noise model says.
+            let j = objective.with_prior_rows(data_j.clone(), &p, &kept);
+            let r = objective.residuals(&p, &kept);
+            let numbers: f64 = views.iter().map(ArmModelFixed::numbers).sum::<f64>()
+                + (r.len() - objective.data(&p).len()) as f64;
+            let dof = (numbers - kept.len() as f64).max(1.0);
+            let chi2 = r.norm_squared() / dof;
+            let cov = (j.transpose() * &j)
+                .try_inverse()
+                .map(|c| c * chi2.max(1.0));
+            (cov, Some(chi2))
+        }
+        None => {
+            let r = residuals(model, &p, views);
+            let dof = r.len().saturating_sub(kept.len()).max(1);
+            // A view's residuals are not independent: they all come from one registered
+            // pose (six numbers). The variance is scaled up by the residuals per pose
+            // number, so the sigmas count views, not corners (the jaw rows are weighed to
+            // match).
+            let per_number = model.board_points.len() as f64 * 2.0 / 6.0;
+            let variance = r.norm_squared() / dof as f64 * per_number.max(1.0);
+            (
+                (data_j.transpose() * &data_j)
+                    .try_inverse()
+                    .map(|c| c * variance),
+                None,
+            )
+        }
+    };
+    let sigmas = objective.prior.as_ref().map(|pr| pr.sigmas.clone());
     let estimates = kept
         .iter()
         .enumerate()
-        .map(|(k, &param)| Estimate {
-            param,
-            value: p.get(param),
-            sigma: covariance
+        .map(|(k, &param)| {
+            let sigma = covariance
                 .as_ref()
                 .and_then(|c| c.get((k, k)).copied())
-                .map_or(f64::INFINITY, |c| c.max(0.0).sqrt()),
+                .map_or(f64::INFINITY, |c| c.max(0.0).sqrt());
+            Estimate {
+                param,
+                value: p.get(param),
+                sigma,
+                from_prior: sigmas
+                    .as_ref()
+                    .and_then(|s| s.of(param))
+                    .is_some_and(|s| sigma > 0.5 * s),
+            }
         })
         .collect();
     let rms_after_px = rms(&board_residuals(model, &p, views));
@@ -384,8 +507,9 @@ fn fit_from(
         rms_before_px: rms(&r0),
         rms_after_px,
         jaw_rms_px,
-        condition_number: condition_number(&j),
+        condition_number: condition_number(&data_j),
         iterations,
         covariance,
+        chi2_per_dof,
     }
 }

@@ -79,6 +79,8 @@ fn settings() -> FitSettings {
         max_iterations: 50,
         min_singular_ratio: 1e-4,
         prior: None,
+        noise: None,
+        tolerance: None,
     }
 }
 
@@ -237,6 +239,8 @@ fn the_steering_prior_keeps_a_two_view_fit_near_the_config() {
         two,
         &FitSettings {
             prior: Some(config.calibration.steer_prior.clone()),
+            noise: None,
+            tolerance: None,
             ..settings()
         },
     );

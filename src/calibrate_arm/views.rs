@@ -18,6 +18,9 @@ pub struct ViewSettings {
     pub candidates: usize,
     /// Half-width of the spread of q1..q4 around the centre pose, deg.
     pub span_deg: [f64; 4],
+    /// Half-width of the spread of the wrist roll (q5) around the centre pose, deg: turning
+    /// the jaws about the roll axis shows where that axis is in the camera (with the jaws).
+    pub roll_span_deg: f64,
     /// Every board outline point this far inside the image, px.
     pub margin_px: f64,
     /// Image width and height, px.
@@ -86,6 +89,9 @@ pub fn candidates(
             for (qi, d) in q.iter_mut().zip(&spread) {
                 *qi += d;
             }
+        }
+        if let Some(roll) = q.get_mut(4) {
+            *roll += s.roll_span_deg * (2.0 * halton(n, 11) - 1.0);
         }
         out.push(q.map(|v| v.round()));
     }

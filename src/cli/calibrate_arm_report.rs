@@ -51,6 +51,7 @@ pub fn answer(
                 "name": p.name(),
                 "value": round(e.value, 4),
                 "sigma": round(e.sigma, 4),
+                "from_prior": e.from_prior,
             })),
         }
     }
@@ -77,6 +78,7 @@ pub fn answer(
             "views": m.views_held,
             "residual_px": j.held_out_px.map(|[b, a]| json!({"before": round(b, 3), "after": round(a, 3)})),
             "residual_mm": j.held_out_mm.map(|v| round(v, 3)),
+            "chi2_per_number": j.held_out_chi2.map(|v| round(v, 3)),
         },
         "jaws": {
             "frames": m.fitted.iter().filter(|v| !v.jaws.is_empty()).count(),
@@ -84,6 +86,7 @@ pub fn answer(
         },
         "tool_sigma_mm": o.tool_sigma.map(|t| json!({"max": round(t.max_mm, 3), "poses": t.poses, "bins_max": t.bins_max_mm.map(|v| round(v, 3))})),
         "condition_number": round(fit.condition_number, 2),
+        "chi2_per_dof": fit.chi2_per_dof.map(|c| round(c, 3)),
         "views": m.views_fitted,
         "frames": m.fitted.len(),
         "views_missed": m.missed.iter().map(|(q, why)| json!({"joints_deg": q, "reason": why})).collect::<Vec<_>>(),

@@ -16,6 +16,10 @@ pub struct ArmCalibration {
     /// Half-width of the candidates' spread of q1..q4 around the survey pose (with `aim`, of
     /// q1 and q4 around the angles that look at the board's centre), deg.
     pub span_deg: [f64; 4],
+    /// Half-width of the candidates' spread of the wrist roll (q5) around the survey pose,
+    /// deg (0: the roll stays).
+    #[serde(default)]
+    pub roll_span_deg: f64,
     /// Aim each candidate's base and wrist pitch at the board's centre before spreading them.
     #[serde(default)]
     pub aim: bool,
@@ -40,6 +44,10 @@ pub struct ArmCalibration {
     pub estimate_compliance: bool,
     /// Also estimate the link lengths a2 and a3.
     pub estimate_links: bool,
+    /// Also estimate every `[[dh]]` row's a, d and alpha (held by `tolerance`; with it
+    /// `estimate_links` is moot).
+    #[serde(default)]
+    pub estimate_dh: bool,
     /// Also estimate the camera bracket (six numbers); the wrist pitch offset then cannot be
     /// told from the bracket's pitch.
     pub estimate_mount: bool,
@@ -62,6 +70,87 @@ pub struct ArmCalibration {
     /// The jaw fingers as a second target.
     #[serde(default)]
     pub jaws: JawTarget,
+    /// The measurements' noise the reported fit weighs them by (generalised least squares).
+    #[serde(default)]
+    pub noise: NoiseModel,
+    /// How far the arm may be off its drawing: the reported fit's prior on everything but
+    /// the joint offsets (with `noise.enabled`).
+    #[serde(default)]
+    pub tolerance: Tolerance,
+}
+
+/// `[calibration.noise]`: what a frame's measurement errs by. The joints jitter anew in
+/// every frame, and a joint's error moves every corner of the frame together: the fit
+/// weighs each frame's residuals by their covariance (registration noise on each corner
+/// plus the joints' jitter carried through the frame's Jacobian) instead of counting each
+/// corner as independent, so the sigmas are honest and the weak direction weighs right.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoiseModel {
+    /// Weigh by this model (off: ordinary least squares, sigmas from the residual).
+    pub enabled: bool,
+    /// Jitter of each true joint angle between frames, standard deviation, deg.
+    pub joint_deg: f64,
+    /// Noise of a registered board pose's corners, standard deviation, px.
+    pub registration_px: f64,
+    /// Noise of a finger outline (as four numbers per finger), standard deviation, px.
+    pub jaw_px: f64,
+    /// A fit whose weighed residual (chi-square) per degree of freedom is above this is
+    /// refused: the model misses something the arm has, ratio.
+    pub max_chi2_per_dof: f64,
+}
+
+impl Default for NoiseModel {
+    /// Off (a config written before the noise model fits as it did).
+    fn default() -> Self {
+        NoiseModel {
+            enabled: false,
+            joint_deg: 0.1,
+            registration_px: 0.1,
+            jaw_px: 0.5,
+            max_chi2_per_dof: 3.0,
+        }
+    }
+}
+
+/// `[calibration.tolerance]`: one standard deviation of how far the arm may be off its
+/// config, the prior of the reported fit (the joint offsets have none: the views alone
+/// find them).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Tolerance {
+    /// A servo gain, ratio.
+    pub gain: f64,
+    /// Half a joint's gear play, deg.
+    pub half_play_deg: f64,
+    /// The shoulder's compliance, deg/(kg m).
+    pub compliance_deg_per_kg_m: f64,
+    /// A DH link length a, mm.
+    pub a_mm: f64,
+    /// A DH link offset d, mm.
+    pub d_mm: f64,
+    /// A DH twist alpha, deg.
+    pub alpha_deg: f64,
+    /// The camera bracket's translation, mm.
+    pub mount_mm: f64,
+    /// The camera bracket's rotation, deg.
+    pub mount_deg: f64,
+}
+
+impl Default for Tolerance {
+    /// The shipped config's values.
+    fn default() -> Self {
+        Tolerance {
+            gain: 0.05,
+            half_play_deg: 1.0,
+            compliance_deg_per_kg_m: 20.0,
+            a_mm: 3.0,
+            d_mm: 3.0,
+            alpha_deg: 1.0,
+            mount_mm: 5.0,
+            mount_deg: 3.0,
+        }
+    }
 }
 
 /// `[calibration.jaws]`: the jaw fingers, which ride on the wrist as the camera does, as a
@@ -151,6 +240,7 @@ impl Default for ArmCalibration {
             candidates: 200,
             span_deg: [14.0, 10.0, 10.0, 14.0],
             aim: false,
+            roll_span_deg: 0.0,
             view_margin_px: 40.0,
             min_view_corners: 30,
             frames_per_view: 3,
@@ -170,6 +260,9 @@ impl Default for ArmCalibration {
             max_iterations: 50,
             steer_prior: SteerPrior::default(),
             jaws: JawTarget::default(),
+            estimate_dh: false,
+            noise: NoiseModel::default(),
+            tolerance: Tolerance::default(),
         }
     }
 }
@@ -278,6 +371,40 @@ pub(super) fn validate(a: &ArmCalibration) -> Vec<Problem> {
             max,
             unit,
         );
+    }
+    c.within(
+        "calibration.roll_span_deg",
+        a.roll_span_deg,
+        0.0,
+        90.0,
+        "deg",
+    );
+    let n = &a.noise;
+    for (key, v, max, unit) in [
+        ("joint_deg", n.joint_deg, 5.0, "deg"),
+        ("registration_px", n.registration_px, 10.0, "px"),
+        ("jaw_px", n.jaw_px, 20.0, "px"),
+        ("max_chi2_per_dof", n.max_chi2_per_dof, 1000.0, ""),
+    ] {
+        c.within(&format!("calibration.noise.{key}"), v, 1e-6, max, unit);
+    }
+    let t = &a.tolerance;
+    for (key, v, max, unit) in [
+        ("gain", t.gain, 0.5, ""),
+        ("half_play_deg", t.half_play_deg, 10.0, "deg"),
+        (
+            "compliance_deg_per_kg_m",
+            t.compliance_deg_per_kg_m,
+            500.0,
+            "deg/(kg m)",
+        ),
+        ("a_mm", t.a_mm, 50.0, "mm"),
+        ("d_mm", t.d_mm, 50.0, "mm"),
+        ("alpha_deg", t.alpha_deg, 30.0, "deg"),
+        ("mount_mm", t.mount_mm, 50.0, "mm"),
+        ("mount_deg", t.mount_deg, 30.0, "deg"),
+    ] {
+        c.within(&format!("calibration.tolerance.{key}"), v, 1e-6, max, unit);
     }
     let j = &a.jaws;
     c.within(

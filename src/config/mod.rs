@@ -20,7 +20,7 @@ mod find;
 mod read;
 mod save;
 
-pub use calibration::{ArmCalibration, JawTarget, SteerPrior};
+pub use calibration::{ArmCalibration, JawTarget, NoiseModel, SteerPrior, Tolerance};
 pub use check::Problem;
 pub use error::{ConfigError, ConfigIssue, FileKind};
 pub use find::{LOCAL_PATH, SearchEnv, candidates, find, find_with};
