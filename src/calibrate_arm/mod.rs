@@ -38,4 +38,6 @@ pub use tool_sigma::{ToolSigma, tool_sigma};
 pub use views::{ViewPose, ViewSettings, candidates, choose, next_view};
 
 #[cfg(test)]
+mod gls_tests;
+#[cfg(test)]
 mod solve_tests;

@@ -1,9 +1,11 @@
 //! The measurements' noise model (generalised least squares). A frame's residuals are not
 //! independent: the joints jitter anew in every frame, and a joint's error moves every
-//! corner (and every jaw outline point) of that frame together. Each frame's residuals r
-//! have the covariance C = D + U U^T, D the registration noise on each row and U the frame's
-//! Jacobian in the true joint angles times the joints' jitter; the fit minimises r^T C^-1 r,
-//! each frame's rows turned into unit-variance ones by a matrix W with W^T W = C^-1
+//! corner (and every jaw outline point) of that frame together; what a view's frames share
+//! (the registration's own bias at that pose) moves them all alike. Each view's residuals r
+//! (its frames' stacked) have the covariance C = D + U U^T, D the registration noise on each
+//! row and U the frames' Jacobians in the true joint angles times the joints' jitter (one
+//! block a frame) and times the view's shared error; the fit minimises r^T C^-1 r, each
+//! view's rows turned into unit-variance ones by a matrix W with W^T W = C^-1
 //! (Woodbury: with x = D^-1/2 r and D^-1/2 U = Q S V^T, W r = x + Q (diag(1/sqrt(1+s^2)) - I)
 //! Q^T x). Pure.
 
@@ -18,51 +20,70 @@ pub fn frame_rows(model: &ArmModelFixed, p: &ArmParams, view: &View, out: &mut V
     model.jaw_rows(p, view, Some(1.0), out);
 }
 
-/// One frame's whitening.
+/// One view's whitening (its frames' rows stacked).
 #[derive(Debug, Clone)]
-struct FrameWeight {
+struct ViewWeight {
+    /// The view's frames, as indices into the fit's views.
+    frames: std::ops::Range<usize>,
     /// 1 / the noise of each row.
     inv_sd: DVector<f64>,
-    /// Orthonormal basis of the joint jitter's directions (in units of the row noise).
+    /// Orthonormal basis of the joints' error directions (in units of the row noise).
     basis: DMatrix<f64>,
     /// 1/sqrt(1 + s^2) - 1 for each basis direction.
     shrink: DVector<f64>,
 }
 
-impl FrameWeight {
+impl ViewWeight {
     fn apply(&self, rows: &[f64]) -> DVector<f64> {
-        let x = DVector::from_row_slice(rows).component_mul(&self.inv_sd);
+        let x = DVector::from_row_slice(rows);
         if x.len() != self.inv_sd.len() {
             return x;
         }
+        let x = x.component_mul(&self.inv_sd);
         let c = self.basis.tr_mul(&x).component_mul(&self.shrink);
         x + &self.basis * c
     }
 }
 
-/// The whitening of every frame of a fit, built at one set of parameters.
+/// The whitening of every view of a fit, built at one set of parameters.
 #[derive(Debug, Clone)]
 pub struct Whitener {
-    frames: Vec<FrameWeight>,
+    views: Vec<ViewWeight>,
 }
 
 impl Whitener {
-    /// The weights of `views` with the joints' Jacobians taken at `p`.
+    /// The weights of `views` with the joints' Jacobians taken at `p`. Consecutive frames
+    /// with the same servo angles and approach are one view: what stays the same between
+    /// them (`noise.view_joint_deg`) is shared by their rows.
     pub fn new(model: &ArmModelFixed, p: &ArmParams, views: &[View], noise: &NoiseModel) -> Self {
-        let frames = views
-            .iter()
-            .map(|v| frame_weight(model, p, v, noise))
+        let mut groups = Vec::new();
+        let mut start = 0;
+        for k in 1..=views.len() {
+            let same = match (views.get(k), views.get(start)) {
+                (Some(a), Some(b)) => a.servo_deg == b.servo_deg && a.approach == b.approach,
+                _ => false,
+            };
+            if !same {
+                groups.push(start..k);
+                start = k;
+            }
+        }
+        let views = groups
+            .into_iter()
+            .map(|g| view_weight(model, p, views, g, noise))
             .collect();
-        Whitener { frames }
+        Whitener { views }
     }
 
-    /// Every frame's whitened rows under `p`, stacked.
+    /// Every view's whitened rows under `p`, stacked.
     pub fn residuals(&self, model: &ArmModelFixed, p: &ArmParams, views: &[View]) -> DVector<f64> {
         let mut out = Vec::new();
         let mut rows = Vec::new();
-        for (v, w) in views.iter().zip(&self.frames) {
+        for w in &self.views {
             rows.clear();
-            frame_rows(model, p, v, &mut rows);
+            for v in views.get(w.frames.clone()).unwrap_or_default() {
+                frame_rows(model, p, v, &mut rows);
+            }
             out.extend(w.apply(&rows).iter().copied());
         }
         DVector::from_vec(out)
@@ -101,35 +122,50 @@ fn joint_jacobian(model: &ArmModelFixed, p: &ArmParams, view: &View) -> DMatrix<
     j
 }
 
-fn frame_weight(
+fn view_weight(
     model: &ArmModelFixed,
     p: &ArmParams,
-    view: &View,
+    views: &[View],
+    frames: std::ops::Range<usize>,
     noise: &NoiseModel,
-) -> FrameWeight {
+) -> ViewWeight {
     let board_rows = model.board_points.len() * 2;
-    let mut rows = Vec::new();
-    frame_rows(model, p, view, &mut rows);
-    let inv_sd = DVector::from_iterator(
-        rows.len(),
-        (0..rows.len()).map(|i| {
-            1.0 / if i < board_rows {
+    let group = views.get(frames.clone()).unwrap_or_default();
+    let mut sd = Vec::new();
+    let jacobians: Vec<DMatrix<f64>> = group.iter().map(|v| joint_jacobian(model, p, v)).collect();
+    for j in &jacobians {
+        sd.extend((0..j.nrows()).map(|i| {
+            if i < board_rows {
                 noise.registration_px
             } else {
                 noise.jaw_px
             }
-        }),
-    );
-    let mut u = joint_jacobian(model, p, view) * noise.joint_deg;
-    for (mut row, s) in u.row_iter_mut().zip(inv_sd.iter()) {
-        row *= *s;
+        }));
+    }
+    let m = sd.len();
+    let n = jacobians.len();
+    // Each frame's own jitter (five columns a frame), then the view's shared error.
+    let mut u = DMatrix::zeros(m, 5 * n + 5);
+    let mut row = 0;
+    for (f, j) in jacobians.iter().enumerate() {
+        let rows = j.nrows();
+        u.view_mut((row, 5 * f), (rows, 5))
+            .copy_from(&(j * noise.joint_deg));
+        u.view_mut((row, 5 * n), (rows, 5))
+            .copy_from(&(j * noise.view_joint_deg));
+        row += rows;
+    }
+    let inv_sd = DVector::from_iterator(m, sd.iter().map(|s| 1.0 / s));
+    for (mut r, s) in u.row_iter_mut().zip(inv_sd.iter()) {
+        r *= *s;
     }
     let svd = u.svd(true, false);
-    let basis = svd.u.unwrap_or_else(|| DMatrix::zeros(rows.len(), 0));
+    let basis = svd.u.unwrap_or_else(|| DMatrix::zeros(m, 0));
     let shrink = svd
         .singular_values
         .map(|s| 1.0 / (1.0 + s * s).sqrt() - 1.0);
-    FrameWeight {
+    ViewWeight {
+        frames,
         inv_sd,
         basis,
         shrink,
