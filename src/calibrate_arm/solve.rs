@@ -485,6 +485,12 @@ fn fit_pass(
                 .as_ref()
                 .and_then(|c| c.get((k, k)).copied())
                 .map_or(f64::INFINITY, |c| c.max(0.0).sqrt());
+            // What the noise model does not carry (a registration bias common to every
+            // view) puts a floor under a joint offset's sigma.
+            let sigma = match (param, &settings.noise) {
+                (Param::Offset(_), Some(n)) => sigma.hypot(n.offset_floor_deg),
+                _ => sigma,
+            };
             Estimate {
                 param,
                 value: p.get(param),

@@ -94,6 +94,9 @@ pub struct NoiseModel {
     /// What a view's frames share, as a joint error of each joint (the registration's own
     /// bias at that pose), standard deviation, deg.
     pub view_joint_deg: f64,
+    /// A floor under every joint offset's sigma: what the model does not carry and no
+    /// number of views averages out (the registration's bias common to all views), deg.
+    pub offset_floor_deg: f64,
     /// Noise of a registered board pose's corners, standard deviation, px.
     pub registration_px: f64,
     /// Noise of a finger outline (as four numbers per finger), standard deviation, px.
@@ -110,6 +113,7 @@ impl Default for NoiseModel {
             enabled: false,
             joint_deg: 0.1,
             view_joint_deg: 0.03,
+            offset_floor_deg: 0.05,
             registration_px: 0.1,
             jaw_px: 0.5,
             max_chi2_per_dof: 3.0,
@@ -387,6 +391,7 @@ pub(super) fn validate(a: &ArmCalibration) -> Vec<Problem> {
     for (key, v, max, unit) in [
         ("joint_deg", n.joint_deg, 5.0, "deg"),
         ("view_joint_deg", n.view_joint_deg, 5.0, "deg"),
+        ("offset_floor_deg", n.offset_floor_deg, 5.0, "deg"),
         ("registration_px", n.registration_px, 10.0, "px"),
         ("jaw_px", n.jaw_px, 20.0, "px"),
         ("max_chi2_per_dof", n.max_chi2_per_dof, 1000.0, ""),
