@@ -48,6 +48,13 @@ fn a_biased_simulator_is_measured_and_written() {
         &[
             ONE_FRAME,
             ("joint_noise_deg = 0.1 ", "joint_noise_deg = 0.0 "),
+            // Least squares: with joints that hold still its sigmas come from the tiny
+            // residual (the noise model's, from six one-frame views, refuse the elbow and
+            // wrist pitch offsets at sigma 0.8 deg).
+            (
+                "enabled = true                # weigh",
+                "enabled = false               # weigh",
+            ),
         ],
     );
     let original = std::fs::read_to_string(&config).unwrap();
@@ -112,10 +119,11 @@ fn write_refuses_a_poor_fit_and_says_why() {
     assert_eq!(code, Some(4), "{r}\n{err}");
     assert_eq!(r["written"], false, "{r}");
     let refusals = r["refusals"].as_array().unwrap();
+    // The noise model (on in the shipped config) names it by its chi-square.
     assert!(
         refusals
             .iter()
-            .any(|x| x.as_str().unwrap().contains("residual")),
+            .any(|x| x.as_str().unwrap().contains("chi-square")),
         "{r}"
     );
     assert!(err.contains("not written"), "{err}");
@@ -219,6 +227,12 @@ fn a_bent_bracket_does_not_cut_the_views_short() {
         &[
             ONE_FRAME,
             ("estimate_mount = false", "estimate_mount = true"),
+            // Least squares, which leaves the roll out and names it (the noise model's
+            // tolerance prior holds it instead, and the wrist pitch offset is then unsure).
+            (
+                "enabled = true                # weigh",
+                "enabled = false               # weigh",
+            ),
             (
                 "mount_error = { translation_mm = [0.0, 0.0, 0.0], rotation_rpy_deg = [0.0, 0.0, 0.0] }",
                 "mount_error = { translation_mm = [4.0, -3.0, 4.0], rotation_rpy_deg = [0.0, -3.0, 2.5] }",
