@@ -48,13 +48,6 @@ fn a_biased_simulator_is_measured_and_written() {
         &[
             ONE_FRAME,
             ("joint_noise_deg = 0.1 ", "joint_noise_deg = 0.0 "),
-            // Least squares: with joints that hold still its sigmas come from the tiny
-            // residual (the noise model's, from six one-frame views, refuse the elbow and
-            // wrist pitch offsets at sigma 0.8 deg).
-            (
-                "enabled = true                # weigh",
-                "enabled = false               # weigh",
-            ),
         ],
     );
     let original = std::fs::read_to_string(&config).unwrap();
@@ -164,6 +157,13 @@ fn servo_gains_are_fitted_written_and_then_the_rig_sorts() {
         &[
             ONE_FRAME,
             ("joint_noise_deg = 0.1 ", "joint_noise_deg = 0.0 "),
+            // Least squares: with joints that hold still its sigmas come from the tiny
+            // residual (the noise model's, from six one-frame views, refuse the elbow and
+            // wrist pitch offsets at sigma 0.8 deg).
+            (
+                "enabled = true                # weigh",
+                "enabled = false               # weigh",
+            ),
             (
                 "bias_deg = { base = 0.0, shoulder = 0.0, elbow = 0.0, wrist_pitch = 0.0,",
                 "bias_deg = { base = -4.0, shoulder = 3.0, elbow = 5.0, wrist_pitch = -3.0,",
