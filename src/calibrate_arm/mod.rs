@@ -20,6 +20,7 @@ mod solve;
 mod survey_pose;
 mod tool_sigma;
 mod views;
+mod whiten;
 
 pub use gauge::{Gauge, GaugeReading, JointLean};
 pub use judge::{Judged, Limits, judge};
@@ -36,5 +37,7 @@ pub use survey_pose::{SurveyMove, reachable_survey};
 pub use tool_sigma::{ToolSigma, tool_sigma};
 pub use views::{ViewPose, ViewSettings, candidates, choose, next_view};
 
+#[cfg(test)]
+mod gls_tests;
 #[cfg(test)]
 mod solve_tests;
