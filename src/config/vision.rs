@@ -48,8 +48,8 @@ pub struct Vision {
     /// Absent: the paper's 10 mm (unused with `top_face`).
     #[serde(default = "default_eq16_max_err_mm")]
     pub eq16_max_err_mm: f64,
-    /// Threads the colour detection spreads its rows and blobs over (1: the caller's only).
-    /// Absent: 2.
+    /// Threads each frame's grey conversion and colour detection spread their rows and blobs
+    /// over (1: the caller's only). Absent: 2.
     #[serde(default = "default_detect_threads")]
     pub detect_threads: u32,
     pub registration: Registration,
