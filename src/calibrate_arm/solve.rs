@@ -108,14 +108,13 @@ pub fn rms(r: &DVector<f64>) -> f64 {
     }
 }
 
-/// Central-difference Jacobian of the residuals in `params`.
-fn jacobian(
-    model: &ArmModelFixed,
+/// Central-difference Jacobian of `f` in `params` at `p` (each parameter's own step).
+pub(super) fn central_difference(
     p: &ArmParams,
     params: &[Param],
-    views: &[View],
+    f: impl Fn(&ArmParams) -> DVector<f64>,
 ) -> DMatrix<f64> {
-    let m = residuals(model, p, views).len();
+    let m = f(p).len();
     let mut j = DMatrix::zeros(m, params.len());
     for (k, &param) in params.iter().enumerate() {
         let h = param.step();
@@ -123,10 +122,19 @@ fn jacobian(
         up.set(param, p.get(param) + h);
         let mut down = p.clone();
         down.set(param, p.get(param) - h);
-        let d = (residuals(model, &up, views) - residuals(model, &down, views)) / (2.0 * h);
-        j.set_column(k, &d);
+        j.set_column(k, &((f(&up) - f(&down)) / (2.0 * h)));
     }
     j
+}
+
+/// Central-difference Jacobian of the residuals in `params`.
+fn jacobian(
+    model: &ArmModelFixed,
+    p: &ArmParams,
+    params: &[Param],
+    views: &[View],
+) -> DMatrix<f64> {
+    central_difference(p, params, |q| residuals(model, q, views))
 }
 
 /// The Jacobian with unit-norm columns (zero columns stay zero) and the norms.
@@ -233,21 +241,7 @@ impl Objective<'_> {
 
     /// Central-difference Jacobian of [`Objective::data`].
     fn data_jacobian(&self, p: &ArmParams, params: &[Param]) -> DMatrix<f64> {
-        if self.whitener.is_none() {
-            return jacobian(self.model, p, params, self.views);
-        }
-        let m = self.data(p).len();
-        let mut j = DMatrix::zeros(m, params.len());
-        for (k, &param) in params.iter().enumerate() {
-            let h = param.step();
-            let mut up = p.clone();
-            up.set(param, p.get(param) + h);
-            let mut down = p.clone();
-            down.set(param, p.get(param) - h);
-            let d = (self.data(&up) - self.data(&down)) / (2.0 * h);
-            j.set_column(k, &d);
-        }
-        j
+        central_difference(p, params, |q| self.data(q))
     }
 
     fn residuals(&self, p: &ArmParams, params: &[Param]) -> DVector<f64> {

@@ -4,14 +4,14 @@
 //! the tool in one place when it trades with a gain or a link in the same views; this says
 //! how far the tool may be off, mm. Pure.
 
-use super::model::{ArmModelFixed, ArmParams};
-use super::solve::Fit;
+use super::model::ArmModelFixed;
+use super::solve::{Fit, central_difference};
 use crate::config::Config;
 use crate::joint::Joint;
 use crate::kinematics::Arm;
 use crate::servo::ServoMap;
 use crate::workspace::BoardGeometry;
-use nalgebra::{DMatrix, Matrix3, Vector3};
+use nalgebra::{DVector, Matrix3, Vector3};
 
 /// The tool point's uncertainty at the pick poses.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -54,6 +54,7 @@ pub fn tool_sigma(model: &ArmModelFixed, fit: &Fit, fitted: &Config) -> Option<T
     let mut bins_max_mm: Option<f64> = None;
     let mut poses = 0;
     let board_targets = 5;
+    let params: Vec<_> = fit.estimates.iter().map(|e| e.param).collect();
     for (k, target) in targets(fitted).into_iter().enumerate() {
         let Some(q) = arm
             .solve(target, None, None)
@@ -66,17 +67,9 @@ pub fn tool_sigma(model: &ArmModelFixed, fit: &Fit, fitted: &Config) -> Option<T
         for ((slot, j), v) in servo.iter_mut().zip(Joint::ARM).zip(q) {
             *slot = map.servo_from_joint(j, v);
         }
-        let tool = |p: &ArmParams| model.tool_point(p, &servo);
-        let mut j = DMatrix::zeros(3, fit.estimates.len());
-        for (k, e) in fit.estimates.iter().enumerate() {
-            let h = e.param.step();
-            let mut up = fit.params.clone();
-            up.set(e.param, e.value + h);
-            let mut down = fit.params.clone();
-            down.set(e.param, e.value - h);
-            let d = (tool(&up) - tool(&down)) / (2.0 * h);
-            j.set_column(k, &d);
-        }
+        let j = central_difference(&fit.params, &params, |p| {
+            DVector::from_column_slice(model.tool_point(p, &servo).as_slice())
+        });
         let c = &j * cov * j.transpose();
         let c3 = Matrix3::from_iterator(c.iter().copied());
         let largest = c3.symmetric_eigenvalues().max().max(0.0).sqrt();
