@@ -8,18 +8,13 @@ use super::model::{ArmParams, Param};
 use crate::config::{SteerPrior, Tolerance};
 use nalgebra::{DMatrix, DVector};
 
-/// One prior standard deviation per kind of parameter, in its unit; `None`: no prior.
+/// One prior standard deviation per kind of parameter, in its unit.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sigmas {
+    /// A joint offset's; `None`: no prior (the views alone find it).
     pub offset_deg: Option<f64>,
-    pub gain: f64,
-    pub half_play_deg: f64,
-    pub compliance_deg_per_kg_m: f64,
-    pub a_mm: f64,
-    pub d_mm: f64,
-    pub alpha_deg: f64,
-    pub mount_mm: f64,
-    pub mount_deg: f64,
+    /// Every other kind's, as `[calibration.tolerance]` names them.
+    pub others: Tolerance,
 }
 
 /// A prior: its sigmas and the weight that turns one sigma into the residuals' unit.
@@ -36,14 +31,16 @@ impl Sigmas {
     pub fn steer(p: &SteerPrior) -> Sigmas {
         Sigmas {
             offset_deg: Some(p.offset_deg),
-            gain: p.gain,
-            half_play_deg: p.half_play_deg,
-            compliance_deg_per_kg_m: p.compliance_deg_per_kg_m,
-            a_mm: p.a_mm,
-            d_mm: p.a_mm,
-            alpha_deg: p.mount_deg,
-            mount_mm: p.mount_mm,
-            mount_deg: p.mount_deg,
+            others: Tolerance {
+                gain: p.gain,
+                half_play_deg: p.half_play_deg,
+                compliance_deg_per_kg_m: p.compliance_deg_per_kg_m,
+                a_mm: p.a_mm,
+                d_mm: p.a_mm,
+                alpha_deg: p.mount_deg,
+                mount_mm: p.mount_mm,
+                mount_deg: p.mount_deg,
+            },
         }
     }
 
@@ -51,29 +48,23 @@ impl Sigmas {
     pub fn tolerance(t: &Tolerance) -> Sigmas {
         Sigmas {
             offset_deg: None,
-            gain: t.gain,
-            half_play_deg: t.half_play_deg,
-            compliance_deg_per_kg_m: t.compliance_deg_per_kg_m,
-            a_mm: t.a_mm,
-            d_mm: t.d_mm,
-            alpha_deg: t.alpha_deg,
-            mount_mm: t.mount_mm,
-            mount_deg: t.mount_deg,
+            others: t.clone(),
         }
     }
 
     /// The prior sigma of `param`, `None` when it has none.
     pub fn of(&self, param: Param) -> Option<f64> {
+        let t = &self.others;
         match param {
             Param::Offset(_) => self.offset_deg,
-            Param::Gain(_) => Some(self.gain),
-            Param::HalfPlay(_) => Some(self.half_play_deg),
-            Param::Compliance => Some(self.compliance_deg_per_kg_m),
-            Param::LinkA(_) => Some(self.a_mm),
-            Param::LinkD(_) => Some(self.d_mm),
-            Param::Alpha(_) => Some(self.alpha_deg),
-            Param::Mount(i) if i < 3 => Some(self.mount_mm),
-            Param::Mount(_) => Some(self.mount_deg),
+            Param::Gain(_) => Some(t.gain),
+            Param::HalfPlay(_) => Some(t.half_play_deg),
+            Param::Compliance => Some(t.compliance_deg_per_kg_m),
+            Param::LinkA(_) => Some(t.a_mm),
+            Param::LinkD(_) => Some(t.d_mm),
+            Param::Alpha(_) => Some(t.alpha_deg),
+            Param::Mount(i) if i < 3 => Some(t.mount_mm),
+            Param::Mount(_) => Some(t.mount_deg),
         }
     }
 }
