@@ -10,6 +10,7 @@
 //! synthetic looks with known errors.
 
 use crate::joint::ArmJointsDeg;
+use nalgebra::{SMatrix, SVector, Vector3};
 
 /// The joints the fit estimates: base, shoulder, elbow, wrist pitch.
 pub const FITTED: usize = 4;
@@ -75,43 +76,27 @@ pub fn fit(
     let mut delta = [0.0; FITTED];
     for _ in 0..REWEIGHT_ROUNDS {
         for _ in 0..ROUNDS {
-            let mut jtj =
-                nalgebra::SMatrix::<f64, FITTED, FITTED>::identity() / settings.prior_deg.powi(2);
-            let mut jtr =
-                -nalgebra::SVector::<f64, FITTED>::from(delta) / settings.prior_deg.powi(2);
+            let prior = settings.prior_deg.powi(2);
+            let mut jtj = SMatrix::<f64, FITTED, FITTED>::identity() / prior;
+            let mut jtr = -SVector::<f64, FITTED>::from(delta) / prior;
             for (s, w) in samples.iter().zip(&weights) {
-                let p0 = model(&moved(&s.joints_deg, &delta), s.in_jaws_mm);
-                let mut cols = [[0.0; 3]; FITTED];
-                for (k, col) in cols.iter_mut().enumerate() {
+                let at = |d: &[f64; FITTED]| {
+                    Vector3::from(model(&moved(&s.joints_deg, d), s.in_jaws_mm))
+                };
+                let p0 = at(&delta);
+                let columns: [Vector3<f64>; FITTED] = std::array::from_fn(|k| {
                     let mut d = delta;
                     if let Some(v) = d.get_mut(k) {
                         *v += STEP_DEG;
                     }
-                    let pk = model(&moved(&s.joints_deg, &d), s.in_jaws_mm);
-                    for ((c, a), b) in col.iter_mut().zip(pk).zip(p0) {
-                        *c = (a - b) / STEP_DEG;
-                    }
-                }
-                for (axis, sigma) in sigmas.iter().enumerate() {
-                    let ww = w / sigma.powi(2);
-                    let r = s.true_mm.get(axis).copied().unwrap_or(0.0)
-                        - p0.get(axis).copied().unwrap_or(0.0);
-                    let row: [f64; FITTED] = std::array::from_fn(|k| {
-                        cols.get(k)
-                            .and_then(|c| c.get(axis))
-                            .copied()
-                            .unwrap_or(0.0)
-                    });
-                    for (a, ra) in row.iter().enumerate() {
-                        if let Some(v) = jtr.get_mut(a) {
-                            *v += ww * ra * r;
-                        }
-                        for (b, rb) in row.iter().enumerate() {
-                            if let Some(v) = jtj.get_mut((a, b)) {
-                                *v += ww * ra * rb;
-                            }
-                        }
-                    }
+                    (at(&d) - p0) / STEP_DEG
+                });
+                let j = SMatrix::<f64, 3, FITTED>::from_columns(&columns);
+                let r = Vector3::from(s.true_mm) - p0;
+                for ((row, r), sigma) in j.row_iter().zip(r.iter()).zip(&sigmas) {
+                    let weighed = row.transpose() * (w / sigma.powi(2));
+                    jtj += weighed * row;
+                    jtr += weighed * *r;
                 }
             }
             let step = jtj.try_inverse()? * jtr;
