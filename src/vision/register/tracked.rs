@@ -109,11 +109,8 @@ impl Registrar<'_> {
             }
         }
         let first = Pass {
-            offset: last.offset,
-            window: last.window,
-            max_shift: last.max_shift,
-            needed: last.needed,
             starts,
+            ..self.fine_pass()
         };
         let Ok(fix) = self.pass(gray, &view, prior, &first)? else {
             return Ok(None);
