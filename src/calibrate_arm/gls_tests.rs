@@ -43,26 +43,13 @@ fn truth(config: &Config) -> ArmParams {
 }
 
 fn poses(config: &Config, params: &[Param], count: usize) -> Vec<[f64; 5]> {
-    let model = nominal(config);
-    let start = nominal_params(config);
-    let outline = crate::workspace::BoardGeometry::from_config(&config.board).outline(12.0);
     let map = crate::servo::ServoMap::from_config(config);
-    let servo_of = |q: &crate::joint::ArmJointsDeg| map.whole_servo_deg(q);
     let mut settings = view_settings(config);
     settings.count = count;
-    choose(
-        &model,
-        &start,
-        params,
-        &config.poses.survey_deg,
-        &outline,
-        &settings,
-        &servo_of,
-        0,
-    )
-    .into_iter()
-    .map(|v| servo_of(&v.joints_deg))
-    .collect()
+    super::solve_tests::chosen(config, params, &settings, 0)
+        .into_iter()
+        .map(|v| map.whole_servo_deg(&v.joints_deg))
+        .collect()
 }
 
 /// `frames` frames at each servo pose as the true arm gives them: each frame's true joints

@@ -17,28 +17,30 @@ fn truth(config: &Config) -> ArmParams {
     p
 }
 
-fn poses(config: &Config, params: &[Param]) -> Vec<ViewPose> {
-    let model = nominal(config);
-    let start = nominal_params(config);
+/// The views `choose` picks on the nominal arm around the survey pose (whole-degree servo
+/// angles, as the firmware takes them); the noise-model tests choose theirs here too.
+pub(super) fn chosen(
+    config: &Config,
+    params: &[Param],
+    settings: &ViewSettings,
+    held_out: usize,
+) -> Vec<ViewPose> {
     let outline = crate::workspace::BoardGeometry::from_config(&config.board).outline(12.0);
     let map = crate::servo::ServoMap::from_config(config);
-    let servo_of = |q: &crate::joint::ArmJointsDeg| map.whole_servo_deg(q);
     choose(
-        &model,
-        &start,
+        &nominal(config),
+        &nominal_params(config),
         params,
         &config.poses.survey_deg,
         &outline,
-        &view_settings(config),
-        &servo_of,
-        2,
+        settings,
+        &|q| map.whole_servo_deg(q),
+        held_out,
     )
-    .into_iter()
-    .map(|v| ViewPose {
-        joints_deg: v.joints_deg,
-        held_out: v.held_out,
-    })
-    .collect()
+}
+
+fn poses(config: &Config, params: &[Param]) -> Vec<ViewPose> {
+    chosen(config, params, &view_settings(config), 2)
 }
 
 /// Views as the true arm would give them; `noise` turns and shifts each measured pose by a
